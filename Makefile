@@ -1,0 +1,63 @@
+# gearcore: `make reproduce` (the seed's study on the built-in preset) and `make test`.
+# Both install what is missing: Debian packages, a local .venv, the package itself.
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+APT_PACKAGES := libsundials-dev libeigen3-dev libgtest-dev
+SOURCES := $(shell find cpp bindings python -type f \( -name '*.cpp' -o -name '*.hpp' -o -name '*.py' -o -name '*.toml' \) 2>/dev/null) CMakeLists.txt pyproject.toml
+JOBS ?= $(shell nproc 2>/dev/null || echo 2)
+OUT ?= results
+
+.PHONY: all deps venv install test cpp-test py-test reproduce bench sanitize clean
+
+all: install
+
+# Debian packages, installed only when one is missing (apt-get update first on a fresh machine).
+deps: .stamps/deps
+.stamps/deps:
+	@missing=""; for p in $(APT_PACKAGES) cmake g++; do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing Debian packages:$$missing"; \
+	  SUDO=""; [ "$$(id -u)" = 0 ] || SUDO=sudo; \
+	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq $$missing; \
+	fi
+	@mkdir -p .stamps && touch $@
+
+venv: $(VENV)/bin/python
+$(VENV)/bin/python:
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+
+install: .stamps/install
+.stamps/install: .stamps/deps $(VENV)/bin/python $(SOURCES)
+	$(PY) -m pip install -q ".[test]"
+	@mkdir -p .stamps && touch $@
+
+cpp-test: .stamps/deps
+	cmake -S . -B build/cpp-tests -DGEARCORE_BUILD_TESTS=ON -DGEARCORE_BUILD_PYTHON=OFF -DCMAKE_BUILD_TYPE=Release >/dev/null
+	cmake --build build/cpp-tests -j $(JOBS)
+	cd build/cpp-tests && ctest --output-on-failure -j $(JOBS)
+
+py-test: install
+	$(PY) -m pytest -q tests/python
+
+test: cpp-test py-test
+
+# Memory and undefined-behaviour checks of the core and its GoogleTest suite.
+sanitize: .stamps/deps
+	cmake -S . -B build/sanitize -DGEARCORE_BUILD_TESTS=ON -DGEARCORE_BUILD_PYTHON=OFF -DGEARCORE_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+	cmake --build build/sanitize -j $(JOBS)
+	cd build/sanitize && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j $(JOBS)
+
+reproduce: install
+	$(VENV)/bin/gearcore reproduce --out $(OUT)
+
+bench: install .stamps/deps
+	cmake -S . -B build/bench -DGEARCORE_BUILD_BENCH=ON -DGEARCORE_BUILD_PYTHON=OFF -DCMAKE_BUILD_TYPE=Release >/dev/null
+	cmake --build build/bench -j $(JOBS) --target gearcore_bench
+	$(PY) -m pip install -q ".[bench]"
+	$(PY) bench/run_bench.py --bench-binary build/bench/gearcore_bench --out bench/results.md
+
+clean:
+	rm -rf build .stamps

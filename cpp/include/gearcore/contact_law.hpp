@@ -1,0 +1,36 @@
+#pragma once
+// Contact damping laws (MODEL.md §5). Every law except Kelvin–Voigt multiplies the elastic force:
+// F = K delta^n (1 + D(v-) delta_dot), clamped at 0 so that the contact never pulls.
+#include "gearcore/model_config.hpp"
+
+namespace gearcore {
+
+class ContactLaw {
+ public:
+  explicit ContactLaw(const ContactConfig& config);
+
+  ContactLawKind kind() const { return kind_; }
+  bool multiplicative() const { return kind_ != ContactLawKind::kelvin_voigt; }
+
+  // Coefficient of restitution e(v) at impact velocity v (m/s): the seed law for hunt_crossley,
+  // the constant `contact.restitution` otherwise.
+  double restitution(double v_m_per_s) const;
+  // Damping coefficient D(v-) in s/m (eq 7, 14 and the other laws' forms).
+  double damping_coefficient(double v_impact_m_per_s) const;
+
+  // D delta_dot with v- = |delta_dot| (mode `continuous`) as a function of the rate in m/s, and
+  // its derivative with respect to the rate (infinite at 0 for the seed law; capped for Jacobians).
+  double continuous_product(double rate_m_per_s) const;
+  double continuous_product_derivative(double rate_m_per_s) const;
+
+  // Kelvin–Voigt: viscous ratio zeta_c of a linear spring–dashpot with restitution e.
+  double kelvin_voigt_damping_ratio() const { return kv_zeta_; }
+  double min_impact_velocity() const { return min_v_; }
+
+ private:
+  double h_of_v(double v) const;  // D(v) v
+  ContactLawKind kind_;
+  double a_, p_, e_const_, min_v_, kv_zeta_;
+};
+
+}  // namespace gearcore

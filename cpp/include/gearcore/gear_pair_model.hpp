@@ -1,0 +1,118 @@
+#pragma once
+// The gear pair at one operating point in the dimensionless form of eq 21 (x = S/B, tau = wn t),
+// ready for an ODE solver: right-hand side, analytic Jacobian, root functions, mesh force.
+// State: [x, dx/dtau] for the seed model; [x, dx/dtau, y, dy/dtau] with shaft compliance, where
+// y = Rb1 (theta_motor - theta_pinion) / B is the shaft twist on the pinion's base circle.
+#include <cmath>
+#include <vector>
+
+#include "gearcore/contact_law.hpp"
+#include "gearcore/gear_geometry.hpp"
+#include "gearcore/mesh_stiffness.hpp"
+#include "gearcore/model_config.hpp"
+#include "gearcore/operating_point.hpp"
+
+namespace gearcore {
+
+enum class Flank : int { none = 0, drive = 1, back = 2 };
+
+// Everything that depends on time only, evaluated once per call.
+struct Excitation {
+  double stiffness;     // k(t)/k0, tooth fault included
+  double gap, gap_rate;      // b, db/dtau
+  double shift, shift_rate;  // s, ds/dtau (shift combination; 0 for gap)
+  double load;          // dimensionless static load on the mesh equation (F0 (1 + sigma sin ...))
+  double drive_ripple;  // dimensionless drive-torque fluctuation F0 a sin(...)
+};
+
+class GearPairModel {
+ public:
+  GearPairModel(const ModelConfig& config, const OperatingPoint& op);
+
+  int state_size() const { return shaft_ ? 4 : 2; }
+  static constexpr int kRootCount = 4;  // x-s-b, x-s+b, drive rate, back rate
+
+  Excitation excitation(double tau) const;
+  void rhs(double tau, const double* y, double* ydot) const;
+  void jacobian(double tau, const double* y, double* jac_col_major) const;
+  void roots(double tau, const double* y, double* g) const;
+
+  // Contact force DMF/(k0 B) (signed: back flank negative) and which flank touches.
+  double contact_force(const Excitation& ex, const double* y, Flank* flank = nullptr) const;
+  double mesh_force_N(double tau, const double* y) const { return k0B_ * std::fabs(contact_force(excitation(tau), y)); }
+  Flank flank(double tau, const double* y) const;
+  // Penetration rate of the given flank in m/s.
+  double penetration_rate_m_per_s(double tau, const double* y, Flank f) const;
+
+  // Impact-mode memory: v- of the current contact episode on each flank (<=0: none, use continuous).
+  void set_impact_velocity(Flank f, double v_m_per_s) { impact_v_[f == Flank::back ? 1 : 0] = v_m_per_s; }
+  bool impact_mode() const { return impact_mode_; }
+
+  // The kink roots fire where a penetration rate crosses a small band around 0 (hysteresis), so a
+  // rate resting at 0 cannot flood the solver with roots. Re-armed only when CVODE restarts.
+  void arm_kink_roots(double tau, const double* y) const;
+  static constexpr double kKinkBand = 1e-6;  // dimensionless rate, ~6e-6 m/s for the preset
+
+  // Static equilibrium at tau (drive flank loaded by the mean stiffness).
+  std::vector<double> static_state(double tau) const;
+
+  // --- derived constants ---
+  const GearGeometry& geometry() const { return geom_; }
+  double natural_frequency_rad_s() const { return wn_; }
+  double half_backlash_m() const { return B_; }
+  double base_radius_pinion_m() const { return geom_.base_radius_m[0]; }
+  double static_mesh_force_N() const { return smf_; }
+  double static_load() const { return F0_; }            // F0 = SMF / (k0 B)
+  double mesh_frequency_hz() const { return fm_; }
+  double shaft_frequency_hz() const { return f1_; }
+  double force_scale_N() const { return k0B_; }
+  int pinion_teeth() const { return z1_; }
+  bool has_shaft() const { return shaft_; }
+  // Slowest decay time of the linear modes, s (infinite without damping).
+  double decay_time_s() const;
+  // True when every excitation repeats after one pinion revolution.
+  bool revolution_periodic() const { return revolution_periodic_; }
+
+ private:
+  double damping_product(double rate_dimless, int flank_index) const;
+  double damping_product_derivative(double rate_dimless, int flank_index) const;
+
+  ModelConfig config_;
+  GearGeometry geom_;
+  MeshStiffnessSeries series_;
+  ContactLaw law_;
+  int z1_;
+  double wn_, B_, k0B_, smf_, F0_, f1_, fm_;
+  double omega1_;  // shaft angular rate in 1/tau
+  double n_, xi2_;
+  bool viscous_always_;
+  bool gap_mode_;
+  bool impact_mode_;
+  bool multiplicative_;
+  double kv_c_;        // Kelvin–Voigt dashpot, dimensionless 2 zeta_c
+  double rate_scale_;  // B wn: dimensionless rate -> m/s
+  double sigma_;
+  // static TE as sum of c_i sin(i th) + d_i cos(i th): shaft orders 1..6 (runout included), mesh 1..3
+  double te0_;
+  double te_shaft_s_[6], te_shaft_c_[6];
+  double te_mesh_s_[3], te_mesh_c_[3];
+  double te_scale_;  // Rb1 / B
+  int nshaft_ = 3, nmesh_table_ = 3;
+  int runout_order_ = 0;
+  double runout_s_ = 0, runout_c_ = 0;
+  // tooth fault
+  bool fault_ = false;
+  double fault_tooth_ = 0, fault_depth_ = 0, fault_width_ = 1;
+  // ripple
+  bool ripple_ = false;
+  double ripple_amp_ = 0, ripple_omega_ = 0, ripple_phase_ = 0;
+  bool revolution_periodic_ = true;
+  // shaft compliance
+  bool shaft_ = false;
+  double g0_ = 0, g1_ = 1, g2_ = 0, kappa_ = 0, cy_ = 0, shaft_omega_ = 0, shaft_zeta_ = 0;
+  mutable double impact_v_[2] = {0.0, 0.0};
+  mutable double kink_offset_[2] = {0.0, 0.0};
+  int nh_;
+};
+
+}  // namespace gearcore

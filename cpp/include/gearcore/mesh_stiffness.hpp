@@ -1,0 +1,50 @@
+#pragma once
+// Time-varying mesh stiffness of eq 22: the Fourier series of a rectangular wave between one
+// and two tooth pairs in contact, k/k0 = 1 + sum_r a_r cos(r theta_m - phi_r), theta_m = 2 pi fm t.
+// Double contact occupies 0 <= theta_m mod 2pi < 2 pi (eps - 1) of each mesh cycle.
+#include <vector>
+
+namespace gearcore {
+
+class MeshStiffnessSeries {
+ public:
+  MeshStiffnessSeries() = default;
+  MeshStiffnessSeries(double contact_ratio, int harmonics);
+
+  int harmonics() const { return static_cast<int>(amplitude_.size()); }
+  double amplitude(int r) const { return amplitude_[r - 1]; }  // a_r, r = 1..Nh
+  double phase(int r) const { return phase_[r - 1]; }          // phi_r
+
+  // k/k0 given cos/sin of the mesh angle's multiples: cos_r[r-1] = cos(r theta_m), likewise sin.
+  double evaluate(const double* cos_r, const double* sin_r) const {
+    double k = 1.0;
+    for (std::size_t i = 0; i < cos_coef_.size(); ++i) k += cos_coef_[i] * cos_r[i] + sin_coef_[i] * sin_r[i];
+    return k;
+  }
+  // k/k0 at a mesh angle (convenience, slow path: uses the trig recurrence internally).
+  double at_angle(double theta_m) const;
+
+  // The ideal rectangular wave the series approximates (relative to k0), for tests and plots.
+  static double rectangular_wave(double contact_ratio, double theta_m);
+
+ private:
+  std::vector<double> amplitude_, phase_, cos_coef_, sin_coef_;
+};
+
+// Fills c[r-1] = cos(r a), s[r-1] = sin(r a) for r = 1..n with the Chebyshev recurrence: one sincos
+// call for any number of harmonics.
+inline void harmonic_table(double cos_a, double sin_a, int n, double* c, double* s) {
+  if (n <= 0) return;
+  c[0] = cos_a;
+  s[0] = sin_a;
+  const double two_c = 2.0 * cos_a;
+  double cm1 = 1.0, sm1 = 0.0;
+  for (int r = 1; r < n; ++r) {
+    c[r] = two_c * c[r - 1] - cm1;
+    s[r] = two_c * s[r - 1] - sm1;
+    cm1 = c[r - 1];
+    sm1 = s[r - 1];
+  }
+}
+
+}  // namespace gearcore

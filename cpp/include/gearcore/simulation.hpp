@@ -1,0 +1,71 @@
+#pragma once
+// One operating point: CVODE with rootfinding at the backlash boundaries, a transient, then a
+// record of an integer number of pinion revolutions. Options struct in, result struct out.
+#include <cstdint>
+#include <vector>
+
+#include "gearcore/gear_pair_model.hpp"
+#include "gearcore/model_config.hpp"
+#include "gearcore/operating_point.hpp"
+
+namespace gearcore {
+
+enum class IntegratorMethod { adams, bdf };
+enum class NonlinearSolverKind { fixed_point, newton };
+
+struct SimulationOptions {
+  int revolutions = 1;           // recorded pinion revolutions after the transient
+  int samples_per_mesh = 32;     // output samples per mesh period
+  double rtol = 1e-8;            // CVODE relative tolerance
+  double atol = 1e-10;           // CVODE absolute tolerance on the dimensionless state
+  IntegratorMethod method = IntegratorMethod::adams;
+  NonlinearSolverKind nonlinear = NonlinearSolverKind::fixed_point;
+  bool kink_roots = true;        // stop and restart where the penetration rate changes sign
+  bool restart_at_events = true; // CVodeReInit at every contact entry, exit and kink
+  double max_step_mesh_periods = 0.25;     // hmax as a fraction of the mesh period (0: none)
+  double transient_time_constants = 20.0;  // transient = this many decay times 1/(xi wn) ...
+  int min_transient_mesh_periods = 2;      // ... but at least this many mesh periods ...
+  int max_transient_revolutions = 20;      // ... and at most this many revolutions
+  int max_extra_revolutions = 8;  // re-record while the record is not periodic
+  double periodicity_tolerance = 1e-6;     // state change over the record, relative to its range
+  long max_steps = 20000000;      // internal steps per simulation
+  int max_events_per_mesh_period = 40;     // more contact events than this in one mesh period: error
+  std::vector<double> initial_state;       // empty: static equilibrium; else the state at a marker
+};
+
+struct ContactEvent {
+  double time_s;                    // from the start of the record (negative: transient)
+  Flank flank;                      // drive or back
+  bool entry;                       // true: contact begins; false: separation
+  double penetration_rate_m_per_s;  // at the event
+};
+
+struct SolverStats {
+  long steps = 0, rhs_evals = 0, jac_evals = 0, nonlinear_iterations = 0, error_test_failures = 0;
+  long root_returns = 0, restarts = 0, kink_roots = 0, contact_events = 0, resynced_events = 0;
+};
+
+struct SimulationResult {
+  // samples over the record, t = 0 at a once-per-revolution marker
+  std::vector<double> time_s, x, dx_dtau, dte_m, dte_rad, dmf_N;
+  std::vector<std::int8_t> contact;  // 0 none, 1 drive flank, 2 back flank
+  std::vector<ContactEvent> events;  // in the record
+  double df = 0;                     // max |DMF| / SMF of the continuous force
+  double max_dmf_N = 0, max_dmf_time_s = 0;
+  double smf_N = 0;
+  int separations = 0;               // drive-flank exits in the record
+  int back_impacts = 0;              // back-flank entries in the record
+  int revolutions = 0, samples_per_mesh = 0;
+  double mesh_frequency_hz = 0, shaft_frequency_hz = 0, natural_frequency_hz = 0;
+  double transient_s = 0;            // integrated before the record
+  bool periodic = false;             // record start and end state agree to periodicity_tolerance
+  double periodicity_residual = 0;
+  int extra_revolutions = 0;         // revolutions re-recorded while waiting for periodicity
+  std::vector<double> final_state;   // state at the end of the record (a marker instant)
+  SolverStats stats;
+};
+
+void validate(const SimulationOptions& options);
+SimulationResult simulate(const ModelConfig& config, const OperatingPoint& op, const SimulationOptions& options = {});
+
+}  // namespace gearcore

@@ -1,0 +1,332 @@
+#include "gearcore/gear_pair_model.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "gearcore/errors.hpp"
+
+namespace gearcore {
+
+namespace {
+constexpr int kMaxOrders = 256;
+}
+
+void validate(const OperatingPoint& op) {
+  if (!std::isfinite(op.rpm) || op.rpm <= 0.0)
+    throw ConfigError("rpm: expected a finite pinion speed > 0 rpm, got " + format_number(op.rpm));
+  if (!std::isfinite(op.torque_Nm) || op.torque_Nm < 0.0)
+    throw ConfigError("torque: expected a finite pinion torque >= 0 N*m, got " + format_number(op.torque_Nm));
+}
+
+GearPairModel::GearPairModel(const ModelConfig& config, const OperatingPoint& op)
+    : config_(config), geom_(compute_geometry(config)), law_(config.contact) {
+  validate(config);
+  validate(op);
+  z1_ = config.gear.teeth[0];
+  nh_ = config.mesh.stiffness_harmonics;
+  series_ = MeshStiffnessSeries(geom_.contact_ratio, nh_);
+  wn_ = geom_.natural_frequency_rad_s;
+  B_ = config.mesh.half_backlash_m;
+  k0B_ = config.mesh.stiffness_N_per_m * B_;
+  const double rb1 = geom_.base_radius_m[0], rb2 = geom_.base_radius_m[1];
+  smf_ = op.torque_Nm / rb1;
+  F0_ = smf_ / k0B_;
+  f1_ = op.rpm / 60.0;
+  fm_ = z1_ * f1_;
+  omega1_ = 2.0 * M_PI * f1_ / wn_;
+  n_ = config.mesh.exponent;
+  xi2_ = 2.0 * config.mesh.damping_ratio;
+  viscous_always_ = config.mesh.viscous == ViscousMode::always;
+  gap_mode_ = config.te.combine == TeCombine::gap;
+  impact_mode_ = config.contact.damping_velocity == DampingVelocity::impact;
+  multiplicative_ = law_.multiplicative();
+  kv_c_ = 2.0 * law_.kelvin_voigt_damping_ratio();
+  rate_scale_ = B_ * wn_;
+  sigma_ = config.load.fluctuation;
+  te_scale_ = rb1 / B_;
+
+  te0_ = config.te.shaft_orders_rad[0];
+  for (int i = 0; i < 6; ++i) te_shaft_s_[i] = te_shaft_c_[i] = 0.0;
+  for (int i = 0; i < 3; ++i) {
+    const double h = config.te.shaft_orders_rad[i + 1], ph = config.te.shaft_phases_rad[i];
+    te_shaft_s_[i] = h * std::cos(ph);  // h sin(i th + ph) = h cos(ph) sin(i th) + h sin(ph) cos(i th)
+    te_shaft_c_[i] = h * std::sin(ph);
+    const double hm = config.te.mesh_orders_rad[i], pm = config.te.mesh_phases_rad[i];
+    te_mesh_s_[i] = hm * std::cos(pm);
+    te_mesh_c_[i] = hm * std::sin(pm);
+  }
+  // Runout is folded into the shaft-order table when its order is small, else kept apart.
+  runout_order_ = 0;
+  if (config.effects.runout) {
+    const auto& r = *config.effects.runout;
+    if (r.order <= 6) {
+      te_shaft_s_[r.order - 1] += r.amplitude_rad * std::cos(r.phase_rad);
+      te_shaft_c_[r.order - 1] += r.amplitude_rad * std::sin(r.phase_rad);
+    } else {
+      runout_order_ = r.order;
+      runout_s_ = r.amplitude_rad * std::cos(r.phase_rad);
+      runout_c_ = r.amplitude_rad * std::sin(r.phase_rad);
+    }
+  }
+  nshaft_ = 3;
+  for (int i = 5; i >= 3; --i)
+    if (te_shaft_s_[i] != 0.0 || te_shaft_c_[i] != 0.0) { nshaft_ = i + 1; break; }
+  nmesh_table_ = std::max(nh_, 3);
+  if (nmesh_table_ > kMaxOrders) throw ConfigError("mesh.stiffness_harmonics: at most 256 supported");
+
+  if (config.effects.tooth_fault) {
+    const auto& f = *config.effects.tooth_fault;
+    fault_ = true;
+    fault_tooth_ = f.tooth;
+    fault_depth_ = f.depth;
+    fault_width_ = f.width_mesh_periods ? *f.width_mesh_periods : geom_.contact_ratio;
+  }
+  if (config.effects.torque_ripple) {
+    const auto& r = *config.effects.torque_ripple;
+    ripple_ = true;
+    ripple_amp_ = r.amplitude;
+    ripple_phase_ = r.phase_rad;
+    if (r.frequency_hz) {
+      ripple_omega_ = 2.0 * M_PI * (*r.frequency_hz) / wn_;
+      revolution_periodic_ = false;
+    } else {
+      ripple_omega_ = *r.order * omega1_;
+      revolution_periodic_ = std::fabs(*r.order - std::round(*r.order)) < 1e-12;
+    }
+  }
+  // Inertia shares: the quoted me scales all inertias alike, so g1 + g2 = 1 keeps eq 16.
+  const double c1 = rb1 * rb1 / config.gear.inertia_kgm2[0], c2 = rb2 * rb2 / config.gear.inertia_kgm2[1];
+  g1_ = c1 / (c1 + c2);
+  g2_ = 1.0 - g1_;
+  if (config.effects.shaft_compliance) {
+    const auto& s = *config.effects.shaft_compliance;
+    shaft_ = true;
+    const double r = s.inertia_ratio;
+    g0_ = g1_ / r;
+    const double ws = 2.0 * M_PI * s.frequency_hz / wn_;  // dimensionless
+    shaft_omega_ = ws;
+    shaft_zeta_ = s.damping_ratio;
+    // mu = kappa y + cy y'; the twist mode is y'' + (g0 + g1) mu = ... with (g0 + g1) kappa = ws^2.
+    kappa_ = ws * ws / (g0_ + g1_);
+    cy_ = 2.0 * s.damping_ratio * ws / (g0_ + g1_);
+  }
+}
+
+double GearPairModel::decay_time_s() const {
+  double rate = config_.mesh.damping_ratio * wn_;
+  if (shaft_) rate = std::min(rate, shaft_zeta_ * shaft_omega_ * wn_);
+  return rate > 0 ? 1.0 / rate : std::numeric_limits<double>::infinity();
+}
+
+Excitation GearPairModel::excitation(double tau) const {
+  Excitation ex;
+  const double th1 = omega1_ * tau;
+  const double thm = z1_ * th1;
+  double cs[6], ss[6];
+  harmonic_table(std::cos(th1), std::sin(th1), nshaft_, cs, ss);
+  double cm[kMaxOrders], sm[kMaxOrders];
+  harmonic_table(std::cos(thm), std::sin(thm), nmesh_table_, cm, sm);
+
+  double e = te0_, de = 0.0;
+  for (int i = 0; i < nshaft_; ++i) {
+    e += te_shaft_s_[i] * ss[i] + te_shaft_c_[i] * cs[i];
+    de += (i + 1) * (te_shaft_s_[i] * cs[i] - te_shaft_c_[i] * ss[i]);
+  }
+  de *= omega1_;
+  double dem = 0.0;
+  for (int i = 0; i < 3; ++i) {
+    e += te_mesh_s_[i] * sm[i] + te_mesh_c_[i] * cm[i];
+    dem += (i + 1) * (te_mesh_s_[i] * cm[i] - te_mesh_c_[i] * sm[i]);
+  }
+  de += dem * z1_ * omega1_;
+  if (runout_order_ > 0) {
+    const double a = runout_order_ * th1;
+    const double sa = std::sin(a), ca = std::cos(a);
+    e += runout_s_ * sa + runout_c_ * ca;
+    de += runout_order_ * omega1_ * (runout_s_ * ca - runout_c_ * sa);
+  }
+  if (gap_mode_) {
+    ex.gap = 1.0 + te_scale_ * e;
+    ex.gap_rate = te_scale_ * de;
+    ex.shift = ex.shift_rate = 0.0;
+  } else {
+    ex.gap = 1.0;
+    ex.gap_rate = 0.0;
+    ex.shift = te_scale_ * e;
+    ex.shift_rate = te_scale_ * de;
+  }
+
+  double k = series_.evaluate(cm, sm);
+  if (fault_) {
+    double s = std::fmod(thm / (2.0 * M_PI) - fault_tooth_, static_cast<double>(z1_));
+    if (s < 0) s += z1_;
+    if (s < fault_width_) {
+      const double w = std::sin(M_PI * s / fault_width_);
+      k *= 1.0 - fault_depth_ * w * w;
+    }
+  }
+  ex.stiffness = k;
+  ex.load = F0_ * (sigma_ != 0.0 ? 1.0 + sigma_ * sm[0] : 1.0);
+  ex.drive_ripple = ripple_ ? F0_ * ripple_amp_ * std::sin(ripple_omega_ * tau + ripple_phase_) : 0.0;
+  return ex;
+}
+
+double GearPairModel::damping_product(double rate, int fi) const {
+  const double rate_m = rate * rate_scale_;
+  if (impact_mode_ && impact_v_[fi] > 0.0) return law_.damping_coefficient(impact_v_[fi]) * rate_m;
+  return law_.continuous_product(rate_m);
+}
+
+double GearPairModel::damping_product_derivative(double rate, int fi) const {
+  const double rate_m = rate * rate_scale_;
+  if (impact_mode_ && impact_v_[fi] > 0.0) return law_.damping_coefficient(impact_v_[fi]) * rate_scale_;
+  return law_.continuous_product_derivative(rate_m) * rate_scale_;
+}
+
+double GearPairModel::contact_force(const Excitation& ex, const double* y, Flank* flank) const {
+  const double u = y[0] - ex.shift, du = y[1] - ex.shift_rate;
+  double delta, rate, sign;
+  int fi;
+  if (u - ex.gap > 0.0) {
+    delta = u - ex.gap;
+    rate = du - ex.gap_rate;
+    sign = 1.0;
+    fi = 0;
+    if (flank) *flank = Flank::drive;
+  } else if (-u - ex.gap > 0.0) {
+    delta = -u - ex.gap;
+    rate = -du - ex.gap_rate;
+    sign = -1.0;
+    fi = 1;
+    if (flank) *flank = Flank::back;
+  } else {
+    if (flank) *flank = Flank::none;
+    return 0.0;
+  }
+  const double elastic = ex.stiffness * (n_ == 1.0 ? delta : (n_ == 1.5 ? delta * std::sqrt(delta) : std::pow(delta, n_)));
+  double f;
+  if (multiplicative_) {
+    f = elastic * std::max(0.0, 1.0 + damping_product(rate, fi));
+  } else {
+    f = std::max(0.0, elastic + kv_c_ * rate);
+  }
+  return sign * f;
+}
+
+Flank GearPairModel::flank(double tau, const double* y) const {
+  Flank f;
+  contact_force(excitation(tau), y, &f);
+  return f;
+}
+
+double GearPairModel::penetration_rate_m_per_s(double tau, const double* y, Flank f) const {
+  const Excitation ex = excitation(tau);
+  const double du = y[1] - ex.shift_rate;
+  const double rate = (f == Flank::back ? -du : du) - ex.gap_rate;
+  return rate * rate_scale_;
+}
+
+void GearPairModel::rhs(double tau, const double* y, double* ydot) const {
+  const Excitation ex = excitation(tau);
+  Flank f;
+  double phi = contact_force(ex, y, &f);
+  if (viscous_always_ || f != Flank::none) phi += xi2_ * y[1];
+  ydot[0] = y[1];
+  if (!shaft_) {
+    ydot[1] = ex.load + g1_ * ex.drive_ripple - phi;
+  } else {
+    const double mu = kappa_ * y[2] + cy_ * y[3];
+    ydot[1] = g1_ * mu - phi + g2_ * ex.load;
+    ydot[2] = y[3];
+    ydot[3] = g0_ * (ex.load + ex.drive_ripple) - (g0_ + g1_) * mu + g1_ * phi;
+  }
+}
+
+void GearPairModel::jacobian(double tau, const double* y, double* J) const {
+  const int n = state_size();
+  for (int i = 0; i < n * n; ++i) J[i] = 0.0;
+  const Excitation ex = excitation(tau);
+  const double u = y[0] - ex.shift, du = y[1] - ex.shift_rate;
+  double dphi_dx = 0.0, dphi_dv = 0.0;
+  Flank f = Flank::none;
+  double delta = 0.0, rate = 0.0;
+  int fi = 0;
+  if (u - ex.gap > 0.0) {
+    f = Flank::drive;
+    delta = u - ex.gap;
+    rate = du - ex.gap_rate;
+  } else if (-u - ex.gap > 0.0) {
+    f = Flank::back;
+    delta = -u - ex.gap;
+    rate = -du - ex.gap_rate;
+    fi = 1;
+  }
+  if (f != Flank::none) {
+    // Both flanks give the same signs: d(phi)/dx = k n delta^(n-1) m, d(phi)/dv = k delta^n dm/drate.
+    const double d = std::max(delta, 1e-12);
+    const double el = ex.stiffness * std::pow(d, n_);
+    const double del = ex.stiffness * n_ * std::pow(d, n_ - 1.0);
+    if (multiplicative_) {
+      const double m = 1.0 + damping_product(rate, fi);
+      if (m > 0.0) {
+        dphi_dx = del * m;
+        dphi_dv = el * damping_product_derivative(rate, fi);
+      }
+    } else if (el + kv_c_ * rate > 0.0) {
+      dphi_dx = del;
+      dphi_dv = kv_c_;
+    }
+  }
+  if (viscous_always_ || f != Flank::none) dphi_dv += xi2_;
+  // column-major: J[row + col * n]
+  J[0 + 1 * n] = 1.0;
+  if (!shaft_) {
+    J[1 + 0 * n] = -dphi_dx;
+    J[1 + 1 * n] = -dphi_dv;
+  } else {
+    J[1 + 0 * n] = -dphi_dx;
+    J[1 + 1 * n] = -dphi_dv;
+    J[1 + 2 * n] = g1_ * kappa_;
+    J[1 + 3 * n] = g1_ * cy_;
+    J[2 + 3 * n] = 1.0;
+    J[3 + 0 * n] = g1_ * dphi_dx;
+    J[3 + 1 * n] = g1_ * dphi_dv;
+    J[3 + 2 * n] = -(g0_ + g1_) * kappa_;
+    J[3 + 3 * n] = -(g0_ + g1_) * cy_;
+  }
+}
+
+void GearPairModel::roots(double tau, const double* y, double* g) const {
+  const Excitation ex = excitation(tau);
+  const double u = y[0] - ex.shift, du = y[1] - ex.shift_rate;
+  g[0] = u - ex.gap;             // drive boundary
+  g[1] = u + ex.gap;             // back boundary
+  g[2] = du - ex.gap_rate - kink_offset_[0];  // drive penetration rate (damping kink)
+  g[3] = du + ex.gap_rate - kink_offset_[1];  // minus the back penetration rate
+}
+
+void GearPairModel::arm_kink_roots(double tau, const double* y) const {
+  const Excitation ex = excitation(tau);
+  const double du = y[1] - ex.shift_rate;
+  const double rd = du - ex.gap_rate, rb = du + ex.gap_rate;
+  kink_offset_[0] = rd > 0 ? -kKinkBand : kKinkBand;
+  kink_offset_[1] = rb > 0 ? -kKinkBand : kKinkBand;
+}
+
+std::vector<double> GearPairModel::static_state(double tau) const {
+  const Excitation ex = excitation(tau);
+  std::vector<double> y(state_size(), 0.0);
+  if (F0_ > 0.0) {
+    const double delta = std::pow(F0_ / ex.stiffness, 1.0 / n_);
+    y[0] = ex.shift + ex.gap + delta;
+    y[1] = ex.shift_rate + ex.gap_rate;  // zero penetration rate
+  } else {
+    y[0] = ex.shift;
+    y[1] = ex.shift_rate;
+  }
+  if (shaft_) y[2] = F0_ / kappa_;
+  return y;
+}
+
+}  // namespace gearcore

@@ -1,0 +1,139 @@
+#include "gearcore/model_config.hpp"
+
+#include <cmath>
+
+#include "gearcore/errors.hpp"
+#include "gearcore/gear_geometry.hpp"
+
+namespace gearcore {
+
+std::string to_string(ViscousMode v) { return v == ViscousMode::always ? "always" : "mesh_only"; }
+std::string to_string(DampingVelocity v) { return v == DampingVelocity::continuous ? "continuous" : "impact"; }
+std::string to_string(TeCombine v) { return v == TeCombine::gap ? "gap" : "shift"; }
+std::string to_string(ContactLawKind v) {
+  switch (v) {
+    case ContactLawKind::hunt_crossley: return "hunt_crossley";
+    case ContactLawKind::kelvin_voigt: return "kelvin_voigt";
+    case ContactLawKind::lankarani_nikravesh: return "lankarani_nikravesh";
+    case ContactLawKind::flores: return "flores";
+    case ContactLawKind::gonthier: return "gonthier";
+  }
+  return "?";
+}
+
+namespace {
+
+[[noreturn]] void out_of_range(const std::string& key, double value, const std::string& allowed) {
+  throw ConfigError(key + " = " + format_number(value) + " is out of range: expected " + allowed);
+}
+
+void require(bool ok, const std::string& key, double value, const std::string& allowed) {
+  if (!ok || std::isnan(value)) out_of_range(key, value, allowed);
+}
+
+void finite(const std::string& key, double v) { require(std::isfinite(v), key, v, "a finite number"); }
+
+}  // namespace
+
+void validate(const ModelConfig& c) {
+  for (int i = 0; i < 2; ++i) {
+    const std::string key = std::string("gear.teeth[") + char('0' + i) + "]";
+    require(c.gear.teeth[i] >= 6 && c.gear.teeth[i] <= 1200, key, c.gear.teeth[i], "an integer in 6..1200");
+    require(c.gear.inertia_kgm2[i] > 0 && std::isfinite(c.gear.inertia_kgm2[i]),
+            std::string("gear.inertia_kgm2[") + char('0' + i) + "]", c.gear.inertia_kgm2[i], "> 0 kg m^2");
+  }
+  require(c.gear.module_mm > 0 && std::isfinite(c.gear.module_mm), "gear.module_mm", c.gear.module_mm, "> 0 mm");
+  require(c.gear.pressure_angle_deg > 0 && c.gear.pressure_angle_deg < 45, "gear.pressure_angle_deg",
+          c.gear.pressure_angle_deg, "0 < angle < 45 degrees");
+  require(c.gear.face_width_mm > 0 && std::isfinite(c.gear.face_width_mm), "gear.face_width_mm", c.gear.face_width_mm,
+          "> 0 mm");
+  require(c.gear.addendum_coefficient > 0 && c.gear.addendum_coefficient <= 2, "gear.addendum_coefficient",
+          c.gear.addendum_coefficient, "0 < h_a* <= 2");
+  const auto& m = c.mesh;
+  require(m.stiffness_N_per_m > 0 && std::isfinite(m.stiffness_N_per_m), "mesh.stiffness_N_per_m", m.stiffness_N_per_m,
+          "> 0 N/m");
+  if (m.equivalent_mass_kg)
+    require(*m.equivalent_mass_kg > 0 && std::isfinite(*m.equivalent_mass_kg), "mesh.equivalent_mass_kg",
+            *m.equivalent_mass_kg, "> 0 kg");
+  require(m.stiffness_harmonics >= 0 && m.stiffness_harmonics <= 256, "mesh.stiffness_harmonics",
+          m.stiffness_harmonics, "an integer in 0..256");
+  require(m.half_backlash_m > 0 && std::isfinite(m.half_backlash_m), "mesh.half_backlash_m", m.half_backlash_m,
+          "> 0 m");
+  require(m.exponent > 0 && m.exponent <= 5, "mesh.exponent", m.exponent, "0 < n <= 5");
+  require(m.damping_ratio >= 0 && m.damping_ratio <= 10, "mesh.damping_ratio", m.damping_ratio, "0 <= xi <= 10");
+  const auto& k = c.contact;
+  require(k.restitution_velocity_coefficient >= 0 && k.restitution_velocity_coefficient <= 1,
+          "contact.restitution_velocity_coefficient", k.restitution_velocity_coefficient, "0 <= a <= 1");
+  require(k.restitution_velocity_exponent > 0 && k.restitution_velocity_exponent <= 2,
+          "contact.restitution_velocity_exponent", k.restitution_velocity_exponent, "0 < p <= 2");
+  require(k.restitution > 0 && k.restitution <= 1, "contact.restitution", k.restitution, "0 < e <= 1");
+  require(k.min_impact_velocity_m_per_s > 0 && std::isfinite(k.min_impact_velocity_m_per_s),
+          "contact.min_impact_velocity_m_per_s", k.min_impact_velocity_m_per_s, "> 0 m/s");
+
+  const GearGeometry g = compute_geometry(c);
+  require(g.contact_ratio > 1.0 && std::isfinite(g.contact_ratio), "contact ratio (from gear.*)", g.contact_ratio,
+          "> 1 for continuous meshing (check gear.teeth, gear.addendum_coefficient, gear.pressure_angle_deg)");
+
+  for (int i = 0; i < 4; ++i) finite("te.shaft_orders_rad", c.te.shaft_orders_rad[i]);
+  for (int i = 0; i < 3; ++i) {
+    finite("te.mesh_orders_rad", c.te.mesh_orders_rad[i]);
+    finite("te.shaft_phases_rad", c.te.shaft_phases_rad[i]);
+    finite("te.mesh_phases_rad", c.te.mesh_phases_rad[i]);
+  }
+  require(std::fabs(c.load.fluctuation) < 1, "load.fluctuation", c.load.fluctuation, "-1 < sigma < 1");
+
+  const auto& fx = c.effects;
+  double extra_te = 0.0;
+  if (fx.tooth_fault) {
+    const auto& t = *fx.tooth_fault;
+    require(t.tooth >= 0 && t.tooth < c.gear.teeth[0], "effects.tooth_fault.tooth", t.tooth,
+            "a pinion tooth index in 0.." + std::to_string(c.gear.teeth[0] - 1) + " (required)");
+    require(t.depth >= 0 && t.depth < 1, "effects.tooth_fault.depth", t.depth, "0 <= depth < 1 (required)");
+    if (t.width_mesh_periods)
+      require(*t.width_mesh_periods > 0 && *t.width_mesh_periods <= c.gear.teeth[0],
+              "effects.tooth_fault.width_mesh_periods", *t.width_mesh_periods, "0 < width <= z1 mesh periods");
+  }
+  if (fx.runout) {
+    const auto& r = *fx.runout;
+    require(r.order >= 1 && r.order <= 64, "effects.runout.order", r.order, "an integer shaft order in 1..64 (required)");
+    require(r.amplitude_rad >= 0 && std::isfinite(r.amplitude_rad), "effects.runout.amplitude_rad", r.amplitude_rad,
+            ">= 0 rad (required)");
+    finite("effects.runout.phase_rad", r.phase_rad);
+    extra_te = r.amplitude_rad;
+  }
+  if (fx.torque_ripple) {
+    const auto& r = *fx.torque_ripple;
+    if (r.frequency_hz.has_value() == r.order.has_value())
+      throw ConfigError("effects.torque_ripple: give exactly one of frequency_hz and order");
+    if (r.frequency_hz)
+      require(*r.frequency_hz > 0 && std::isfinite(*r.frequency_hz), "effects.torque_ripple.frequency_hz",
+              *r.frequency_hz, "> 0 Hz");
+    if (r.order)
+      require(*r.order > 0 && *r.order <= 1000, "effects.torque_ripple.order", *r.order, "0 < order <= 1000");
+    require(r.amplitude >= 0 && r.amplitude < 1, "effects.torque_ripple.amplitude", r.amplitude,
+            "0 <= amplitude < 1 of the torque (required)");
+    finite("effects.torque_ripple.phase_rad", r.phase_rad);
+  }
+  if (fx.shaft_compliance) {
+    const auto& s = *fx.shaft_compliance;
+    require(s.frequency_hz > 0 && std::isfinite(s.frequency_hz), "effects.shaft_compliance.frequency_hz", s.frequency_hz,
+            "> 0 Hz (required)");
+    require(s.inertia_ratio > 0 && std::isfinite(s.inertia_ratio), "effects.shaft_compliance.inertia_ratio",
+            s.inertia_ratio, "> 0 (required)");
+    require(s.damping_ratio >= 0 && s.damping_ratio <= 10, "effects.shaft_compliance.damping_ratio", s.damping_ratio,
+            "0 <= zeta <= 10");
+  }
+
+  // The TE must not close the backlash in the gap reading: b(t) = 1 + Rb1 e_s / B > 0 always.
+  if (c.te.combine == TeCombine::gap) {
+    double worst = c.te.shaft_orders_rad[0] - extra_te;
+    for (int i = 1; i < 4; ++i) worst -= std::fabs(c.te.shaft_orders_rad[i]);
+    for (int i = 0; i < 3; ++i) worst -= std::fabs(c.te.mesh_orders_rad[i]);
+    const double bmin = 1.0 + g.base_radius_m[0] * worst / m.half_backlash_m;
+    if (!(bmin > 0))
+      throw ConfigError("te.shaft_orders_rad / te.mesh_orders_rad: the static TE can close the backlash (lowest gap b = " +
+                        format_number(bmin) + " of mesh.half_backlash_m); expected b > 0 with te.combine = \"gap\"");
+  }
+}
+
+}  // namespace gearcore
