@@ -1,0 +1,198 @@
+"""The Python face of the core: shapes, units, accuracy invariants, threads, bad input."""
+import math
+import threading
+
+import numpy as np
+import pytest
+
+import gearcore
+from gearcore import _core
+
+
+def test_shapes_and_units(preset):
+    r = gearcore.simulate(preset, 1500.0, 5000.0, revolutions=2, samples_per_mesh=16)
+    z1 = 61
+    n = 2 * z1 * 16
+    for name in ("t", "x", "dx_dtau", "dte", "dte_m", "dmf", "contact"):
+        assert getattr(r, name).shape == (n,), name
+    geo = preset.geometry
+    rb1, B = geo["base_radius_m"][0], preset["mesh.half_backlash_m"]
+    np.testing.assert_allclose(r.dte_m, r.x * B, rtol=1e-15)
+    np.testing.assert_allclose(r.dte, r.x * B / rb1, rtol=1e-15)
+    fm = z1 * 1500.0 / 60.0
+    np.testing.assert_allclose(np.diff(r.t), 1.0 / (fm * 16), rtol=1e-9)
+    assert r.t[0] == 0.0
+    assert r.smf == pytest.approx(5000.0 / rb1, rel=1e-14)
+    assert r.mesh_frequency_hz == pytest.approx(fm)
+    # force is compressive on the drive flank, zero out of contact
+    assert np.all(r.dmf[r.contact == gearcore.CONTACT_DRIVE] >= 0)
+    assert np.all(r.dmf[r.contact == gearcore.CONTACT_NONE] == 0)
+    # the sampled force never exceeds the located maximum
+    assert np.max(np.abs(r.dmf)) <= r.max_dmf * (1 + 1e-12)
+    assert r.df == pytest.approx(r.max_dmf / r.smf, rel=1e-14)
+    assert r.dte.flags["C_CONTIGUOUS"] and r.dte.dtype == np.float64
+
+
+def test_df_independent_of_sample_rate(preset):
+    dfs = [gearcore.simulate(preset, 600.0, 5000.0, samples_per_mesh=s).df for s in (4, 32, 128)]
+    for d in dfs[1:]:
+        assert abs(d / dfs[0] - 1) < 1e-5
+    # while the sampled maximum at 32 samples per mesh underestimates it (MODEL.md §7)
+    r = gearcore.simulate(preset, 600.0, 5000.0, samples_per_mesh=32)
+    assert np.max(r.dmf) / r.smf < r.df
+
+
+def test_df_converged_in_tolerance(preset):
+    for rpm, torque in ((600.0, 5000.0), (2500.0, 5000.0)):
+        a = gearcore.simulate(preset, rpm, torque).df
+        b = gearcore.simulate(preset, rpm, torque, rtol=1e-11, atol=1e-13).df
+        assert abs(a / b - 1) < 1e-6, (rpm, a, b)
+
+
+def test_transient_long_enough(preset):
+    """Doubling the transient changes DF by less than 1e-5 relative."""
+    for model, rpm, torque in ((preset, 1000.0, 5000.0),
+                               (preset.with_overrides({"mesh.exponent": 1.0}), 800.0, 500.0)):
+        a = gearcore.simulate(model, rpm, torque)
+        b = gearcore.simulate(model, rpm, torque, transient_time_constants=40.0, min_transient_mesh_periods=4)
+        assert b.transient_s > 1.9 * a.transient_s
+        assert abs(a.df / b.df - 1) < 1e-5
+        assert a.periodic
+
+
+def test_two_threads_run_concurrently(preset):
+    """The GIL is released while C++ integrates: the main thread keeps running Python code."""
+    results = {}
+
+    def work(key, rpm):
+        results[key] = gearcore.simulate(preset, rpm, 5000.0, revolutions=3).df
+
+    threads = [threading.Thread(target=work, args=(i, rpm)) for i, rpm in enumerate((700.0, 1300.0))]
+    ticks = 0
+    for t in threads:
+        t.start()
+    while any(t.is_alive() for t in threads):
+        ticks += 1
+        sum(range(200))  # pure-Python work needs the GIL
+    for t in threads:
+        t.join()
+    assert ticks > 100
+    serial = [gearcore.simulate(preset, rpm, 5000.0, revolutions=3).df for rpm in (700.0, 1300.0)]
+    assert [results[0], results[1]] == serial  # bit-identical to serial runs
+
+
+def test_order_amplitudes_match_fft(preset):
+    r = gearcore.simulate(preset, 2000.0, 5000.0, revolutions=2)
+    orders, amp = r.order_spectrum()
+    for k in (1, 2, 3, 61, 122):
+        assert r.order_amplitudes([k])[0] == pytest.approx(amp[np.argmin(abs(orders - k))], rel=1e-9)
+
+
+def test_preset_file_equals_core_defaults(preset):
+    core = dict(_core.Config().entries())
+    assert preset.entries == core
+
+
+def test_to_toml_round_trip(tmp_path, preset):
+    m = preset.with_overrides({"mesh.exponent": 1.0, "effects.runout.order": 2,
+                               "effects.runout.amplitude_rad": 1e-5})
+    path = tmp_path / "m.toml"
+    m.to_toml(path)
+    back = gearcore.load_model(path)
+    assert back == m
+    assert back["effects.runout.order"] == 2
+
+
+def test_derived_equivalent_mass_option(preset):
+    m = preset.with_overrides(remove=["mesh.equivalent_mass_kg"])
+    assert m.geometry["equivalent_mass_kg"] == pytest.approx(4.1130, abs=5e-5)
+    assert "mesh.equivalent_mass_kg" not in m.entries
+
+
+BAD = [
+    ({"mesh.exponnt": 1.0}, "mesh.exponnt"),
+    ({"mesh.exponent": "high"}, "mesh.exponent"),
+    ({"mesh.exponent": True}, "mesh.exponent"),
+    ({"mesh.half_backlash_m": 0.0}, "mesh.half_backlash_m"),
+    ({"mesh.half_backlash_m": -1e-4}, "mesh.half_backlash_m"),
+    ({"mesh.equivalent_mass_kg": -1.0}, "mesh.equivalent_mass_kg"),
+    ({"mesh.stiffness_N_per_m": 0.0}, "mesh.stiffness_N_per_m"),
+    ({"gear.inertia_kgm2": [0.1, 0.0]}, "gear.inertia_kgm2"),
+    ({"mesh.exponent": 0.0}, "mesh.exponent"),
+    ({"mesh.exponent": -1.5}, "mesh.exponent"),
+    ({"mesh.damping_ratio": -0.01}, "mesh.damping_ratio"),
+    ({"gear.teeth": [5, 61]}, "gear.teeth"),
+    ({"gear.teeth": [61.0, 61.0]}, "gear.teeth"),
+    ({"gear.addendum_coefficient": 0.1}, "contact ratio"),
+    ({"mesh.exponent": float("nan")}, "mesh.exponent"),
+    ({"mesh.stiffness_N_per_m": float("inf")}, "mesh.stiffness_N_per_m"),
+    ({"mesh.viscous": "sometimes"}, "mesh.viscous"),
+    ({"contact.law": "hertz"}, "contact.law"),
+    ({"contact.damping_velocity": "fast"}, "contact.damping_velocity"),
+    ({"te.combine": "add"}, "te.combine"),
+    ({"te.mesh_orders_rad": [1e-6, 2e-6]}, "te.mesh_orders_rad"),
+    ({"effects.tooth_fault.tooth": 61, "effects.tooth_fault.depth": 0.1}, "effects.tooth_fault.tooth"),
+    ({"effects.runout.order": 1}, "effects.runout.amplitude_rad"),
+    ({"effects.torque_ripple.amplitude": 0.1}, "effects.torque_ripple"),
+    ({"effects.nonsense.x": 1}, "effects.nonsense.x"),
+]
+
+
+@pytest.mark.parametrize("overrides,names", BAD)
+def test_bad_model_input(preset, overrides, names):
+    with pytest.raises(ValueError) as e:
+        gearcore.load_model("chen2014", overrides)
+    assert names in str(e.value)
+
+
+@pytest.mark.parametrize("rpm,torque,key", [(0.0, 5000.0, "rpm"), (-10.0, 5000.0, "rpm"), (math.nan, 1.0, "rpm"),
+                                            (math.inf, 1.0, "rpm"), (1000.0, -1.0, "torque"),
+                                            (1000.0, math.nan, "torque"), ("fast", 1.0, "rpm")])
+def test_bad_operating_point(preset, rpm, torque, key):
+    with pytest.raises(ValueError, match=key):
+        gearcore.simulate(preset, rpm, torque)
+
+
+@pytest.mark.parametrize("kw,key", [({"revolutions": 0}, "revolutions"), ({"samples_per_mesh": 0}, "samples_per_mesh"),
+                                    ({"rtol": -1.0}, "rtol"), ({"method": "rk4"}, "method"),
+                                    ({"nonlinear": "picard"}, "nonlinear"), ({"bogus": 1}, "bogus")])
+def test_bad_solver_options(preset, kw, key):
+    with pytest.raises(ValueError, match=key):
+        gearcore.simulate(preset, 1000.0, 5000.0, **kw)
+
+
+def test_bad_model_file(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text("[gear]\nteeth = [61, 61\n")
+    with pytest.raises(ValueError, match="bad.toml"):
+        gearcore.load_model(p)
+    p.write_text("name = 'x'\n[gear]\nteeth = [61, 61]\n")
+    with pytest.raises(ValueError, match="missing key 'gear.module_mm'"):
+        gearcore.load_model(p)
+    with pytest.raises(ValueError, match="no such file"):
+        gearcore.load_model(tmp_path / "absent")
+    with pytest.raises(ValueError, match="not found"):
+        gearcore.load_model(tmp_path / "absent.toml")
+
+
+def test_solver_failure_is_an_exception(preset):
+    with pytest.raises(gearcore.SolverError, match=r"max_steps|CVode"):
+        gearcore.simulate(preset, 1000.0, 5000.0, max_steps=100)
+
+
+def test_cli_simulate_and_errors(tmp_path, capsys):
+    from gearcore.cli import main
+
+    out = tmp_path / "s.json"
+    assert main(["simulate", "--set", "mesh.exponent=1.0", "--rpm", "800", "--torque", "500", "--json", str(out)]) == 0
+    import json
+
+    d = json.loads(out.read_text())
+    assert d["df"] > 1 and d["contact_class"] in ("no_loss", "drive_separation", "double_sided")
+    for argv in (["simulate", "--rpm", "0", "--torque", "1"], ["simulate", "--rpm", "1"],
+                 ["simulate", "--set", "mesh.exponent", "--rpm", "1", "--torque", "1"],
+                 ["simulate", "--model", str(tmp_path / "none.toml"), "--rpm", "1", "--torque", "1"], ["nonsense"]):
+        capsys.readouterr()
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("gearcore: error:") and "Traceback" not in err and err.count("\n") == 1
