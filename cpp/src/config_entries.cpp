@@ -190,6 +190,8 @@ std::vector<Entry> make_entries() {
       [](ModelConfig& c) -> double& { return c.contact.restitution; });
   num("contact.min_impact_velocity_m_per_s", "> 0", "floor on v- in impact mode, m/s",
       [](ModelConfig& c) -> double& { return c.contact.min_impact_velocity_m_per_s; });
+  num("contact.rate_regularization_m_per_s", ">= 0", "continuous mode: D v is linear below this rate, m/s (0: exact)",
+      [](ModelConfig& c) -> double& { return c.contact.rate_regularization_m_per_s; });
 
   e.push_back({{"te.combine", "string", "\"gap\", \"shift\"", "static TE widens the gap (eq 27) or shifts both flanks"},
                [](ModelConfig& c, const V& v) { c.te.combine = as_enum("te.combine", v, kCombine); },

@@ -10,9 +10,11 @@ ContactLaw::ContactLaw(const ContactConfig& c)
       a_(c.restitution_velocity_coefficient),
       p_(c.restitution_velocity_exponent),
       e_const_(c.restitution),
-      min_v_(c.min_impact_velocity_m_per_s) {
+      min_v_(c.min_impact_velocity_m_per_s),
+      v_reg_(c.rate_regularization_m_per_s) {
   const double le = std::log(std::max(e_const_, 1e-300));
   kv_zeta_ = -le / std::sqrt(M_PI * M_PI + le * le);
+  h_reg_ = v_reg_ > 0 ? h_of_v(v_reg_) : 0.0;
 }
 
 double ContactLaw::restitution(double v) const {
@@ -47,11 +49,13 @@ double ContactLaw::damping_coefficient(double v) const {
 
 double ContactLaw::continuous_product(double rate) const {
   if (rate == 0.0) return 0.0;
+  if (std::fabs(rate) < v_reg_) return h_reg_ * rate / v_reg_;
   const double h = h_of_v(std::fabs(rate));
   return rate > 0 ? h : -h;
 }
 
 double ContactLaw::continuous_product_derivative(double rate) const {
+  if (std::fabs(rate) < v_reg_) return h_reg_ / v_reg_;
   if (kind_ != ContactLawKind::hunt_crossley) return 0.0;  // piecewise constant in the rate
   const double v = std::max(std::fabs(rate), 1e-9);
   const double q = a_ * std::pow(v, p_);  // 1 - e

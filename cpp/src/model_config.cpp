@@ -69,6 +69,8 @@ void validate(const ModelConfig& c) {
   require(k.restitution > 0 && k.restitution <= 1, "contact.restitution", k.restitution, "0 < e <= 1");
   require(k.min_impact_velocity_m_per_s > 0 && std::isfinite(k.min_impact_velocity_m_per_s),
           "contact.min_impact_velocity_m_per_s", k.min_impact_velocity_m_per_s, "> 0 m/s");
+  require(k.rate_regularization_m_per_s >= 0 && k.rate_regularization_m_per_s < 1, "contact.rate_regularization_m_per_s",
+          k.rate_regularization_m_per_s, "0 <= v_reg < 1 m/s");
 
   const GearGeometry g = compute_geometry(c);
   require(g.contact_ratio > 1.0 && std::isfinite(g.contact_ratio), "contact ratio (from gear.*)", g.contact_ratio,

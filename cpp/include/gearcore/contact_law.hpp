@@ -30,7 +30,7 @@ class ContactLaw {
  private:
   double h_of_v(double v) const;  // D(v) v
   ContactLawKind kind_;
-  double a_, p_, e_const_, min_v_, kv_zeta_;
+  double a_, p_, e_const_, min_v_, kv_zeta_, v_reg_, h_reg_;
 };
 
 }  // namespace gearcore

@@ -41,6 +41,9 @@ struct ContactConfig {
   double restitution = 0.8;
   // Floor on the impact velocity v- in `impact` mode: D ~ 1/v- diverges for grazing entries.
   double min_impact_velocity_m_per_s = 1e-3;
+  // In `continuous` mode D(|v|) v ~ |v|^0.36 sign(v) has an infinite slope at v = 0, which makes the
+  // ODE non-Lipschitz there; below this rate (m/s) the product is continued linearly. 0: exact seed law.
+  double rate_regularization_m_per_s = 1e-5;
 };
 
 struct TeConfig {
