@@ -55,7 +55,7 @@ _POINT_KEYS = ("file", "rpm", "torque")
 # --------------------------------------------------------------------------------------------
 
 
-@dataclass
+@dataclass(eq=False)
 class MeasurementPoint:
     """One operating point of a measurement set.
 
@@ -104,7 +104,7 @@ class MeasurementPoint:
         return teeth * self.shaft_frequency_hz
 
 
-@dataclass
+@dataclass(eq=False)
 class MeasurementSet:
     """A measurement set as read by :func:`read_measurement`.
 
@@ -203,7 +203,8 @@ def validate_record(t: ArrayLike, values: ArrayLike, rpm: float | None, where: s
                     uniform: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Check a record and return it as float arrays: 1-D, equal lengths, at least 2 samples,
     finite, ``t`` strictly increasing and (if ``uniform``) uniformly stepped, and covering at
-    least one pinion revolution at ``rpm`` (duration = samples × step ≥ 60/rpm s).
+    least one pinion revolution at ``rpm`` (duration = t[-1] − t[0] + step ≥ 60/rpm s; for a
+    uniform record that is samples × step).
 
     ``where`` names the record in messages (a file path); ``location(row)`` names a row in it
     (", line 17" for CSV files). Raises ``ValueError``.
@@ -220,13 +221,13 @@ def validate_record(t: ArrayLike, values: ArrayLike, rpm: float | None, where: s
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
             r = int(bad[0])
-            raise ValueError(f"{where}{location(r)}: {name} is {arr[r]!r}; expected a finite number")
+            raise ValueError(f"{where}{location(r)}: {name} is {float(arr[r])}; expected a finite number")
     dt = np.diff(tt)
     bad = np.flatnonzero(dt <= 0.0)
     if bad.size:
         r = int(bad[0]) + 1
-        raise ValueError(f"{where}{location(r)}: t = {tt[r]!r} s is not greater than the previous "
-                         f"t = {tt[r - 1]!r} s; expected strictly increasing time")
+        raise ValueError(f"{where}{location(r)}: t = {float(tt[r])!r} s is not greater than the previous "
+                         f"t = {float(tt[r - 1])!r} s; expected strictly increasing time")
     step = float(np.median(dt))
     if uniform:
         tol = UNIFORM_RTOL * step + 16.0 * np.finfo(float).eps * max(abs(tt[0]), abs(tt[-1]))
@@ -238,7 +239,7 @@ def validate_record(t: ArrayLike, values: ArrayLike, rpm: float | None, where: s
                              f"of a step; expected uniform sampling (relative tolerance {UNIFORM_RTOL:g})")
     if rpm is not None:
         needed = 60.0 / rpm
-        duration = n * step
+        duration = float(tt[-1] - tt[0]) + step  # = samples × step when uniform
         if duration < needed * (1.0 - 1e-9):
             raise ValueError(f"{where}: the record lasts {duration:.6g} s ({n} samples at {1.0 / step:.6g} Hz), "
                              f"{duration / needed:.4g} of a pinion revolution; at {rpm:g} rpm one revolution "
@@ -266,7 +267,7 @@ def _parse_lines_slowly(path: Path, body: list[str], columns: tuple[str, str]) -
                 raise ValueError(f"{path}, line {no}: {columns[j]} = {part.strip()!r} is not a number; "
                                  f"expected a decimal number") from None
             if not math.isfinite(x):
-                raise ValueError(f"{path}, line {no}: {columns[j]} is {part.strip()!r}; expected a finite number")
+                raise ValueError(f"{path}, line {no}: {columns[j]} is {part.strip()}; expected a finite number")
             out[i, j] = x
     return out
 
@@ -649,7 +650,7 @@ def resample_to_angle(t: ArrayLike, signal: ArrayLike, rpm: float, samples_per_r
     return grid, values
 
 
-@dataclass
+@dataclass(eq=False)
 class SynchronousAverage:
     """Time-synchronous average over whole revolutions (angles from the marker, rad).
 
@@ -712,7 +713,7 @@ def synchronous_average(t: ArrayLike, signal: ArrayLike, rpm: float, samples_per
                               scatter_rms=scatter, revolutions=revs, samples_per_rev=spr)
 
 
-@dataclass
+@dataclass(eq=False)
 class NonsynchronousResidual:
     """The resampled signal minus its synchronous average repeated over every revolution."""
 

@@ -38,7 +38,7 @@ def _wrap(phase: np.ndarray) -> np.ndarray:
     return np.where(p == -np.pi, np.pi, p)
 
 
-@dataclass
+@dataclass(eq=False)
 class TEHarmonics:
     """Static-TE harmonics of eq 24 (rad on the pinion).
 
@@ -158,7 +158,7 @@ def harmonics_from_record(t: ArrayLike, te_rad: ArrayLike, rpm: float, teeth: in
       offset, half a line, 95.9 % of it: amplitude −2.0 %), but it also collects the leakage of the
       strong neighbours. With Table 1's values on a 12.5-revolution record: h1 −1.8 %, h2 +146 %,
       h3 +58 % (both ~30× smaller than h1, buried in its leakage), h4 and h6 −2.0 % (half a line
-      off), h5 exact (on a line); on 12.25 revolutions h2 +146 %, h3 +117 %, mesh orders +2.3…+4.7 %.
+      off), h5 within 1e-5 (on a line); on 12.25 revolutions h2 +146 %, h3 +117 %, mesh orders +2.3…+4.7 %.
       Use whole revolutions, or the Hann window;
     - Hann window (normalised as in :func:`eq25_amplitudes`): sidelobes fall as 1/distance³; on
       the same records every Table 1 amplitude is within 0.05 % (exact on whole revolutions);
@@ -264,7 +264,7 @@ def write_model_with_te(model: Model | str | Path, harmonics: TEHarmonics, out_p
 # --------------------------------------------------------------------------------------------
 
 
-@dataclass
+@dataclass(eq=False)
 class BacklashEstimate:
     """Backlash from a side-to-side rocking test.
 
@@ -465,6 +465,7 @@ def format_table(h: TEHarmonics) -> str:
     rows = [f"  {'term':<4} {'kind':<6} {'order':>6} {'amplitude_rad':>15} {'phase_rad':>10}",
             f"  {'h0':<4} {'mean':<6} {0:>6d} {h.shaft_orders_rad[0]:>15.6e} {'-':>10}"]
     for i, (k, a, p) in enumerate(zip(h.orders, h.amplitudes, h.phases), 1):
+        p = 0.0 if abs(p) < 5e-6 else p  # no "-0.00000"
         rows.append(f"  {'h' + str(i):<4} {kinds[i - 1]:<6} {int(k):>6d} {a:>15.6e} {p:>10.5f}")
     return "\n".join(rows)
 
