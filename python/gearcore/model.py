@@ -78,6 +78,9 @@ class Model:
         """Every key that is set, as {dotted key: value}."""
         return dict(self._config.entries())
 
+    def __reduce__(self):  # picklable for process pools and dask: travels as its TOML text
+        return (model_from_toml_text, (self.to_toml(), self.source))
+
     def __getitem__(self, key: str) -> Any:
         entries = self.entries
         if key not in entries:
@@ -114,16 +117,26 @@ class Model:
         return text
 
 
-def _read_toml(path: Path) -> dict[str, Any]:
+def _read_text(path: Path) -> str:
     try:
-        with open(path, "rb") as f:
-            return tomllib.load(f)
+        return path.read_text()
     except FileNotFoundError:
         raise ValueError(f"{path}: model file not found") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"{path}: not valid TOML: {e}") from None
     except (IsADirectoryError, PermissionError, UnicodeDecodeError) as e:
         raise ValueError(f"{path}: cannot read the model file: {e}") from None
+
+
+def model_from_toml_text(text: str, source: str = "<text>") -> Model:
+    """A model from TOML text (the inverse of :meth:`Model.to_toml`)."""
+    try:
+        table = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"{source}: not valid TOML: {e}") from None
+    try:
+        cfg = _core.Config.from_entries(_flatten(table))
+    except ValueError as e:
+        raise ValueError(f"{source}: {e}") from None
+    return Model(name=str(dict(cfg.entries()).get("name", source)), source=source, _config=cfg)
 
 
 def load_model(source: str | Path = "chen2014", overrides: Mapping[str, Any] | None = None) -> Model:
@@ -132,22 +145,18 @@ def load_model(source: str | Path = "chen2014", overrides: Mapping[str, Any] | N
 
     Raises ``ValueError`` naming the file and key for any unknown key, wrong type or value out of range.
     """
-    src = str(source)
-    if src in PRESETS:
-        text = resources.files("gearcore").joinpath("presets", f"{src}.toml").read_bytes()
-        table = tomllib.loads(text.decode())
-        origin = src
+    if isinstance(source, Model):
+        model = source
     else:
-        path = Path(src)
-        if path.suffix != ".toml" and not path.exists():
-            raise ValueError(f"model {src!r}: not a preset ({', '.join(PRESETS)}) and no such file")
-        table = _read_toml(path)
-        origin = str(path)
-    try:
-        cfg = _core.Config.from_entries(_flatten(table))
-    except ValueError as e:
-        raise ValueError(f"{origin}: {e}") from None
-    model = Model(name=str(dict(cfg.entries()).get("name", origin)), source=origin, _config=cfg)
+        src = str(source)
+        if src in PRESETS:
+            text = resources.files("gearcore").joinpath("presets", f"{src}.toml").read_text()
+            model = model_from_toml_text(text, src)
+        else:
+            path = Path(src)
+            if path.suffix != ".toml" and not path.exists():
+                raise ValueError(f"model {src!r}: not a preset ({', '.join(PRESETS)}) and no such file")
+            model = model_from_toml_text(_read_text(path), str(path))
     if overrides:
         try:
             model = model.with_overrides(overrides)
