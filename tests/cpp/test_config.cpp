@@ -110,6 +110,7 @@ TEST(ConfigEntries, SetEntrySetsTheField) {
   set_entry(c, "te.mesh_phases_rad", ConfigValue::of_list({0.1, 0.2, 0.3}, false));
   set_entry(c, "effects.torque_ripple.frequency_hz", ConfigValue::of_number(123.0));
   set_entry(c, "effects.torque_ripple.amplitude", ConfigValue::of_number(0.05));
+  set_entry(c, "contact.rate_regularization_m_per_s", ConfigValue::of_number(0.0));
   EXPECT_EQ(c.mesh.exponent, 1.0);
   EXPECT_EQ(c.mesh.stiffness_harmonics, 25);
   EXPECT_EQ(c.gear.teeth[0], 23);
@@ -119,6 +120,7 @@ TEST(ConfigEntries, SetEntrySetsTheField) {
   EXPECT_EQ(c.te.combine, TeCombine::shift);
   EXPECT_EQ(c.mesh.viscous, ViscousMode::mesh_only);
   EXPECT_EQ(c.te.mesh_phases_rad[2], 0.3);
+  EXPECT_EQ(c.contact.rate_regularization_m_per_s, 0.0);
   ASSERT_TRUE(c.effects.torque_ripple.has_value());
   EXPECT_EQ(*c.effects.torque_ripple->frequency_hz, 123.0);
   EXPECT_FALSE(c.effects.torque_ripple->order.has_value());
@@ -256,6 +258,12 @@ TEST(ConfigValidate, RejectsOutOfRangeValuesNamingTheKey) {
        "contact.restitution_velocity_exponent"},
       {"min impact velocity 0", [](ModelConfig& c) { c.contact.min_impact_velocity_m_per_s = 0.0; },
        "contact.min_impact_velocity_m_per_s"},
+      {"rate regularization < 0", [](ModelConfig& c) { c.contact.rate_regularization_m_per_s = -1e-6; },
+       "contact.rate_regularization_m_per_s"},
+      {"rate regularization NaN", [](ModelConfig& c) { c.contact.rate_regularization_m_per_s = kNaN; },
+       "contact.rate_regularization_m_per_s"},
+      {"rate regularization 1 m/s", [](ModelConfig& c) { c.contact.rate_regularization_m_per_s = 1.0; },
+       "contact.rate_regularization_m_per_s"},
       {"TE NaN", [](ModelConfig& c) { c.te.shaft_orders_rad[2] = kNaN; }, "te.shaft_orders_rad"},
       {"TE inf", [](ModelConfig& c) { c.te.mesh_orders_rad[1] = kInf; }, "te.mesh_orders_rad"},
       {"TE phase NaN", [](ModelConfig& c) { c.te.mesh_phases_rad[0] = kNaN; }, "te.mesh_phases_rad"},
@@ -303,6 +311,7 @@ TEST(ConfigValidate, BoundaryValuesAreAccepted) {
   c.mesh.stiffness_harmonics = 256;
   c.mesh.exponent = 5.0;
   c.mesh.equivalent_mass_kg.reset();
+  c.contact.rate_regularization_m_per_s = 0.0;
   EXPECT_NO_THROW(validate(c));
 }
 

@@ -61,6 +61,29 @@ TEST(ContactLaw, ContinuousProductDerivativeMatchesFiniteDifference) {
   }
 }
 
+// Below contact.rate_regularization_m_per_s (default 1e-5 m/s) the continuous-mode product
+// h(|v|) sign(v), whose slope is infinite at 0, is continued linearly; 0 restores the exact law.
+TEST(ContactLaw, RateRegularizationOfTheContinuousProduct) {
+  ContactConfig cc;
+  const double vr = cc.rate_regularization_m_per_s;
+  EXPECT_EQ(vr, 1e-5);
+  ContactLaw law(cc);
+  for (double f : {0.1, 0.5, 0.999}) {
+    EXPECT_NEAR(law.continuous_product(f * vr), f * seed_h(vr), 1e-15 * seed_h(vr)) << f;
+    EXPECT_NEAR(law.continuous_product(-f * vr), -f * seed_h(vr), 1e-15 * seed_h(vr)) << f;
+    EXPECT_NEAR(law.continuous_product_derivative(f * vr), seed_h(vr) / vr, 1e-12 * seed_h(vr) / vr);
+  }
+  // continuous at the threshold, the exact law above it
+  EXPECT_NEAR(law.continuous_product(vr * (1.0 - 1e-12)), law.continuous_product(vr * (1.0 + 1e-12)), 1e-11 * seed_h(vr));
+  EXPECT_NEAR(law.continuous_product(2.0 * vr), seed_h(2.0 * vr), 1e-18);
+  cc.rate_regularization_m_per_s = 0.0;
+  ContactLaw exact(cc);
+  EXPECT_NEAR(exact.continuous_product(1e-8), seed_h(1e-8), 1e-20);
+  EXPECT_GT(exact.continuous_product(1e-8), 1e-8 * seed_h(vr) / vr);  // the exact law is steeper near 0
+  // the impact-mode coefficient is not regularized (it has its own floor)
+  EXPECT_EQ(law.damping_coefficient(0.5), exact.damping_coefficient(0.5));
+}
+
 TEST(ContactLaw, OtherLawsUseTheirOwnRestitutionForms) {
   ContactConfig cc;
   cc.restitution = 0.7;
