@@ -225,6 +225,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("samples_per_mesh", &SimulationOptions::samples_per_mesh)
       .def_readwrite("rtol", &SimulationOptions::rtol)
       .def_readwrite("atol", &SimulationOptions::atol)
+      .def_readwrite("velocity_atol_factor", &SimulationOptions::velocity_atol_factor)
       .def_property(
           "method", [](const SimulationOptions& o) { return o.method == IntegratorMethod::adams ? "adams" : "bdf"; },
           [](SimulationOptions& o, const std::string& v) {

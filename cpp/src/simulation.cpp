@@ -39,6 +39,8 @@ void validate(const SimulationOptions& o) {
     bad("samples_per_mesh", "an integer in 1..100000", o.samples_per_mesh);
   if (!(o.rtol > 0 && o.rtol < 1)) bad("rtol", "a relative tolerance in (0, 1)", o.rtol);
   if (!(o.atol > 0 && std::isfinite(o.atol))) bad("atol", "a finite absolute tolerance > 0", o.atol);
+  if (!(o.velocity_atol_factor > 0 && std::isfinite(o.velocity_atol_factor)))
+    bad("velocity_atol_factor", "a finite number > 0", o.velocity_atol_factor);
   if (!(o.max_step_mesh_periods >= 0 && std::isfinite(o.max_step_mesh_periods)))
     bad("max_step_mesh_periods", "a finite number >= 0", o.max_step_mesh_periods);
   if (!(o.transient_time_constants >= 0 && std::isfinite(o.transient_time_constants)))
@@ -105,7 +107,11 @@ class Integrator {
     check(compat::install_error_sink(ctx_, mem_.get(), &sink_), "install error handler", tau0 / wn);
     check(CVodeInit(mem_.get(), rhs_cb, tau0, y_.get()), "CVodeInit", tau0 / wn);
     check(CVodeSetUserData(mem_.get(), &model_), "CVodeSetUserData", tau0 / wn);
-    check(CVodeSStolerances(mem_.get(), opt.rtol, opt.atol), "CVodeSStolerances", tau0 / wn);
+    atol_.reset(N_VNew_Serial(n_, ctx_));
+    check_created(atol_.get(), "N_VNew_Serial");
+    for (int i = 0; i < n_; ++i)  // state layout: displacement, velocity (, twist, twist rate)
+      N_VGetArrayPointer(atol_.get())[i] = (i % 2 == 1) ? opt.atol * opt.velocity_atol_factor : opt.atol;
+    check(CVodeSVtolerances(mem_.get(), opt.rtol, atol_.get()), "CVodeSVtolerances", tau0 / wn);
     if (opt.nonlinear == NonlinearSolverKind::newton) {
       A_.reset(SUNDenseMatrix(n_, n_, ctx_));
       check_created(A_.get(), "SUNDenseMatrix");
@@ -172,7 +178,7 @@ class Integrator {
   int roots_ = 2;
   sundials::Context ctx_;
   compat::ErrorSink sink_;
-  NVectorPtr y_, tmp_;
+  NVectorPtr y_, tmp_, atol_;
   MatrixPtr A_;
   LinearSolverPtr ls_;
   NonlinearSolverPtr nls_;
@@ -216,7 +222,8 @@ class Run {
     SimulationResult res;
     // transient: decay times of the slowest linear mode, bounded below and above
     const double t_mesh = 1.0 / model_.mesh_frequency_hz(), t_rev = 1.0 / model_.shaft_frequency_hz();
-    double ttr = opt_.transient_time_constants * model_.decay_time_s();
+    // 0 time constants means no decay-based transient, even for an undamped model (0 * inf)
+    double ttr = opt_.transient_time_constants > 0 ? opt_.transient_time_constants * model_.decay_time_s() : 0.0;
     ttr = std::max(ttr, opt_.min_transient_mesh_periods * t_mesh);
     ttr = std::min(ttr, opt_.max_transient_revolutions * t_rev);
     double tau0;
@@ -251,7 +258,7 @@ class Run {
         break;
       }
       res.periodicity_residual = periodicity_residual(start, res);
-      res.periodic = res.periodicity_residual <= opt_.periodicity_tolerance;
+      res.periodic = is_periodic(start);
       if (res.periodic || attempt >= opt_.max_extra_revolutions) break;
     }
     finish(res);
@@ -447,6 +454,19 @@ class Run {
       r = std::max(r, std::fabs(integ_->y()[i] - start[i]) / range);
     }
     return r;
+  }
+
+  // Periodic when every state returns to its start within the tolerance of its range, plus an
+  // allowance for the integrator's own error (a state that barely moves, like a stiff shaft's twist,
+  // cannot return closer than its absolute tolerance).
+  bool is_periodic(const std::vector<double>& start) const {
+    for (int i = 0; i < n_; ++i) {
+      const double range = state_max_[i] - state_min_[i];
+      const double atol = (i % 2 == 1) ? opt_.atol * opt_.velocity_atol_factor : opt_.atol;
+      const double allowance = opt_.periodicity_tolerance * range + 100.0 * (opt_.rtol * std::fabs(start[i]) + atol);
+      if (!(std::fabs(integ_->y()[i] - start[i]) <= allowance)) return false;
+    }
+    return true;
   }
 
   void finish(SimulationResult& res) {

@@ -17,7 +17,8 @@ struct SimulationOptions {
   int revolutions = 1;           // recorded pinion revolutions after the transient
   int samples_per_mesh = 32;     // output samples per mesh period
   double rtol = 1e-8;            // CVODE relative tolerance
-  double atol = 1e-10;           // CVODE absolute tolerance on the dimensionless state
+  double atol = 1e-10;           // CVODE absolute tolerance on x = S/B (and the shaft twist)
+  double velocity_atol_factor = 1.0;  // absolute tolerance on the velocities = atol * this
   IntegratorMethod method = IntegratorMethod::adams;
   NonlinearSolverKind nonlinear = NonlinearSolverKind::fixed_point;
   bool kink_roots = true;        // stop and restart where the penetration rate changes sign
