@@ -16,7 +16,7 @@ SolverError = _core.SolverError
 
 #: Solver settings accepted by :func:`simulate` beyond its named arguments (see README, "Solver").
 SOLVER_OPTIONS = (
-    "method", "nonlinear", "velocity_atol_factor", "kink_roots", "restart_at_events", "max_step_mesh_periods",
+    "method", "nonlinear", "velocity_atol_factor", "sample_interval_s", "kink_roots", "restart_at_events", "max_step_mesh_periods",
     "transient_time_constants", "min_transient_mesh_periods", "max_transient_revolutions",
     "max_extra_revolutions", "periodicity_tolerance", "max_steps", "max_events_per_mesh_period",
     "initial_state",
