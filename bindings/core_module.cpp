@@ -223,6 +223,7 @@ PYBIND11_MODULE(_core, m) {
       .def(py::init<>())
       .def_readwrite("revolutions", &SimulationOptions::revolutions)
       .def_readwrite("samples_per_mesh", &SimulationOptions::samples_per_mesh)
+      .def_readwrite("sample_interval_s", &SimulationOptions::sample_interval_s)
       .def_readwrite("rtol", &SimulationOptions::rtol)
       .def_readwrite("atol", &SimulationOptions::atol)
       .def_readwrite("velocity_atol_factor", &SimulationOptions::velocity_atol_factor)
@@ -320,6 +321,13 @@ PYBIND11_MODULE(_core, m) {
         return d;
       },
       "Time-only inputs of the model at times t (s): k/k0, gap b, shift s and dimensionless load.");
+
+  m.def(
+      "linear_modes_hz",
+      [](const ModelConfig& c, double rpm, double torque) { return GearPairModel(c, {rpm, torque}).linear_modes_hz(); },
+      py::arg("config"), py::arg("rpm"), py::arg("torque"),
+      "Natural frequencies (Hz) linearised about static equilibrium: the mesh mode, or the two coupled "
+      "modes with shaft compliance.");
 
   m.def(
       "iso_dynamic_factor",

@@ -113,6 +113,20 @@ GearPairModel::GearPairModel(const ModelConfig& config, const OperatingPoint& op
   }
 }
 
+std::vector<double> GearPairModel::linear_modes_hz() const {
+  // local contact stiffness d(delta^n)/d(delta) at the static deflection delta0 = F0^(1/n)
+  const double delta0 = F0_ > 0 ? std::pow(F0_, 1.0 / n_) : 0.0;
+  const double kl = n_ == 1.0 ? 1.0 : (delta0 > 0 ? n_ * std::pow(delta0, n_ - 1.0) : 0.0);
+  const double to_hz = wn_ / (2.0 * M_PI);
+  if (!shaft_) return {std::sqrt(kl) * to_hz};
+  // [x'', y''] = A [x, y]: A = [[-kl, g1 kappa], [g1 kl, -(g0 + g1) kappa]]; eigenvalues -omega^2
+  const double a = -kl, b = g1_ * kappa_, c = g1_ * kl, d = -(g0_ + g1_) * kappa_;
+  const double tr = a + d, det = a * d - b * c;
+  const double disc = std::sqrt(std::max(0.0, tr * tr - 4.0 * det));
+  const double l1 = 0.5 * (tr + disc), l2 = 0.5 * (tr - disc);  // both <= 0
+  return {std::sqrt(std::max(0.0, -l1)) * to_hz, std::sqrt(std::max(0.0, -l2)) * to_hz};
+}
+
 double GearPairModel::decay_time_s() const {
   double rate = config_.mesh.damping_ratio * wn_;
   if (shaft_) rate = std::min(rate, shaft_zeta_ * shaft_omega_ * wn_);

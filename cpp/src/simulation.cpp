@@ -38,6 +38,8 @@ void validate(const SimulationOptions& o) {
   if (o.samples_per_mesh < 1 || o.samples_per_mesh > 100000)
     bad("samples_per_mesh", "an integer in 1..100000", o.samples_per_mesh);
   if (!(o.rtol > 0 && o.rtol < 1)) bad("rtol", "a relative tolerance in (0, 1)", o.rtol);
+  if (!(o.sample_interval_s >= 0 && std::isfinite(o.sample_interval_s)))
+    bad("sample_interval_s", "a finite interval >= 0 s (0: use samples_per_mesh)", o.sample_interval_s);
   if (!(o.atol > 0 && std::isfinite(o.atol))) bad("atol", "a finite absolute tolerance > 0", o.atol);
   if (!(o.velocity_atol_factor > 0 && std::isfinite(o.velocity_atol_factor)))
     bad("velocity_atol_factor", "a finite number > 0", o.velocity_atol_factor);
@@ -243,8 +245,11 @@ class Run {
     tracked_ = model_.flank(tau0, y0.data());
     integrate(0.0, nullptr);
 
-    const long n_samples = static_cast<long>(opt_.revolutions) * model_.pinion_teeth() * opt_.samples_per_mesh;
     const double tau_record = opt_.revolutions * tau_rev_;
+    // samples t_k = k dt with t_k < record length: the grid k / fs of a rig record that long
+    const long n_samples = opt_.sample_interval_s > 0
+                               ? static_cast<long>(std::ceil(tau_record / (opt_.sample_interval_s * wn_) - 1e-9))
+                               : static_cast<long>(opt_.revolutions) * model_.pinion_teeth() * opt_.samples_per_mesh;
     std::vector<double> start(n_);
     for (int attempt = 0;; ++attempt) {
       rec_start_ = tau_;
@@ -277,7 +282,7 @@ class Run {
     state_max_.assign(n_, -std::numeric_limits<double>::infinity());
     next_sample_ = 0;
     n_samples_ = n;
-    sample_dtau_ = tau_mesh_ / opt_.samples_per_mesh;
+    sample_dtau_ = opt_.sample_interval_s > 0 ? opt_.sample_interval_s * wn_ : tau_mesh_ / opt_.samples_per_mesh;
     best_force_ = -1.0;
     best_tau_ = rec_start_;
     last_force_ = force_at_state(rec_start_, integ_->y());

@@ -68,3 +68,10 @@ def harmonic_ratio(amplitude_high_load: ArrayLike, amplitude_low_load: ArrayLike
     a, b = np.asarray(amplitude_high_load, float), np.asarray(amplitude_low_load, float)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(b > 0, a / b, np.nan)
+
+
+def linear_modes_hz(model: Model, torque: float, rpm: float = 1000.0) -> list[float]:
+    """Natural frequencies (Hz) of the model linearised about static equilibrium at ``torque`` (N m):
+    the mesh mode, or with shaft compliance the two modes of the coupled motor-pinion-gear system
+    (the true modes, not the shaft's frequency_hz with the mesh open)."""
+    return list(_core.linear_modes_hz(model.config, float(rpm), float(torque)))

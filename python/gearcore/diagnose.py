@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import numpy as np
-from scipy.optimize import least_squares, minimize_scalar
+from scipy.optimize import least_squares
 
 from .effects import CATALOGUE, INFO, effect_overrides
 from .io_atomic import write_text_atomic
@@ -119,13 +119,15 @@ class Evaluator:
         self.calls = 0
         self.sim_seconds = 0.0
 
+    rtol, atol = SIM_RTOL, SIM_ATOL
+
     def simulate(self, model: Model, idx: Sequence[int]) -> list[np.ndarray | None]:
         def one(i: int):
             r = self.records[i]
             t0 = time.perf_counter()
             try:
                 res = simulate(model, r.rpm, r.torque, revolutions=r.revolutions, sample_interval_s=1.0 / r.fs,
-                               rtol=SIM_RTOL, atol=SIM_ATOL)
+                               rtol=self.rtol, atol=self.atol)
             except SolverError:
                 return None, time.perf_counter() - t0
             y = res.dte[: r.y.size]
@@ -225,6 +227,49 @@ def _sinusoid_frequency(r: np.ndarray, fs: float, fmin: float, fmax: float) -> f
 
 # ------------------------------------------------------------------------------ candidates
 
+def minimize_1d(f: Callable[[float], float], grid: Sequence[float], bounds: tuple[float, float],
+                refinements: int = 2) -> float:
+    """Minimise an expensive f: a coarse grid, then parabolas through the best point and its
+    neighbours (stepping outward when the best lies on the edge). Returns the best x evaluated."""
+    memo: dict[float, float] = {}
+
+    def ev(x: float) -> float:
+        x = float(min(max(x, bounds[0]), bounds[1]))
+        if x not in memo:
+            memo[x] = f(x)
+        return memo[x]
+
+    for g in grid:
+        ev(g)
+    for _ in range(refinements + 2):
+        xs = sorted(memo)
+        i = xs.index(min(memo, key=memo.get))
+        if i == 0 or i == len(xs) - 1:  # on the edge: step outward once, within bounds
+            j = 1 if i == 0 else len(xs) - 2
+            step = xs[i] - xs[j]
+            nxt = xs[i] + 1.5 * step
+            if bounds[0] <= nxt <= bounds[1] and nxt not in memo:
+                ev(nxt)
+                continue
+            if len(xs) < 3:
+                break
+            i = 1 if i == 0 else len(xs) - 2
+        if refinements <= 0:
+            break
+        x0, x1, x2 = xs[i - 1], xs[i], xs[i + 1]
+        f0, f1, f2 = memo[x0], memo[x1], memo[x2]
+        den = (x1 - x0) * (f1 - f2) - (x1 - x2) * (f1 - f0)
+        if den == 0 or not np.isfinite(den):
+            break
+        xv = x1 - 0.5 * ((x1 - x0) ** 2 * (f1 - f2) - (x1 - x2) ** 2 * (f1 - f0)) / den
+        xv = min(max(xv, x0), x2)
+        if any(abs(xv - x) <= 1e-6 * max(abs(x1), 1e-12) for x in memo):
+            break
+        ev(xv)
+        refinements -= 1
+    return min(memo, key=memo.get)
+
+
 @dataclass
 class Fit:
     effect: str
@@ -314,38 +359,18 @@ class Diagnoser:
         best: Fit | None = None
         for base in cands[:3]:
             key = "frequency_hz" if "frequency_hz" in base else "order"
-
-            def chi2_at(x: float) -> tuple[float, dict[str, Any]]:
-                lin = self._linear_pair("torque_ripple", {key: x}, "amplitude", 0.02, "phase")
-                if lin is None:
-                    return math.inf, {}
-                a, b = lin
-                amp = math.hypot(a, b)
-                if not 0 < amp < 0.9:
-                    return math.inf, {}
-                p = {key: x, "amplitude": amp, "phase": math.atan2(b, a)}
-                st, _ = self.train_stats("torque_ripple", p)
-                return st["chi2"], p
-
-            x0 = base[key]
-            if not x0 > 0:
+            x = float(base[key])
+            if not x > 0:
                 continue
-            memo: dict[float, tuple[float, dict]] = {}
-
-            def f(x: float) -> float:
-                if x not in memo:
-                    memo[x] = chi2_at(x)
-                return memo[x][0]
-
-            if key == "order" and float(x0).is_integer():
-                f(x0)
-            else:
-                minimize_scalar(f, bounds=(x0 * 0.97, x0 * 1.03), method="bounded",
-                                options={"xatol": x0 * 5e-4, "maxiter": 8})
-            xb = min(memo, key=lambda x: memo[x][0])
-            chi, p = memo[xb]
-            if p and (best is None or chi < best.train["chi2"]):
-                st, _ = self.train_stats("torque_ripple", p)
+            lin = self._linear_pair("torque_ripple", {key: x}, "amplitude", 0.02, "phase")
+            if lin is None:
+                continue
+            amp = math.hypot(*lin)
+            if not 0 < amp < 0.9:
+                continue
+            p = {key: x, "amplitude": amp, "phase": math.atan2(lin[1], lin[0])}
+            st, _ = self.train_stats("torque_ripple", p)
+            if best is None or st["chi2"] < best.train["chi2"]:
                 best = Fit("torque_ripple", p, st)
         return best or Fit("torque_ripple", {}, {"rms": math.inf, "chi2": math.inf})
 
@@ -374,25 +399,21 @@ class Diagnoser:
         if best is None:
             return Fit("tooth_fault", {}, {"rms": math.inf, "chi2": math.inf})
         j = best.params["tooth"]
-        memo: dict[float, float] = {}
-
-        def f(d: float) -> float:
-            if d not in memo:
-                memo[d] = self.train_stats("tooth_fault", {"tooth": j, "depth": d})[0]["chi2"]
-            return memo[d]
-
-        d1 = best.params["depth"]
-        lo, hi = max(0.0, d1 * 0.7), min(0.95, d1 * 1.3 + 1e-3)
-        minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": max(d1, 1e-3) * 5e-3, "maxiter": 7})
-        d = min(memo, key=memo.get)
+        d1 = max(best.params["depth"], 1e-3)
+        d = minimize_1d(lambda x: self.train_stats("tooth_fault", {"tooth": j, "depth": x})[0]["chi2"],
+                        (d1 * 0.9, d1, d1 * 1.1), (0.0, 0.95), refinements=1)
         st, _ = self.train_stats("tooth_fault", {"tooth": j, "depth": d})
         return Fit("tooth_fault", {"tooth": j, "depth": d}, st)
 
     def _fit_scalar(self, effect: str, key: str, grid: Sequence[float], bounds: tuple[float, float],
                     nominal: float) -> Fit:
+        """A coarse grid brackets the minimum; a bounded Brent search refines it to 0.1 %."""
+        from scipy.optimize import minimize_scalar
+
         memo: dict[float, float] = {nominal: self.stats_nom_train["chi2"]}
 
         def f(x: float) -> float:
+            x = float(x)
             if x not in memo:
                 memo[x] = self.train_stats(effect, {key: x})[0]["chi2"]
             return memo[x]
@@ -401,52 +422,70 @@ class Diagnoser:
             f(g)
         xs = sorted(memo)
         i = xs.index(min(memo, key=memo.get))
+        while i in (0, len(xs) - 1):  # extend the bracket outward while the best is on its edge
+            step = (xs[1] - xs[0]) if i == 0 else (xs[-1] - xs[-2])
+            nxt = xs[i] - 1.5 * step if i == 0 else xs[i] + 1.5 * step
+            if not bounds[0] <= nxt <= bounds[1]:
+                break
+            f(nxt)
+            xs = sorted(memo)
+            i = xs.index(min(memo, key=memo.get))
         lo, hi = xs[max(0, i - 1)], xs[min(len(xs) - 1, i + 1)]
-        lo, hi = max(lo, bounds[0]), min(hi, bounds[1])
         if hi > lo:
-            minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": abs(xs[i]) * 2e-3, "maxiter": 8})
+            minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-3 * abs(xs[i]), "maxiter": 10})
         xb = min(memo, key=memo.get)
         st, _ = self.train_stats(effect, {key: xb})
         return Fit(effect, {key: float(xb)}, st)
 
     def fit_mesh_stiffness(self) -> Fit:
-        return self._fit_scalar("mesh_stiffness", "scale", (0.8, 0.9, 1.1, 1.2), (0.6, 1.5), 1.0)
+        return self._fit_scalar("mesh_stiffness", "scale", (0.85, 1.15), (0.6, 1.5), 1.0)
 
     def fit_damping(self) -> Fit:
         xi0 = float(self.model["mesh.damping_ratio"])
-        return self._fit_scalar("damping", "xi", (xi0 * 0.45, xi0 * 0.75, xi0 * 1.3, xi0 * 1.75), (0.003, 0.4), xi0)
+        return self._fit_scalar("damping", "xi", (xi0 * 0.6, xi0 * 1.5), (0.003, 0.4), xi0)
 
     def fit_contact_exponent(self) -> Fit:
         n0 = float(self.model["mesh.exponent"])
-        return self._fit_scalar("contact_exponent", "n", (n0 - 0.45, n0 - 0.2, n0 + 0.15, n0 + 0.3),
-                                (0.8, 2.5), n0)
+        return self._fit_scalar("contact_exponent", "n", (n0 - 0.3, n0 + 0.2), (0.8, 2.5), n0)
 
     def fit_shaft_compliance(self) -> Fit:
-        memo: dict[tuple[float, float], float] = {}
+        """The added mode makes sharp resonances: a dense log-frequency grid on half the training
+        points finds the basin, bounded 1-D searches refine frequency, inertia ratio, frequency."""
+        memo: dict[tuple[float, float, bool], float] = {}
+        half = self.train[::2]
+        half_recs = [self.recs[i] for i in half]
 
-        def f(logf: float, logr: float) -> float:
-            key = (round(logf, 9), round(logr, 9))
+        def chi2(lf: float, lr: float, subset: bool = False) -> float:
+            key = (round(lf, 10), round(lr, 10), subset)
             if key not in memo:
-                memo[key] = self.train_stats("shaft_compliance",
-                                             {"frequency_hz": math.exp(logf), "inertia_ratio": math.exp(logr)})[0]["chi2"]
+                m = self.model_for("shaft_compliance", {"frequency_hz": math.exp(lf), "inertia_ratio": math.exp(lr)})
+                if m is None:
+                    memo[key] = math.inf
+                elif subset:
+                    memo[key] = _stats(self.ev.residuals(m, half), half_recs)["chi2"]
+                else:
+                    memo[key] = _stats(self.ev.residuals(m, self.train), self.trecs)["chi2"]
             return memo[key]
 
-        for fq in np.geomspace(180.0, 2400.0, 9):
-            f(math.log(fq), math.log(2.0))
-        (lf, lr) = min(memo, key=memo.get)
-        for r in (0.7, 5.0):
-            f(lf, math.log(r))
-        (lf, lr) = min(memo, key=memo.get)
-        # refine: log-frequency then log-ratio, alternately, by bounded 1-D searches
-        for _ in range(2):
-            res = minimize_scalar(lambda x: f(x, lr), bounds=(lf - 0.16, lf + 0.16), method="bounded",
-                                  options={"xatol": 2e-3, "maxiter": 8})
-            lf = min((k for k in memo if abs(k[1] - round(lr, 9)) < 1e-12), key=memo.get)[0]
-            del res
-            minimize_scalar(lambda x: f(lf, x), bounds=(lr - 0.7, lr + 0.7), method="bounded",
-                            options={"xatol": 2e-2, "maxiter": 6})
-            (lf, lr) = min(memo, key=memo.get)
-        p = {"frequency_hz": float(math.exp(lf)), "inertia_ratio": float(math.exp(lr))}
+        lr = math.log(2.0)
+        grid = np.log(np.geomspace(180.0, 2400.0, 15))  # 20 % steps
+        vals = [chi2(g, lr, subset=True) for g in grid]
+        i = int(np.argmin(vals))
+        lo, hi = grid[max(0, i - 1)], grid[min(len(grid) - 1, i + 1)]
+        from scipy.optimize import minimize_scalar
+
+        lf = minimize_scalar(lambda x: chi2(x, lr), bounds=(lo, hi), method="bounded",
+                             options={"xatol": 2e-3, "maxiter": 9}).x
+        lr_grid = [math.log(0.7), lr, math.log(5.0)]
+        vals = [chi2(lf, g) for g in lr_grid]
+        j = int(np.argmin(vals))
+        lr = minimize_scalar(lambda x: chi2(lf, x), bounds=(lr_grid[max(0, j - 1)] - (0.5 if j == 0 else 0),
+                                                             lr_grid[min(2, j + 1)] + (0.5 if j == 2 else 0)),
+                             method="bounded", options={"xatol": 0.02, "maxiter": 5}).x
+        lf = minimize_scalar(lambda x: chi2(x, lr), bounds=(lf - 0.05, lf + 0.05), method="bounded",
+                             options={"xatol": 1e-3, "maxiter": 6}).x
+        best = min((k for k in memo if not k[2]), key=memo.get)
+        p = {"frequency_hz": float(math.exp(best[0])), "inertia_ratio": float(math.exp(best[1]))}
         st, _ = self.train_stats("shaft_compliance", p)
         return Fit("shaft_compliance", p, st)
 
@@ -519,6 +558,10 @@ def diagnose(measurement: MeasurementSet | str | Path, model: Model | str | None
         for r, rec in zip(nominal, recs):
             rec.noise = noise_floor(r, rec.fs, rec.rpm, rec.band)
         st_nom = _stats(nominal, recs)
+        # fits need simulation errors well below the noise: DTE error ~ 0.6 (B/Rb1) rtol
+        scale = float(model["mesh.half_backlash_m"]) / float(model.geometry["base_radius_m"][0])
+        ev.rtol = float(np.clip(0.1 * min(rec.noise for rec in recs) / (0.6 * scale), 1e-8, 1e-5))
+        ev.atol = ev.rtol * 1e-2
         noise_rms = math.sqrt(float(np.mean([rec.noise ** 2 for rec in recs])))
         ratio = st_nom["rms"] / noise_rms
         max_order = int(min(BAND_FRACTION * rec.fs / (rec.rpm / 60.0) for rec in recs))

@@ -68,6 +68,9 @@ class GearPairModel {
   double force_scale_N() const { return k0B_; }
   int pinion_teeth() const { return z1_; }
   bool has_shaft() const { return shaft_; }
+  // Undamped natural frequencies (Hz) of the model linearised about static equilibrium with the
+  // mean stiffness: the mesh mode, and with shaft compliance the two coupled modes (ascending).
+  std::vector<double> linear_modes_hz() const;
   // Slowest decay time of the linear modes, s (infinite without damping).
   double decay_time_s() const;
   // True when every excitation repeats after one pinion revolution.

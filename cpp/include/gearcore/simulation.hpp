@@ -16,6 +16,7 @@ enum class NonlinearSolverKind { fixed_point, newton };
 struct SimulationOptions {
   int revolutions = 1;           // recorded pinion revolutions after the transient
   int samples_per_mesh = 32;     // output samples per mesh period
+  double sample_interval_s = 0;  // > 0: sample every this many seconds instead (a rig's grid k / fs)
   double rtol = 1e-8;            // CVODE relative tolerance
   double atol = 1e-10;           // CVODE absolute tolerance on x = S/B (and the shaft twist)
   double velocity_atol_factor = 1.0;  // absolute tolerance on the velocities = atol * this
