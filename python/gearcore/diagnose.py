@@ -343,7 +343,9 @@ class Diagnoser:
     def fit_torque_ripple(self) -> Fit:
         f1 = np.array([rec.rpm / 60.0 for rec in self.trecs])
         fr = np.array([_sinusoid_frequency(r, rec.fs, 2.0, 600.0) for r, rec in zip(self.nominal_train, self.trecs)])
-        weights = np.array([np.mean(r ** 2) / rec.noise ** 2 for r, rec in zip(self.nominal_train, self.trecs)])
+        # frequency precision grows as SNR x duration^3: long (slow) records dominate the estimate
+        weights = np.array([np.mean(r ** 2) / rec.noise ** 2 * (rec.t.size / rec.fs) ** 3
+                            for r, rec in zip(self.nominal_train, self.trecs)])
         ok = np.isfinite(fr)
         cands: list[dict[str, Any]] = []
         if ok.any():
