@@ -427,7 +427,8 @@ class Diagnoser:
         while i in (0, len(xs) - 1):  # extend the bracket outward while the best is on its edge
             step = (xs[1] - xs[0]) if i == 0 else (xs[-1] - xs[-2])
             nxt = xs[i] - 1.5 * step if i == 0 else xs[i] + 1.5 * step
-            if not bounds[0] <= nxt <= bounds[1]:
+            nxt = min(max(nxt, bounds[0]), bounds[1])  # clamp to the bounds, then stop there
+            if nxt in memo:
                 break
             f(nxt)
             xs = sorted(memo)

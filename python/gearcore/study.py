@@ -26,6 +26,7 @@ PAPER_REGION_BOUNDS_RPM = (2068.2, 2798.2)
 PAPER_FPT_UM = 17.9
 PAPER_CLASS = 8
 PAPER_PEAKS_N1_RPM = (490.0, 790.0, 1110.0)
+HYSTERESIS_XI = 0.03
 EXP = "mesh.exponent"
 
 
@@ -36,6 +37,9 @@ class Comparison:
     gearcore: str
     agrees: bool
     note: str = ""
+
+    def __post_init__(self) -> None:
+        self.agrees = bool(self.agrees)  # numpy comparisons give numpy.bool_
 
 
 def parse_range(text: str) -> np.ndarray:
@@ -217,7 +221,7 @@ def _figures_for_sweep(ds: xr.Dataset, model: Model, out: Path, accuracy_C: floa
 
 
 def reproduce(out: Path, points: int = 300, workers: int | None = None, progress: bool | None = None,
-              hysteresis_points: int = 41) -> dict[str, Any]:
+              hysteresis_points: int = 31) -> dict[str, Any]:
     """The seed's sections 4.1-4.3 on the chen2014 preset: n = 1.5 and 1.0, 5000 and 500 N m,
     50-3000 rpm; writes figures, study.nc, study.csv and report.md into ``out``."""
     t_start = time.perf_counter()
@@ -243,20 +247,21 @@ def reproduce(out: Path, points: int = 300, workers: int | None = None, progress
     traces = [simulate(model, 600.0, 5000.0), simulate(model, 2400.0, 5000.0),
               simulate(model.with_overrides({EXP: 1.0}), 800.0, 500.0)]
     made.append(figures.time_traces(traces, out / "traces.png"))
-    # continuation sweeps near the n = 1.0 superharmonic resonance at light load: coexisting branches
-    hyst = np.linspace(1050.0, 1300.0, hysteresis_points)
-    m1 = model.with_overrides({EXP: 1.0})
+    # continuation sweeps at light load with n = 1.0: at the preset's xi = 0.07 up and down agree over
+    # 450-3000 rpm (searched); with xi = 0.03 the primary resonance region holds coexisting branches
+    hyst = np.linspace(2000.0, 2600.0, hysteresis_points)
+    m1 = model.with_overrides({EXP: 1.0, "mesh.damping_ratio": HYSTERESIS_XI})
     up = sweep(m1, hyst, [500.0], mode="up", workers=workers, progress=progress)
     down = sweep(m1, hyst, [500.0], mode="down", workers=workers, progress=progress)
     made.append(figures.up_down_overlay(up, down, out / "updown_n1.0_500Nm.png",
-                                        "n = 1.0, 500 N m: continuation up and down in speed"))
+                                        f"n = 1.0, 500 N m, xi = {HYSTERESIS_XI}: continuation up and down"))
     diff = np.abs(up["df"].values.ravel() - down["df"].values.ravel())
     rows = compare_with_paper(ds, model)
     wall = time.perf_counter() - t_start
     report = _report(ds, model, rows, acc, t_sweep, wall, hyst, diff, made, out)
     write_text_atomic(out / "report.md", report)
     summary = {"points": int(ds["status"].size), "failed": int((ds["status"] == 1).sum()),
-               "sweep_s": t_sweep, "wall_s": wall, "agree": sum(r.agrees for r in rows), "checks": len(rows),
+               "sweep_s": t_sweep, "wall_s": wall, "agree": int(sum(r.agrees for r in rows)), "checks": len(rows),
                "files": sorted(p.name for p in out.iterdir())}
     write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
@@ -279,7 +284,9 @@ def _report(ds, model, rows, acc, t_sweep, wall, hyst, diff, made, out: Path) ->
         comparison_table(rows), "",
         "Where gearcore differs, the model was not tuned to agree: the table states the computed figure and the "
         "likely reason.", "",
-        "## Continuation sweeps (n = 1.0, 500 N m)", "",
+        f"## Continuation sweeps (n = 1.0, 500 N m, xi lowered to {HYSTERESIS_XI})", "",
+        "At the preset's xi = 0.07 the up and down sweeps agree everywhere searched (450-3000 rpm, "
+        "differences < 3e-6); with lighter damping the primary resonance region holds two branches.", "",
         f"Up and down sweeps over {hyst.min():g}-{hyst.max():g} rpm ({hyst.size} speeds): the largest DF difference "
         f"between the branches is {diff[jump]:.3f} at {hyst[jump]:.0f} rpm"
         + (" - coexisting solutions (a jump)." if diff[jump] > 0.01 else " - no coexisting solutions found here."), "",

@@ -130,7 +130,8 @@ def sweep(model: Model, rpm: Sequence[float] | float, torque: Sequence[float] | 
     for k, v in grid.items():
         if not v:
             raise ValueError(f"overrides_grid[{k!r}]: expected a non-empty list of values")
-        model.with_overrides({k: v[0]})  # validates the key early, with its name
+        for value in v:  # every value is validated before any work starts
+            model.with_overrides({k: value})
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
     orders = list(orders) if orders is not None else default_orders(model)

@@ -135,7 +135,11 @@ def write_synth(out: Path, model: Model, points: Sequence[SynthPoint], descripti
     """Write the points as a measurement set (DATA.md) whose manifest names the nominal model."""
     from .measurement import write_measurement
 
-    return write_measurement(out, points, model=model.source if model.source in ("chen2014",) else model,
+    from .model import PRESETS
+
+    # name the preset only when the model is exactly it; otherwise the set carries its own model.toml
+    preset = model.source in PRESETS and model == load_model(model.source)
+    return write_measurement(out, points, model=model.source if preset else model,
                              unit="rad", description=description, overwrite=overwrite)
 
 
