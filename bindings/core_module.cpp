@@ -228,9 +228,14 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("atol", &SimulationOptions::atol)
       .def_readwrite("velocity_atol_factor", &SimulationOptions::velocity_atol_factor)
       .def_property(
-          "method", [](const SimulationOptions& o) { return o.method == IntegratorMethod::adams ? "adams" : "bdf"; },
+          "method",
+          [](const SimulationOptions& o) {
+            return o.method == IntegratorMethod::adams ? "adams" : o.method == IntegratorMethod::bdf ? "bdf" : "auto";
+          },
           [](SimulationOptions& o, const std::string& v) {
-            o.method = parse_enum<IntegratorMethod>("method", v, {{"adams", IntegratorMethod::adams}, {"bdf", IntegratorMethod::bdf}});
+            o.method = parse_enum<IntegratorMethod>(
+                "method", v,
+                {{"auto", IntegratorMethod::automatic}, {"adams", IntegratorMethod::adams}, {"bdf", IntegratorMethod::bdf}});
           })
       .def_property(
           "nonlinear",

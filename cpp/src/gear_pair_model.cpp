@@ -127,6 +127,11 @@ std::vector<double> GearPairModel::linear_modes_hz() const {
   return {std::sqrt(std::max(0.0, -l1)) * to_hz, std::sqrt(std::max(0.0, -l2)) * to_hz};
 }
 
+bool GearPairModel::stiff() const {
+  const bool jump_at_zero_rate = !impact_mode_ && multiplicative_ && law_.kind() != ContactLawKind::hunt_crossley;
+  return jump_at_zero_rate || (shaft_ && shaft_omega_ > 5.0);
+}
+
 double GearPairModel::decay_time_s() const {
   double rate = config_.mesh.damping_ratio * wn_;
   if (shaft_) rate = std::min(rate, shaft_zeta_ * shaft_omega_ * wn_);

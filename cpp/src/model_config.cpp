@@ -73,6 +73,10 @@ void validate(const ModelConfig& c) {
           k.rate_regularization_m_per_s, "0 <= v_reg < 1 m/s");
 
   const GearGeometry g = compute_geometry(c);
+  require(std::isfinite(g.natural_frequency_rad_s) && g.natural_frequency_rad_s > 0 &&
+              g.natural_frequency_rad_s < 1e9,
+          "natural frequency sqrt(k0/me) (from mesh.stiffness_N_per_m, mesh.equivalent_mass_kg)",
+          g.natural_frequency_rad_s, "a finite angular frequency below 1e9 rad/s");
   require(g.contact_ratio > 1.0 && std::isfinite(g.contact_ratio), "contact ratio (from gear.*)", g.contact_ratio,
           "> 1 for continuous meshing (check gear.teeth, gear.addendum_coefficient, gear.pressure_angle_deg)");
 

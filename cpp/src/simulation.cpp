@@ -103,7 +103,13 @@ class Integrator {
     y_.reset(N_VNew_Serial(n_, ctx_));
     check_created(y_.get(), "N_VNew_Serial");
     std::copy(y0.begin(), y0.end(), N_VGetArrayPointer(y_.get()));
-    const int lmm = opt.method == IntegratorMethod::adams ? CV_ADAMS : CV_BDF;
+    IntegratorMethod method = opt.method;
+    NonlinearSolverKind nonlinear = opt.nonlinear;
+    if (method == IntegratorMethod::automatic) {  // measured: Adams/fixed point unless stiff (README)
+      method = model.stiff() ? IntegratorMethod::bdf : IntegratorMethod::adams;
+      nonlinear = model.stiff() ? NonlinearSolverKind::newton : NonlinearSolverKind::fixed_point;
+    }
+    const int lmm = method == IntegratorMethod::adams ? CV_ADAMS : CV_BDF;
     mem_.reset(CVodeCreate(lmm, ctx_));
     check_created(mem_.get(), "CVodeCreate");
     check(compat::install_error_sink(ctx_, mem_.get(), &sink_), "install error handler", tau0 / wn);
@@ -114,7 +120,7 @@ class Integrator {
     for (int i = 0; i < n_; ++i)  // state layout: displacement, velocity (, twist, twist rate)
       N_VGetArrayPointer(atol_.get())[i] = (i % 2 == 1) ? opt.atol * opt.velocity_atol_factor : opt.atol;
     check(CVodeSVtolerances(mem_.get(), opt.rtol, atol_.get()), "CVodeSVtolerances", tau0 / wn);
-    if (opt.nonlinear == NonlinearSolverKind::newton) {
+    if (nonlinear == NonlinearSolverKind::newton) {
       A_.reset(SUNDenseMatrix(n_, n_, ctx_));
       check_created(A_.get(), "SUNDenseMatrix");
       ls_.reset(SUNLinSol_Dense(y_.get(), A_.get(), ctx_));
@@ -348,6 +354,12 @@ class Run {
     consider_max(tm, vm);
   }
 
+  // "(rpm R, torque T N*m)" for error messages
+  std::string where() const {
+    return "(rpm " + format_number(model_.shaft_frequency_hz() * 60.0) + ", torque " +
+           format_number(model_.static_mesh_force_N() * model_.base_radius_pinion_m()) + " N*m)";
+  }
+
   void record_event(double tau, Flank f, bool entry, double rate, SimulationResult* res) {
     stats_.contact_events++;
     // flood guard: too many events within one mesh period is chatter the model cannot resolve
@@ -423,15 +435,13 @@ class Run {
       double tret = tau_;
       const int flag = CVode(mem, tau_end, integ_->yvec(), &tret, CV_ONE_STEP);
       if (flag < 0) {
-        std::ostringstream call;
-        call << "CVode (rpm " << format_number(model_.shaft_frequency_hz() * 60.0) << ", torque "
-             << format_number(model_.static_mesh_force_N() * model_.base_radius_pinion_m()) << " N*m)";
-        integ_->check(flag, call.str().c_str(), tret / wn_);
+        integ_->check(flag, ("CVode " + where()).c_str(), tret / wn_);
       }
       if (res) cover(tau_, tret, *res);
       stalled = (tret - tau_ <= 1e-13 * std::max(1.0, std::fabs(tret))) ? stalled + 1 : 0;
       if (stalled > 1000)
-        throw SolverError("CVode made no progress over 1000 returns at t = " + format_number(tret / wn_) + " s", tret / wn_);
+        throw SolverError("CVode made no progress over 1000 returns at t = " + format_number(tret / wn_) + " s " +
+                              where(), tret / wn_);
       tau_ = tret;
       if (flag == CV_ROOT_RETURN) {
         if (handle_roots(tret, res)) {
@@ -445,7 +455,8 @@ class Run {
       CVodeGetNumSteps(mem, &steps);
       if (stats_.steps + steps > opt_.max_steps)
         throw SolverError("more than max_steps = " + std::to_string(opt_.max_steps) + " internal steps at t = " +
-                              format_number(tret / wn_) + " s",
+                              format_number(tret / wn_) + " s " + where() +
+                              (opt_.method != IntegratorMethod::bdf ? "; a stiff case may want method=\"bdf\"" : ""),
                           tret / wn_);
       if (flag == CV_TSTOP_RETURN) break;
     }

@@ -114,7 +114,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser = build_parser()
         args = parser.parse_args(argv)
         return int(args.func(args) or 0)
-    except (CliError, ValueError, FileNotFoundError) as e:
+    except SystemExit as e:  # --help, --version
+        return int(e.code or 0) if isinstance(e.code, int) or e.code is None else 2
+    except (CliError, ValueError, OSError) as e:  # bad input, unusable paths: one line, exit 2
         print(f"gearcore: error: {e}", file=sys.stderr)
         return 2
     except SolverError as e:

@@ -487,6 +487,13 @@ class Diagnoser:
                              method="bounded", options={"xatol": 0.02, "maxiter": 5}).x
         lf = minimize_scalar(lambda x: chi2(x, lr), bounds=(lf - 0.05, lf + 0.05), method="bounded",
                              options={"xatol": 1e-3, "maxiter": 6}).x
+        # frequency and inertia ratio trade off along a curved valley: a short Nelder-Mead follows it
+        from scipy.optimize import minimize
+
+        best = min((k for k in memo if not k[2]), key=memo.get)
+        minimize(lambda v: chi2(v[0], v[1]), np.array(best[:2]), method="Nelder-Mead",
+                 options={"initial_simplex": np.array([best[:2], (best[0] + 0.04, best[1]), (best[0], best[1] + 0.3)]),
+                          "maxfev": 24, "xatol": 1e-3, "fatol": 1e-6 * memo[best]})
         best = min((k for k in memo if not k[2]), key=memo.get)
         p = {"frequency_hz": float(math.exp(best[0])), "inertia_ratio": float(math.exp(best[1]))}
         st, _ = self.train_stats("shaft_compliance", p)

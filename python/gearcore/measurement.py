@@ -284,6 +284,8 @@ def read_record_csv(path: str | Path, value_column: str = "dte", rpm: float | No
     expected = ",".join(columns)
     try:
         raw = path.read_bytes()
+    except ValueError as e:  # e.g. an embedded null byte in the name
+        raise ValueError(f"{str(path)!r}: unusable file name ({e}); expected a CSV file with header '{expected}'") from None
     except FileNotFoundError:
         raise ValueError(f"{path}: file not found; expected a CSV file with header '{expected}'") from None
     except IsADirectoryError:
@@ -355,7 +357,14 @@ def _resolve_model_source(model: str, folder: Path) -> str:
 
 
 def _is_number(v: Any) -> bool:
-    return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
+    """A real number that fits a float (a 400-digit TOML integer does not)."""
+    if not isinstance(v, numbers.Real) or isinstance(v, (bool, np.bool_)):
+        return False
+    try:
+        float(v)
+    except OverflowError:
+        return False
+    return True
 
 
 def _locate(path: str | Path, lines: dict[tuple[Any, str], int], section: Any, key: str) -> str:
@@ -414,7 +423,11 @@ def read_measurement(path: str | Path) -> MeasurementSet:
         raise ValueError(f"{loc(None, 'model')}: model = {model!r}; expected a preset name "
                          f"({', '.join(PRESETS)}) or the path of a model TOML file")
     source = _resolve_model_source(model, folder)
-    if model not in PRESETS and not Path(source).is_file():
+    try:
+        is_file = Path(source).is_file()
+    except (OSError, ValueError):
+        is_file = False
+    if model not in PRESETS and not is_file:
         raise ValueError(f"{loc(None, 'model')}: model {model!r} is not a preset ({', '.join(PRESETS)}) "
                          f"and there is no model file {source}; expected a preset name or a path "
                          f"relative to the set folder")

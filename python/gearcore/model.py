@@ -101,6 +101,9 @@ class Model:
     def with_overrides(self, overrides: Mapping[str, Any] | None = None, remove: list[str] | None = None) -> "Model":
         """A new model with dotted-key overrides applied (and optional keys removed)."""
         cfg = self._config
+        for key in list(overrides or {}) + list(remove or []):
+            if not isinstance(key, str):
+                raise ValueError(f"override key {key!r}: expected a dotted key string such as 'mesh.exponent'")
         if remove:
             cfg = cfg.without(list(remove))
         if overrides:
@@ -122,7 +125,7 @@ def _read_text(path: Path) -> str:
         return path.read_text()
     except FileNotFoundError:
         raise ValueError(f"{path}: model file not found") from None
-    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as e:
+    except (OSError, UnicodeDecodeError, ValueError) as e:
         raise ValueError(f"{path}: cannot read the model file: {e}") from None
 
 
@@ -154,7 +157,11 @@ def load_model(source: str | Path = "chen2014", overrides: Mapping[str, Any] | N
             model = model_from_toml_text(text, src)
         else:
             path = Path(src)
-            if path.suffix != ".toml" and not path.exists():
+            try:
+                exists = path.exists()
+            except (OSError, ValueError) as e:
+                raise ValueError(f"model {src[:80]!r}: not a usable path: {e}") from None
+            if path.suffix != ".toml" and not exists:
                 raise ValueError(f"model {src!r}: not a preset ({', '.join(PRESETS)}) and no such file")
             model = model_from_toml_text(_read_text(path), str(path))
     if overrides:

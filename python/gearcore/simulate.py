@@ -105,15 +105,18 @@ def make_options(revolutions: int = 1, samples_per_mesh: int = 32, rtol: float =
                  **solver: Any) -> _core.SimulationOptions:
     """Solver options for the core; unknown names raise ValueError."""
     opts = _core.SimulationOptions()
-    for name, value in dict(revolutions=revolutions, samples_per_mesh=samples_per_mesh, rtol=rtol, atol=atol).items():
-        setattr(opts, name, value)
-    for name, value in solver.items():
+    for name in solver:
         if name not in SOLVER_OPTIONS:
             raise ValueError(f"unknown solver option {name!r}; known: {', '.join(SOLVER_OPTIONS)}")
+    values = dict(revolutions=revolutions, samples_per_mesh=samples_per_mesh, rtol=rtol, atol=atol, **solver)
+    for name, value in values.items():
+        if isinstance(value, bool) and name not in ("kink_roots", "restart_at_events"):
+            raise ValueError(f"{name}: expected a number, got {value!r}")
         try:
             setattr(opts, name, list(value) if name == "initial_state" else value)
-        except TypeError:
-            raise ValueError(f"{name}: wrong type {type(value).__name__}") from None
+        except (TypeError, ValueError, OverflowError) as e:
+            raise ValueError(f"{name}: unusable value {value!r} ({type(value).__name__}): "
+                             f"{str(e).splitlines()[0][:120]}") from None
     opts.validate()
     return opts
 

@@ -111,6 +111,13 @@ def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: s
         raise ValueError(f"revolutions: expected an integer >= 1, got {revolutions!r}")
     truth = with_effect(model, effect, params)
     ops = [(float(r), float(t)) for t in torque for r in rpm]
+    for r, t in ops:  # checked before any work starts
+        if not (math.isfinite(r) and 0 < r <= 1e6):
+            raise ValueError(f"rpm: expected pinion speeds in (0, 1e6] rpm, got {r!r}")
+        if not (math.isfinite(t) and t >= 0):
+            raise ValueError(f"torque: expected torques >= 0 N*m, got {t!r}")
+    if not ops:
+        raise ValueError("rpm/torque: expected at least one operating point")
     z1 = truth["gear.teeth"][0]
     seeds = np.random.SeedSequence(seed).spawn(len(ops))
 

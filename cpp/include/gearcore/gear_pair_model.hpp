@@ -71,6 +71,9 @@ class GearPairModel {
   // Undamped natural frequencies (Hz) of the model linearised about static equilibrium with the
   // mean stiffness: the mesh mode, and with shaft compliance the two coupled modes (ascending).
   std::vector<double> linear_modes_hz() const;
+  // True where an explicit method would be stability-limited: a constant-restitution law in
+  // continuous mode (its damping jumps at zero rate) or a shaft mode far above the mesh mode.
+  bool stiff() const;
   // Slowest decay time of the linear modes, s (infinite without damping).
   double decay_time_s() const;
   // True when every excitation repeats after one pinion revolution.

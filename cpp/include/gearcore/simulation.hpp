@@ -10,7 +10,8 @@
 
 namespace gearcore {
 
-enum class IntegratorMethod { adams, bdf };
+// automatic: Adams with fixed-point iteration, or BDF with Newton where the model is stiff
+enum class IntegratorMethod { automatic, adams, bdf };
 enum class NonlinearSolverKind { fixed_point, newton };
 
 struct SimulationOptions {
@@ -20,8 +21,8 @@ struct SimulationOptions {
   double rtol = 1e-8;            // CVODE relative tolerance
   double atol = 1e-10;           // CVODE absolute tolerance on x = S/B (and the shaft twist)
   double velocity_atol_factor = 1.0;  // absolute tolerance on the velocities = atol * this
-  IntegratorMethod method = IntegratorMethod::adams;
-  NonlinearSolverKind nonlinear = NonlinearSolverKind::fixed_point;
+  IntegratorMethod method = IntegratorMethod::automatic;
+  NonlinearSolverKind nonlinear = NonlinearSolverKind::fixed_point;  // with adams or bdf
   bool kink_roots = true;        // stop and restart where the penetration rate changes sign
   bool restart_at_events = true; // CVodeReInit at every contact entry, exit and kink
   double max_step_mesh_periods = 0.25;     // hmax as a fraction of the mesh period (0: none)
