@@ -12,10 +12,10 @@ from gearcore.hidden_effects import Case, draw_case, judge, make_set
 from gearcore.measurement import read_measurement
 
 
-def _run(case: Case, tmp_path):
+def _run(case: Case, tmp_path, effects=None):
     print(f"hidden case: {case.describe()}")  # the seed is printed so a failure can be replayed
     path = make_set(case, tmp_path / "set")
-    doc = diagnose(path)
+    doc = diagnose(path, effects=effects)
     j = judge(case, doc)
     print(json.dumps(public(doc)["parameters"]), doc["gain"], j.failures)
     return doc, j
@@ -40,8 +40,10 @@ def test_tooth_fault_found_with_exact_tooth(tmp_path):
 
 
 def test_runout_at_order_one_not_confused_with_ripple(tmp_path):
-    """Confusable pair: runout at order 1 and torque ripple at order 1 both raise shaft order 1."""
-    doc, j = _run(Case("runout", {"order": 1, "amplitude": 1.5e-5, "phase": -0.4}, seed=4), tmp_path)
+    """Confusable pair: runout at order 1 and torque ripple at order 1 both raise shaft order 1.
+    (The pair alone keeps CI quick; the full catalogue runs on this pair in bench/diagnosis_suite.py.)"""
+    doc, j = _run(Case("runout", {"order": 1, "amplitude": 1.5e-5, "phase": -0.4}, seed=4), tmp_path,
+                  effects=["runout", "torque_ripple"])
     assert j.ok, j.failures
     ranks = {r["effect"]: r["heldout_gain"] for r in doc["ranking"]}
     assert ranks["runout"] > ranks["torque_ripple"]
