@@ -139,6 +139,14 @@ double GearPairModel::decay_time_s() const {
 }
 
 Excitation GearPairModel::excitation(double tau) const {
+  if (tau != cached_tau_) {
+    cached_ = compute_excitation(tau);
+    cached_tau_ = tau;
+  }
+  return cached_;
+}
+
+Excitation GearPairModel::compute_excitation(double tau) const {
   Excitation ex;
   const double th1 = omega1_ * tau;
   const double thm = z1_ * th1;

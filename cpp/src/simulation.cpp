@@ -326,15 +326,14 @@ class Run {
       ++next_sample_;
     }
     if (tb <= ta) return;
-    // The force maximum: a cheap look at both ends and the middle; a full search only when the step
-    // could hold a new maximum (within 1 % of the best so far).
-    integ_->state_at(0.5 * (ta + tb), buf.data());
-    const double fm = force_at_state(0.5 * (ta + tb), buf.data());
+    // The force maximum: a look at the step's ends; a full search only when the step could hold a
+    // new maximum (an end within 1 % of the best so far: steps are a small fraction of any
+    // oscillation, so an interior peak rises far less than that above both ends).
     const double fb = force_at_state(tb, integ_->y());
     const double fa = last_force_;
     last_force_ = fb;
     consider_max(tb, fb);
-    if (std::max({fa, fm, fb}) < 0.99 * best_force_) return;
+    if (std::max(fa, fb) < 0.99 * best_force_) return;
     constexpr int kScan = 8;
     double fs[kScan + 1];
     int jbest = 0;

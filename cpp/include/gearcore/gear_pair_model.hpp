@@ -4,6 +4,7 @@
 // State: [x, dx/dtau] for the seed model; [x, dx/dtau, y, dy/dtau] with shaft compliance, where
 // y = Rb1 (theta_motor - theta_pinion) / B is the shaft twist on the pinion's base circle.
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "gearcore/contact_law.hpp"
@@ -118,6 +119,10 @@ class GearPairModel {
   double g0_ = 0, g1_ = 1, g2_ = 0, kappa_ = 0, cy_ = 0, shaft_omega_ = 0, shaft_zeta_ = 0;
   mutable double impact_v_[2] = {0.0, 0.0};
   mutable double kink_offset_[2] = {0.0, 0.0};
+  // CVODE evaluates the right-hand side, roots and outputs repeatedly at one time: cache by tau
+  mutable double cached_tau_ = std::numeric_limits<double>::quiet_NaN();
+  mutable Excitation cached_{};
+  Excitation compute_excitation(double tau) const;
   int nh_;
 };
 
