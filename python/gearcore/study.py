@@ -27,6 +27,7 @@ PAPER_FPT_UM = 17.9
 PAPER_CLASS = 8
 PAPER_PEAKS_N1_RPM = (490.0, 790.0, 1110.0)
 HYSTERESIS_XI = 0.03
+STUDY_RTOL = 1e-7
 EXP = "mesh.exponent"
 
 
@@ -228,7 +229,9 @@ def reproduce(out: Path, points: int = 300, workers: int | None = None, progress
     out.mkdir(parents=True, exist_ok=True)
     model = load_model("chen2014")
     rpm = np.linspace(50.0, 3000.0, points)
-    ds = sweep(model, rpm, [500.0, 5000.0], {EXP: [1.5, 1.0]}, workers=workers, progress=progress)
+    # rtol 1e-7 keeps DF within 1e-6 of converged (README, "Solver") at 30 % less work than 1e-8
+    ds = sweep(model, rpm, [500.0, 5000.0], {EXP: [1.5, 1.0]}, workers=workers, progress=progress,
+               rtol=STUDY_RTOL, atol=STUDY_RTOL * 1e-2)
     t_sweep = time.perf_counter() - t_start
     to_netcdf(ds, out / "study.nc")
     to_csv(ds, out / "study.csv")
