@@ -33,7 +33,15 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--out", default="bench/diagnosis_results.md")
     ap.add_argument("--jsonl", default="bench/diagnosis_results.jsonl")
+    ap.add_argument("--summarize", action="store_true", help="only rebuild --out from the rows in --jsonl")
     args = ap.parse_args(argv)
+    if args.summarize:
+        rows = [json.loads(line) for line in Path(args.jsonl).read_text().splitlines() if line.strip()]
+        report = summarize(rows, sum(r["synth_s"] + r["diagnose_s"] for r in rows), args)
+        write_text_atomic(Path(args.out), report)
+        print(report)
+        return 0
+    Path(args.jsonl).write_text("")  # rows are appended as cases finish: an interrupted run keeps them
     # every effect and the null case appear equally often, in a random order
     rng = np.random.default_rng(args.seed)
     effects = [EFFECTS_AND_NONE[i % len(EFFECTS_AND_NONE)] for i in range(args.cases)]
@@ -59,10 +67,11 @@ def main(argv=None) -> int:
                    "parameters": params, "heldout_gain": gain, "ok": not failures, "failures": failures,
                    "parameter_errors": perr, "synth_s": t1 - t0, "diagnose_s": t2 - t1}
             rows.append(row)
+            with open(args.jsonl, "a") as f:
+                f.write(json.dumps(row, default=float) + "\n")
             print(f"[{i + 1}/{len(effects)}] {'ok  ' if row['ok'] else 'FAIL'} {case.describe()} -> {verdict} "
                   f"gain {gain:.3f} ({t2 - t1:.0f} s) {'; '.join(failures)}", flush=True)
     wall = time.perf_counter() - t_all
-    Path(args.jsonl).write_text("".join(json.dumps(r, default=float) + "\n" for r in rows))
     report = summarize(rows, wall, args)
     write_text_atomic(Path(args.out), report)
     print(report)
@@ -86,7 +95,8 @@ def summarize(rows, wall, args) -> str:
     secs = [r["diagnose_s"] for r in rows]
     lines = [
         "# Hidden-effect suite of gearcore diagnose", "",
-        f"{len(rows)} cases, seed {args.seed}; {sum(r['ok'] for r in rows)} pass all criteria "
+        f"{len(rows)} cases{'' if len(rows) >= args.cases else f' (of {args.cases} requested: the run was stopped)'}, "
+        f"seed {args.seed}; {sum(r['ok'] for r in rows)} pass all criteria "
         f"(verdict; tooth and runout order exact; frequencies and orders within 1 %; scale, xi, n within 5 %; "
         f"held-out gain >= 0.8). Machine: {platform.machine()}, {platform.processor() or 'cpu'}, "
         f"Python {sys.version.split()[0]}, gearcore {gearcore.__version__}. Wall time {wall:.0f} s.", "",
