@@ -2,8 +2,9 @@
 
 numbalsoda has no rootfinding and no dense output beyond its output times, so this peer lets
 LSODA's error control resolve the non-smooth points (contact entry/exit, the damping kink) and
-asks for the state on a fixed output grid of `samples_per_period` points per natural period.
-DF: every output interval within 1 % of the largest sampled force is scanned (one short LSODA
+asks for the state on a fixed output grid of `samples_per_period` points per natural period
+(64: at 16 the sharp impact peaks at 1000 and 2500 rpm fell between samples and were missed by up
+to 1.6e-5). DF: every output interval within 2 % of the largest sampled force is scanned (one short LSODA
 run from the left sample with 9 output times), then refined by golden-section search whose
 function evaluations are short LSODA runs from the left sample to the trial time. The whole
 driver is one numba function calling lsoda directly (no Python in the loop).
@@ -79,7 +80,7 @@ def run_lsoda(funcptr, p, rtol, atol, samples_per_period):
     gr = 0.5 * (math.sqrt(5.0) - 1.0)
     scan = np.empty(9)
     for i in range(n):
-        if f[i] < 0.99 * best:
+        if f[i] < 0.98 * best:
             continue
         i0 = max(0, i - 1)
         i1 = min(n - 1, i + 1)
@@ -120,7 +121,7 @@ def run_lsoda(funcptr, p, rtol, atol, samples_per_period):
     return bf / p[P_F0], True
 
 
-def simulate(params: Params, rtol: float, atol: float | None = None, samples_per_period: float = 16.0) -> dict:
+def simulate(params: Params, rtol: float, atol: float | None = None, samples_per_period: float = 64.0) -> dict:
     atol = rtol * 1e-2 if atol is None else atol
     data = np.concatenate((params.array, [0.0]))
     t = time.perf_counter()

@@ -115,18 +115,19 @@ def simulate(params: Params, method: str = "DOP853", rtol: float = 1e-9, atol: f
     # fraction of the simulated time done (the transient counts in proportion)
     total = -m.tau0 + t_record_end
     fraction = 1.0 if done else (tau - m.tau0) / total
-    df = float("nan")
+    df = best_t = float("nan")
     if done:
         keep = [(ta, tb, s) for fs, ta, tb, s in candidates if fs >= 0.99 * best_sampled]
         by_t = {}
         for ta, tb, s in keep:
             by_t[(ta, tb)] = s
 
-        def run_refine(ta, tb, s):
-            return refine_max(lambda t: abs(m.force(t, *s(t))), [(ta, tb)])[1]
-
-        best = max(run_refine(ta, tb, s) for (ta, tb), s in by_t.items())
+        best_t, best = 0.0, -1.0
+        for (ta, tb), s in by_t.items():
+            t, f = refine_max(lambda t: abs(m.force(t, *s(t))), [(ta, tb)])
+            if f > best:
+                best_t, best = t, f
         df = best / m.F0
         wall = time.perf_counter() - t0
     return dict(df=df, steps=steps, rhs_evals=m.nfev, events=nev, segments=segments, wall_s=wall, done=done,
-                fraction=fraction, setting=f"rtol {rtol:.0e}, atol {atol:.0e}")
+                fraction=fraction, t_max_s=best_t / params.wn, setting=f"rtol {rtol:.0e}, atol {atol:.0e}")
