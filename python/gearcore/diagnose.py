@@ -459,6 +459,8 @@ class Diagnoser:
         half_recs = [self.recs[i] for i in half]
 
         def chi2(lf: float, lr: float, subset: bool = False) -> float:
+            if not (math.log(50.0) <= lf <= math.log(10000.0) and math.log(0.05) <= lr <= math.log(50.0)):
+                return math.inf  # keep the searches to physical shaft modes and inertia ratios
             key = (round(lf, 10), round(lr, 10), subset)
             if key not in memo:
                 m = self.model_for("shaft_compliance", {"frequency_hz": math.exp(lf), "inertia_ratio": math.exp(lr)})
