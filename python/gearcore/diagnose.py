@@ -637,7 +637,7 @@ def diagnose(measurement: MeasurementSet | str | Path, model: Model | str | None
         if problem:
             doc["details"]["problem"] = problem
         doc["_internal"] = {"records": recs, "nominal": nominal, "map": rmap, "nonsync": nonsync, "model": model,
-                            "chosen": chosen, "evaluator": None}
+                            "chosen": chosen}
         return doc
     finally:
         ev.close()
