@@ -1,7 +1,7 @@
 """Randomized hidden-effect suite of `gearcore diagnose` (>= 40 cases).
 
 Each case draws an effect of the catalogue (or none) and its parameters from the acceptance
-ranges (gearcore.hidden_effects), synthesizes a rig set (9 speeds 400-2800 rpm, 500 and 5000 N m,
+ranges (tests/support/hidden_effects.py), synthesizes a rig set (9 speeds 400-2800 rpm, 500 and 5000 N m,
 noise 2e-7 rad, 25.6 kHz, 2 revolutions), diagnoses it without the truth, and judges the result.
 Prints and writes: accuracy per effect, the confusion matrix, false discoveries on null cases,
 parameter errors and seconds per case.
@@ -22,9 +22,11 @@ from pathlib import Path
 import numpy as np
 
 import gearcore
-from gearcore.diagnose import diagnose, public
-from gearcore.hidden_effects import EFFECTS_AND_NONE, draw_case, judge, make_set
+from gearcore.diagnosis.diagnose import diagnose, public
 from gearcore.io_atomic import write_text_atomic
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from support.hidden_effects import EFFECTS_AND_NONE, draw_case, judge, make_set  # noqa: E402
 
 
 def main(argv=None) -> int:

@@ -8,8 +8,8 @@ import numpy as np
 
 from . import _core
 from .model import Model
-from .spectrum import order_amplitudes as _order_amplitudes
-from .spectrum import order_spectrum as _order_spectrum
+from .signal.orders import order_amplitudes as _order_amplitudes
+from .signal.orders import order_spectrum as _order_spectrum
 
 CONTACT_NONE, CONTACT_DRIVE, CONTACT_BACK = 0, 1, 2
 SolverError = _core.SolverError

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import gearcore
-from gearcore.diagnose import diagnose, explain, noise_floor, public, prepare
-from gearcore.hidden_effects import Case, draw_case, judge, make_set
-from gearcore.measurement import read_measurement
+from gearcore.diagnosis.diagnose import diagnose, explain, noise_floor, public, prepare
+from support.hidden_effects import Case, draw_case, judge, make_set
+from gearcore.data.measurement import read_measurement
 
 
 def _run(case: Case, tmp_path, effects=None):

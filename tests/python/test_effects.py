@@ -11,9 +11,9 @@ import pytest
 
 import gearcore
 from gearcore import analysis, simulate
-from gearcore.effects import CATALOGUE, INFO, effect_overrides, parse_effect, with_effect
-from gearcore.measurement import synchronous_average
-from gearcore.spectrum import order_amplitudes, order_phases, order_spectrum
+from gearcore.diagnosis.effects import CATALOGUE, INFO, effect_overrides, parse_effect, with_effect
+from gearcore.signal import synchronous_average
+from gearcore.signal import order_amplitudes, order_phases, order_spectrum
 from gearcore.sweep import sweep
 
 RTOL = 1e-7

@@ -30,7 +30,7 @@ from hypothesis import strategies as st
 
 import gearcore
 from gearcore import cli
-from gearcore.measurement import MeasurementPoint, MeasurementSet, read_measurement, write_measurement
+from gearcore.data.measurement import MeasurementPoint, MeasurementSet, read_measurement, write_measurement
 from gearcore.model import Model, model_from_toml_text
 
 PRESET_TEXT = resources.files("gearcore").joinpath("presets", "chen2014.toml").read_text()
@@ -520,7 +520,7 @@ def _valid_set(s: MeasurementSet) -> str | None:
 
 def test_fuzz_measurement_reader(measurement_base):
     work = measurement_base.parent / "work"
-    problems = Problems("gearcore.measurement.read_measurement")
+    problems = Problems("gearcore.data.measurement.read_measurement")
     count, accepted = [0], [0]
 
     @fuzz_settings(150)
@@ -872,7 +872,7 @@ MANIFEST_REGRESSIONS = {
 
 @pytest.mark.parametrize("edit", list(MANIFEST_REGRESSIONS.values()), ids=list(MANIFEST_REGRESSIONS))
 def test_measurement_manifest_regressions(measurement_base, tmp_path, edit):
-    """gearcore.measurement.read_measurement: ValueError naming the manifest (DATA.md, Bad input)."""
+    """gearcore.data.measurement.read_measurement: ValueError naming the manifest (DATA.md, Bad input)."""
     work = tmp_path / "set"
     shutil.copytree(measurement_base, work)
     text = (work / "measurement.toml").read_text()

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 import gearcore
-from gearcore import measurement as ms
-from gearcore.measurement import (MeasurementPoint, nonsynchronous_residual, order_spectrum_of, read_measurement,
-                                  resample_to_angle, synchronous_average, write_measurement)
-from gearcore.spectrum import order_amplitudes, order_phases
+from gearcore.data import measurement as ms
+from gearcore.data.measurement import MeasurementPoint, read_measurement, write_measurement
+from gearcore.signal import nonsynchronous_residual, order_spectrum_of, resample_to_angle, synchronous_average
+from gearcore.signal import order_amplitudes, order_phases
 
 RB1 = 61 * 4e-3 * math.cos(math.radians(20.0)) / 2.0
 Z = 61

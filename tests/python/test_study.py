@@ -15,7 +15,8 @@ import xarray as xr
 
 import gearcore
 from gearcore import analysis, cli, study
-from gearcore.spectrum import order_amplitudes, order_phases, order_spectrum
+from gearcore.cli._args import parse_range
+from gearcore.signal import order_amplitudes, order_phases, order_spectrum
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -293,11 +294,11 @@ def test_compare_with_paper_model_rows(preset):
 
 
 def test_parse_range():
-    np.testing.assert_array_equal(study.parse_range("100:300:3"), [100.0, 200.0, 300.0])
-    np.testing.assert_array_equal(study.parse_range("500,5000"), [500.0, 5000.0])
+    np.testing.assert_array_equal(parse_range("100:300:3"), [100.0, 200.0, 300.0])
+    np.testing.assert_array_equal(parse_range("500,5000"), [500.0, 5000.0])
     for bad in ("1:2", "a,b", "1:2:0", "1:2:x"):
         with pytest.raises(ValueError, match="START:STOP:COUNT"):
-            study.parse_range(bad)
+            parse_range(bad)
 
 
 # ------------------------------------------------------------------------------------------------

@@ -11,7 +11,7 @@ import pytest
 
 import gearcore
 from gearcore import cli
-from gearcore.measurement import read_measurement
+from gearcore.data.measurement import read_measurement
 from gearcore.synth import SensorChain, sense, synth, write_synth
 
 RPM, TORQUE, Z1 = 1500.0, 5000.0, 61

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 import gearcore
-from gearcore import te
-from gearcore.te import (backlash_from_extremes, half_backlash_from_side_to_side, harmonics_from_record,
-                         te_command, to_te_table, write_model_with_te)
+from gearcore.data import static_te as te
+from gearcore.data.static_te import (backlash_from_extremes, half_backlash_from_side_to_side, harmonics_from_record,
+                                    to_te_table, write_model_with_te)
+from gearcore.cli.te import run as te_command
 
 Z = 61
 RB1 = Z * 4e-3 * math.cos(math.radians(20.0)) / 2.0

@@ -4,21 +4,17 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .effects import effect_overrides  # noqa: E402
-from .figures import _save  # noqa: E402
-from .io_atomic import write_text_atomic  # noqa: E402
-from .simulate import simulate  # noqa: E402
+from ..io_atomic import write_text_atomic
+from ..simulate import simulate
+from ..plotting import save_png, subplots
+from .diagnose import SIM_ATOL, SIM_RTOL, _bandlimit, explain, order_coefficients, residual_map
+from .effects import effect_overrides
 
 
-def write(doc: dict[str, Any], out: Path) -> Path:
-    from .diagnose import SIM_ATOL, SIM_RTOL, explain, residual_map, _bandlimit
-
+def write_report(doc: dict[str, Any], out: Path) -> Path:
+    """report.md with figures (residual maps, spectra and synchronous averages, DF over speed) in ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     internal = doc["_internal"]
     recs, nominal, model, chosen = internal["records"], internal["nominal"], internal["model"], internal["chosen"]
@@ -43,7 +39,7 @@ def write(doc: dict[str, Any], out: Path) -> Path:
     maps = [("nominal", internal["map"])]
     if res_ext:
         maps.append(("extended", residual_map(res_ext, recs, max_order)[0]))
-    fig, axes = plt.subplots(1, len(maps), figsize=(7 * len(maps), 0.35 * len(recs) + 2), squeeze=False)
+    fig, axes = subplots(1, len(maps), figsize=(7 * len(maps), 0.35 * len(recs) + 2), squeeze=False)
     vmax = np.log10(max(internal["map"].max(), 10))
     for ax, (name, m) in zip(axes[0], maps):
         im = ax.imshow(np.log10(np.maximum(m, 1e-3)), aspect="auto", cmap="magma", vmin=0, vmax=vmax,
@@ -55,12 +51,11 @@ def write(doc: dict[str, Any], out: Path) -> Path:
             if k * z1 <= max_order:
                 ax.axvline(k * z1, color="c", lw=0.5)
         fig.colorbar(im, ax=ax)
-    figs.append(_save(fig, out / "residual_map.png"))
+    figs.append(save_png(fig, out / "residual_map.png"))
     # telling point: the largest nominal residual
     i = int(np.argmax([np.mean(r ** 2) / rec.noise ** 2 for r, rec in zip(nominal, recs)]))
     rec = recs[i]
-    fig, axes = plt.subplots(1, 2, figsize=(13, 4))
-    from .diagnose import order_coefficients
+    fig, axes = subplots(1, 2, figsize=(13, 4))
 
     orders = np.arange(1, max_order + 1, dtype=float)
     for name, sig, style in (("measured", rec.y, "k-"), ("nominal", sims_nom[i], "b--")) + \
@@ -81,9 +76,9 @@ def write(doc: dict[str, Any], out: Path) -> Path:
     for ax in axes:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    figs.append(_save(fig, out / "spectra_and_tsa.png"))
+    figs.append(save_png(fig, out / "spectra_and_tsa.png"))
     # DF against speed, nominal vs extended
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = subplots(figsize=(7, 4.5))
     for tq in sorted(set(r.torque for r in recs)):
         sp = sorted(r.rpm for r in recs if r.torque == tq)
         dn = [simulate(model, s, tq).df for s in sp]
@@ -95,7 +90,7 @@ def write(doc: dict[str, Any], out: Path) -> Path:
     ax.set_ylabel("dynamic factor DF (-)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    figs.append(_save(fig, out / "df_nominal_extended.png"))
+    figs.append(save_png(fig, out / "df_nominal_extended.png"))
     d = doc["details"]
     rows = "\n".join(f"| {r['effect']} | {r['heldout_gain']:.3f} | {r['fit_gain']:.3f} | {r['bic']:.4g} | "
                      f"{', '.join(f'{k}={v:.4g}' if isinstance(v, float) else f'{k}={v}' for k, v in r['parameters'].items())} |"

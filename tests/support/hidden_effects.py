@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from .model import Model, load_model
-from .synth import SensorChain, synth, write_synth
+from gearcore.model import Model, load_model
+from gearcore.synth import SensorChain, synth, write_synth
 
 EFFECTS_AND_NONE = ("none", "tooth_fault", "runout", "torque_ripple", "shaft_compliance", "mesh_stiffness",
                     "damping", "contact_exponent")

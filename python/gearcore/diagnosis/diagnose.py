@@ -20,7 +20,6 @@ Method (README, "Diagnosis"):
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
@@ -33,11 +32,10 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from scipy.optimize import least_squares
 
+from ..data.measurement import MeasurementSet, read_measurement
+from ..model import Model, load_model
+from ..simulate import SolverError, simulate
 from .effects import CATALOGUE, INFO, effect_overrides
-from .io_atomic import write_text_atomic
-from .measurement import MeasurementSet, read_measurement
-from .model import Model, load_model
-from .simulate import SolverError, simulate
 
 NONE_RATIO = 1.2          # nominal residual / noise floor below this: the model explains the data
 MIN_HELDOUT_GAIN = 0.5    # an effect must remove at least half the residual on unseen speeds ...
@@ -711,42 +709,3 @@ def explain(doc: dict[str, Any]) -> str:
             f"{100 * doc['gain']['heldout']:.0f} % of it on speeds the fit did not see "
             f"({100 * doc['gain']['fit']:.0f} % on the fitted ones)"
             + (f"; the next candidate, {runner['effect']}, removes {100 * runner['heldout_gain']:.0f} %." if runner else "."))
-
-
-def write_report(doc: dict[str, Any], out: Path) -> Path:
-    """report.md with figures: residual maps, spectra and synchronous averages, DF over speed."""
-    from . import diagnose_report
-
-    return diagnose_report.write(doc, out)
-
-
-def _cmd_diagnose(args: argparse.Namespace) -> int:
-    effects = [e.strip() for e in args.effects.split(",")] if args.effects else None
-    doc = diagnose(args.meas_dir, model=args.model, effects=effects, workers=args.workers)
-    pub = public(doc)
-    print(f"verdict: {doc['verdict']}")
-    if doc["parameters"]:
-        print("parameters: " + ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}"
-                                         for k, v in doc["parameters"].items()))
-    print(f"residual: nominal {doc['residual']['nominal']:.3e} rad, extended {doc['residual']['extended']:.3e} rad, "
-          f"noise floor {doc['residual']['noise_floor']:.3e} rad; held-out gain {doc['gain']['heldout']:.3f}")
-    print(explain(doc))
-    if args.json:
-        write_text_atomic(Path(args.json), json.dumps(pub, indent=2) + "\n")
-    if args.report:
-        p = write_report(doc, Path(args.report))
-        print(f"report: {p}")
-    return 0
-
-
-def add_diagnose_parser(sub: Any) -> None:
-    from .cli import _positive_int
-
-    p = sub.add_parser("diagnose", help="find what the model misses in measured data, name the cause, fit it")
-    p.add_argument("meas_dir", help="measurement set folder (measurement.toml + CSV files)")
-    p.add_argument("--model", default=None, help="nominal model (default: the manifest's)")
-    p.add_argument("--effects", default=None, help="comma-separated catalogue effects to consider (default: all)")
-    p.add_argument("--workers", type=_positive_int, default=None)
-    p.add_argument("--json", default=None, help="write the diagnosis JSON here")
-    p.add_argument("--report", default=None, help="write report.md and figures into this folder")
-    p.set_defaults(func=_cmd_diagnose)

@@ -3,7 +3,6 @@
 with what gearcore computes."""
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
@@ -16,11 +15,12 @@ import xarray as xr
 from scipy.signal import find_peaks
 from scipy.stats import spearmanr
 
-from . import analysis, figures
-from .io_atomic import write_text_atomic
-from .model import Model, load_model, parse_override
-from .simulate import simulate
-from .sweep import SweepInterrupted, sweep, to_csv, to_netcdf
+from .. import analysis
+from ..io_atomic import write_text_atomic
+from ..model import Model, load_model
+from ..simulate import simulate
+from ..sweep import SweepInterrupted, sweep, to_csv, to_netcdf
+from . import figures
 
 PAPER_REGION_BOUNDS_RPM = (2068.2, 2798.2)
 PAPER_FPT_UM = 17.9
@@ -41,20 +41,6 @@ class Comparison:
 
     def __post_init__(self) -> None:
         self.agrees = bool(self.agrees)  # numpy comparisons give numpy.bool_
-
-
-def parse_range(text: str) -> np.ndarray:
-    """``a:b:n`` (n points from a to b inclusive) or a comma list ``a,b,c``."""
-    try:
-        if ":" in text:
-            a, b, n = text.split(":")
-            n_i = int(n)
-            if n_i < 1:
-                raise ValueError
-            return np.linspace(float(a), float(b), n_i)
-        return np.array([float(v) for v in text.split(",")])
-    except ValueError:
-        raise ValueError(f"range {text!r}: expected START:STOP:COUNT or a comma-separated list of numbers") from None
 
 
 def _peaks(rpm: np.ndarray, df: np.ndarray) -> np.ndarray:
@@ -206,7 +192,7 @@ def comparison_table(rows: Sequence[Comparison]) -> str:
     return "\n".join(lines)
 
 
-def _figures_for_sweep(ds: xr.Dataset, model: Model, out: Path, accuracy_C: float | None) -> list[Path]:
+def figures_for_sweep(ds: xr.Dataset, model: Model, out: Path, accuracy_C: float | None) -> list[Path]:
     made: list[Path] = []
     exps = ds[EXP].values if EXP in ds.dims else [None]
     for t in ds["torque"].values:
@@ -300,70 +286,3 @@ def _report(ds, model, rows, acc, t_sweep, wall, hyst, diff, made, out: Path) ->
     lines += ["", "![DF at 5000 N m](df_both_n_5000Nm.png)", "", "![DF at 500 N m](df_both_n_500Nm.png)", ""]
     return "\n".join(lines)
 
-
-# ---------------------------------------------------------------- command line
-
-def _cmd_reproduce(args: argparse.Namespace) -> int:
-    out = Path(args.out)
-    s = reproduce(out, points=args.points, workers=args.workers)
-    print(f"gearcore reproduce: {s['points']} points ({s['failed']} failed) in {s['wall_s']:.1f} s; "
-          f"{s['agree']} of {s['checks']} paper checks agree; wrote {out}/report.md")
-    return 0
-
-
-def _cmd_sweep(args: argparse.Namespace) -> int:
-    model = load_model(args.model, dict(parse_override(p) for p in (args.overrides or [])))
-    grid = {}
-    for g in args.grid or []:
-        key, values = parse_override(g)
-        grid[key] = values if isinstance(values, list) else [values]
-    rpm, torque = parse_range(args.rpm), parse_range(args.torque)
-    out = Path(args.out)
-    try:
-        ds = sweep(model, rpm, torque, grid, mode=args.mode, workers=args.workers, revolutions=args.revolutions,
-                   rtol=args.rtol)
-        code = 0
-    except SweepInterrupted as e:
-        ds, code = e.dataset, 130
-        print("gearcore sweep: interrupted; writing the finished points", file=sys.stderr)
-    out.mkdir(parents=True, exist_ok=True)
-    to_netcdf(ds, out / "sweep.nc")
-    to_csv(ds, out / "sweep.csv")
-    acc_C = None
-    if args.fpt:
-        acc_C = analysis.accuracy_class(model["gear.teeth"][0], model["gear.module_mm"], args.fpt).C
-    _figures_for_sweep(ds, model, out, acc_C)
-    failed = int((ds["status"] == 1).sum())
-    print(f"gearcore sweep: {ds['status'].size} points, {failed} failed; wrote {out}/sweep.nc, sweep.csv and figures")
-    return code
-
-
-def add_study_parsers(sub: Any) -> None:
-    from .cli import _float, _positive_int, add_model_arguments
-
-    p = sub.add_parser("reproduce", help="the seed paper's whole study on the chen2014 preset, with report.md")
-    p.add_argument("--out", default="results", help="output folder (default: results)")
-    p.add_argument("--points", type=_positive_int, default=300, help="speeds per curve (default 300)")
-    p.add_argument("--workers", type=_positive_int, default=None, help="threads (default: all cores)")
-    p.set_defaults(func=_cmd_reproduce)
-
-    p = sub.add_parser("sweep", help="sweep speed x torque (x model overrides) for a gear pair")
-    p.add_argument("model_file", nargs="?", default=None, help="model TOML file or preset (same as --model)")
-    add_model_arguments(p)
-    p.add_argument("--rpm", required=True, help="speeds: START:STOP:COUNT or a,b,c (rpm)")
-    p.add_argument("--torque", required=True, help="torques: START:STOP:COUNT or a,b,c (N m)")
-    p.add_argument("--grid", action="append", metavar="KEY=[V1,V2]", help="an override dimension, e.g. "
-                   "--grid mesh.exponent=[1.0,1.5] (repeatable)")
-    p.add_argument("--mode", choices=("independent", "up", "down"), default="independent")
-    p.add_argument("--workers", type=_positive_int, default=None)
-    p.add_argument("--revolutions", type=_positive_int, default=1)
-    p.add_argument("--rtol", type=_float, default=1e-8)
-    p.add_argument("--fpt", type=_float, default=None, help="single pitch deviation f_pt (um) for the ISO curve")
-    p.add_argument("--out", required=True, help="output folder")
-    p.set_defaults(func=_cmd_sweep_dispatch)
-
-
-def _cmd_sweep_dispatch(args: argparse.Namespace) -> int:
-    if args.model_file is not None:
-        args.model = args.model_file
-    return _cmd_sweep(args)

@@ -6,26 +6,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Sequence
 
-import matplotlib
+import numpy as np
+import xarray as xr
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import xarray as xr  # noqa: E402
-
-from . import analysis  # noqa: E402
-from .io_atomic import atomic_path  # noqa: E402
-from .model import Model  # noqa: E402
+from .. import analysis
+from ..model import Model
+from ..plotting import save_png, subplots
 
 REGION_COLOURS = ("#ffffff", "#fde0dd", "#e0ecf4", "#e5f5e0")
-
-
-def _save(fig, path: Path) -> Path:
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, bbox_inches="tight", format="png")
-    plt.close(fig)
-    return path
 
 
 def _shade_regions(ax, model: Model, rpm_max: float) -> None:
@@ -39,7 +27,7 @@ def _shade_regions(ax, model: Model, rpm_max: float) -> None:
 
 def kv_curves(path: Path, classes: Sequence[int] = range(6, 13), v_max: float = 50.0) -> Path:
     """Fig 4: ISO dynamic factor Kv against pitch-line velocity for accuracy classes C."""
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+    fig, ax = subplots(figsize=(6, 4.5))
     v = np.linspace(0.0, v_max, 501)
     for C in classes:
         kv, valid, vmax = analysis.iso_kv(v, C)
@@ -50,14 +38,14 @@ def kv_curves(path: Path, classes: Sequence[int] = range(6, 13), v_max: float = 
     ax.set_title("ISO dynamic factor (eqs 29-30); dotted beyond v_max")
     ax.grid(alpha=0.3)
     ax.legend(ncol=2, fontsize=8)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def df_vs_speed(ds: xr.Dataset, model: Model, torque: float, path: Path, accuracy_class: float | None = None,
                 exponent_dim: str = "mesh.exponent") -> Path:
     """Figs 6, 7, 11, 12: DF over speed at one torque, one line per exponent; the ISO curve of the
     gear's class, the speed regions shaded, points with contact loss marked."""
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = subplots(figsize=(7, 4.5))
     sub = ds.sel(torque=torque)
     rpm = sub["rpm"].values
     _shade_regions(ax, model, rpm.max())
@@ -80,7 +68,7 @@ def df_vs_speed(ds: xr.Dataset, model: Model, torque: float, path: Path, accurac
     ax.set_xlim(rpm.min(), rpm.max())
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper left")
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def order_lines(ds: xr.Dataset, torque: float, exponent: float | None, path: Path,
@@ -89,7 +77,7 @@ def order_lines(ds: xr.Dataset, torque: float, exponent: float | None, path: Pat
     sub = ds.sel(torque=torque)
     if exponent is not None and exponent_dim in sub.dims:
         sub = sub.sel({exponent_dim: exponent})
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharex=True)
+    fig, axes = subplots(1, 2, figsize=(11, 4), sharex=True)
     rpm = sub["rpm"].values
     for i, label in enumerate(sub["order_label"].values):
         ax = axes[0] if label.startswith("shaft") else axes[1]
@@ -100,7 +88,7 @@ def order_lines(ds: xr.Dataset, torque: float, exponent: float | None, path: Pat
         ax.set_title(f"{title}, {torque:g} N m" + (f", n = {exponent:g}" if exponent is not None else ""))
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def order_map(ds: xr.Dataset, torque: float, exponent: float | None, path: Path,
@@ -110,7 +98,7 @@ def order_map(ds: xr.Dataset, torque: float, exponent: float | None, path: Path,
     if exponent is not None and exponent_dim in sub.dims:
         sub = sub.sel({exponent_dim: exponent})
     amp = sub["spectrum"].values  # (rpm, spectrum_order)
-    fig, ax = plt.subplots(figsize=(8, 4.5))
+    fig, ax = subplots(figsize=(8, 4.5))
     with np.errstate(divide="ignore"):
         data = np.log10(np.where(amp > 0, amp, np.nan)).T
     mesh = ax.pcolormesh(sub["rpm"].values, sub["spectrum_order"].values, data, shading="nearest", cmap="viridis",
@@ -119,13 +107,13 @@ def order_map(ds: xr.Dataset, torque: float, exponent: float | None, path: Path,
     ax.set_xlabel("pinion speed (rpm)")
     ax.set_ylabel("shaft order (-)")
     ax.set_title(f"DTE order map, {torque:g} N m" + (f", n = {exponent:g}" if exponent is not None else ""))
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def harmonic_ratios(ds: xr.Dataset, high: float, low: float, path: Path, exponent_dim: str = "mesh.exponent") -> Path:
     """Figs 10, 15: ratios of the order amplitudes between two loads, per exponent."""
     lines = ds[exponent_dim].values if exponent_dim in ds.dims else [None]
-    fig, axes = plt.subplots(1, len(lines), figsize=(5.5 * len(lines), 4), squeeze=False)
+    fig, axes = subplots(1, len(lines), figsize=(5.5 * len(lines), 4), squeeze=False)
     rpm = ds["rpm"].values
     for ax, n in zip(axes[0], lines):
         s = ds.sel({exponent_dim: n}) if n is not None else ds
@@ -139,12 +127,12 @@ def harmonic_ratios(ds: xr.Dataset, high: float, low: float, path: Path, exponen
         ax.set_title("harmonic ratios" + (f", n = {n:g}" if n is not None else ""))
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def time_traces(responses: Sequence, path: Path) -> Path:
     """DTE over the record, the phase portrait (x, dx/dtau) and DMF over one mesh period."""
-    fig, axes = plt.subplots(len(responses), 3, figsize=(13, 3.0 * len(responses)), squeeze=False)
+    fig, axes = subplots(len(responses), 3, figsize=(13, 3.0 * len(responses)), squeeze=False)
     for row, r in zip(axes, responses):
         title = f"{r.rpm:g} rpm, {r.torque:g} N m"
         row[0].plot(r.t * 1e3, r.dte * 1e3, lw=0.8)
@@ -167,12 +155,12 @@ def time_traces(responses: Sequence, path: Path) -> Path:
         for ax in row:
             ax.grid(alpha=0.3)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def up_down_overlay(up: xr.Dataset, down: xr.Dataset, path: Path, title: str) -> Path:
     """DF of an up and a down continuation sweep; where they differ, coexisting solutions."""
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = subplots(figsize=(7, 4.5))
     ax.plot(up["rpm"].values, up["df"].values.ravel(), "-^", ms=3, lw=1, label="speed up")
     ax.plot(down["rpm"].values, down["df"].values.ravel(), "-v", ms=3, lw=1, label="speed down")
     ax.set_xlabel("pinion speed (rpm)")
@@ -180,4 +168,4 @@ def up_down_overlay(up: xr.Dataset, down: xr.Dataset, path: Path, title: str) ->
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend()
-    return _save(fig, path)
+    return save_png(fig, path)

@@ -5,7 +5,6 @@
 - :func:`to_te_table` / :func:`write_model_with_te`: the harmonics as model keys (MODEL.md §9);
 - :func:`half_backlash_from_side_to_side` / :func:`backlash_from_extremes`: the backlash estimate
   of section 2.3 from a side-to-side rocking test;
-- :func:`add_te_parser` / :func:`te_command`: ``gearcore te RECORD.csv --rpm R --teeth 61 ...``.
 
 Conventions (MODEL.md §4): e_s(t) = h0 + Σ_{i=1..3} h_i sin(iθ + φ_i) + Σ_{i=1..3} h_{3+i} sin(i z1 θ + φ_{3+i}),
 θ = 2π f1 t the pinion angle from the once-per-rev marker (t = 0), f1 = rpm/60; all in rad on the pinion.
@@ -14,9 +13,7 @@ signed amplitudes with phases in (−π/2, π/2] (Table 1 of the paper has h1 < 
 """
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Sequence
@@ -24,9 +21,9 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..model import Model, load_model
+from ..signal.orders import order_phases
 from .measurement import read_record_csv, validate_record
-from .model import Model, load_model, parse_override
-from .spectrum import order_phases
 
 METHODS = ("eq25", "lstsq")
 WINDOWS = ("rect", "hann")
@@ -393,119 +390,8 @@ def half_backlash_from_side_to_side(angle_pinion_rad: ArrayLike, angle_gear_rad:
     return backlash_from_extremes(rel[idx], rb1, idx)
 
 
-# --------------------------------------------------------------------------------------------
-# command line
-# --------------------------------------------------------------------------------------------
-
-
-class _ArgError(ValueError):
-    pass
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        raise _ArgError(f"{self.prog}: {message}")
-
-
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
-    return v
-
-
-def _count(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {v}")
-    return v
-
-
-def add_te_parser(subparsers: Any) -> argparse.ArgumentParser:
-    """Register ``gearcore te`` with an argparse subparsers object (sets ``func=te_command``)."""
-    p = subparsers.add_parser(
-        "te", help="static TE harmonics h0..h6 of a slow-roll record (eq 25 or least squares)",
-        description="Static transmission error harmonics (seed eq 24/25) from a slow-roll record "
-                    "RECORD.csv with header t,te (s, rad on the pinion; t = 0 at the once-per-rev marker).")
-    p.add_argument("record", metavar="RECORD.csv", help="CSV record with header t,te (s, rad)")
-    p.add_argument("--rpm", type=_positive_float, required=True, help="pinion speed of the record, rev/min")
-    p.add_argument("--teeth", type=_count, default=None, help="pinion teeth z1 (default: the model's)")
-    p.add_argument("--model", default="chen2014", help="preset name or model TOML file (default chen2014)")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE", dest="overrides",
-                   help="override a model key, e.g. --set mesh.exponent=1.0 (repeatable)")
-    p.add_argument("--method", choices=METHODS, default="eq25", help="eq25 (the paper's, default) or lstsq")
-    p.add_argument("--window", choices=WINDOWS, default="rect", help="spectral window of eq25 (default rect)")
-    p.add_argument("--bandwidth-bins", type=_count, default=5, help="eq25 band half-width in lines (default 5)")
-    p.add_argument("--zero-phases", action="store_true",
-                   help="write phases 0 with signed amplitudes (the paper's choice) instead of the fitted phases")
-    p.add_argument("--write", metavar="OUT.toml", help="write the model with these TE harmonics")
-    p.set_defaults(func=te_command)
-    return p
-
-
-def _parse_argv(argv: Sequence[str]) -> argparse.Namespace:
-    parser = _Parser(prog="gearcore")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    add_te_parser(sub)
-    argv = list(argv)
-    if not argv or argv[0] != "te":
-        argv = ["te", *argv]
-    return parser.parse_args(argv)
-
-
-def format_table(h: TEHarmonics) -> str:
-    """The harmonics as a text table."""
-    kinds = ["shaft", "shaft", "shaft", "mesh", "mesh", "mesh"]
-    rows = [f"  {'term':<4} {'kind':<6} {'order':>6} {'amplitude_rad':>15} {'phase_rad':>10}",
-            f"  {'h0':<4} {'mean':<6} {0:>6d} {h.shaft_orders_rad[0]:>15.6e} {'-':>10}"]
-    for i, (k, a, p) in enumerate(zip(h.orders, h.amplitudes, h.phases), 1):
-        p = 0.0 if abs(p) < 5e-6 else p  # no "-0.00000"
-        rows.append(f"  {'h' + str(i):<4} {kinds[i - 1]:<6} {int(k):>6d} {a:>15.6e} {p:>10.5f}")
-    return "\n".join(rows)
-
-
-def te_command(args: argparse.Namespace | Sequence[str]) -> int:
-    """``gearcore te RECORD.csv --rpm R [--teeth Z] [--model M] [--method eq25|lstsq] [--write OUT.toml]``.
-
-    ``args``: the parsed namespace (from the main CLI) or an argv list (``["rec.csv", "--rpm", "6"]``,
-    with or without a leading ``"te"``). Prints the table of harmonics; with ``--write`` writes the
-    model TOML with them. Bad input raises ``ValueError`` naming the file and line. Returns 0.
-    """
-    if not isinstance(args, argparse.Namespace):
-        args = _parse_argv(args)
-    overrides = dict(parse_override(s) for s in (args.overrides or []))
-    model = load_model(args.model, overrides)
-    z_model = int(model["gear.teeth"][0])
-    teeth = z_model if args.teeth is None else int(args.teeth)
-    if teeth < 1:
-        raise ValueError(f"--teeth {teeth}: expected a positive number of pinion teeth")
-    if args.write and teeth != z_model:
-        raise ValueError(f"--teeth {teeth} differs from the model's z1 = {z_model} ({model.name}); "
-                         f"expected the same pinion for --write")
-    record = Path(args.record)
-    t, te = read_record_csv(record, "te", args.rpm)
-    h = harmonics_from_record(t, te, args.rpm, teeth, method=args.method, bandwidth_bins=args.bandwidth_bins,
-                              window=args.window, where=str(record))
-    win = f", {h.window} window" if h.method == "eq25" else ""
-    print(f"{record}: {h.method}{win}; {h.rpm:g} rpm, z1 = {h.teeth}, {h.revolutions:.6g} revolutions, "
-          f"{t.size} samples at {1.0 / float(np.median(np.diff(t))):.6g} Hz")
-    print(format_table(h))
-    print(f"  residual rms {h.residual_rms_rad:.4e} rad")
-    if args.write:
-        write_model_with_te(model, h, args.write, zero_phases=args.zero_phases)
-        print(f"wrote {args.write}")
-    sys.stdout.flush()
-    return 0
-
-
 __all__ = [
-    "BacklashEstimate", "TEHarmonics", "add_te_parser", "backlash_from_extremes", "eq25_amplitudes",
-    "format_table", "half_backlash_from_side_to_side", "harmonics_from_record", "te_command", "to_te_table",
+    "BacklashEstimate", "TEHarmonics", "backlash_from_extremes", "eq25_amplitudes",
+    "half_backlash_from_side_to_side", "harmonics_from_record", "to_te_table",
     "turning_points", "write_model_with_te",
 ]

@@ -8,7 +8,6 @@ discretisation that fits it (the "inverse crime") would prove nothing.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 from concurrent.futures import ThreadPoolExecutor
@@ -20,10 +19,10 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.signal import butter, sosfiltfilt
 
-from .effects import parse_effect, with_effect
-from .io_atomic import write_text_atomic
-from .model import Model, load_model
-from .simulate import simulate
+from ..data.measurement import write_measurement
+from ..diagnosis.effects import parse_effect, with_effect
+from ..model import PRESETS, Model, load_model
+from ..simulate import simulate
 
 
 @dataclass(frozen=True)
@@ -140,52 +139,8 @@ def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: s
 def write_synth(out: Path, model: Model, points: Sequence[SynthPoint], description: str = "",
                 overwrite: bool = False) -> Path:
     """Write the points as a measurement set (DATA.md) whose manifest names the nominal model."""
-    from .measurement import write_measurement
-
-    from .model import PRESETS
-
     # name the preset only when the model is exactly it; otherwise the set carries its own model.toml
     preset = model.source in PRESETS and model == load_model(model.source)
     return write_measurement(out, points, model=model.source if preset else model,
                              unit="rad", description=description, overwrite=overwrite)
 
-
-def _cmd_synth(args: argparse.Namespace) -> int:
-    from .cli import _overrides
-    from .study import parse_range
-
-    model = load_model(args.model, _overrides(args.overrides))
-    effect, params = parse_effect(args.effect) if args.effect else (None, {})
-    sensor = SensorChain(fs_hz=args.fs, noise_rad=args.noise, coloured_noise_rad=args.coloured_noise,
-                         line_count=args.line_count, speed_error=args.speed_error)
-    points, truth = synth(model, parse_range(args.rpm), parse_range(args.torque), effect, params, sensor,
-                          revolutions=args.revolutions, seed=args.seed, workers=args.workers)
-    out = write_synth(Path(args.out), model, points, description=args.description, overwrite=args.overwrite)
-    if args.truth:
-        write_text_atomic(Path(args.truth), json.dumps({"effect": effect or "none", "parameters": params,
-                                                        "sensor": asdict(sensor), "seed": args.seed}, indent=2) + "\n")
-    print(f"gearcore synth: {len(points)} records at {args.fs:g} Hz written to {out}")
-    return 0
-
-
-def add_synth_parser(sub: Any) -> None:
-    from .cli import _float, _positive_int, add_model_arguments
-
-    p = sub.add_parser("synth", help="synthesize a rig measurement set with a hidden effect")
-    add_model_arguments(p)
-    p.add_argument("--rpm", required=True, help="speeds: START:STOP:COUNT or a,b,c")
-    p.add_argument("--torque", required=True, help="torques: START:STOP:COUNT or a,b,c (N m)")
-    p.add_argument("--effect", default=None, help="NAME:key=value,... e.g. tooth_fault:tooth=17,depth=0.1")
-    p.add_argument("--noise", type=_float, default=2e-7, help="white noise, rad (default 2e-7)")
-    p.add_argument("--coloured-noise", type=_float, default=0.0, help="coloured noise RMS, rad")
-    p.add_argument("--line-count", type=_positive_int, default=None, help="encoder lines (quantisation)")
-    p.add_argument("--speed-error", type=_float, default=0.0, help="relative speed error of the rig")
-    p.add_argument("--fs", type=_float, default=25600.0, help="sample rate, Hz")
-    p.add_argument("--revolutions", type=_positive_int, default=2)
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--workers", type=_positive_int, default=None)
-    p.add_argument("--description", default="synthetic rig data (gearcore synth)")
-    p.add_argument("--truth", default=None, help="also write the hidden truth as JSON to this file")
-    p.add_argument("--overwrite", action="store_true")
-    p.add_argument("--out", required=True)
-    p.set_defaults(func=_cmd_synth)
