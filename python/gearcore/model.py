@@ -122,7 +122,7 @@ class Model:
 
 def _read_text(path: Path) -> str:
     try:
-        return path.read_text()
+        return path.read_text(encoding="utf-8-sig")  # a BOM from a Windows editor is not TOML's business
     except FileNotFoundError:
         raise ValueError(f"{path}: model file not found") from None
     except (OSError, UnicodeDecodeError, ValueError) as e:

@@ -15,10 +15,12 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 import xarray as xr
+from tqdm.auto import tqdm
 
 from . import analysis
+from .io_atomic import atomic_path
 from .model import Model
-from .simulate import SolverError, simulate
+from .simulate import SolverError, make_options, simulate
 
 MODES = ("independent", "up", "down")
 STATUS_OK, STATUS_FAILED, STATUS_NOT_RUN = 0, 1, 2
@@ -92,8 +94,6 @@ def run_chain(model: Model, rpms: Sequence[float], torque: float, overrides: Map
 
 
 def _progress(total: int, enabled: bool | None, desc: str):
-    from tqdm.auto import tqdm
-
     if enabled is None:
         enabled = sys.stderr.isatty()
     return tqdm(total=total, disable=not enabled, desc=desc, unit="pt", leave=False)
@@ -114,6 +114,35 @@ def sweep(model: Model, rpm: Sequence[float] | float, torque: Sequence[float] | 
     ``status = 1`` with its ``error``; the others are kept. Ctrl-C raises :class:`SweepInterrupted`
     carrying the finished points.
     """
+    rpms, torques, grid = _validated_grid(model, rpm, torque, overrides_grid, mode, workers)
+    orders = list(orders) if orders is not None else default_orders(model)
+    z1 = model["gear.teeth"][0]
+    max_spectrum_order = int(max_spectrum_order if max_spectrum_order is not None else 3 * z1 + 10)
+    spectrum_orders = np.arange(max_spectrum_order + 1, dtype=float)
+    sim = dict(revolutions=revolutions, samples_per_mesh=samples_per_mesh, rtol=rtol, atol=atol, **solver)
+    make_options(**sim)  # the solver options are validated before any work is spread out
+
+    okeys = list(grid)
+    shape = (torques.size, *[len(grid[k]) for k in okeys], rpms.size)
+    tasks = _tasks(model, rpms, torques, grid, mode, sim, orders, spectrum_orders)
+    bar = _progress(int(np.prod(shape)), progress, f"sweep ({mode})")
+    results, interrupted = _run_tasks(tasks, executor, workers, bar)
+
+    ds = _dataset(model, rpms, torques, grid, okeys, orders, spectrum_orders, shape, results, mode, sim)
+    ds.attrs["interrupted"] = int(interrupted)
+    if interrupted:
+        raise SweepInterrupted(ds)
+    failed = int((ds["status"] == STATUS_FAILED).sum())
+    if failed and progress is not False:
+        print(f"gearcore sweep: {failed} of {ds['status'].size} points failed (see the dataset's 'error')",
+              file=sys.stderr)
+    return ds
+
+
+def _validated_grid(model: Model, rpm: Sequence[float] | float, torque: Sequence[float] | float,
+                    overrides_grid: Mapping[str, Sequence[Any]] | None, mode: str,
+                    workers: int | None) -> tuple[np.ndarray, np.ndarray, dict[str, list[Any]]]:
+    """The sweep's axes, every value checked before any work starts."""
     if not isinstance(model, Model):
         raise ValueError(f"model: expected a gearcore.Model, got {type(model).__name__}")
     if mode not in MODES:
@@ -130,47 +159,43 @@ def sweep(model: Model, rpm: Sequence[float] | float, torque: Sequence[float] | 
     for k, v in grid.items():
         if not v:
             raise ValueError(f"overrides_grid[{k!r}]: expected a non-empty list of values")
-        for value in v:  # every value is validated before any work starts
+        for value in v:
             model.with_overrides({k: value})
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
-    orders = list(orders) if orders is not None else default_orders(model)
-    z1 = model["gear.teeth"][0]
-    max_spectrum_order = int(max_spectrum_order if max_spectrum_order is not None else 3 * z1 + 10)
-    spectrum_orders = np.arange(max_spectrum_order + 1, dtype=float)
-    sim = dict(revolutions=revolutions, samples_per_mesh=samples_per_mesh, rtol=rtol, atol=atol, **solver)
-    # the first point validates the solver options before any work is spread out
-    from .simulate import make_options
+    return rpms, torques, grid
 
-    make_options(**sim)
 
+_Task = tuple[Callable[..., Any], tuple, list[tuple[int, ...]]]
+
+
+def _tasks(model: Model, rpms: np.ndarray, torques: np.ndarray, grid: dict[str, list[Any]], mode: str,
+           sim: dict[str, Any], orders: list[float], spectrum_orders: np.ndarray) -> list[_Task]:
+    """One task per point (independent) or one per speed line (continuation along speed)."""
     okeys = list(grid)
     combos = list(itertools.product(*[range(len(grid[k])) for k in okeys]))
-    shape = (torques.size, *[len(grid[k]) for k in okeys], rpms.size)
-    results: dict[tuple[int, ...], dict[str, Any]] = {}
-
-    # tasks: one per point (independent) or one per speed line (continuation)
-    order_idx = sorted(range(rpms.size), key=lambda i: rpms[i])  # continuation runs along speed
+    order_idx = sorted(range(rpms.size), key=lambda i: rpms[i])
     if mode == "down":
         order_idx = order_idx[::-1]
-
-    tasks: list[tuple[Callable[..., Any], tuple, list[tuple[int, ...]]]] = []
+    tasks: list[_Task] = []
     for ti, tq in enumerate(torques):
         for combo in combos:
-            ov = tuple((k, grid[k][ci]) for k, ci in zip(okeys, combo))
+            ov = dict((k, grid[k][ci]) for k, ci in zip(okeys, combo))
             if mode == "independent":
-                for ri in range(rpms.size):
-                    idx = (ti, *combo, ri)
-                    tasks.append((run_point, (model, float(rpms[ri]), float(tq), dict(ov), sim, orders,
-                                              spectrum_orders), [idx]))
+                tasks += [(run_point, (model, float(rpms[ri]), float(tq), ov, sim, orders, spectrum_orders),
+                           [(ti, *combo, ri)]) for ri in range(rpms.size)]
             else:
-                idxs = [(ti, *combo, ri) for ri in order_idx]
-                tasks.append((run_chain, (model, [float(rpms[ri]) for ri in order_idx], float(tq), dict(ov), sim,
-                                          orders, spectrum_orders), idxs))
+                tasks.append((run_chain, (model, [float(rpms[ri]) for ri in order_idx], float(tq), ov, sim,
+                                          orders, spectrum_orders), [(ti, *combo, ri) for ri in order_idx]))
+    return tasks
 
+
+def _run_tasks(tasks: list[_Task], executor: Executor | None, workers: int | None,
+               bar: Any) -> tuple[dict[tuple[int, ...], dict[str, Any]], bool]:
+    """Run the tasks on the executor (default: a thread pool); on Ctrl-C keep what finished."""
+    results: dict[tuple[int, ...], dict[str, Any]] = {}
     own = executor is None
     pool = executor or ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1)
-    bar = _progress(int(np.prod(shape)), progress, f"sweep ({mode})")
     futures: dict[Future, list[tuple[int, ...]]] = {}
     interrupted = False
     try:
@@ -197,16 +222,7 @@ def sweep(model: Model, rpm: Sequence[float] | float, torque: Sequence[float] | 
         bar.close()
         if own:
             pool.shutdown(wait=True, cancel_futures=True)
-
-    ds = _dataset(model, rpms, torques, grid, okeys, orders, spectrum_orders, shape, results, mode, sim)
-    ds.attrs["interrupted"] = int(interrupted)
-    if interrupted:
-        raise SweepInterrupted(ds)
-    failed = int((ds["status"] == STATUS_FAILED).sum())
-    if failed and progress is not False:
-        print(f"gearcore sweep: {failed} of {ds['status'].size} points failed (see the dataset's 'error')",
-              file=sys.stderr)
-    return ds
+    return results, interrupted
 
 
 def _collect(f: Future, idxs: list[tuple[int, ...]], results: dict) -> None:
@@ -292,7 +308,6 @@ def _dataset(model: Model, rpms, torques, grid, okeys, orders, spectrum_orders, 
 
 def to_netcdf(ds: xr.Dataset, path) -> None:
     """Write the dataset as NetCDF-4, whole or not at all."""
-    from .io_atomic import atomic_path
 
     with atomic_path(path) as tmp:
         ds.to_netcdf(str(tmp), engine="netcdf4")
@@ -300,7 +315,6 @@ def to_netcdf(ds: xr.Dataset, path) -> None:
 
 def to_csv(ds: xr.Dataset, path) -> None:
     """One row per operating point: the scalar variables and the named order amplitudes."""
-    from .io_atomic import atomic_path
 
     scalar = [v for v in ("df", "max_dmf", "smf", "dte_ppv", "dte_rms", "separations", "back_impacts",
                           "contact_class", "periodic", "status") if v in ds]

@@ -9,7 +9,6 @@ import math
 import numpy as np
 import pytest
 
-import gearcore
 from gearcore import analysis, simulate
 from gearcore.diagnosis.effects import CATALOGUE, INFO, effect_overrides, parse_effect, with_effect
 from gearcore.signal import synchronous_average

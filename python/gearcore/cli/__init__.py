@@ -10,6 +10,8 @@ import importlib
 import sys
 from typing import Sequence
 
+from .. import __version__
+from ..simulate import SolverError
 from ._args import CliError, Parser
 
 #: command modules, in the order ``gearcore --help`` lists them
@@ -19,22 +21,15 @@ COMMANDS = ("simulate", "study", "te", "synth", "diagnose")
 def build_parser() -> argparse.ArgumentParser:
     """The whole ``gearcore`` parser, every command registered."""
     parser = Parser(prog="gearcore", description="Gear-pair dynamics with backlash and impact damping.")
-    parser.add_argument("--version", action="version", version=f"gearcore {_version()}")
+    parser.add_argument("--version", action="version", version=f"gearcore {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for name in COMMANDS:
         importlib.import_module(f"{__name__}.{name}").register(sub)
     return parser
 
 
-def _version() -> str:
-    from .. import __version__
-    return __version__
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``gearcore`` with ``argv`` (default: the process's); returns the exit code."""
-    from ..simulate import SolverError
-
     try:
         parser = build_parser()
         args = parser.parse_args(argv)

@@ -16,14 +16,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..model import Model, load_model
 from ..signal.orders import order_phases
-from .measurement import read_record_csv, validate_record
+from .measurement import validate_record
 
 METHODS = ("eq25", "lstsq")
 WINDOWS = ("rect", "hann")
