@@ -14,6 +14,7 @@ import contextlib
 import io
 import json
 import math
+import os
 import re
 import shutil
 import tomllib
@@ -25,7 +26,7 @@ from typing import Any
 import numpy as np
 import pytest
 import tomli_w
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
 
 import gearcore
@@ -39,10 +40,21 @@ FUZZ_COUNTS: dict[str, int] = {}
 FUZZ_NOTES: list[str] = []
 
 
+# CI runs a fixed seed (reproducible); GEARCORE_FUZZ_EXPLORE=1 draws new inputs each run and keeps
+# the failing ones in hypothesis' example database (.hypothesis/), so they are tried first next time.
+EXPLORE = os.environ.get("GEARCORE_FUZZ_EXPLORE") == "1"
+FUZZ_SEED = int(os.environ.get("GEARCORE_FUZZ_SEED", "20261215"))
+
+
 def fuzz_settings(n: int):
-    return settings(max_examples=n, deadline=None, derandomize=True, database=None, print_blob=False,
-                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much,
-                                           HealthCheck.data_too_large])
+    """A fuzz test: ``n`` examples; a misbehaving input fails it and hypothesis shrinks it to the
+    smallest reproducer, which the failure prints."""
+    def decorate(test):
+        test = settings(max_examples=n, deadline=None, print_blob=True,
+                        suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much,
+                                               HealthCheck.data_too_large])(test)
+        return test if EXPLORE else seed(FUZZ_SEED)(test)
+    return decorate
 
 
 class _SummaryPlugin:
@@ -65,11 +77,11 @@ def _summary(request):
 
 
 class Problems:
-    """Misbehaving inputs, one group per (kind, exception type, raising gearcore line)."""
+    """A misbehaving input fails the fuzz test at once, naming the kind of misbehaviour, the
+    exception and the gearcore line that raised it; hypothesis then shrinks the input."""
 
     def __init__(self, target: str):
         self.target = target
-        self.groups: dict[tuple[str, str, str], tuple[str, str, int]] = {}
 
     @staticmethod
     def _where(e: BaseException | None) -> str:
@@ -81,23 +93,9 @@ class Problems:
         return f"{Path(f.filename).name}:{f.lineno} ({f.name})" if f else ""
 
     def add(self, kind: str, example: Any, detail: str, exc: BaseException | None = None) -> None:
-        key = (kind, type(exc).__name__ if exc is not None else "", self._where(exc))
-        text = repr(example)
-        old = self.groups.get(key)
-        if old is None or len(text) < len(old[0]):
-            self.groups[key] = (text, detail, (old[2] if old else 0) + 1)
-        else:
-            self.groups[key] = (old[0], old[1], old[2] + 1)
-
-    def check(self) -> None:
-        if not self.groups:
-            return
-        lines = [f"{self.target}: {len(self.groups)} kind(s) of misbehaviour:"]
-        for (kind, exc, where), (example, detail, count) in self.groups.items():
-            ex = example if len(example) < 600 else example[:600] + "...(truncated)"
-            lines.append(f"- {kind}{': ' + exc if exc else ''}{' at ' + where if where else ''} [{count} input(s)]\n"
-                         f"    {detail[:400]}\n    shortest input: {ex}")
-        pytest.fail("\n".join(lines), pytrace=False)
+        where = self._where(exc)
+        raise AssertionError(f"{self.target}: {kind}{': ' + type(exc).__name__ if exc else ''}"
+                             f"{' at ' + where if where else ''}\n    {detail[:400]}\n    input: {example!r:.600}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -257,7 +255,6 @@ def test_fuzz_model_loader(tmp_path_factory):
     finally:
         FUZZ_COUNTS["(a) load_model(path) on corrupted model TOML"] = count[0]
         FUZZ_NOTES.append(f"(a) accepted as a valid Model: {accepted[0]} of {count[0]}")
-    problems.check()
 
 
 # --------------------------------------------------------------------------------------------
@@ -355,7 +352,6 @@ def test_fuzz_overrides(tmp_path_factory):
     finally:
         FUZZ_COUNTS["(b) parse_override + load_model(overrides=...)"] = count[0]
         FUZZ_NOTES.append(f"(b) overrides accepted into a valid Model: {accepted[0]} of {count[0]}")
-    problems.check()
 
 
 # --------------------------------------------------------------------------------------------
@@ -558,7 +554,6 @@ def test_fuzz_measurement_reader(measurement_base):
         FUZZ_COUNTS["(c) read_measurement on corrupted sets"] = count[0]
         FUZZ_NOTES.append(f"(c) corrupted sets still accepted (edits that kept them valid): {accepted[0]} of {count[0]}")
         shutil.rmtree(work, ignore_errors=True)
-    problems.check()
 
 
 # --------------------------------------------------------------------------------------------
@@ -767,6 +762,59 @@ def cli_problem(rc, err: str, exc: BaseException | None) -> str | None:
     return None
 
 
+def _last_values(argv: list[str]) -> dict[str, str | None]:
+    """The value argparse keeps for each flag of ``argv`` (the last one given)."""
+    vals: dict[str, str | None] = {}
+    i = 1
+    while i < len(argv):
+        a = argv[i]
+        if a.startswith("--") and "=" in a:
+            f, v = a.split("=", 1)
+            vals[f] = v
+        elif a.startswith("--"):
+            nxt = argv[i + 1] if i + 1 < len(argv) else None
+            takes = nxt is not None and not nxt.startswith("--")
+            vals[a] = nxt if takes else None
+            i += takes
+        i += 1
+    return vals
+
+
+def accepted_problem(argv: list[str], out: str) -> str | None:
+    """What an exit 0 must mean: no value known to be bad was kept, the summary was printed, and
+    every output file asked for exists and is whole."""
+    sub = argv[0] if argv else ""
+    if sub not in CLI:
+        return None if sub in ("reproduce",) else f"exit 0 for {sub!r}, which is no command"
+    vals = _last_values(argv)
+    good = {f: set(v or []) for f, v in {**CLI[sub]["required"], **CLI[sub]["optional"]}.items()}
+    for f, v in vals.items():
+        if f in CLI[sub]["bad"] and v in CLI[sub]["bad"][f] and v not in good.get(f, set()) and f != "--set":
+            return f"exit 0 although {f} {v!r} is invalid"
+    if "--bogus" in vals:
+        return "exit 0 with an unknown flag"
+    if sub == "simulate":
+        m = re.search(r"DF = (\S+)", out)
+        if not m or not math.isfinite(float(m.group(1))) and vals.get("--torque") != "0":
+            return f"exit 0 without a finite DF in the summary: {out[:200]!r}"
+        if vals.get("--json"):
+            try:
+                doc = json.loads(Path(vals["--json"]).read_text())
+            except (OSError, ValueError) as e:
+                return f"exit 0 but --json {vals['--json']!r} is not a whole JSON file: {e}"
+            if doc.get("rpm") != float(vals["--rpm"]):
+                return f"--json summary rpm {doc.get('rpm')!r} differs from --rpm {vals['--rpm']!r}"
+    if sub == "te":
+        if "h1" not in out:
+            return f"exit 0 without the harmonics table: {out[:200]!r}"
+        if vals.get("--write"):
+            try:
+                gearcore.load_model(vals["--write"])
+            except (OSError, ValueError) as e:
+                return f"exit 0 but --write {vals['--write']!r} is not a loadable model: {e}"
+    return None
+
+
 def test_fuzz_cli(cli_dir, monkeypatch):
     monkeypatch.chdir(cli_dir)
     problems = Problems("gearcore.cli.main(argv)")
@@ -777,10 +825,10 @@ def test_fuzz_cli(cli_dir, monkeypatch):
     @given(argv=cli_argvs())
     def run(argv):
         count[0] += 1
-        rc, _, err, exc = run_cli(argv)
+        rc, out, err, exc = run_cli(argv)
         outcome = f"exit {rc}" if exc is None else f"raised {type(exc).__name__}"
         codes[outcome] = codes.get(outcome, 0) + 1
-        why = cli_problem(rc, err, exc)
+        why = cli_problem(rc, err, exc) or (accepted_problem(argv, out) if rc == 0 else None)
         if why:
             problems.add("bad CLI outcome", argv, why, exc)
 
@@ -789,7 +837,6 @@ def test_fuzz_cli(cli_dir, monkeypatch):
     finally:
         FUZZ_COUNTS["(d) gearcore.cli.main(argv)"] = count[0]
         FUZZ_NOTES.append("(d) outcomes: " + ", ".join(f"{k}: {v}" for k, v in sorted(codes.items())))
-    problems.check()
 
 
 # --------------------------------------------------------------------------------------------
