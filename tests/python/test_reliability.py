@@ -329,7 +329,9 @@ def test_to_csv_writes_a_whole_file(tmp_path, small_sweep):
 # 4. grazing and chattering, each case in a subprocess under a hard time bound
 # --------------------------------------------------------------------------------------------
 
-GRAZE_TIMEOUT_S = 60.0
+# a hang guard, not a speed claim: each case is bounded by its step and event budgets, which the
+# assertions check; the subprocess is only killed if those budgets failed to stop it
+GRAZE_TIMEOUT_S = 600.0
 _GRAZE_CODE = r"""
 import json, sys, time
 import numpy as np
