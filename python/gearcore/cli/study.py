@@ -8,13 +8,19 @@ from typing import Any
 
 from .. import analysis
 from ..model import load_model, parse_override
-from ..study import figures_for_sweep, reproduce
+from ..study import figures_for_sweep, readings, reproduce
 from ..sweep import SweepInterrupted, sweep, to_csv, to_netcdf
 from ._args import add_model_arguments, number, parse_range, positive_int
 
 
 def _reproduce(args: argparse.Namespace) -> int:
     out = Path(args.out)
+    if args.readings:
+        r = readings(out, points=args.readings_points, workers=args.workers)
+        print(f"gearcore reproduce --readings: {r['readings']} readings x {r['statements']} statements in "
+              f"{r['wall_s']:.1f} s; best reading {r['best']} ({r['best_agree']} of {r['statements']}); "
+              f"wrote {out}/readings.md, readings.csv, readings_df.png")
+        return 0
     s = reproduce(out, points=args.points, workers=args.workers)
     print(f"gearcore reproduce: {s['points']} points ({s['failed']} failed) in {s['wall_s']:.1f} s; "
           f"{s['agree']} of {s['checks']} paper checks agree; wrote {out}/report.md")
@@ -56,6 +62,10 @@ def register(sub: Any) -> None:
     p.add_argument("--out", default="results", help="output folder (default: results)")
     p.add_argument("--points", type=positive_int, default=300, help="speeds per curve (default 300)")
     p.add_argument("--workers", type=positive_int, default=None, help="threads (default: all cores)")
+    p.add_argument("--readings", action="store_true",
+                   help="instead of the study, run it under each alternative reading of the paper (lighter grid) "
+                        "and write readings.csv / readings.md: which reading reproduces which statement")
+    p.add_argument("--readings-points", type=positive_int, default=60, help="speeds per curve with --readings")
     p.set_defaults(func=_reproduce)
 
     p = sub.add_parser("sweep", help="sweep speed x torque (x model overrides) for a gear pair")

@@ -17,6 +17,7 @@ from ..model import Model, load_model
 from ..simulate import simulate
 from ..sweep import sweep, to_csv, to_netcdf
 from . import figures
+from .reading_runs import Reading, default_readings, readings
 from .paper import (EXP, HYSTERESIS_XI, PAPER_FPT_UM, STUDY_RTOL, Comparison, comparison_table,
                     compare_with_paper)
 
@@ -115,4 +116,5 @@ def _report(ds, model, rows, acc, t_sweep, wall, hyst, diff, made, out: Path) ->
     return "\n".join(lines)
 
 
-__all__ = ["Comparison", "compare_with_paper", "comparison_table", "figures_for_sweep", "reproduce"]
+__all__ = ["Comparison", "Reading", "compare_with_paper", "comparison_table", "default_readings", "figures_for_sweep",
+           "readings", "reproduce"]
