@@ -31,13 +31,13 @@ from hypothesis import strategies as st
 
 import gearcore
 from gearcore import cli
+from support.summary import section
 from gearcore.data.measurement import MeasurementPoint, MeasurementSet, read_measurement, write_measurement
 from gearcore.model import Model, model_from_toml_text
 
 PRESET_TEXT = resources.files("gearcore").joinpath("presets", "chen2014.toml").read_text()
 KNOWN_KEYS = [k["key"] for k in gearcore._core.config_keys()]
-FUZZ_COUNTS: dict[str, int] = {}
-FUZZ_NOTES: list[str] = []
+FUZZ_LINES = section("gearcore fuzzing: inputs per target")
 
 
 # CI runs a fixed seed (reproducible); GEARCORE_FUZZ_EXPLORE=1 draws new inputs each run and keeps
@@ -55,25 +55,6 @@ def fuzz_settings(n: int):
                                                HealthCheck.data_too_large])(test)
         return test if EXPLORE else seed(FUZZ_SEED)(test)
     return decorate
-
-
-class _SummaryPlugin:
-    def pytest_terminal_summary(self, terminalreporter):
-        if FUZZ_COUNTS:
-            terminalreporter.section("gearcore fuzzing: inputs per target")
-            for k, v in FUZZ_COUNTS.items():
-                terminalreporter.write_line(f"{k}: {v} inputs")
-            terminalreporter.write_line(f"total: {sum(FUZZ_COUNTS.values())} inputs")
-            for line in FUZZ_NOTES:
-                terminalreporter.write_line(line)
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _summary(request):
-    pm = request.config.pluginmanager
-    if not pm.has_plugin("gearcore-fuzz-summary"):
-        pm.register(_SummaryPlugin(), "gearcore-fuzz-summary")
-    yield
 
 
 class Problems:
@@ -96,6 +77,24 @@ class Problems:
         where = self._where(exc)
         raise AssertionError(f"{self.target}: {kind}{': ' + type(exc).__name__ if exc else ''}"
                              f"{' at ' + where if where else ''}\n    {detail[:400]}\n    input: {example!r:.600}")
+
+
+def mutate_lines(draw, lines: list[str], ops: tuple[str, ...] = ("delete", "duplicate", "swap", "replace")) -> str:
+    """One to four line edits: delete, duplicate, swap, replace with random text, or blank a line."""
+    for _ in range(draw(st.integers(1, 4))):
+        op = draw(st.sampled_from(ops))
+        i, j = draw(st.integers(0, len(lines) - 1)), draw(st.integers(0, len(lines) - 1))
+        if op == "delete" and len(lines) > 1:
+            del lines[i]
+        elif op == "duplicate":
+            lines.insert(i, lines[i])
+        elif op == "swap":
+            lines[i], lines[j] = lines[j], lines[i]
+        elif op == "replace":
+            lines[i] = draw(st.text(max_size=30))
+        elif op == "blank":
+            lines[i] = ""
+    return "\n".join(lines)
 
 
 # --------------------------------------------------------------------------------------------
@@ -177,19 +176,7 @@ def corrupted_model_files(draw) -> bytes:
         return text.encode()[:draw(st.integers(0, len(text)))]
     lines = text.splitlines()
     if kind == "lines":
-        for _ in range(draw(st.integers(1, 4))):
-            op = draw(st.sampled_from(["delete", "duplicate", "swap", "replace"]))
-            i = draw(st.integers(0, len(lines) - 1))
-            j = draw(st.integers(0, len(lines) - 1))
-            if op == "delete" and len(lines) > 1:
-                del lines[i]
-            elif op == "duplicate":
-                lines.insert(i, lines[i])
-            elif op == "swap":
-                lines[i], lines[j] = lines[j], lines[i]
-            elif op == "replace":
-                lines[i] = draw(st.text(max_size=30))
-        return "\n".join(lines).encode()
+        return mutate_lines(draw, lines).encode()
     if kind == "value":
         for _ in range(draw(st.integers(1, 3))):
             i = draw(st.sampled_from(_VALUE_LINES))
@@ -253,8 +240,8 @@ def test_fuzz_model_loader(tmp_path_factory):
     try:
         run()
     finally:
-        FUZZ_COUNTS["(a) load_model(path) on corrupted model TOML"] = count[0]
-        FUZZ_NOTES.append(f"(a) accepted as a valid Model: {accepted[0]} of {count[0]}")
+        FUZZ_LINES.append(f"(a) load_model(path) on corrupted model TOML: {count[0]} inputs")
+        FUZZ_LINES.append(f"(a) accepted as a valid Model: {accepted[0]} of {count[0]}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -350,8 +337,8 @@ def test_fuzz_overrides(tmp_path_factory):
         run_text()
         run_dict()
     finally:
-        FUZZ_COUNTS["(b) parse_override + load_model(overrides=...)"] = count[0]
-        FUZZ_NOTES.append(f"(b) overrides accepted into a valid Model: {accepted[0]} of {count[0]}")
+        FUZZ_LINES.append(f"(b) parse_override + load_model(overrides=...): {count[0]} inputs")
+        FUZZ_LINES.append(f"(b) overrides accepted into a valid Model: {accepted[0]} of {count[0]}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -405,20 +392,7 @@ def corrupted_sets(draw, base: Path) -> tuple[str, bytes]:
     text = raw.decode()
     lines = text.split("\n")
     if kind == "lines":
-        for _ in range(draw(st.integers(1, 4))):
-            op = draw(st.sampled_from(["delete", "duplicate", "swap", "replace", "blank"]))
-            i, j = draw(st.integers(0, len(lines) - 1)), draw(st.integers(0, len(lines) - 1))
-            if op == "delete" and len(lines) > 1:
-                del lines[i]
-            elif op == "duplicate":
-                lines.insert(i, lines[i])
-            elif op == "swap":
-                lines[i], lines[j] = lines[j], lines[i]
-            elif op == "replace":
-                lines[i] = draw(st.text(max_size=30))
-            else:
-                lines[i] = ""
-        return target, "\n".join(lines).encode()
+        return target, mutate_lines(draw, lines, ("delete", "duplicate", "swap", "replace", "blank")).encode()
     if kind == "structured":
         table = tomllib.loads(text)
         for _ in range(draw(st.sampled_from([1, 1, 1, 2, 3]))):
@@ -551,8 +525,8 @@ def test_fuzz_measurement_reader(measurement_base):
     try:
         run()
     finally:
-        FUZZ_COUNTS["(c) read_measurement on corrupted sets"] = count[0]
-        FUZZ_NOTES.append(f"(c) corrupted sets still accepted (edits that kept them valid): {accepted[0]} of {count[0]}")
+        FUZZ_LINES.append(f"(c) read_measurement on corrupted sets: {count[0]} inputs")
+        FUZZ_LINES.append(f"(c) corrupted sets still accepted (edits that kept them valid): {accepted[0]} of {count[0]}")
         shutil.rmtree(work, ignore_errors=True)
 
 
@@ -835,8 +809,8 @@ def test_fuzz_cli(cli_dir, monkeypatch):
     try:
         run()
     finally:
-        FUZZ_COUNTS["(d) gearcore.cli.main(argv)"] = count[0]
-        FUZZ_NOTES.append("(d) outcomes: " + ", ".join(f"{k}: {v}" for k, v in sorted(codes.items())))
+        FUZZ_LINES.append(f"(d) gearcore.cli.main(argv): {count[0]} inputs")
+        FUZZ_LINES.append("(d) outcomes: " + ", ".join(f"{k}: {v}" for k, v in sorted(codes.items())))
 
 
 # --------------------------------------------------------------------------------------------

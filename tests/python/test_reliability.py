@@ -28,26 +28,11 @@ import gearcore
 from gearcore import SolverError, simulate
 from gearcore.io_atomic import atomic_path, write_text_atomic
 from gearcore.model import model_from_toml_text
+from support.summary import section
 from gearcore.sweep import STATUS_FAILED, STATUS_NOT_RUN, STATUS_OK, SweepInterrupted, sweep, to_csv, to_netcdf
 
 Z1 = 61
-SUMMARY: list[str] = []
-
-
-class _SummaryPlugin:
-    def pytest_terminal_summary(self, terminalreporter):
-        if SUMMARY:
-            terminalreporter.section("gearcore reliability summary")
-            for line in SUMMARY:
-                terminalreporter.write_line(line)
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _summary(request):
-    pm = request.config.pluginmanager
-    if not pm.has_plugin("gearcore-reliability-summary"):
-        pm.register(_SummaryPlugin(), "gearcore-reliability-summary")
-    yield
+SUMMARY = section("gearcore reliability summary")
 
 
 def _bits(a) -> np.ndarray:
