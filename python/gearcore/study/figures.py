@@ -71,12 +71,18 @@ def df_vs_speed(ds: xr.Dataset, model: Model, torque: float, path: Path, accurac
     return save_png(fig, path)
 
 
-def order_lines(ds: xr.Dataset, torque: float, exponent: float | None, path: Path,
-                exponent_dim: str = "mesh.exponent") -> Path:
-    """Figs 8, 9, 13, 14: DTE amplitude of shaft orders 1-3 and mesh orders 1-3 over speed."""
+def _at(ds: xr.Dataset, torque: float, exponent: float | None, exponent_dim: str) -> xr.Dataset:
+    """The sweep at one torque (and one exponent where the sweep has that dimension)."""
     sub = ds.sel(torque=torque)
     if exponent is not None and exponent_dim in sub.dims:
         sub = sub.sel({exponent_dim: exponent})
+    return sub
+
+
+def order_lines(ds: xr.Dataset, torque: float, exponent: float | None, path: Path,
+                exponent_dim: str = "mesh.exponent") -> Path:
+    """Figs 8, 9, 13, 14: DTE amplitude of shaft orders 1-3 and mesh orders 1-3 over speed."""
+    sub = _at(ds, torque, exponent, exponent_dim)
     fig, axes = subplots(1, 2, figsize=(11, 4), sharex=True)
     rpm = sub["rpm"].values
     for i, label in enumerate(sub["order_label"].values):
@@ -94,9 +100,7 @@ def order_lines(ds: xr.Dataset, torque: float, exponent: float | None, path: Pat
 def order_map(ds: xr.Dataset, torque: float, exponent: float | None, path: Path,
               exponent_dim: str = "mesh.exponent") -> Path:
     """Colour map of DTE amplitude over (speed, shaft order), log scale."""
-    sub = ds.sel(torque=torque)
-    if exponent is not None and exponent_dim in sub.dims:
-        sub = sub.sel({exponent_dim: exponent})
+    sub = _at(ds, torque, exponent, exponent_dim)
     amp = sub["spectrum"].values  # (rpm, spectrum_order)
     fig, ax = subplots(figsize=(8, 4.5))
     with np.errstate(divide="ignore"):
