@@ -107,6 +107,158 @@ T& ensure(std::optional<T>& o) {
   return *o;
 }
 
+
+const std::vector<std::pair<std::string, StiffnessWave>> kWave{{"rectangular", StiffnessWave::rectangular},
+                                                               {"smoothed", StiffnessWave::smoothed}};
+const std::vector<std::pair<std::string, Shaft>> kShaft{{"pinion", Shaft::pinion}, {"gear", Shaft::gear}};
+const std::vector<std::pair<std::string, FaultWindow>> kWindow{{"sin2", FaultWindow::sin2},
+                                                               {"rectangular", FaultWindow::rectangular},
+                                                               {"triangular", FaultWindow::triangular},
+                                                               {"asymmetric", FaultWindow::asymmetric}};
+const std::vector<std::pair<std::string, RippleLocation>> kLocation{{"pinion", RippleLocation::pinion},
+                                                                    {"motor", RippleLocation::motor}};
+
+template <class E>
+std::string option_names(const std::vector<std::pair<std::string, E>>& options) {
+  std::string names;
+  for (const auto& kv : options) names += (names.empty() ? "\"" : ", \"") + kv.first + "\"";
+  return names;
+}
+
+std::vector<double> as_number_vector(const std::string& key, const ConfigValue& v) {
+  if (v.kind != ConfigValue::Kind::number_list) type_error(key, "a list of numbers", v);
+  for (double d : v.list)
+    if (!std::isfinite(d)) type_error(key, "a list of finite numbers", v);
+  return v.list;
+}
+
+// The keys added with profile shift, gear-side TE and the wave and fault variants. Each is written
+// out only when it differs from its default, so models without them keep their entries.
+void add_gear_keys(std::vector<Entry>& e) {
+  e.push_back({{"gear.profile_shift", "number[2]", "[-1, 1.5] each (default [0, 0])",
+                "profile shift coefficients [x1, x2]; tip radii r + m (h_a* + x), operating pressure angle "
+                "inv(aw) = inv(a) + 2 tan(a) (x1 + x2)/(z1 + z2)"},
+               [](ModelConfig& c, const ConfigValue& v) { c.gear.profile_shift = as_list<2>("gear.profile_shift", v); },
+               [](const ModelConfig& c) -> std::optional<ConfigValue> {
+                 if (c.gear.profile_shift[0] == 0.0 && c.gear.profile_shift[1] == 0.0) return std::nullopt;
+                 return list_value(c.gear.profile_shift.data(), 2);
+               },
+               [](ModelConfig& c) { c.gear.profile_shift = {0.0, 0.0}; }});
+}
+
+void add_mesh_wave_keys(std::vector<Entry>& e) {
+  e.push_back({{"mesh.stiffness_wave", "string", option_names(kWave) + " (default \"rectangular\")",
+                "wave the stiffness series approximates: eq 22's rectangle, or a trapezoid with linear ramps"},
+               [](ModelConfig& c, const ConfigValue& v) { c.mesh.stiffness_wave = as_enum("mesh.stiffness_wave", v, kWave); },
+               [](const ModelConfig& c) -> std::optional<ConfigValue> {
+                 if (c.mesh.stiffness_wave == StiffnessWave::rectangular) return std::nullopt;
+                 return ConfigValue::of_text(to_string(c.mesh.stiffness_wave));
+               },
+               [](ModelConfig& c) { c.mesh.stiffness_wave = StiffnessWave::rectangular; }});
+  e.push_back({{"mesh.transition_mesh_periods", "number", "[0, min(eps - 1, 2 - eps)] (with smoothed)",
+                "width of each ramp between one and two tooth pairs, mesh periods"},
+               [](ModelConfig& c, const ConfigValue& v) {
+                 c.mesh.transition_mesh_periods = as_number("mesh.transition_mesh_periods", v);
+               },
+               [](const ModelConfig& c) -> std::optional<ConfigValue> {
+                 if (!c.mesh.transition_mesh_periods) return std::nullopt;
+                 return ConfigValue::of_number(*c.mesh.transition_mesh_periods);
+               },
+               [](ModelConfig& c) { c.mesh.transition_mesh_periods.reset(); }});
+}
+
+void add_gear_te_keys(std::vector<Entry>& e) {
+  auto vec = [&](const std::string& key, const std::string& doc, std::vector<double> TeConfig::*field) {
+    e.push_back({{key, "number[K]", "finite, K <= 64 (default [])", doc},
+                 [key, field](ModelConfig& c, const ConfigValue& v) { c.te.*field = as_number_vector(key, v); },
+                 [field](const ModelConfig& c) -> std::optional<ConfigValue> {
+                   if ((c.te.*field).empty()) return std::nullopt;
+                   return list_value((c.te.*field).data(), (c.te.*field).size());
+                 },
+                 [field](ModelConfig& c) { (c.te.*field).clear(); }});
+  };
+  vec("te.gear_orders_rad", "static TE h_k sin(k theta2 + phi_k) at gear-shaft orders k = 1..K, rad on the pinion",
+      &TeConfig::gear_orders_rad);
+  vec("te.gear_phases_rad", "phases phi_k of the gear orders, rad (default all 0)", &TeConfig::gear_phases_rad);
+  e.push_back({{"te.gear_angle_at_marker_rad", "number", "finite (default 0)",
+                "gear angle theta2 at t = 0 (the pinion marker), rad: references gear-side phases and teeth"},
+               [](ModelConfig& c, const ConfigValue& v) {
+                 c.te.gear_angle_at_marker_rad = as_number("te.gear_angle_at_marker_rad", v);
+               },
+               [](const ModelConfig& c) -> std::optional<ConfigValue> {
+                 if (c.te.gear_angle_at_marker_rad == 0.0) return std::nullopt;
+                 return ConfigValue::of_number(c.te.gear_angle_at_marker_rad);
+               },
+               [](ModelConfig& c) { c.te.gear_angle_at_marker_rad = 0.0; }});
+}
+
+// An enumeration inside an effect table, written out only when it differs from `def`.
+template <class T, class E>
+Entry table_enum(const std::string& key, const std::string& doc, std::optional<T> EffectsConfig::*table, E T::*field,
+                 E def, const std::vector<std::pair<std::string, E>>& options) {
+  return {{key, "string", option_names(options) + " (default \"" + to_string(def) + "\")", doc},
+          [=](ModelConfig& c, const ConfigValue& v) { ensure(c.effects.*table).*field = as_enum(key, v, options); },
+          [=](const ModelConfig& c) -> std::optional<ConfigValue> {
+            const auto& t = c.effects.*table;
+            if (!t || (*t).*field == def) return std::nullopt;
+            return ConfigValue::of_text(to_string((*t).*field));
+          },
+          [=](ModelConfig& c) {
+            if (auto& t = c.effects.*table) (*t).*field = def;
+          }};
+}
+
+void add_effect_variant_keys(std::vector<Entry>& e) {
+  using EC = EffectsConfig;
+  e.push_back(table_enum("effects.tooth_fault.shaft", "the gear whose tooth is faulty (teeth numbered on it)",
+                         &EC::tooth_fault, &ToothFaultConfig::shaft, Shaft::pinion, kShaft));
+  e.push_back(table_enum("effects.tooth_fault.window",
+                         "shape w(u) of the stiffness loss over its width (u = 0..1): sin2 sin^2(pi u), rectangular 1, "
+                         "triangular 1 - |2u - 1|, asymmetric a fast drop and a slower recovery",
+                         &EC::tooth_fault, &ToothFaultConfig::window, FaultWindow::sin2, kWindow));
+  e.push_back({{"effects.tooth_fault.offset_mesh_periods", "number", "|offset| <= z (default 0)",
+                "start of the window after the tooth enters the mesh, mesh periods"},
+               [](ModelConfig& c, const ConfigValue& v) {
+                 ensure(c.effects.tooth_fault).offset_mesh_periods = as_number("effects.tooth_fault.offset_mesh_periods", v);
+               },
+               [](const ModelConfig& c) -> std::optional<ConfigValue> {
+                 const auto& t = c.effects.tooth_fault;
+                 if (!t || t->offset_mesh_periods == 0.0) return std::nullopt;
+                 return ConfigValue::of_number(t->offset_mesh_periods);
+               },
+               [](ModelConfig& c) {
+                 if (c.effects.tooth_fault) c.effects.tooth_fault->offset_mesh_periods = 0.0;
+               }});
+  e.push_back({{"effects.tooth_fault.peak_fraction", "number", "(0, 1) (asymmetric only, default 0.2)",
+                "asymmetric window: fraction of the width at which the loss peaks"},
+               [](ModelConfig& c, const ConfigValue& v) {
+                 ensure(c.effects.tooth_fault).peak_fraction = as_number("effects.tooth_fault.peak_fraction", v);
+               },
+               [](const ModelConfig& c) -> std::optional<ConfigValue> {
+                 const auto& t = c.effects.tooth_fault;
+                 if (!t || !t->peak_fraction) return std::nullopt;
+                 return ConfigValue::of_number(*t->peak_fraction);
+               },
+               [](ModelConfig& c) {
+                 if (c.effects.tooth_fault) c.effects.tooth_fault->peak_fraction.reset();
+               }});
+  e.push_back(table_enum("effects.runout.shaft", "the shaft whose revolutions the order counts", &EC::runout,
+                         &RunoutConfig::shaft, Shaft::pinion, kShaft));
+  e.push_back({{"effects.torque_ripple.location", "string", option_names(kLocation) + " (\"motor\" needs shaft_compliance)",
+                "inertia the ripple torque acts on (default: the pinion, the motor with shaft_compliance)"},
+               [](ModelConfig& c, const ConfigValue& v) {
+                 ensure(c.effects.torque_ripple).location = as_enum("effects.torque_ripple.location", v, kLocation);
+               },
+               [](const ModelConfig& c) -> std::optional<ConfigValue> {
+                 const auto& t = c.effects.torque_ripple;
+                 if (!t || !t->location) return std::nullopt;
+                 return ConfigValue::of_text(to_string(*t->location));
+               },
+               [](ModelConfig& c) {
+                 if (c.effects.torque_ripple) c.effects.torque_ripple->location.reset();
+               }});
+}
+
 std::vector<Entry> make_entries() {
   std::vector<Entry> e;
   using V = ConfigValue;
@@ -143,6 +295,7 @@ std::vector<Entry> make_entries() {
   num("gear.face_width_mm", "> 0", "face width, mm", [](ModelConfig& c) -> double& { return c.gear.face_width_mm; });
   num("gear.addendum_coefficient", "(0, 2]", "addendum / module on both gears",
       [](ModelConfig& c) -> double& { return c.gear.addendum_coefficient; });
+  add_gear_keys(e);
   e.push_back({{"gear.inertia_kgm2", "number[2]", "> 0 each", "polar inertias [pinion, gear], kg m^2"},
                [](ModelConfig& c, const V& v) { c.gear.inertia_kgm2 = as_list<2>("gear.inertia_kgm2", v); },
                [](const ModelConfig& c) -> O { return list_value(c.gear.inertia_kgm2.data(), 2); },
@@ -168,6 +321,7 @@ std::vector<Entry> make_entries() {
                [](ModelConfig& c, const V& v) { c.mesh.viscous = as_enum("mesh.viscous", v, kViscous); },
                [](const ModelConfig& c) -> O { return V::of_text(to_string(c.mesh.viscous)); },
                {}});
+  add_mesh_wave_keys(e);
 
   e.push_back({{"contact.law", "string",
                 "\"hunt_crossley\", \"kelvin_voigt\", \"lankarani_nikravesh\", \"flores\", \"gonthier\"",
@@ -213,6 +367,7 @@ std::vector<Entry> make_entries() {
                [](ModelConfig& c, const V& v) { c.te.mesh_phases_rad = as_list<3>("te.mesh_phases_rad", v); },
                [](const ModelConfig& c) -> O { return list_value(c.te.mesh_phases_rad.data(), 3); },
                {}});
+  add_gear_te_keys(e);
   num("load.fluctuation", "(-1, 1)", "load fluctuation sigma of eq 23",
       [](ModelConfig& c) -> double& { return c.load.fluctuation; });
 
@@ -253,18 +408,18 @@ std::vector<Entry> make_entries() {
   auto ro = [](ModelConfig& c) -> std::optional<RunoutConfig>& { return c.effects.runout; };
   auto tr = [](ModelConfig& c) -> std::optional<TorqueRippleConfig>& { return c.effects.torque_ripple; };
   auto sc = [](ModelConfig& c) -> std::optional<ShaftComplianceConfig>& { return c.effects.shaft_compliance; };
-  opt_int("effects.tooth_fault.tooth", "0..z1-1", "faulty pinion tooth index (DATA.md angle convention)", tf,
+  opt_int("effects.tooth_fault.tooth", "0..z-1 of its shaft", "faulty tooth index on its shaft (DATA.md angle convention)", tf,
           [](ToothFaultConfig& t) -> int& { return t.tooth; });
   opt_num("effects.tooth_fault.depth", "[0, 1)", "fraction of the mesh stiffness lost at the window's peak", tf,
           [](ToothFaultConfig& t) -> double& { return t.depth; });
-  opt_optnum("effects.tooth_fault.width_mesh_periods", "(0, z1] (default: the contact ratio)",
-             "width of the sin^2 window, mesh periods", tf,
+  opt_optnum("effects.tooth_fault.width_mesh_periods", "(0, z] (default: the contact ratio)",
+             "width of the stiffness-loss window, mesh periods", tf,
              [](ToothFaultConfig& t) -> std::optional<double>& { return t.width_mesh_periods; });
-  opt_int("effects.runout.order", "1..64", "shaft order of the extra static-TE component", ro,
+  opt_int("effects.runout.order", "1..max(64, z/2) of its shaft", "shaft order of the extra static-TE component", ro,
           [](RunoutConfig& r) -> int& { return r.order; });
   opt_num("effects.runout.amplitude_rad", ">= 0", "amplitude on the pinion, rad", ro,
           [](RunoutConfig& r) -> double& { return r.amplitude_rad; });
-  opt_num("effects.runout.phase_rad", "finite", "phase relative to the once-per-rev marker, rad", ro,
+  opt_num("effects.runout.phase_rad", "finite", "phase relative to the shaft's angle 0 (gear: te.gear_angle_at_marker_rad at t = 0), rad", ro,
           [](RunoutConfig& r) -> double& { return r.phase_rad; });
   opt_optnum("effects.torque_ripple.frequency_hz", "> 0 (or give order)", "ripple frequency fixed in Hz", tr,
              [](TorqueRippleConfig& r) -> std::optional<double>& { return r.frequency_hz; });
@@ -280,6 +435,7 @@ std::vector<Entry> make_entries() {
           [](ShaftComplianceConfig& s) -> double& { return s.inertia_ratio; });
   opt_num("effects.shaft_compliance.damping_ratio", "[0, 10]", "damping ratio of the shaft mode", sc,
           [](ShaftComplianceConfig& s) -> double& { return s.damping_ratio; });
+  add_effect_variant_keys(e);
   return e;
 }
 

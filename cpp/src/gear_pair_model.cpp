@@ -25,7 +25,8 @@ GearPairModel::GearPairModel(const ModelConfig& config, const OperatingPoint& op
   validate(op);
   z1_ = config.gear.teeth[0];
   nh_ = config.mesh.stiffness_harmonics;
-  series_ = MeshStiffnessSeries(geom_.contact_ratio, nh_);
+  const bool smoothed = config.mesh.stiffness_wave == StiffnessWave::smoothed;
+  series_ = MeshStiffnessSeries(geom_.contact_ratio, nh_, smoothed ? *config.mesh.transition_mesh_periods : 0.0);
   wn_ = geom_.natural_frequency_rad_s;
   B_ = config.mesh.half_backlash_m;
   k0B_ = config.mesh.stiffness_N_per_m * B_;
@@ -58,7 +59,7 @@ GearPairModel::GearPairModel(const ModelConfig& config, const OperatingPoint& op
   }
   // Runout is folded into the shaft-order table when its order is small, else kept apart.
   runout_order_ = 0;
-  if (config.effects.runout) {
+  if (config.effects.runout && config.effects.runout->shaft == Shaft::pinion) {
     const auto& r = *config.effects.runout;
     if (r.order <= 6) {
       te_shaft_s_[r.order - 1] += r.amplitude_rad * std::cos(r.phase_rad);
@@ -75,18 +76,15 @@ GearPairModel::GearPairModel(const ModelConfig& config, const OperatingPoint& op
   nmesh_table_ = std::max(nh_, 3);
   if (nmesh_table_ > kMaxOrders) throw ConfigError("mesh.stiffness_harmonics: at most 256 supported");
 
-  if (config.effects.tooth_fault) {
-    const auto& f = *config.effects.tooth_fault;
-    fault_ = true;
-    fault_tooth_ = f.tooth;
-    fault_depth_ = f.depth;
-    fault_width_ = f.width_mesh_periods ? *f.width_mesh_periods : geom_.contact_ratio;
-  }
+  setup_gear_te(config);
+  setup_tooth_fault(config);
   if (config.effects.torque_ripple) {
     const auto& r = *config.effects.torque_ripple;
     ripple_ = true;
     ripple_amp_ = r.amplitude;
     ripple_phase_ = r.phase_rad;
+    // Without a location: the pinion in the rigid model, the motor behind the shaft (as before).
+    ripple_at_pinion_ = r.location ? *r.location == RippleLocation::pinion : !config.effects.shaft_compliance;
     if (r.frequency_hz) {
       ripple_omega_ = 2.0 * M_PI * (*r.frequency_hz) / wn_;
       revolution_periodic_ = false;
@@ -111,6 +109,78 @@ GearPairModel::GearPairModel(const ModelConfig& config, const OperatingPoint& op
     kappa_ = ws * ws / (g0_ + g1_);
     cy_ = 2.0 * s.damping_ratio * ws / (g0_ + g1_);
   }
+}
+
+void GearPairModel::setup_gear_te(const ModelConfig& config) {
+  const int z2 = config.gear.teeth[1];
+  const double ratio = static_cast<double>(z1_) / z2;  // exactly 1 for z1 = z2
+  omega2_ = omega1_ * ratio;
+  theta2_0_ = config.te.gear_angle_at_marker_rad;
+  const auto& h = config.te.gear_orders_rad;
+  const auto& ph = config.te.gear_phases_rad;
+  for (int k = 0; k < 64; ++k) te_gear_s_[k] = te_gear_c_[k] = 0.0;
+  // h sin(k th2 + ph) = h cos(ph) sin(k th2) + h sin(ph) cos(k th2)
+  auto add = [&](int order, double amp, double phase) {
+    te_gear_s_[order - 1] += amp * std::cos(phase);
+    te_gear_c_[order - 1] += amp * std::sin(phase);
+    ngear_ = std::max(ngear_, order);
+  };
+  for (std::size_t k = 0; k < h.size(); ++k)
+    if (h[k] != 0.0) add(static_cast<int>(k) + 1, h[k], ph.empty() ? 0.0 : ph[k]);
+  if (config.effects.runout && config.effects.runout->shaft == Shaft::gear) {
+    const auto& r = *config.effects.runout;
+    if (r.order <= 64) {
+      add(r.order, r.amplitude_rad, r.phase_rad);
+    } else {
+      gear_runout_order_ = r.order;
+      gear_runout_s_ = r.amplitude_rad * std::cos(r.phase_rad);
+      gear_runout_c_ = r.amplitude_rad * std::sin(r.phase_rad);
+    }
+  }
+  // A gear order k repeats after one pinion revolution only when k z1 / z2 is an integer.
+  for (int k = 1; k <= 64; ++k)
+    if ((te_gear_s_[k - 1] != 0.0 || te_gear_c_[k - 1] != 0.0) && (k * z1_) % z2 != 0) revolution_periodic_ = false;
+  if (gear_runout_order_ > 0 && (gear_runout_order_ * z1_) % z2 != 0) revolution_periodic_ = false;
+}
+
+void GearPairModel::setup_tooth_fault(const ModelConfig& config) {
+  if (!config.effects.tooth_fault) return;
+  const auto& f = *config.effects.tooth_fault;
+  fault_ = true;
+  fault_tooth_ = f.tooth;
+  fault_depth_ = f.depth;
+  fault_width_ = f.width_mesh_periods ? *f.width_mesh_periods : geom_.contact_ratio;
+  fault_window_ = f.window;
+  fault_peak_ = f.peak_fraction ? *f.peak_fraction : 0.2;
+  fault_start_ = fault_tooth_ + f.offset_mesh_periods;
+  fault_period_ = z1_;
+  if (f.shaft == Shaft::gear) {
+    // Gear tooth j starts its pass at th2 = 2 pi j / z2, th2 = theta2_0 + (z1/z2) th1: at theta_m / 2pi =
+    // j - z2 theta2_0 / 2pi (mod z2). Its pattern repeats after one pinion revolution only if z2 | z1.
+    const int z2 = config.gear.teeth[1];
+    fault_start_ -= z2 * config.te.gear_angle_at_marker_rad / (2.0 * M_PI);
+    fault_period_ = z2;
+    if (z1_ % z2 != 0) revolution_periodic_ = false;
+  }
+}
+
+double GearPairModel::fault_loss(double s) const {
+  if (s >= fault_width_) return 0.0;
+  const double d = fault_depth_;
+  switch (fault_window_) {
+    case FaultWindow::sin2: {
+      const double w = std::sin(M_PI * s / fault_width_);
+      return d * w * w;  // this association keeps the results of the sin^2 window of before bit-for-bit
+    }
+    case FaultWindow::rectangular: return d;
+    case FaultWindow::triangular: return d * (1.0 - std::fabs(2.0 * s / fault_width_ - 1.0));
+    case FaultWindow::asymmetric: {
+      const double u = s / fault_width_, p = fault_peak_;
+      const double w = u < p ? std::sin(0.5 * M_PI * u / p) : std::cos(0.5 * M_PI * (u - p) / (1.0 - p));
+      return d * w * w;
+    }
+  }
+  return 0.0;
 }
 
 std::vector<double> GearPairModel::linear_modes_hz() const {
@@ -153,7 +223,8 @@ Excitation GearPairModel::compute_excitation(double tau) const {
   double cs[6], ss[6];
   harmonic_table(std::cos(th1), std::sin(th1), nshaft_, cs, ss);
   double cm[kMaxOrders], sm[kMaxOrders];
-  harmonic_table(std::cos(thm), std::sin(thm), nmesh_table_, cm, sm);
+  const double cos_thm = std::cos(thm), sin_thm = std::sin(thm);
+  harmonic_table(cos_thm, sin_thm, nmesh_table_, cm, sm);
 
   double e = te0_, de = 0.0;
   for (int i = 0; i < nshaft_; ++i) {
@@ -173,6 +244,23 @@ Excitation GearPairModel::compute_excitation(double tau) const {
     e += runout_s_ * sa + runout_c_ * ca;
     de += runout_order_ * omega1_ * (runout_s_ * ca - runout_c_ * sa);
   }
+  if (ngear_ > 0 || gear_runout_order_ > 0) {
+    const double th2 = theta2_0_ + omega2_ * tau;
+    double cg[64], sg[64];
+    harmonic_table(std::cos(th2), std::sin(th2), ngear_, cg, sg);
+    double deg = 0.0;
+    for (int i = 0; i < ngear_; ++i) {
+      e += te_gear_s_[i] * sg[i] + te_gear_c_[i] * cg[i];
+      deg += (i + 1) * (te_gear_s_[i] * cg[i] - te_gear_c_[i] * sg[i]);
+    }
+    de += deg * omega2_;
+    if (gear_runout_order_ > 0) {
+      const double a = gear_runout_order_ * th2;
+      const double sa = std::sin(a), ca = std::cos(a);
+      e += gear_runout_s_ * sa + gear_runout_c_ * ca;
+      de += gear_runout_order_ * omega2_ * (gear_runout_s_ * ca - gear_runout_c_ * sa);
+    }
+  }
   if (gap_mode_) {
     ex.gap = 1.0 + te_scale_ * e;
     ex.gap_rate = te_scale_ * de;
@@ -184,17 +272,16 @@ Excitation GearPairModel::compute_excitation(double tau) const {
     ex.shift_rate = te_scale_ * de;
   }
 
-  double k = series_.evaluate(cm, sm);
+  double k = series_.evaluate(cm, sm, nmesh_table_);
   if (fault_) {
-    double s = std::fmod(thm / (2.0 * M_PI) - fault_tooth_, static_cast<double>(z1_));
-    if (s < 0) s += z1_;
-    if (s < fault_width_) {
-      const double w = std::sin(M_PI * s / fault_width_);
-      k *= 1.0 - fault_depth_ * w * w;
-    }
+    double s = std::fmod(thm / (2.0 * M_PI) - fault_start_, fault_period_);
+    if (s < 0) s += fault_period_;
+    if (s < fault_width_) k *= 1.0 - fault_loss(s);
   }
   ex.stiffness = k;
-  ex.load = F0_ * (sigma_ != 0.0 ? 1.0 + sigma_ * sm[0] : 1.0);
+  // sin(theta_m) itself, not sm[0]: the compiler cannot see that the table holds >= 1 entry
+  // (-Wmaybe-uninitialized); the value is the same bits.
+  ex.load = F0_ * (sigma_ != 0.0 ? 1.0 + sigma_ * sin_thm : 1.0);
   ex.drive_ripple = ripple_ ? F0_ * ripple_amp_ * std::sin(ripple_omega_ * tau + ripple_phase_) : 0.0;
   return ex;
 }
@@ -266,7 +353,13 @@ void GearPairModel::rhs(double tau, const double* y, double* ydot) const {
     const double mu = kappa_ * y[2] + cy_ * y[3];
     ydot[1] = g1_ * mu - phi + g2_ * ex.load;
     ydot[2] = y[3];
-    ydot[3] = g0_ * (ex.load + ex.drive_ripple) - (g0_ + g1_) * mu + g1_ * phi;
+    if (!ripple_at_pinion_) {
+      ydot[3] = g0_ * (ex.load + ex.drive_ripple) - (g0_ + g1_) * mu + g1_ * phi;
+    } else {
+      // a torque on the pinion accelerates the pinion (x) and unwinds the shaft (y = twist)
+      ydot[1] += g1_ * ex.drive_ripple;
+      ydot[3] = g0_ * ex.load - (g0_ + g1_) * mu + g1_ * (phi - ex.drive_ripple);
+    }
   }
 }
 

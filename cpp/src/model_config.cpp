@@ -1,5 +1,6 @@
 #include "gearcore/model_config.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "gearcore/errors.hpp"
@@ -10,6 +11,21 @@ namespace gearcore {
 std::string to_string(ViscousMode v) { return v == ViscousMode::always ? "always" : "mesh_only"; }
 std::string to_string(DampingVelocity v) { return v == DampingVelocity::continuous ? "continuous" : "impact"; }
 std::string to_string(TeCombine v) { return v == TeCombine::gap ? "gap" : "shift"; }
+std::string to_string(StiffnessWave v) { return v == StiffnessWave::rectangular ? "rectangular" : "smoothed"; }
+std::string to_string(Shaft v) { return v == Shaft::pinion ? "pinion" : "gear"; }
+std::string to_string(RippleLocation v) { return v == RippleLocation::pinion ? "pinion" : "motor"; }
+std::string to_string(FaultWindow v) {
+  switch (v) {
+    case FaultWindow::sin2: return "sin2";
+    case FaultWindow::rectangular: return "rectangular";
+    case FaultWindow::triangular: return "triangular";
+    case FaultWindow::asymmetric: return "asymmetric";
+  }
+  return "?";
+}
+
+double max_transition_mesh_periods(double eps) { return std::min(eps - 1.0, 2.0 - eps); }
+
 std::string to_string(ContactLawKind v) {
   switch (v) {
     case ContactLawKind::hunt_crossley: return "hunt_crossley";
@@ -33,6 +49,58 @@ void require(bool ok, const std::string& key, double value, const std::string& a
 
 void finite(const std::string& key, double v) { require(std::isfinite(v), key, v, "a finite number"); }
 
+std::string indexed(const std::string& key, std::size_t i) { return key + "[" + std::to_string(i) + "]"; }
+
+// Shifts within [-1, 1.5] (beyond lies undercut or a pointed tooth for any practical pair), a tip
+// above the base circle and a real operating pressure angle.
+void validate_profile_shift(const GearConfig& g) {
+  for (int i = 0; i < 2; ++i) {
+    const double x = g.profile_shift[i];
+    require(x >= -1.0 && x <= 1.5, indexed("gear.profile_shift", i), x, "-1 <= x <= 1.5");
+    const double r = 0.5 * g.teeth[i], rb = r * std::cos(g.pressure_angle_deg * M_PI / 180.0);
+    require(r + g.addendum_coefficient + x > rb, indexed("gear.profile_shift", i), x,
+            "a tip radius r + m (h_a* + x) above the base circle r cos(alpha), i.e. x > " +
+                format_number(rb - r - g.addendum_coefficient));
+  }
+  const double alpha = g.pressure_angle_deg * M_PI / 180.0;
+  const double inv_w = involute(alpha) + 2.0 * std::tan(alpha) * (g.profile_shift[0] + g.profile_shift[1]) /
+                                             (g.teeth[0] + g.teeth[1]);
+  require(inv_w > 0.0, "gear.profile_shift", g.profile_shift[0] + g.profile_shift[1],
+          "x1 + x2 > -(z1 + z2) inv(alpha) / (2 tan(alpha)) = " +
+              format_number(-(g.teeth[0] + g.teeth[1]) * involute(alpha) / (2.0 * std::tan(alpha))) +
+              " (an operating pressure angle > 0)");
+}
+
+void validate_gear_te(const TeConfig& te) {
+  require(te.gear_orders_rad.size() <= 64, "te.gear_orders_rad", double(te.gear_orders_rad.size()),
+          "at most 64 gear orders");
+  for (std::size_t i = 0; i < te.gear_orders_rad.size(); ++i) finite(indexed("te.gear_orders_rad", i), te.gear_orders_rad[i]);
+  if (!te.gear_phases_rad.empty() && te.gear_phases_rad.size() != te.gear_orders_rad.size())
+    throw ConfigError("te.gear_phases_rad: expected " + std::to_string(te.gear_orders_rad.size()) +
+                      " phases (one per entry of te.gear_orders_rad), got " + std::to_string(te.gear_phases_rad.size()));
+  for (std::size_t i = 0; i < te.gear_phases_rad.size(); ++i) finite(indexed("te.gear_phases_rad", i), te.gear_phases_rad[i]);
+  finite("te.gear_angle_at_marker_rad", te.gear_angle_at_marker_rad);
+}
+
+void validate_tooth_fault(const ToothFaultConfig& t, const GearConfig& gear) {
+  const int z = gear.teeth[t.shaft == Shaft::pinion ? 0 : 1];
+  const std::string which = t.shaft == Shaft::pinion ? "pinion" : "gear";
+  require(t.tooth >= 0 && t.tooth < z, "effects.tooth_fault.tooth", t.tooth,
+          "a " + which + " tooth index in 0.." + std::to_string(z - 1) + " (required)");
+  require(t.depth >= 0 && t.depth < 1, "effects.tooth_fault.depth", t.depth, "0 <= depth < 1 (required)");
+  if (t.width_mesh_periods)
+    require(*t.width_mesh_periods > 0 && *t.width_mesh_periods <= z, "effects.tooth_fault.width_mesh_periods",
+            *t.width_mesh_periods, "0 < width <= z mesh periods of the " + which + " (" + std::to_string(z) + ")");
+  require(std::fabs(t.offset_mesh_periods) <= z, "effects.tooth_fault.offset_mesh_periods", t.offset_mesh_periods,
+          "|offset| <= z mesh periods of the " + which + " (" + std::to_string(z) + ")");
+  if (t.peak_fraction) {
+    if (t.window != FaultWindow::asymmetric)
+      throw ConfigError("effects.tooth_fault.peak_fraction: applies only to effects.tooth_fault.window = \"asymmetric\"");
+    require(*t.peak_fraction > 0 && *t.peak_fraction < 1, "effects.tooth_fault.peak_fraction", *t.peak_fraction,
+            "0 < p < 1 of the window's width");
+  }
+}
+
 }  // namespace
 
 void validate(const ModelConfig& c) {
@@ -49,6 +117,7 @@ void validate(const ModelConfig& c) {
           "> 0 mm");
   require(c.gear.addendum_coefficient > 0 && c.gear.addendum_coefficient <= 2, "gear.addendum_coefficient",
           c.gear.addendum_coefficient, "0 < h_a* <= 2");
+  validate_profile_shift(c.gear);
   const auto& m = c.mesh;
   require(m.stiffness_N_per_m > 0 && std::isfinite(m.stiffness_N_per_m), "mesh.stiffness_N_per_m", m.stiffness_N_per_m,
           "> 0 N/m");
@@ -80,6 +149,18 @@ void validate(const ModelConfig& c) {
   require(g.contact_ratio > 1.0 && std::isfinite(g.contact_ratio), "contact ratio (from gear.*)", g.contact_ratio,
           "> 1 for continuous meshing (check gear.teeth, gear.addendum_coefficient, gear.pressure_angle_deg)");
 
+  if (m.stiffness_wave == StiffnessWave::smoothed) {
+    if (!m.transition_mesh_periods)
+      throw ConfigError("mesh.transition_mesh_periods: required with mesh.stiffness_wave = \"smoothed\"");
+    const double dmax = max_transition_mesh_periods(g.contact_ratio);
+    require(*m.transition_mesh_periods >= 0 && *m.transition_mesh_periods <= dmax, "mesh.transition_mesh_periods",
+            *m.transition_mesh_periods,
+            "0 <= width <= min(eps - 1, 2 - eps) = " + format_number(dmax) + " mesh periods (the ramps must not overlap)");
+  } else if (m.transition_mesh_periods) {
+    throw ConfigError("mesh.transition_mesh_periods: applies only to mesh.stiffness_wave = \"smoothed\"");
+  }
+
+  validate_gear_te(c.te);
   for (int i = 0; i < 4; ++i) finite("te.shaft_orders_rad", c.te.shaft_orders_rad[i]);
   for (int i = 0; i < 3; ++i) {
     finite("te.mesh_orders_rad", c.te.mesh_orders_rad[i]);
@@ -90,18 +171,14 @@ void validate(const ModelConfig& c) {
 
   const auto& fx = c.effects;
   double extra_te = 0.0;
-  if (fx.tooth_fault) {
-    const auto& t = *fx.tooth_fault;
-    require(t.tooth >= 0 && t.tooth < c.gear.teeth[0], "effects.tooth_fault.tooth", t.tooth,
-            "a pinion tooth index in 0.." + std::to_string(c.gear.teeth[0] - 1) + " (required)");
-    require(t.depth >= 0 && t.depth < 1, "effects.tooth_fault.depth", t.depth, "0 <= depth < 1 (required)");
-    if (t.width_mesh_periods)
-      require(*t.width_mesh_periods > 0 && *t.width_mesh_periods <= c.gear.teeth[0],
-              "effects.tooth_fault.width_mesh_periods", *t.width_mesh_periods, "0 < width <= z1 mesh periods");
-  }
+  if (fx.tooth_fault) validate_tooth_fault(*fx.tooth_fault, c.gear);
   if (fx.runout) {
     const auto& r = *fx.runout;
-    require(r.order >= 1 && r.order <= 64, "effects.runout.order", r.order, "an integer shaft order in 1..64 (required)");
+    // Up to z/2 of that shaft (64 at least): above z/2 an order aliases with the tooth pattern.
+    const int z = c.gear.teeth[r.shaft == Shaft::pinion ? 0 : 1];
+    const int max_order = std::max(64, z / 2);
+    require(r.order >= 1 && r.order <= max_order, "effects.runout.order", r.order,
+            "an integer order of the " + to_string(r.shaft) + " shaft in 1.." + std::to_string(max_order) + " (required)");
     require(r.amplitude_rad >= 0 && std::isfinite(r.amplitude_rad), "effects.runout.amplitude_rad", r.amplitude_rad,
             ">= 0 rad (required)");
     finite("effects.runout.phase_rad", r.phase_rad);
@@ -119,6 +196,9 @@ void validate(const ModelConfig& c) {
     require(r.amplitude >= 0 && r.amplitude < 1, "effects.torque_ripple.amplitude", r.amplitude,
             "0 <= amplitude < 1 of the torque (required)");
     finite("effects.torque_ripple.phase_rad", r.phase_rad);
+    if (r.location == RippleLocation::motor && !fx.shaft_compliance)
+      throw ConfigError("effects.torque_ripple.location = \"motor\": needs effects.shaft_compliance (without it the "
+                        "motor and the pinion are one rigid body; use \"pinion\")");
   }
   if (fx.shaft_compliance) {
     const auto& s = *fx.shaft_compliance;
@@ -135,9 +215,10 @@ void validate(const ModelConfig& c) {
     double worst = c.te.shaft_orders_rad[0] - extra_te;
     for (int i = 1; i < 4; ++i) worst -= std::fabs(c.te.shaft_orders_rad[i]);
     for (int i = 0; i < 3; ++i) worst -= std::fabs(c.te.mesh_orders_rad[i]);
+    for (double h : c.te.gear_orders_rad) worst -= std::fabs(h);
     const double bmin = 1.0 + g.base_radius_m[0] * worst / m.half_backlash_m;
     if (!(bmin > 0))
-      throw ConfigError("te.shaft_orders_rad / te.mesh_orders_rad: the static TE can close the backlash (lowest gap b = " +
+      throw ConfigError("te.shaft_orders_rad / te.mesh_orders_rad / te.gear_orders_rad: the static TE can close the backlash (lowest gap b = " +
                         format_number(bmin) + " of mesh.half_backlash_m); expected b > 0 with te.combine = \"gap\"");
   }
 }

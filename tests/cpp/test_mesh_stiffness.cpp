@@ -116,7 +116,7 @@ TEST(MeshStiffness, SeriesEqualsDirectSumAtSeveralPhases) {
         c[r - 1] = std::cos(r * th);
         s[r - 1] = std::sin(r * th);
       }
-      EXPECT_NEAR(series.evaluate(c.data(), s.data()), direct, 1e-12);
+      EXPECT_NEAR(series.evaluate(c.data(), s.data(), nh), direct, 1e-12);
     }
     std::printf("Nh %3d: max |at_angle - direct sum| = %.3g\n", nh, worst);
   }

@@ -107,9 +107,21 @@ class GearPairModel {
   int nshaft_ = 3, nmesh_table_ = 3;
   int runout_order_ = 0;
   double runout_s_ = 0, runout_c_ = 0;
-  // tooth fault
+  // gear-shaft static TE (te.gear_orders_rad, gear runout of order <= 64) as sum c_k sin(k th2) + d_k cos(k th2)
+  int ngear_ = 0;
+  double te_gear_s_[64], te_gear_c_[64];
+  double theta2_0_ = 0, omega2_ = 0;  // th2 = theta2_0 + omega2 tau
+  int gear_runout_order_ = 0;         // a gear runout above order 64, kept apart
+  double gear_runout_s_ = 0, gear_runout_c_ = 0;
+  // tooth fault: s = theta_m / 2pi - fault_start_ (mod fault_period_) mesh periods into the window
   bool fault_ = false;
   double fault_tooth_ = 0, fault_depth_ = 0, fault_width_ = 1;
+  double fault_start_ = 0, fault_period_ = 1, fault_peak_ = 0.2;
+  FaultWindow fault_window_ = FaultWindow::sin2;
+  double fault_loss(double s) const;  // depth * w(s), 0 outside the window
+  void setup_gear_te(const ModelConfig& config);
+  void setup_tooth_fault(const ModelConfig& config);
+  bool ripple_at_pinion_ = false;       // with shaft compliance: at the pinion, not the motor
   // ripple
   bool ripple_ = false;
   double ripple_amp_ = 0, ripple_omega_ = 0, ripple_phase_ = 0;

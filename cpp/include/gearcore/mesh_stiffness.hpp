@@ -2,6 +2,9 @@
 // Time-varying mesh stiffness of eq 22: the Fourier series of a rectangular wave between one
 // and two tooth pairs in contact, k/k0 = 1 + sum_r a_r cos(r theta_m - phi_r), theta_m = 2 pi fm t.
 // Double contact occupies 0 <= theta_m mod 2pi < 2 pi (eps - 1) of each mesh cycle.
+// With a transition width d (mesh periods) each step becomes a linear ramp of width d centred on it:
+// the rectangle convolved with a box of width d, so a_r is multiplied by sinc(pi r d) and phi_r stays.
+#include <algorithm>
 #include <vector>
 
 namespace gearcore {
@@ -9,16 +12,18 @@ namespace gearcore {
 class MeshStiffnessSeries {
  public:
   MeshStiffnessSeries() = default;
-  MeshStiffnessSeries(double contact_ratio, int harmonics);
+  MeshStiffnessSeries(double contact_ratio, int harmonics, double transition_mesh_periods = 0.0);
 
   int harmonics() const { return static_cast<int>(amplitude_.size()); }
   double amplitude(int r) const { return amplitude_[r - 1]; }  // a_r, r = 1..Nh
   double phase(int r) const { return phase_[r - 1]; }          // phi_r
 
-  // k/k0 given cos/sin of the mesh angle's multiples: cos_r[r-1] = cos(r theta_m), likewise sin.
-  double evaluate(const double* cos_r, const double* sin_r) const {
+  // k/k0 given cos/sin of the mesh angle's multiples: cos_r[r-1] = cos(r theta_m), likewise sin, for
+  // r = 1..available (harmonics beyond `available` are left out; pass at least harmonics()).
+  double evaluate(const double* cos_r, const double* sin_r, int available) const {
+    const std::size_t n = std::min(cos_coef_.size(), static_cast<std::size_t>(std::max(available, 0)));
     double k = 1.0;
-    for (std::size_t i = 0; i < cos_coef_.size(); ++i) k += cos_coef_[i] * cos_r[i] + sin_coef_[i] * sin_r[i];
+    for (std::size_t i = 0; i < n; ++i) k += cos_coef_[i] * cos_r[i] + sin_coef_[i] * sin_r[i];
     return k;
   }
   // k/k0 at a mesh angle (convenience, slow path: uses the trig recurrence internally).
@@ -26,6 +31,9 @@ class MeshStiffnessSeries {
 
   // The ideal rectangular wave the series approximates (relative to k0), for tests and plots.
   static double rectangular_wave(double contact_ratio, double theta_m);
+  // The trapezoid: ramps of width d mesh periods centred on theta_m / 2pi = 0 and eps - 1 (d <=
+  // min(eps - 1, 2 - eps)); d = 0 is the rectangular wave.
+  static double smoothed_wave(double contact_ratio, double transition_mesh_periods, double theta_m);
 
  private:
   std::vector<double> amplitude_, phase_, cos_coef_, sin_coef_;
