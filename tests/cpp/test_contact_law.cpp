@@ -1,5 +1,6 @@
 // Contact force (MODEL.md §4-5): the damping laws, the backlash function and its limits, and the
-// analytic Jacobian of the model against finite differences.
+// analytic Jacobian of the model against finite differences; the excitation the contact sees from
+// the static TE at gear-shaft orders and gear-side runout, and where the torque ripple acts.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -316,3 +317,164 @@ TEST(ContactForce, JacobianMatchesFiniteDifferences) {
 }
 
 }  // namespace
+
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// Static TE at gear-shaft orders and runout on the gear, read back from the gap b = 1 + Rb1 e / B.
+
+constexpr double kPi = 3.14159265358979323846;
+
+ModelConfig quiet_pair(int z1, int z2) {
+  ModelConfig c = quiet_config();
+  c.gear.teeth = {z1, z2};
+  return c;
+}
+
+// The static TE (rad on the pinion) and its time derivative (rad/s) at time t, from the model.
+struct Te { double e, de; };
+Te model_te(const ModelConfig& c, double t, double rpm = 900.0) {
+  const GearPairModel m(c, OperatingPoint{rpm, 5000.0});
+  const double wn = m.natural_frequency_rad_s(), scale = m.base_radius_pinion_m() / m.half_backlash_m();
+  const Excitation ex = m.excitation(t * wn);
+  if (c.te.combine == TeCombine::gap) return {(ex.gap - 1.0) / scale, ex.gap_rate * wn / scale};
+  return {ex.shift / scale, ex.shift_rate * wn / scale};
+}
+
+}  // namespace
+
+// sum h_k sin(k theta2 + phi_k), theta2 = theta2_0 + 2 pi f1 (z1 / z2) t, written out here.
+TEST(GearSideTe, GearOrdersFollowTheGearsAngle) {
+  ModelConfig c = quiet_pair(15, 30);
+  c.te.gear_orders_rad = {3e-5, -1e-5, 2e-6};
+  c.te.gear_phases_rad = {0.3, -1.1, 2.0};
+  c.te.gear_angle_at_marker_rad = 0.7;
+  const double f1 = 900.0 / 60.0, f2 = f1 * 15.0 / 30.0;
+  for (auto combine : {TeCombine::gap, TeCombine::shift}) {
+    c.te.combine = combine;
+    for (double t : {0.0, 0.0123, 0.05, 0.1311, 0.4}) {
+      double e = 0.0, de = 0.0;
+      for (int k = 1; k <= 3; ++k) {
+        const double a = k * (0.7 + 2.0 * kPi * f2 * t) + c.te.gear_phases_rad[k - 1];
+        e += c.te.gear_orders_rad[k - 1] * std::sin(a);
+        de += c.te.gear_orders_rad[k - 1] * k * 2.0 * kPi * f2 * std::cos(a);
+      }
+      const Te te = model_te(c, t);
+      EXPECT_NEAR(te.e, e, 1e-17 + 1e-12 * std::fabs(e)) << t;
+      EXPECT_NEAR(te.de, de, 1e-14 + 1e-11 * std::fabs(de)) << t;
+    }
+  }
+  // phases default to 0
+  ModelConfig d = quiet_pair(15, 30);
+  d.te.gear_orders_rad = {3e-5};
+  EXPECT_NEAR(model_te(d, 0.02).e, 3e-5 * std::sin(2.0 * kPi * f2 * 0.02), 1e-17);
+}
+
+// On 15/30 the gear's order 2 is the pinion's order 1: h sin(2 theta2 + phi) = h sin(theta1 + phi + 2 theta2_0),
+// computed through the pinion's own TE table.
+TEST(GearSideTe, GearOrderTwoOfA15To30PairIsPinionOrderOne) {
+  ModelConfig g = quiet_pair(15, 30);
+  g.te.gear_orders_rad = {0.0, 4e-5};
+  g.te.gear_phases_rad = {0.0, 0.25};
+  g.te.gear_angle_at_marker_rad = -0.4;
+  ModelConfig p = quiet_pair(15, 30);
+  p.te.shaft_orders_rad = {0.0, 4e-5, 0.0, 0.0};
+  p.te.shaft_phases_rad = {0.25 + 2.0 * -0.4, 0.0, 0.0};
+  for (double t : {0.0, 0.01, 0.077, 0.3}) {
+    EXPECT_NEAR(model_te(g, t).e, model_te(p, t).e, 1e-17) << t;
+    EXPECT_NEAR(model_te(g, t).de, model_te(p, t).de, 1e-14) << t;
+  }
+  // only k z1 / z2 integer orders repeat with the pinion
+  EXPECT_TRUE(GearPairModel(g, OperatingPoint{900.0, 5000.0}).revolution_periodic());
+  g.te.gear_orders_rad = {1e-6, 4e-5};
+  EXPECT_FALSE(GearPairModel(g, OperatingPoint{900.0, 5000.0}).revolution_periodic());
+}
+
+// Runout on the gear of a z1 = z2 pair is runout on the pinion with the phase moved by order * theta2_0;
+// orders above 64 (kept apart from the table) too.
+TEST(GearSideTe, GearRunoutWithEqualTeethIsPinionRunoutWithShiftedPhase) {
+  for (int z : {61, 150}) {
+    for (int order : {1, 3, 64, 70}) {
+      if (order > std::max(64, z / 2)) continue;
+      const double a = 0.9, phase = 0.4;
+      ModelConfig g = quiet_pair(z, z), p = quiet_pair(z, z);
+      g.te.gear_angle_at_marker_rad = a;
+      g.effects.runout = RunoutConfig{order, 2e-5, phase, Shaft::gear};
+      p.effects.runout = RunoutConfig{order, 2e-5, phase + order * a, Shaft::pinion};
+      for (double t : {0.0, 0.003, 0.0171, 0.2}) {
+        const Te tg = model_te(g, t), tp = model_te(p, t);
+        // the two angles round differently: |d(angle)| ~ 1e-15 of order (theta2_0 + 2 pi f1 t)
+        const double tol = 2e-5 * 1e-15 * order * (1.0 + 2.0 * kPi * 15.0 * t);
+        EXPECT_NEAR(tg.e, tp.e, tol) << z << " " << order << " " << t;
+        EXPECT_NEAR(tg.de, tp.de, 1e-12 * std::fabs(tp.de) + 1e-15) << z << " " << order << " " << t;
+      }
+      EXPECT_TRUE(GearPairModel(g, OperatingPoint{900.0, 5000.0}).revolution_periodic());
+    }
+  }
+  // on 15/30 the gear's order 1 is half a pinion order: not periodic in a pinion revolution
+  ModelConfig h = quiet_pair(15, 30);
+  h.effects.runout = RunoutConfig{1, 1e-5, 0.0, Shaft::gear};
+  EXPECT_FALSE(GearPairModel(h, OperatingPoint{900.0, 5000.0}).revolution_periodic());
+  EXPECT_NEAR(model_te(h, 0.05).e, 1e-5 * std::sin(2.0 * kPi * 7.5 * 0.05), 1e-17);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Torque ripple on the pinion or on the motor behind the shaft, against Newton's law in physical
+// units: a torque dT on inertia I turns it at dT / I; x = Rb1 theta1 - Rb2 theta2 and the twist
+// y = Rb1 (theta0 - theta1), both over B and per wn^2.
+
+namespace {
+
+ModelConfig rippled(std::optional<RippleLocation> where, bool shaft) {
+  ModelConfig c;
+  c.mesh.equivalent_mass_kg.reset();  // derived: the dimensionless inertias are the physical ones
+  if (shaft) c.effects.shaft_compliance = ShaftComplianceConfig{650.0, 1.7, 0.02};
+  TorqueRippleConfig r;
+  r.order = 2.0;
+  r.amplitude = 0.05;
+  r.phase_rad = 0.3;
+  r.location = where;
+  c.effects.torque_ripple = r;
+  return c;
+}
+
+// rhs(with ripple) - rhs(without) at one state and time
+std::vector<double> ripple_acceleration(const ModelConfig& c, double tau) {
+  ModelConfig quiet = c;
+  quiet.effects.torque_ripple.reset();
+  const OperatingPoint op{1300.0, 5000.0};
+  const GearPairModel a(c, op), b(quiet, op);
+  const std::vector<double> y = a.state_size() == 4 ? std::vector<double>{1.3, 0.02, 0.4, -0.01}
+                                                    : std::vector<double>{1.3, 0.02};
+  std::vector<double> ya(y.size()), yb(y.size());
+  a.rhs(tau, y.data(), ya.data());
+  b.rhs(tau, y.data(), yb.data());
+  for (std::size_t i = 0; i < y.size(); ++i) ya[i] -= yb[i];
+  return ya;
+}
+
+}  // namespace
+
+TEST(TorqueRippleLocation, PinionAndMotorAgainstNewtonsLaw) {
+  for (double tau : {0.0, 2.1, 13.7}) {
+    const ModelConfig pin = rippled(RippleLocation::pinion, true);
+    const GearPairModel m(pin, OperatingPoint{1300.0, 5000.0});
+    const double wn = m.natural_frequency_rad_s(), t = tau / wn;
+    const double dT = 5000.0 * 0.05 * std::sin(2.0 * 2.0 * kPi * (1300.0 / 60.0) * t + 0.3);
+    const double I1 = pin.gear.inertia_kgm2[0], I0 = 1.7 * I1;
+    const double per = m.base_radius_pinion_m() / (m.half_backlash_m() * wn * wn);
+    const auto p = ripple_acceleration(pin, tau);
+    EXPECT_NEAR(p[1], per * dT / I1, 1e-12 * per * 250.0 / I1) << tau;   // x'': the pinion turns
+    EXPECT_NEAR(p[3], -per * dT / I1, 1e-12 * per * 250.0 / I1) << tau;  // y'': the shaft unwinds
+    EXPECT_EQ(p[0], 0.0);
+    EXPECT_EQ(p[2], 0.0);
+    const auto mo = ripple_acceleration(rippled(RippleLocation::motor, true), tau);
+    EXPECT_NEAR(mo[1], 0.0, 1e-15);                                      // the mesh feels it only via the shaft
+    EXPECT_NEAR(mo[3], per * dT / I0, 1e-12 * per * 250.0 / I0) << tau;  // y'': the motor turns
+    // no location: the motor behind a shaft (as before), the pinion without one
+    EXPECT_EQ(ripple_acceleration(rippled(std::nullopt, true), tau), mo);
+    const auto rigid = ripple_acceleration(rippled(std::nullopt, false), tau);
+    EXPECT_EQ(ripple_acceleration(rippled(RippleLocation::pinion, false), tau), rigid);
+    EXPECT_NEAR(rigid[1], per * dT / I1, 1e-12 * per * 250.0 / I1) << tau;
+  }
+}
