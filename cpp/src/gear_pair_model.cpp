@@ -90,7 +90,7 @@ GearPairModel::GearPairModel(const ModelConfig& config, const OperatingPoint& op
       revolution_periodic_ = false;
     } else {
       ripple_omega_ = *r.order * omega1_;
-      revolution_periodic_ = std::fabs(*r.order - std::round(*r.order)) < 1e-12;
+      revolution_periodic_ = revolution_periodic_ && std::fabs(*r.order - std::round(*r.order)) < 1e-12;
     }
   }
   // Inertia shares: the quoted me scales all inertias alike, so g1 + g2 = 1 keeps eq 16.

@@ -61,6 +61,23 @@ const ConfigValue* lookup(const Entries& e, const std::string& key) {
   return nullptr;
 }
 
+ToothFaultConfig fault(int tooth, double depth) {
+  ToothFaultConfig f;
+  f.tooth = tooth;
+  f.depth = depth;
+  return f;
+}
+
+TorqueRippleConfig ripple(std::optional<double> frequency_hz, std::optional<double> order, double amplitude,
+                          double phase_rad) {
+  TorqueRippleConfig r;
+  r.frequency_hz = frequency_hz;
+  r.order = order;
+  r.amplitude = amplitude;
+  r.phase_rad = phase_rad;
+  return r;
+}
+
 TEST(ConfigEntries, UnknownKeyErrorNamesTheKey) {
   ModelConfig c;
   EXPECT_CONFIG_ERROR_NAMING(set_entry(c, "mesh.exponnt", ConfigValue::of_number(1.0)), "'mesh.exponnt'");
@@ -143,8 +160,8 @@ TEST(ConfigEntries, RoundTrip) {
   a.te.shaft_phases_rad = {0.5, -0.25, 1.0};
   a.effects.runout = RunoutConfig{5, 2e-6, 0.3};
   a.effects.shaft_compliance = ShaftComplianceConfig{800.0, 3.0, 0.04};
-  a.effects.tooth_fault = ToothFaultConfig{7, 0.2, std::nullopt};
-  a.effects.torque_ripple = TorqueRippleConfig{std::nullopt, 2.5, 0.1, 0.7};
+  a.effects.tooth_fault = fault(7, 0.2);
+  a.effects.torque_ripple = ripple(std::nullopt, 2.5, 0.1, 0.7);
   for (const ModelConfig& c : {ModelConfig{}, a}) {
     const Entries e1 = get_entries(c);
     ASSERT_FALSE(e1.empty());
@@ -270,16 +287,16 @@ TEST(ConfigValidate, RejectsOutOfRangeValuesNamingTheKey) {
       {"TE closes the gap", [](ModelConfig& c) { c.te.shaft_orders_rad[0] = -4e-3; }, "te.shaft_orders_rad"},
       {"sigma 1", [](ModelConfig& c) { c.load.fluctuation = 1.0; }, "load.fluctuation"},
       {"sigma NaN", [](ModelConfig& c) { c.load.fluctuation = kNaN; }, "load.fluctuation"},
-      {"fault tooth out of range", [](ModelConfig& c) { c.effects.tooth_fault = ToothFaultConfig{61, 0.1, {}}; },
+      {"fault tooth out of range", [](ModelConfig& c) { c.effects.tooth_fault = fault(61, 0.1); },
        "effects.tooth_fault.tooth"},
-      {"fault depth 1", [](ModelConfig& c) { c.effects.tooth_fault = ToothFaultConfig{3, 1.0, {}}; },
+      {"fault depth 1", [](ModelConfig& c) { c.effects.tooth_fault = fault(3, 1.0); },
        "effects.tooth_fault.depth"},
-      {"fault without depth", [](ModelConfig& c) { c.effects.tooth_fault = ToothFaultConfig{3, -1.0, {}}; },
+      {"fault without depth", [](ModelConfig& c) { c.effects.tooth_fault = fault(3, -1.0); },
        "effects.tooth_fault.depth"},
       {"runout order 0", [](ModelConfig& c) { c.effects.runout = RunoutConfig{0, 1e-6, 0.0}; }, "effects.runout.order"},
-      {"ripple with both", [](ModelConfig& c) { c.effects.torque_ripple = TorqueRippleConfig{10.0, 2.0, 0.1, 0.0}; },
+      {"ripple with both", [](ModelConfig& c) { c.effects.torque_ripple = ripple(10.0, 2.0, 0.1, 0.0); },
        "effects.torque_ripple"},
-      {"ripple amplitude 1", [](ModelConfig& c) { c.effects.torque_ripple = TorqueRippleConfig{10.0, {}, 1.0, 0.0}; },
+      {"ripple amplitude 1", [](ModelConfig& c) { c.effects.torque_ripple = ripple(10.0, {}, 1.0, 0.0); },
        "effects.torque_ripple.amplitude"},
       {"shaft without frequency", [](ModelConfig& c) { c.effects.shaft_compliance = ShaftComplianceConfig{-1.0, 2.0, 0.02}; },
        "effects.shaft_compliance.frequency_hz"},
@@ -376,9 +393,186 @@ TEST(ConfigNames, EnumerationsUseTheTomlNames) {
   EXPECT_EQ(to_string(DampingVelocity::impact), "impact");
   EXPECT_EQ(to_string(TeCombine::gap), "gap");
   EXPECT_EQ(to_string(TeCombine::shift), "shift");
+  EXPECT_EQ(to_string(StiffnessWave::smoothed), "smoothed");
+  EXPECT_EQ(to_string(Shaft::gear), "gear");
+  EXPECT_EQ(to_string(FaultWindow::asymmetric), "asymmetric");
+  EXPECT_EQ(to_string(FaultWindow::sin2), "sin2");
+  EXPECT_EQ(to_string(RippleLocation::motor), "motor");
   EXPECT_EQ(format_number(0.1), "0.1");
   EXPECT_EQ(format_number(4.1167), "4.1167");
   EXPECT_EQ(format_number(kNaN), "nan");
+}
+
+// ---------------------------------------------------------------------------------------------
+// The keys of profile shift, gear-side TE and effects, fault windows, the smoothed wave, ripple location.
+
+const std::vector<std::string> kNewKeys = {
+    "gear.profile_shift",          "mesh.stiffness_wave",       "mesh.transition_mesh_periods",
+    "te.gear_orders_rad",          "te.gear_phases_rad",        "te.gear_angle_at_marker_rad",
+    "effects.tooth_fault.shaft",   "effects.tooth_fault.window", "effects.tooth_fault.offset_mesh_periods",
+    "effects.tooth_fault.peak_fraction", "effects.runout.shaft", "effects.torque_ripple.location"};
+
+Entries every_new_key() {
+  Entries e = get_entries(ModelConfig{});
+  e.emplace_back("gear.teeth", ConfigValue::of_list({15.0, 30.0}, true));
+  e.emplace_back("gear.profile_shift", ConfigValue::of_list({0.123, -0.123}, false));
+  e.emplace_back("mesh.stiffness_wave", ConfigValue::of_text("smoothed"));
+  e.emplace_back("mesh.transition_mesh_periods", ConfigValue::of_number(0.1));
+  e.emplace_back("te.gear_orders_rad", ConfigValue::of_list({1e-5, 0.0, -2e-6}, false));
+  e.emplace_back("te.gear_phases_rad", ConfigValue::of_list({0.5, 0.0, 1.5}, false));
+  e.emplace_back("te.gear_angle_at_marker_rad", ConfigValue::of_integer(2));
+  e.emplace_back("effects.tooth_fault.tooth", ConfigValue::of_integer(27));
+  e.emplace_back("effects.tooth_fault.depth", ConfigValue::of_number(0.1));
+  e.emplace_back("effects.tooth_fault.shaft", ConfigValue::of_text("gear"));
+  e.emplace_back("effects.tooth_fault.window", ConfigValue::of_text("asymmetric"));
+  e.emplace_back("effects.tooth_fault.peak_fraction", ConfigValue::of_number(0.3));
+  e.emplace_back("effects.tooth_fault.offset_mesh_periods", ConfigValue::of_number(-0.25));
+  e.emplace_back("effects.runout.order", ConfigValue::of_integer(1));
+  e.emplace_back("effects.runout.amplitude_rad", ConfigValue::of_number(3e-5));
+  e.emplace_back("effects.runout.shaft", ConfigValue::of_text("gear"));
+  e.emplace_back("effects.shaft_compliance.frequency_hz", ConfigValue::of_number(700.0));
+  e.emplace_back("effects.shaft_compliance.inertia_ratio", ConfigValue::of_number(2.0));
+  e.emplace_back("effects.torque_ripple.order", ConfigValue::of_number(1.0));
+  e.emplace_back("effects.torque_ripple.amplitude", ConfigValue::of_number(0.02));
+  e.emplace_back("effects.torque_ripple.location", ConfigValue::of_text("pinion"));
+  return e;
+}
+
+TEST(NewModelKeys, SetRoundTripAndDefaultsStayOutOfTheEntries) {
+  for (const auto& key : kNewKeys) {
+    bool known = false;
+    for (const auto& k : config_keys()) known = known || k.key == key;
+    EXPECT_TRUE(known) << key;
+    // a model without them lists none of them: the preset's entries are unchanged
+    EXPECT_EQ(lookup(get_entries(ModelConfig{}), key), nullptr) << key;
+  }
+  const ModelConfig c = model_from_entries(every_new_key());
+  EXPECT_EQ(c.gear.profile_shift, (std::array<double, 2>{0.123, -0.123}));
+  EXPECT_EQ(c.mesh.stiffness_wave, StiffnessWave::smoothed);
+  EXPECT_EQ(*c.mesh.transition_mesh_periods, 0.1);
+  EXPECT_EQ(c.te.gear_orders_rad, (std::vector<double>{1e-5, 0.0, -2e-6}));
+  EXPECT_EQ(c.te.gear_phases_rad, (std::vector<double>{0.5, 0.0, 1.5}));
+  EXPECT_EQ(c.te.gear_angle_at_marker_rad, 2.0);
+  ASSERT_TRUE(c.effects.tooth_fault && c.effects.runout && c.effects.torque_ripple);
+  EXPECT_EQ(c.effects.tooth_fault->shaft, Shaft::gear);
+  EXPECT_EQ(c.effects.tooth_fault->window, FaultWindow::asymmetric);
+  EXPECT_EQ(*c.effects.tooth_fault->peak_fraction, 0.3);
+  EXPECT_EQ(c.effects.tooth_fault->offset_mesh_periods, -0.25);
+  EXPECT_EQ(c.effects.runout->shaft, Shaft::gear);
+  EXPECT_EQ(*c.effects.torque_ripple->location, RippleLocation::pinion);
+  // the entries of that model give it back, every new key among them
+  const Entries e1 = get_entries(c);
+  for (const auto& key : kNewKeys) EXPECT_NE(lookup(e1, key), nullptr) << key;
+  const Entries e2 = get_entries(model_from_entries(e1));
+  ASSERT_EQ(e1.size(), e2.size());
+  for (std::size_t i = 0; i < e1.size(); ++i) {
+    EXPECT_EQ(e1[i].first, e2[i].first);
+    EXPECT_TRUE(same_value(e1[i].second, e2[i].second)) << e1[i].first;
+  }
+  // unset restores the defaults
+  ModelConfig u = c;
+  for (const auto& key : kNewKeys) unset_entry(u, key);
+  EXPECT_EQ(u.gear.profile_shift, (std::array<double, 2>{0.0, 0.0}));
+  EXPECT_EQ(u.mesh.stiffness_wave, StiffnessWave::rectangular);
+  EXPECT_TRUE(u.te.gear_orders_rad.empty());
+  EXPECT_EQ(u.effects.tooth_fault->window, FaultWindow::sin2);
+  EXPECT_EQ(u.effects.runout->shaft, Shaft::pinion);
+  EXPECT_FALSE(u.effects.torque_ripple->location.has_value());
+  u.effects.tooth_fault->tooth = 3;  // a pinion tooth again
+  EXPECT_NO_THROW(validate(u));
+  // and the model runs with all of them (not periodic in one pinion revolution: gear-side terms)
+  const GearPairModel m(c, OperatingPoint{600.0, 200.0});
+  EXPECT_FALSE(m.revolution_periodic());
+}
+
+TEST(NewModelKeys, WrongTypesNameTheKey) {
+  ModelConfig c;
+  EXPECT_CONFIG_ERROR_NAMING(set_entry(c, "gear.profile_shift", ConfigValue::of_list({0.1}, false)),
+                             "gear.profile_shift: expected a list of 2 numbers");
+  EXPECT_CONFIG_ERROR_NAMING(set_entry(c, "te.gear_orders_rad", ConfigValue::of_number(1e-5)),
+                             "te.gear_orders_rad: expected a list of numbers");
+  EXPECT_CONFIG_ERROR_NAMING(set_entry(c, "te.gear_phases_rad", ConfigValue::of_list({kNaN}, false)),
+                             "te.gear_phases_rad");
+  EXPECT_CONFIG_ERROR_NAMING(set_entry(c, "mesh.stiffness_wave", ConfigValue::of_text("smooth")), "\"smoothed\"");
+  EXPECT_CONFIG_ERROR_NAMING(set_entry(c, "effects.tooth_fault.window", ConfigValue::of_text("cosine")),
+                             "effects.tooth_fault.window: expected one of \"sin2\", \"rectangular\"");
+  EXPECT_CONFIG_ERROR_NAMING(set_entry(c, "effects.runout.shaft", ConfigValue::of_text("motor")),
+                             "effects.runout.shaft");
+  EXPECT_CONFIG_ERROR_NAMING(set_entry(c, "effects.tooth_fault.shaft", ConfigValue::of_integer(1)),
+                             "effects.tooth_fault.shaft");
+  EXPECT_CONFIG_ERROR_NAMING(set_entry(c, "effects.torque_ripple.location", ConfigValue::of_text("gear")),
+                             "effects.torque_ripple.location");
+  EXPECT_CONFIG_ERROR_NAMING(set_entry(c, "te.gear_angle_at_marker_rad", ConfigValue::of_number(kInf)),
+                             "te.gear_angle_at_marker_rad");
+}
+
+TEST(NewModelKeys, OutOfRangeValuesNameTheKey) {
+  auto pair_15_30 = [](ModelConfig& c) { c.gear.teeth = {15, 30}; };
+  const std::vector<Bad> bad = {
+      {"shift 1.6", [](ModelConfig& c) { c.gear.profile_shift = {1.6, 0.0}; }, "gear.profile_shift[0]"},
+      {"shift -1.1", [](ModelConfig& c) { c.gear.profile_shift = {0.0, -1.1}; }, "gear.profile_shift[1]"},
+      {"shift NaN", [](ModelConfig& c) { c.gear.profile_shift = {kNaN, 0.0}; }, "gear.profile_shift[0]"},
+      {"tip below the base circle", [](ModelConfig& c) { c.gear.teeth = {20, 61}; c.gear.addendum_coefficient = 0.3;
+                                                         c.gear.profile_shift = {-1.0, 0.0}; },
+       "gear.profile_shift[0]"},
+      {"no operating pressure angle", [](ModelConfig& c) { c.gear.teeth = {6, 6}; c.gear.profile_shift = {-1.0, -1.0}; },
+       "gear.profile_shift"},
+      {"smoothed without transition", [](ModelConfig& c) { c.mesh.stiffness_wave = StiffnessWave::smoothed; },
+       "mesh.transition_mesh_periods: required"},
+      {"transition too wide", [](ModelConfig& c) { c.mesh.stiffness_wave = StiffnessWave::smoothed;
+                                                   c.mesh.transition_mesh_periods = 0.22; },
+       "mesh.transition_mesh_periods = 0.22"},
+      {"transition < 0", [](ModelConfig& c) { c.mesh.stiffness_wave = StiffnessWave::smoothed;
+                                              c.mesh.transition_mesh_periods = -0.01; },
+       "mesh.transition_mesh_periods"},
+      {"transition with the rectangle", [](ModelConfig& c) { c.mesh.transition_mesh_periods = 0.1; },
+       "mesh.transition_mesh_periods: applies only"},
+      {"gear phases too few", [](ModelConfig& c) { c.te.gear_orders_rad = {1e-6, 1e-6}; c.te.gear_phases_rad = {0.0}; },
+       "te.gear_phases_rad: expected 2 phases"},
+      {"gear orders 65", [](ModelConfig& c) { c.te.gear_orders_rad.assign(65, 1e-7); }, "te.gear_orders_rad"},
+      {"gear order NaN", [](ModelConfig& c) { c.te.gear_orders_rad = {0.0, kNaN}; }, "te.gear_orders_rad[1]"},
+      {"gear angle inf", [](ModelConfig& c) { c.te.gear_angle_at_marker_rad = kInf; }, "te.gear_angle_at_marker_rad"},
+      {"gear TE closes the gap", [](ModelConfig& c) { c.te.gear_orders_rad = {4e-3}; }, "te.gear_orders_rad"},
+      {"gear tooth out of range", [&](ModelConfig& c) { pair_15_30(c); c.effects.tooth_fault = fault(30, 0.1);
+                                                        c.effects.tooth_fault->shaft = Shaft::gear; },
+       "effects.tooth_fault.tooth = 30 is out of range: expected a gear tooth index in 0..29"},
+      {"pinion tooth of a gear index", [&](ModelConfig& c) { pair_15_30(c); c.effects.tooth_fault = fault(20, 0.1); },
+       "effects.tooth_fault.tooth"},
+      {"gear fault wider than z2", [&](ModelConfig& c) { pair_15_30(c); c.effects.tooth_fault = fault(3, 0.1);
+                                                         c.effects.tooth_fault->shaft = Shaft::gear;
+                                                         c.effects.tooth_fault->width_mesh_periods = 31.0; },
+       "effects.tooth_fault.width_mesh_periods"},
+      {"offset beyond z", [](ModelConfig& c) { c.effects.tooth_fault = fault(3, 0.1);
+                                               c.effects.tooth_fault->offset_mesh_periods = 62.0; },
+       "effects.tooth_fault.offset_mesh_periods"},
+      {"peak fraction with sin2", [](ModelConfig& c) { c.effects.tooth_fault = fault(3, 0.1);
+                                                       c.effects.tooth_fault->peak_fraction = 0.3; },
+       "effects.tooth_fault.peak_fraction: applies only"},
+      {"peak fraction 1", [](ModelConfig& c) { c.effects.tooth_fault = fault(3, 0.1);
+                                               c.effects.tooth_fault->window = FaultWindow::asymmetric;
+                                               c.effects.tooth_fault->peak_fraction = 1.0; },
+       "effects.tooth_fault.peak_fraction"},
+      {"gear runout order above 64", [](ModelConfig& c) { c.effects.runout = RunoutConfig{65, 1e-6, 0.0, Shaft::gear}; },
+       "effects.runout.order = 65 is out of range: expected an integer order of the gear shaft in 1..64"},
+      {"ripple on a motor that is not there", [](ModelConfig& c) { c.effects.torque_ripple = ripple(10.0, {}, 0.1, 0.0);
+                                                                   c.effects.torque_ripple->location = RippleLocation::motor; },
+       "effects.torque_ripple.location = \"motor\": needs effects.shaft_compliance"},
+  };
+  for (const auto& b : bad) {
+    ModelConfig c;
+    b.mutate(c);
+    EXPECT_CONFIG_ERROR_NAMING(validate(c), b.key);
+    EXPECT_THROW(GearPairModel(c, OperatingPoint{}), ConfigError) << b.what;
+  }
+  // the edges are accepted: the widest transition, a gear runout at z2 / 2 of a large gear
+  ModelConfig ok;
+  ok.mesh.stiffness_wave = StiffnessWave::smoothed;
+  ok.mesh.transition_mesh_periods = max_transition_mesh_periods(compute_geometry(ok).contact_ratio);
+  EXPECT_NO_THROW(validate(ok));
+  ok.gear.teeth = {61, 200};
+  ok.mesh.transition_mesh_periods = 0.0;
+  ok.effects.runout = RunoutConfig{100, 1e-6, 0.0, Shaft::gear};
+  EXPECT_NO_THROW(validate(ok));
 }
 
 }  // namespace
