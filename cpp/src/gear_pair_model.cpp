@@ -244,23 +244,7 @@ Excitation GearPairModel::compute_excitation(double tau) const {
     e += runout_s_ * sa + runout_c_ * ca;
     de += runout_order_ * omega1_ * (runout_s_ * ca - runout_c_ * sa);
   }
-  if (ngear_ > 0 || gear_runout_order_ > 0) {
-    const double th2 = theta2_0_ + omega2_ * tau;
-    double cg[64], sg[64];
-    harmonic_table(std::cos(th2), std::sin(th2), ngear_, cg, sg);
-    double deg = 0.0;
-    for (int i = 0; i < ngear_; ++i) {
-      e += te_gear_s_[i] * sg[i] + te_gear_c_[i] * cg[i];
-      deg += (i + 1) * (te_gear_s_[i] * cg[i] - te_gear_c_[i] * sg[i]);
-    }
-    de += deg * omega2_;
-    if (gear_runout_order_ > 0) {
-      const double a = gear_runout_order_ * th2;
-      const double sa = std::sin(a), ca = std::cos(a);
-      e += gear_runout_s_ * sa + gear_runout_c_ * ca;
-      de += gear_runout_order_ * omega2_ * (gear_runout_s_ * ca - gear_runout_c_ * sa);
-    }
-  }
+  if (ngear_ > 0 || gear_runout_order_ > 0) add_gear_te(tau, e, de);
   if (gap_mode_) {
     ex.gap = 1.0 + te_scale_ * e;
     ex.gap_rate = te_scale_ * de;
@@ -284,6 +268,24 @@ Excitation GearPairModel::compute_excitation(double tau) const {
   ex.load = F0_ * (sigma_ != 0.0 ? 1.0 + sigma_ * sin_thm : 1.0);
   ex.drive_ripple = ripple_ ? F0_ * ripple_amp_ * std::sin(ripple_omega_ * tau + ripple_phase_) : 0.0;
   return ex;
+}
+
+void GearPairModel::add_gear_te(double tau, double& e, double& de) const {
+  const double th2 = theta2_0_ + omega2_ * tau;
+  double cg[64], sg[64];
+  harmonic_table(std::cos(th2), std::sin(th2), ngear_, cg, sg);
+  double deg = 0.0;
+  for (int i = 0; i < ngear_; ++i) {
+    e += te_gear_s_[i] * sg[i] + te_gear_c_[i] * cg[i];
+    deg += (i + 1) * (te_gear_s_[i] * cg[i] - te_gear_c_[i] * sg[i]);
+  }
+  de += deg * omega2_;
+  if (gear_runout_order_ > 0) {
+    const double a = gear_runout_order_ * th2;
+    const double sa = std::sin(a), ca = std::cos(a);
+    e += gear_runout_s_ * sa + gear_runout_c_ * ca;
+    de += gear_runout_order_ * omega2_ * (gear_runout_s_ * ca - gear_runout_c_ * sa);
+  }
 }
 
 double GearPairModel::damping_product(double rate, int fi) const {

@@ -366,7 +366,7 @@ double contact_ratio_by_construction(int z1, int z2, double m, double alpha, dou
   const double aw_angle = alpha_w_by_bisection(z1, z2, alpha, x1, x2);
   const double a_w = 0.5 * m * (z1 + z2) * std::cos(alpha) / std::cos(aw_angle);
   const double px = a_w * z1 / (z1 + z2);  // pitch point (px, 0)
-  const double dx = std::sin(aw_angle), dy = std::cos(aw_angle);
+  const double dx = std::sin(aw_angle);  // d = (sin aw, cos aw); P0 - O has no y part, so only dx enters
   auto cut = [&](double ox, double ra, double sign) {  // root of |P0 + s d - O|^2 = ra^2
     const double qx = px - ox;
     const double b = qx * dx, cc = qx * qx - ra * ra;
@@ -433,7 +433,9 @@ TEST(ProfileShift, ContactRatioAgainstConstruction) {
                 g.operating_centre_distance_m * 1e3);
     EXPECT_NEAR(g.contact_ratio, built, 1e-12);
     // the figures of an independent evaluation in mm (the formula cancels: ~1e-12 of rounding)
-    if (k.expected > 0) EXPECT_NEAR(g.contact_ratio, k.expected, 1e-10);
+    if (k.expected > 0) {
+      EXPECT_NEAR(g.contact_ratio, k.expected, 1e-10);
+    }
   }
   // x1 + x2 = 0 keeps the operating pressure angle and centre distance
   const gearcore::GearGeometry g = gearcore::compute_geometry(pair(15, 30, 1.0, 0.123, -0.123));

@@ -121,6 +121,7 @@ class GearPairModel {
   double fault_loss(double s) const;  // depth * w(s), 0 outside the window
   void setup_gear_te(const ModelConfig& config);
   void setup_tooth_fault(const ModelConfig& config);
+  void add_gear_te(double tau, double& e, double& de) const;  // gear-side static TE and its rate
   bool ripple_at_pinion_ = false;       // with shaft compliance: at the pinion, not the motor
   // ripple
   bool ripple_ = false;
