@@ -3,6 +3,7 @@
 //
 //   gearcore_bench [--points 300:5000:1.5,...] [--rtol R --atol A | --tune] [--target 1e-6]
 //                  [--method adams|bdf] [--nonlinear fixed_point|newton] [--kink-roots on|off]
+//                  [--vector small|serial] [--profile]
 //                  [--compare] [--sweep N] [--sweep-threads 1,2] [--sweep-rtol R]
 //                  [--repeat N] [--min-time S] [--csv FILE] [--md FILE] [--quiet]
 //
@@ -59,10 +60,12 @@ struct Solver {
   IntegratorMethod method = IntegratorMethod::adams;
   NonlinearSolverKind nonlinear = NonlinearSolverKind::fixed_point;
   bool kink_roots = true;
+  bool small_vector = true;  // --vector small|serial
   std::string name() const {
     std::string s = method == IntegratorMethod::adams ? "adams" : "bdf";
     s += nonlinear == NonlinearSolverKind::newton ? "/newton" : "/fixed_point";
     s += kink_roots ? ", kinks on" : ", kinks off";
+    if (!small_vector) s += ", serial N_Vector";
     return s;
   }
 };
@@ -85,12 +88,14 @@ struct Args {
   double min_time = 0.3;
   std::string csv, md;
   bool quiet = false;
+  bool profile = false;  // one simulation per point at --rtol, no reference: for callgrind
 };
 
 [[noreturn]] void usage(const std::string& msg) {
   std::cerr << "gearcore_bench: " << msg << "\n"
             << "usage: gearcore_bench [--points RPM:TORQUE:N,...] [--rtol R] [--atol A] [--tune] [--target E]\n"
             << "       [--method adams|bdf] [--nonlinear fixed_point|newton] [--kink-roots on|off] [--compare]\n"
+            << "       [--vector small|serial] [--profile (one run per point at --rtol, no reference)]\n"
             << "       [--no-points] [--sweep N] [--sweep-range LO:HI] [--sweep-threads 1,2] [--sweep-rtol R]\n"
             << "       [--ref-rtol R] [--ref-atol A] [--repeat N] [--min-time S] [--csv FILE] [--md FILE] [--quiet]\n";
   std::exit(2);
@@ -159,6 +164,11 @@ Args parse(int argc, char** argv) {
       if (v == "on") a.solver.kink_roots = true;
       else if (v == "off") a.solver.kink_roots = false;
       else usage("--kink-roots: expected on or off");
+    } else if (f == "--vector") {
+      const auto v = value(i);
+      if (v == "small") a.solver.small_vector = true;
+      else if (v == "serial") a.solver.small_vector = false;
+      else usage("--vector: expected small or serial");
     } else if (f == "--compare") {
       a.compare = true;
     } else if (f == "--no-points") {
@@ -184,6 +194,8 @@ Args parse(int argc, char** argv) {
       a.csv = value(i);
     } else if (f == "--md") {
       a.md = value(i);
+    } else if (f == "--profile") {
+      a.profile = true;
     } else if (f == "--quiet") {
       a.quiet = true;
     } else if (f == "-h" || f == "--help") {
@@ -215,6 +227,7 @@ SimulationOptions options_for(const Solver& s, double rtol, double atol) {
   o.method = s.method;
   o.nonlinear = s.nonlinear;
   o.kink_roots = s.kink_roots;
+  o.small_vector = s.small_vector;
   return o;
 }
 
@@ -340,6 +353,15 @@ int main(int argc, char** argv) {
   out.quiet = args.quiet;
   const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 
+  if (args.profile) {
+    for (const auto& p : args.points) {
+      const auto t0 = Clock::now();
+      const auto r = simulate(config_for(p), {p.rpm, p.torque}, options_for(args.solver, args.rtol, args.atol));
+      std::printf("%s: DF %.17g steps %ld rhs %ld roots %ld restarts %ld time %.1f ms\n", p.label().c_str(), r.df,
+                  r.stats.steps, r.stats.rhs_evals, r.stats.root_returns, r.stats.restarts, seconds_since(t0) * 1e3);
+    }
+    return 0;
+  }
   // converged references
   std::vector<double> refs;
   for (const auto& p : args.points) {

@@ -15,6 +15,7 @@
 
 #include "gearcore/cvode_owner.hpp"
 #include "gearcore/errors.hpp"
+#include "gearcore/small_nvector.hpp"
 
 namespace gearcore {
 
@@ -98,10 +99,9 @@ int root_cb_contact_only(sunrealtype t, N_Vector y, sunrealtype* g, void* user) 
 class Integrator {
  public:
   Integrator(GearPairModel& model, const SimulationOptions& opt, double tau0, const std::vector<double>& y0)
-      : model_(model), opt_(opt), n_(model.state_size()) {
+      : model_(model), small_vector_(opt.small_vector), n_(model.state_size()) {
     const double wn = model.natural_frequency_rad_s();
-    y_.reset(N_VNew_Serial(n_, ctx_));
-    check_created(y_.get(), "N_VNew_Serial");
+    y_.reset(new_vector());
     std::copy(y0.begin(), y0.end(), N_VGetArrayPointer(y_.get()));
     IntegratorMethod method = opt.method;
     NonlinearSolverKind nonlinear = opt.nonlinear;
@@ -115,8 +115,7 @@ class Integrator {
     check(compat::install_error_sink(ctx_, mem_.get(), &sink_), "install error handler", tau0 / wn);
     check(CVodeInit(mem_.get(), rhs_cb, tau0, y_.get()), "CVodeInit", tau0 / wn);
     check(CVodeSetUserData(mem_.get(), &model_), "CVodeSetUserData", tau0 / wn);
-    atol_.reset(N_VNew_Serial(n_, ctx_));
-    check_created(atol_.get(), "N_VNew_Serial");
+    atol_.reset(new_vector());
     for (int i = 0; i < n_; ++i)  // state layout: displacement, velocity (, twist, twist rate)
       N_VGetArrayPointer(atol_.get())[i] = (i % 2 == 1) ? opt.atol * opt.velocity_atol_factor : opt.atol;
     check(CVodeSVtolerances(mem_.get(), opt.rtol, atol_.get()), "CVodeSVtolerances", tau0 / wn);
@@ -156,8 +155,7 @@ class Integrator {
   // Dense output of the state at tau within the last step.
   void state_at(double tau, double* out) {
     if (!tmp_) {
-      tmp_.reset(N_VNew_Serial(n_, ctx_));
-      check_created(tmp_.get(), "N_VNew_Serial");
+      tmp_.reset(new_vector());
     }
     check(CVodeGetDky(mem_.get(), tau, 0, tmp_.get()), "CVodeGetDky", tau / model_.natural_frequency_rad_s());
     std::copy(N_VGetArrayPointer(tmp_.get()), N_VGetArrayPointer(tmp_.get()) + n_, out);
@@ -180,8 +178,15 @@ class Integrator {
   }
 
  private:
+  // Every other vector CVODE and its solvers need is cloned from these.
+  N_Vector new_vector() {
+    N_Vector v = small_vector_ ? make_small_vector(n_, ctx_) : N_VNew_Serial(n_, ctx_);
+    check_created(v, small_vector_ ? "make_small_vector" : "N_VNew_Serial");
+    return v;
+  }
+
   GearPairModel& model_;
-  const SimulationOptions& opt_;
+  bool small_vector_;
   int n_;
   int roots_ = 2;
   sundials::Context ctx_;

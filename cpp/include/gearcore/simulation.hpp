@@ -25,6 +25,7 @@ struct SimulationOptions {
   NonlinearSolverKind nonlinear = NonlinearSolverKind::fixed_point;  // with adams or bdf
   bool kink_roots = true;        // stop and restart where the penetration rate changes sign
   bool restart_at_events = true; // CVodeReInit at every contact entry, exit and kink
+  bool small_vector = true;      // fixed-size N_Vector (same numbers; false: SUNDIALS' serial one)
   double max_step_mesh_periods = 0.25;     // hmax as a fraction of the mesh period (0: none)
   double transient_time_constants = 20.0;  // transient = this many decay times 1/(xi wn) ...
   int min_transient_mesh_periods = 2;      // ... but at least this many mesh periods ...
