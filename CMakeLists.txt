@@ -51,6 +51,7 @@ add_library(gearcore STATIC
   cpp/src/gear_pair_model.cpp
   cpp/src/simulation.cpp
   cpp/src/small_nvector.cpp
+  cpp/src/cvode_integrator.cpp
   cpp/src/iso_dynamic_factor.cpp
   cpp/src/sweep.cpp
 )

@@ -138,14 +138,6 @@ double GearPairModel::decay_time_s() const {
   return rate > 0 ? 1.0 / rate : std::numeric_limits<double>::infinity();
 }
 
-Excitation GearPairModel::excitation(double tau) const {
-  if (tau != cached_tau_) {
-    cached_ = compute_excitation(tau);
-    cached_tau_ = tau;
-  }
-  return cached_;
-}
-
 Excitation GearPairModel::compute_excitation(double tau) const {
   Excitation ex;
   const double th1 = omega1_ * tau;
@@ -199,19 +191,21 @@ Excitation GearPairModel::compute_excitation(double tau) const {
   return ex;
 }
 
-double GearPairModel::damping_product(double rate, int fi) const {
+double GearPairModel::damping_product(double rate, int fi, const ContactMemory& mem) const {
   const double rate_m = rate * rate_scale_;
-  if (impact_mode_ && impact_v_[fi] > 0.0) return law_.damping_coefficient(impact_v_[fi]) * rate_m;
+  const double v_impact = mem.impact_v_m_per_s[fi];
+  if (impact_mode_ && v_impact > 0.0) return law_.damping_coefficient(v_impact) * rate_m;
   return law_.continuous_product(rate_m);
 }
 
-double GearPairModel::damping_product_derivative(double rate, int fi) const {
+double GearPairModel::damping_product_derivative(double rate, int fi, const ContactMemory& mem) const {
   const double rate_m = rate * rate_scale_;
-  if (impact_mode_ && impact_v_[fi] > 0.0) return law_.damping_coefficient(impact_v_[fi]) * rate_scale_;
+  const double v_impact = mem.impact_v_m_per_s[fi];
+  if (impact_mode_ && v_impact > 0.0) return law_.damping_coefficient(v_impact) * rate_scale_;
   return law_.continuous_product_derivative(rate_m) * rate_scale_;
 }
 
-double GearPairModel::contact_force(const Excitation& ex, const double* y, Flank* flank) const {
+double GearPairModel::contact_force(const Excitation& ex, const double* y, Flank* flank, const ContactMemory& mem) const {
   const double u = y[0] - ex.shift, du = y[1] - ex.shift_rate;
   double delta, rate, sign;
   int fi;
@@ -234,30 +228,28 @@ double GearPairModel::contact_force(const Excitation& ex, const double* y, Flank
   const double elastic = ex.stiffness * (n_ == 1.0 ? delta : (n_ == 1.5 ? delta * std::sqrt(delta) : std::pow(delta, n_)));
   double f;
   if (multiplicative_) {
-    f = elastic * std::max(0.0, 1.0 + damping_product(rate, fi));
+    f = elastic * std::max(0.0, 1.0 + damping_product(rate, fi, mem));
   } else {
     f = std::max(0.0, elastic + kv_c_ * rate);
   }
   return sign * f;
 }
 
-Flank GearPairModel::flank(double tau, const double* y) const {
+Flank GearPairModel::flank(const Excitation& ex, const double* y) const {
   Flank f;
-  contact_force(excitation(tau), y, &f);
+  contact_force(ex, y, &f);
   return f;
 }
 
-double GearPairModel::penetration_rate_m_per_s(double tau, const double* y, Flank f) const {
-  const Excitation ex = excitation(tau);
+double GearPairModel::penetration_rate_m_per_s(const Excitation& ex, const double* y, Flank f) const {
   const double du = y[1] - ex.shift_rate;
   const double rate = (f == Flank::back ? -du : du) - ex.gap_rate;
   return rate * rate_scale_;
 }
 
-void GearPairModel::rhs(double tau, const double* y, double* ydot) const {
-  const Excitation ex = excitation(tau);
+void GearPairModel::rhs(const Excitation& ex, const double* y, double* ydot, const ContactMemory& mem) const {
   Flank f;
-  double phi = contact_force(ex, y, &f);
+  double phi = contact_force(ex, y, &f, mem);
   if (viscous_always_ || f != Flank::none) phi += xi2_ * y[1];
   ydot[0] = y[1];
   if (!shaft_) {
@@ -270,10 +262,9 @@ void GearPairModel::rhs(double tau, const double* y, double* ydot) const {
   }
 }
 
-void GearPairModel::jacobian(double tau, const double* y, double* J) const {
+void GearPairModel::jacobian(const Excitation& ex, const double* y, double* J, const ContactMemory& mem) const {
   const int n = state_size();
   for (int i = 0; i < n * n; ++i) J[i] = 0.0;
-  const Excitation ex = excitation(tau);
   const double u = y[0] - ex.shift, du = y[1] - ex.shift_rate;
   double dphi_dx = 0.0, dphi_dv = 0.0;
   Flank f = Flank::none;
@@ -295,10 +286,10 @@ void GearPairModel::jacobian(double tau, const double* y, double* J) const {
     const double el = ex.stiffness * std::pow(d, n_);
     const double del = ex.stiffness * n_ * std::pow(d, n_ - 1.0);
     if (multiplicative_) {
-      const double m = 1.0 + damping_product(rate, fi);
+      const double m = 1.0 + damping_product(rate, fi, mem);
       if (m > 0.0) {
         dphi_dx = del * m;
-        dphi_dv = el * damping_product_derivative(rate, fi);
+        dphi_dv = el * damping_product_derivative(rate, fi, mem);
       }
     } else if (el + kv_c_ * rate > 0.0) {
       dphi_dx = del;
@@ -324,21 +315,19 @@ void GearPairModel::jacobian(double tau, const double* y, double* J) const {
   }
 }
 
-void GearPairModel::roots(double tau, const double* y, double* g) const {
-  const Excitation ex = excitation(tau);
+void GearPairModel::roots(const Excitation& ex, const double* y, double* g, const ContactMemory& mem) const {
   const double u = y[0] - ex.shift, du = y[1] - ex.shift_rate;
   g[0] = u - ex.gap;             // drive boundary
   g[1] = u + ex.gap;             // back boundary
-  g[2] = du - ex.gap_rate - kink_offset_[0];  // drive penetration rate (damping kink)
-  g[3] = du + ex.gap_rate - kink_offset_[1];  // minus the back penetration rate
+  g[2] = du - ex.gap_rate - mem.kink_offset[0];  // drive penetration rate (damping kink)
+  g[3] = du + ex.gap_rate - mem.kink_offset[1];  // minus the back penetration rate
 }
 
-void GearPairModel::arm_kink_roots(double tau, const double* y) const {
-  const Excitation ex = excitation(tau);
+void GearPairModel::arm_kink_roots(const Excitation& ex, const double* y, ContactMemory& mem) const {
   const double du = y[1] - ex.shift_rate;
   const double rd = du - ex.gap_rate, rb = du + ex.gap_rate;
-  kink_offset_[0] = rd > 0 ? -kKinkBand : kKinkBand;
-  kink_offset_[1] = rb > 0 ? -kKinkBand : kKinkBand;
+  mem.kink_offset[0] = rd > 0 ? -kKinkBand : kKinkBand;
+  mem.kink_offset[1] = rb > 0 ? -kKinkBand : kKinkBand;
 }
 
 std::vector<double> GearPairModel::static_state(double tau) const {

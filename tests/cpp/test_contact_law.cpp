@@ -217,26 +217,27 @@ TEST(ContactForce, NeverAdhesive) {
     c.contact.damping_velocity = cs.mode;
     c.contact.restitution = cs.e;
     GearPairModel m(c, OperatingPoint{1000.0, 5000.0});
+    ContactMemory mem;
     if (cs.impact_v > 0) {
-      m.set_impact_velocity(Flank::drive, cs.impact_v);
-      m.set_impact_velocity(Flank::back, cs.impact_v);
+      mem.set_impact_velocity(Flank::drive, cs.impact_v);
+      mem.set_impact_velocity(Flank::back, cs.impact_v);
     }
     const Excitation ex = m.excitation(0.0);
     // drive flank opening fast (penetration rate -5, i.e. about -28 m/s)
     const double yd[2] = {1.01, -5.0};
     Flank f;
-    EXPECT_EQ(m.contact_force(ex, yd, &f), 0.0) << cs.name;
+    EXPECT_EQ(m.contact_force(ex, yd, &f, mem), 0.0) << cs.name;
     EXPECT_EQ(f, Flank::drive);
     // back flank opening fast: x rising away from -b
     const double yb[2] = {-1.01, 5.0};
-    EXPECT_EQ(m.contact_force(ex, yb, &f), 0.0) << cs.name;
+    EXPECT_EQ(m.contact_force(ex, yb, &f, mem), 0.0) << cs.name;
     EXPECT_EQ(f, Flank::back);
     // the sign holds over a sweep of penetrations and rates
     int clamped = 0;
     for (double d = 1e-4; d < 1.0; d *= 3.0) {
       for (double r = -10.0; r <= 10.0; r += 0.25) {
         const double y1[2] = {1.0 + d, r}, y2[2] = {-1.0 - d, -r};
-        const double f1 = m.contact_force(ex, y1), f2 = m.contact_force(ex, y2);
+        const double f1 = m.contact_force(ex, y1, nullptr, mem), f2 = m.contact_force(ex, y2, nullptr, mem);
         EXPECT_GE(f1, 0.0) << cs.name << " d " << d << " rate " << r;
         EXPECT_LE(f2, 0.0) << cs.name << " d " << d << " rate " << r;
         EXPECT_EQ(f2, -f1);  // back flank: the same law with the opposite sign

@@ -26,6 +26,15 @@ struct Excitation {
   double drive_ripple;  // dimensionless drive-torque fluctuation F0 a sin(...)
 };
 
+// What one integration carries from call to call, kept by the integrator so that the model
+// itself holds no solver state: v- of the current contact episode on each flank (impact mode;
+// <= 0: none, use the continuous law) and the armed offsets of the kink roots.
+struct ContactMemory {
+  double impact_v_m_per_s[2] = {0.0, 0.0};  // drive, back
+  double kink_offset[2] = {0.0, 0.0};
+  void set_impact_velocity(Flank f, double v_m_per_s) { impact_v_m_per_s[f == Flank::back ? 1 : 0] = v_m_per_s; }
+};
+
 class GearPairModel {
  public:
   GearPairModel(const ModelConfig& config, const OperatingPoint& op);
@@ -33,25 +42,31 @@ class GearPairModel {
   int state_size() const { return shaft_ ? 4 : 2; }
   static constexpr int kRootCount = 4;  // x-s-b, x-s+b, drive rate, back rate
 
-  Excitation excitation(double tau) const;
-  void rhs(double tau, const double* y, double* ydot) const;
-  void jacobian(double tau, const double* y, double* jac_col_major) const;
-  void roots(double tau, const double* y, double* g) const;
+  Excitation excitation(double tau) const { return compute_excitation(tau); }
+  // The equations at an excitation evaluated once (CVODE calls these repeatedly at one time).
+  void rhs(const Excitation& ex, const double* y, double* ydot, const ContactMemory& mem = {}) const;
+  void jacobian(const Excitation& ex, const double* y, double* jac_col_major, const ContactMemory& mem = {}) const;
+  void roots(const Excitation& ex, const double* y, double* g, const ContactMemory& mem) const;
+  void rhs(double tau, const double* y, double* ydot) const { rhs(excitation(tau), y, ydot); }
+  void jacobian(double tau, const double* y, double* jac_col_major) const { jacobian(excitation(tau), y, jac_col_major); }
 
   // Contact force DMF/(k0 B) (signed: back flank negative) and which flank touches.
-  double contact_force(const Excitation& ex, const double* y, Flank* flank = nullptr) const;
+  double contact_force(const Excitation& ex, const double* y, Flank* flank = nullptr, const ContactMemory& mem = {}) const;
   double mesh_force_N(double tau, const double* y) const { return k0B_ * std::fabs(contact_force(excitation(tau), y)); }
-  Flank flank(double tau, const double* y) const;
+  Flank flank(const Excitation& ex, const double* y) const;
+  Flank flank(double tau, const double* y) const { return flank(excitation(tau), y); }
   // Penetration rate of the given flank in m/s.
-  double penetration_rate_m_per_s(double tau, const double* y, Flank f) const;
+  double penetration_rate_m_per_s(const Excitation& ex, const double* y, Flank f) const;
+  double penetration_rate_m_per_s(double tau, const double* y, Flank f) const {
+    return penetration_rate_m_per_s(excitation(tau), y, f);
+  }
 
-  // Impact-mode memory: v- of the current contact episode on each flank (<=0: none, use continuous).
-  void set_impact_velocity(Flank f, double v_m_per_s) { impact_v_[f == Flank::back ? 1 : 0] = v_m_per_s; }
+  // Impact mode: the damping of a contact episode follows its entry velocity (ContactMemory).
   bool impact_mode() const { return impact_mode_; }
 
   // The kink roots fire where a penetration rate crosses a small band around 0 (hysteresis), so a
   // rate resting at 0 cannot flood the solver with roots. Re-armed only when CVODE restarts.
-  void arm_kink_roots(double tau, const double* y) const;
+  void arm_kink_roots(const Excitation& ex, const double* y, ContactMemory& mem) const;
   static constexpr double kKinkBand = 1e-6;  // dimensionless rate, ~6e-6 m/s for the preset
 
   // Static equilibrium at tau (drive flank loaded by the mean stiffness).
@@ -68,7 +83,6 @@ class GearPairModel {
   double shaft_frequency_hz() const { return f1_; }
   double force_scale_N() const { return k0B_; }
   int pinion_teeth() const { return z1_; }
-  bool has_shaft() const { return shaft_; }
   // Undamped natural frequencies (Hz) of the model linearised about static equilibrium with the
   // mean stiffness: the mesh mode, and with shaft compliance the two coupled modes (ascending).
   std::vector<double> linear_modes_hz() const;
@@ -81,8 +95,8 @@ class GearPairModel {
   bool revolution_periodic() const { return revolution_periodic_; }
 
  private:
-  double damping_product(double rate_dimless, int flank_index) const;
-  double damping_product_derivative(double rate_dimless, int flank_index) const;
+  double damping_product(double rate_dimless, int flank_index, const ContactMemory& mem) const;
+  double damping_product_derivative(double rate_dimless, int flank_index, const ContactMemory& mem) const;
 
   ModelConfig config_;
   GearGeometry geom_;
@@ -117,11 +131,6 @@ class GearPairModel {
   // shaft compliance
   bool shaft_ = false;
   double g0_ = 0, g1_ = 1, g2_ = 0, kappa_ = 0, cy_ = 0, shaft_omega_ = 0, shaft_zeta_ = 0;
-  mutable double impact_v_[2] = {0.0, 0.0};
-  mutable double kink_offset_[2] = {0.0, 0.0};
-  // CVODE evaluates the right-hand side, roots and outputs repeatedly at one time: cache by tau
-  mutable double cached_tau_ = std::numeric_limits<double>::quiet_NaN();
-  mutable Excitation cached_{};
   Excitation compute_excitation(double tau) const;
   int nh_;
 };
