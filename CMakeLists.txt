@@ -52,6 +52,7 @@ add_library(gearcore STATIC
   cpp/src/simulation.cpp
   cpp/src/small_nvector.cpp
   cpp/src/cvode_integrator.cpp
+  cpp/src/quasi_static.cpp
   cpp/src/iso_dynamic_factor.cpp
   cpp/src/sweep.cpp
 )

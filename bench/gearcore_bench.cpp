@@ -89,6 +89,8 @@ struct Args {
   std::string csv, md;
   bool quiet = false;
   bool profile = false;  // one simulation per point at --rtol, no reference: for callgrind
+  bool grid = false;     // the 32-point accuracy grid of issue 13
+  std::vector<double> grid_rtols{1e-7, 3e-8, 1e-8, 3e-9, 1e-9};
 };
 
 [[noreturn]] void usage(const std::string& msg) {
@@ -96,6 +98,7 @@ struct Args {
             << "usage: gearcore_bench [--points RPM:TORQUE:N,...] [--rtol R] [--atol A] [--tune] [--target E]\n"
             << "       [--method adams|bdf] [--nonlinear fixed_point|newton] [--kink-roots on|off] [--compare]\n"
             << "       [--vector small|serial] [--profile (one run per point at --rtol, no reference)]\n"
+            << "       [--grid [--grid-rtols 1e-7,1e-8,...] (32-point DF accuracy grid against --ref-rtol)]\n"
             << "       [--no-points] [--sweep N] [--sweep-range LO:HI] [--sweep-threads 1,2] [--sweep-rtol R]\n"
             << "       [--ref-rtol R] [--ref-atol A] [--repeat N] [--min-time S] [--csv FILE] [--md FILE] [--quiet]\n";
   std::exit(2);
@@ -194,6 +197,11 @@ Args parse(int argc, char** argv) {
       a.csv = value(i);
     } else if (f == "--md") {
       a.md = value(i);
+    } else if (f == "--grid") {
+      a.grid = true;
+    } else if (f == "--grid-rtols") {
+      a.grid_rtols.clear();
+      for (const auto& t : split(value(i), ',')) a.grid_rtols.push_back(to_double(t, f));
     } else if (f == "--profile") {
       a.profile = true;
     } else if (f == "--quiet") {
@@ -345,6 +353,59 @@ const char* kCsvHeader =
     "root_returns,kink_roots,contact_events,restarts,mesh_periods,us_per_mesh_period,df,df_ref,df_rel_err,runs,"
     "extra_key,extra,cpu_utilisation";
 
+// DF error over the grid of issue 13: n 1 and 1.5, 500 and 5000 N m, 8 speeds 200..2900 rpm,
+// each rtol (atol = rtol/100) against the reference at --ref-rtol/--ref-atol.
+void accuracy_grid(const Args& args, Output& out) {
+  std::vector<SweepTask> tasks;
+  for (double n : {1.0, 1.5})
+    for (double torque : {500.0, 5000.0})
+      for (int k = 0; k < 8; ++k) tasks.push_back({config_for({0, 0, n}), {200.0 + 2700.0 * k / 7.0, torque}});
+  auto run = [&](double rtol, double atol) {
+    SimulationOptions o = options_for(args.solver, rtol, atol);
+    return run_tasks(tasks, o, 0);
+  };
+  const auto ref = run(args.ref_rtol, args.ref_atol);
+  std::vector<std::vector<SweepOutcome>> at;
+  for (double r : args.grid_rtols) at.push_back(run(r, r * 1e-2));
+  std::string head = "| n | torque (N m) | rpm | DF ref |", rule = "|---|---|---|---|";
+  for (double r : args.grid_rtols) { head += " err at " + fmt(r, "%.0e") + " |"; rule += "---|"; }
+  out.line("### DF accuracy over the 32-point grid (reference rtol " + fmt(args.ref_rtol) + ", atol " + fmt(args.ref_atol) +
+           "; atol = rtol/100)");
+  out.line("");
+  out.line(head);
+  out.line(rule);
+  std::vector<double> worst(args.grid_rtols.size(), 0.0);
+  std::vector<int> over_1e6(args.grid_rtols.size(), 0), over_3e7(args.grid_rtols.size(), 0);
+  std::vector<long> steps(args.grid_rtols.size(), 0);
+  for (std::size_t i = 0; i < tasks.size(); ++i) {
+    std::string row = "| " + fmt(tasks[i].config.mesh.exponent, "%g") + " | " + fmt(tasks[i].op.torque_Nm, "%g") + " | " +
+                      fmt(tasks[i].op.rpm, "%.0f") + " | " + (ref[i].ok ? fmt(ref[i].result.df, "%.9f") : "failed") + " |";
+    for (std::size_t j = 0; j < at.size(); ++j) {
+      const auto& o = at[j][i];
+      if (!o.ok || !ref[i].ok) { row += " failed |"; continue; }
+      const double e = std::fabs(o.result.df / ref[i].result.df - 1.0);
+      worst[j] = std::max(worst[j], e);
+      over_1e6[j] += e > 1e-6;
+      over_3e7[j] += e > 3e-7;
+      steps[j] += o.result.stats.steps;
+      row += " " + fmt(e, "%.1e") + " |";
+    }
+    out.line(row);
+  }
+  std::string w = "| worst | | | |", c6 = "| points > 1e-6 | | | |", c3 = "| points > 3e-7 | | | |", st = "| steps, all 32 | | | |";
+  for (std::size_t j = 0; j < at.size(); ++j) {
+    w += " " + fmt(worst[j], "%.1e") + " |";
+    c6 += " " + std::to_string(over_1e6[j]) + " |";
+    c3 += " " + std::to_string(over_3e7[j]) + " |";
+    st += " " + std::to_string(steps[j]) + " |";
+  }
+  out.line(w);
+  out.line(c3);
+  out.line(c6);
+  out.line(st);
+  out.line("");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -353,12 +414,22 @@ int main(int argc, char** argv) {
   out.quiet = args.quiet;
   const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 
+  if (args.grid) {
+    accuracy_grid(args, out);
+    if (!args.md.empty()) {
+      std::ofstream f(args.md);
+      f << out.md.str();
+      if (!f) return 1;
+    }
+    return 0;
+  }
   if (args.profile) {
     for (const auto& p : args.points) {
       const auto t0 = Clock::now();
       const auto r = simulate(config_for(p), {p.rpm, p.torque}, options_for(args.solver, args.rtol, args.atol));
-      std::printf("%s: DF %.17g steps %ld rhs %ld roots %ld restarts %ld time %.1f ms\n", p.label().c_str(), r.df,
-                  r.stats.steps, r.stats.rhs_evals, r.stats.root_returns, r.stats.restarts, seconds_since(t0) * 1e3);
+      std::printf("%s: DF %.17g steps %ld rhs %ld roots %ld restarts %ld transient %.4f s record %.4f s extra revs %d time %.1f ms\n",
+                  p.label().c_str(), r.df, r.stats.steps, r.stats.rhs_evals, r.stats.root_returns, r.stats.restarts,
+                  r.transient_s, r.revolutions / r.shaft_frequency_hz, r.extra_revolutions, seconds_since(t0) * 1e3);
     }
     return 0;
   }

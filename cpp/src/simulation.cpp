@@ -11,6 +11,7 @@
 #include "gearcore/cvode_integrator.hpp"
 #include "gearcore/cvode_owner.hpp"
 #include "gearcore/errors.hpp"
+#include "gearcore/quasi_static.hpp"
 
 namespace gearcore {
 
@@ -46,6 +47,8 @@ void validate(const SimulationOptions& o) {
   if (o.min_transient_mesh_periods < 0) bad("min_transient_mesh_periods", "an integer >= 0", o.min_transient_mesh_periods);
   if (o.max_transient_revolutions < 0) bad("max_transient_revolutions", "an integer >= 0", o.max_transient_revolutions);
   if (o.max_extra_revolutions < 0) bad("max_extra_revolutions", "an integer >= 0", o.max_extra_revolutions);
+  if (!(o.quasi_static_speed_ratio >= 0 && o.quasi_static_speed_ratio < 1))
+    bad("quasi_static_speed_ratio", "a speed ratio f_mesh / f_n in [0, 1) (0: always dynamic)", o.quasi_static_speed_ratio);
   if (!(o.periodicity_tolerance > 0)) bad("periodicity_tolerance", "a number > 0", o.periodicity_tolerance);
   if (o.max_steps < 1) bad("max_steps", "an integer >= 1", static_cast<double>(o.max_steps));
   if (o.max_events_per_mesh_period < 2)
@@ -362,6 +365,7 @@ class Run {
   }
 
   SimulationResult run() {
+    if (quasi_static_applies(model_, opt_)) return simulate_quasi_static(model_, opt_);
     SimulationResult res;
     const Start start = plan_start(model_, opt_);
     res.transient_s = -start.tau0 / wn_;

@@ -35,6 +35,9 @@ struct SimulationOptions {
   long max_steps = 20000000;      // internal steps per simulation
   int max_events_per_mesh_period = 40;     // more contact events than this in one mesh period: error
   std::vector<double> initial_state;       // empty: static equilibrium; else the state at a marker
+  // Below this speed ratio N = f_mesh / f_n: the quasi-static path (quasi_static.hpp), where the
+  // dynamic one would take ~50 steps per natural period; 0: always dynamic.
+  double quasi_static_speed_ratio = 0.0025;
 };
 
 struct ContactEvent {
@@ -66,6 +69,7 @@ struct SimulationResult {
   double periodicity_residual = 0;
   int extra_revolutions = 0;         // revolutions re-recorded while waiting for periodicity
   std::vector<double> final_state;   // state at the end of the record (a marker instant)
+  bool quasi_static = false;         // true: from the quasi-static path (no contact events, no stats)
   SolverStats stats;
 };
 
