@@ -20,7 +20,12 @@
 
 #include "gearcore/errors.hpp"
 #include "gearcore/gear_pair_model.hpp"
+#include "gearcore/quasi_static.hpp"
 #include "gearcore/simulation.hpp"
+#include "gearcore/small_nvector.hpp"
+
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.hpp>
 
 namespace {
 
@@ -573,13 +578,8 @@ TEST(SimulationSanity, StiffShaftMeetsTheLumpedInertiaModel) {
   EXPECT_LT(dx, 1e-3 * range);
 }
 
-// ---------------------------------------------------------------------------------------------
-// Known defect (see the report): with no damping (xi = 0, decay time infinite) and
-// transient_time_constants = 0, simulation.cpp computes the transient as 0 * inf = NaN
-// (`ttr = transient_time_constants * decay_time_s()`, then std::max / std::min keep the NaN), so
-// the integration starts at tau0 = NaN and CVODE fails ("CV_FIRST_RHSFUNC_ERR at t = nan s").
-// Both inputs pass validation; the transient should be the minimum of min_transient_mesh_periods.
-// ---------------------------------------------------------------------------------------------
+// No damping (xi = 0, decay time infinite) with transient_time_constants = 0: the transient is
+// min_transient_mesh_periods (0 * inf must not become a NaN start time).
 TEST(SimulationDefects, UndampedModelWithZeroTransientTimeConstants) {
   ModelConfig c = quiet_config();
   c.mesh.damping_ratio = 0.0;
@@ -599,6 +599,169 @@ TEST(SimulationDefects, UndampedModelWithZeroTransientTimeConstants) {
   EXPECT_EQ(error, "") << "simulate() threw for valid inputs (xi = 0, transient_time_constants = 0)";
   EXPECT_NEAR(transient, o.min_transient_mesh_periods * t_mesh, 1e-12)
       << "expected the transient of min_transient_mesh_periods mesh periods";
+}
+
+// ---------------------------------------------------------------------------------------------
+// The fixed-size N_Vector (small_nvector.hpp) against SUNDIALS' serial vector: every operation
+// CVODE uses, on the same data, must give the same bits (aliasing and the special cases of
+// N_VLinearSum included), and whole simulations must agree exactly.
+// ---------------------------------------------------------------------------------------------
+struct VectorPair {
+  N_Vector small, serial;
+};
+
+class SmallVectorOps : public ::testing::TestWithParam<int> {
+ protected:
+  sundials::Context ctx;
+  std::vector<VectorPair> made;
+  VectorPair make(double seed) {
+    const int n = GetParam();
+    VectorPair p{make_small_vector(n, ctx), N_VNew_Serial(n, ctx)};
+    for (int i = 0; i < n; ++i) {
+      const double v = std::sin(seed * (i + 1) * 1.7) * std::pow(10.0, (i % 3) - 1);
+      N_VGetArrayPointer(p.small)[i] = N_VGetArrayPointer(p.serial)[i] = v;
+    }
+    made.push_back(p);
+    return p;
+  }
+  void TearDown() override {
+    for (auto& p : made) { N_VDestroy(p.small); N_VDestroy(p.serial); }
+  }
+  void expect_same(const VectorPair& p, const std::string& what) {
+    for (int i = 0; i < GetParam(); ++i)
+      EXPECT_EQ(N_VGetArrayPointer(p.small)[i], N_VGetArrayPointer(p.serial)[i]) << what << " element " << i;
+  }
+};
+
+TEST_P(SmallVectorOps, EveryOperationRoundsLikeTheSerialVector) {
+  VectorPair x = make(0.3), y = make(1.1), z = make(2.9), w = make(0.7);
+  EXPECT_EQ(N_VGetVectorID(x.small), SUNDIALS_NVEC_SERIAL);
+  EXPECT_EQ(N_VGetLength(x.small), GetParam());
+  const double coef[] = {1.0, -1.0, 0.37, -2.5, 0.0};
+  for (double a : coef)
+    for (double b : coef) {
+      N_VLinearSum(a, x.small, b, y.small, z.small);
+      N_VLinearSum(a, x.serial, b, y.serial, z.serial);
+      expect_same(z, "linear sum a " + std::to_string(a) + " b " + std::to_string(b));
+      N_VLinearSum(a, x.small, b, z.small, z.small);  // z aliases y
+      N_VLinearSum(a, x.serial, b, z.serial, z.serial);
+      expect_same(z, "linear sum into y");
+      N_VLinearSum(a, z.small, b, y.small, z.small);  // z aliases x
+      N_VLinearSum(a, z.serial, b, y.serial, z.serial);
+      expect_same(z, "linear sum into x");
+    }
+  N_VScale(0.3, x.small, z.small); N_VScale(0.3, x.serial, z.serial); expect_same(z, "scale");
+  N_VProd(x.small, y.small, z.small); N_VProd(x.serial, y.serial, z.serial); expect_same(z, "prod");
+  N_VDiv(x.small, y.small, z.small); N_VDiv(x.serial, y.serial, z.serial); expect_same(z, "div");
+  N_VAbs(x.small, z.small); N_VAbs(x.serial, z.serial); expect_same(z, "abs");
+  N_VInv(y.small, z.small); N_VInv(y.serial, z.serial); expect_same(z, "inv");
+  N_VAddConst(x.small, 0.1, z.small); N_VAddConst(x.serial, 0.1, z.serial); expect_same(z, "addconst");
+  N_VCompare(0.2, x.small, z.small); N_VCompare(0.2, x.serial, z.serial); expect_same(z, "compare");
+  EXPECT_EQ(N_VDotProd(x.small, y.small), N_VDotProd(x.serial, y.serial));
+  EXPECT_EQ(N_VMaxNorm(x.small), N_VMaxNorm(x.serial));
+  EXPECT_EQ(N_VWrmsNorm(x.small, w.small), N_VWrmsNorm(x.serial, w.serial));
+  EXPECT_EQ(N_VWrmsNormMask(x.small, w.small, y.small), N_VWrmsNormMask(x.serial, w.serial, y.serial));
+  EXPECT_EQ(N_VWL2Norm(x.small, w.small), N_VWL2Norm(x.serial, w.serial));
+  EXPECT_EQ(N_VL1Norm(x.small), N_VL1Norm(x.serial));
+  EXPECT_EQ(N_VMin(x.small), N_VMin(x.serial));
+  EXPECT_EQ(N_VWSqrSumLocal(x.small, w.small), N_VWSqrSumLocal(x.serial, w.serial));
+  EXPECT_EQ(N_VInvTest(x.small, z.small), N_VInvTest(x.serial, z.serial));
+  expect_same(z, "invtest");
+  // fused: the serial vector has them off, so N_VLinearCombination & co. take the generic fall-backs
+  double c[] = {1.0, -0.7, 2.3};
+  N_Vector Xs[] = {x.small, z.small, y.small}, Xr[] = {x.serial, z.serial, y.serial};  // z among the inputs
+  N_VLinearCombination(3, c, Xs, z.small);
+  N_VLinearCombination(3, c, Xr, z.serial);
+  expect_same(z, "linear combination with z an input");
+  N_Vector Ys[] = {y.small, z.small}, Yr[] = {y.serial, z.serial};
+  N_VScaleAddMulti(2, c + 1, x.small, Ys, Ys);
+  N_VScaleAddMulti(2, c + 1, x.serial, Yr, Yr);
+  expect_same(y, "scale add multi (y)");
+  expect_same(z, "scale add multi (z)");
+  N_VScaleVectorArray(2, c, Ys, Ys);
+  N_VScaleVectorArray(2, c, Yr, Yr);
+  expect_same(y, "scale vector array");
+  N_Vector clone = N_VClone(x.small);
+  ASSERT_NE(clone, nullptr);
+  EXPECT_EQ(N_VGetLength(clone), GetParam());
+  N_VConst(4.5, clone);
+  EXPECT_EQ(N_VGetArrayPointer(clone)[GetParam() - 1], 4.5);
+  N_VDestroy(clone);
+}
+
+INSTANTIATE_TEST_SUITE_P(Lengths, SmallVectorOps, ::testing::Values(2, 4));
+
+void expect_same_simulation(const ModelConfig& c, const OperatingPoint& op, SimulationOptions o) {
+  o.small_vector = true;
+  const SimulationResult a = simulate(c, op, o);
+  o.small_vector = false;
+  const SimulationResult b = simulate(c, op, o);
+  EXPECT_EQ(a.df, b.df);
+  EXPECT_EQ(a.stats.steps, b.stats.steps);
+  EXPECT_EQ(a.stats.rhs_evals, b.stats.rhs_evals);
+  ASSERT_EQ(a.x.size(), b.x.size());
+  for (std::size_t i = 0; i < a.x.size(); ++i) ASSERT_EQ(a.x[i], b.x[i]) << i;
+  EXPECT_EQ(a.events.size(), b.events.size());
+}
+
+TEST(SmallVector, SimulationsAgreeExactlyWithTheSerialVector) {
+  SimulationOptions o;
+  o.samples_per_mesh = 4;
+  o.rtol = 1e-7;
+  o.atol = 1e-9;
+  expect_same_simulation(ModelConfig{}, {1000.0, 5000.0}, o);  // Adams, fixed point, separations
+  ModelConfig shaft;
+  shaft.mesh.equivalent_mass_kg.reset();
+  shaft.effects.shaft_compliance = ShaftComplianceConfig{2e5, 1.0, 0.02};
+  o.method = IntegratorMethod::bdf;  // four states, dense Newton
+  o.nonlinear = NonlinearSolverKind::newton;
+  o.max_extra_revolutions = 0;
+  expect_same_simulation(shaft, {1500.0, 5000.0}, o);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Quasi-static slow roll (quasi_static.hpp) against the dynamic solution, and its cost.
+// ---------------------------------------------------------------------------------------------
+TEST(QuasiStatic, AgreesWithTheDynamicSolutionAtLowSpeed) {
+  // 20 rpm: N = 0.0082; measured DF difference 4.6e-4 (bench/results.md, "Slow roll").
+  const OperatingPoint op{20.0, 5000.0};
+  SimulationOptions o;
+  o.samples_per_mesh = 4;
+  o.rtol = 1e-6;  // cheap: the difference looked for is 1e3 times larger
+  o.atol = 1e-8;
+  o.quasi_static_speed_ratio = 0.5;
+  const SimulationResult qs = simulate(ModelConfig{}, op, o);
+  o.quasi_static_speed_ratio = 0.0;
+  const SimulationResult dyn = simulate(ModelConfig{}, op, o);
+  ASSERT_TRUE(qs.quasi_static);
+  ASSERT_FALSE(dyn.quasi_static);
+  std::printf("20 rpm: DF quasi-static %.9f, dynamic %.9f (rel diff %.2e, %ld steps)\n", qs.df, dyn.df,
+              qs.df / dyn.df - 1.0, dyn.stats.steps);
+  EXPECT_NEAR(qs.df / dyn.df - 1.0, 0.0, 1e-3);
+  ASSERT_EQ(qs.x.size(), dyn.x.size());
+  double range = 0.0, worst = 0.0;
+  for (std::size_t i = 0; i < qs.x.size(); ++i) {
+    range = std::max(range, std::fabs(dyn.x[i] - dyn.x[0]));
+    worst = std::max(worst, std::fabs(qs.x[i] - dyn.x[i]));
+    EXPECT_EQ(qs.contact[i], dyn.contact[i]);
+  }
+  EXPECT_LT(worst, 2e-2 * range) << "x: quasi-static vs dynamic, worst " << worst << " of a range " << range;
+  EXPECT_EQ(qs.time_s, dyn.time_s);
+}
+
+TEST(QuasiStatic, OneRpmTakesTheQuasiStaticPath) {
+  const GearPairModel m(ModelConfig{}, {1.0, 5000.0});
+  EXPECT_LT(speed_ratio(m), SimulationOptions{}.quasi_static_speed_ratio);
+  const SimulationResult r = simulate(ModelConfig{}, {1.0, 5000.0});
+  EXPECT_TRUE(r.quasi_static);
+  EXPECT_EQ(r.stats.steps, 0);
+  // N = 4e-4: the static limit DF -> 1 (no load fluctuation in the preset) within O(N)
+  EXPECT_GT(r.df, 1.0);
+  EXPECT_LT(r.df, 1.001);
+  EXPECT_EQ(r.separations, 0);
+  EXPECT_TRUE(r.periodic);
+  // zero load has no static contact: the dynamic path
+  EXPECT_FALSE(quasi_static_applies(GearPairModel(ModelConfig{}, {1.0, 0.0}), SimulationOptions{}));
 }
 
 }  // namespace
