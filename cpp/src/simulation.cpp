@@ -49,6 +49,8 @@ void validate(const SimulationOptions& o) {
   if (o.max_extra_revolutions < 0) bad("max_extra_revolutions", "an integer >= 0", o.max_extra_revolutions);
   if (!(o.quasi_static_speed_ratio >= 0 && o.quasi_static_speed_ratio < 1))
     bad("quasi_static_speed_ratio", "a speed ratio f_mesh / f_n in [0, 1) (0: always dynamic)", o.quasi_static_speed_ratio);
+  if (!(o.transient_periodicity_tolerance >= 0 && std::isfinite(o.transient_periodicity_tolerance)))
+    bad("transient_periodicity_tolerance", "a finite number >= 0 (0: the full transient)", o.transient_periodicity_tolerance);
   if (!(o.periodicity_tolerance > 0)) bad("periodicity_tolerance", "a number > 0", o.periodicity_tolerance);
   if (o.max_steps < 1) bad("max_steps", "an integer >= 1", static_cast<double>(o.max_steps));
   if (o.max_events_per_mesh_period < 2)
@@ -88,13 +90,16 @@ Start plan_start(const GearPairModel& model, const SimulationOptions& opt) {
   return {-revs * t_rev * wn, opt.initial_state};
 }
 
-// Golden-section search for the maximum of f on [a, b] (f unimodal there).
+// Golden-section search for the maximum of f on [a, b] (f unimodal there), to 1e-6 of the
+// bracket: near a maximum f falls off quadratically, so the value is then within ~1e-12 of it
+// relative to f's variation over the bracket (itself ~1 % of f at most).
 template <class F>
 std::pair<double, double> golden_max(F&& f, double a, double b, double fa_hint_t, double fa_hint) {
   const double gr = 0.5 * (std::sqrt(5.0) - 1.0);
+  const double width = 1e-6 * (b - a);
   double c = b - gr * (b - a), d = a + gr * (b - a);
   double fc = f(c), fd = f(d);
-  for (int it = 0; it < 60 && (b - a) > 1e-14 * std::max(1.0, std::fabs(a)); ++it) {
+  for (int it = 0; it < 60 && (b - a) > width; ++it) {
     if (fc > fd) {
       b = d; d = c; fd = fc; c = b - gr * (b - a); fc = f(c);
     } else {
@@ -105,6 +110,21 @@ std::pair<double, double> golden_max(F&& f, double a, double b, double fa_hint_t
   if (fa_hint > v) { t = fa_hint_t; v = fa_hint; }
   return {t, v};
 }
+
+// The smallest and largest value of every state over a stretch of the integration.
+struct StateRange {
+  std::vector<double> min, max;
+  void reset(int n) {
+    min.assign(n, std::numeric_limits<double>::infinity());
+    max.assign(n, -std::numeric_limits<double>::infinity());
+  }
+  void add(const double* y) {
+    for (std::size_t i = 0; i < min.size(); ++i) {
+      min[i] = std::min(min[i], y[i]);
+      max[i] = std::max(max[i], y[i]);
+    }
+  }
+};
 
 // The record: samples on its grid, the range of every state, and the maximum of the continuous
 // mesh force, all from CVODE's dense output step by step.
@@ -131,8 +151,7 @@ class RecordSampler {
     res.contact.assign(n, 0);
     res.dmf_N.assign(n, 0.0);
     res.events.clear();
-    state_min_.assign(n_, std::numeric_limits<double>::infinity());
-    state_max_.assign(n_, -std::numeric_limits<double>::infinity());
+    range_.reset(n_);
     rec_start_ = rec_start;
     next_sample_ = 0;
     best_force_ = -1.0;
@@ -149,8 +168,7 @@ class RecordSampler {
 
   double best_force() const { return best_force_; }
   double best_tau() const { return best_tau_; }
-  const std::vector<double>& state_min() const { return state_min_; }
-  const std::vector<double>& state_max() const { return state_max_; }
+  const StateRange& range() const { return range_; }
 
  private:
   double force_at(double tau, const double* y) {
@@ -174,10 +192,7 @@ class RecordSampler {
       res.dx_dtau[next_sample_] = buf_[1];
       res.contact[next_sample_] = static_cast<std::int8_t>(f);
       res.dmf_N[next_sample_] = force * model_.force_scale_N();
-      for (int i = 0; i < n_; ++i) {
-        state_min_[i] = std::min(state_min_[i], buf_[i]);
-        state_max_[i] = std::max(state_max_[i], buf_[i]);
-      }
+      range_.add(buf_.data());
       ++next_sample_;
     }
   }
@@ -216,7 +231,8 @@ class RecordSampler {
   long next_sample_ = 0, n_samples_ = 0;
   double sample_dtau_ = 1, rec_start_ = 0;
   double best_force_ = -1, best_tau_ = 0, last_force_ = 0;
-  std::vector<double> state_min_, state_max_, buf_;
+  StateRange range_;
+  std::vector<double> buf_;
 };
 
 // Which flank touches, from CVODE's root returns and a check of the state at every other step
@@ -301,24 +317,24 @@ class EventTracker {
 };
 
 // Largest change of a state over the record relative to its range.
-double periodicity_residual(const std::vector<double>& start, const double* end, const RecordSampler& rec) {
+double periodicity_residual(const std::vector<double>& start, const double* end, const StateRange& states) {
   double r = 0.0;
   for (std::size_t i = 0; i < start.size(); ++i) {
-    const double range = std::max(rec.state_max()[i] - rec.state_min()[i], 1e-6 * std::max(1.0, std::fabs(start[i])));
+    const double range = std::max(states.max[i] - states.min[i], 1e-6 * std::max(1.0, std::fabs(start[i])));
     r = std::max(r, std::fabs(end[i] - start[i]) / range);
   }
   return r;
 }
 
-// Periodic when every state returns to its start within the tolerance of its range, plus an
-// allowance for the integrator's own error (a state that barely moves, like a stiff shaft's twist,
-// cannot return closer than its absolute tolerance).
-bool is_periodic(const std::vector<double>& start, const double* end, const RecordSampler& rec,
-                 const SimulationOptions& opt) {
+// Periodic when every state returns to its start within `tolerance` of its range, plus an
+// allowance of `solver_factor` times the integrator's tolerance (a state that barely moves, like a
+// stiff shaft's twist, cannot return closer than its absolute tolerance).
+bool is_periodic(const std::vector<double>& start, const double* end, const StateRange& states,
+                 const SimulationOptions& opt, double tolerance, double solver_factor) {
   for (std::size_t i = 0; i < start.size(); ++i) {
-    const double range = rec.state_max()[i] - rec.state_min()[i];
+    const double range = states.max[i] - states.min[i];
     const double atol = (i % 2 == 1) ? opt.atol * opt.velocity_atol_factor : opt.atol;
-    const double allowance = opt.periodicity_tolerance * range + 100.0 * (opt.rtol * std::fabs(start[i]) + atol);
+    const double allowance = tolerance * range + solver_factor * (opt.rtol * std::fabs(start[i]) + atol);
     if (!(std::fabs(end[i] - start[i]) <= allowance)) return false;
   }
   return true;
@@ -368,29 +384,30 @@ class Run {
     if (quasi_static_applies(model_, opt_)) return simulate_quasi_static(model_, opt_);
     SimulationResult res;
     const Start start = plan_start(model_, opt_);
-    res.transient_s = -start.tau0 / wn_;
+
     CvodeIntegrator integ(model_, opt_, start.tau0, start.y0);
     RecordSampler rec(model_, opt_, integ);
     EventTracker events(model_, opt_, integ, model_.flank(integ.excitation(start.tau0), start.y0.data()));
     tau_ = start.tau0;
-    integrate(integ, events, nullptr, nullptr, 0.0);
+    run_transient(integ, events);
     const double tau_record = opt_.revolutions * wn_ / model_.shaft_frequency_hz();
     std::vector<double> y_start(model_.state_size());
     for (int attempt = 0;; ++attempt) {
       rec_start_ = tau_;
       std::copy(integ.y(), integ.y() + y_start.size(), y_start.begin());
       rec.begin(rec_start_, res);
-      integrate(integ, events, &rec, &res, rec_start_ + tau_record);
+      integrate(integ, events, &rec, &res, nullptr, rec_start_ + tau_record);
       res.extra_revolutions = attempt * opt_.revolutions;
       if (!model_.revolution_periodic()) {
         res.periodic = false;
         res.periodicity_residual = std::numeric_limits<double>::quiet_NaN();
         break;
       }
-      res.periodicity_residual = periodicity_residual(y_start, integ.y(), rec);
-      res.periodic = is_periodic(y_start, integ.y(), rec, opt_);
+      res.periodicity_residual = periodicity_residual(y_start, integ.y(), rec.range());
+      res.periodic = is_periodic(y_start, integ.y(), rec.range(), opt_, opt_.periodicity_tolerance, 100.0);
       if (res.periodic || attempt >= opt_.max_extra_revolutions) break;
     }
+    res.transient_s = (rec_start_ - start.tau0) / wn_;
     integ.accumulate_stats(stats_);
     res.stats = stats_;
     assemble(model_, opt_, rec, rec_start_, res);
@@ -399,9 +416,34 @@ class Run {
   }
 
  private:
-  // Integrates to tau_end step by step; with a record, samples it and logs its events.
+  // The transient: the full count or, when it spans two revolutions or more, up to the first marker
+  // whose state repeats the previous marker's within transient_periodicity_tolerance of its range.
+  // The record then starts at that marker (the excitations repeat every revolution).
+  void run_transient(CvodeIntegrator& integ, EventTracker& events) {
+    const double tau_rev = wn_ / model_.shaft_frequency_hz();
+    const long markers = static_cast<long>(std::floor(-tau_ / tau_rev + 1e-9));
+    if (!(opt_.transient_periodicity_tolerance > 0) || !model_.revolution_periodic() || markers < 2) {
+      integrate(integ, events, nullptr, nullptr, nullptr, 0.0);
+      return;
+    }
+    const int n = model_.state_size();
+    integrate(integ, events, nullptr, nullptr, nullptr, -markers * tau_rev);
+    std::vector<double> previous(integ.y(), integ.y() + n);
+    StateRange range;
+    for (long k = markers - 1; k >= 0; --k) {
+      range.reset(n);
+      range.add(integ.y());
+      integrate(integ, events, nullptr, nullptr, &range, -k * tau_rev);
+      if (is_periodic(previous, integ.y(), range, opt_, opt_.transient_periodicity_tolerance, 1.0)) return;
+      previous.assign(integ.y(), integ.y() + n);
+    }
+  }
+
+  // Integrates to tau_end step by step; with a record, samples it and logs its events; with a
+  // range, widens it by every step end.
   void integrate(CvodeIntegrator& integ, EventTracker& events, RecordSampler* rec, SimulationResult* res,
-                 double tau_end) {
+                 StateRange* range, double tau_end) {
+    if (tau_end <= tau_) return;
     integ.set_stop_time(tau_end);
     long stalled = 0;
     while (tau_ < tau_end) {
@@ -409,6 +451,7 @@ class Run {
       const int flag = integ.step(tau_end, &tret);
       if (flag < 0) integ.check(flag, ("CVode " + where(model_)).c_str(), tret);
       if (rec) rec->cover(tau_, tret, *res);
+      if (range) range->add(integ.y());
       stalled = (tret - tau_ <= 1e-13 * std::max(1.0, std::fabs(tret))) ? stalled + 1 : 0;
       if (stalled > 1000)
         throw SolverError("CVode made no progress over 1000 returns at t = " + format_number(tret / wn_) + " s " +

@@ -764,4 +764,33 @@ TEST(QuasiStatic, OneRpmTakesTheQuasiStaticPath) {
   EXPECT_FALSE(quasi_static_applies(GearPairModel(ModelConfig{}, {1.0, 0.0}), SimulationOptions{}));
 }
 
+// The transient stop: without mesh damping the decay time is infinite and the fixed count is
+// max_transient_revolutions (20); the contact law's damping still settles the orbit, and the
+// periodicity test at the markers ends the transient once the state repeats.
+TEST(TransientStop, EndsAtTheFirstRepeatingMarkerWithTheSameDf) {
+  ModelConfig c;
+  c.mesh.damping_ratio = 0.0;
+  const OperatingPoint op{2000.0, 5000.0};
+  SimulationOptions o;
+  o.samples_per_mesh = 4;
+  o.transient_periodicity_tolerance = 0.0;
+  const Timed full = timed_simulate(c, op, o);
+  o.transient_periodicity_tolerance = 1e-8;
+  const Timed stop = timed_simulate(c, op, o);
+  const double t_rev = 60.0 / op.rpm;
+  std::printf("transient stop: %.3f s (%ld steps, %.0f ms) instead of %.3f s (%ld steps, %.0f ms); DF rel diff %.2e\n",
+              stop.r.transient_s, stop.r.stats.steps, stop.ms, full.r.transient_s, full.r.stats.steps, full.ms,
+              stop.r.df / full.r.df - 1.0);
+  EXPECT_NEAR(full.r.transient_s, 20 * t_rev, 1e-12);
+  EXPECT_LT(stop.r.transient_s, 0.5 * full.r.transient_s);
+  EXPECT_GE(stop.r.transient_s, 2 * t_rev - 1e-12);
+  const double revs = stop.r.transient_s / t_rev;
+  EXPECT_NEAR(revs, std::round(revs), 1e-9) << "the record starts at a marker";
+  EXPECT_TRUE(stop.r.periodic);
+  EXPECT_NEAR(stop.r.df / full.r.df - 1.0, 0.0, 1e-7);
+  EXPECT_EQ(stop.r.separations, full.r.separations);
+  ASSERT_EQ(stop.r.x.size(), full.r.x.size());
+  for (std::size_t i = 0; i < stop.r.x.size(); ++i) EXPECT_NEAR(stop.r.x[i], full.r.x[i], 1e-6) << i;
+}
+
 }  // namespace

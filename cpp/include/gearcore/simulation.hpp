@@ -30,6 +30,9 @@ struct SimulationOptions {
   double transient_time_constants = 20.0;  // transient = this many decay times 1/(xi wn) ...
   int min_transient_mesh_periods = 2;      // ... but at least this many mesh periods ...
   int max_transient_revolutions = 20;      // ... and at most this many revolutions
+  // A transient of two revolutions or more ends at the first marker where the state repeats the
+  // previous marker's within this fraction of its range (plus rtol |y| + atol); 0: the full count.
+  double transient_periodicity_tolerance = 1e-8;
   int max_extra_revolutions = 8;  // re-record while the record is not periodic
   double periodicity_tolerance = 1e-6;     // state change over the record, relative to its range
   long max_steps = 20000000;      // internal steps per simulation
