@@ -423,13 +423,20 @@ int main(int argc, char** argv) {
     }
     return 0;
   }
-  if (args.profile) {
+  if (args.profile) {  // median wall time of --repeat runs (1 under callgrind)
     for (const auto& p : args.points) {
-      const auto t0 = Clock::now();
-      const auto r = simulate(config_for(p), {p.rpm, p.torque}, options_for(args.solver, args.rtol, args.atol));
-      std::printf("%s: DF %.17g steps %ld rhs %ld roots %ld restarts %ld transient %.4f s record %.4f s extra revs %d time %.1f ms\n",
+      std::vector<double> times;
+      SimulationResult r;
+      for (int k = 0; k < args.repeat; ++k) {
+        const auto t0 = Clock::now();
+        r = simulate(config_for(p), {p.rpm, p.torque}, options_for(args.solver, args.rtol, args.atol));
+        times.push_back(seconds_since(t0));
+      }
+      std::sort(times.begin(), times.end());
+      std::printf("%s: DF %.17g steps %ld rhs %ld roots %ld restarts %ld transient %.4f s record %.4f s extra revs %d "
+                  "time %.3f ms\n",
                   p.label().c_str(), r.df, r.stats.steps, r.stats.rhs_evals, r.stats.root_returns, r.stats.restarts,
-                  r.transient_s, r.revolutions / r.shaft_frequency_hz, r.extra_revolutions, seconds_since(t0) * 1e3);
+                  r.transient_s, r.revolutions / r.shaft_frequency_hz, r.extra_revolutions, times[times.size() / 2] * 1e3);
     }
     return 0;
   }
