@@ -47,7 +47,6 @@ def main(argv=None) -> int:
     from peers import rk4_numba
     rk4_numba.warm_up()
     load0 = os.getloadavg()
-    c0, w0 = time.process_time(), time.perf_counter()
     rows = []
     for point, rtol, rk4_n in POINTS:
         _, ref, _ = run_binary(args.bench_binary, point, 1e-12, "small", 1)
@@ -68,7 +67,6 @@ def main(argv=None) -> int:
         med = {k: statistics.median(v) for k, v in t.items()}
         err = {k: abs(res[k][0] / ref - 1.0) for k in res}
         rows.append((point, rtol, rk4_n, med, err, res))
-    cpu_wall = (time.process_time() - c0) / (time.perf_counter() - w0)
     print(f"load average at start {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, end "
           f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}; {args.rounds} interleaved rounds x {args.repeat} runs\n")
     print("| point | gearcore serial N_Vector | gearcore fixed-size N_Vector | RK4 numba | serial / fixed-size | "
@@ -79,7 +77,6 @@ def main(argv=None) -> int:
         print(f"| {label} | {med['serial'] * 1e3:.1f} ms (rtol {rtol:.0e}) | {med['small'] * 1e3:.1f} ms | "
               f"{med['rk4'] * 1e3:.1f} ms (T_n/{rk4_n}) | {med['serial'] / med['small']:.2f} | "
               f"{med['rk4'] / med['small']:.2f} | {err['small']:.1e} / {err['rk4']:.1e} |")
-    print(f"\n(this process, RK4 only: CPU/wall {cpu_wall:.2f})")
     return 0
 
 

@@ -87,7 +87,7 @@ Start plan_start(const GearPairModel& model, const SimulationOptions& opt) {
     return {tau0, model.static_state(tau0)};
   }
   const double revs = std::max(1.0, std::ceil(ttr / t_rev - 1e-9));
-  return {-revs * t_rev * wn, opt.initial_state};
+  return {-revs * (wn / model.shaft_frequency_hz()), opt.initial_state};
 }
 
 // Golden-section search for the maximum of f on [a, b] (f unimodal there), to 1e-6 of the
@@ -443,7 +443,11 @@ class Run {
   // range, widens it by every step end.
   void integrate(CvodeIntegrator& integ, EventTracker& events, RecordSampler* rec, SimulationResult* res,
                  StateRange* range, double tau_end) {
-    if (tau_end <= tau_) return;
+    // a target within rounding of the current time (a marker computed two ways) is reached
+    if (tau_end - tau_ <= 1e-12 * std::max(1.0, std::fabs(tau_))) {
+      tau_ = std::max(tau_, tau_end);
+      return;
+    }
     integ.set_stop_time(tau_end);
     long stalled = 0;
     while (tau_ < tau_end) {

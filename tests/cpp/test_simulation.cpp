@@ -791,6 +791,12 @@ TEST(TransientStop, EndsAtTheFirstRepeatingMarkerWithTheSameDf) {
   EXPECT_EQ(stop.r.separations, full.r.separations);
   ASSERT_EQ(stop.r.x.size(), full.r.x.size());
   for (std::size_t i = 0; i < stop.r.x.size(); ++i) EXPECT_NEAR(stop.r.x[i], full.r.x[i], 1e-6) << i;
+  // a sweep chaining the periodic state: the planned transient is 20 revolutions (a whole number,
+  // so its first marker is the start itself) and it ends at the first comparison
+  o.initial_state = stop.r.final_state;
+  const SimulationResult chained = simulate(c, op, o);
+  EXPECT_NEAR(chained.transient_s, t_rev, 1e-12);
+  EXPECT_NEAR(chained.df / full.r.df - 1.0, 0.0, 1e-7);
 }
 
 }  // namespace
