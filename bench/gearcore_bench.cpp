@@ -353,6 +353,24 @@ const char* kCsvHeader =
     "root_returns,kink_roots,contact_events,restarts,mesh_periods,us_per_mesh_period,df,df_ref,df_rel_err,runs,"
     "extra_key,extra,cpu_utilisation";
 
+// --profile: one line per point, the median wall time of --repeat runs (1 under callgrind).
+void profile_points(const Args& args) {
+  for (const auto& p : args.points) {
+    std::vector<double> times;
+    SimulationResult r;
+    for (int k = 0; k < args.repeat; ++k) {
+      const auto t0 = Clock::now();
+      r = simulate(config_for(p), {p.rpm, p.torque}, options_for(args.solver, args.rtol, args.atol));
+      times.push_back(seconds_since(t0));
+    }
+    std::sort(times.begin(), times.end());
+    std::printf("%s: DF %.17g steps %ld rhs %ld roots %ld restarts %ld transient %.4f s record %.4f s extra revs %d "
+                "time %.3f ms\n",
+                p.label().c_str(), r.df, r.stats.steps, r.stats.rhs_evals, r.stats.root_returns, r.stats.restarts,
+                r.transient_s, r.revolutions / r.shaft_frequency_hz, r.extra_revolutions, times[times.size() / 2] * 1e3);
+  }
+}
+
 // DF error over the grid of issue 13: n 1 and 1.5, 500 and 5000 N m, 8 speeds 200..2900 rpm,
 // each rtol (atol = rtol/100) against the reference at --ref-rtol/--ref-atol.
 void accuracy_grid(const Args& args, Output& out) {
@@ -423,21 +441,8 @@ int main(int argc, char** argv) {
     }
     return 0;
   }
-  if (args.profile) {  // median wall time of --repeat runs (1 under callgrind)
-    for (const auto& p : args.points) {
-      std::vector<double> times;
-      SimulationResult r;
-      for (int k = 0; k < args.repeat; ++k) {
-        const auto t0 = Clock::now();
-        r = simulate(config_for(p), {p.rpm, p.torque}, options_for(args.solver, args.rtol, args.atol));
-        times.push_back(seconds_since(t0));
-      }
-      std::sort(times.begin(), times.end());
-      std::printf("%s: DF %.17g steps %ld rhs %ld roots %ld restarts %ld transient %.4f s record %.4f s extra revs %d "
-                  "time %.3f ms\n",
-                  p.label().c_str(), r.df, r.stats.steps, r.stats.rhs_evals, r.stats.root_returns, r.stats.restarts,
-                  r.transient_s, r.revolutions / r.shaft_frequency_hz, r.extra_revolutions, times[times.size() / 2] * 1e3);
-    }
+  if (args.profile) {
+    profile_points(args);
     return 0;
   }
   // converged references
