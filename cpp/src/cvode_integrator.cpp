@@ -16,10 +16,14 @@ namespace gearcore {
 
 namespace {
 
+// Both vector kinds (small_nvector.hpp and SUNDIALS' serial one) have the serial content layout,
+// so the callbacks read the data directly instead of through N_VGetArrayPointer's dispatch.
+inline double* data(N_Vector v) { return NV_DATA_S(v); }
+
 int rhs_cb(sunrealtype t, N_Vector y, N_Vector ydot, void* user) {
   auto* c = static_cast<RhsContext*>(user);
-  const double* yy = N_VGetArrayPointer(y);
-  double* yd = N_VGetArrayPointer(ydot);
+  const double* yy = data(y);
+  double* yd = data(ydot);
   c->model->rhs(c->excitation(t), yy, yd, c->memory);
   for (int i = 0; i < c->model->state_size(); ++i)
     if (!std::isfinite(yd[i])) return 1;  // recoverable: CVODE retries with a smaller step
@@ -28,21 +32,21 @@ int rhs_cb(sunrealtype t, N_Vector y, N_Vector ydot, void* user) {
 
 int jac_cb(sunrealtype t, N_Vector y, N_Vector, SUNMatrix J, void* user, N_Vector, N_Vector, N_Vector) {
   auto* c = static_cast<RhsContext*>(user);
-  c->model->jacobian(c->excitation(t), N_VGetArrayPointer(y), SUNDenseMatrix_Data(J), c->memory);
+  c->model->jacobian(c->excitation(t), data(y), SUNDenseMatrix_Data(J), c->memory);
   return 0;
 }
 
 // CVODE is told how many roots to use; the kink roots are the last two.
 int root_cb(sunrealtype t, N_Vector y, sunrealtype* g, void* user) {
   auto* c = static_cast<RhsContext*>(user);
-  c->model->roots(c->excitation(t), N_VGetArrayPointer(y), g, c->memory);
+  c->model->roots(c->excitation(t), data(y), g, c->memory);
   return 0;
 }
 
 int root_cb_contact_only(sunrealtype t, N_Vector y, sunrealtype* g, void* user) {
   auto* c = static_cast<RhsContext*>(user);
   double all[GearPairModel::kRootCount];
-  c->model->roots(c->excitation(t), N_VGetArrayPointer(y), all, c->memory);
+  c->model->roots(c->excitation(t), data(y), all, c->memory);
   g[0] = all[0];
   g[1] = all[1];
   return 0;
@@ -124,7 +128,7 @@ void CvodeIntegrator::set_stop_time(double tau_end) {
 void CvodeIntegrator::state_at(double tau, double* out) {
   if (!tmp_) tmp_.reset(new_vector());
   check(CVodeGetDky(mem_.get(), tau, 0, tmp_.get()), "CVodeGetDky", tau);
-  std::copy(N_VGetArrayPointer(tmp_.get()), N_VGetArrayPointer(tmp_.get()) + n_, out);
+  std::copy(data(tmp_.get()), data(tmp_.get()) + n_, out);
 }
 
 void CvodeIntegrator::root_info(int* info, double tau) const {

@@ -45,8 +45,8 @@ class CvodeIntegrator {
   void accumulate_stats(SolverStats& s) const;
   long steps_so_far() const;
 
-  double* y() { return N_VGetArrayPointer(y_.get()); }
-  const double* y() const { return N_VGetArrayPointer(y_.get()); }
+  double* y() { return NV_DATA_S(y_.get()); }  // serial layout (see cvode_integrator.cpp)
+  const double* y() const { return NV_DATA_S(y_.get()); }
   int roots() const { return roots_; }
   RhsContext& context() { return ctx_data_; }
   const Excitation& excitation(double tau) { return ctx_data_.excitation(tau); }
