@@ -384,12 +384,12 @@ class Run {
     if (quasi_static_applies(model_, opt_)) return simulate_quasi_static(model_, opt_);
     SimulationResult res;
     const Start start = plan_start(model_, opt_);
-
     CvodeIntegrator integ(model_, opt_, start.tau0, start.y0);
     RecordSampler rec(model_, opt_, integ);
     EventTracker events(model_, opt_, integ, model_.flank(integ.excitation(start.tau0), start.y0.data()));
     tau_ = start.tau0;
     run_transient(integ, events);
+    res.transient_s = (tau_ - start.tau0) / wn_;  // re-recorded revolutions are not transient
     const double tau_record = opt_.revolutions * wn_ / model_.shaft_frequency_hz();
     std::vector<double> y_start(model_.state_size());
     for (int attempt = 0;; ++attempt) {
@@ -407,7 +407,6 @@ class Run {
       res.periodic = is_periodic(y_start, integ.y(), rec.range(), opt_, opt_.periodicity_tolerance, 100.0);
       if (res.periodic || attempt >= opt_.max_extra_revolutions) break;
     }
-    res.transient_s = (rec_start_ - start.tau0) / wn_;
     integ.accumulate_stats(stats_);
     res.stats = stats_;
     assemble(model_, opt_, rec, rec_start_, res);
