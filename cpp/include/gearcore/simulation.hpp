@@ -25,15 +25,22 @@ struct SimulationOptions {
   NonlinearSolverKind nonlinear = NonlinearSolverKind::fixed_point;  // with adams or bdf
   bool kink_roots = true;        // stop and restart where the penetration rate changes sign
   bool restart_at_events = true; // CVodeReInit at every contact entry, exit and kink
+  bool small_vector = true;      // fixed-size N_Vector (same numbers; false: SUNDIALS' serial one)
   double max_step_mesh_periods = 0.25;     // hmax as a fraction of the mesh period (0: none)
   double transient_time_constants = 20.0;  // transient = this many decay times 1/(xi wn) ...
   int min_transient_mesh_periods = 2;      // ... but at least this many mesh periods ...
   int max_transient_revolutions = 20;      // ... and at most this many revolutions
+  // A transient of two revolutions or more ends at the first marker where the state repeats the
+  // previous marker's within this fraction of its range (plus rtol |y| + atol); 0: the full count.
+  double transient_periodicity_tolerance = 1e-8;
   int max_extra_revolutions = 8;  // re-record while the record is not periodic
   double periodicity_tolerance = 1e-6;     // state change over the record, relative to its range
   long max_steps = 20000000;      // internal steps per simulation
   int max_events_per_mesh_period = 40;     // more contact events than this in one mesh period: error
   std::vector<double> initial_state;       // empty: static equilibrium; else the state at a marker
+  // Below this speed ratio N = f_mesh / f_n: the quasi-static path (quasi_static.hpp), where the
+  // dynamic one would take ~50 steps per natural period; 0: always dynamic.
+  double quasi_static_speed_ratio = 0.0025;
 };
 
 struct ContactEvent {
@@ -65,6 +72,7 @@ struct SimulationResult {
   double periodicity_residual = 0;
   int extra_revolutions = 0;         // revolutions re-recorded while waiting for periodicity
   std::vector<double> final_state;   // state at the end of the record (a marker instant)
+  bool quasi_static = false;         // true: from the quasi-static path (no contact events, no stats)
   SolverStats stats;
 };
 
