@@ -1,5 +1,23 @@
 cmake_minimum_required(VERSION 3.18)
-project(gearcore VERSION 0.1.0 LANGUAGES CXX)
+
+# The version is written once, in pyproject.toml: scikit-build-core passes it in; a plain CMake
+# build (the GoogleTest suite, the bench binary) reads it from there.
+if(DEFINED SKBUILD_PROJECT_VERSION)
+  set(_gearcore_version "${SKBUILD_PROJECT_VERSION}")
+  if(DEFINED SKBUILD_PROJECT_VERSION_FULL)
+    set(_gearcore_version_full "${SKBUILD_PROJECT_VERSION_FULL}")
+  else()
+    set(_gearcore_version_full "${SKBUILD_PROJECT_VERSION}")
+  endif()
+else()
+  file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/pyproject.toml" _gearcore_version_line REGEX "^version *= *\"")
+  string(REGEX REPLACE "^version *= *\"([^\"]+)\".*" "\\1" _gearcore_version_full "${_gearcore_version_line}")
+  string(REGEX MATCH "^[0-9]+(\\.[0-9]+)*" _gearcore_version "${_gearcore_version_full}")
+  if(NOT _gearcore_version)
+    message(FATAL_ERROR "no 'version = \"...\"' line in pyproject.toml")
+  endif()
+endif()
+project(gearcore VERSION ${_gearcore_version} LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -19,9 +37,9 @@ option(GEARCORE_BUILD_PYTHON "Build the pybind11 extension gearcore._core" ${_ge
 option(GEARCORE_BUILD_TESTS "Build the GoogleTest suite" OFF)
 option(GEARCORE_BUILD_BENCH "Build the standalone benchmark binary" OFF)
 option(GEARCORE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(GEARCORE_WARNINGS_AS_ERRORS "Turn compiler warnings into errors (CI)" OFF)
 
 find_package(SUNDIALS 6.4 REQUIRED COMPONENTS cvode nvecserial sunmatrixdense sunlinsoldense)
-find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
 
 # SUNDIALS 7 exports SUNDIALS::cvode etc.; 6.x only the _shared/_static flavours.
@@ -41,8 +59,18 @@ if(GEARCORE_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# Warnings for every target built from this repository. Headers of pybind11, GoogleTest, SUNDIALS
+# and Eigen come in through imported targets, whose include directories CMake marks SYSTEM: their
+# warnings are not ours and never become errors.
+add_library(gearcore_warnings INTERFACE)
+target_compile_options(gearcore_warnings INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wnon-virtual-dtor -Wcast-align -Woverloaded-virtual
+  -Wimplicit-fallthrough
+  $<$<BOOL:${GEARCORE_WARNINGS_AS_ERRORS}>:-Werror>)
+
 add_library(gearcore STATIC
   cpp/src/errors.cpp
+  cpp/src/operating_point.cpp
   cpp/src/gear_geometry.cpp
   cpp/src/mesh_stiffness.cpp
   cpp/src/contact_law.cpp
@@ -54,20 +82,29 @@ add_library(gearcore STATIC
   cpp/src/sweep.cpp
 )
 target_include_directories(gearcore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include)
-target_link_libraries(gearcore PUBLIC ${GEARCORE_SUNDIALS_LIBS} Eigen3::Eigen Threads::Threads)
-target_compile_options(gearcore PRIVATE -Wall -Wextra -Wpedantic)
+target_link_libraries(gearcore PUBLIC ${GEARCORE_SUNDIALS_LIBS} Threads::Threads PRIVATE gearcore_warnings)
 
 if(GEARCORE_BUILD_PYTHON)
-  find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module)
   find_package(pybind11 CONFIG REQUIRED)
-  pybind11_add_module(_core bindings/core_module.cpp)
-  target_link_libraries(_core PRIVATE gearcore)
+  pybind11_add_module(_core
+    bindings/core_module.cpp
+    bindings/register_config.cpp
+    bindings/register_options.cpp
+    bindings/register_result.cpp
+    bindings/register_simulation.cpp
+    bindings/register_excitation.cpp
+    bindings/register_iso.cpp
+  )
+  target_compile_definitions(_core PRIVATE GEARCORE_VERSION="${_gearcore_version_full}")
+  target_link_libraries(_core PRIVATE gearcore gearcore_warnings)
   install(TARGETS _core LIBRARY DESTINATION gearcore)
 endif()
 
 if(GEARCORE_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
+  find_package(Eigen3 3.4 REQUIRED NO_MODULE)  # the tests' independent reference solutions only
   add_executable(gearcore_tests
     tests/cpp/test_mesh_stiffness.cpp
     tests/cpp/test_contact_law.cpp
@@ -75,12 +112,12 @@ if(GEARCORE_BUILD_TESTS)
     tests/cpp/test_simulation.cpp
     tests/cpp/test_seed_checks.cpp
   )
-  target_link_libraries(gearcore_tests PRIVATE gearcore GTest::gtest GTest::gtest_main)
+  target_link_libraries(gearcore_tests PRIVATE gearcore gearcore_warnings Eigen3::Eigen GTest::gtest GTest::gtest_main)
   include(GoogleTest)
   gtest_discover_tests(gearcore_tests DISCOVERY_TIMEOUT 60)
 endif()
 
 if(GEARCORE_BUILD_BENCH)
   add_executable(gearcore_bench bench/gearcore_bench.cpp)
-  target_link_libraries(gearcore_bench PRIVATE gearcore)
+  target_link_libraries(gearcore_bench PRIVATE gearcore gearcore_warnings)
 endif()

@@ -12,13 +12,6 @@ namespace {
 constexpr int kMaxOrders = 256;
 }
 
-void validate(const OperatingPoint& op) {
-  if (!std::isfinite(op.rpm) || op.rpm <= 0.0)
-    throw ConfigError("rpm: expected a finite pinion speed > 0 rpm, got " + format_number(op.rpm));
-  if (!std::isfinite(op.torque_Nm) || op.torque_Nm < 0.0)
-    throw ConfigError("torque: expected a finite pinion torque >= 0 N*m, got " + format_number(op.torque_Nm));
-}
-
 GearPairModel::GearPairModel(const ModelConfig& config, const OperatingPoint& op)
     : config_(config), geom_(compute_geometry(config)), law_(config.contact) {
   validate(config);

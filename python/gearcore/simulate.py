@@ -14,64 +14,36 @@ from .spectrum import order_spectrum as _order_spectrum
 CONTACT_NONE, CONTACT_DRIVE, CONTACT_BACK = 0, 1, 2
 SolverError = _core.SolverError
 
-#: Solver settings accepted by :func:`simulate` beyond its named arguments (see README, "Solver").
-SOLVER_OPTIONS = (
-    "method", "nonlinear", "velocity_atol_factor", "sample_interval_s", "kink_roots", "restart_at_events", "max_step_mesh_periods",
-    "transient_time_constants", "min_transient_mesh_periods", "max_transient_revolutions",
-    "max_extra_revolutions", "periodicity_tolerance", "max_steps", "max_events_per_mesh_period",
-    "initial_state",
-)
+#: Solver settings accepted by :func:`simulate` beyond its named arguments (see README, "Solver");
+#: names, types, defaults and meanings: ``gearcore._core.simulation_option_fields()``.
+SOLVER_OPTIONS = tuple(n for n in _core.simulation_option_names()
+                       if n not in ("revolutions", "samples_per_mesh", "rtol", "atol"))
 
 
-@dataclass(frozen=True)
-class Events:
-    """Contact events in the record: time (s), flank (1 drive, 2 back), entry (True) or exit,
-    penetration rate (m/s) at the event."""
-
-    time_s: np.ndarray
-    flank: np.ndarray
-    entry: np.ndarray
-    rate_m_per_s: np.ndarray
-
-    def __len__(self) -> int:
-        return int(self.time_s.size)
-
-
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Response:
-    """The steady-state response at one operating point.
+    """The steady-state response at one operating point: ``rpm`` (rev/min) and ``torque`` (N m)
+    as asked for, and every field of the core's result (``t``, ``x``, ``dte``, ``dmf``,
+    ``contact``, ``events``, ``df``, ..., ``final_state``, ``stats``: see
+    ``gearcore._core.SimulationResult`` for names, units and meanings) read through ``result``.
 
     Arrays are sampled over ``revolutions`` whole pinion revolutions, ``samples_per_mesh`` per
-    mesh period, t = 0 at a once-per-revolution marker.
+    mesh period, t = 0 at a once-per-revolution marker; they view the core's memory (no copies).
     """
 
     rpm: float
     torque: float
-    t: np.ndarray            #: time, s
-    x: np.ndarray            #: S/B, dimensionless
-    dx_dtau: np.ndarray      #: dx/dtau, dimensionless
-    dte: np.ndarray          #: dynamic transmission error on the pinion, rad
-    dte_m: np.ndarray        #: dynamic transmission error along the line of action, m
-    dmf: np.ndarray          #: dynamic mesh force (contact force; negative on the back flank), N
-    contact: np.ndarray      #: 0 no contact, 1 drive flank, 2 back flank
-    events: Events
-    df: float                #: dynamic factor max|DMF|/SMF of the continuous force (eq 37)
-    max_dmf: float           #: N
-    max_dmf_time_s: float
-    smf: float               #: static mesh force T1/Rb1, N
-    separations: int         #: drive-flank separations in the record
-    back_impacts: int        #: back-flank impacts in the record
-    revolutions: int
-    samples_per_mesh: int
-    mesh_frequency_hz: float
-    shaft_frequency_hz: float
-    natural_frequency_hz: float
-    transient_s: float
-    periodic: bool
-    periodicity_residual: float
-    extra_revolutions: int
-    final_state: np.ndarray
-    stats: dict[str, int] = field(repr=False)
+    result: _core.SimulationResult = field(repr=False)
+
+    def __getattr__(self, name: str) -> Any:
+        # only reached for names that are not Response's own: the core's result fields
+        result = self.__dict__.get("result")
+        if result is None or name.startswith("__"):
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        return getattr(result, name)
+
+    def __dir__(self) -> list[str]:
+        return sorted({*super().__dir__(), *_core.simulation_result_names()})
 
     @property
     def contact_class(self) -> str:
@@ -103,50 +75,24 @@ class Response:
 
 def make_options(revolutions: int = 1, samples_per_mesh: int = 32, rtol: float = 1e-8, atol: float = 1e-10,
                  **solver: Any) -> _core.SimulationOptions:
-    """Solver options for the core; unknown names raise ValueError."""
-    opts = _core.SimulationOptions()
-    for name in solver:
-        if name not in SOLVER_OPTIONS:
-            raise ValueError(f"unknown solver option {name!r}; known: {', '.join(SOLVER_OPTIONS)}")
-    values = dict(revolutions=revolutions, samples_per_mesh=samples_per_mesh, rtol=rtol, atol=atol, **solver)
-    for name, value in values.items():
-        if isinstance(value, bool) and name not in ("kink_roots", "restart_at_events"):
-            raise ValueError(f"{name}: expected a number, got {value!r}")
-        try:
-            setattr(opts, name, list(value) if name == "initial_state" else value)
-        except (TypeError, ValueError, OverflowError) as e:
-            raise ValueError(f"{name}: unusable value {value!r} ({type(value).__name__}): "
-                             f"{str(e).splitlines()[0][:120]}") from None
-    opts.validate()
-    return opts
-
-
-def response_from_dict(rpm: float, torque: float, d: dict[str, Any]) -> Response:
-    events = Events(d.pop("event_time_s"), d.pop("event_flank"), d.pop("event_entry").astype(bool),
-                    d.pop("event_rate_m_per_s"))
-    return Response(rpm=float(rpm), torque=float(torque), events=events, **d)
+    """Validated solver options for the core; an unknown name or a wrong type raises ValueError
+    naming the option."""
+    return _core.SimulationOptions(revolutions=revolutions, samples_per_mesh=samples_per_mesh, rtol=rtol, atol=atol,
+                                   **solver)
 
 
 def simulate(model: Model, rpm: float, torque: float, revolutions: int = 1, samples_per_mesh: int = 32,
              rtol: float = 1e-8, atol: float = 1e-10, **solver: Any) -> Response:
-    """Simulate ``model`` at pinion speed ``rpm`` (rev/min) and pinion torque ``torque`` (N m).
+    """Simulate ``model`` at pinion speed ``rpm`` (rev/min) and pinion torque ``torque`` (N m, > 0).
 
     Integrates through the transient, then records ``revolutions`` pinion revolutions at
     ``samples_per_mesh`` samples per mesh period. ``rtol``/``atol`` are CVODE's tolerances on the
     dimensionless state. Further solver settings: see ``SOLVER_OPTIONS``. The GIL is released while
-    the core integrates. Raises ValueError for bad input and ``SolverError`` if CVODE fails.
+    the core integrates. Raises ValueError for bad input (a speed or torque that is not a number or
+    out of range, zero load included) and ``SolverError`` if CVODE fails.
     """
     if not isinstance(model, Model):
         raise ValueError(f"model: expected a gearcore.Model (from load_model), got {type(model).__name__}")
     opts = make_options(revolutions, samples_per_mesh, rtol, atol, **solver)
-    rpm_f, torque_f = _as_float("rpm", rpm), _as_float("torque", torque)
-    return response_from_dict(rpm_f, torque_f, _core.simulate(model.config, rpm_f, torque_f, opts))
-
-
-def _as_float(name: str, value: Any) -> float:
-    if isinstance(value, bool):
-        raise ValueError(f"{name}: expected a number, got {value!r}")
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a number, got {value!r}") from None
+    result = _core.simulate(model.config, rpm, torque, opts)  # checks rpm and torque
+    return Response(rpm=float(rpm), torque=float(torque), result=result)

@@ -8,7 +8,13 @@ struct OperatingPoint {
   double torque_Nm = 5000.0;
 };
 
-// Throws ConfigError unless rpm > 0 and torque >= 0, both finite.
+// The ranges validate() accepts. The upper bounds are far beyond any gear pair (a pinion at a million
+// rpm, a hundred million N*m) and keep a mistyped value from reaching CVODE as a numerical failure.
+inline constexpr double kMaxRpm = 1e6;
+inline constexpr double kMaxTorqueNm = 1e8;
+
+// Throws ConfigError naming the field and its range unless 0 < rpm <= kMaxRpm and
+// 0 < torque_Nm <= kMaxTorqueNm. Zero load is refused: the dynamic factor DMF/SMF is undefined there.
 void validate(const OperatingPoint& op);
 
 }  // namespace gearcore
