@@ -8,6 +8,8 @@ APT_PACKAGES := libsundials-dev libeigen3-dev libgtest-dev
 SOURCES := $(shell find cpp bindings python -type f \( -name '*.cpp' -o -name '*.hpp' -o -name '*.py' -o -name '*.toml' \) 2>/dev/null) CMakeLists.txt pyproject.toml
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 OUT ?= results
+# WERROR=ON (CI: .ci/run) turns compiler warnings into errors in every build below.
+WERROR ?= OFF
 
 .PHONY: all deps venv install test cpp-test py-test reproduce bench sanitize clean
 
@@ -31,11 +33,11 @@ $(VENV)/bin/python:
 
 install: .stamps/install
 .stamps/install: .stamps/deps $(VENV)/bin/python $(SOURCES)
-	$(PY) -m pip install -q ".[test]"
+	GEARCORE_WARNINGS_AS_ERRORS=$(WERROR) $(PY) -m pip install -q ".[test]"
 	@mkdir -p .stamps && touch $@
 
 cpp-test: .stamps/deps
-	cmake -S . -B build/cpp-tests -DGEARCORE_BUILD_TESTS=ON -DGEARCORE_BUILD_PYTHON=OFF -DCMAKE_BUILD_TYPE=Release >/dev/null
+	cmake -S . -B build/cpp-tests -DGEARCORE_BUILD_TESTS=ON -DGEARCORE_BUILD_PYTHON=OFF -DGEARCORE_WARNINGS_AS_ERRORS=$(WERROR) -DCMAKE_BUILD_TYPE=Release >/dev/null
 	cmake --build build/cpp-tests -j $(JOBS)
 	cd build/cpp-tests && ctest --output-on-failure -j $(JOBS)
 
@@ -46,7 +48,7 @@ test: cpp-test py-test
 
 # Memory and undefined-behaviour checks of the core and its GoogleTest suite.
 sanitize: .stamps/deps
-	cmake -S . -B build/sanitize -DGEARCORE_BUILD_TESTS=ON -DGEARCORE_BUILD_PYTHON=OFF -DGEARCORE_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+	cmake -S . -B build/sanitize -DGEARCORE_BUILD_TESTS=ON -DGEARCORE_BUILD_PYTHON=OFF -DGEARCORE_SANITIZE=ON -DGEARCORE_WARNINGS_AS_ERRORS=$(WERROR) -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 	cmake --build build/sanitize -j $(JOBS)
 	cd build/sanitize && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j $(JOBS)
 
@@ -54,7 +56,7 @@ reproduce: install
 	$(VENV)/bin/gearcore reproduce --out $(OUT)
 
 bench: install .stamps/deps
-	cmake -S . -B build/bench -DGEARCORE_BUILD_BENCH=ON -DGEARCORE_BUILD_PYTHON=OFF -DCMAKE_BUILD_TYPE=Release >/dev/null
+	cmake -S . -B build/bench -DGEARCORE_BUILD_BENCH=ON -DGEARCORE_BUILD_PYTHON=OFF -DGEARCORE_WARNINGS_AS_ERRORS=$(WERROR) -DCMAKE_BUILD_TYPE=Release >/dev/null
 	cmake --build build/bench -j $(JOBS) --target gearcore_bench
 	$(PY) -m pip install -q ".[bench]"
 	$(PY) bench/run_bench.py --bench-binary build/bench/gearcore_bench --out bench/results.md

@@ -33,7 +33,7 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         ds = sweep(model, rpm, [5000.0], workers=workers, rtol=1e-7, atol=1e-9, progress=False)
         t_py = time.perf_counter() - t0
-        same = np.array_equal(ds["df"].values.ravel(), np.array([o["df"] for o in out]))
+        same = np.array_equal(ds["df"].values.ravel(), np.array([o.df for o in out]))
         rows.append((workers, t_cpp, t_py, same))
         print(f"{workers} worker(s): C++ threads {t_cpp:.2f} s, Python thread pool {t_py:.2f} s "
               f"(ratio {t_py / t_cpp:.3f}); identical DF: {same}", flush=True)

@@ -1,12 +1,17 @@
 """The Python face of the core: shapes, units, accuracy invariants, threads, bad input."""
+import ast
 import math
+import pickle
 import threading
+import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import gearcore
 from gearcore import _core
+from gearcore.simulate import make_options
 
 
 def test_shapes_and_units(preset):
@@ -147,7 +152,11 @@ def test_bad_model_input(preset, overrides, names):
 
 @pytest.mark.parametrize("rpm,torque,key", [(0.0, 5000.0, "rpm"), (-10.0, 5000.0, "rpm"), (math.nan, 1.0, "rpm"),
                                             (math.inf, 1.0, "rpm"), (1000.0, -1.0, "torque"),
-                                            (1000.0, math.nan, "torque"), ("fast", 1.0, "rpm")])
+                                            (1000.0, math.nan, "torque"), ("fast", 1.0, "rpm"),
+                                            ("1e3", 5000.0, "rpm"), (1000.0, "5000", "torque"), (True, 5000.0, "rpm"),
+                                            (1000.0, None, "torque"), (1e308, 5000.0, r"rpm.*\(0, 1e\+06\]"),
+                                            (1.000001e6, 5000.0, "rpm"), (1000.0, 1e308, r"torque.*\(0, 1e\+08\]"),
+                                            (1000.0, 0.0, "torque.*zero load"), (1000.0, 0, "torque.*zero load")])
 def test_bad_operating_point(preset, rpm, torque, key):
     with pytest.raises(ValueError, match=key):
         gearcore.simulate(preset, rpm, torque)
@@ -155,7 +164,14 @@ def test_bad_operating_point(preset, rpm, torque, key):
 
 @pytest.mark.parametrize("kw,key", [({"revolutions": 0}, "revolutions"), ({"samples_per_mesh": 0}, "samples_per_mesh"),
                                     ({"rtol": -1.0}, "rtol"), ({"method": "rk4"}, "method"),
-                                    ({"nonlinear": "picard"}, "nonlinear"), ({"bogus": 1}, "bogus")])
+                                    ({"nonlinear": "picard"}, "nonlinear"), ({"bogus": 1}, "unknown solver option 'bogus'"),
+                                    ({"kink_roots": 1}, "kink_roots: expected True or False"),
+                                    ({"revolutions": True}, "revolutions: expected an integer"),
+                                    ({"max_steps": 10.0}, "max_steps: expected an integer"),
+                                    ({"revolutions": 2**40}, "revolutions: expected an integer in"),
+                                    ({"rtol": "1e-6"}, "rtol: expected a number"), ({"method": 1}, "method"),
+                                    ({"initial_state": "ab"}, "initial_state: expected a sequence"),
+                                    ({"initial_state": [0.0, "x"]}, r"initial_state\[1\]: expected a number")])
 def test_bad_solver_options(preset, kw, key):
     with pytest.raises(ValueError, match=key):
         gearcore.simulate(preset, 1000.0, 5000.0, **kw)
@@ -196,3 +212,133 @@ def test_cli_simulate_and_errors(tmp_path, capsys):
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert err.startswith("gearcore: error:") and "Traceback" not in err and err.count("\n") == 1
+
+
+# --- the field lists defined once (cpp/include/gearcore/simulation_*_fields.hpp) ----------------
+
+def _non_default_options() -> dict:
+    """A value different from the default for every option, of the option's type."""
+    out = {}
+    for f in _core.simulation_option_fields():
+        d = f["default"]
+        out[f["name"]] = {"bool": lambda: not d, "int": lambda: d + 3, "float": lambda: d * 0.5 + 0.125,
+                          "str": lambda: next(c for c in f["choices"] if c != d),
+                          "list[float]": lambda: [0.25, -0.5]}[f["type"]]()
+    return out
+
+
+def test_options_round_trip_through_the_one_table():
+    fields = _core.simulation_option_fields()
+    assert [f["name"] for f in fields] == _core.simulation_option_names()
+    assert _core.SimulationOptions().to_dict() == {f["name"]: f["default"] for f in fields}
+    values = _non_default_options()
+    opts = _core.SimulationOptions(**values)
+    assert opts.to_dict() == values
+    assert {n: getattr(opts, n) for n in values} == values
+    back = _core.SimulationOptions()
+    for name, value in values.items():
+        setattr(back, name, value)
+    assert back == opts
+    assert pickle.loads(pickle.dumps(opts)) == opts
+    assert make_options(**values).to_dict() == values  # the Python layer adds nothing
+    # the enum names come from C++ and nowhere else
+    assert {f["name"]: f["choices"] for f in fields if f["type"] == "str"} == {
+        "method": ["auto", "adams", "bdf"], "nonlinear": ["fixed_point", "newton"]}
+
+
+def test_solver_options_list_is_the_core_table():
+    from gearcore.simulate import SOLVER_OPTIONS
+
+    assert set(SOLVER_OPTIONS) | {"revolutions", "samples_per_mesh", "rtol", "atol"} == \
+        set(_core.simulation_option_names())
+
+
+def test_attribute_set_is_checked_and_names_the_option():
+    opts = _core.SimulationOptions()
+    with pytest.raises(ValueError, match="samples_per_mesh: expected an integer"):
+        opts.samples_per_mesh = 2.5
+    with pytest.raises(ValueError, match='method: expected one of "auto", "adams", "bdf", got "rk4"'):
+        opts.method = "rk4"
+    assert opts.samples_per_mesh == 32 and opts.method == "auto"
+    opts.rtol = np.float64(1e-7)  # numpy scalars are numbers
+    opts.revolutions = np.int64(3)
+    assert (opts.rtol, opts.revolutions) == (1e-7, 3)
+
+
+def test_result_is_one_bound_type_viewed_without_copies(preset):
+    r = gearcore.simulate(preset.with_overrides({"mesh.exponent": 1.0}), 800.0, 500.0, samples_per_mesh=8)
+    assert isinstance(r.result, _core.SimulationResult)
+    names = _core.simulation_result_names()
+    for name in names:  # every field of the core's result is an attribute of the Response
+        getattr(r, name)
+    assert set(names) <= set(dir(r))
+    for name in ("t", "x", "dx_dtau", "dte", "dte_m", "dmf", "contact", "final_state"):
+        a, b = getattr(r, name), getattr(r.result, name)
+        assert not a.flags["OWNDATA"] and np.shares_memory(a, b), name
+    ev = r.events
+    assert len(ev) > 0 and not ev.flags["OWNDATA"]
+    assert ev.entry.dtype == np.bool_ and set(np.unique(ev.flank)) <= {1, 2}
+    assert np.all(np.diff(ev.time_s) >= 0) and np.all(np.isfinite(ev.rate_m_per_s))
+    # drive-flank exits in the event list are the separations the core counts
+    assert int(np.sum((ev.flank == gearcore.CONTACT_DRIVE) & ~ev.entry)) == r.separations
+    assert r.contact_class == "drive_separation"
+
+
+def test_response_pickles(preset):
+    r = gearcore.simulate(preset.with_overrides({"mesh.exponent": 1.0}), 800.0, 500.0, samples_per_mesh=8)
+    back = pickle.loads(pickle.dumps(r))
+    assert (back.rpm, back.torque) == (800.0, 500.0)
+    for name in _core.simulation_result_names():
+        a, b = getattr(r, name), getattr(back, name)
+        if name == "events":
+            for f in ("time_s", "flank", "entry", "rate_m_per_s"):
+                np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+        elif isinstance(a, np.ndarray):
+            np.testing.assert_array_equal(a, b)
+            assert a.dtype == b.dtype, name
+        else:
+            assert a == b, name
+
+
+def test_simulate_many_returns_the_bound_results(preset):
+    opts = make_options(samples_per_mesh=8)
+    out = _core.simulate_many([preset.config] * 2, [900.0, 0.0], [5000.0, 5000.0], opts, 2)
+    assert isinstance(out[0], _core.SimulationResult) and out[1].startswith("rpm:")
+    assert out[0].df == gearcore.simulate(preset, 900.0, 5000.0, samples_per_mesh=8).df
+    with pytest.raises(ValueError, match=r"rpm\[0\]: expected a number"):
+        _core.simulate_many([preset.config], ["900"], [5000.0], opts)
+
+
+# --- version and typed interface --------------------------------------------------------------
+
+def test_version_is_the_pyproject_version():
+    pyproject = Path(__file__).resolve().parents[2] / "pyproject.toml"
+    version = tomllib.loads(pyproject.read_text())["project"]["version"]
+    assert _core.__version__ == version
+    assert gearcore.__version__ == _core.__version__
+
+
+def _stub_names(body) -> set[str]:
+    out = set()
+    for node in body:
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+            out.add(node.name)
+        elif isinstance(node, ast.AnnAssign):
+            out.add(node.target.id)
+        elif isinstance(node, ast.Assign):
+            out.update(t.id for t in node.targets)
+    return out
+
+
+def test_stub_covers_every_public_name():
+    stub = Path(_core.__file__).with_name("_core.pyi")
+    assert stub.is_file() and stub.with_name("py.typed").is_file(), "the wheel ships _core.pyi and py.typed"
+    tree = ast.parse(stub.read_text())
+    classes = {n.name: n for n in tree.body if isinstance(n, ast.ClassDef)}
+    public = {n for n in _stub_names(tree.body) if not n.startswith("_")} | {"__version__"}
+    runtime = {n for n in dir(_core) if not n.startswith("_")} | {"__version__"}
+    assert public == runtime
+    assert _stub_names(classes["SimulationOptions"].body) - {"__init__"} == \
+        set(_core.simulation_option_names()) | {"to_dict", "validate"}
+    assert _stub_names(classes["SimulationResult"].body) == set(_core.simulation_result_names())
+    assert _stub_names(classes["Config"].body) - {"__init__"} == {n for n in dir(_core.Config) if not n.startswith("_")}
