@@ -11,10 +11,8 @@ void validate(const OperatingPoint& op) {
   if (!(op.rpm > 0.0 && op.rpm <= kMaxRpm))
     throw ConfigError("rpm: expected a pinion speed in (0, " + format_number(kMaxRpm) + "] rpm, got " +
                       format_number(op.rpm));
-  if (op.torque_Nm == 0.0)
-    throw ConfigError("torque: expected a pinion torque > 0 N*m: the dynamic factor DMF/SMF is undefined at zero load");
-  if (!(op.torque_Nm > 0.0 && op.torque_Nm <= kMaxTorqueNm))
-    throw ConfigError("torque: expected a pinion torque in (0, " + format_number(kMaxTorqueNm) + "] N*m, got " +
+  if (!(op.torque_Nm >= 0.0 && op.torque_Nm <= kMaxTorqueNm))
+    throw ConfigError("torque: expected a pinion torque in [0, " + format_number(kMaxTorqueNm) + "] N*m, got " +
                       format_number(op.torque_Nm));
 }
 

@@ -1,6 +1,7 @@
 """One operating point: :func:`simulate` and its :class:`Response`."""
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -94,5 +95,9 @@ def simulate(model: Model, rpm: float, torque: float, revolutions: int = 1, samp
     if not isinstance(model, Model):
         raise ValueError(f"model: expected a gearcore.Model (from load_model), got {type(model).__name__}")
     opts = make_options(revolutions, samples_per_mesh, rtol, atol, **solver)
-    result = _core.simulate(model.config, rpm, torque, opts)  # checks rpm and torque
+    if isinstance(torque, numbers.Real) and not isinstance(torque, bool) and torque == 0:
+        # the core integrates zero load (free flight), but this API's headline, DF, is undefined there
+        raise ValueError("torque: expected a pinion torque > 0 N*m; the dynamic factor DMF/SMF is undefined at "
+                         "zero load")
+    result = _core.simulate(model.config, rpm, torque, opts)  # checks the types and ranges of rpm and torque
     return Response(rpm=float(rpm), torque=float(torque), result=result)

@@ -316,7 +316,10 @@ TEST(ConfigValidate, BoundaryValuesAreAccepted) {
 }
 
 TEST(OperatingPointValidate, RpmAndTorque) {
-  EXPECT_NO_THROW(validate(OperatingPoint{1000.0, 0.0}));
+  EXPECT_NO_THROW(validate(OperatingPoint{1000.0, 0.0}));  // free flight: the closed-form tests
+  EXPECT_NO_THROW(validate(OperatingPoint{kMaxRpm, kMaxTorqueNm}));
+  EXPECT_CONFIG_ERROR_NAMING(validate(OperatingPoint{1e308, 5000.0}), "rpm: expected a pinion speed in (0, 1e+06]");
+  EXPECT_CONFIG_ERROR_NAMING(validate(OperatingPoint{1000.0, 1e308}), "torque: expected a pinion torque in [0, 1e+08]");
   EXPECT_CONFIG_ERROR_NAMING(validate(OperatingPoint{0.0, 5000.0}), "rpm");
   EXPECT_CONFIG_ERROR_NAMING(validate(OperatingPoint{-100.0, 5000.0}), "rpm");
   EXPECT_CONFIG_ERROR_NAMING(validate(OperatingPoint{kNaN, 5000.0}), "rpm");

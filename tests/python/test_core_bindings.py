@@ -155,8 +155,9 @@ def test_bad_model_input(preset, overrides, names):
                                             (1000.0, math.nan, "torque"), ("fast", 1.0, "rpm"),
                                             ("1e3", 5000.0, "rpm"), (1000.0, "5000", "torque"), (True, 5000.0, "rpm"),
                                             (1000.0, None, "torque"), (1e308, 5000.0, r"rpm.*\(0, 1e\+06\]"),
-                                            (1.000001e6, 5000.0, "rpm"), (1000.0, 1e308, r"torque.*\(0, 1e\+08\]"),
-                                            (1000.0, 0.0, "torque.*zero load"), (1000.0, 0, "torque.*zero load")])
+                                            (1.000001e6, 5000.0, "rpm"), (1000.0, 1e308, r"torque.*\[0, 1e\+08\]"),
+                                            (1000.0, 0.0, "torque.*zero load"), (1000.0, 0, "torque.*zero load"),
+                                            (1000.0, np.float64(0.0), "torque.*zero load")])
 def test_bad_operating_point(preset, rpm, torque, key):
     with pytest.raises(ValueError, match=key):
         gearcore.simulate(preset, rpm, torque)
@@ -342,3 +343,12 @@ def test_stub_covers_every_public_name():
         set(_core.simulation_option_names()) | {"to_dict", "validate"}
     assert _stub_names(classes["SimulationResult"].body) == set(_core.simulation_result_names())
     assert _stub_names(classes["Config"].body) - {"__init__"} == {n for n in dir(_core.Config) if not n.startswith("_")}
+
+
+def test_core_integrates_zero_load_the_python_api_refuses_it(preset):
+    """Free flight at zero load is the core's closed-form check (GoogleTest); DF = DMF/SMF is +inf
+    there, so gearcore.simulate refuses zero load while _core.simulate integrates it."""
+    r = _core.simulate(preset.config, 1000.0, 0.0, make_options(samples_per_mesh=4))
+    assert r.smf == 0.0 and r.df == math.inf
+    with pytest.raises(ValueError, match="torque.*zero load"):
+        gearcore.simulate(preset, 1000.0, 0.0)

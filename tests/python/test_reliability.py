@@ -358,9 +358,10 @@ GRAZING = [
     ("tiny_backlash", {"mesh.half_backlash_m": 1e-7, "te.combine": "shift"}, 1000.0, 5000.0, {}),
     ("zero_damping", {"mesh.damping_ratio": 0.0, "contact.restitution_velocity_coefficient": 0.0}, 1000.0, 5000.0, {}),
     ("high_speed_20000rpm", {}, 20000.0, 5000.0, {}),
-    ("zero_torque_static_start", {}, 1000.0, 0.0, {}),
-    # free rattling: no load, undamped flight, started with a relative velocity
-    ("zero_torque_rattling", {"mesh.viscous": "mesh_only"}, 1000.0, 0.0, {"initial_state": [0.0, 0.5]}),
+    # zero load is refused (DF = DMF/SMF is undefined there; test_core_bindings checks the error): 0.01 N m
+    ("near_zero_torque_static_start", {}, 1000.0, 0.01, {}),
+    # nearly free rattling: almost no load, undamped flight, started with a relative velocity
+    ("near_zero_torque_rattling", {"mesh.viscous": "mesh_only"}, 1000.0, 0.01, {"initial_state": [0.0, 0.5]}),
     # a stiff contact law: the default explicit solver (Adams + fixed point) needs > 20 million steps
     # here (~35 s, then SolverError); BDF + Newton solves it in ~300k steps. The step budget is cut to
     # 2 million to keep CI short; the outcome is the same.
@@ -394,10 +395,7 @@ def test_grazing_and_chattering_finish_or_fail_cleanly(name, overrides, rpm, tor
         df, max_dmf = out["df"], out["max_dmf"]
         assert not math.isnan(df), f"{name}: DF is NaN"
         assert math.isfinite(max_dmf), f"{name}: max DMF {max_dmf}"
-        if out["smf"] > 0:
-            assert math.isfinite(df), f"{name}: DF {df} with SMF {out['smf']} N"
-        else:  # zero torque: DF = max DMF / 0, which the core reports as +inf (documented here, not NaN)
-            assert df == math.inf, f"{name}: zero torque gives DF {df}"
+        assert math.isfinite(df), f"{name}: DF {df} with SMF {out['smf']} N"
         assert out["arrays_finite"], f"{name}: non-finite samples in the response"
         assert out["events"] <= limit, f"{name}: {out['events']} contact events > {limit} (flood guard bypassed)"
     else:

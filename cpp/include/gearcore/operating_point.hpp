@@ -14,7 +14,9 @@ inline constexpr double kMaxRpm = 1e6;
 inline constexpr double kMaxTorqueNm = 1e8;
 
 // Throws ConfigError naming the field and its range unless 0 < rpm <= kMaxRpm and
-// 0 < torque_Nm <= kMaxTorqueNm. Zero load is refused: the dynamic factor DMF/SMF is undefined there.
+// 0 <= torque_Nm <= kMaxTorqueNm. The core integrates zero load (free flight in the backlash, the
+// closed-form checks of the GoogleTest suite); its dynamic factor DMF/SMF is +inf there, which is
+// why gearcore.simulate, the public Python entry, refuses zero load.
 void validate(const OperatingPoint& op);
 
 }  // namespace gearcore
