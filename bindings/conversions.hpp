@@ -24,13 +24,13 @@ inline bool is_bool(py::handle v) {
   return PyBool_Check(v.ptr()) || py::type::of(v).attr("__name__").cast<std::string>() == "bool_";
 }
 
-// A real number: a Python or numpy float or integer, not a bool or a string.
+// A real number: a Python or numpy float or integer (anything with __float__), not a bool or a string.
 inline double to_number(const std::string& name, py::handle v) {
-  if (is_bool(v) || !(PyFloat_Check(v.ptr()) || PyIndex_Check(v.ptr()))) wrong_type(name, "a number", v);
+  if (is_bool(v) || !PyNumber_Check(v.ptr())) wrong_type(name, "a number", v);
   const double d = PyFloat_AsDouble(v.ptr());
   if (d == -1.0 && PyErr_Occurred()) {
     PyErr_Clear();
-    wrong_type(name, "a number of reasonable size", v);
+    wrong_type(name, "a real number of reasonable size", v);
   }
   return d;
 }

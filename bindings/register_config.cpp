@@ -139,7 +139,6 @@ void register_config(py::module_& m) {
     }
     return l;
   });
-
 }
 
 }  // namespace gearcore::bindings

@@ -263,7 +263,10 @@ def test_attribute_set_is_checked_and_names_the_option():
     assert opts.samples_per_mesh == 32 and opts.method == "auto"
     opts.rtol = np.float64(1e-7)  # numpy scalars are numbers
     opts.revolutions = np.int64(3)
-    assert (opts.rtol, opts.revolutions) == (1e-7, 3)
+    opts.atol = np.float32(0.5)
+    assert (opts.rtol, opts.revolutions, opts.atol) == (1e-7, 3, 0.5)
+    with pytest.raises(ValueError, match=r"atol: expected a real number.*\(complex\)"):
+        opts.atol = 1j
 
 
 def test_result_is_one_bound_type_viewed_without_copies(preset):
