@@ -101,6 +101,10 @@ void register_result(py::module_& m) {
         name, [member](py::object self) { return field_value(self.cast<const SimulationResult&>().*member, self); },
         doc);
   });
+  // the codes of `contact` and `events.flank` (C++ Flank)
+  m.attr("CONTACT_NONE") = static_cast<int>(Flank::none);
+  m.attr("CONTACT_DRIVE") = static_cast<int>(Flank::drive);
+  m.attr("CONTACT_BACK") = static_cast<int>(Flank::back);
   m.def("simulation_result_names", [] {
     std::vector<std::string> names;
     visit_simulation_result_fields([&](const char* name, auto, const char*) { names.emplace_back(name); });

@@ -133,6 +133,10 @@ class SimulationResult:
     @property
     def stats(self) -> dict[str, int]: ...
 
+CONTACT_NONE: int  # codes of SimulationResult.contact and events.flank
+CONTACT_DRIVE: int
+CONTACT_BACK: int
+
 def simulation_result_names() -> list[str]: ...
 def simulate(config: Config, rpm: float, torque: float, options: SimulationOptions) -> SimulationResult: ...
 def simulate_many(configs: Sequence[Config], rpm: Sequence[float], torque: Sequence[float],

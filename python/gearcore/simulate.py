@@ -12,7 +12,8 @@ from .model import Model
 from .spectrum import order_amplitudes as _order_amplitudes
 from .spectrum import order_spectrum as _order_spectrum
 
-CONTACT_NONE, CONTACT_DRIVE, CONTACT_BACK = 0, 1, 2
+#: codes of ``Response.contact`` and ``Response.events.flank`` (the C++ enum Flank)
+CONTACT_NONE, CONTACT_DRIVE, CONTACT_BACK = _core.CONTACT_NONE, _core.CONTACT_DRIVE, _core.CONTACT_BACK
 SolverError = _core.SolverError
 
 #: Solver settings accepted by :func:`simulate` beyond its named arguments (see README, "Solver");

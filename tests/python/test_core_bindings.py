@@ -286,6 +286,8 @@ def test_result_is_one_bound_type_viewed_without_copies(preset):
     # drive-flank exits in the event list are the separations the core counts
     assert int(np.sum((ev.flank == gearcore.CONTACT_DRIVE) & ~ev.entry)) == r.separations
     assert r.contact_class == "drive_separation"
+    assert (gearcore.CONTACT_NONE, gearcore.CONTACT_DRIVE, gearcore.CONTACT_BACK) == (0, 1, 2)
+    assert set(np.unique(r.contact)) == {gearcore.CONTACT_NONE, gearcore.CONTACT_DRIVE}
 
 
 def test_response_pickles(preset):
