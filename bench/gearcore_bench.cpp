@@ -44,7 +44,8 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 double process_cpu_s() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
-  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+  const auto seconds = [](const timeval& tv) { return static_cast<double>(tv.tv_sec) + 1e-6 * static_cast<double>(tv.tv_usec); };
+  return seconds(u.ru_utime) + seconds(u.ru_stime);
 }
 
 struct Point {

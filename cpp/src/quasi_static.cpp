@@ -87,10 +87,10 @@ std::pair<double, double> force_maximum(const QuasiStaticSolver& qs, double tau_
   std::vector<double> f(n);
   long jbest = 0;
   for (long j = 0; j < n; ++j) {
-    f[j] = qs.at(j * dt).force;
+    f[j] = qs.at(static_cast<double>(j) * dt).force;
     if (f[j] > f[jbest]) jbest = j;
   }
-  double t_best = jbest * dt, f_best = f[jbest];
+  double t_best = static_cast<double>(jbest) * dt, f_best = f[jbest];
   const double fl = f[(jbest + n - 1) % n], fr = f[(jbest + 1) % n];  // the record is periodic
   const double curv = fl - 2.0 * f_best + fr;
   if (curv < 0.0) {
@@ -120,8 +120,9 @@ SimulationResult simulate_quasi_static(const GearPairModel& model, const Simulat
   res.dte_rad.resize(n);
   const double B = model.half_backlash_m(), rb1 = model.base_radius_pinion_m();
   for (long k = 0; k < n; ++k) {
-    const QuasiStaticPoint p = qs.at(k * dtau);
-    res.time_s[k] = k * dtau / wn;
+    const double tau_k = static_cast<double>(k) * dtau;
+    const QuasiStaticPoint p = qs.at(tau_k);
+    res.time_s[k] = tau_k / wn;
     res.x[k] = p.x;
     res.dx_dtau[k] = p.v;
     res.contact[k] = static_cast<std::int8_t>(p.flank);

@@ -181,7 +181,7 @@ class RecordSampler {
   void take_samples(double ta, double tb, SimulationResult& res) {
     const double wn = model_.natural_frequency_rad_s();
     while (next_sample_ < n_samples_) {
-      const double ts = rec_start_ + next_sample_ * sample_dtau_;
+      const double ts = rec_start_ + static_cast<double>(next_sample_) * sample_dtau_;
       if (ts > tb) break;
       const double tq = std::max(ts, ta);
       integ_.state_at(tq, buf_.data());
@@ -378,6 +378,11 @@ class Run {
       throw ConfigError("initial_state: expected " + std::to_string(n) + " values for this model, got " +
                         std::to_string(opt.initial_state.size()));
     }
+    const double record_s = opt.revolutions / model_.shaft_frequency_hz();
+    if (opt.sample_interval_s >= record_s) {
+      throw ConfigError("sample_interval_s: expected less than the record's length " + format_number(record_s) +
+                        " s (revolutions / shaft frequency), got " + format_number(opt.sample_interval_s) + " s");
+    }
   }
 
   SimulationResult run() {
@@ -426,13 +431,13 @@ class Run {
       return;
     }
     const int n = model_.state_size();
-    integrate(integ, events, nullptr, nullptr, nullptr, -markers * tau_rev);
+    integrate(integ, events, nullptr, nullptr, nullptr, -static_cast<double>(markers) * tau_rev);
     std::vector<double> previous(integ.y(), integ.y() + n);
     StateRange range;
     for (long k = markers - 1; k >= 0; --k) {
       range.reset(n);
       range.add(integ.y());
-      integrate(integ, events, nullptr, nullptr, &range, -k * tau_rev);
+      integrate(integ, events, nullptr, nullptr, &range, -static_cast<double>(k) * tau_rev);
       if (is_periodic(previous, integ.y(), range, opt_, opt_.transient_periodicity_tolerance, 1.0)) return;
       previous.assign(integ.y(), integ.y() + n);
     }

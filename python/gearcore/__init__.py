@@ -12,9 +12,7 @@ import sys
 import types
 from typing import Any
 
-from . import _core
-
-__version__: str = getattr(_core, "__version__", "0.1.0")  # _core.__version__ comes from pyproject via CMake
+from ._core import __version__  # from pyproject.toml, through CMake
 
 # public name -> module that defines it
 _EXPORTS = {

@@ -57,15 +57,18 @@ class SimulationOptions:
     nonlinear: str
     kink_roots: bool
     restart_at_events: bool
+    small_vector: bool
     max_step_mesh_periods: float
     transient_time_constants: float
     min_transient_mesh_periods: int
     max_transient_revolutions: int
+    transient_periodicity_tolerance: float
     max_extra_revolutions: int
     periodicity_tolerance: float
     max_steps: int
     max_events_per_mesh_period: int
     initial_state: list[float]
+    quasi_static_speed_ratio: float
     def __init__(self, **options: Any) -> None: ...
     def to_dict(self) -> dict[str, Any]: ...
     def validate(self) -> None: ...
@@ -128,6 +131,8 @@ class SimulationResult:
     def periodicity_residual(self) -> float: ...
     @property
     def extra_revolutions(self) -> int: ...
+    @property
+    def quasi_static(self) -> bool: ...
     @property
     def final_state(self) -> npt.NDArray[np.float64]: ...
     @property

@@ -10,7 +10,6 @@ import itertools
 import os
 import sys
 from concurrent.futures import Executor, Future, ThreadPoolExecutor, wait, FIRST_COMPLETED
-from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
@@ -35,14 +34,6 @@ class SweepInterrupted(KeyboardInterrupt):
         self.dataset = dataset
 
 
-@dataclass(frozen=True)
-class PointSpec:
-    index: tuple[int, ...]   # position in the grid (torque, *overrides, rpm)
-    rpm: float
-    torque: float
-    overrides: tuple[tuple[str, Any], ...]
-
-
 def default_orders(model: Model) -> list[float]:
     """Shaft orders 1-3 and mesh orders 1-3 (shaft orders z1, 2 z1, 3 z1)."""
     z1 = model["gear.teeth"][0]
@@ -63,7 +54,7 @@ def _summarise(r, orders: Sequence[float], spectrum_orders: np.ndarray) -> dict[
         "back_impacts": r.back_impacts,
         "contact_class": CONTACT_CLASSES.index(r.contact_class),
         "periodic": r.periodic,
-        "final_state": np.asarray(r.final_state),
+        "final_state": np.array(r.final_state),  # a copy: a view would keep the whole result alive
     }
 
 
@@ -151,8 +142,8 @@ def _validated_grid(model: Model, rpm: Sequence[float] | float, torque: Sequence
     torques = _as_axis("torque", torque)
     if np.any(rpms <= 0):
         raise ValueError(f"rpm: expected speeds > 0 rpm, got {rpms[rpms <= 0][0]:g}")
-    if np.any(torques < 0):
-        raise ValueError(f"torque: expected torques >= 0 N*m, got {torques[torques < 0][0]:g}")
+    if np.any(torques <= 0):  # DF = max DMF / SMF is undefined at zero load
+        raise ValueError(f"torque: expected torques > 0 N*m, got {torques[torques <= 0][0]:g}")
     if len(set(rpms.tolist())) != rpms.size or len(set(torques.tolist())) != torques.size:
         raise ValueError("rpm/torque: values must be distinct")
     grid = {k: list(v) for k, v in (overrides_grid or {}).items()}

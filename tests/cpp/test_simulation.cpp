@@ -437,7 +437,7 @@ TEST(SimulationSanity, RecordLayoutAndConsistencyAtThePreset) {
   EXPECT_EQ(r.time_s[0], 0.0);
   const double dt = 1.0 / (m.mesh_frequency_hz() * 16);
   for (std::size_t i = 0; i < n; ++i) {
-    EXPECT_NEAR(r.time_s[i], i * dt, 1e-12);
+    EXPECT_NEAR(r.time_s[i], static_cast<double>(i) * dt, 1e-12);
     EXPECT_NEAR(r.dte_m[i], r.x[i] * B, 1e-18);
     EXPECT_NEAR(r.dte_rad[i], r.x[i] * B / rb1, 1e-17);
     const double y[2] = {r.x[i], r.dx_dtau[i]};
@@ -467,9 +467,13 @@ TEST(SimulationSanity, RecordLayoutAndConsistencyAtThePreset) {
     const auto& e = r.events[i];
     EXPECT_GE(e.time_s, 0.0);
     EXPECT_LE(e.time_s, 1.0 / m.shaft_frequency_hz() + 1e-12);
-    if (i > 0) EXPECT_GE(e.time_s, r.events[i - 1].time_s);
+    if (i > 0) {
+      EXPECT_GE(e.time_s, r.events[i - 1].time_s);
+    }
     EXPECT_EQ(e.flank, Flank::drive);
-    if (i > 0) EXPECT_NE(e.entry, r.events[i - 1].entry);
+    if (i > 0) {
+      EXPECT_NE(e.entry, r.events[i - 1].entry);
+    }
     exits += !e.entry;
     // at an exit the flank opens, at an entry it closes
     EXPECT_EQ(e.entry, e.penetration_rate_m_per_s > 0.0);

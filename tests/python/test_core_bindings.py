@@ -357,3 +357,9 @@ def test_core_integrates_zero_load_the_python_api_refuses_it(preset):
     assert r.smf == 0.0 and r.df == math.inf
     with pytest.raises(ValueError, match="torque.*zero load"):
         gearcore.simulate(preset, 1000.0, 0.0)
+
+
+def test_sample_interval_longer_than_the_record(preset):
+    # 1 revolution at 1000 rpm lasts 0.06 s
+    with pytest.raises(ValueError, match=r"sample_interval_s: expected less than the record's length 0.06 s"):
+        gearcore.simulate(preset, 1000.0, 5000.0, sample_interval_s=0.1)

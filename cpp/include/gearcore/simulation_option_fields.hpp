@@ -24,15 +24,20 @@ void visit_simulation_option_fields(Visitor&& visit) {
   visit("nonlinear", &O::nonlinear, "nonlinear solver with adams or bdf: fixed_point or newton");
   visit("kink_roots", &O::kink_roots, "stop and restart where the penetration rate changes sign");
   visit("restart_at_events", &O::restart_at_events, "CVodeReInit at every contact entry, exit and kink");
+  visit("small_vector", &O::small_vector, "fixed-size N_Vector (same numbers; false: SUNDIALS' serial one)");
   visit("max_step_mesh_periods", &O::max_step_mesh_periods, "hmax as a fraction of the mesh period (0: none)");
   visit("transient_time_constants", &O::transient_time_constants, "transient = this many decay times 1/(xi wn)");
   visit("min_transient_mesh_periods", &O::min_transient_mesh_periods, "transient of at least this many mesh periods");
   visit("max_transient_revolutions", &O::max_transient_revolutions, "transient of at most this many revolutions");
+  visit("transient_periodicity_tolerance", &O::transient_periodicity_tolerance,
+        "a transient of >= 2 revolutions ends where the marker states repeat to this fraction (0: full count)");
   visit("max_extra_revolutions", &O::max_extra_revolutions, "re-record at most this often while not periodic");
   visit("periodicity_tolerance", &O::periodicity_tolerance, "state change over the record, relative to its range");
   visit("max_steps", &O::max_steps, "internal CVODE steps per simulation");
   visit("max_events_per_mesh_period", &O::max_events_per_mesh_period, "more contact events per mesh period: error");
   visit("initial_state", &O::initial_state, "empty: static equilibrium; else the state at a marker");
+  visit("quasi_static_speed_ratio", &O::quasi_static_speed_ratio,
+        "below this speed ratio N = f_mesh / f_n: the quasi-static path (0: always dynamic)");
 }
 
 // (name, value) of every enumerator; to_string/parse_enum below read these and nothing else.

@@ -33,6 +33,7 @@ void visit_simulation_result_fields(Visitor&& visit) {
   visit("periodic", &R::periodic, "record start and end states agree to periodicity_tolerance");
   visit("periodicity_residual", &R::periodicity_residual, "state change over the record, relative to its range");
   visit("extra_revolutions", &R::extra_revolutions, "revolutions re-recorded while waiting for periodicity");
+  visit("quasi_static", &R::quasi_static, "true: from the quasi-static path (no contact events, no solver stats)");
   visit("final_state", &R::final_state, "state at the end of the record (a marker instant)");
   visit("stats", &R::stats, "solver counters");
 }
