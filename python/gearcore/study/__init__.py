@@ -44,7 +44,7 @@ def reproduce(out: Path, points: int = 300, workers: int | None = None, progress
     out.mkdir(parents=True, exist_ok=True)
     model = load_model("chen2014")
     rpm = np.linspace(50.0, 3000.0, points)
-    # rtol 1e-7 keeps DF within 1e-6 of converged (README, "Solver") at 30 % less work than 1e-8
+    # rtol 1e-8 keeps DF within 1e-6 of converged at every point of the 32-point accuracy grid (bench --grid)
     ds = sweep(model, rpm, [500.0, 5000.0], {EXP: [1.5, 1.0]}, workers=workers, progress=progress,
                rtol=STUDY_RTOL, atol=STUDY_RTOL * 1e-2)
     t_sweep = time.perf_counter() - t_start

@@ -17,7 +17,7 @@ PAPER_FPT_UM = 17.9
 PAPER_CLASS = 8
 PAPER_PEAKS_N1_RPM = (490.0, 790.0, 1110.0)
 HYSTERESIS_XI = 0.03
-STUDY_RTOL = 1e-7
+STUDY_RTOL = 1e-8  # DF within 1e-6 of converged over the 32-point accuracy grid (bench --grid: worst 6.9e-7)
 EXP = "mesh.exponent"
 
 
