@@ -1,0 +1,7 @@
+"""The damping ratio xi is off."""
+from ._calibration import calibration_spec
+
+SPEC = calibration_spec(
+    "damping", "the damping ratio xi is off", "xi", "mesh.damping_ratio", 0.002, 0.4,
+    value=lambda m, x: x, start=lambda m: float(m["mesh.damping_ratio"]), rank=60,
+    lookalikes={"shaft_compliance": "a speed at a resonance (damping sets its height)"})

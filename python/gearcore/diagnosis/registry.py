@@ -1,0 +1,226 @@
+"""The catalogue of effects as one registry: each effect is an :class:`EffectSpec` in its own
+module ``gearcore.diagnosis.effects.<name>``, found here by discovery, so that adding an effect is
+adding one file. The catalogue, :func:`diagnose`, the synthetic rig, the report and the tests
+iterate over :data:`REGISTRY` (docs/data-format.md, "The catalogue of effects").
+
+A spec says: its parameters with their physical ranges and acceptance tolerances, how starting
+values are read from the residual's signature (``starts``), which parameters are fitted
+continuously, and which model keys it sets (``overrides``) — or, for a measurement-side effect,
+the term it adds to the measured DTE (``measurement``).
+"""
+from __future__ import annotations
+
+import importlib
+import math
+import pkgutil
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from ..model import Model
+    from .signature import Signature
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """How close a fitted value must be to the truth to be accepted: ``exact`` (integers and
+    choices), ``rel`` (|got/truth − 1| <= value), ``abs`` (|got − truth| <= value) or ``angle``
+    (a phase, compared modulo 2π, in rad)."""
+
+    kind: str
+    value: float = 0.0
+
+    def accepts(self, got: Any, truth: Any) -> bool:
+        if got is None:
+            return False
+        if self.kind == "exact":
+            return got == truth
+        g, t = float(got), float(truth)
+        if self.kind == "rel":
+            return abs(g / t - 1.0) <= self.value if t != 0 else abs(g) <= self.value
+        if self.kind == "angle":
+            return abs(math.remainder(g - t, 2 * math.pi)) <= self.value
+        return abs(g - t) <= self.value
+
+    def error(self, got: Any, truth: Any) -> float | None:
+        """The error in the tolerance's own measure (None when not comparable)."""
+        if got is None:
+            return None
+        if self.kind == "exact":
+            return 0.0 if got == truth else 1.0
+        g, t = float(got), float(truth)
+        if self.kind == "rel":
+            return abs(g / t - 1.0) if t != 0 else abs(g)
+        if self.kind == "angle":
+            return abs(math.remainder(g - t, 2 * math.pi))
+        return abs(g - t)
+
+
+EXACT = Tolerance("exact")
+FREQUENCY = Tolerance("rel", 0.01)       # frequencies and fractional orders: 1 %
+CALIBRATION = Tolerance("rel", 0.05)     # scale, xi, n: 5 %
+AMPLITUDE = Tolerance("rel", 0.10)       # amplitudes: 10 %
+PHASE = Tolerance("angle", 0.2)          # phases: 0.2 rad
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One parameter of an effect.
+
+    ``low``/``high`` are the physical range searched (not a generator's); ``kind`` is ``float``,
+    ``int`` or ``choice``; ``fitted`` parameters are refined by least squares, the others are
+    discrete and chosen from the residual's signature; ``step`` is the finite-difference step in the
+    parameter's unit (relative to its value when ``relative_step``).
+    """
+
+    name: str
+    unit: str
+    low: float
+    high: float
+    description: str
+    kind: str = "float"
+    choices: tuple[str, ...] = ()
+    tolerance: Tolerance = AMPLITUDE
+    fitted: bool = True
+    optional: bool = False
+    step: float = 1e-3
+    relative_step: bool = True
+
+    def check(self, effect: str, value: Any) -> Any:
+        """The value converted to its kind, or ValueError naming effect, parameter and range."""
+        where = f"effect {effect}: {self.name}"
+        if self.kind == "choice":
+            if value not in self.choices:
+                raise ValueError(f"{where} = {value!r}: expected one of {', '.join(self.choices)}")
+            return value
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise ValueError(f"{where} = {value!r}: expected a number")
+        v = float(value)
+        if not math.isfinite(v):
+            raise ValueError(f"{where} = {value!r}: expected a finite number")
+        if self.kind == "int":
+            if v != int(v):
+                raise ValueError(f"{where} must be an integer, got {value!r}")
+            return int(v)
+        return v
+
+
+@dataclass(frozen=True)
+class EffectSpec:
+    """One effect of the catalogue (see the module docstring)."""
+
+    name: str
+    description: str
+    parameters: tuple[Parameter, ...]
+    #: model keys it sets (empty for a measurement-side effect)
+    model_keys: tuple[str, ...]
+    #: (nominal model, params) -> dotted-key overrides; None for a measurement-side effect
+    overrides: Callable[["Model", Mapping[str, Any]], dict[str, Any]] | None
+    #: (signature of the residual) -> starting parameter sets, best first
+    starts: Callable[["Signature"], list[dict[str, Any]]]
+    #: (nominal model, pinion angle rad, params) -> DTE term added to the measurement, rad
+    measurement: Callable[["Model", np.ndarray, Mapping[str, Any]], np.ndarray] | None = None
+    #: the two parameters of a harmonic term, fitted in quadrature (A cos φ, A sin φ)
+    harmonic: tuple[str, str] | None = None
+    #: catalogue order (the default order of the search)
+    rank: int = 100
+    #: effects that can look the same, and the measurement that separates them
+    lookalikes: Mapping[str, str] = field(default_factory=dict)
+    #: (signature) -> None, or why the effect cannot be seen in these data (not identifiable)
+    identifiable: Callable[["Signature"], str | None] | None = None
+
+    @property
+    def side(self) -> str:
+        """"model" (changes the dynamics) or "measurement" (the sensor chain only)."""
+        return "measurement" if self.overrides is None else "model"
+
+    def parameter(self, name: str) -> Parameter:
+        for p in self.parameters:
+            if p.name == name:
+                return p
+        raise KeyError(name)
+
+    @property
+    def required(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.parameters if not p.optional)
+
+    def normalise(self, params: Mapping[str, Any]) -> dict[str, Any]:
+        """Checked parameters (DATA.md names; ``*_rad``/``*_hz`` TOML-style names accepted)."""
+        names = {p.name for p in self.parameters}
+        p = dict(params)
+        for k in list(p):
+            for short in names:
+                if k in (f"{short}_rad", f"{short}_hz", f"{short}_mesh_periods") and short not in p:
+                    p[short] = p.pop(k)
+        unknown = set(p) - names
+        if unknown:
+            raise ValueError(f"effect {self.name}: unknown parameter(s) {', '.join(sorted(unknown))}; "
+                             f"expected {', '.join(q.name for q in self.parameters)}")
+        missing = [k for k in self.required if k not in p]
+        if missing:
+            raise ValueError(f"effect {self.name}: missing parameter(s) {', '.join(missing)}")
+        return {k: self.parameter(k).check(self.name, v) for k, v in p.items()}
+
+    def model_overrides(self, model: "Model", params: Mapping[str, Any]) -> dict[str, Any]:
+        """Dotted-key overrides that add this effect to ``model`` (empty for measurement-side)."""
+        return {} if self.overrides is None else self.overrides(model, self.normalise(params))
+
+    def fitted_names(self, params: Mapping[str, Any]) -> list[str]:
+        """The continuous parameters fitted for a start ``params`` (those present and fitted)."""
+        return [p.name for p in self.parameters if p.fitted and p.kind == "float" and p.name in params]
+
+
+@lru_cache(maxsize=1)
+def _discover() -> dict[str, EffectSpec]:
+    from . import effects as pkg
+
+    found: dict[str, EffectSpec] = {}
+    for info in pkgutil.iter_modules(pkg.__path__):
+        if info.name.startswith("_"):
+            continue
+        spec = getattr(importlib.import_module(f"{pkg.__name__}.{info.name}"), "SPEC", None)
+        if not isinstance(spec, EffectSpec):
+            raise ImportError(f"gearcore.diagnosis.effects.{info.name}: expected a module-level SPEC = EffectSpec(...)")
+        if spec.name != info.name:
+            raise ImportError(f"gearcore.diagnosis.effects.{info.name}: SPEC.name is {spec.name!r}, expected the file's name")
+        found[spec.name] = spec
+    return dict(sorted(found.items(), key=lambda kv: (kv[1].rank, kv[0])))
+
+
+def registry() -> dict[str, EffectSpec]:
+    """{name: spec} of every effect of the catalogue, in catalogue order."""
+    return _discover()
+
+
+def catalogue() -> tuple[str, ...]:
+    """The catalogue's effect names, in order."""
+    return tuple(_discover())
+
+
+def spec(name: str) -> EffectSpec:
+    """The spec of a catalogue effect, or ValueError naming the catalogue."""
+    reg = _discover()
+    if name not in reg:
+        raise ValueError(f"effect {name!r}: unknown; the catalogue has {', '.join(reg)}")
+    return reg[name]
+
+
+def harmonic(amplitude: float, phase: float, angle: np.ndarray) -> np.ndarray:
+    """A sin(angle + phase): the phase convention of the model's static TE and runout."""
+    return amplitude * np.sin(angle + phase)
+
+
+def choose_names(names: Sequence[str] | str | None) -> list[str]:
+    """A list of catalogue names (a comma-separated string is split), checked."""
+    if names is None:
+        return list(catalogue())
+    if isinstance(names, str):
+        names = [s.strip() for s in names.split(",") if s.strip()]
+    out = []
+    for n in names:
+        spec(n)
+        out.append(n)
+    return out
