@@ -50,3 +50,34 @@ def order_spectrum(signal: ArrayLike, revolutions: int, max_order: float | None 
         keep = orders <= max_order
         orders, amp = orders[keep], amp[keep]
     return orders, amp
+
+
+def order_coefficients(signal: ArrayLike, angle_rad: ArrayLike, orders: ArrayLike) -> np.ndarray:
+    """Complex amplitudes c_k with signal ≈ Re(c_k e^{i k θ}) at (any, also fractional) orders,
+    by projection on the samples' own pinion angles θ: exact for whole revolutions, a leakage-
+    affected estimate otherwise. The one order projection of the package."""
+    x = np.asarray(signal, dtype=float)
+    th = np.asarray(angle_rad, dtype=float)
+    k = np.atleast_1d(np.asarray(orders, dtype=float))
+    return 2.0 * (np.exp(-1j * np.outer(k, th)) @ x) / x.size
+
+
+def fractional_shift(x: ArrayLike, delay_samples: float, taps: int = 64) -> tuple[np.ndarray, slice]:
+    """x(n + delay) by a Kaiser-windowed sinc interpolator (exact to ~1e-6 below 0.4 of the sample
+    rate). Returns the shifted samples and the slice of n where the filter had full support (the
+    other samples are zero)."""
+    x = np.asarray(x, dtype=float)
+    whole = int(np.floor(delay_samples))
+    frac = float(delay_samples - whole)
+    half = taps // 2
+    j = np.arange(-half + 1, half + 1)
+    h = np.sinc(j - frac) * np.kaiser(taps, 9.0)
+    h /= h.sum()
+    # y[n] = sum_j h[j] x[n + whole + j]
+    full = np.correlate(x, h, mode="valid")  # full[m] = sum_i h[i] x[m + i], i = 0..taps-1 <-> j = i - half + 1
+    out = np.zeros_like(x)
+    start = max(0, half - 1 - whole)
+    stop = min(x.size, x.size - whole - half)
+    if stop > start:
+        out[start:stop] = full[start + whole - half + 1: stop + whole - half + 1]
+    return out, slice(start, max(start, stop))

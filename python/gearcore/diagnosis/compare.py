@@ -1,0 +1,332 @@
+"""The comparison of a measurement with a model, sensor chain included: each record's operating
+speed measured from the record itself, its start time after the marker honoured, the simulation
+band-limited like the record and put on the record's own instants, a noise floor per band, and
+residuals whitened by that floor on blocks of records (training and held-out).
+"""
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+from collections import OrderedDict
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+from scipy.signal.windows import tukey
+
+from ..model import Model
+from ..signal.noise import NoiseFloor, noise_floor
+from ..signal.orders import fractional_shift
+from scipy.optimize import minimize_scalar
+from ..simulate import SolverError, simulate
+
+BAND_FRACTION = 0.25      # compare below 0.25 fs, where a rig's anti-alias filter is flat
+SPEED_SEARCH = 0.01       # the measured speed is searched within 1 % of the manifest's
+OVERSAMPLE = 2            # simulations sampled at 2 fs, then band-limited and interpolated
+TAPER = 0.2               # Tukey taper of each block before its spectrum
+
+
+@dataclass
+class Record:
+    """One measured point prepared for comparison (t from the marker, s; y mean-removed, rad)."""
+
+    file: str
+    rpm_nominal: float
+    rpm: float                  #: measured from the record
+    torque: float
+    t: np.ndarray
+    y: np.ndarray
+    fs: float
+    band_hz: tuple[float, float]
+    noise: NoiseFloor | None = None
+    #: d(simulated DTE)/d(rpm) at the record's instants, rad/rpm: the residual's component along it
+    #: is a speed error, removed as a nuisance parameter of each record
+    speed_sensitivity: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def theta(self) -> np.ndarray:
+        """Pinion angle of each sample from the marker, rad."""
+        return 2 * np.pi * self.rpm / 60.0 * self.t
+
+    @property
+    def revolutions(self) -> float:
+        return self.t.size / self.fs * self.rpm / 60.0
+
+
+@dataclass
+class Block:
+    """A stretch of one record scored on its own: its band's rfft bins and their noise weights."""
+
+    rec: int
+    start: int
+    stop: int
+    heldout: bool
+    freqs: np.ndarray = field(repr=False)
+    taper: np.ndarray = field(repr=False)
+    bins: np.ndarray = field(repr=False)
+    weight: np.ndarray = field(repr=False)   #: 1 / sqrt(noise level x sum(taper^2)) per bin
+    nuisance: np.ndarray | None = field(default=None, repr=False)  #: spectrum of the speed sensitivity
+
+    def raw_spectrum(self, r: np.ndarray) -> np.ndarray:
+        x = r[self.start:self.stop]
+        return np.fft.rfft((x - x.mean()) * self.taper)[self.bins]
+
+    def speed_coefficient(self, X: np.ndarray) -> float:
+        """The speed error (rpm) that best explains a spectrum, by noise-weighted least squares."""
+        if self.nuisance is None:
+            return 0.0
+        q = self.nuisance * self.weight
+        qq = float(np.sum(np.abs(q) ** 2))
+        return float(np.real(np.vdot(q, X * self.weight)) / qq) if qq > 0 else 0.0
+
+    def spectrum(self, r: np.ndarray) -> np.ndarray:
+        """In-band spectrum of r with the record's speed error projected out."""
+        X = self.raw_spectrum(r)
+        return X if self.nuisance is None else X - self.speed_coefficient(X) * self.nuisance
+
+    def whitened(self, r: np.ndarray) -> np.ndarray:
+        """In-band spectrum over the noise: unit-variance complex values where r is noise."""
+        return self.spectrum(r) * self.weight
+
+    def band_power(self, r: np.ndarray) -> float:
+        """Mean square (rad^2) of r band-limited to the block's band."""
+        X = self.spectrum(r)
+        return float(2.0 * np.sum(np.abs(X) ** 2) / ((self.stop - self.start) * np.sum(self.taper ** 2)))
+
+
+def _scan(cost: Callable[[float], float], centre: float, span: float, step: float) -> float:
+    """Minimise a sharp 1-D cost: a scan at ``step``, then a bounded refinement."""
+    grid = np.linspace(centre - span, centre + span, max(3, min(2001, int(2 * span / step) + 1)))
+    i = int(np.argmin([cost(g) for g in grid]))
+    lo, hi = grid[max(0, i - 1)], grid[min(grid.size - 1, i + 1)]
+    return float(minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10 * centre}).x)
+
+
+def measure_speed(rec: "Record", angle_rad: np.ndarray, nominal: np.ndarray) -> float:
+    """The pinion speed (rpm) of a record, within 1 % of the manifest's speed.
+
+    With more than 1.2 revolutions: the revolution period T that makes the record most periodic,
+    min sum (y(t + T) − y(t))^2 — every synchronous component counts, whatever the model says, so
+    that an unmodelled synchronous effect (a tooth fault) cannot bias it. Shorter records: the
+    speed at which the nominal response, as a function of the pinion angle, best fits the record."""
+    t, y = rec.t, rec.y
+    f1 = rec.rpm_nominal
+    duration = t.size / rec.fs
+    z_hi = rec.band_hz[1] / (f1 / 60.0)       # the highest order in the band
+    step = 60.0 / (8.0 * z_hi * duration)     # a quarter turn of the highest line over the record
+    if rec.revolutions > 1.2:
+        def cost(rpm: float) -> float:
+            shifted, valid = fractional_shift(y, 60.0 / rpm * rec.fs)
+            return float(np.mean((shifted[valid] - y[valid]) ** 2))
+    else:
+        period = angle_rad[-1] + angle_rad[1] - angle_rad[0]
+        shape = CubicSpline(np.append(angle_rad, period), np.append(nominal, nominal[0]), bc_type="periodic")
+
+        def cost(rpm: float) -> float:
+            s = shape(2 * np.pi * rpm / 60.0 * t)
+            A = np.column_stack([s, np.ones_like(s)])
+            coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+            return float(np.sum((y - A @ coef) ** 2))
+    return _scan(cost, f1, SPEED_SEARCH * f1, step)
+
+
+def prepare(ms: Any, model: Model, band_fraction: float = BAND_FRACTION,
+            warn: Callable[[str], None] = lambda s: None) -> list[Record]:
+    """Records of a measurement set: start time honoured, band chosen (speeds: :func:`measure_speeds`)."""
+    recs = []
+    for p in ms.points:
+        fs = float(p.sample_rate_hz)
+        t = np.asarray(p.t, float)
+        y = np.asarray(ms.to_rad(p.dte), float)
+        if abs(t[0]) > 0.5 / fs:
+            warn(f"{p.file}: the record starts {t[0]:.6g} s after the marker; its phases are read from there")
+        f_lo = max(2.0 * fs / t.size, 0.5)
+        recs.append(Record(p.file, float(p.rpm), float(p.rpm), float(p.torque), t, y - y.mean(), fs,
+                           (f_lo, band_fraction * fs)))
+    return recs
+
+
+def make_blocks(recs: Sequence[Record], warn: Callable[[str], None]) -> list[Block]:
+    """Training and held-out blocks: whole records at every third distinct speed when there are at
+    least three speeds, else alternate whole revolutions of each record (halves when a record holds
+    fewer than two)."""
+    speeds = sorted({round(r.rpm_nominal, 6) for r in recs})
+    blocks: list[Block] = []
+    if len(speeds) >= 3:
+        held_speeds = set(speeds[1::3])
+        for i, r in enumerate(recs):
+            blocks.append(_block(recs, i, 0, r.t.size, round(r.rpm_nominal, 6) in held_speeds))
+        return blocks
+    warn(f"{len(speeds)} distinct speed(s): held-out scoring on revolutions of the records that the fit did not see")
+    for i, r in enumerate(recs):
+        spr = r.fs * 60.0 / r.rpm
+        nrev = int(math.floor(r.t.size / spr + 1e-3))
+        if nrev >= 2:
+            edges = [int(round(k * spr)) for k in range(nrev)] + [r.t.size]
+        else:
+            warn(f"{r.file}: fewer than two revolutions ({r.revolutions:.3g}); held out: its second half")
+            edges = [0, r.t.size // 2, r.t.size]
+        for b in range(len(edges) - 1):
+            blocks.append(_block(recs, i, edges[b], edges[b + 1], b % 2 == 1))
+    return blocks
+
+
+def _block(recs: Sequence[Record], i: int, start: int, stop: int, heldout: bool) -> Block:
+    r = recs[i]
+    n = stop - start
+    f = np.fft.rfftfreq(n, 1.0 / r.fs)
+    lo, hi = max(r.band_hz[0], 2.0 * r.fs / n), r.band_hz[1]
+    bins = np.flatnonzero((f > lo) & (f <= hi))
+    taper = tukey(n, TAPER)
+    level = r.noise.at(f[bins]) if r.noise is not None else np.ones(bins.size)
+    b = Block(i, start, stop, heldout, f[bins], taper, bins, 1.0 / np.sqrt(level * np.sum(taper ** 2)))
+    if r.speed_sensitivity is not None:
+        b.nuisance = b.raw_spectrum(r.speed_sensitivity)
+    return b
+
+
+def reweight(blocks: Sequence[Block], recs: Sequence[Record]) -> list[Block]:
+    """The blocks again, weighted by the records' noise floors (once those are known)."""
+    return [_block(recs, b.rec, b.start, b.stop, b.heldout) for b in blocks]
+
+
+@dataclass
+class Fitness:
+    """chi2 (sum of squared whitened values), its degrees of freedom, and the band-limited RMS."""
+
+    chi2: float
+    dof: int
+    rms: float
+
+    @property
+    def level(self) -> float:
+        """RMS over the noise floor (1 at the floor)."""
+        return math.sqrt(self.chi2 / self.dof) if self.dof else math.nan
+
+
+def fitness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block]) -> Fitness:
+    chi2, dof, power = 0.0, 0, []
+    for b in blocks:
+        r = residuals.get(b.rec)
+        if r is None:
+            return Fitness(math.inf, 1, math.inf)
+        z = b.whitened(r)
+        chi2 += 2.0 * float(np.sum(np.abs(z) ** 2))
+        dof += 2 * z.size
+        power.append(b.band_power(r))
+    return Fitness(chi2, dof, math.sqrt(float(np.mean(power))) if power else math.nan)
+
+
+def whiteness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block]) -> float:
+    """How far the whitened residual is from white noise: the larger of the largest bin's excess
+    over what n exponential values reach (ln n) and 4 x the largest excess of a 16-bin mean over 1
+    (in its standard deviations / 4); below ~10 is white."""
+    worst = 0.0
+    for b in blocks:
+        r = residuals.get(b.rec)
+        if r is None:
+            return math.inf
+        p = np.abs(b.whitened(r)) ** 2
+        if p.size == 0:
+            continue
+        worst = max(worst, float(p.max() - math.log(p.size)))
+        m = p.size // 16
+        if m:
+            means = p[: 16 * m].reshape(m, 16).mean(axis=1)
+            worst = max(worst, float((means.max() - 1.0) / 0.25) * 4.0 / 6.0)
+    return worst
+
+
+class Evaluator:
+    """Simulates models on every record's instants (threads; the GIL is released in the core),
+    caches the responses by model, and counts the simulations."""
+
+    def __init__(self, recs: Sequence[Record], workers: int | None, rtol: float = 1e-6,
+                 progress: Callable[[int], None] | None = None, cache_size: int = 400):
+        self.recs = list(recs)
+        self.pool = ThreadPoolExecutor(max_workers=workers or min(os.cpu_count() or 1, 8))
+        self.rtol = rtol
+        self.calls = 0
+        self.cpu_s = 0.0
+        self.progress = progress
+        self.cache: OrderedDict[tuple, tuple[np.ndarray | None, Any]] = OrderedDict()
+        self.cache_size = cache_size
+        self.lock = threading.Lock()
+        self.stop = threading.Event()
+
+    def _one(self, model: Model, i: int) -> tuple[np.ndarray | None, Any]:
+        if self.stop.is_set():
+            raise KeyboardInterrupt
+        r = self.recs[i]
+        f1 = r.rpm / 60.0
+        revs = max(1, int(math.ceil((r.t[-1] + 1.0 / r.fs) * f1 - 1e-9)))
+        t0 = time.perf_counter()
+        try:
+            res = simulate(model, r.rpm, r.torque, revolutions=revs, sample_interval_s=1.0 / (OVERSAMPLE * r.fs),
+                           rtol=self.rtol, atol=self.rtol * 1e-2)
+        except SolverError:
+            return None, None
+        finally:
+            with self.lock:
+                self.calls += 1
+                self.cpu_s += time.perf_counter() - t0
+            if self.progress:
+                self.progress(1)
+        x = res.dte - res.dte.mean()
+        X = np.fft.rfft(x)
+        # limited to the record's Nyquist frequency (whole revolutions: periodic), not to the compared
+        # band: a line just above the band would otherwise leak into it from the record alone
+        X[np.fft.rfftfreq(x.size, res.t[1] - res.t[0]) >= 0.5 * r.fs] = 0.0
+        xb = np.fft.irfft(X, n=x.size)
+        period = revs / f1
+        spline = CubicSpline(np.append(res.t, period), np.append(xb, xb[0]), bc_type="periodic")
+        s = spline(r.t)
+        return s - s.mean(), {"contact_class": res.contact_class, "angle_rad": 2 * np.pi * f1 * res.t,
+                              "band_limited": xb, "speed_sensitivity": spline.derivative()(r.t) * r.t / r.rpm}
+
+    def simulate(self, model: Model, idx: Sequence[int]) -> dict[int, np.ndarray | None]:
+        """Simulated DTE (band-limited, mean removed, on the record's instants) per record index."""
+        key = _model_key(model)
+        todo = [i for i in idx if (key, i) not in self.cache]
+        for i, out in zip(todo, self.pool.map(lambda i: self._one(model, i), todo)):
+            self.cache[(key, i)] = out
+            if len(self.cache) > self.cache_size:
+                self.cache.popitem(last=False)
+        return {i: self.cache[(key, i)][0] for i in idx}
+
+    def simulate_many(self, models: Sequence[Model | None], idx: Sequence[int]) -> list[dict[int, np.ndarray | None]]:
+        """:meth:`simulate` for several models at once, all simulations in one parallel batch."""
+        keys = [None if m is None else _model_key(m) for m in models]
+        todo = list({(k, i): (m, i) for m, k in zip(models, keys) if m is not None for i in idx
+                     if (k, i) not in self.cache}.items())
+        for ((k, i), _), out in zip(todo, self.pool.map(lambda kv: self._one(*kv[1]), todo)):
+            self.cache[(k, i)] = out
+        outs = [{i: (None if k is None else self.cache[(k, i)][0]) for i in idx} for k in keys]
+        while len(self.cache) > self.cache_size:
+            self.cache.popitem(last=False)
+        return outs
+
+    def info(self, model: Model, i: int) -> Any:
+        return self.cache.get((_model_key(model), i), (None, None))[1]
+
+    def close(self) -> None:
+        self.stop.set()
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _model_key(model: Model) -> tuple:
+    return tuple(sorted((k, repr(v)) for k, v in model.entries.items()))
+
+
+def measure_speeds(recs: Sequence[Record], model: Model, ev: "Evaluator") -> None:
+    """Set each record's ``rpm`` to its measured speed (one nominal simulation per record)."""
+    ev.simulate(model, range(len(recs)))
+    for i, r in enumerate(recs):
+        info = ev.info(model, i)
+        if info is not None:
+            r.rpm = measure_speed(r, info["angle_rad"], info["band_limited"])
+    ev.cache.clear()

@@ -1,0 +1,192 @@
+"""The result of a diagnosis: :class:`Diagnosis`, its JSON (gearcore-diagnosis/2, strict: no NaN
+or Infinity, null where nothing could be computed) and its plain-language explanation."""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Sequence
+
+import numpy as np
+
+from .compare import fitness, whiteness
+
+if TYPE_CHECKING:
+    from .fit import Cause, Problem
+
+FORMAT = "gearcore-diagnosis/2"
+
+
+@dataclass
+class StepRecord:
+    """The candidates fitted at one selection step: (effect, parameters, held-out gain, fit gain, chi2)."""
+
+    causes_before: int
+    candidates: list[tuple[str, dict[str, Any], float | None, float | None, float]]
+
+
+def clean(v: Any) -> Any:
+    """JSON-safe: numpy scalars to Python, NaN/inf to None, recursively."""
+    if isinstance(v, dict):
+        return {str(k): clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [clean(x) for x in v]
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v) if math.isfinite(float(v)) else None
+    return v
+
+
+@dataclass
+class Diagnosis:
+    """What a diagnosis found. ``to_json()`` writes it; ``plot_*`` draw its figures."""
+
+    verdict: str
+    causes: list[dict[str, Any]]
+    complete: bool
+    indistinguishable: list[list[str]]
+    separating: dict[str, str]
+    speed: dict[str, dict[str, float]]
+    warnings: list[str]
+    not_identifiable: dict[str, str]
+    residual: dict[str, float | None]
+    level: dict[str, float | None]
+    whiteness: dict[str, float | None]
+    ranking: list[dict[str, Any]]
+    training: list[str]
+    heldout: list[str]
+    simulations: int
+    points: int
+    wall_s: float
+    simulation_cpu_s: float
+    model_name: str
+    #: arrays for the figures (not written): records, residuals before and after each cause
+    data: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    @property
+    def parameters(self) -> dict[str, Any]:
+        return self.causes[0]["parameters"] if self.causes else {}
+
+    @property
+    def passes(self) -> float:
+        """Simulations per operating point."""
+        return self.simulations / self.points if self.points else 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        first = self.causes[0] if self.causes else None
+        gain_all = None
+        if self.residual.get("nominal") and self.residual.get("extended") is not None and self.causes:
+            gain_all = 1.0 - self.residual["extended_heldout"] / self.residual["nominal_heldout"] \
+                if self.residual.get("nominal_heldout") else None
+        doc = {
+            "format": FORMAT, "verdict": self.verdict,
+            "parameters": first["parameters"] if first else {},
+            "uncertainty": first.get("uncertainty", {}) if first else {},
+            "gain": {"fit": first.get("fit_gain") if first else 0.0, "heldout": gain_all if first else 0.0},
+            "residual": {"nominal": self.residual.get("nominal"), "extended": self.residual.get("extended"),
+                         "noise_floor": self.residual.get("noise_floor")},
+            "ranking": self.ranking, "causes": self.causes, "complete": self.complete,
+            "indistinguishable": self.indistinguishable, "separating_measurements": self.separating,
+            "not_identifiable": self.not_identifiable, "speed": self.speed, "warnings": self.warnings,
+            "details": {"model": self.model_name, "points": self.points, "training": self.training,
+                        "heldout": self.heldout, "level_over_noise": self.level, "whiteness": self.whiteness,
+                        "simulations": self.simulations, "simulations_per_point": self.passes,
+                        "simulation_cpu_s": self.simulation_cpu_s, "wall_s": self.wall_s,
+                        "residual_heldout": {"nominal": self.residual.get("nominal_heldout"),
+                                             "extended": self.residual.get("extended_heldout")}},
+        }
+        return clean(doc)
+
+    def to_json(self, indent: int | None = 2) -> str:
+        """The gearcore-diagnosis/2 document (strict JSON: allow_nan=False)."""
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+
+    def explain(self) -> str:
+        """A plain-language paragraph: what the model missed, the causes, what remains."""
+        r, lv = self.residual, self.level
+        if self.verdict == "none":
+            text = (f"The nominal model explains the measurement: what remains ({_g(r['nominal'])} rad RMS) is "
+                    f"{_g(lv['nominal'], 3)} times the noise floor measured from the data ({_g(r['noise_floor'])} rad) "
+                    f"and white. No extension is needed.")
+        elif self.verdict == "unexplained":
+            text = (f"The nominal model misses the measurement ({_g(r['nominal'])} rad RMS, {_g(lv['nominal'], 3)} x the "
+                    f"noise floor), and no effect of the catalogue explains it on data the fits did not see.")
+        else:
+            parts = [f"{c['effect']} ({_params(c['parameters'])}; held-out gain {_g(c.get('heldout_gain'), 2)})"
+                     for c in self.causes]
+            text = (f"The nominal model misses the measurement by {_g(r['nominal'])} rad RMS, {_g(lv['nominal'], 3)} x "
+                    f"the noise floor of {_g(r['noise_floor'])} rad. Causes found, in order: " + "; ".join(parts) + ". "
+                    f"With them {_g(r['extended'])} rad remains, {_g(lv['extended'], 3)} x the noise floor: "
+                    + ("that is the noise, the explanation is complete." if self.complete else
+                       "well above the noise or not white, so something the catalogue does not hold is still there "
+                       "(complete: false)."))
+        for pair in self.indistinguishable:
+            key = "/".join(pair)
+            text += (f" {pair[0]} and {pair[1]} fit these data equally well; to separate them: "
+                     f"{self.separating.get(key, 'another operating point')}.")
+        for name, why in self.not_identifiable.items():
+            text += f" {name}: {why}."
+        return text
+
+    @classmethod
+    def build(cls, problem: "Problem", causes: Sequence["Cause"], run: Any, wall_s: float, level_limit: float,
+              white_limit: float) -> "Diagnosis":
+        stages: list[list["Cause"]] = [list(causes[:k]) for k in range(len(causes) + 1)]
+        res = problem.residuals_many(stages, problem.all_idx)
+        fit_all = [fitness(r, problem.blocks) for r in res]
+        fit_held = [fitness(r, problem.held_blocks) for r in res]
+        white = [whiteness(r, problem.blocks) for r in res]
+        floor = math.sqrt(float(np.mean([np.mean(rec.noise.level) for rec in problem.recs])))
+        floor_band = floor * math.sqrt(2.0 * np.mean([b.bins.size / (b.stop - b.start) for b in problem.blocks]))
+        complete = fit_all[-1].level < level_limit and white[-1] < white_limit
+        verdict = causes[0].name if causes else ("none" if complete else "unexplained")
+        ranking = []
+        if run.steps:
+            for name, params, hg, fg, chi in run.steps[0].candidates:
+                ranking.append({"effect": name, "heldout_gain": hg, "fit_gain": fg, "bic": chi, "parameters": params})
+        return cls(
+            verdict=verdict,
+            causes=[{"effect": c.name, "parameters": dict(c.params), "uncertainty": dict(c.uncertainty),
+                     "heldout_gain": c.heldout_gain, "fit_gain": c.fit_gain} for c in causes],
+            complete=bool(complete), indistinguishable=run.indistinguishable, separating=run.separating,
+            speed={r.file: {"nominal_rpm": r.rpm_nominal, "measured_rpm": r.rpm} for r in problem.recs},
+            warnings=list(run.warnings), not_identifiable=dict(run.not_identifiable),
+            residual={"nominal": fit_all[0].rms, "extended": fit_all[-1].rms, "noise_floor": floor_band,
+                      "nominal_heldout": fit_held[0].rms, "extended_heldout": fit_held[-1].rms},
+            level={"nominal": fit_all[0].level, "extended": fit_all[-1].level},
+            whiteness={"nominal": white[0], "extended": white[-1]},
+            ranking=ranking,
+            training=[problem.recs[i].file for i in problem.train_idx],
+            heldout=[problem.recs[i].file for i in problem.held_idx],
+            simulations=problem.ev.calls, points=len(problem.recs), wall_s=wall_s,
+            simulation_cpu_s=problem.ev.cpu_s, model_name=problem.model.name,
+            data={"records": problem.recs, "blocks": problem.blocks, "residuals": res, "model": problem.model,
+                  "causes": list(causes)},
+        )
+
+    # figures (gearcore.diagnosis.figures) ---------------------------------------------------
+    def plot_residuals(self, path: Any = None) -> Any:
+        from . import figures
+
+        return figures.residuals(self, path)
+
+    def plot_contributions(self, path: Any = None) -> Any:
+        from . import figures
+
+        return figures.contributions(self, path)
+
+    def plot_speed(self, path: Any = None) -> Any:
+        from . import figures
+
+        return figures.speed(self, path)
+
+
+def _g(v: Any, digits: int = 3) -> str:
+    return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.{digits}g}"
+
+
+def _params(p: dict[str, Any]) -> str:
+    return ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in p.items())

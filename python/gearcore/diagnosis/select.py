@@ -1,0 +1,241 @@
+"""``diagnose``: compare, estimate the noise floor, then forward selection of causes.
+
+Each step reads starting values from the current residual's signature (one spec per effect),
+screens every candidate's starts on a few training records, fits the most promising candidates by
+Levenberg–Marquardt on the training blocks, scores them on held-out blocks, and adds the one with
+the largest held-out gain when that gain beats its uncertainty and the BIC; all chosen causes are
+then refitted jointly. It stops when the residual is at the noise floor (level and whiteness) or
+nothing adds held-out gain (docs/data-format.md, "What the diagnosis writes").
+"""
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from ..data.measurement import MeasurementSet, read_measurement
+from ..model import Model, load_model
+from ..simulate import SolverError
+from .compare import Evaluator, Fitness, fitness, make_blocks, measure_speeds, prepare, reweight, whiteness
+from .fit import Cause, Problem, levenberg_marquardt
+from .registry import EffectSpec, choose_names, spec
+from .result import Diagnosis, StepRecord
+from .signature import Signature
+from ..signal.noise import noise_floor
+
+LEVEL_AT_FLOOR = 1.2       # RMS / noise floor below this (and white): what remains is noise
+WHITE_LIMIT = 10.0         # whiteness statistic below this: white
+MIN_HELDOUT_CHI2 = 25.0    # a cause must remove this much chi2 on held-out blocks ...
+MIN_HELDOUT_GAIN = 0.02    # ... and at least 2 % of the held-out residual
+MAX_CAUSES = 3
+SCREEN_RECORDS = 4         # starts are screened on this many training records
+FIT_CANDIDATES = 3         # this many candidates are fitted fully per step
+EQUAL_CHI2 = 0.02          # held-out chi2 within 2 % (and 25): indistinguishable
+
+Progress = Callable[[str, int, int], None]   # (stage, simulations done, simulations expected)
+
+
+def _at_floor(f: Fitness, white: float) -> bool:
+    return f.level < LEVEL_AT_FLOOR and white < WHITE_LIMIT
+
+
+class _Run:
+    """One diagnosis in progress (keeps diagnose() short)."""
+
+    def __init__(self, problem: Problem, specs: Sequence[EffectSpec], progress: Progress | None):
+        self.p, self.specs, self.progress = problem, list(specs), progress
+        self.steps: list[StepRecord] = []
+        self.warnings: list[str] = []
+        self.not_identifiable: dict[str, str] = {}
+        self.indistinguishable: list[list[str]] = []
+        self.separating: dict[str, str] = {}
+
+    def stage(self, name: str) -> None:
+        if self.progress:
+            self.progress(name, self.p.ev.calls, 0)
+
+    def signature(self, causes: Sequence[Cause]) -> Signature:
+        res = self.p.residuals(causes, self.p.train_idx)
+        lost = any((self.p.ev.info(self.p.model, i) or {}).get("contact_class", "no_loss") != "no_loss"
+                   for i in self.p.all_idx)
+        return Signature(self.p.model, [self.p.recs[i] for i in self.p.train_idx],
+                         [res[i] for i in self.p.train_idx], lost)
+
+    def screen(self, causes: list[Cause], sig: Signature) -> list[tuple[float, Cause]]:
+        """Every candidate's best start by the chi2 a scaled copy of its start would leave."""
+        base_res = self.p.residuals(causes, self.p.train_idx)
+        subset = sorted(self.p.train_idx, key=lambda i: -float(np.mean(base_res[i] ** 2)))[:SCREEN_RECORDS]
+        blocks = [b for b in self.p.train_blocks if b.rec in subset]
+        r0 = _stack(base_res, blocks)
+        self.screen_chi0 = float(r0 @ r0)
+        scored = []
+        for s in self.specs:
+            if s.name in {c.name for c in causes}:
+                continue
+            why = s.identifiable(sig) if s.identifiable else None
+            if why:
+                self.not_identifiable[s.name] = why
+                continue
+            starts = [Cause(s, s.normalise(st)) for st in s.starts(sig)[:4]]
+            starts = [_perturbed(c) for c in starts]
+            outs = self.p.residuals_many([causes + [c] for c in starts], subset)
+            for c, res in zip(starts, outs):
+                r = _stack(res, blocks)
+                if r is None:
+                    continue
+                d = r0 - r
+                dd = float(d @ d)
+                chi = float(r0 @ r0) - (float(r0 @ d) ** 2 / dd if dd > 0 else 0.0)
+                scored.append((chi, c))
+        best: dict[str, tuple[float, Cause]] = {}
+        for chi, c in scored:
+            if c.name not in best or chi < best[c.name][0]:
+                best[c.name] = (chi, c)
+        return sorted(best.values(), key=lambda t: t[0])
+
+    def coarse_idx(self, causes: Sequence[Cause]) -> list[int]:
+        """Every other training record (by speed and load): where a fit iterates before its last step."""
+        return self.p.train_idx[::2]
+
+    def step(self, causes: list[Cause]) -> Cause | None:
+        sig = self.signature(causes)
+        self.stage(f"screening candidates (cause {len(causes) + 1})")
+        ranked = self.screen(causes, sig)
+        held_before = self.p.score(causes, heldout=True)
+        train_before = self.p.score(causes, heldout=False)
+        fits = []
+        chi_now = ranked[0][0] if ranked else 0.0
+        for chi_screen, cand in ranked[:FIT_CANDIDATES]:
+            if fits and chi_screen > chi_now + 0.7 * (self.screen_chi0 - chi_now):
+                break  # removes less than 30 % of what the best candidate removes: not worth a fit
+            self.stage(f"fitting {cand.name}")
+            fitted, _, unc = levenberg_marquardt(self.p, causes, [cand], self.p.train_idx, self.p.train_blocks,
+                                                 coarse_idx=self.coarse_idx(causes))
+            c = fitted[0]
+            c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items()}
+            held = self.p.score(causes + [c], heldout=True)
+            train = self.p.score(causes + [c], heldout=False)
+            c.heldout_gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
+            c.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
+            fits.append((held, train, c))
+        self.steps.append(StepRecord(len(causes), [(c.name, dict(c.params), c.heldout_gain, c.fit_gain,
+                                                     h.chi2 + t.chi2) for h, t, c in fits]))
+        if not fits:
+            return None
+        fits.sort(key=lambda f: f[0].chi2)
+        held, train, best = fits[0]
+        gain_chi2 = held_before.chi2 - held.chi2
+        k = len(best.spec.fitted_names(best.params)) + len([n for n in best.params if n in ("tooth", "order")])
+        bic_gain = (train_before.chi2 - train.chi2) - k * math.log(max(train.dof, 2))
+        if gain_chi2 < MIN_HELDOUT_CHI2 or (best.heldout_gain or 0) < MIN_HELDOUT_GAIN or bic_gain <= 0:
+            return None
+        for h, _, other in fits[1:]:
+            if h.chi2 - held.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2):
+                self.indistinguishable.append([best.name, other.name])
+                self.separating[f"{best.name}/{other.name}"] = best.spec.lookalikes.get(
+                    other.name, other.spec.lookalikes.get(best.name, "another operating point (speed or load)"))
+        return best
+
+    def select(self) -> list[Cause]:
+        causes: list[Cause] = []
+        for _ in range(MAX_CAUSES):
+            res = self.p.residuals(causes, self.p.all_idx)
+            if _at_floor(fitness(res, self.p.blocks), whiteness(res, self.p.blocks)):
+                break
+            new = self.step(causes)
+            if new is None:
+                break
+            causes = causes + [new]
+            if len(causes) > 1:
+                self.stage("refitting the causes jointly")
+                gains = [c.heldout_gain for c in causes]
+                causes, _, unc = levenberg_marquardt(self.p, [], causes, self.p.train_idx, self.p.train_blocks,
+                                                     max_iter=3, coarse_idx=self.coarse_idx(causes))
+                for c, g in zip(causes, gains):
+                    c.heldout_gain = g
+                    c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items() if k.startswith(c.name + ".")}
+        return causes
+
+
+def _perturbed(c: Cause) -> Cause:
+    """A start equal to the nominal (a calibration) is moved by 2 % so that it shows a direction."""
+    if c.spec.overrides is None:
+        return c
+    p = dict(c.params)
+    for n in c.spec.fitted_names(p):
+        if len(c.spec.parameters) == 1:
+            p[n] = float(p[n]) * 1.02
+    return c.copy(p)
+
+
+def _stack(res: dict[int, np.ndarray | None], blocks: Sequence[Any]) -> np.ndarray | None:
+    parts = []
+    for b in blocks:
+        r = res.get(b.rec)
+        if r is None:
+            return None
+        z = b.whitened(r)
+        parts += [z.real, z.imag]
+    return np.concatenate(parts) * math.sqrt(2.0)
+
+
+def _noise_floors(problem: Problem, warn: Callable[[str], None]) -> None:
+    """Per record and band, from the record itself: a revolution later everything synchronous
+    (the model's response included) repeats, the noise does not."""
+    for r in problem.recs:
+        r.noise = noise_floor(r.y, r.fs, 60.0 / r.rpm, r.band_hz[1], r.band_hz[0])
+        if r.noise.method != "revolution_difference":
+            warn(f"{r.file}: too short for a revolution-to-revolution noise estimate; the noise floor is the "
+                 f"residual's own median level (an upper bound)")
+    _reblock(problem)
+
+
+def _reblock(problem: Problem) -> None:
+    problem.blocks = reweight(problem.blocks, problem.recs)
+    problem.train_blocks = [b for b in problem.blocks if not b.heldout]
+    problem.held_blocks = [b for b in problem.blocks if b.heldout]
+
+
+def diagnose(measurement: MeasurementSet | str | Path, model: Model | str | None = None,
+             effects: Sequence[str] | str | None = None, workers: int | None = None,
+             progress: Progress | None = None) -> Diagnosis:
+    """Diagnose a measurement set (or its folder) against a model (default: the manifest's).
+
+    ``effects`` limits the catalogue (names, or a comma-separated string); ``progress(stage,
+    simulations_done, 0)`` is called as the work proceeds (the library never prints). Returns a
+    :class:`Diagnosis` (``to_json()`` gives the gearcore-diagnosis/2 document).
+    """
+    t_start = time.perf_counter()
+    names = choose_names(effects)
+    ms = measurement if isinstance(measurement, MeasurementSet) else read_measurement(measurement)
+    model = ms.load_model() if model is None else model if isinstance(model, Model) else load_model(model)
+    warnings: list[str] = []
+    recs = prepare(ms, model, warn=warnings.append)
+    ev = Evaluator(recs, workers, progress=(lambda n: progress("simulating", ev.calls, 0)) if progress else None)
+    try:
+        if progress:
+            progress("measuring each point's speed", 0, 0)
+        measure_speeds(recs, model, ev)
+        problem = Problem(model, recs, make_blocks(recs, warnings.append), ev)
+        if progress:
+            progress("comparing with the nominal model", 0, 0)
+        _noise_floors(problem, warnings.append)
+        scale = float(model["mesh.half_backlash_m"]) / float(model.geometry["base_radius_m"][0])
+        floor = min(math.sqrt(float(np.min(r.noise.level))) for r in recs)
+        ev.rtol = float(np.clip(0.1 * floor / (0.6 * scale), 1e-8, 1e-5))  # simulation error well below the noise
+        nominal = problem.residuals([], problem.all_idx)
+        bad = [recs[i].file for i in problem.all_idx if nominal[i] is None]
+        if bad:
+            raise SolverError(f"the nominal model fails to simulate at {', '.join(bad)}")
+        for i, r in enumerate(recs):
+            r.speed_sensitivity = ev.info(model, i)["speed_sensitivity"]
+        _reblock(problem)
+        run = _Run(problem, [spec(n) for n in names], progress)
+        run.warnings = warnings
+        causes = run.select()
+        return Diagnosis.build(problem, causes, run, time.perf_counter() - t_start, LEVEL_AT_FLOOR, WHITE_LIMIT)
+    finally:
+        ev.close()
