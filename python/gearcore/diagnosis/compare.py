@@ -222,23 +222,23 @@ def fitness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block]) ->
 
 
 def whiteness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block]) -> float:
-    """How far the whitened residual is from white noise: the larger of the largest bin's excess
-    over what n exponential values reach (ln n) and 4 x the largest excess of a 16-bin mean over 1
-    (in its standard deviations / 4); below ~10 is white."""
-    worst = 0.0
+    """How far the whitened residual is from white noise, about 0 for noise and above ~14 for
+    structure (p < 1e-6): the larger of the largest bin's excess over the expected maximum of that
+    many exponential values (ln n) and, for broad structure, 3 x (the largest 16-bin mean's
+    distance from 1 in standard deviations, less 4)."""
+    line, broad, total = 0.0, 0.0, 0
     for b in blocks:
         r = residuals.get(b.rec)
         if r is None:
             return math.inf
         p = np.abs(b.whitened(r)) ** 2
-        if p.size == 0:
-            continue
-        worst = max(worst, float(p.max() - math.log(p.size)))
+        total += p.size
+        if p.size:
+            line = max(line, float(p.max()))
         m = p.size // 16
         if m:
-            means = p[: 16 * m].reshape(m, 16).mean(axis=1)
-            worst = max(worst, float((means.max() - 1.0) / 0.25) * 4.0 / 6.0)
-    return worst
+            broad = max(broad, float((p[: 16 * m].reshape(m, 16).mean(axis=1).max() - 1.0) / 0.25))
+    return max(line - math.log(max(total, 1)), 3.0 * (broad - 4.0))
 
 
 class Evaluator:

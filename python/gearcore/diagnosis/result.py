@@ -139,8 +139,8 @@ class Diagnosis:
         fit_all = [fitness(r, problem.blocks) for r in res]
         fit_held = [fitness(r, problem.held_blocks) for r in res]
         white = [whiteness(r, problem.blocks) for r in res]
-        floor = math.sqrt(float(np.mean([np.mean(rec.noise.level) for rec in problem.recs])))
-        floor_band = floor * math.sqrt(2.0 * np.mean([b.bins.size / (b.stop - b.start) for b in problem.blocks]))
+        floor_band = math.sqrt(float(np.mean([problem.recs[b.rec].noise.band_rms(b.freqs, b.stop - b.start) ** 2
+                                              for b in problem.blocks])))
         complete = fit_all[-1].level < level_limit and white[-1] < white_limit
         verdict = causes[0].name if causes else ("none" if complete else "unexplained")
         ranking = []

@@ -27,7 +27,7 @@ from .signature import Signature
 from ..signal.noise import noise_floor
 
 LEVEL_AT_FLOOR = 1.2       # RMS / noise floor below this (and white): what remains is noise
-WHITE_LIMIT = 10.0         # whiteness statistic below this: white
+WHITE_LIMIT = 14.0         # whiteness statistic below this: white (compare.whiteness)
 MIN_HELDOUT_CHI2 = 25.0    # a cause must remove this much chi2 on held-out blocks ...
 MIN_HELDOUT_GAIN = 0.02    # ... and at least 2 % of the held-out residual
 MAX_CAUSES = 3

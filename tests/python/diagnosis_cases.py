@@ -1,0 +1,42 @@
+"""Small measurement sets for the diagnosis tests, made by the synthetic rig from a truth that the
+fitted model does not have (other fault windows, a speed off the manifest, coloured noise, a
+record that starts after the marker, ripple off any grid), and the shared way to run them."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+import gearcore
+from gearcore.data.measurement import write_measurement
+from gearcore.diagnosis.effects import effect_overrides
+from gearcore.synth import SensorChain, synth
+
+SPEEDS = (700.0, 1300.0, 1900.0, 2500.0)
+
+
+def truth_model(causes: Sequence[tuple[str, Mapping[str, Any]]] = (), keys: Mapping[str, Any] | None = None):
+    """The nominal chen2014 with catalogue causes and raw truth-side keys (window shapes, ...)."""
+    nominal = gearcore.load_model("chen2014")
+    ov: dict[str, Any] = {}
+    for name, params in causes:
+        ov.update(effect_overrides(nominal, name, params))
+    ov.update(keys or {})
+    return nominal, nominal.with_overrides(ov) if ov else nominal
+
+
+def make_set(out: Path, causes=(), keys=None, speeds=SPEEDS, torques=(5000.0,), sensor: SensorChain | None = None,
+             revolutions: int = 2, start_s: float = 0.0, seed: int = 5, measurement_term=None) -> Path:
+    """A rig set of the truth; ``start_s`` drops the first samples (the record then starts that
+    long after the marker); ``measurement_term(theta1)`` adds a sensor-side DTE term."""
+    nominal, truth = truth_model(causes, keys)
+    sensor = sensor or SensorChain(noise_rad=2e-7)
+    pts, _ = synth(truth, speeds, torques, sensor=sensor, revolutions=revolutions, seed=seed, truth_rtol=1e-9)
+    for p in pts:
+        if measurement_term is not None:
+            p.dte = p.dte + measurement_term(2 * np.pi * p.rpm * (1 + sensor.speed_error) / 60.0 * p.t)
+        if start_s > 0:
+            k = int(np.ceil(start_s * sensor.fs_hz))
+            p.t, p.dte = p.t[k:], p.dte[k:]
+    return write_measurement(out, pts, model="chen2014", unit="rad", description="diagnosis test", overwrite=True)
