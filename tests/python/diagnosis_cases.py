@@ -32,7 +32,7 @@ def make_set(out: Path, causes=(), keys=None, speeds=SPEEDS, torques=(5000.0,), 
     long after the marker); ``measurement_term(theta1)`` adds a sensor-side DTE term."""
     nominal, truth = truth_model(causes, keys)
     sensor = sensor or SensorChain(noise_rad=2e-7)
-    pts, _ = synth(truth, speeds, torques, sensor=sensor, revolutions=revolutions, seed=seed, truth_rtol=1e-9)
+    pts, _ = synth(truth, speeds, torques, sensor=sensor, revolutions=revolutions, seed=seed)
     for p in pts:
         if measurement_term is not None:
             p.dte = p.dte + measurement_term(2 * np.pi * p.rpm * (1 + sensor.speed_error) / 60.0 * p.t)

@@ -131,6 +131,9 @@ class EffectSpec:
     lookalikes: Mapping[str, str] = field(default_factory=dict)
     #: (signature) -> None, or why the effect cannot be seen in these data (not identifiable)
     identifiable: Callable[["Signature"], str | None] | None = None
+    #: (nominal model, params) -> the same effect in its canonical parameters (e.g. a fault window's
+    #: offset folded into the tooth index)
+    canonical: Callable[["Model", Mapping[str, Any]], dict[str, Any]] | None = None
 
     @property
     def side(self) -> str:
@@ -219,6 +222,8 @@ def choose_names(names: Sequence[str] | str | None) -> list[str]:
         return list(catalogue())
     if isinstance(names, str):
         names = [s.strip() for s in names.split(",") if s.strip()]
+    if not names:
+        raise ValueError(f"effects: expected at least one catalogue name ({', '.join(catalogue())})")
     out = []
     for n in names:
         spec(n)

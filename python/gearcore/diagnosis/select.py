@@ -59,7 +59,7 @@ class _Run:
 
     def signature(self, causes: Sequence[Cause]) -> Signature:
         res = self.p.residuals(causes, self.p.train_idx)
-        lost = any((self.p.ev.info(self.p.model, i) or {}).get("contact_class", "no_loss") != "no_loss"
+        lost = any((self.p.ev.info(self.p.model, i) or {}).get("contact_class") == "double_sided"
                    for i in self.p.all_idx)
         return Signature(self.p.model, [self.p.recs[i] for i in self.p.train_idx],
                          [res[i] for i in self.p.train_idx], lost)
@@ -75,9 +75,7 @@ class _Run:
         for s in self.specs:
             if s.name in {c.name for c in causes}:
                 continue
-            why = s.identifiable(sig) if s.identifiable else None
-            if why:
-                self.not_identifiable[s.name] = why
+            if s.name in self.not_identifiable:
                 continue
             starts = [Cause(s, s.normalise(st)) for st in s.starts(sig)[:4]]
             starts = [_perturbed(c) for c in starts]
@@ -115,6 +113,8 @@ class _Run:
             fitted, _, unc = levenberg_marquardt(self.p, causes, [cand], self.p.train_idx, self.p.train_blocks,
                                                  coarse_idx=self.coarse_idx(causes))
             c = fitted[0]
+            if c.spec.canonical:
+                c.params = c.spec.canonical(self.p.model, c.params)
             c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items()}
             held = self.p.score(causes + [c], heldout=True)
             train = self.p.score(causes + [c], heldout=False)
@@ -139,7 +139,36 @@ class _Run:
                     other.name, other.spec.lookalikes.get(best.name, "another operating point (speed or load)"))
         return best
 
+    def refine_speeds(self, causes: Sequence[Cause]) -> None:
+        """A cause found may have biased a record's speed (a ripple in Hz does not repeat every
+        revolution): the speed error the current residual still shows is applied, and the
+        records simulated again where it exceeds 2e-7."""
+        res = self.p.residuals(causes, self.p.all_idx)
+        moved = False
+        for i, r in enumerate(self.p.recs):
+            bl = [b for b in self.p.blocks if b.rec == i]
+            if res[i] is None or not bl:
+                continue
+            c = float(np.mean([b.speed_coefficient(b.raw_spectrum(res[i])) for b in bl]))
+            if abs(c) > 2e-7 * r.rpm:
+                r.rpm += c
+                moved = True
+        if moved:
+            self.stage("refining the speeds")
+            self.p.ev.cache.clear()
+            nominal = self.p.residuals([], self.p.all_idx)
+            for i, r in enumerate(self.p.recs):
+                info = self.p.ev.info(self.p.model, i)
+                if info is not None and nominal[i] is not None:
+                    r.speed_sensitivity = info["speed_sensitivity"]
+            _reblock(self.p)
+
     def select(self) -> list[Cause]:
+        sig = self.signature([])
+        for s in self.specs:  # said whatever the verdict: what these data cannot show
+            why = s.identifiable(sig) if s.identifiable else None
+            if why:
+                self.not_identifiable[s.name] = why
         causes: list[Cause] = []
         for _ in range(MAX_CAUSES):
             res = self.p.residuals(causes, self.p.all_idx)
@@ -149,6 +178,8 @@ class _Run:
             if new is None:
                 break
             causes = causes + [new]
+            self.refine_speeds(causes)
+            _noise_floors(self.p, self.warnings.append, causes)
             if len(causes) > 1:
                 self.stage("refitting the causes jointly")
                 gains = [c.heldout_gain for c in causes]
@@ -182,11 +213,15 @@ def _stack(res: dict[int, np.ndarray | None], blocks: Sequence[Any]) -> np.ndarr
     return np.concatenate(parts) * math.sqrt(2.0)
 
 
-def _noise_floors(problem: Problem, warn: Callable[[str], None]) -> None:
-    """Per record and band, from the record itself: a revolution later everything synchronous
-    (the model's response included) repeats, the noise does not."""
-    for r in problem.recs:
-        r.noise = noise_floor(r.y, r.fs, 60.0 / r.rpm, r.band_hz[1], r.band_hz[0])
+def _noise_floors(problem: Problem, warn: Callable[[str], None], causes: Sequence[Cause] | None = None) -> None:
+    """Per record and frequency, from the record itself: a revolution later everything synchronous
+    (the model's response included) repeats, the noise does not. With ``causes``, from what they
+    leave (a non-synchronous cause, a ripple in Hz, no longer counts as noise once found)."""
+    res = problem.residuals(causes, problem.all_idx) if causes else {i: r.y for i, r in enumerate(problem.recs)}
+    for i, r in enumerate(problem.recs):
+        if res[i] is None:
+            continue
+        r.noise = noise_floor(res[i], r.fs, 60.0 / r.rpm, r.band_hz[1], r.band_hz[0])
         if r.noise.method != "revolution_difference":
             warn(f"{r.file}: too short for a revolution-to-revolution noise estimate; the noise floor is the "
                  f"residual's own median level (an upper bound)")
@@ -225,7 +260,8 @@ def diagnose(measurement: MeasurementSet | str | Path, model: Model | str | None
         _noise_floors(problem, warnings.append)
         scale = float(model["mesh.half_backlash_m"]) / float(model.geometry["base_radius_m"][0])
         floor = min(math.sqrt(float(np.min(r.noise.level))) for r in recs)
-        ev.rtol = float(np.clip(0.1 * floor / (0.6 * scale), 1e-8, 1e-5))  # simulation error well below the noise
+        # simulation error well below the noise: DTE error ~ 0.6 (B/Rb1) rtol off resonance, more near one
+        ev.rtol = float(np.clip(0.1 * floor / (0.6 * scale), 1e-8, 1e-6))
         nominal = problem.residuals([], problem.all_idx)
         bad = [recs[i].file for i in problem.all_idx if nominal[i] is None]
         if bad:

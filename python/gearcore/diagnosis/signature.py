@@ -22,7 +22,7 @@ class Signature:
     model: Model
     recs: Sequence[Record]            #: the training records
     residuals: Sequence[np.ndarray]   #: their current residuals, rad
-    contact_lost: bool                #: the nominal loses contact at some operating point
+    back_flank_contact: bool          #: the nominal reaches the back flank at some operating point
 
     def teeth(self, shaft: str) -> int:
         return int(self.model["gear.teeth"][0 if shaft == "pinion" else 1])
@@ -87,6 +87,31 @@ class Signature:
             if math.isfinite(f):
                 out.append((f, r.rpm / 60.0, a / self._noise_rms(r)))
         return out
+
+    def common_line(self, f_lo: float, f_hi: float, orders: bool) -> tuple[float, float] | None:
+        """(frequency Hz, or pinion order, and its score) of the line common to every training
+        record: the peak of the sum of their noise-normalised, zero-padded periodograms on one
+        axis (Hz, or orders when ``orders``), refined by a parabola. A ripple fixed in Hz is one
+        peak in Hz; one fixed at an order, one peak in orders."""
+        spans = [r.t.size / r.fs for r in self.recs]
+        unit = [1.0 if not orders else r.rpm / 60.0 for r in self.recs]
+        lo = f_lo / min(unit) if orders else f_lo
+        hi = min((min(f_hi, r.band_hz[1]) / u for r, u in zip(self.recs, unit)))
+        step = 1.0 / (8.0 * max(s / (1.0 / u) for s, u in zip(spans, unit)))  # an eighth of the finest bin
+        axis = np.arange(lo, hi, step)
+        if axis.size < 3:
+            return None
+        total = np.zeros(axis.size)
+        for r, res, u in zip(self.recs, self.residuals, unit):
+            n = res.size
+            pad = int(2 ** math.ceil(math.log2(16 * n)))
+            P = np.abs(np.fft.rfft((res - res.mean()) * np.hanning(n), n=pad)) ** 2
+            f = np.fft.rfftfreq(pad, 1.0 / r.fs) / u
+            total += np.interp(axis, f, P) / (self._noise_rms(r) ** 2 * n)
+        k = int(np.argmax(total[1:-1])) + 1
+        a, b, c = total[k - 1], total[k], total[k + 1]
+        shift = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
+        return float(axis[k] + shift * step), float(b)
 
     def resonance_hz(self, f_lo: float, f_hi: float) -> float | None:
         """Where in frequency (Hz, 1/6-octave bins) the training residuals hold most energy over the

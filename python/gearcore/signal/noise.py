@@ -18,7 +18,8 @@ import numpy as np
 from .orders import fractional_shift
 
 SMOOTHING = 1.25        # the level at f is the median over f / 1.25 .. 1.25 f ...
-MIN_BINS = 7            # ... and at least this many bins
+MIN_BINS = 31           # ... and at least this many bins (a median of 31 is good to ~20 %)
+MIN_LINE_BINS = 11      # at the low end, a log-log line through at least this many bins
 
 
 @dataclass(frozen=True)
@@ -40,26 +41,40 @@ class NoiseFloor:
         return math.sqrt(float(np.sum(self.at(f_bins_hz))) * 2.0 / n_samples)
 
 
+def _robust_loglog(x: np.ndarray, y: np.ndarray, x0: float) -> float:
+    """ln(mean) at x0 of exponential values y = ln X along a straight line in x, robust to a line
+    of the signal in a few bins (values far above the fit are dropped, twice). E[ln X] = ln(mean) −
+    Euler's gamma for exponential X."""
+    keep = np.ones(x.size, bool)
+    for _ in range(3):
+        slope, icpt = np.polyfit(x[keep], y[keep], 1)
+        new = (y - (icpt + slope * x)) < math.log(6.0)
+        if new.sum() < 4 or np.array_equal(new, keep):
+            break
+        keep = new
+    return float(icpt + slope * x0 + np.euler_gamma)
+
+
 def _smoothed(ratio: np.ndarray, f: np.ndarray, ok: np.ndarray, f_lo: float, f_hi: float) -> tuple[np.ndarray, np.ndarray]:
     """Running median of ratio over f/SMOOTHING .. f SMOOTHING (at least MIN_BINS usable bins), on
     a log-spaced grid from f_lo to f_hi; the median of exponential values is ln 2 x their mean."""
     fu, ru = f[ok], ratio[ok]
-    if fu.size < MIN_BINS:
+    if fu.size < MIN_LINE_BINS:
         raise ValueError("noise floor: too few usable frequency bins in the band")
     grid = np.geomspace(max(min(f_lo, fu[0]), 1e-3), max(f_hi, fu[0] * 1.01), 48)
     level = np.empty(grid.size)
     for i, g in enumerate(grid):
         lo, hi = np.searchsorted(fu, g / SMOOTHING), np.searchsorted(fu, g * SMOOTHING)
         c = int(np.clip(np.searchsorted(fu, g), 0, fu.size - 1))
+        if hi - lo < MIN_BINS and c - MIN_BINS // 2 >= 0:  # widen, centred, where there is room
+            lo, hi = max(0, c - MIN_BINS // 2), min(fu.size, c + MIN_BINS // 2 + 1)
         if hi - lo >= MIN_BINS:
             level[i] = np.median(ru[lo:hi]) / math.log(2.0)
             continue
         # too few bins near g (the low end, where coloured noise is steep): a straight line in
         # log-log through the nearest bins; E[ln X] = ln(mean) - Euler's gamma for exponential X
-        lo = max(0, min(c - MIN_BINS // 2, fu.size - MIN_BINS))
-        x, y = np.log(fu[lo:lo + MIN_BINS]), np.log(np.maximum(ru[lo:lo + MIN_BINS], 1e-300))
-        slope, icpt = np.polyfit(x, y, 1)
-        level[i] = math.exp(icpt + slope * math.log(g) + np.euler_gamma)
+        m = min(max(MIN_LINE_BINS, 2 * c + 1), fu.size)
+        level[i] = math.exp(_robust_loglog(np.log(fu[:m]), np.log(np.maximum(ru[:m], 1e-300)), math.log(g)))
     return grid, np.maximum(level, 1e-300)
 
 

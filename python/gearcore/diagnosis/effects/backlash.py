@@ -3,7 +3,8 @@
 In the model's dimensionless form (docs/model.md) the contact force is k0 B (S/B)^n, that is
 k0 B^(1-n) S^n in the physical penetration S: a backlash B' = s B with the same contact law needs
 k0' = k0 s^(n-1). The viscous mesh damping 2 xi sqrt(k0 me) is kept too (xi' = xi s^(-(n-1)/2)), so
-that only the gap changes. Where no contact is lost the gap never shows: not identifiable.
+that only the gap changes (the response is then the same to 1e-10 rad wherever the back flank is
+not reached). Where the teeth never reach the back flank the gap never shows: not identifiable.
 """
 from __future__ import annotations
 
@@ -22,10 +23,11 @@ def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _identifiable(sig: Any) -> str | None:
-    if sig.contact_lost:
+    if sig.back_flank_contact:
         return None
-    return ("the backlash cannot be seen in these data: the teeth never lose contact at any operating point, so "
-            "the gap never enters the response (a speed or load where contact is lost would show it)")
+    return ("the backlash cannot be seen in these data: at no operating point do the teeth cross the gap to the "
+            "back flank, so the gap never enters the response (a speed and load with back-flank impacts would "
+            "show it)")
 
 
 SPEC = EffectSpec(
@@ -34,7 +36,7 @@ SPEC = EffectSpec(
     parameters=(Parameter("scale", "", 0.2, 5.0, "backlash / nominal backlash", tolerance=CALIBRATION, step=5e-3),),
     model_keys=("mesh.half_backlash_m", "mesh.stiffness_N_per_m", "mesh.damping_ratio"),
     overrides=_overrides,
-    starts=lambda sig: [{"scale": 1.0}] if sig.contact_lost else [],
+    starts=lambda sig: [{"scale": 1.0}] if sig.back_flank_contact else [],
     rank=80,
     identifiable=_identifiable,
     lookalikes={"damping": "a speed where the teeth separate, at another load"},

@@ -42,6 +42,16 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
     return out
 
 
+def _canonical(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
+    """A window start of tooth + offset is reported as the nearest tooth and an offset in [-0.5, 0.5)."""
+    if "offset" not in p:
+        return dict(p)
+    z = int(model["gear.teeth"][0 if p.get("shaft", "pinion") == "pinion" else 1])
+    start = p["tooth"] + p["offset"]
+    tooth = int(math.floor(start + 0.5))
+    return {**p, "tooth": tooth % z, "offset": float(start - tooth)}
+
+
 SPEC = EffectSpec(
     name="tooth_fault",
     description="local mesh-stiffness loss while one tooth meshes (crack, spall)",
@@ -59,5 +69,6 @@ SPEC = EffectSpec(
     overrides=_overrides,
     starts=_starts,
     rank=10,
+    canonical=_canonical,
     lookalikes={"runout": "more revolutions per record (a fault repeats once per revolution with many orders)"},
 )

@@ -1,7 +1,6 @@
 """An external drive-torque fluctuation at a frequency fixed in Hz or at a shaft order."""
 from __future__ import annotations
 
-import math
 from typing import Any, Mapping
 
 from ..registry import FREQUENCY, EffectSpec, Parameter
@@ -21,26 +20,19 @@ def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _starts(sig: Any) -> list[dict[str, Any]]:
-    """The strongest line of the residual at each training point (0.5 Hz to the band limit): a
-    ripple fixed in Hz when the lines agree in Hz, at an order when they agree in order."""
-    lines = sig.strongest_lines(0.5, sig.band_limit_hz)
-    if not lines:
-        return []
-    hz = [f for f, _, _ in lines]
-    orders = [f / f1 for f, f1, _ in lines]
-    w = [a for _, _, a in lines]
-    mean_hz = sum(a * f for a, f in zip(w, hz)) / sum(w)
-    mean_order = sum(a * k for a, k in zip(w, orders)) / sum(w)
-    spread_hz = math.sqrt(sum(a * (f / mean_hz - 1) ** 2 for a, f in zip(w, hz)) / sum(w))
-    spread_order = math.sqrt(sum(a * (k / mean_order - 1) ** 2 for a, k in zip(w, orders)) / sum(w))
-    amp = 0.02
-    by_hz = {"frequency_hz": mean_hz, "amplitude": amp, "phase": 0.0}
-    by_order = {"order": mean_order, "amplitude": amp, "phase": 0.0}
-    out = [by_hz, by_order] if spread_hz <= spread_order else [by_order, by_hz]
-    if abs(mean_order - round(mean_order)) < 0.02 and round(mean_order) >= 1:
-        out.insert(1 if spread_hz <= spread_order else 0, {"order": float(round(mean_order)), "amplitude": amp,
-                                                           "phase": 0.0})
-    return out
+    """The line common to the training records, from 0.5 Hz to the band limit: fixed in Hz or at a
+    pinion order, whichever axis lines the records' peaks up better (the other kept second)."""
+    hz = sig.common_line(0.5, sig.band_limit_hz, orders=False)
+    order = sig.common_line(0.5, sig.band_limit_hz, orders=True)
+    cands = []
+    if hz:
+        cands.append((hz[1], {"frequency_hz": hz[0], "amplitude": 0.02, "phase": 0.0}))
+    if order:
+        cands.append((order[1], {"order": order[0], "amplitude": 0.02, "phase": 0.0}))
+        if abs(order[0] - round(order[0])) < 0.02 and round(order[0]) >= 1:
+            cands.append((order[1] * 0.999, {"order": float(round(order[0])), "amplitude": 0.02, "phase": 0.0}))
+    cands.sort(key=lambda c: -c[0])
+    return [c for _, c in cands]
 
 
 SPEC = EffectSpec(

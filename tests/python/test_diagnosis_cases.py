@@ -1,0 +1,145 @@
+"""Fixed small diagnosis cases whose data the fitted model did not make: a rectangular fault
+window of one mesh period, a speed 0.05 % off the manifest, coloured noise, a record that starts
+12.3 ms after the marker, a torque ripple at 47.3 Hz (off any grid), a cause outside the catalogue,
+two causes at once, one operating point. Every fitter of the catalogue but backlash runs here
+(backlash needs back-flank impacts: bench/diagnosis_suite.py); the tolerances are the issue's."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from diagnosis_cases import SPEEDS, make_set
+from gearcore.diagnosis import diagnose
+from gearcore.synth import SensorChain
+
+pytestmark = pytest.mark.slow
+
+
+def _strict(d) -> dict:
+    text = d.to_json()
+    assert "NaN" not in text and "Infinity" not in text
+    doc = json.loads(text)
+    assert doc["format"] == "gearcore-diagnosis/2"
+    assert doc["details"]["simulations"] == d.simulations > 0
+    return doc
+
+
+def test_null_case_through_the_sensor_chain(tmp_path):
+    """No effect; the rig runs 0.05 % fast, adds coloured noise to the white, and the records start
+    12.3 ms after the marker: nothing is named, every speed is measured."""
+    sensor = SensorChain(noise_rad=2e-7, coloured_noise_rad=2e-7, speed_error=5e-4)
+    d = diagnose(make_set(tmp_path / "s", sensor=sensor, start_s=0.0123))
+    doc = _strict(d)
+    assert d.verdict == "none" and d.complete and not d.causes, d.explain()
+    assert d.level["nominal"] < 1.2
+    for v in doc["speed"].values():
+        assert v["measured_rpm"] / v["nominal_rpm"] - 1 == pytest.approx(5e-4, abs=2e-6)
+    assert any("after the marker" in w for w in d.warnings)
+
+
+def test_rectangular_fault_window_is_found_and_said_incomplete(tmp_path):
+    """The truth's stiffness loss is a rectangle one mesh period wide, the model's a sin^2: the
+    tooth is exact, the loss centred where it is, and what the sin^2 cannot follow is not called
+    noise."""
+    path = make_set(tmp_path / "s", [("tooth_fault", {"tooth": 40, "depth": 0.12})],
+                    {"effects.tooth_fault.window": "rectangular", "effects.tooth_fault.width_mesh_periods": 1.0})
+    d = diagnose(path, effects=["tooth_fault", "mesh_stiffness"])
+    _strict(d)
+    assert d.verdict == "tooth_fault", d.explain()
+    p = d.causes[0]["parameters"]
+    assert p["tooth"] == 40
+    centre = p["tooth"] + p.get("offset", 0.0) + p["width"] / 2  # sin^2: symmetric about its middle
+    assert centre == pytest.approx(40.5, abs=0.1)
+    assert p["depth"] * p["width"] / 2 == pytest.approx(0.12 * 1.0, rel=0.15)  # the loss area
+    assert d.causes[0]["heldout_gain"] > 0.3
+
+
+def test_two_causes_tooth_fault_and_stiffness(tmp_path):
+    path = make_set(tmp_path / "s", [("tooth_fault", {"tooth": 40, "depth": 0.15}), ("mesh_stiffness", {"scale": 0.93})])
+    d = diagnose(path, effects=["tooth_fault", "mesh_stiffness", "damping"])
+    _strict(d)
+    found = {c["effect"]: c["parameters"] for c in d.causes}
+    assert set(found) == {"tooth_fault", "mesh_stiffness"}, d.explain()
+    assert found["tooth_fault"]["tooth"] == 40
+    assert found["tooth_fault"]["depth"] == pytest.approx(0.15, rel=0.1)
+    assert found["mesh_stiffness"]["scale"] == pytest.approx(0.93, rel=0.05)
+    assert d.complete and d.level["extended"] < 1.2
+    assert all(c["heldout_gain"] > 0.2 for c in d.causes)
+    figs = [d.plot_residuals(tmp_path / "r.png"), d.plot_contributions(tmp_path / "c.png"), d.plot_speed()]
+    assert len(figs[0].axes) >= 2 and (tmp_path / "r.png").stat().st_size > 10000
+
+
+def test_torque_ripple_off_any_grid(tmp_path):
+    path = make_set(tmp_path / "s", [("torque_ripple", {"frequency_hz": 47.3, "amplitude": 0.04, "phase": 0.3})])
+    d = diagnose(path, effects=["torque_ripple", "runout"])
+    _strict(d)
+    assert d.verdict == "torque_ripple", d.explain()
+    p = d.causes[0]["parameters"]
+    assert p["frequency_hz"] == pytest.approx(47.3, rel=0.01)
+    assert p["amplitude"] == pytest.approx(0.04, rel=0.1)
+    assert abs(math.remainder(p["phase"] - 0.3, 2 * math.pi)) < 0.2
+    assert d.level["extended"] < 1.2
+
+
+def test_runout_and_encoder_error_are_indistinguishable_here(tmp_path):
+    """A runout of order 3 far below the mesh resonance looks like an encoder's angle error: the
+    diagnosis names one, says the other fits as well, and what would separate them."""
+    path = make_set(tmp_path / "s", [("runout", {"order": 3, "amplitude": 2e-5, "phase": 0.7})], speeds=(700.0, 1000.0, 1300.0))
+    d = diagnose(path, effects=["runout", "encoder_eccentricity"])
+    _strict(d)
+    assert d.verdict in ("runout", "encoder_eccentricity"), d.explain()
+    p = d.causes[0]["parameters"]
+    assert p["order"] == 3 and p["amplitude"] == pytest.approx(2e-5, rel=0.1)
+    assert sorted(d.indistinguishable[0]) == ["encoder_eccentricity", "runout"]
+    assert "resonance" in d.explain()
+
+
+def test_calibration_damping(tmp_path):
+    path = make_set(tmp_path / "s", [("damping", {"xi": 0.09})], speeds=(1900.0, 2200.0, 2500.0, 2800.0))
+    d = diagnose(path, effects=["damping", "contact_exponent"])
+    _strict(d)
+    assert d.verdict == "damping", d.explain()
+    assert d.causes[0]["parameters"]["xi"] == pytest.approx(0.09, rel=0.05)
+
+
+def test_shaft_compliance(tmp_path):
+    path = make_set(tmp_path / "s", [("shaft_compliance", {"frequency_hz": 900.0, "inertia_ratio": 2.0})])
+    d = diagnose(path, effects=["shaft_compliance"])
+    _strict(d)
+    assert d.verdict == "shaft_compliance", d.explain()
+    assert d.causes[0]["parameters"]["frequency_hz"] == pytest.approx(900.0, rel=0.01)
+
+
+def test_backlash_without_back_flank_contact_cannot_be_seen(tmp_path):
+    path = make_set(tmp_path / "s", [("backlash", {"scale": 1.05})], speeds=(700.0, 1000.0, 1300.0))
+    d = diagnose(path)
+    doc = _strict(d)
+    assert d.verdict == "none" and d.complete
+    assert "cannot be seen" in doc["not_identifiable"]["backlash"]
+    assert "backlash" in d.explain()
+
+
+def test_cause_outside_the_catalogue_is_not_complete(tmp_path):
+    """The first mesh-order static TE 60 % larger than the model's: no catalogue effect is that."""
+    path = make_set(tmp_path / "s", keys={"te.mesh_orders_rad": [1.27e-5, 1.9474e-6, 1.5414e-6]},
+                    speeds=(700.0, 1000.0, 1300.0))
+    d = diagnose(path, effects=["mesh_stiffness", "runout"])
+    _strict(d)
+    assert not d.complete
+    assert d.level["extended"] > 1.5
+    assert "complete: false" in d.explain() or d.verdict == "unexplained"
+
+
+def test_one_operating_point_held_out_on_revolutions(tmp_path):
+    path = make_set(tmp_path / "s", [("tooth_fault", {"tooth": 12, "depth": 0.15})], speeds=(1300.0,), revolutions=4)
+    d = diagnose(path, effects=["tooth_fault", "mesh_stiffness"])
+    _strict(d)
+    assert d.verdict == "tooth_fault" and d.causes[0]["parameters"]["tooth"] == 12, d.explain()
+    assert any("revolutions" in w for w in d.warnings)
+    assert d.causes[0]["heldout_gain"] > 0.8
+    # points sharing one speed do not crash
+    same = make_set(tmp_path / "same", speeds=(1300.0,), torques=(5000.0, 5000.0, 5000.0), revolutions=2)
+    assert diagnose(same, effects=["mesh_stiffness"]).verdict == "none"
