@@ -32,7 +32,7 @@ def test_bad_input(tmp_path):
     with pytest.raises(ValueError, match="no such measurement set|measurement.toml"):
         diagnose(tmp_path / "absent")
     path = make_set(tmp_path / "s", speeds=(700.0,), revolutions=2)
-    with pytest.raises(ValueError, match="unknown; the catalogue has"):
+    with pytest.raises(ValueError, match="unknown effect.*the catalogue has"):
         diagnose(path, effects=["gremlins"])
     with pytest.raises(ValueError, match="effects"):
         diagnose(path, effects="")

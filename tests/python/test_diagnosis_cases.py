@@ -84,17 +84,21 @@ def test_torque_ripple_off_any_grid(tmp_path):
     assert d.level["extended"] < 1.2
 
 
-def test_runout_and_encoder_error_are_indistinguishable_here(tmp_path):
-    """A runout of order 3 far below the mesh resonance looks like an encoder's angle error: the
-    diagnosis names one, says the other fits as well, and what would separate them."""
+def test_runout_told_from_an_encoder_error(tmp_path):
+    """A runout of order 3 against an encoder's angle error of the same order: the mesh dynamics
+    filter the runout a little (these speeds reach a tenth of the mesh resonance), and the
+    held-out records tell them apart; with z1 = z2 the gear-side runout is the pinion's."""
     path = make_set(tmp_path / "s", [("runout", {"order": 3, "amplitude": 2e-5, "phase": 0.7})], speeds=(700.0, 1000.0, 1300.0))
     d = diagnose(path, effects=["runout", "encoder_eccentricity"])
-    _strict(d)
-    assert d.verdict in ("runout", "encoder_eccentricity"), d.explain()
+    doc = _strict(d)
+    assert d.verdict == "runout", d.explain()
     p = d.causes[0]["parameters"]
-    assert p["order"] == 3 and p["amplitude"] == pytest.approx(2e-5, rel=0.1)
-    assert sorted(d.indistinguishable[0]) == ["encoder_eccentricity", "runout"]
-    assert "resonance" in d.explain()
+    assert p["order"] == 3 and p.get("shaft", "pinion") == "pinion"
+    assert p["amplitude"] == pytest.approx(2e-5, rel=0.1)
+    assert abs(math.remainder(p["phase"] - 0.7, 2 * math.pi)) < 0.2
+    ranks = {r["effect"]: r["heldout_gain"] for r in doc["ranking"]}
+    assert ranks["encoder_eccentricity"] > 0.9  # it nearly fits too ...
+    assert not d.indistinguishable              # ... but not as well on held-out records
 
 
 def test_calibration_damping(tmp_path):

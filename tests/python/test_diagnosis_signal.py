@@ -125,7 +125,7 @@ def test_parse_and_bad_parameters(preset):
         effect_overrides(preset, "runout", {"order": 1.5, "amplitude": 1e-5})
     with pytest.raises(ValueError, match="shaft.*pinion, gear"):
         effect_overrides(preset, "runout", {"order": 1, "amplitude": 1e-5, "shaft": "motor"})
-    with pytest.raises(ValueError, match="unknown; the catalogue has"):
+    with pytest.raises(ValueError, match="unknown effect.*the catalogue has"):
         spec("gremlins")
 
 

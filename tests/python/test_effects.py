@@ -11,7 +11,8 @@ import pytest
 
 import gearcore
 from gearcore import analysis, simulate
-from gearcore.diagnosis.effects import CATALOGUE, INFO, effect_overrides, parse_effect, with_effect
+from gearcore.diagnosis.effects import CATALOGUE, effect_overrides, parse_effect, with_effect
+from gearcore.diagnosis.registry import registry
 from gearcore.signal import synchronous_average
 from gearcore.signal import order_amplitudes, order_phases, order_spectrum
 from gearcore.sweep import sweep
@@ -232,9 +233,9 @@ def test_stiff_shaft_limit_is_the_one_dof_model(preset):
 
 
 def test_catalogue_names_are_those_of_data_md():
-    assert CATALOGUE == ("tooth_fault", "runout", "torque_ripple", "shaft_compliance", "mesh_stiffness", "damping",
-                         "contact_exponent")
-    assert set(INFO) == set(CATALOGUE)
+    assert set(CATALOGUE) == {"tooth_fault", "runout", "torque_ripple", "shaft_compliance", "mesh_stiffness", "damping",
+                              "contact_exponent", "encoder_eccentricity", "backlash"}
+    assert set(registry()) == set(CATALOGUE)
 
 
 def test_effect_overrides_parameter_names(preset):

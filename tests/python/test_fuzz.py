@@ -642,13 +642,13 @@ CLI = {
              "--model": BAD_MODELS, "--set": BAD_SETS, "--method": ["bogus"], "--window": ["bogus"],
              "--bandwidth-bins": ["0", "-1", "x", "100"], "--write": BAD_PATHS},
         positional=(["te.csv"], ["nope.csv", "adir", "afile", "bad.csv", LONG, "afile/x.csv"])),
-    "diagnose": _cfg(  # never a set of 3 or more points: nothing integrates
+    "diagnose": _cfg(  # never a readable set: since one operating point suffices, any set would integrate
         required={},
         optional={"--model": ["chen2014", "good.toml"], "--effects": ["tooth_fault", "runout,damping"],
                   "--workers": ["1"], "--json": ["d.json"], "--report": ["rep"]},
         bad={"--model": BAD_MODELS, "--effects": ["bogus,runout", "", ","], "--workers": ["0", "x"],
              "--json": BAD_PATHS, "--report": BAD_PATHS},
-        positional=(["two_points"], ["nope", "afile", "adir", "badset", LONG, "two_points/measurement.toml"])),
+        positional=(["badset"], ["nope", "afile", "adir", "badset", LONG, "two_points/measurement.toml"])),
 }
 # flags whose value may be any garbage (numeric flags get only listed values: garbage such as "9999"
 # revolutions could start a long simulation)

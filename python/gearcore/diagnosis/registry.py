@@ -97,7 +97,7 @@ class Parameter:
                 raise ValueError(f"{where} = {value!r}: expected one of {', '.join(self.choices)}")
             return value
         if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-            raise ValueError(f"{where} = {value!r}: expected a number")
+            raise ValueError(f"{where} = {value!r} is not a number")
         v = float(value)
         if not math.isfinite(v):
             raise ValueError(f"{where} = {value!r}: expected a finite number")
@@ -127,6 +127,8 @@ class EffectSpec:
     harmonic: tuple[str, str] | None = None
     #: catalogue order (the default order of the search)
     rank: int = 100
+    #: how many of its starts are screened (each costs one simulation per screened record)
+    max_starts: int = 4
     #: effects that can look the same, and the measurement that separates them
     lookalikes: Mapping[str, str] = field(default_factory=dict)
     #: (signature) -> None, or why the effect cannot be seen in these data (not identifiable)
@@ -207,7 +209,7 @@ def spec(name: str) -> EffectSpec:
     """The spec of a catalogue effect, or ValueError naming the catalogue."""
     reg = _discover()
     if name not in reg:
-        raise ValueError(f"effect {name!r}: unknown; the catalogue has {', '.join(reg)}")
+        raise ValueError(f"unknown effect {name!r}; the catalogue has {', '.join(reg)}")
     return reg[name]
 
 

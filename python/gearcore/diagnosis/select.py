@@ -31,7 +31,7 @@ WHITE_LIMIT = 14.0         # whiteness statistic below this: white (compare.whit
 MIN_HELDOUT_CHI2 = 25.0    # a cause must remove this much chi2 on held-out blocks ...
 MIN_HELDOUT_GAIN = 0.02    # ... and at least 2 % of the held-out residual
 MAX_CAUSES = 3
-SCREEN_RECORDS = 4         # starts are screened on this many training records
+SCREEN_RECORDS = 3         # starts are screened on this many training records
 FIT_CANDIDATES = 3         # this many candidates are fitted fully per step
 EQUAL_CHI2 = 0.02          # held-out chi2 within 2 % (and 25): indistinguishable
 
@@ -77,7 +77,7 @@ class _Run:
                 continue
             if s.name in self.not_identifiable:
                 continue
-            starts = [Cause(s, s.normalise(st)) for st in s.starts(sig)[:4]]
+            starts = [Cause(s, s.normalise(st)) for st in s.starts(sig)[:s.max_starts]]
             starts = [_perturbed(c) for c in starts]
             outs = self.p.residuals_many([causes + [c] for c in starts], subset)
             for c, res in zip(starts, outs):
@@ -141,9 +141,11 @@ class _Run:
 
     def refine_speeds(self, causes: Sequence[Cause]) -> None:
         """A cause found may have biased a record's speed (a ripple in Hz does not repeat every
-        revolution): the speed error the current residual still shows is applied, and the
-        records simulated again where it exceeds 2e-7."""
+        revolution): once the residual is near the noise, the speed error it still shows is
+        applied, and the records simulated again where it exceeds 2e-7."""
         res = self.p.residuals(causes, self.p.all_idx)
+        if fitness(res, self.p.blocks).level > 2.0:
+            return  # a cause still missing would bias the speeds it is read from
         moved = False
         for i, r in enumerate(self.p.recs):
             bl = [b for b in self.p.blocks if b.rec == i]

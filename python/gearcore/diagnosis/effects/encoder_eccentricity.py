@@ -5,6 +5,7 @@ encoder adds e1; an error of the gear encoder e2 = A sin(k theta2 + phase) adds 
 theta2 = (z1/z2) theta1 (the gear's zero at the marker, fitted freely when unknown)."""
 from __future__ import annotations
 
+import math
 from typing import Any, Mapping
 
 import numpy as np
@@ -30,6 +31,16 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
     return starts
 
 
+def _canonical(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
+    """With z1 = z2 a gear encoder's error is a pinion encoder's with the opposite sign: one name."""
+    z1, z2 = (int(z) for z in model["gear.teeth"])
+    if p.get("shaft") == "gear" and z1 == z2:
+        q = {k: v for k, v in p.items() if k != "shaft"}
+        q["phase"] = math.remainder(float(p.get("phase", 0.0)) + math.pi, 2 * math.pi)
+        return q
+    return dict(p)
+
+
 SPEC = EffectSpec(
     name="encoder_eccentricity",
     description="an angle error of one encoder (mounting, coupling): in the measurement only, no dynamic response",
@@ -45,6 +56,7 @@ SPEC = EffectSpec(
     starts=_starts,
     harmonic=("amplitude", "phase"),
     rank=25,
+    canonical=_canonical,
     lookalikes={"runout": "a speed near the mesh resonance (runout is filtered by the dynamics, an encoder error "
                           "is not)"},
 )

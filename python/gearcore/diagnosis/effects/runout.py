@@ -10,7 +10,9 @@ _K = "effects.runout."
 
 
 def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
-    out = {_K + "order": p["order"], _K + "amplitude_rad": p["amplitude"], _K + "phase_rad": p.get("phase", 0.0)}
+    out = {_K + "order": p["order"], _K + "amplitude_rad": p["amplitude"]}
+    if "phase" in p:
+        out[_K + "phase_rad"] = p["phase"]
     if p.get("shaft", "pinion") != "pinion":
         out[_K + "shaft"] = p["shaft"]
     return out
@@ -21,6 +23,14 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
     if sig.supports(_K + "shaft"):
         shafts["gear"] = sig.teeth("gear") // 2
     return harmonic_starts(sig, {s: min(k, 64) for s, k in shafts.items()})
+
+
+def _canonical(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
+    """With z1 = z2 (and the gear's zero at the marker) a gear runout is the pinion's: said so."""
+    z1, z2 = (int(z) for z in model["gear.teeth"])
+    if p.get("shaft") == "gear" and z1 == z2 and float(model.entries.get("te.gear_angle_at_marker_rad", 0.0)) == 0.0:
+        return {k: v for k, v in p.items() if k != "shaft"}
+    return dict(p)
 
 
 SPEC = EffectSpec(
@@ -38,6 +48,7 @@ SPEC = EffectSpec(
     starts=_starts,
     harmonic=("amplitude", "phase"),
     rank=20,
+    canonical=_canonical,
     lookalikes={"encoder_eccentricity": "a speed near the mesh resonance (runout is filtered by the dynamics, an "
                                         "encoder error is not)",
                 "torque_ripple": "another load (a torque ripple scales with the load, a runout does not)"},

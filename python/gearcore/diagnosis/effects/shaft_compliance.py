@@ -1,7 +1,10 @@
 """A torsionally flexible drive shaft and a motor inertia: a second mode."""
 from __future__ import annotations
 
+import math
 from typing import Any, Mapping
+
+import numpy as np
 
 from ..registry import FREQUENCY, EffectSpec, Parameter, Tolerance
 
@@ -16,13 +19,14 @@ def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _starts(sig: Any) -> list[dict[str, Any]]:
-    """Frequencies around where the residual's energy concentrates in Hz (a resonance the model
-    lacks), from 20 Hz to the band limit, at an inertia ratio of 2."""
-    peak = sig.resonance_hz(20.0, sig.band_limit_hz)
-    if peak is None:
-        return []
-    return [{"frequency_hz": f, "inertia_ratio": 2.0} for f in (peak, peak / 1.4, peak * 1.4, peak / 2.0, peak * 2.0)
-            if 20.0 <= f <= sig.band_limit_hz]
+    """A log grid of mode frequencies from 20 Hz to the band limit (steps of 1.6x) at inertia
+    ratios 0.7 and 3, the ones nearest where the residual's energy concentrates in Hz (a
+    resonance the model lacks) first."""
+    hi = sig.band_limit_hz
+    grid = np.geomspace(20.0, hi, max(2, int(math.log(hi / 20.0) / math.log(1.6)) + 1))
+    peak = sig.resonance_hz(20.0, hi) or math.sqrt(20.0 * hi)
+    grid = sorted(grid, key=lambda f: abs(math.log(f / peak)))
+    return [{"frequency_hz": float(f), "inertia_ratio": r} for f in grid for r in (0.7, 3.0)]
 
 
 SPEC = EffectSpec(
@@ -40,5 +44,6 @@ SPEC = EffectSpec(
     overrides=_overrides,
     starts=_starts,
     rank=40,
+    max_starts=24,
     lookalikes={"mesh_stiffness": "a speed that puts a mesh harmonic on the second mode"},
 )

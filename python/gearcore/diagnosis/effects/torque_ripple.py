@@ -12,7 +12,9 @@ _K = "effects.torque_ripple."
 def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
     if ("frequency_hz" in p) == ("order" in p):
         raise ValueError("effect torque_ripple: give exactly one of frequency_hz and order")
-    out = {_K + "amplitude": p["amplitude"], _K + "phase_rad": p.get("phase", 0.0)}
+    out = {_K + "amplitude": p["amplitude"]}
+    if "phase" in p:
+        out[_K + "phase_rad"] = p["phase"]
     out.update({_K + "frequency_hz": p["frequency_hz"]} if "frequency_hz" in p else {_K + "order": p["order"]})
     if p.get("location", "pinion") != "pinion":
         out[_K + "location"] = p["location"]
