@@ -34,7 +34,10 @@ def parse_effect(text: str) -> tuple[str, dict[str, Any]]:
     """``name:key=value,key=value`` as on the command line, e.g. ``tooth_fault:tooth=17,depth=0.1``."""
     name, _, rest = text.partition(":")
     name = name.strip()
-    s = spec(name)
+    try:
+        s = spec(name)
+    except ValueError as e:
+        raise ValueError(f"--effect {text!r}: {e}") from None
     params: dict[str, Any] = {}
     for item in filter(None, (x.strip() for x in rest.split(","))):
         k, eq, v = item.partition("=")
