@@ -55,6 +55,7 @@ def test_rectangular_fault_window_is_found_and_said_incomplete(tmp_path):
     assert centre == pytest.approx(40.5, abs=0.1)
     assert p["depth"] * p["width"] / 2 == pytest.approx(0.12 * 1.0, rel=0.15)  # the loss area
     assert d.causes[0]["heldout_gain"] > 0.3
+    assert not d.complete and d.level["extended"] > 3
 
 
 def test_two_causes_tooth_fault_and_stiffness(tmp_path):
@@ -66,7 +67,7 @@ def test_two_causes_tooth_fault_and_stiffness(tmp_path):
     assert found["tooth_fault"]["tooth"] == 40
     assert found["tooth_fault"]["depth"] == pytest.approx(0.15, rel=0.1)
     assert found["mesh_stiffness"]["scale"] == pytest.approx(0.93, rel=0.05)
-    assert d.level["extended"] < 1.2  # at the noise in level (whiteness: see the report)
+    assert d.complete and d.level["extended"] < 1.2
     assert all(c["heldout_gain"] > 0.2 for c in d.causes)
     figs = [d.plot_residuals(tmp_path / "r.png"), d.plot_contributions(tmp_path / "c.png"), d.plot_speed()]
     assert len(figs[0].axes) >= 2 and (tmp_path / "r.png").stat().st_size > 10000
@@ -81,7 +82,7 @@ def test_torque_ripple_off_any_grid(tmp_path):
     assert p["frequency_hz"] == pytest.approx(47.3, rel=0.01)
     assert p["amplitude"] == pytest.approx(0.04, rel=0.1)
     assert abs(math.remainder(p["phase"] - 0.3, 2 * math.pi)) < 0.2
-    assert d.level["extended"] < 1.2
+    assert d.complete and d.level["extended"] < 1.2
 
 
 def test_runout_told_from_an_encoder_error(tmp_path):

@@ -24,7 +24,7 @@ from .fit import Cause, Problem, levenberg_marquardt
 from .registry import EffectSpec, choose_names, spec
 from .result import Diagnosis, StepRecord
 from .signature import Signature
-from ..signal.noise import noise_floor
+from ..signal.noise import pooled_noise_floor
 
 LEVEL_AT_FLOOR = 1.2       # RMS / noise floor below this (and white): what remains is noise
 WHITE_LIMIT = 14.0         # whiteness statistic below this: white (compare.whiteness)
@@ -220,13 +220,19 @@ def _noise_floors(problem: Problem, warn: Callable[[str], None], causes: Sequenc
     (the model's response included) repeats, the noise does not. With ``causes``, from what they
     leave (a non-synchronous cause, a ripple in Hz, no longer counts as noise once found)."""
     res = problem.residuals(causes, problem.all_idx) if causes else {i: r.y for i, r in enumerate(problem.recs)}
-    for i, r in enumerate(problem.recs):
-        if res[i] is None:
-            continue
-        r.noise = noise_floor(res[i], r.fs, 60.0 / r.rpm, r.band_hz[1], r.band_hz[0])
-        if r.noise.method != "revolution_difference":
-            warn(f"{r.file}: too short for a revolution-to-revolution noise estimate; the noise floor is the "
-                 f"residual's own median level (an upper bound)")
+    groups: dict[float, list[int]] = {}
+    for i, r in enumerate(problem.recs):  # one sensor chain per sample rate: pooled
+        if res[i] is not None:
+            groups.setdefault(r.fs, []).append(i)
+    for fs, idx in groups.items():
+        recs = [problem.recs[i] for i in idx]
+        floor = pooled_noise_floor([(res[i], fs, 60.0 / problem.recs[i].rpm) for i in idx],
+                                   max(r.band_hz[1] for r in recs), min(r.band_hz[0] for r in recs))
+        for r in recs:
+            r.noise = floor
+        if floor.method != "revolution_difference" and not causes:
+            warn(f"{', '.join(r.file for r in recs)}: too short for a revolution-to-revolution noise estimate; the "
+                 f"noise floor is the residual's own median level (an upper bound)")
     _reblock(problem)
 
 

@@ -78,19 +78,15 @@ def _smoothed(ratio: np.ndarray, f: np.ndarray, ok: np.ndarray, f_lo: float, f_h
     return grid, np.maximum(level, 1e-300)
 
 
-def noise_floor(residual: np.ndarray, fs: float, period_s: float, f_hi: float, f_lo: float = 0.0) -> NoiseFloor:
-    """Noise level per band of a residual (rad) sampled at ``fs`` whose synchronous content repeats
-    every ``period_s``; bands from ``f_lo`` to ``f_hi`` Hz. Records shorter than one period plus 256
-    samples fall back to the median of the residual's own periodogram (method "residual_median":
-    an upper bound, since synchronous lines cannot be told from noise there)."""
-    r = np.asarray(residual, float)
+def _difference_ratio(r: np.ndarray, fs: float, period_s: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """(frequencies, noise-level samples) of a record's revolution difference, or None when the
+    record is too short (one period plus 256 samples)."""
     n = r.size
-    lag = fs * period_s
-    m = int(math.ceil(lag))
+    m = int(math.ceil(fs * period_s))
     margin = 16
     if n - m - 2 * margin < 256:
-        return _residual_median(r, fs, f_lo, f_hi)
-    shifted, valid = fractional_shift(r, lag)
+        return None
+    shifted, valid = fractional_shift(r, fs * period_s)
     d = (shifted - r)[valid][margin:-margin]
     d = d - d.mean()
     nd = d.size
@@ -101,13 +97,34 @@ def noise_floor(residual: np.ndarray, fs: float, period_s: float, f_hi: float, f
     over = 8
     W = np.abs(np.fft.fft(h, over * nd)) ** 2
     W /= W.sum()
-
     f_fine = np.arange(over * nd) * fs / (over * nd)
     factor = 2.0 * (1.0 - np.cos(2 * np.pi * f_fine * period_s))
     eff = np.real(np.fft.ifft(np.fft.fft(factor) * np.conj(np.fft.fft(W))))[::over][: f.size]
     ok = (eff > 0.5) & (f > 0)
-    ratio = np.where(ok, P / np.maximum(eff, 1e-12) / np.sum(h ** 2), np.nan)
-    return NoiseFloor(*_smoothed(ratio, f, ok, f_lo, f_hi), "revolution_difference")
+    return f[ok], P[ok] / eff[ok] / np.sum(h ** 2)
+
+
+def noise_floor(residual: np.ndarray, fs: float, period_s: float, f_hi: float, f_lo: float = 0.0) -> NoiseFloor:
+    """Noise level of a residual (rad) sampled at ``fs`` whose synchronous content repeats every
+    ``period_s``, from ``f_lo`` to ``f_hi`` Hz. Records shorter than one period plus 256 samples
+    fall back to the median of the residual's own periodogram (method "residual_median": an upper
+    bound, since synchronous lines cannot be told from noise there)."""
+    return pooled_noise_floor([(residual, fs, period_s)], f_hi, f_lo)
+
+
+def pooled_noise_floor(records: list[tuple[np.ndarray, float, float]], f_hi: float, f_lo: float = 0.0) -> NoiseFloor:
+    """One noise level from several records of the same sensor chain, (residual, fs, period) each:
+    their revolution-difference samples pooled on one frequency axis, so that a short record's few
+    low-frequency bins are not on their own."""
+    parts = [p for p in (_difference_ratio(np.asarray(r, float), fs, T) for r, fs, T in records) if p is not None]
+    if not parts:
+        r, fs, _ = records[0]
+        return _residual_median(np.asarray(r, float), fs, f_lo, f_hi)
+    f = np.concatenate([p[0] for p in parts])
+    ratio = np.concatenate([p[1] for p in parts])
+    order = np.argsort(f)
+    f, ratio = f[order], ratio[order]
+    return NoiseFloor(*_smoothed(ratio, f, np.ones(f.size, bool), f_lo, f_hi), "revolution_difference")
 
 
 def _residual_median(r: np.ndarray, fs: float, f_lo: float, f_hi: float) -> NoiseFloor:
