@@ -1,44 +1,56 @@
-"""Measured dynamic transmission error: the measurement-set format (docs/data-format.md).
+"""Measurement sets (docs/data-format.md): the manifest ``measurement.toml`` and one CSV record per
+operating point, of either quantity:
 
-A *measurement set* is a folder holding ``measurement.toml`` and one CSV file per operating point
-(header ``t,dte``; ``t`` in s, ``dte`` in the manifest's unit, ``"rad"`` on the pinion or ``"m"``
-along the line of action). :func:`read_measurement` validates the whole set before it returns
-(nothing is half-read) and every problem is a :class:`ValueError` naming the file, the line where
-there is one, and what was expected. :func:`write_measurement` writes a set whole or not at all.
+- ``"dte"``: the dynamic transmission error, header ``t,dte`` (``t`` in s, t = 0 at the pinion's
+  once-per-rev marker; ``dte`` in rad on the pinion or m along the line of action);
+- ``"angles"``: the two encoder angles, header ``t,pinion,gear`` (counts or rad, either sign, any
+  start); gearcore derives the DTE, the tracking angle, the measured speed and checks the ratio
+  (:mod:`gearcore.data.angle_set`).
 
-Order tracking of the records lives in :mod:`gearcore.signal`.
+:func:`read_measurement` validates the whole set before it returns (nothing is half-read) and every
+problem is a :class:`ValueError` naming the file, the line where there is one, and what was
+expected. :func:`write_measurement` and :func:`write_angle_set` write a set whole or not at all.
+CSV records: :mod:`gearcore.data.records`. Order tracking: :mod:`gearcore.signal`.
 """
 from __future__ import annotations
 
 import math
-import numbers
 import os
 import re
 import shutil
 import tempfile
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any, Iterator, Mapping, Sequence
 
 import numpy as np
 import tomli_w
 from numpy.typing import ArrayLike
 
 from ..model import PRESETS, Model, load_model
+from .angle_set import RatioCheck, check_ratio, dte_from_angles, mean_speed_rpm, shaft_angles, speed_profile_rpm
+from .records import (UNIFORM_RTOL, check_revolution, check_time, csv_line, csv_text, is_number, read_columns_csv,
+                      read_record_csv, validate_record)
 
 FORMAT = "gearcore-measurement/1"
 MANIFEST = "measurement.toml"
-UNITS = ("rad", "m")
-QUANTITIES = ("dte",)
-REFERENCES = ("once-per-rev",)
-
-#: uniform-sampling tolerance: |dt_i - step| <= UNIFORM_RTOL * step (+ rounding of the t values)
-UNIFORM_RTOL = 1e-6
+UNITS = ("rad", "m")                    #: units of a DTE set
+ANGLE_UNITS = ("counts", "rad")         #: units of an angles set
+QUANTITIES = ("dte", "angles")
+REFERENCES = ("once-per-rev",)          #: reference of a DTE set
+ANGLE_REFERENCES = ("index", "none")    #: reference of an angles set
+RATIO_MODES = ("error", "report")
 
 _TOP_KEYS = ("format", "model", "description", "signal", "point")
-_SIGNAL_KEYS = ("quantity", "unit", "reference")
-_POINT_KEYS = ("file", "rpm", "torque")
+_SIGNAL_KEYS = ("quantity", "unit", "reference", "counts_per_rev")
+_POINT_KEYS = ("file", "rpm", "torque", "gear_angle_rad")
+_is_number = is_number  # older name, kept for importers
+
+
+def _csv_text(t: np.ndarray, v: np.ndarray, header: str) -> str:
+    """CSV text of a two-column record (see :func:`gearcore.data.records.csv_text`)."""
+    return csv_text([t, v], header)
 
 
 # --------------------------------------------------------------------------------------------
@@ -50,15 +62,26 @@ _POINT_KEYS = ("file", "rpm", "torque")
 class MeasurementPoint:
     """One operating point of a measurement set.
 
-    ``dte`` is always in rad on the pinion (converted from the set's unit on reading); its mean
-    level is arbitrary (encoder zero). ``t`` is in s, uniformly sampled, t = 0 at the marker.
+    ``dte`` is always in rad on the pinion (converted from the set's unit, or derived from the
+    angles); its mean level is arbitrary. ``t`` is in s, uniformly sampled, as recorded: in a DTE
+    set t = 0 is the marker (a record whose first sample is at t = 0.0123 s started 0.0123 s after
+    it); in an angles set the marker is where ``pinion_angle_rad`` is 0 (mod 2π).
+
+    Angle sets also carry the measured angles (``pinion_angle_rad``: the tracking angle, never
+    decreasing; ``gear_shaft_angle_rad``), ``rpm`` is the measured mean speed and ``nominal_rpm``
+    the manifest's (None when absent), and ``ratio`` the ratio check of the record.
     """
 
     file: str          #: CSV file name, relative to the set folder
-    rpm: float         #: nominal pinion speed, rev/min
+    rpm: float         #: pinion speed, rev/min (nominal for DTE sets, measured mean for angles sets)
     torque: float      #: pinion torque, N·m
     t: np.ndarray      #: time, s
     dte: np.ndarray    #: dynamic transmission error, rad on the pinion
+    gear_angle_rad: float | None = None        #: gear angle at the pinion's marker, rad (if known)
+    nominal_rpm: float | None = None           #: the manifest's rpm (None when it gives none)
+    pinion_angle_rad: np.ndarray | None = field(default=None, repr=False)      #: measured, rad
+    gear_shaft_angle_rad: np.ndarray | None = field(default=None, repr=False)  #: measured, rad
+    ratio: RatioCheck | None = None            #: ratio check (angles sets)
 
     @property
     def step_s(self) -> float:
@@ -87,12 +110,33 @@ class MeasurementPoint:
 
     @property
     def samples_per_rev(self) -> float:
-        """Samples per pinion revolution at the nominal speed (not necessarily an integer)."""
+        """Samples per pinion revolution at the mean speed (not necessarily an integer)."""
         return self.sample_rate_hz / self.shaft_frequency_hz
 
     def mesh_frequency_hz(self, teeth: int) -> float:
         """Mesh frequency z1·rpm/60, Hz."""
         return teeth * self.shaft_frequency_hz
+
+    @property
+    def measured_rpm(self) -> float | None:
+        """Mean pinion speed measured from the pinion angle, rev/min (None for DTE sets)."""
+        if self.pinion_angle_rad is None:
+            return None
+        return mean_speed_rpm(np.asarray(self.t, float), self.pinion_angle_rad)
+
+    def pinion_angle(self) -> np.ndarray:
+        """Pinion angle at the samples, rad from the marker: the measured one where the set has
+        it, else 2π·(rpm/60)·t (t as recorded: its start counts)."""
+        if self.pinion_angle_rad is not None:
+            return self.pinion_angle_rad
+        return 2.0 * np.pi * (self.rpm / 60.0) * np.asarray(self.t, float)
+
+    def speed_rpm(self, window_revs: float = 0.1) -> np.ndarray:
+        """Pinion speed at each sample, rev/min: the slope of :meth:`pinion_angle` over a centred
+        window of ``window_revs`` revolutions (constant ``rpm`` for DTE sets)."""
+        if self.pinion_angle_rad is None:
+            return np.full(np.asarray(self.t).size, float(self.rpm))
+        return speed_profile_rpm(np.asarray(self.t, float), self.pinion_angle_rad, window_revs * 60.0 / self.rpm)
 
 
 @dataclass(eq=False)
@@ -111,6 +155,9 @@ class MeasurementSet:
     reference: str
     points: list[MeasurementPoint]
     base_radius_m: float = math.nan  #: pinion base radius Rb1 of the model, m
+    counts_per_rev: tuple[float, float] | None = None  #: (pinion, gear) of an angles set in counts
+    teeth: tuple[int, int] | None = None               #: (z1, z2) of the model
+    warnings: list[str] = field(default_factory=list)  #: what is odd but not an error
 
     def __len__(self) -> int:
         return len(self.points)
@@ -139,6 +186,21 @@ class MeasurementSet:
     def sample_rates_hz(self) -> list[float]:
         """Sample rate of each point, Hz."""
         return [p.sample_rate_hz for p in self.points]
+
+    @property
+    def ratio_checks(self) -> list[RatioCheck]:
+        """The ratio check of every point (angles sets; empty for DTE sets)."""
+        return [p.ratio for p in self.points if p.ratio is not None]
+
+    @property
+    def consistent(self) -> bool:
+        """False when a point's mean angle ratio is off z2/z1 (only with ``ratio="report"``)."""
+        return all(r.consistent for r in self.ratio_checks)
+
+    @property
+    def speeds(self) -> dict[str, dict[str, float | None]]:
+        """{file: {"nominal_rpm": ..., "measured_rpm": ...}} (measured: None for DTE sets)."""
+        return {p.file: {"nominal_rpm": p.nominal_rpm, "measured_rpm": p.measured_rpm} for p in self.points}
 
     def to_rad(self, values: ArrayLike) -> np.ndarray:
         """Convert values in the set's unit to rad on the pinion (m / Rb1 for unit "m")."""
@@ -174,138 +236,6 @@ def base_radius_of(model: str | Path | Model) -> float:
     m = model if isinstance(model, Model) else load_model(model)
     return float(m.geometry["base_radius_m"][0])
 
-
-# --------------------------------------------------------------------------------------------
-# record validation (shared by the reader, the writer and gearcore.te)
-# --------------------------------------------------------------------------------------------
-
-
-def _csv_line(row: int) -> str:
-    """Location of data row ``row`` (0-based) in a CSV file with one header line."""
-    return f", line {row + 2}"
-
-
-def _sample(row: int) -> str:
-    return f", sample {row}"
-
-
-def validate_record(t: ArrayLike, values: ArrayLike, rpm: float | None, where: str,
-                    location: Callable[[int], str] = _sample, *, value_name: str = "dte",
-                    uniform: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """Check a record and return it as float arrays: 1-D, equal lengths, at least 2 samples,
-    finite, ``t`` strictly increasing and (if ``uniform``) uniformly stepped, and covering at
-    least one pinion revolution at ``rpm`` (duration = t[-1] − t[0] + step ≥ 60/rpm s; for a
-    uniform record that is samples × step).
-
-    ``where`` names the record in messages (a file path); ``location(row)`` names a row in it
-    (", line 17" for CSV files). Raises ``ValueError``.
-    """
-    tt = np.asarray(t, dtype=float)
-    vv = np.asarray(values, dtype=float)
-    if tt.ndim != 1 or vv.ndim != 1 or tt.size != vv.size:
-        raise ValueError(f"{where}: t and {value_name} must be 1-D arrays of equal length "
-                         f"(got shapes {tt.shape} and {vv.shape})")
-    n = tt.size
-    if n < 2:
-        raise ValueError(f"{where}: {n} sample(s); expected at least 2 (the time step needs two samples)")
-    for name, arr in (("t", tt), (value_name, vv)):
-        bad = np.flatnonzero(~np.isfinite(arr))
-        if bad.size:
-            r = int(bad[0])
-            raise ValueError(f"{where}{location(r)}: {name} is {float(arr[r])}; expected a finite number")
-    dt = np.diff(tt)
-    bad = np.flatnonzero(dt <= 0.0)
-    if bad.size:
-        r = int(bad[0]) + 1
-        raise ValueError(f"{where}{location(r)}: t = {float(tt[r])!r} s is not greater than the previous "
-                         f"t = {float(tt[r - 1])!r} s; expected strictly increasing time")
-    step = float(np.median(dt))
-    if uniform:
-        tol = UNIFORM_RTOL * step + 16.0 * np.finfo(float).eps * max(abs(tt[0]), abs(tt[-1]))
-        bad = np.flatnonzero(np.abs(dt - step) > tol)
-        if bad.size:
-            r = int(bad[0]) + 1
-            raise ValueError(f"{where}{location(r)}: time step {dt[r - 1]:.10g} s from the previous sample "
-                             f"differs from the record's step {step:.10g} s by {abs(dt[r - 1] - step) / step:.3g} "
-                             f"of a step; expected uniform sampling (relative tolerance {UNIFORM_RTOL:g})")
-    if rpm is not None:
-        needed = 60.0 / rpm
-        duration = float(tt[-1] - tt[0]) + step  # = samples × step when uniform
-        if duration < needed * (1.0 - 1e-9):
-            raise ValueError(f"{where}: the record lasts {duration:.6g} s ({n} samples at {1.0 / step:.6g} Hz), "
-                             f"{duration / needed:.4g} of a pinion revolution; at {rpm:g} rpm one revolution "
-                             f"takes {needed:.6g} s: expected at least {needed:.6g} s (one whole revolution)")
-    return tt, vv
-
-
-def _parse_lines_slowly(path: Path, body: list[str], columns: tuple[str, str]) -> np.ndarray:
-    """Line-by-line parse, only to locate an error the fast path found (or to read what it refused)."""
-    out = np.empty((len(body), 2))
-    expected = ",".join(columns)
-    for i, line in enumerate(body):
-        no = i + 2
-        parts = line.split(",")
-        if len(parts) != 2:
-            if not line.strip():
-                raise ValueError(f"{path}, line {no}: empty line; expected two columns '{expected}'")
-            what = "missing column" if len(parts) < 2 else "extra column"
-            raise ValueError(f"{path}, line {no}: {what}: {len(parts)} value(s) in {line!r}; "
-                             f"expected two columns '{expected}'")
-        for j, part in enumerate(parts):
-            try:
-                x = float(part)
-            except ValueError:
-                raise ValueError(f"{path}, line {no}: {columns[j]} = {part.strip()!r} is not a number; "
-                                 f"expected a decimal number") from None
-            if not math.isfinite(x):
-                raise ValueError(f"{path}, line {no}: {columns[j]} is {part.strip()}; expected a finite number")
-            out[i, j] = x
-    return out
-
-
-def read_record_csv(path: str | Path, value_column: str = "dte", rpm: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Read a two-column CSV record with header exactly ``t,<value_column>``.
-
-    Returns (t in s, values in the file's unit). Validates as :func:`validate_record` does
-    (``rpm`` given: at least one revolution). Every error is a ``ValueError`` naming the file and
-    the line. Fast path: :func:`numpy.loadtxt`; a line-by-line pass runs only to locate an error.
-    """
-    path = Path(path)
-    columns = ("t", value_column)
-    expected = ",".join(columns)
-    try:
-        raw = path.read_bytes()
-    except ValueError as e:  # e.g. an embedded null byte in the name
-        raise ValueError(f"{str(path)!r}: unusable file name ({e}); expected a CSV file with header '{expected}'") from None
-    except FileNotFoundError:
-        raise ValueError(f"{path}: file not found; expected a CSV file with header '{expected}'") from None
-    except IsADirectoryError:
-        raise ValueError(f"{path}: is a folder; expected a CSV file with header '{expected}'") from None
-    except OSError as e:
-        raise ValueError(f"{path}: cannot read: {e.strerror}") from None
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as e:
-        raise ValueError(f"{path}: not UTF-8 text (byte {e.start}); expected a CSV file with header '{expected}'") from None
-    lines = text.splitlines()
-    if not lines:
-        raise ValueError(f"{path}, line 1: empty file; expected the header '{expected}'")
-    if [c.strip() for c in lines[0].split(",")] != list(columns):
-        raise ValueError(f"{path}, line 1: header {lines[0]!r}; expected exactly '{expected}'")
-    end = len(lines)
-    while end > 1 and not lines[end - 1].strip():  # trailing empty lines are harmless
-        end -= 1
-    body = lines[1:end]
-    if len(body) < 2:
-        raise ValueError(f"{path}: {len(body)} data line(s); expected at least 2 lines of '{expected}'")
-    data: np.ndarray | None
-    try:
-        data = np.loadtxt(body, delimiter=",", comments=None, dtype=float, ndmin=2)
-    except ValueError:
-        data = None
-    if data is None or data.shape != (len(body), 2):
-        data = _parse_lines_slowly(path, body, columns)
-    return validate_record(data[:, 0], data[:, 1], rpm, str(path), _csv_line, value_name=value_column)
 
 
 # --------------------------------------------------------------------------------------------
@@ -347,31 +277,15 @@ def _resolve_model_source(model: str, folder: Path) -> str:
     return str(p if p.is_absolute() else folder / p)
 
 
-def _is_number(v: Any) -> bool:
-    """A real number that fits a float (a 400-digit TOML integer does not)."""
-    if not isinstance(v, numbers.Real) or isinstance(v, (bool, np.bool_)):
-        return False
-    try:
-        float(v)
-    except OverflowError:
-        return False
-    return True
-
 
 def _locate(path: str | Path, lines: dict[tuple[Any, str], int], section: Any, key: str) -> str:
     no = lines.get((section, key)) or lines.get((section, ""))
     return f"{path}, line {no}" if no else f"{path}"
 
 
-def read_measurement(path: str | Path) -> MeasurementSet:
-    """Read and validate a measurement set (a folder, or its ``measurement.toml``).
 
-    Everything is checked before anything is returned: the manifest (format, model, signal,
-    points, no unknown keys), the model (loaded with :func:`gearcore.load_model`), and every CSV
-    file (header, columns, numbers, finite values, uniform increasing time, at least one
-    revolution). DTE in unit "m" is converted to rad on the pinion with the model's Rb1.
-    Raises ``ValueError`` naming the file, the line where there is one, and what was expected.
-    """
+def _open_manifest(path: str | Path) -> tuple[Path, Path, str, dict[str, Any]]:
+    """(set folder, manifest path, manifest text, parsed table)."""
     p = Path(path)
     if p.is_dir():
         folder, manifest = p, p / MANIFEST
@@ -391,25 +305,28 @@ def read_measurement(path: str | Path) -> MeasurementSet:
         table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ValueError(f"{manifest}: not valid TOML: {e}") from None
-    lines = _key_lines(text)
-    loc = lambda section, key: _locate(manifest, lines, section, key)  # noqa: E731
+    return folder, manifest, text, table
 
+
+def _check_top(table: Mapping[str, Any], manifest: Path, loc: Any) -> str:
+    """Top-level keys and format; returns the description."""
     for key in table:
         if key not in _TOP_KEYS:
             raise ValueError(f"{loc(None, key)}: unknown key {key!r}; expected only {', '.join(_TOP_KEYS)}")
     for key in ("format", "model", "signal", "point"):
         if key not in table:
             raise ValueError(f"{manifest}: missing key {key!r}; expected {', '.join(_TOP_KEYS)} (description optional)")
-
     fmt = table["format"]
     if fmt != FORMAT:
         raise ValueError(f"{loc(None, 'format')}: format = {fmt!r}; expected {FORMAT!r}")
-
     description = table.get("description", "")
     if not isinstance(description, str):
         raise ValueError(f"{loc(None, 'description')}: description must be a string")
+    return description
 
-    model = table["model"]
+
+def _check_model(model: Any, folder: Path, loc: Any) -> Model:
+    """The manifest's model: a preset or a model file relative to the set folder, loaded."""
     if not isinstance(model, str) or not model:
         raise ValueError(f"{loc(None, 'model')}: model = {model!r}; expected a preset name "
                          f"({', '.join(PRESETS)}) or the path of a model TOML file")
@@ -423,67 +340,166 @@ def read_measurement(path: str | Path) -> MeasurementSet:
                          f"and there is no model file {source}; expected a preset name or a path "
                          f"relative to the set folder")
     try:
-        nominal = load_model(source)
+        return load_model(source)
     except ValueError as e:
         raise ValueError(f"{loc(None, 'model')}: model {model!r}: {e}") from None
-    rb1 = float(nominal.geometry["base_radius_m"][0])
 
-    signal = table["signal"]
-    sig_sec = ("signal", None)
+
+def _choice(signal: Mapping[str, Any], key: str, allowed: Sequence[str], what: str, loc: Any) -> str:
+    sec = ("signal", None)
+    if key not in signal:
+        raise ValueError(f"{loc(sec, '')}: missing key signal.{key}; expected "
+                         f"{' or '.join(repr(a) for a in allowed)} ({what})")
+    if signal[key] not in allowed:
+        raise ValueError(f"{loc(sec, key)}: signal.{key} = {signal[key]!r}; expected "
+                         f"{' or '.join(repr(a) for a in allowed)} ({what})")
+    return str(signal[key])
+
+
+def _check_signal(signal: Any, loc: Any) -> tuple[str, str, str, tuple[float, float] | None]:
+    """(quantity, unit, reference, counts_per_rev) of the [signal] table."""
+    sec = ("signal", None)
     if not isinstance(signal, dict):
         raise ValueError(f"{loc(None, 'signal')}: signal must be a table [signal]")
     for key in signal:
         if key not in _SIGNAL_KEYS:
-            raise ValueError(f"{loc(sig_sec, key)}: unknown key signal.{key}; expected only "
-                             f"{', '.join(_SIGNAL_KEYS)}")
-    for key, allowed, what in (("quantity", QUANTITIES, "dynamic transmission error on the pinion"),
-                               ("unit", UNITS, "rad on the pinion or m along the line of action"),
-                               ("reference", REFERENCES, "t = 0 at the pinion's once-per-revolution marker")):
-        if key not in signal:
-            raise ValueError(f"{loc(sig_sec, '')}: missing key signal.{key}; expected "
-                             f"{' or '.join(repr(a) for a in allowed)} ({what})")
-        if signal[key] not in allowed:
-            raise ValueError(f"{loc(sig_sec, key)}: signal.{key} = {signal[key]!r}; expected "
-                             f"{' or '.join(repr(a) for a in allowed)} ({what})")
-    unit = signal["unit"]
+            raise ValueError(f"{loc(sec, key)}: unknown key signal.{key}; expected only {', '.join(_SIGNAL_KEYS)}")
+    quantity = _choice(signal, "quantity", QUANTITIES, "dynamic transmission error on the pinion, or the two "
+                       "encoder angles", loc)
+    if quantity == "dte":
+        unit = _choice(signal, "unit", UNITS, "rad on the pinion or m along the line of action", loc)
+        ref = _choice(signal, "reference", REFERENCES, "t = 0 at the pinion's once-per-revolution marker", loc)
+    else:
+        unit = _choice(signal, "unit", ANGLE_UNITS, "encoder counts, or rad", loc)
+        ref = _choice(signal, "reference", ANGLE_REFERENCES, "angle 0 at each shaft's index mark, or arbitrary "
+                      "zeros", loc)
+    cpr = signal.get("counts_per_rev")
+    if quantity == "angles" and unit == "counts":
+        if cpr is None:
+            raise ValueError(f"{loc(sec, '')}: missing key signal.counts_per_rev; expected [pinion, gear] counts "
+                             f"per revolution (required with unit = 'counts')")
+        if (not isinstance(cpr, list) or len(cpr) != 2
+                or not all(is_number(c) and math.isfinite(c) and c > 0 for c in cpr)):
+            raise ValueError(f"{loc(sec, 'counts_per_rev')}: signal.counts_per_rev = {cpr!r}; expected two "
+                             f"numbers > 0, [pinion, gear] counts per revolution")
+        return quantity, unit, ref, (float(cpr[0]), float(cpr[1]))
+    if cpr is not None:
+        raise ValueError(f"{loc(sec, 'counts_per_rev')}: signal.counts_per_rev is used only with quantity = "
+                         f"'angles' and unit = 'counts'; expected no counts_per_rev here")
+    return quantity, unit, ref, None
 
+
+@dataclass(frozen=True)
+class _PointSpec:
+    file: str
+    rpm: float | None
+    torque: float
+    gear_angle_rad: float | None
+
+
+def _check_point(q: Mapping[str, Any], i: int, quantity: str, seen: set[str], loc: Any) -> _PointSpec:
+    sec, name = ("point", i), f"point {i + 1}"
+    required = ("file", "rpm", "torque") if quantity == "dte" else ("file", "torque")
+    for key in q:
+        if key not in _POINT_KEYS:
+            raise ValueError(f"{loc(sec, key)}: {name}: unknown key {key!r}; expected only {', '.join(_POINT_KEYS)}")
+    for key in required:
+        if key not in q:
+            raise ValueError(f"{loc(sec, '')}: {name}: missing key {key!r}; expected {', '.join(required)}")
+    file = q["file"]
+    if not isinstance(file, str) or not file:
+        raise ValueError(f"{loc(sec, 'file')}: {name}: file = {file!r}; expected a CSV file name")
+    if file in seen:
+        raise ValueError(f"{loc(sec, 'file')}: {name}: file {file!r} is listed twice; expected one file per point")
+    seen.add(file)
+    rpm, torque, gear = q.get("rpm"), q["torque"], q.get("gear_angle_rad")
+    if rpm is not None and (not is_number(rpm) or not math.isfinite(rpm) or rpm <= 0):
+        raise ValueError(f"{loc(sec, 'rpm')}: {name} ({file}): rpm = {rpm!r}; expected a pinion speed > 0 rev/min")
+    if not is_number(torque) or not math.isfinite(torque) or torque < 0:
+        raise ValueError(f"{loc(sec, 'torque')}: {name} ({file}): torque = {torque!r}; expected a pinion "
+                         f"torque >= 0 N*m")
+    if gear is not None:
+        if quantity != "dte":
+            raise ValueError(f"{loc(sec, 'gear_angle_rad')}: {name} ({file}): gear_angle_rad is for DTE sets; an "
+                             f"angles set measures the gear angle (reference = 'index' gives its phase)")
+        if not is_number(gear) or not math.isfinite(gear):
+            raise ValueError(f"{loc(sec, 'gear_angle_rad')}: {name} ({file}): gear_angle_rad = {gear!r}; expected "
+                             f"the gear's angle at the pinion's marker, a finite number in rad")
+    return _PointSpec(file, None if rpm is None else float(rpm), float(torque), None if gear is None else float(gear))
+
+
+def _read_dte_point(folder: Path, spec: _PointSpec, unit: str, rb1: float) -> MeasurementPoint:
+    assert spec.rpm is not None
+    t, v = read_record_csv(folder / spec.file, "dte", spec.rpm)
+    return MeasurementPoint(file=spec.file, rpm=spec.rpm, torque=spec.torque, t=t, dte=to_rad(v, unit, rb1),
+                            gear_angle_rad=spec.gear_angle_rad, nominal_rpm=spec.rpm)
+
+
+def _read_angle_point(folder: Path, spec: _PointSpec, unit: str, reference: str,
+                      cpr: tuple[float, float] | None, teeth: tuple[int, int]) -> MeasurementPoint:
+    path = folder / spec.file
+    _, data = read_columns_csv(path, [("t", "pinion", "gear")])
+    t, step = check_time(data[:, 0], str(path), csv_line)
+    angles = shaft_angles(t, data[:, 1], data[:, 2], unit, cpr, str(path))
+    rpm = mean_speed_rpm(t, angles.tracking_rad)
+    check_revolution(float(t[-1] - t[0]) + step, rpm, f"{path} (measured {rpm:.6g} rpm)", t.size, step)
+    ratio = check_ratio(spec.file, t, angles, teeth, cpr, where=str(path))
+    gear0 = None
+    if reference == "index":  # the gear's angle when the pinion last passed its marker
+        z1, z2 = teeth
+        gear0 = float(np.mod(angles.gear_rad[0] - (z1 / z2) * np.mod(angles.pinion_rad[0], 2 * np.pi), 2 * np.pi))
+    return MeasurementPoint(file=spec.file, rpm=rpm, torque=spec.torque, t=t,
+                            dte=dte_from_angles(angles.pinion_rad, angles.gear_rad, teeth), gear_angle_rad=gear0,
+                            nominal_rpm=spec.rpm, pinion_angle_rad=angles.tracking_rad,
+                            gear_shaft_angle_rad=angles.gear_rad, ratio=ratio)
+
+
+def read_measurement(path: str | Path, ratio: str = "error") -> MeasurementSet:
+    """Read and validate a measurement set (a folder, or its ``measurement.toml``).
+
+    Everything is checked before anything is returned: the manifest (format, model, signal,
+    points, no unknown keys), the model (loaded with :func:`gearcore.load_model`), and every CSV
+    file (header, columns, numbers, finite values, uniform increasing time, at least one
+    revolution). DTE in unit "m" is converted to rad on the pinion with the model's Rb1; an angles
+    set gets its DTE, tracking angle and measured speed derived (:mod:`gearcore.data.angle_set`).
+
+    ``ratio``: what a mean angle ratio off z2/z1 by more than 0.2 % does in an angles set:
+    ``"error"`` (default) raises, naming the measured ratio, the encoder whose scale is off and
+    the counts_per_rev that would make the set consistent; ``"report"`` loads the set and leaves
+    the finding in :attr:`MeasurementSet.ratio_checks` (``consistent`` is then False).
+    Raises ``ValueError`` naming the file, the line where there is one, and what was expected.
+    """
+    if ratio not in RATIO_MODES:
+        raise ValueError(f"ratio = {ratio!r}: expected one of {', '.join(RATIO_MODES)}")
+    folder, manifest, text, table = _open_manifest(path)
+    lines = _key_lines(text)
+    loc = lambda section, key: _locate(manifest, lines, section, key)  # noqa: E731
+    description = _check_top(table, manifest, loc)
+    nominal = _check_model(table["model"], folder, loc)
+    rb1 = float(nominal.geometry["base_radius_m"][0])
+    teeth = (int(nominal["gear.teeth"][0]), int(nominal["gear.teeth"][1]))
+    quantity, unit, reference, cpr = _check_signal(table["signal"], loc)
     raw_points = table["point"]
     if not isinstance(raw_points, list) or not raw_points or not all(isinstance(q, dict) for q in raw_points):
         raise ValueError(f"{loc(None, 'point')}: expected one or more [[point]] tables")
-    specs: list[tuple[str, float, float]] = []
     seen: set[str] = set()
-    for i, q in enumerate(raw_points):
-        sec = ("point", i)
-        name = f"point {i + 1}"
-        for key in q:
-            if key not in _POINT_KEYS:
-                raise ValueError(f"{loc(sec, key)}: {name}: unknown key {key!r}; expected only "
-                                 f"{', '.join(_POINT_KEYS)}")
-        for key in _POINT_KEYS:
-            if key not in q:
-                raise ValueError(f"{loc(sec, '')}: {name}: missing key {key!r}; expected "
-                                 f"{', '.join(_POINT_KEYS)}")
-        file = q["file"]
-        if not isinstance(file, str) or not file:
-            raise ValueError(f"{loc(sec, 'file')}: {name}: file = {file!r}; expected a CSV file name")
-        if file in seen:
-            raise ValueError(f"{loc(sec, 'file')}: {name}: file {file!r} is listed twice; expected one file per point")
-        seen.add(file)
-        rpm, torque = q["rpm"], q["torque"]
-        if not _is_number(rpm) or not math.isfinite(rpm) or rpm <= 0:
-            raise ValueError(f"{loc(sec, 'rpm')}: {name} ({file}): rpm = {rpm!r}; expected a pinion "
-                             f"speed > 0 rev/min")
-        if not _is_number(torque) or not math.isfinite(torque) or torque < 0:
-            raise ValueError(f"{loc(sec, 'torque')}: {name} ({file}): torque = {torque!r}; expected a "
-                             f"pinion torque >= 0 N*m")
-        specs.append((file, float(rpm), float(torque)))
-
-    points = []
-    for file, rpm, torque in specs:
-        t, v = read_record_csv(folder / file, "dte", rpm)
-        points.append(MeasurementPoint(file=file, rpm=rpm, torque=torque, t=t, dte=to_rad(v, unit, rb1)))
-    return MeasurementSet(path=folder, model=model, description=description, quantity=signal["quantity"],
-                          unit=unit, reference=signal["reference"], points=points, base_radius_m=rb1)
+    specs = [_check_point(q, i, quantity, seen, loc) for i, q in enumerate(raw_points)]
+    if quantity == "dte":
+        points = [_read_dte_point(folder, s, unit, rb1) for s in specs]
+    else:
+        points = [_read_angle_point(folder, s, unit, reference, cpr, teeth) for s in specs]
+    warnings = []
+    for p in points:
+        if p.ratio is not None and not p.ratio.consistent:
+            if ratio == "error":
+                raise ValueError(p.ratio.message)
+            warnings.append(p.ratio.message)
+        if p.nominal_rpm is not None and p.measured_rpm is not None and abs(p.measured_rpm / p.nominal_rpm - 1) > 0.05:
+            warnings.append(f"{folder / p.file}: measured {p.measured_rpm:.6g} rpm, the manifest says "
+                            f"{p.nominal_rpm:g} rpm; the measured speed is used")
+    return MeasurementSet(path=folder, model=table["model"], description=description, quantity=quantity, unit=unit,
+                          reference=reference, points=points, base_radius_m=rb1, counts_per_rev=cpr, teeth=teeth,
+                          warnings=warnings)
 
 
 # --------------------------------------------------------------------------------------------
@@ -491,84 +507,38 @@ def read_measurement(path: str | Path) -> MeasurementSet:
 # --------------------------------------------------------------------------------------------
 
 
-def _csv_text(t: np.ndarray, v: np.ndarray, header: str) -> str:
-    """CSV text with shortest round-trip (repr) numbers: exact on reading back."""
-    body = "\n".join(map(",".join, zip(map(repr, t.tolist()), map(repr, v.tolist()))))
-    return f"{header}\n{body}\n"
-
-
-def _point_fields(obj: Any, i: int) -> tuple[float, float, np.ndarray, np.ndarray]:
-    try:
-        rpm, torque, t, dte = obj.rpm, obj.torque, obj.t, obj.dte
-    except AttributeError:
-        raise ValueError(f"point {i}: expected a MeasurementPoint (or an object with rpm, torque, t, dte)") from None
-    if not _is_number(rpm) or not math.isfinite(rpm) or rpm <= 0:
-        raise ValueError(f"point {i}: rpm = {rpm!r}; expected a pinion speed > 0 rev/min")
-    if not _is_number(torque) or not math.isfinite(torque) or torque < 0:
-        raise ValueError(f"point {i}: torque = {torque!r}; expected a pinion torque >= 0 N*m")
-    tt, vv = validate_record(t, dte, float(rpm), f"point {i} ({float(rpm):g} rpm)")
-    return float(rpm), float(torque), tt, vv
-
-
-def write_measurement(path: str | Path, points: Sequence[Any], model: str | Path | Model = "chen2014",
-                      unit: str = "rad", description: str = "", overwrite: bool = False) -> Path:
-    """Write a measurement set folder (``measurement.toml`` and ``p000.csv``, ``p001.csv``, ...).
-
-    ``points``: :class:`MeasurementPoint` objects (or anything with ``rpm``, ``torque``, ``t`` in s
-    and ``dte`` in rad, such as a :class:`gearcore.Response`); DTE is written in ``unit`` ("rad",
-    or "m" = rad · Rb1 of the model). ``model``: a preset name, a model TOML path (as seen from the
-    current folder; the manifest records it relative to the set folder), or a :class:`Model`
-    (copied into the set as ``model.toml``). Numbers are written with ``repr`` (shortest exact
-    round trip).
-
-    The set is written into a temporary sibling folder, checked, then renamed into place, so an
-    interrupted write leaves nothing half-written. An existing non-empty folder is refused unless
-    ``overwrite``; then it is replaced (renamed aside, then deleted once the new set is in place).
-    Returns the folder path.
-    """
-    target = Path(path)
-    if unit not in UNITS:
-        raise ValueError(f"unit {unit!r}: expected 'rad' (on the pinion) or 'm' (along the line of action)")
-    if not isinstance(description, str):
-        raise ValueError("description: expected a string")
-    if not points:
-        raise ValueError("points: expected at least one operating point")
-    model_text: str | None = None
+def _model_ref(model: str | Path | Model, target: Path) -> tuple[Model, str, str | None]:
+    """(the model, how the manifest names it, the text of model.toml to copy into the set or None)."""
     if isinstance(model, Model):
-        nominal, model_ref, model_text = model, "model.toml", model.to_toml()
-    elif str(model) in PRESETS:
-        nominal, model_ref = load_model(str(model)), str(model)
-    else:
-        mp = Path(model)
-        if not mp.is_file():
-            raise ValueError(f"model {str(model)!r}: not a preset ({', '.join(PRESETS)}) and no such model file")
-        nominal = load_model(mp)
-        model_ref = os.path.relpath(mp.resolve(), target.resolve())
-    rb1 = float(nominal.geometry["base_radius_m"][0])
-    fields = [_point_fields(obj, i) for i, obj in enumerate(points)]
+        return model, "model.toml", model.to_toml()
+    if str(model) in PRESETS:
+        return load_model(str(model)), str(model), None
+    mp = Path(model)
+    if not mp.is_file():
+        raise ValueError(f"model {str(model)!r}: not a preset ({', '.join(PRESETS)}) and no such model file")
+    return load_model(mp), os.path.relpath(mp.resolve(), target.resolve()), None
 
+
+def _write_set_folder(target: Path, files: Mapping[str, str], overwrite: bool,
+                      check: Any = None) -> Path:
+    """Write ``files`` (name → text) as the folder ``target``, whole or not at all: into a
+    temporary sibling, fsynced, ``check(folder)`` (raises to refuse), then renamed into place. An
+    existing non-empty folder is replaced only with ``overwrite`` (renamed aside, then deleted)."""
     if target.exists() and not target.is_dir():
         raise ValueError(f"{target}: exists and is not a folder; expected a folder path for the measurement set")
     if target.is_dir() and any(target.iterdir()) and not overwrite:
         raise ValueError(f"{target}: folder exists and is not empty; pass overwrite=True to replace it")
-
-    manifest: dict[str, Any] = {"format": FORMAT, "model": model_ref, "description": description,
-                                "signal": {"quantity": "dte", "unit": unit, "reference": "once-per-rev"},
-                                "point": []}
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent))
     old: Path | None = None
     try:
-        for i, (rpm, torque, t, dte) in enumerate(fields):
-            name = f"p{i:03d}.csv"
-            (tmp / name).write_text(_csv_text(t, from_rad(dte, unit, rb1), "t,dte"))
-            manifest["point"].append({"file": name, "rpm": rpm, "torque": torque})
-        if model_text is not None:
-            (tmp / model_ref).write_text(model_text)
-        (tmp / MANIFEST).write_text(tomli_w.dumps(manifest))
+        for name, text in files.items():
+            (tmp / name).write_text(text)
         for f in tmp.iterdir():
             with open(f, "rb") as fh:
                 os.fsync(fh.fileno())
+        if check is not None:
+            check(tmp)
         if target.is_dir() and any(target.iterdir()):
             if not overwrite:
                 raise ValueError(f"{target}: folder exists and is not empty; pass overwrite=True to replace it")
@@ -590,7 +560,115 @@ def write_measurement(path: str | Path, points: Sequence[Any], model: str | Path
     return target
 
 
+def _point_fields(obj: Any, i: int) -> tuple[float, float, np.ndarray, np.ndarray, float | None]:
+    try:
+        rpm, torque, t, dte = obj.rpm, obj.torque, obj.t, obj.dte
+    except AttributeError:
+        raise ValueError(f"point {i}: expected a MeasurementPoint (or an object with rpm, torque, t, dte)") from None
+    if not is_number(rpm) or not math.isfinite(rpm) or rpm <= 0:
+        raise ValueError(f"point {i}: rpm = {rpm!r}; expected a pinion speed > 0 rev/min")
+    if not is_number(torque) or not math.isfinite(torque) or torque < 0:
+        raise ValueError(f"point {i}: torque = {torque!r}; expected a pinion torque >= 0 N*m")
+    gear = getattr(obj, "gear_angle_rad", None)
+    if gear is not None and not (is_number(gear) and math.isfinite(gear)):
+        raise ValueError(f"point {i}: gear_angle_rad = {gear!r}; expected a finite angle in rad (or None)")
+    tt, vv = validate_record(t, dte, float(rpm), f"point {i} ({float(rpm):g} rpm)")
+    return float(rpm), float(torque), tt, vv, None if gear is None else float(gear)
+
+
+def write_measurement(path: str | Path, points: Sequence[Any], model: str | Path | Model = "chen2014",
+                      unit: str = "rad", description: str = "", overwrite: bool = False) -> Path:
+    """Write a DTE measurement set folder (``measurement.toml`` and ``p000.csv``, ``p001.csv``, ...).
+
+    ``points``: :class:`MeasurementPoint` objects (or anything with ``rpm``, ``torque``, ``t`` in s
+    and ``dte`` in rad, such as a :class:`gearcore.Response`; an optional ``gear_angle_rad`` is
+    written too); DTE is written in ``unit`` ("rad", or "m" = rad · Rb1 of the model); ``t`` as
+    given (its start counts: t = 0 is the marker). ``model``: a preset name, a model TOML path (as
+    seen from the current folder; the manifest records it relative to the set folder), or a
+    :class:`Model` (copied into the set as ``model.toml``). Numbers are written with ``repr``
+    (shortest exact round trip).
+
+    Whole or not at all (see :func:`_write_set_folder`); an existing non-empty folder is refused
+    unless ``overwrite``. Returns the folder path.
+    """
+    target = Path(path)
+    if unit not in UNITS:
+        raise ValueError(f"unit {unit!r}: expected 'rad' (on the pinion) or 'm' (along the line of action)")
+    if not isinstance(description, str):
+        raise ValueError("description: expected a string")
+    if not points:
+        raise ValueError("points: expected at least one operating point")
+    nominal, model_ref, model_text = _model_ref(model, target)
+    rb1 = float(nominal.geometry["base_radius_m"][0])
+    fields = [_point_fields(obj, i) for i, obj in enumerate(points)]
+    manifest: dict[str, Any] = {"format": FORMAT, "model": model_ref, "description": description,
+                                "signal": {"quantity": "dte", "unit": unit, "reference": "once-per-rev"},
+                                "point": []}
+    files: dict[str, str] = {}
+    for i, (rpm, torque, t, dte, gear) in enumerate(fields):
+        name = f"p{i:03d}.csv"
+        files[name] = _csv_text(t, from_rad(dte, unit, rb1), "t,dte")
+        entry: dict[str, Any] = {"file": name, "rpm": rpm, "torque": torque}
+        if gear is not None:
+            entry["gear_angle_rad"] = gear
+        manifest["point"].append(entry)
+    if model_text is not None:
+        files[model_ref] = model_text
+    files[MANIFEST] = tomli_w.dumps(manifest)
+    return _write_set_folder(target, files, overwrite)
+
+
+@dataclass(eq=False)
+class AngleRecord:
+    """One point of an angles set to write: the two encoder angles as recorded."""
+
+    t: np.ndarray          #: time, s (uniform step, any start)
+    pinion: np.ndarray     #: pinion angle in the set's unit (counts or rad), either sign
+    gear: np.ndarray       #: gear angle in the set's unit
+    torque: float          #: pinion torque, N·m
+    rpm: float | None = None   #: nominal pinion speed, rev/min (optional)
+
+
+def write_angle_set(path: str | Path, records: Sequence[AngleRecord], model: str | Path | Model = "chen2014",
+                    unit: str = "counts", counts_per_rev: Sequence[float] | None = None, reference: str = "none",
+                    description: str = "", overwrite: bool = False) -> Path:
+    """Write an angles measurement set (``quantity = "angles"``, point files ``t,pinion,gear``).
+
+    The set is read back before it is moved into place (every check of :func:`read_measurement`
+    but the ratio check, which reports: a set with a wrong ``counts_per_rev`` is what a rig may
+    well hand over, and writing it is no error). Whole or not at all. Returns the folder path.
+    """
+    target = Path(path)
+    if unit not in ANGLE_UNITS:
+        raise ValueError(f"unit {unit!r}: expected one of {', '.join(ANGLE_UNITS)}")
+    if reference not in ANGLE_REFERENCES:
+        raise ValueError(f"reference {reference!r}: expected one of {', '.join(ANGLE_REFERENCES)}")
+    if not records:
+        raise ValueError("records: expected at least one operating point")
+    _, model_ref, model_text = _model_ref(model, target)
+    signal: dict[str, Any] = {"quantity": "angles", "unit": unit, "reference": reference}
+    if unit == "counts":
+        if counts_per_rev is None or len(counts_per_rev) != 2:
+            raise ValueError("counts_per_rev: expected [pinion, gear] counts per revolution with unit 'counts'")
+        signal["counts_per_rev"] = [int(c) if float(c).is_integer() else float(c) for c in counts_per_rev]
+    manifest: dict[str, Any] = {"format": FORMAT, "model": model_ref, "description": description,
+                                "signal": signal, "point": []}
+    files: dict[str, str] = {}
+    for i, r in enumerate(records):
+        name = f"p{i:03d}.csv"
+        files[name] = csv_text([r.t, r.pinion, r.gear], "t,pinion,gear")
+        entry: dict[str, Any] = {"file": name, "torque": float(r.torque)}
+        if r.rpm is not None:
+            entry["rpm"] = float(r.rpm)
+        manifest["point"].append(entry)
+    if model_text is not None:
+        files[model_ref] = model_text
+    files[MANIFEST] = tomli_w.dumps(manifest)
+    return _write_set_folder(target, files, overwrite, check=lambda folder: read_measurement(folder, ratio="report"))
+
+
 __all__ = [
-    "FORMAT", "MANIFEST", "MeasurementPoint", "MeasurementSet", "base_radius_of", "from_rad",
-    "read_measurement", "read_record_csv", "to_rad", "validate_record", "write_measurement",
+    "ANGLE_REFERENCES", "ANGLE_UNITS", "AngleRecord", "FORMAT", "MANIFEST", "MeasurementPoint", "MeasurementSet",
+    "UNIFORM_RTOL", "base_radius_of", "from_rad", "read_measurement", "read_record_csv", "to_rad",
+    "validate_record", "write_angle_set", "write_measurement",
 ]

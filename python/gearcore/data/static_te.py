@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike
 
 from ..model import Model, load_model
 from ..signal.orders import order_phases
-from .measurement import read_record_csv, validate_record
+from .records import read_record_csv, validate_record
 
 METHODS = ("eq25", "lstsq")
 WINDOWS = ("rect", "hann")

@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 from scipy.integrate import cumulative_simpson, quad
 from scipy.interpolate import CubicSpline
 
-from ..data.measurement import _is_number, validate_record
+from ..data.records import is_number as _is_number, validate_record
 from .orders import order_spectrum as _order_spectrum
 
 

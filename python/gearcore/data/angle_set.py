@@ -1,0 +1,203 @@
+"""Encoder-angle records (``quantity = "angles"``, docs/data-format.md): the two shaft angles as a
+rig records them, turned into what the rest of gearcore uses.
+
+From a point file ``t,pinion,gear`` (counts or rad, either sign, any start) this module makes:
+
+- the shaft angles in rad, each turned so that its direction of rotation counts as positive.
+  Latched integer counts are interpolated by the elapsed-time method
+  (:func:`gearcore.data.encoders.angle_from_counts`), which is much closer to the true angle than
+  the counts' staircase;
+- the DTE on the pinion, θ1 − (z2/z1)·θ2 (rad, the model's S/Rb1; mean removed: it is arbitrary);
+- the tracking angle: the measured pinion angle, never decreasing, zero = the marker, so that
+  order tracking follows the real speed (which drifts within a record);
+- the measured speed, and the ratio check: a meshing pair turns at exactly z2/z1, so a mean angle
+  ratio off by more than :data:`RATIO_TOLERANCE` is an error of the measurement chain. The mesh
+  line tells which encoder is wrong: it sits at order z1 of a correct pinion encoder and at order
+  z2 of a correct gear encoder.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .encoders import angle_from_counts
+
+#: relative deviation of the mean angle ratio from z2/z1 beyond which a set is inconsistent
+RATIO_TOLERANCE = 2e-3
+
+
+@dataclass(eq=False)
+class ShaftAngles:
+    """The two measured shaft angles of one record, rad, each increasing with the rotation."""
+
+    pinion_rad: np.ndarray     #: pinion angle at the samples (zero = the pinion's marker)
+    gear_rad: np.ndarray       #: gear angle at the samples
+    tracking_rad: np.ndarray   #: pinion angle for order tracking: never decreasing
+    pinion_sign: int           #: +1, or −1 where the file counted the other way
+    gear_sign: int
+
+
+def shaft_angles(t: np.ndarray, pinion: np.ndarray, gear: np.ndarray, unit: str,
+                 counts_per_rev: tuple[float, float] | None, where: str) -> ShaftAngles:
+    """The columns of an angles record as :class:`ShaftAngles` (see the module docstring)."""
+    out = []
+    for name, col, cpr in (("pinion", pinion, counts_per_rev[0] if counts_per_rev else None),
+                           ("gear", gear, counts_per_rev[1] if counts_per_rev else None)):
+        travel = float(col[-1] - col[0])
+        if travel == 0.0:
+            raise ValueError(f"{where}: the {name} angle does not move (first and last value {col[0]!r}); "
+                             f"expected a record of turning shafts")
+        sign = 1 if travel > 0 else -1
+        v = sign * col
+        if unit == "counts":
+            assert cpr is not None
+            if np.all(v == np.rint(v)):  # latched counts: interpolate between the edges
+                rad = angle_from_counts(t, v, cpr).angle_rad
+                track = angle_from_counts(t, v, cpr, monotone=True).angle_rad if name == "pinion" else rad
+            else:                         # already interpolated counts
+                rad = track = 2.0 * np.pi * v / cpr
+        else:
+            rad = track = v.astype(float)
+        out.append((rad, track, sign))
+    track = out[0][1]
+    bad = np.flatnonzero(np.diff(track) < 0)
+    if bad.size:
+        r = int(bad[0]) + 1
+        raise ValueError(f"{where}, line {r + 2}: the pinion angle goes back by "
+                         f"{float(track[r - 1] - track[r]):.4g} rad; expected a shaft turning one way")
+    return ShaftAngles(pinion_rad=out[0][0], gear_rad=out[1][0], tracking_rad=track,
+                       pinion_sign=out[0][2], gear_sign=out[1][2])
+
+
+def dte_from_angles(pinion_rad: np.ndarray, gear_rad: np.ndarray, teeth: tuple[int, int]) -> np.ndarray:
+    """DTE on the pinion, θ1 − (z2/z1)·θ2 (rad), mean removed."""
+    z1, z2 = teeth
+    d = np.asarray(pinion_rad, float) - (z2 / z1) * np.asarray(gear_rad, float)
+    return d - d.mean()
+
+
+def mean_speed_rpm(t: np.ndarray, angle_rad: np.ndarray) -> float:
+    """Mean speed over the record, rev/min: least-squares slope of the angle in time."""
+    slope = np.polyfit(t - t.mean(), angle_rad, 1)[0]
+    return float(slope * 60.0 / (2.0 * np.pi))
+
+
+def speed_profile_rpm(t: np.ndarray, angle_rad: np.ndarray, window_s: float) -> np.ndarray:
+    """Speed at each sample, rev/min: the angle's slope over a centred window of ``window_s``
+    (clipped at the ends), which averages the mesh-rate wobble and the encoder steps."""
+    step = float(np.median(np.diff(t)))
+    half = max(1, int(round(0.5 * window_s / step)))
+    i = np.arange(t.size)
+    lo, hi = np.clip(i - half, 0, t.size - 1), np.clip(i + half, 0, t.size - 1)
+    return (angle_rad[hi] - angle_rad[lo]) / (t[hi] - t[lo]) * 60.0 / (2.0 * np.pi)
+
+
+@dataclass(eq=False)
+class RatioCheck:
+    """The mean angle ratio of a record against z2/z1, and what a deviation says."""
+
+    file: str
+    measured_ratio: float        #: mean pinion/gear angle ratio
+    expected_ratio: float        #: z2/z1
+    deviation: float             #: measured/expected − 1
+    faulty_encoder: str | None   #: "pinion", "gear", or None (consistent, or undecided)
+    mesh_order_pinion: float | None  #: the mesh line's order on the pinion encoder's scale
+    mesh_order_gear: float | None    #: ... on the gear encoder's scale
+    counts_per_rev_fix: tuple[float, float] | None  #: counts_per_rev that makes the set consistent
+    scale_fix: tuple[float, float]   #: factors on (pinion, gear) angles that make it consistent
+    message: str
+
+    @property
+    def consistent(self) -> bool:
+        """True when the ratio is within :data:`RATIO_TOLERANCE` of z2/z1."""
+        return abs(self.deviation) <= RATIO_TOLERANCE
+
+
+def _ratio_fit(pinion: np.ndarray, gear: np.ndarray, pinion_revs: float, gear_revs: float) -> tuple[float, np.ndarray]:
+    """Least-squares θ1 = c + R·θ2 + once- and twice-per-rev terms of either shaft that the record
+    covers at least once (they would tilt the slope of a short record). Returns (R, residual)."""
+    cols = [np.ones_like(gear), gear - gear.mean()]
+    for k in (1, 2):
+        if k * gear_revs >= 1.0:
+            cols += [np.sin(k * gear), np.cos(k * gear)]
+        if k * pinion_revs >= 1.0:
+            cols += [np.sin(k * pinion), np.cos(k * pinion)]
+    a = np.column_stack(cols)
+    coef, *_ = np.linalg.lstsq(a, pinion, rcond=None)
+    return float(coef[1]), pinion - a[:, :2] @ coef[:2]
+
+
+def _line_amplitude(residual: np.ndarray, phase: np.ndarray, orders: list[float]) -> np.ndarray:
+    """Amplitudes of sinusoids at ``orders`` of ``phase`` fitted jointly (with a mean and a ramp)."""
+    cols = [np.ones_like(phase), phase - phase.mean()]
+    for k in orders:
+        cols += [np.sin(k * phase), np.cos(k * phase)]
+    coef, *_ = np.linalg.lstsq(np.column_stack(cols), residual, rcond=None)
+    return np.hypot(coef[2::2], coef[3::2])
+
+
+def check_ratio(file: str, t: np.ndarray, angles: ShaftAngles, teeth: tuple[int, int],
+                counts_per_rev: tuple[float, float] | None, where: str | None = None) -> RatioCheck:
+    """The ratio check of one record (see the module docstring); never raises for a deviation.
+    ``where`` names the record in the message (default ``file``)."""
+    where = file if where is None else where
+    z1, z2 = teeth
+    expected = z2 / z1
+    p, g = angles.pinion_rad, angles.gear_rad
+    p_revs = float(p[-1] - p[0]) / (2 * np.pi)
+    g_revs = float(g[-1] - g[0]) / (2 * np.pi)
+    ratio, residual = _ratio_fit(p, g, p_revs, g_revs)
+    dev = ratio / expected - 1.0
+    scale = (1.0, 1.0)
+    if abs(dev) <= RATIO_TOLERANCE:
+        return RatioCheck(file, ratio, expected, dev, None, None, None, None, scale,
+                          f"{where}: mean angle ratio {ratio:.6g} = z2/z1 {dev:+.3%}")
+    # two hypotheses: the pinion encoder is right (mesh line at pinion order z1) or the gear's
+    # (mesh line at gear order z2, i.e. pinion-encoder order z2/R); harmonics 1..3 where sampled
+    fs = 1.0 / float(np.median(np.diff(t)))
+    nyquist_order = 0.5 * fs / (p_revs / float(t[-1] - t[0]))
+    cand = {"gear": float(z1), "pinion": z2 / ratio}   # key: the encoder that would be wrong
+    power = {}
+    for wrong, order in cand.items():
+        harm = [m * order for m in (1, 2, 3) if m * max(cand.values()) < 0.8 * nyquist_order]
+        other = [m * cand["pinion" if wrong == "gear" else "gear"] for m in (1, 2, 3)
+                 if m * max(cand.values()) < 0.8 * nyquist_order]
+        amps = _line_amplitude(residual, p, harm + other)
+        power[wrong] = float(np.sum(amps[:len(harm)] ** 2))
+    ranked = sorted(power, key=power.get, reverse=True)
+    decided = power[ranked[0]] > 4.0 * power[ranked[1]]
+    wrong = ranked[0] if decided else None
+    if wrong == "pinion":
+        scale = (expected / ratio, 1.0)
+    elif wrong == "gear":
+        scale = (1.0, ratio / expected)
+    fix = None
+    if wrong and counts_per_rev:
+        fix = (counts_per_rev[0] / scale[0], counts_per_rev[1] / scale[1])
+    order_p = cand[wrong] if wrong else None
+    order_g = order_p * ratio if order_p is not None else None
+    head = (f"{where}: the mean angle ratio pinion/gear is {ratio:.5g}, expected z2/z1 = {z2}/{z1} = {expected:.5g} "
+            f"({dev:+.2%}; a meshing pair cannot slip more than {RATIO_TOLERANCE:.1%}): a scale error of the "
+            f"measurement chain, most often a wrong counts_per_rev")
+    if wrong is None:
+        msg = (f"{head}. The mesh line is not clear enough to tell which encoder is off (pinion order {z1} and "
+               f"{z2 / ratio:.4g} equally weak); either pinion angles × {expected / ratio:.6g} or gear angles × "
+               f"{ratio / expected:.6g} make the set consistent")
+    else:
+        right = "gear" if wrong == "pinion" else "pinion"
+        what = (f"counts_per_rev = [{_fmt(fix[0])}, {_fmt(fix[1])}]" if fix else
+                f"{wrong} angles × {1.0 / (scale[0] if wrong == 'pinion' else scale[1]):.6g}")
+        msg = (f"{head}. The mesh line sits at order {order_p:.4g} of the pinion encoder and {order_g:.4g} of the "
+               f"gear encoder (z1 = {z1}, z2 = {z2}): the {right} encoder is right, the {wrong} encoder's scale "
+               f"is off by {(1.0 / (scale[0] * scale[1]) - 1.0):+.2%}; with {what} the set is consistent")
+    return RatioCheck(file, ratio, expected, dev, wrong, order_p, order_g, fix, scale, msg)
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.0f}" if abs(x - round(x)) < 0.05 else f"{x:.2f}"
+
+
+__all__ = ["RATIO_TOLERANCE", "RatioCheck", "ShaftAngles", "check_ratio", "dte_from_angles", "mean_speed_rpm",
+           "shaft_angles", "speed_profile_rpm"]
