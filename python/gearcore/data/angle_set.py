@@ -79,9 +79,9 @@ def dte_from_angles(pinion_rad: np.ndarray, gear_rad: np.ndarray, teeth: tuple[i
 
 
 def mean_speed_rpm(t: np.ndarray, angle_rad: np.ndarray) -> float:
-    """Mean speed over the record, rev/min: least-squares slope of the angle in time."""
-    slope = np.polyfit(t - t.mean(), angle_rad, 1)[0]
-    return float(slope * 60.0 / (2.0 * np.pi))
+    """Mean speed over the record, rev/min: angle travelled / time taken, first to last sample
+    (a least-squares slope would weigh a speed drift unevenly)."""
+    return float((angle_rad[-1] - angle_rad[0]) / (t[-1] - t[0]) * 60.0 / (2.0 * np.pi))
 
 
 def speed_profile_rpm(t: np.ndarray, angle_rad: np.ndarray, window_s: float) -> np.ndarray:
@@ -182,9 +182,12 @@ def check_ratio(file: str, t: np.ndarray, angles: ShaftAngles, teeth: tuple[int,
             f"({dev:+.2%}; a meshing pair cannot slip more than {RATIO_TOLERANCE:.1%}): a scale error of the "
             f"measurement chain, most often a wrong counts_per_rev")
     if wrong is None:
-        msg = (f"{head}. The mesh line is not clear enough to tell which encoder is off (pinion order {z1} and "
-               f"{z2 / ratio:.4g} equally weak); either pinion angles × {expected / ratio:.6g} or gear angles × "
-               f"{ratio / expected:.6g} make the set consistent")
+        sep = abs(z1 - z2 / ratio)
+        why = (f"pinion orders {z1} and {z2 / ratio:.4g} are closer than the record's resolution of "
+               f"1/{p_revs:.3g} orders (it would take {1.0 / sep:.3g} revolutions)" if sep * p_revs < 1.0 else
+               f"the mesh line is not above the noise at pinion order {z1} or {z2 / ratio:.4g}")
+        msg = (f"{head}. Which encoder is off cannot be told: {why}; either pinion angles × {expected / ratio:.6g} "
+               f"or gear angles × {ratio / expected:.6g} make the set consistent")
     else:
         right = "gear" if wrong == "pinion" else "pinion"
         what = (f"counts_per_rev = [{_fmt(fix[0])}, {_fmt(fix[1])}]" if fix else
@@ -196,7 +199,8 @@ def check_ratio(file: str, t: np.ndarray, angles: ShaftAngles, teeth: tuple[int,
 
 
 def _fmt(x: float) -> str:
-    return f"{x:.0f}" if abs(x - round(x)) < 0.05 else f"{x:.2f}"
+    """Counts per revolution as a user would write them: the integer when it is within 0.02 %."""
+    return f"{round(x)}" if abs(x - round(x)) <= 2e-4 * abs(x) else f"{x:.2f}"
 
 
 __all__ = ["RATIO_TOLERANCE", "RatioCheck", "ShaftAngles", "check_ratio", "dte_from_angles", "mean_speed_rpm",
