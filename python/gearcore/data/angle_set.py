@@ -61,12 +61,16 @@ def shaft_angles(t: np.ndarray, pinion: np.ndarray, gear: np.ndarray, unit: str,
         else:
             rad = track = v.astype(float)
         out.append((rad, track, sign))
-    track = out[0][1]
-    bad = np.flatnonzero(np.diff(track) < 0)
+    # a shaft may dither back across an edge (two counts allowed), not turn back
+    rad = out[0][0]
+    allowed = 2.5 * 2.0 * np.pi / counts_per_rev[0] if unit == "counts" and counts_per_rev else 0.0
+    back = np.maximum.accumulate(rad) - rad
+    bad = np.flatnonzero(back > allowed)
     if bad.size:
-        r = int(bad[0]) + 1
-        raise ValueError(f"{where}, line {r + 2}: the pinion angle goes back by "
-                         f"{float(track[r - 1] - track[r]):.4g} rad; expected a shaft turning one way")
+        r = int(bad[0])
+        raise ValueError(f"{where}, line {r + 2}: the pinion angle goes back by {float(back[r]):.4g} rad from its "
+                         f"highest value so far; expected a shaft turning one way")
+    track = out[0][1]
     return ShaftAngles(pinion_rad=out[0][0], gear_rad=out[1][0], tracking_rad=track,
                        pinion_sign=out[0][2], gear_sign=out[1][2])
 
@@ -117,7 +121,8 @@ class RatioCheck:
 
 def _ratio_fit(pinion: np.ndarray, gear: np.ndarray, pinion_revs: float, gear_revs: float) -> tuple[float, np.ndarray]:
     """Least-squares θ1 = c + R·θ2 + once- and twice-per-rev terms of either shaft that the record
-    covers at least once (they would tilt the slope of a short record). Returns (R, residual)."""
+    covers at least once (they would tilt the slope of a short record). Returns (R, the residual
+    of the whole fit, which holds the mesh lines)."""
     cols = [np.ones_like(gear), gear - gear.mean()]
     for k in (1, 2):
         if k * gear_revs >= 1.0:
@@ -126,16 +131,20 @@ def _ratio_fit(pinion: np.ndarray, gear: np.ndarray, pinion_revs: float, gear_re
             cols += [np.sin(k * pinion), np.cos(k * pinion)]
     a = np.column_stack(cols)
     coef, *_ = np.linalg.lstsq(a, pinion, rcond=None)
-    return float(coef[1]), pinion - a[:, :2] @ coef[:2]
+    return float(coef[1]), pinion - a @ coef
 
 
-def _line_amplitude(residual: np.ndarray, phase: np.ndarray, orders: list[float]) -> np.ndarray:
-    """Amplitudes of sinusoids at ``orders`` of ``phase`` fitted jointly (with a mean and a ramp)."""
+def _line_amplitudes(residual: np.ndarray, phase: np.ndarray, orders: list[float]) -> tuple[np.ndarray, float]:
+    """Amplitudes of sinusoids at ``orders`` of ``phase`` fitted jointly (with a mean and a ramp),
+    and the amplitude a line of noise alone would have: rms(fit residual)·sqrt(2/N)."""
     cols = [np.ones_like(phase), phase - phase.mean()]
     for k in orders:
         cols += [np.sin(k * phase), np.cos(k * phase)]
-    coef, *_ = np.linalg.lstsq(np.column_stack(cols), residual, rcond=None)
-    return np.hypot(coef[2::2], coef[3::2])
+    a = np.column_stack(cols)
+    coef, *_ = np.linalg.lstsq(a, residual, rcond=None)
+    rest = residual - a @ coef
+    noise = float(np.sqrt(np.mean(rest**2)) * math.sqrt(2.0 / residual.size))
+    return np.hypot(coef[2::2], coef[3::2]), max(noise, 1e-12 * float(np.max(np.abs(residual))))
 
 
 def check_ratio(file: str, t: np.ndarray, angles: ShaftAngles, teeth: tuple[int, int],
@@ -159,15 +168,14 @@ def check_ratio(file: str, t: np.ndarray, angles: ShaftAngles, teeth: tuple[int,
     fs = 1.0 / float(np.median(np.diff(t)))
     nyquist_order = 0.5 * fs / (p_revs / float(t[-1] - t[0]))
     cand = {"gear": float(z1), "pinion": z2 / ratio}   # key: the encoder that would be wrong
-    power = {}
-    for wrong, order in cand.items():
-        harm = [m * order for m in (1, 2, 3) if m * max(cand.values()) < 0.8 * nyquist_order]
-        other = [m * cand["pinion" if wrong == "gear" else "gear"] for m in (1, 2, 3)
-                 if m * max(cand.values()) < 0.8 * nyquist_order]
-        amps = _line_amplitude(residual, p, harm + other)
-        power[wrong] = float(np.sum(amps[:len(harm)] ** 2))
+    harmonics = [m for m in (1, 2, 3) if m * max(cand.values()) < 0.8 * nyquist_order]
+    amps, noise = _line_amplitudes(residual, p, [m * cand["gear"] for m in harmonics] +
+                                   [m * cand["pinion"] for m in harmonics])
+    power = {"gear": float(np.sum(amps[:len(harmonics)] ** 2)), "pinion": float(np.sum(amps[len(harmonics):] ** 2))}
     ranked = sorted(power, key=power.get, reverse=True)
-    decided = power[ranked[0]] > 4.0 * power[ranked[1]]
+    # the stronger candidate must stand well above the fit's noise per line, and dominate
+    visible = math.sqrt(power[ranked[0]]) > 5.0 * noise * math.sqrt(len(harmonics))
+    decided = visible and power[ranked[0]] > 4.0 * power[ranked[1]]
     wrong = ranked[0] if decided else None
     if wrong == "pinion":
         scale = (expected / ratio, 1.0)
@@ -183,9 +191,13 @@ def check_ratio(file: str, t: np.ndarray, angles: ShaftAngles, teeth: tuple[int,
             f"measurement chain, most often a wrong counts_per_rev")
     if wrong is None:
         sep = abs(z1 - z2 / ratio)
-        why = (f"pinion orders {z1} and {z2 / ratio:.4g} are closer than the record's resolution of "
-               f"1/{p_revs:.3g} orders (it would take {1.0 / sep:.3g} revolutions)" if sep * p_revs < 1.0 else
-               f"the mesh line is not above the noise at pinion order {z1} or {z2 / ratio:.4g}")
+        if not visible:
+            why = f"the mesh line is not above the noise at pinion order {z1} or {z2 / ratio:.4g}"
+        elif sep * p_revs < 1.0:
+            why = (f"pinion orders {z1} and {z2 / ratio:.4g} are closer than the record's resolution of "
+                   f"1/{p_revs:.3g} orders (it would take {1.0 / sep:.3g} revolutions)")
+        else:
+            why = f"lines stand at both pinion orders {z1} and {z2 / ratio:.4g}"
         msg = (f"{head}. Which encoder is off cannot be told: {why}; either pinion angles × {expected / ratio:.6g} "
                f"or gear angles × {ratio / expected:.6g} make the set consistent")
     else:

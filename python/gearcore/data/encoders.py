@@ -62,13 +62,13 @@ def _levels(x: ArrayLike, name: str, threshold: float | None) -> np.ndarray:
         f = np.asarray(v, dtype=float)
         bad = np.flatnonzero((f != 0.0) & (f != 1.0))
         if bad.size:
-            raise ValueError(f"{name}, sample {int(bad[0])}: value {f[bad[0]]!r}; expected logic levels 0 or 1 "
+            raise ValueError(f"{name}, sample {int(bad[0])}: value {float(f[bad[0]])!r}; expected logic levels 0 or 1 "
                              f"(or give a threshold for analog samples)")
         return f.astype(np.int64)
     f = np.asarray(v, dtype=float)
     bad = np.flatnonzero(~np.isfinite(f))
     if bad.size:
-        raise ValueError(f"{name}, sample {int(bad[0])}: value {f[bad[0]]!r}; expected a finite number")
+        raise ValueError(f"{name}, sample {int(bad[0])}: value {float(f[bad[0]])!r}; expected a finite number")
     return (f > threshold).astype(np.int64)
 
 
@@ -141,7 +141,7 @@ def edges_to_angle(edge_times_s: ArrayLike, t: ArrayLike, counts_per_rev: float,
     for name, arr in (("edge time", te), ("level", lv), ("t", tt)):
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
-            raise ValueError(f"{name} {int(bad[0])}: {arr[bad[0]]!r}; expected a finite number")
+            raise ValueError(f"{name} {int(bad[0])}: {float(arr[bad[0]])!r}; expected a finite number")
     if not (math.isfinite(time_error_s) and time_error_s >= 0):
         raise ValueError(f"time_error_s = {time_error_s!r}: expected a number >= 0 s")
     if monotone and te.size:
@@ -151,8 +151,8 @@ def edges_to_angle(edge_times_s: ArrayLike, t: ArrayLike, counts_per_rev: float,
         raise ValueError(f"{te.size} edge(s): expected at least 2 (the encoder must move)")
     bad = np.flatnonzero(np.diff(te) <= 0)
     if bad.size:
-        raise ValueError(f"edge {int(bad[0]) + 1}: time {te[bad[0] + 1]!r} s is not after the previous edge's "
-                         f"{te[bad[0]]!r} s; expected increasing edge times")
+        raise ValueError(f"edge {int(bad[0]) + 1}: time {float(te[bad[0] + 1])!r} s is not after the previous edge's "
+                         f"{float(te[bad[0]])!r} s; expected increasing edge times")
     q = 2.0 * np.pi / float(counts_per_rev)
     ang = lv * q
     out = np.interp(tt, te, ang)

@@ -664,7 +664,14 @@ def write_angle_set(path: str | Path, records: Sequence[AngleRecord], model: str
     if model_text is not None:
         files[model_ref] = model_text
     files[MANIFEST] = tomli_w.dumps(manifest)
-    return _write_set_folder(target, files, overwrite, check=lambda folder: read_measurement(folder, ratio="report"))
+
+    def check(folder: Path) -> None:  # errors name the set being written, not its temporary folder
+        try:
+            read_measurement(folder, ratio="report")
+        except ValueError as e:
+            raise ValueError(str(e).replace(str(folder), str(target))) from None
+
+    return _write_set_folder(target, files, overwrite, check=check)
 
 
 __all__ = [
