@@ -261,8 +261,8 @@ def test_cli_te_bad_input(tmp_path):
     rec = _write_record(tmp_path / "nan.csv", t, x)
     with pytest.raises(ValueError, match=r"nan\.csv, line 5: te is nan; expected a finite number"):
         te_command([str(rec), "--rpm", "6"])
-    rec = _write_record(tmp_path / "hdr.csv", *slow_roll(12), header="t,dte")
-    with pytest.raises(ValueError, match=r"hdr\.csv, line 1: header 't,dte'; expected exactly 't,te'"):
+    rec = _write_record(tmp_path / "hdr.csv", *slow_roll(12), header="t,x")
+    with pytest.raises(ValueError, match=r"hdr\.csv, line 1: header 't,x'; expected exactly 't,te' or 't,dte'"):
         te_command(["te", str(rec), "--rpm", "6"])
     with pytest.raises(ValueError, match=r"missing\.csv: file not found"):
         te_command([str(tmp_path / "missing.csv"), "--rpm", "6"])
@@ -273,3 +273,57 @@ def test_cli_te_bad_input(tmp_path):
     rec = _write_record(tmp_path / "short.csv", *slow_roll(12))
     with pytest.raises(ValueError, match=r"short\.csv: the record lasts 120 s .*at 0\.4 rpm one revolution takes 150 s"):
         te_command([str(rec), "--rpm", "0.4"])   # 12 revolutions at 6 rpm, 0.8 at 0.4 rpm
+
+
+def test_cli_te_reads_a_sets_dte_file_and_short_records_fall_back_to_lstsq(tmp_path, capsys):
+    phases = np.array([0.3, -0.2, 0.1, 0.5, -0.4, 0.2])
+    t, x = slow_roll(3.2, phases=phases, t0=0.0123)            # 3.2 revolutions, starting after the marker
+    rec = _write_record(tmp_path / "p000.csv", t, x, header="t,dte")
+    assert te_command([str(rec), "--rpm", "6"]) == 0
+    out = capsys.readouterr().out
+    assert "lstsq" in out and "note: 3.2 revolutions: eq 25 needs more than 5" in out
+    r = harmonics_from_record(t, x, RPM, Z)                     # the library's default: the same choice
+    assert r.method == "lstsq" and "least squares instead" in r.note
+    np.testing.assert_allclose(r.h, np.abs(H) * np.where(np.arange(7) == 0, np.sign(H), 1), rtol=1e-8, atol=1e-15)
+    wrapped = np.angle(np.exp(1j * (r.phases - phases - np.pi * (H[1:] < 0))))
+    np.testing.assert_allclose(wrapped, 0.0, atol=1e-8)  # phases at the marker: the start time counts
+    assert harmonics_from_record(*slow_roll(12.5), RPM, Z).note.startswith("12.5 revolutions: eq 25 needs whole")
+    assert harmonics_from_record(*slow_roll(12), RPM, Z).method == "eq25"
+
+
+MODEL_WITH_COMMENTS = """# my rig's pair: measured 2026-12-01
+name = "rig"
+
+[gear]
+teeth = [61, 61]   # pinion, gear
+module_mm = 4.0
+
+[te]   # to be measured
+shaft_orders_rad = [0.0, 0.0, 0.0, 0.0]   # replaced by gearcore te
+"""
+
+
+def test_cli_te_write_keeps_the_model_files_comments(tmp_path, capsys):
+    base = gearcore.load_model().to_toml()
+    model_file = tmp_path / "rig.toml"
+    # a complete model whose [gear] and [te] sections carry the user's comments
+    text = base.replace('[gear]\n', '# my rig\'s pair: measured 2026-12-01\n[gear]   # pinion, gear\n', 1)
+    text = text.replace("[te]\n", "[te]   # to be measured\n", 1)
+    model_file.write_text(text)
+    rec = _write_record(tmp_path / "slow.csv", *slow_roll(12))
+    out = tmp_path / "rig-te.toml"
+    assert te_command([str(rec), "--rpm", "6", "--model", str(model_file), "--set", "mesh.exponent=1.2",
+                       "--write", str(out)]) == 0
+    assert "comments kept" in capsys.readouterr().out
+    written = out.read_text()
+    assert "# my rig's pair: measured 2026-12-01" in written and "[te]   # to be measured" in written
+    m = gearcore.load_model(out)
+    assert m["mesh.exponent"] == 1.2                            # the --set override is written too
+    np.testing.assert_allclose(m["te.mesh_orders_rad"], H[4:], rtol=1e-8)
+    # in place: the model file itself
+    assert te_command([str(rec), "--rpm", "6", "--model", str(model_file), "--write", str(model_file)]) == 0
+    assert "# my rig's pair" in model_file.read_text()
+    np.testing.assert_allclose(gearcore.load_model(model_file)["te.mesh_orders_rad"], H[4:], rtol=1e-8)
+    # the preset's own comments are kept as well
+    assert te_command([str(rec), "--rpm", "6", "--write", str(tmp_path / "p.toml")]) == 0
+    assert "# static transmission error on the pinion (Table 1)" in (tmp_path / "p.toml").read_text()

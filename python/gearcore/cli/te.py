@@ -1,4 +1,5 @@
-"""``gearcore te RECORD.csv --rpm R``: static TE harmonics of a slow-roll record."""
+"""``gearcore te RECORD.csv --rpm R``: static TE harmonics of a slow-roll record (``t,te`` or a
+measurement set's ``t,dte`` file)."""
 from __future__ import annotations
 
 import argparse
@@ -8,8 +9,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..data.measurement import read_record_csv
-from ..data.static_te import METHODS, WINDOWS, TEHarmonics, harmonics_from_record, write_model_with_te
+from ..data.records import read_record_csv
+from ..data.static_te import METHODS, WINDOWS, TEHarmonics, harmonics_from_record, write_te_model_file
 from ..model import load_model
 from ._args import Parser, add_model_arguments, count, overrides, positive_number
 
@@ -19,17 +20,22 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "te", help="static TE harmonics h0..h6 of a slow-roll record (eq 25 or least squares)",
         description="Static transmission error harmonics (seed eq 24/25) from a slow-roll record "
-                    "RECORD.csv with header t,te (s, rad on the pinion; t = 0 at the once-per-rev marker).")
-    p.add_argument("record", metavar="RECORD.csv", help="CSV record with header t,te (s, rad)")
+                    "RECORD.csv with header t,te or t,dte (s, rad on the pinion; t = 0 at the once-per-rev "
+                    "marker: a record starting at t > 0 started that long after it).")
+    p.add_argument("record", metavar="RECORD.csv", help="CSV record with header t,te or t,dte (s, rad)")
     p.add_argument("--rpm", type=positive_number, required=True, help="pinion speed of the record, rev/min")
     p.add_argument("--teeth", type=count, default=None, help="pinion teeth z1 (default: the model's)")
     add_model_arguments(p)
-    p.add_argument("--method", choices=METHODS, default="eq25", help="eq25 (the paper's, default) or lstsq")
+    p.add_argument("--method", choices=METHODS, default="auto",
+                   help="auto (default: eq25, the paper's, where it applies — uniform, whole revolutions, more "
+                        "than --bandwidth-bins of them — else lstsq, with a note), eq25 or lstsq")
     p.add_argument("--window", choices=WINDOWS, default="rect", help="spectral window of eq25 (default rect)")
     p.add_argument("--bandwidth-bins", type=count, default=5, help="eq25 band half-width in lines (default 5)")
     p.add_argument("--zero-phases", action="store_true",
                    help="write phases 0 with signed amplitudes (the paper's choice) instead of the fitted phases")
-    p.add_argument("--write", metavar="OUT.toml", help="write the model with these TE harmonics")
+    p.add_argument("--write", metavar="OUT.toml",
+                   help="write the model with these TE harmonics (the model file's comments are kept: its [te] "
+                        "keys are edited in place; OUT.toml may be the model file itself)")
     p.set_defaults(func=run)
     return p
 
@@ -73,16 +79,21 @@ def run(args: argparse.Namespace | Sequence[str]) -> int:
         raise ValueError(f"--teeth {teeth} differs from the model's z1 = {z_model} ({model.name}); "
                          f"expected the same pinion for --write")
     record = Path(args.record)
-    t, te = read_record_csv(record, "te", args.rpm)
+    t, te = read_record_csv(record, ("te", "dte"), args.rpm)
     h = harmonics_from_record(t, te, args.rpm, teeth, method=args.method, bandwidth_bins=args.bandwidth_bins,
                               window=args.window, where=str(record))
     win = f", {h.window} window" if h.method == "eq25" else ""
     print(f"{record}: {h.method}{win}; {h.rpm:g} rpm, z1 = {h.teeth}, {h.revolutions:.6g} revolutions, "
           f"{t.size} samples at {1.0 / float(np.median(np.diff(t))):.6g} Hz")
+    if h.note:
+        print(f"  note: {h.note}")
     print(format_table(h))
     print(f"  residual rms {h.residual_rms_rad:.4e} rad")
     if args.write:
-        write_model_with_te(model, h, args.write, zero_phases=args.zero_phases)
-        print(f"wrote {args.write}")
+        _, kept = write_te_model_file(model, h, args.write, zero_phases=args.zero_phases,
+                                      source_overrides=overrides(args.overrides))
+        how = (f"the [te] keys of {args.model} edited in place, its comments kept" if kept else
+               f"written fresh from the model ({args.model} could not be edited in place: no comments to keep)")
+        print(f"wrote {args.write}: {how}")
     sys.stdout.flush()
     return 0

@@ -15,17 +15,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from importlib import resources
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..model import Model, load_model
+from ..io_atomic import write_text_atomic
+from ..model import PRESETS, Model, load_model, model_from_toml_text
 from ..signal.orders import order_phases
-from .records import read_record_csv, validate_record
+from .records import validate_record
+from .toml_edit import set_keys
 
-METHODS = ("eq25", "lstsq")
+METHODS = ("auto", "eq25", "lstsq")
 WINDOWS = ("rect", "hann")
 
 
@@ -54,6 +57,7 @@ class TEHarmonics:
     revolutions: float          #: revolutions covered by the record (samples × step × f1)
     window: str = "rect"        #: spectral window of eq25 ("rect" or "hann"); "none" for lstsq
     residual_rms_rad: float = math.nan  #: RMS of record − fitted e_s(t), rad
+    note: str = ""              #: why ``method="auto"`` chose least squares (empty otherwise)
 
     @property
     def orders(self) -> np.ndarray:
@@ -133,7 +137,23 @@ def eq25_amplitudes(signal: ArrayLike, sample_rate_hz: float, frequencies_hz: Ar
     return np.array(out)
 
 
-def harmonics_from_record(t: ArrayLike, te_rad: ArrayLike, rpm: float, teeth: int, method: str = "eq25",
+def _auto_method(tt: np.ndarray, revs: float, bandwidth_bins: int) -> tuple[str, str]:
+    """eq 25 where it applies (uniform step, a whole number of revolutions, more than
+    ``bandwidth_bins`` of them), else least squares: (method, note)."""
+    dt = np.diff(tt)
+    step = float(np.median(dt))
+    if np.any(np.abs(dt - step) > 1e-6 * step + 16 * np.finfo(float).eps * abs(tt[-1])):
+        return "lstsq", "non-uniform sampling: eq 25 needs a uniform step; least squares instead"
+    if revs <= bandwidth_bins:
+        return "lstsq", (f"{revs:.4g} revolutions: eq 25 needs more than {bandwidth_bins} (its ±{bandwidth_bins}-line "
+                         f"bands would reach the neighbouring shaft orders); least squares instead")
+    if abs(revs - round(revs)) > 1e-6 * revs:
+        return "lstsq", (f"{revs:.6g} revolutions: eq 25 needs whole revolutions (leakage biases it otherwise); "
+                         f"least squares instead")
+    return "eq25", ""
+
+
+def harmonics_from_record(t: ArrayLike, te_rad: ArrayLike, rpm: float, teeth: int, method: str = "auto",
                           bandwidth_bins: int = 5, window: str = "rect", where: str = "record") -> TEHarmonics:
     """Static-TE harmonics h0…h6 and phases from a slow-roll TE record (rad on the pinion, t in s,
     t = 0 at the once-per-rev marker, uniformly sampled, at least one revolution at ``rpm``).
@@ -167,6 +187,9 @@ def harmonics_from_record(t: ArrayLike, te_rad: ArrayLike, rpm: float, teeth: in
     record; exact for noiseless data of that form, whatever the record length (≥ 1 revolution);
     with white noise its sin/cos coefficients are unbiased (the amplitudes, their hypot, only by
     the usual second-order Rice bias).
+
+    ``method="auto"`` (default): eq 25 where it applies (uniform step, whole revolutions, more than
+    ``bandwidth_bins`` of them), else least squares, with the reason in :attr:`TEHarmonics.note`.
     """
     if method not in METHODS:
         raise ValueError(f"method {method!r}: expected one of {', '.join(METHODS)}")
@@ -185,6 +208,9 @@ def harmonics_from_record(t: ArrayLike, te_rad: ArrayLike, rpm: float, teeth: in
     fs = 1.0 / step
     n = tt.size
     revs = n * step * f1
+    note = ""
+    if method == "auto":
+        method, note = _auto_method(tt, revs, int(bandwidth_bins))
     orders = np.array([1, 2, 3, teeth, 2 * teeth, 3 * teeth], dtype=float)
     if 3 * teeth * f1 >= fs / 2.0:
         raise ValueError(f"{where}: sample rate {fs:.6g} Hz is too low for mesh order 3 ({3 * teeth * f1:.6g} Hz at "
@@ -217,7 +243,7 @@ def harmonics_from_record(t: ArrayLike, te_rad: ArrayLike, rpm: float, teeth: in
         phases = _wrap(np.arctan2(c, s))
     out = TEHarmonics(shaft_orders_rad=np.concatenate([[h0], amps[:3]]), mesh_orders_rad=amps[3:].copy(),
                       shaft_phases_rad=phases[:3].copy(), mesh_phases_rad=phases[3:].copy(), method=method,
-                      teeth=teeth, rpm=float(rpm), revolutions=float(revs), window=window)
+                      teeth=teeth, rpm=float(rpm), revolutions=float(revs), window=window, note=note)
     out.residual_rms_rad = float(np.sqrt(np.mean((x - out.evaluate(tt)) ** 2)))
     return out
 
@@ -242,18 +268,57 @@ def to_te_table(harmonics: TEHarmonics, signed: bool = False, zero_phases: bool 
     }
 
 
-def write_model_with_te(model: Model | str | Path, harmonics: TEHarmonics, out_path: str | Path,
-                        signed: bool = False, zero_phases: bool = False) -> Model:
-    """Write ``model`` with its static TE replaced by ``harmonics`` to ``out_path`` (TOML, whole or
-    not at all) and return the new model. The model's pinion teeth must match the harmonics'."""
+def _source_text(model: Model) -> str | None:
+    """The TOML text the model was loaded from (its preset or file), or None."""
+    if model.source in PRESETS:
+        return resources.files("gearcore").joinpath("presets", f"{model.source}.toml").read_text()
+    try:
+        return Path(model.source).read_text()
+    except (OSError, ValueError):
+        return None
+
+
+def write_te_model_file(model: Model | str | Path, harmonics: TEHarmonics, out_path: str | Path,
+                        signed: bool = False, zero_phases: bool = False,
+                        source_overrides: Mapping[str, Any] | None = None) -> tuple[Model, bool]:
+    """Write ``model`` with its static TE replaced by ``harmonics`` to ``out_path``, whole or not
+    at all, keeping the comments of the file (or preset) the model was loaded from: its TOML text
+    with the [te] keys (and ``source_overrides``, the overrides that were applied on top of that
+    file to make ``model``) edited in place (:func:`gearcore.data.toml_edit.set_keys`), provided
+    the edited text loads as exactly the new model. Where it cannot (no source text, or it would
+    not load the same), the model is written fresh by :meth:`Model.to_toml`.
+
+    Returns (the new model, whether the source's comments were kept). The model's pinion teeth
+    must match the harmonics'."""
     m = model if isinstance(model, Model) else load_model(model)
     z1 = int(m["gear.teeth"][0])
     if z1 != harmonics.teeth:
         raise ValueError(f"model {m.name!r} has z1 = {z1} pinion teeth but the harmonics were computed for "
                          f"z1 = {harmonics.teeth}; expected the same number of teeth")
-    new = m.with_overrides(to_te_table(harmonics, signed=signed, zero_phases=zero_phases))
-    new.to_toml(out_path)
-    return new
+    table = to_te_table(harmonics, signed=signed, zero_phases=zero_phases)
+    new = m.with_overrides(table)
+    source = _source_text(m)
+    text = None
+    if source is not None:
+        try:
+            text = set_keys(source, {**(source_overrides or {}), **table})
+            if model_from_toml_text(text, str(out_path)) != new:
+                text = None
+        except ValueError:
+            text = None
+    if text is None:
+        new.to_toml(out_path)
+        return new, False
+    write_text_atomic(Path(out_path), text)
+    return new, True
+
+
+def write_model_with_te(model: Model | str | Path, harmonics: TEHarmonics, out_path: str | Path,
+                        signed: bool = False, zero_phases: bool = False) -> Model:
+    """Write ``model`` with its static TE replaced by ``harmonics`` to ``out_path`` (TOML, whole or
+    not at all, comments of its source kept where possible: :func:`write_te_model_file`) and return
+    the new model. The model's pinion teeth must match the harmonics'."""
+    return write_te_model_file(model, harmonics, out_path, signed=signed, zero_phases=zero_phases)[0]
 
 
 # --------------------------------------------------------------------------------------------
@@ -393,5 +458,5 @@ def half_backlash_from_side_to_side(angle_pinion_rad: ArrayLike, angle_gear_rad:
 __all__ = [
     "BacklashEstimate", "TEHarmonics", "backlash_from_extremes", "eq25_amplitudes",
     "half_backlash_from_side_to_side", "harmonics_from_record", "to_te_table",
-    "turning_points", "write_model_with_te",
+    "turning_points", "write_model_with_te", "write_te_model_file",
 ]
