@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -52,7 +53,13 @@ class QuadratureCounts:
         return 2 * self.illegal_transitions
 
 
-def _levels(x: ArrayLike, name: str, threshold: float | None) -> np.ndarray:
+def _levels(x: ArrayLike, name: str, threshold: float | None, where: str | None,
+            location: Callable[[int], str]) -> np.ndarray:
+    def bad_value(i: int, v: float, expected: str) -> ValueError:
+        if where is None:
+            return ValueError(f"{name}, sample {i}: value {v!r}; expected {expected}")
+        return ValueError(f"{where}{location(i)}: {name} = {v!r}; expected {expected}")
+
     v = np.asarray(x)
     if v.ndim != 1:
         raise ValueError(f"{name}: expected a 1-D record of channel samples, got shape {v.shape}")
@@ -62,21 +69,31 @@ def _levels(x: ArrayLike, name: str, threshold: float | None) -> np.ndarray:
         f = np.asarray(v, dtype=float)
         bad = np.flatnonzero((f != 0.0) & (f != 1.0))
         if bad.size:
-            raise ValueError(f"{name}, sample {int(bad[0])}: value {float(f[bad[0]])!r}; expected logic levels 0 or 1 "
-                             f"(or give a threshold for analog samples)")
+            raise bad_value(int(bad[0]), float(f[bad[0]]), "logic levels 0 or 1 (or give a threshold for analog "
+                                                           "samples)")
         return f.astype(np.int64)
     f = np.asarray(v, dtype=float)
     bad = np.flatnonzero(~np.isfinite(f))
     if bad.size:
-        raise ValueError(f"{name}, sample {int(bad[0])}: value {float(f[bad[0]])!r}; expected a finite number")
+        raise bad_value(int(bad[0]), float(f[bad[0]]), "a finite number")
     return (f > threshold).astype(np.int64)
 
 
-def decode_quadrature(a: ArrayLike, b: ArrayLike, threshold: float | None = None) -> QuadratureCounts:
+def _sample_location(i: int) -> str:
+    return f", sample {i}"
+
+
+def decode_quadrature(a: ArrayLike, b: ArrayLike, threshold: float | None = None, *, where: str | None = None,
+                      names: tuple[str, str] = ("A", "B"),
+                      location: Callable[[int], str] = _sample_location) -> QuadratureCounts:
     """x4 decoding of sampled quadrature channels A and B (logic levels 0/1, or analog samples
     compared with ``threshold``). Returns counts per sample, starting at 0, forward when A leads
-    B, and the illegal transitions (both channels changed between two samples: lost counts)."""
-    la, lb = _levels(a, "A", threshold), _levels(b, "B", threshold)
+    B, and the illegal transitions (both channels changed between two samples: lost counts).
+
+    Errors name the channel (``names``) and the sample; with ``where`` (a file) they read
+    "<where><location(i)>: <name> = <value>; expected ..."."""
+    la = _levels(a, names[0], threshold, where, location)
+    lb = _levels(b, names[1], threshold, where, location)
     if la.size != lb.size:
         raise ValueError(f"A and B: expected records of equal length, got {la.size} and {lb.size} samples")
     if la.size < 2:

@@ -55,6 +55,12 @@ class Encoder:
         return self.counts_per_rev * (1.0 + self.scale_error)
 
 
+#: the rig's encoders: the pinion's 3 % off in scale (3880 counts/rev, datasheet 4000) and 1 mrad
+#: eccentric; the gear's right, counting down
+RIG_PINION = Encoder(scale_error=-0.03, eccentricity_rad=1.0e-3, eccentricity_phase_rad=0.4)
+RIG_GEAR = Encoder(sign=-1)
+
+
 @dataclass(eq=False)
 class EncoderRigSet:
     """What :func:`encoder_rig_set` wrote, with the truth behind it."""
@@ -77,23 +83,26 @@ def _pinion_angle(t: np.ndarray, t0: float, rpm: float, drift: float, period_s: 
     return w0 * (s + drift / a * (np.cos(phase) - np.cos(a * s + phase)))
 
 
-def encoder_rig_set(out: str | Path, *, model: Model | None = None, rpm: float = 84.0, torque: float = 20.0,
-                    revolutions: float = 3.0, latch_hz: float = 10_000.0,
-                    pinion: Encoder = Encoder(scale_error=-0.03, eccentricity_rad=1.0e-3, eccentricity_phase_rad=0.4),
-                    gear: Encoder = Encoder(sign=-1),
-                    gear_once_per_rev_rad: float = 0.030, gear_once_per_rev_phase_rad: float = 0.7,
-                    drift: float = 0.02, corrected: bool = False, seed: int = 1,
-                    overwrite: bool = False) -> EncoderRigSet:
-    """Write the encoder-rig test set of issue 12 (defaults): z 15/30, two encoders of 4000
-    counts/rev latched at 10 kHz, the pinion encoder 3 % off in scale (it has 3880 counts/rev) and
-    1 mrad eccentric, a gear-side once-per-rev of 30 mrad in the DTE, the speed drifting ±2 %
-    (one sinusoidal cycle over the record) around 84 rpm, three revolutions, one operating point,
-    reference "none" (arbitrary start angles; the gear counts down).
+@dataclass(eq=False)
+class RigRecord:
+    """The rig's latched counts and the truth behind them."""
 
-    ``corrected``: the manifest states the true counts per revolution (the set is consistent).
-    Returns the path and the truth. Deterministic for a seed.
-    """
+    t: np.ndarray
+    pinion_counts: np.ndarray
+    gear_counts: np.ndarray
+    true_dte_rad: np.ndarray
+    model: Model
+
+
+def rig_record(*, model: Model | None = None, rpm: float = 84.0, torque: float = 20.0, revolutions: float = 3.0,
+               sample_hz: float = 10_000.0,
+               pinion: Encoder | None = None, gear: Encoder | None = None, gear_once_per_rev_rad: float = 0.030,
+               gear_once_per_rev_phase_rad: float = 0.7, drift: float = 0.02, seed: int = 1) -> RigRecord:
+    """Counts of both encoders sampled at ``sample_hz`` (see the module docstring and
+    :func:`encoder_rig_set` for the defaults). Deterministic for a seed."""
     m = rig_model() if model is None else model
+    pinion = RIG_PINION if pinion is None else pinion
+    gear = RIG_GEAR if gear is None else gear
     z1, z2 = (int(z) for z in m["gear.teeth"])
     rng = np.random.default_rng(seed)
     pair = pair_revolutions((z1, z2))
@@ -102,28 +111,74 @@ def encoder_rig_set(out: str | Path, *, model: Model | None = None, rpm: float =
     period = 2.0 * np.pi * pair
     dte_of_angle = CubicSpline(np.append(theta_sim, theta_sim[0] + period), np.append(res.dte, res.dte[0]),
                                bc_type="periodic")
-
     duration = revolutions * 60.0 / rpm
     t0 = float(rng.uniform(0.0, 5.0))                       # any start
-    n = int(math.floor(duration * latch_hz + 1e-9))
-    t = t0 + np.arange(n) / latch_hz
-    theta1 = float(rng.uniform(0.0, 2.0 * np.pi)) + _pinion_angle(t, t0, rpm, drift, duration, float(rng.uniform(0, 6.28)))
+    t = t0 + np.arange(int(math.floor(duration * sample_hz + 1e-9))) / sample_hz
+    start, drift_phase = float(rng.uniform(0.0, 2.0 * np.pi)), float(rng.uniform(0.0, 2.0 * np.pi))
+    theta1 = start + _pinion_angle(t, t0, rpm, drift, duration, drift_phase)
     dte = dte_of_angle(np.mod(theta1, period)) + gear_once_per_rev_rad * np.sin(z1 / z2 * theta1 + gear_once_per_rev_phase_rad)
     theta2 = (z1 / z2) * (theta1 - dte)
-    rec = []
-    for enc, th in ((pinion, theta1), (gear, theta2)):
+    gear_offset = int(rng.integers(-10**6, 10**6))           # reference "none": the gear's zero is arbitrary
+    counts = []
+    for enc, th, offset in ((pinion, theta1, 0), (gear, theta2, gear_offset)):
         measured = th + enc.eccentricity_rad * np.sin(th + enc.eccentricity_phase_rad)
-        counts = np.floor(measured * enc.true_counts_per_rev / (2.0 * np.pi))
-        rec.append(enc.sign * counts + int(rng.integers(-10**6, 10**6)) * (enc is gear))
-    stated = (pinion.counts_per_rev, gear.counts_per_rev)
+        counts.append(enc.sign * np.floor(measured * enc.true_counts_per_rev / (2.0 * np.pi)) + offset)
+    return RigRecord(t=t, pinion_counts=counts[0], gear_counts=counts[1], true_dte_rad=dte, model=m)
+
+
+def encoder_rig_set(out: str | Path, *, latch_hz: float = 10_000.0, corrected: bool = False,
+                    overwrite: bool = False, **rig: Any) -> EncoderRigSet:
+    """Write the encoder-rig test set of issue 12 (defaults): z 15/30, two encoders of 4000
+    counts/rev latched at 10 kHz, the pinion encoder 3 % off in scale (it has 3880 counts/rev) and
+    1 mrad eccentric, a gear-side once-per-rev of 30 mrad in the DTE, the speed drifting ±2 %
+    (one sinusoidal cycle over the record) around 84 rpm, three revolutions, one operating point,
+    reference "none" (arbitrary start angles; the gear counts down). ``rig``: the keywords of
+    :func:`rig_record`.
+
+    ``corrected``: the manifest states the true counts per revolution (the set is consistent).
+    Returns the path and the truth. Deterministic for a seed.
+    """
+    r = rig_record(sample_hz=latch_hz, **rig)
+    pinion, gear = rig.get("pinion") or RIG_PINION, rig.get("gear") or RIG_GEAR
+    rpm, revolutions, torque = rig.get("rpm", 84.0), rig.get("revolutions", 3.0), rig.get("torque", 20.0)
+    z1, z2 = (int(z) for z in r.model["gear.teeth"])
+    stated = (float(pinion.counts_per_rev), float(gear.counts_per_rev))
     true_cpr = (pinion.true_counts_per_rev, gear.true_counts_per_rev)
     cpr = true_cpr if corrected else stated
-    desc = (f"synthetic encoder rig: z {z1}/{z2}, {revolutions:g} revolutions at {rpm:g} rpm ±{drift:.0%}, "
-            f"counts latched at {latch_hz:g} Hz")
-    path = write_angle_set(out, [AngleRecord(t=t, pinion=rec[0], gear=rec[1], torque=torque, rpm=rpm)], model=m,
-                           unit="counts", counts_per_rev=cpr, reference="none", description=desc, overwrite=overwrite)
-    return EncoderRigSet(path=path, model=m, rpm=rpm, counts_per_rev=cpr, true_counts_per_rev=true_cpr,
-                         gear_once_per_rev_rad=gear_once_per_rev_rad, t=t, true_dte_rad=dte)
+    desc = (f"synthetic encoder rig: z {z1}/{z2}, {revolutions:g} revolutions at {rpm:g} rpm "
+            f"±{rig.get('drift', 0.02):.0%}, counts latched at {latch_hz:g} Hz")
+    path = write_angle_set(out, [AngleRecord(t=r.t, pinion=r.pinion_counts, gear=r.gear_counts, torque=torque,
+                                             rpm=rpm)], model=r.model, unit="counts", counts_per_rev=cpr,
+                           reference="none", description=desc, overwrite=overwrite)
+    return EncoderRigSet(path=path, model=r.model, rpm=rpm, counts_per_rev=cpr, true_counts_per_rev=true_cpr,
+                         gear_once_per_rev_rad=rig.get("gear_once_per_rev_rad", 0.030), t=r.t,
+                         true_dte_rad=r.true_dte_rad)
 
 
-__all__ = ["Encoder", "EncoderRigSet", "RIG_OVERRIDES", "encoder_rig_set", "rig_model"]
+#: (A, B) levels for count mod 4, A leading B when counting up
+_GRAY = np.array([[0, 0], [1, 0], [1, 1], [0, 1]])
+
+
+def quadrature_levels(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The A and B logic levels (0/1) of an x4 encoder at the given counts."""
+    ab = _GRAY[np.mod(np.asarray(counts, dtype=np.int64), 4)]
+    return ab[:, 0], ab[:, 1]
+
+
+def write_rig_ab_file(path: str | Path, *, sample_hz: float = 50_000.0, **rig: Any) -> RigRecord:
+    """The rig's two encoders as raw sampled A/B channels (header ``t,pinion_a,pinion_b,gear_a,gear_b``),
+    what ``gearcore ingest --ab`` reads: by default two 1000-line encoders (4000 counts/rev)
+    sampled at 50 kHz, as in issue 12. ``rig``: the keywords of :func:`rig_record`. Written whole."""
+    from ..io_atomic import write_text_atomic
+
+    r = rig_record(sample_hz=sample_hz, **rig)
+    pa, pb = quadrature_levels(r.pinion_counts)
+    ga, gb = quadrature_levels(r.gear_counts)
+    ts = [repr(v) for v in r.t.tolist()]
+    body = "\n".join(f"{t},{a},{b},{c},{d}" for t, a, b, c, d in zip(ts, pa, pb, ga, gb))
+    write_text_atomic(Path(path), "t,pinion_a,pinion_b,gear_a,gear_b\n" + body + "\n")
+    return r
+
+
+__all__ = ["Encoder", "EncoderRigSet", "RIG_GEAR", "RIG_OVERRIDES", "RIG_PINION", "RigRecord", "encoder_rig_set", "quadrature_levels",
+           "rig_model", "rig_record", "write_rig_ab_file"]
