@@ -117,3 +117,113 @@ def test_edges_from_counts_spread_edges_and_monotone_tracking():
     mono = enc.edges_to_angle(times, t, CPR, levels=levels, monotone=True)
     assert mono.edges == 4 and both.edges == 6
     assert np.all(np.diff(mono.angle_rad) >= 0)
+
+
+# --------------------------------------------------------------------------------------------
+# gearcore ingest: raw files to an angles set
+# --------------------------------------------------------------------------------------------
+
+from gearcore import cli  # noqa: E402
+from gearcore.data.measurement import read_measurement  # noqa: E402
+from gearcore.synth.angles import quadrature_levels, rig_model  # noqa: E402
+
+RPM, FS = 84.0, 20_000.0
+
+
+def _rig_angles(revs=1.2, gear_amp=0.02):
+    """Closed-form angles of a z 15/30 pair: θ1 = ωt (+ a slow wobble), θ2 = (θ1 − d)/2 with a gear
+    once-per-rev d = gear_amp·sin(θ1/2)."""
+    t = 0.25 + np.arange(int(revs * 60 / RPM * FS)) / FS
+    th1 = 2 * np.pi * RPM / 60 * (t - 0.25) + 0.01 * np.sin(2.0 * t)
+    d = gear_amp * np.sin(0.5 * th1 + 0.3)
+    return t, th1, 0.5 * (th1 - d), d
+
+
+def _ab_file(path, t, th1, th2, cpr=4000, jumps=()):
+    c1 = np.floor(th1 * cpr / (2 * np.pi)).astype(np.int64)
+    c2 = -np.floor(th2 * cpr / (2 * np.pi)).astype(np.int64)        # the gear's encoder counts down
+    for i in jumps:              # the pinion jumps 2 counts within a sample (where it would not have moved:
+        while c1[i] != c1[i - 1]:  # 3 counts would look like one back)
+            i += 1
+        c1[i:] += 2
+    cols = [*quadrature_levels(c1), *quadrature_levels(c2)]
+    rows = "\n".join(f"{float(t[i])!r},{cols[0][i]},{cols[1][i]},{cols[2][i]},{cols[3][i]}" for i in range(t.size))
+    path.write_text("t,pinion_a,pinion_b,gear_a,gear_b\n" + rows + "\n")
+    return path
+
+
+def test_ingest_ab_samples_writes_a_set_that_gives_the_dte(tmp_path, capsys):
+    model = tmp_path / "pair.toml"
+    rig_model().to_toml(model)
+    t, th1, th2, d = _rig_angles()
+    ab = _ab_file(tmp_path / "run.csv", t, th1, th2)
+    assert cli.main(["ingest", str(tmp_path / "set"), "--ab", str(ab), "--counts-per-rev", "4000", "4000",
+                     "--torque", "20", "--model", str(model), "--fs", "10000"]) == 0
+    out = capsys.readouterr().out
+    assert "pinion 0 illegal transition(s) (0 counts lost)" in out and "ratio check: " in out
+    s = read_measurement(tmp_path / "set")
+    assert (s.quantity, s.unit, s.counts_per_rev, s.model) == ("angles", "counts", (4000.0, 4000.0), "../pair.toml")
+    pt = s[0]
+    assert pt.sample_rate_hz == pytest.approx(10_000.0) and pt.rpm == pytest.approx(RPM, rel=1e-3)
+    truth = np.interp(pt.t, t, d)
+    err = pt.dte - (truth - truth.mean())
+    assert np.max(np.abs(err - err.mean())) < 3 * Q   # θ1 − 2θ2 from two encoders, each within a count
+
+
+def test_ingest_reports_lost_counts_and_bad_files(tmp_path, capsys):
+    t, th1, th2, _ = _rig_angles()
+    ab = _ab_file(tmp_path / "lossy.csv", t, th1, th2, jumps=(3000, 9000))
+    assert cli.main(["ingest", str(tmp_path / "s"), "--ab", str(ab), "--counts-per-rev", "4000", "4000",
+                     "--torque", "2", "--set", "gear.teeth=[15,30]"]) == 0
+    out = capsys.readouterr().out
+    assert "pinion 2 illegal transition(s) (4 counts lost), gear 0 illegal transition(s)" in out
+    bad = tmp_path / "bad.csv"
+    text = ab.read_text().splitlines()
+    text[6] = text[6].split(",", 1)[0] + ",2,0,1,1"
+    bad.write_text("\n".join(text) + "\n")
+    assert cli.main(["ingest", str(tmp_path / "b"), "--ab", str(bad), "--counts-per-rev", "4000", "4000",
+                     "--torque", "2"]) == 2
+    assert "bad.csv, line 7: pinion_a = 2.0; expected logic levels 0 or 1" in capsys.readouterr().err
+    assert not (tmp_path / "b").exists()
+    assert cli.main(["ingest", str(tmp_path / "e"), "--edges", str(bad), str(bad), "--counts-per-rev", "4000",
+                     "4000", "--torque", "2"]) == 2
+    assert "--edges: expected --fs" in capsys.readouterr().err
+
+
+def test_ingest_edge_timestamps_with_a_timer_resolution(tmp_path):
+    from scipy.optimize import brentq
+    cpr, res = 4000, 1e-6
+    t, th1, th2, d = _rig_angles(revs=1.1, gear_amp=0.0)
+    files = []
+    for name, th in (("p", th1), ("g", th2)):
+        levels = np.arange(int(np.ceil(th[0] * cpr / (2 * np.pi))), int(th[-1] * cpr / (2 * np.pi)))
+        f = lambda s, k: np.interp(s, t, th) - k * 2 * np.pi / cpr  # noqa: E731
+        times = np.array([brentq(f, t[0], t[-1], args=(k,), xtol=1e-12) for k in levels])
+        path = tmp_path / f"{name}.csv"
+        path.write_text("tick\n" + "\n".join(str(int(v)) for v in np.floor(times / res)) + "\n")
+        files.append(str(path))
+    model = tmp_path / "pair.toml"
+    rig_model().to_toml(model)
+    assert cli.main(["ingest", str(tmp_path / "set"), "--edges", *files, "--counts-per-rev", "4000", "4000",
+                     "--torque", "1", "--fs", "5000", "--timer-resolution", "1e-6", "--model", str(model)]) == 0
+    pt = read_measurement(tmp_path / "set")[0]
+    assert pt.ratio.consistent and pt.rpm == pytest.approx(RPM, rel=1e-3)
+    # the edge levels start at 1 (the first edge), so the DTE holds a constant offset only: it is flat
+    assert np.ptp(pt.dte) < 4 * (RPM / 60 * 2 * np.pi) * res + 1e-9
+    with pytest.raises(ValueError, match=r"p\.csv, line 1: timestamps in timer ticks; expected the timer resolution"):
+        from gearcore.data.ingest import read_edge_files
+        read_edge_files(files[0], files[1], (4000, 4000), 5000.0)
+
+
+def test_orders_command_marks_gear_orders(tmp_path, capsys):
+    model = tmp_path / "pair.toml"
+    rig_model().to_toml(model)
+    t, th1, th2, d = _rig_angles(revs=2.1)
+    ab = _ab_file(tmp_path / "run.csv", t, th1, th2)
+    cli.main(["ingest", str(tmp_path / "set"), "--ab", str(ab), "--counts-per-rev", "4000", "4000", "--torque", "20",
+              "--model", str(model), "--fs", "10000"])
+    capsys.readouterr()
+    assert cli.main(["orders", str(tmp_path / "set"), "--lines", "2"]) == 0
+    out = capsys.readouterr().out
+    line = next(x for x in out.splitlines() if "gear order 1" in x)
+    assert float(line.split()[0]) == 0.5 and float(line.split()[1]) == pytest.approx(0.02, rel=0.02)

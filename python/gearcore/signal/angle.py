@@ -230,6 +230,8 @@ class OrderSpectrum:
         for i in sorted(idx, key=lambda j: self.orders[j]):
             o = self.orders[i]
             tag = "pinion"
+            if teeth and o > 0 and abs(o / teeth[0] - round(o / teeth[0])) < 1e-9:
+                tag = f"mesh order {round(o / teeth[0])}"
             if self.gear_line[i]:
                 tag = f"gear order {o * teeth[1] / teeth[0]:.3g}" if teeth else "gear"
             rows.append(f"  {o:>8.4g} {self.amplitude_rad[i]:>14.4e}  {tag}")
