@@ -284,3 +284,10 @@ def test_rig_set_corrected_shows_the_gear_once_per_rev(rig):
     # the DTE itself: against the truth, to the encoders' resolution
     err = pt.dte - (good.true_dte_rad - good.true_dte_rad.mean())
     assert np.sqrt(np.mean((err - err.mean()) ** 2)) < 2 * math.pi / 4000
+
+
+def test_an_angles_point_is_not_written_as_a_dte_point(tmp_path):
+    t, p, g, *_ = angles()
+    pt = read_measurement(write(tmp_path / "a", t, p, g))[0]
+    with pytest.raises(ValueError, match=r"point 0: comes from an angles set .*write_angle_set"):
+        write_measurement(tmp_path / "d", [pt])

@@ -565,6 +565,9 @@ def _point_fields(obj: Any, i: int) -> tuple[float, float, np.ndarray, np.ndarra
         rpm, torque, t, dte = obj.rpm, obj.torque, obj.t, obj.dte
     except AttributeError:
         raise ValueError(f"point {i}: expected a MeasurementPoint (or an object with rpm, torque, t, dte)") from None
+    if getattr(obj, "pinion_angle_rad", None) is not None:
+        raise ValueError(f"point {i}: comes from an angles set (its t is not counted from the marker, its speed is "
+                         f"measured, not constant); expected a DTE point: write angles with write_angle_set")
     if not is_number(rpm) or not math.isfinite(rpm) or rpm <= 0:
         raise ValueError(f"point {i}: rpm = {rpm!r}; expected a pinion speed > 0 rev/min")
     if not is_number(torque) or not math.isfinite(torque) or torque < 0:
