@@ -632,6 +632,24 @@ class AngleRecord:
     rpm: float | None = None   #: nominal pinion speed, rev/min (optional)
 
 
+def _angles_manifest(model_ref: str, description: str, unit: str, cpr: list[int | float] | None, reference: str,
+                     points: list[tuple[str, float, float | None]]) -> str:
+    """The manifest of an angles set as a user would write it (counts_per_rev on one line, to edit)."""
+    q = lambda v: tomli_w.dumps({"k": v}).split("=", 1)[1].strip()  # noqa: E731  a TOML string or number
+    lines = [f"format = {q(FORMAT)}", f"model = {q(model_ref)}"]
+    if description:
+        lines.append(f"description = {q(description)}")
+    lines += ["", "[signal]", 'quantity = "angles"', f"unit = {q(unit)}"]
+    if cpr is not None:
+        lines.append(f"counts_per_rev = [{q(cpr[0])}, {q(cpr[1])}]   # pinion, gear")
+    lines.append(f"reference = {q(reference)}")
+    for name, torque, rpm in points:
+        lines += ["", "[[point]]", f"file = {q(name)}", f"torque = {q(torque)}"]
+        if rpm is not None:
+            lines.append(f"rpm = {q(rpm)}")
+    return "\n".join(lines) + "\n"
+
+
 def write_angle_set(path: str | Path, records: Sequence[AngleRecord], model: str | Path | Model = "chen2014",
                     unit: str = "counts", counts_per_rev: Sequence[float] | None = None, reference: str = "none",
                     description: str = "", overwrite: bool = False) -> Path:
@@ -649,24 +667,20 @@ def write_angle_set(path: str | Path, records: Sequence[AngleRecord], model: str
     if not records:
         raise ValueError("records: expected at least one operating point")
     _, model_ref, model_text = _model_ref(model, target)
-    signal: dict[str, Any] = {"quantity": "angles", "unit": unit, "reference": reference}
+    cpr: list[int | float] | None = None
     if unit == "counts":
         if counts_per_rev is None or len(counts_per_rev) != 2:
             raise ValueError("counts_per_rev: expected [pinion, gear] counts per revolution with unit 'counts'")
-        signal["counts_per_rev"] = [int(c) if float(c).is_integer() else float(c) for c in counts_per_rev]
-    manifest: dict[str, Any] = {"format": FORMAT, "model": model_ref, "description": description,
-                                "signal": signal, "point": []}
+        cpr = [int(c) if float(c).is_integer() else float(c) for c in counts_per_rev]
     files: dict[str, str] = {}
+    points = []
     for i, r in enumerate(records):
         name = f"p{i:03d}.csv"
         files[name] = csv_text([r.t, r.pinion, r.gear], "t,pinion,gear")
-        entry: dict[str, Any] = {"file": name, "torque": float(r.torque)}
-        if r.rpm is not None:
-            entry["rpm"] = float(r.rpm)
-        manifest["point"].append(entry)
+        points.append((name, float(r.torque), None if r.rpm is None else float(r.rpm)))
     if model_text is not None:
         files[model_ref] = model_text
-    files[MANIFEST] = tomli_w.dumps(manifest)
+    files[MANIFEST] = _angles_manifest(model_ref, description, unit, cpr, reference, points)
 
     def check(folder: Path) -> None:  # errors name the set being written, not its temporary folder
         try:
