@@ -4,16 +4,14 @@ encoder-rig test set."""
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-import gearcore
 from gearcore.data.static_te import harmonics_from_record
 from gearcore.data.measurement import AngleRecord, MeasurementPoint, read_measurement, write_angle_set, write_measurement
 from gearcore.signal import dte_order_spectrum, gear_orders, order_spectrum_of, pair_revolutions, synchronous_average
-from gearcore.synth.angles import Encoder, encoder_rig_set, rig_model
+from gearcore.synth.angles import encoder_rig_set, rig_model
 
 Z1, Z2 = 15, 30
 MODEL = rig_model()          # z 15/30

@@ -137,6 +137,20 @@ def eq25_amplitudes(signal: ArrayLike, sample_rate_hz: float, frequencies_hz: Ar
     return np.array(out)
 
 
+def _lstsq_harmonics(tt: np.ndarray, x: np.ndarray, f1: float, orders: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """Least squares of a mean and sin/cos at ``orders`` of θ = 2π f1 t: (h0, amplitudes, phases)."""
+    theta = 2.0 * np.pi * f1 * tt
+    cols = [np.ones(tt.size)]
+    for k in orders:
+        cols += [np.sin(k * theta), np.cos(k * theta)]
+    a = np.column_stack(cols)
+    scale = max(float(np.max(np.abs(x))), 1e-300)
+    coef, *_ = np.linalg.lstsq(a, x / scale, rcond=None)
+    coef *= scale
+    s, c = coef[1::2], coef[2::2]
+    return float(coef[0]), np.hypot(s, c), _wrap(np.arctan2(c, s))
+
+
 def _auto_method(tt: np.ndarray, revs: float, bandwidth_bins: int) -> tuple[str, str]:
     """eq 25 where it applies (uniform step, a whole number of revolutions, more than
     ``bandwidth_bins`` of them), else least squares: (method, note)."""
@@ -229,18 +243,7 @@ def harmonics_from_record(t: ArrayLike, te_rad: ArrayLike, rpm: float, teeth: in
         phases = _wrap(order_phases(seg, n_seg * step * f1, orders) - orders * theta0)
     else:
         window = "none"
-        theta = 2.0 * np.pi * f1 * tt
-        cols = [np.ones(n)]
-        for k in orders:
-            cols += [np.sin(k * theta), np.cos(k * theta)]
-        a = np.column_stack(cols)
-        scale = max(float(np.max(np.abs(x))), 1e-300)
-        coef, *_ = np.linalg.lstsq(a, x / scale, rcond=None)
-        coef *= scale
-        h0 = float(coef[0])
-        s, c = coef[1::2], coef[2::2]
-        amps = np.hypot(s, c)
-        phases = _wrap(np.arctan2(c, s))
+        h0, amps, phases = _lstsq_harmonics(tt, x, f1, orders)
     out = TEHarmonics(shaft_orders_rad=np.concatenate([[h0], amps[:3]]), mesh_orders_rad=amps[3:].copy(),
                       shaft_phases_rad=phases[:3].copy(), mesh_phases_rad=phases[3:].copy(), method=method,
                       teeth=teeth, rpm=float(rpm), revolutions=float(revs), window=window, note=note)
