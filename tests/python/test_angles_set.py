@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from gearcore.data.static_te import harmonics_from_record
-from gearcore.data.measurement import AngleRecord, MeasurementPoint, read_measurement, write_angle_set, write_measurement
+from gearcore.data.measurement import (AngleRecord, MeasurementPoint, read_measurement, write_angle_set,
+                                      write_measurement)
 from gearcore.signal import dte_order_spectrum, gear_orders, order_spectrum_of, pair_revolutions, synchronous_average
 from gearcore.synth.angles import encoder_rig_set, rig_model
 
@@ -264,7 +265,13 @@ def test_rig_set_names_the_scale_problem(rig):
                                          r"counts_per_rev = \[3880, 4000\] the set is consistent"):
         read_measurement(bad.path)
     s = read_measurement(bad.path, ratio="report")
-    assert s[0].ratio.faulty_encoder == "pinion" and s[0].ratio.counts_per_rev_fix == pytest.approx((3880, 4000), rel=1e-4)
+    check = s[0].ratio
+    assert check.faulty_encoder == "pinion" and check.counts_per_rev_fix == pytest.approx((3880, 4000), rel=1e-4)
+    # the fix applied on reading: the same as the corrected manifest to the fix's precision
+    fixed = read_measurement(bad.path, scale=check.scale_fix)
+    assert fixed.consistent and fixed.counts_per_rev == pytest.approx((3880, 4000), rel=1e-4)
+    good = read_measurement(rig[1].path)
+    assert np.max(np.abs(fixed[0].dte - good[0].dte)) < 2 * math.pi / 4000
 
 
 def test_rig_set_corrected_shows_the_gear_once_per_rev(rig):

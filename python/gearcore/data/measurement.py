@@ -29,7 +29,8 @@ import tomli_w
 from numpy.typing import ArrayLike
 
 from ..model import PRESETS, Model, load_model
-from .angle_set import RatioCheck, check_ratio, dte_from_angles, mean_speed_rpm, shaft_angles, speed_profile_rpm
+from .angle_set import (RatioCheck, ShaftAngles, check_ratio, dte_from_angles, mean_speed_rpm, shaft_angles,
+                        speed_profile_rpm)
 from .records import (UNIFORM_RTOL, check_revolution, check_time, csv_line, csv_text, is_number, read_columns_csv,
                       read_record_csv, validate_record)
 
@@ -436,11 +437,18 @@ def _read_dte_point(folder: Path, spec: _PointSpec, unit: str, rb1: float) -> Me
 
 
 def _read_angle_point(folder: Path, spec: _PointSpec, unit: str, reference: str,
-                      cpr: tuple[float, float] | None, teeth: tuple[int, int]) -> MeasurementPoint:
+                      cpr: tuple[float, float] | None, teeth: tuple[int, int],
+                      scale: tuple[float, float]) -> MeasurementPoint:
     path = folder / spec.file
     _, data = read_columns_csv(path, [("t", "pinion", "gear")])
     t, step = check_time(data[:, 0], str(path), csv_line)
     angles = shaft_angles(t, data[:, 1], data[:, 2], unit, cpr, str(path))
+    if scale != (1.0, 1.0):
+        angles = ShaftAngles(pinion_rad=angles.pinion_rad * scale[0], gear_rad=angles.gear_rad * scale[1],
+                             tracking_rad=angles.tracking_rad * scale[0], pinion_sign=angles.pinion_sign,
+                             gear_sign=angles.gear_sign)
+        if cpr is not None:
+            cpr = (cpr[0] / scale[0], cpr[1] / scale[1])
     rpm = mean_speed_rpm(t, angles.tracking_rad)
     check_revolution(float(t[-1] - t[0]) + step, rpm, f"{path} (measured {rpm:.6g} rpm)", t.size, step)
     ratio = check_ratio(spec.file, t, angles, teeth, cpr, where=str(path))
@@ -454,7 +462,8 @@ def _read_angle_point(folder: Path, spec: _PointSpec, unit: str, reference: str,
                             gear_shaft_angle_rad=angles.gear_rad, ratio=ratio)
 
 
-def read_measurement(path: str | Path, ratio: str = "error") -> MeasurementSet:
+def read_measurement(path: str | Path, ratio: str = "error",
+                     scale: tuple[float, float] | None = None) -> MeasurementSet:
     """Read and validate a measurement set (a folder, or its ``measurement.toml``).
 
     Everything is checked before anything is returned: the manifest (format, model, signal,
@@ -467,10 +476,16 @@ def read_measurement(path: str | Path, ratio: str = "error") -> MeasurementSet:
     ``"error"`` (default) raises, naming the measured ratio, the encoder whose scale is off and
     the counts_per_rev that would make the set consistent; ``"report"`` loads the set and leaves
     the finding in :attr:`MeasurementSet.ratio_checks` (``consistent`` is then False).
+    ``scale``: factors on the (pinion, gear) angles of an angles set, e.g. a ratio check's
+    ``scale_fix``: the set as if its counts_per_rev were the check's ``counts_per_rev_fix``
+    (``MeasurementSet.counts_per_rev`` then reports those).
     Raises ``ValueError`` naming the file, the line where there is one, and what was expected.
     """
     if ratio not in RATIO_MODES:
         raise ValueError(f"ratio = {ratio!r}: expected one of {', '.join(RATIO_MODES)}")
+    factors = (1.0, 1.0) if scale is None else tuple(float(v) for v in scale)
+    if len(factors) != 2 or not all(math.isfinite(v) and v > 0 for v in factors):
+        raise ValueError(f"scale = {scale!r}: expected two factors > 0 on the (pinion, gear) angles")
     folder, manifest, text, table = _open_manifest(path)
     lines = _key_lines(text)
     loc = lambda section, key: _locate(manifest, lines, section, key)  # noqa: E731
@@ -485,9 +500,13 @@ def read_measurement(path: str | Path, ratio: str = "error") -> MeasurementSet:
     seen: set[str] = set()
     specs = [_check_point(q, i, quantity, seen, loc) for i, q in enumerate(raw_points)]
     if quantity == "dte":
+        if scale is not None:
+            raise ValueError(f"{manifest}: scale is for angles sets; this set holds a DTE")
         points = [_read_dte_point(folder, s, unit, rb1) for s in specs]
     else:
-        points = [_read_angle_point(folder, s, unit, reference, cpr, teeth) for s in specs]
+        points = [_read_angle_point(folder, s, unit, reference, cpr, teeth, factors) for s in specs]
+        if cpr is not None:
+            cpr = (cpr[0] / factors[0], cpr[1] / factors[1])
     warnings = []
     for p in points:
         if p.ratio is not None and not p.ratio.consistent:

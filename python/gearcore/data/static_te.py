@@ -137,7 +137,8 @@ def eq25_amplitudes(signal: ArrayLike, sample_rate_hz: float, frequencies_hz: Ar
     return np.array(out)
 
 
-def _lstsq_harmonics(tt: np.ndarray, x: np.ndarray, f1: float, orders: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+def _lstsq_harmonics(tt: np.ndarray, x: np.ndarray, f1: float,
+                     orders: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
     """Least squares of a mean and sin/cos at ``orders`` of θ = 2π f1 t: (h0, amplitudes, phases)."""
     theta = 2.0 * np.pi * f1 * tt
     cols = [np.ones(tt.size)]

@@ -116,7 +116,8 @@ def rig_record(*, model: Model | None = None, rpm: float = 84.0, torque: float =
     t = t0 + np.arange(int(math.floor(duration * sample_hz + 1e-9))) / sample_hz
     start, drift_phase = float(rng.uniform(0.0, 2.0 * np.pi)), float(rng.uniform(0.0, 2.0 * np.pi))
     theta1 = start + _pinion_angle(t, t0, rpm, drift, duration, drift_phase)
-    dte = dte_of_angle(np.mod(theta1, period)) + gear_once_per_rev_rad * np.sin(z1 / z2 * theta1 + gear_once_per_rev_phase_rad)
+    dte = (dte_of_angle(np.mod(theta1, period))
+           + gear_once_per_rev_rad * np.sin(z1 / z2 * theta1 + gear_once_per_rev_phase_rad))
     theta2 = (z1 / z2) * (theta1 - dte)
     gear_offset = int(rng.integers(-10**6, 10**6))           # reference "none": the gear's zero is arbitrary
     counts = []
@@ -180,5 +181,5 @@ def write_rig_ab_file(path: str | Path, *, sample_hz: float = 50_000.0, **rig: A
     return r
 
 
-__all__ = ["Encoder", "EncoderRigSet", "RIG_GEAR", "RIG_OVERRIDES", "RIG_PINION", "RigRecord", "encoder_rig_set", "quadrature_levels",
-           "rig_model", "rig_record", "write_rig_ab_file"]
+__all__ = ["Encoder", "EncoderRigSet", "RIG_GEAR", "RIG_OVERRIDES", "RIG_PINION", "RigRecord", "encoder_rig_set",
+           "quadrature_levels", "rig_model", "rig_record", "write_rig_ab_file"]
