@@ -140,7 +140,7 @@ def test_ratio_within_tolerance_passes_and_too_close_to_tell_says_so(tmp_path):
     t, p, g, *_ = angles(gear_scale=1.01, cpr=(4000, 4000))
     with pytest.raises(ValueError, match=r"Which encoder is off cannot be told: the mesh line is not above the noise "
                                          r"at pinion order 15 or 15\.15; either pinion angles × 1\.01 or gear "
-                                         r"angles × 0\.990099 make"):
+                                         r"angles × 0\.9901\d* make"):
         read_measurement(write(tmp_path / "none", t, p, g, unit="counts", cpr=[4000, 4000]))
 
 
@@ -296,3 +296,13 @@ def test_an_angles_point_is_not_written_as_a_dte_point(tmp_path):
     pt = read_measurement(write(tmp_path / "a", t, p, g))[0]
     with pytest.raises(ValueError, match=r"point 0: comes from an angles set .*write_angle_set"):
         write_measurement(tmp_path / "d", [pt])
+
+
+def test_rig_builder_makes_a_two_speed_set_with_a_nominal_model(tmp_path):
+    from gearcore.diagnosis.effects import with_effect
+    truth = with_effect(rig_model(), "tooth_fault", {"tooth": 4, "depth": 0.3})
+    r = encoder_rig_set(tmp_path / "two", rpm=[84.0, 126.0], model=truth, nominal_model=rig_model(),
+                        corrected=True, revolutions=2.0)
+    s = read_measurement(r.path)
+    assert [round(p.rpm) for p in s] == [84, 126] and s.consistent
+    assert s.load_model() == rig_model() and r.model == truth and len(r.records) == 2

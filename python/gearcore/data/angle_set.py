@@ -26,6 +26,8 @@ from .encoders import angle_from_counts
 
 #: relative deviation of the mean angle ratio from z2/z1 beyond which a set is inconsistent
 RATIO_TOLERANCE = 2e-3
+#: fraction of a cycle from which the ratio fit models a shaft's once/twice-per-rev
+GEAR_CYCLE_MIN = 0.5
 
 
 @dataclass(eq=False)
@@ -112,26 +114,43 @@ class RatioCheck:
     counts_per_rev_fix: tuple[float, float] | None  #: counts_per_rev that makes the set consistent
     scale_fix: tuple[float, float]   #: factors on (pinion, gear) angles that make it consistent
     message: str
+    tolerance: float = RATIO_TOLERANCE  #: the deviation allowed: 0.2 %, more on < 1 gear revolution
 
     @property
     def consistent(self) -> bool:
-        """True when the ratio is within :data:`RATIO_TOLERANCE` of z2/z1."""
-        return abs(self.deviation) <= RATIO_TOLERANCE
+        """True when the ratio is within ``tolerance`` of z2/z1."""
+        return abs(self.deviation) <= self.tolerance
 
 
-def _ratio_fit(pinion: np.ndarray, gear: np.ndarray, pinion_revs: float, gear_revs: float) -> tuple[float, np.ndarray]:
-    """Least-squares θ1 = c + R·θ2 + once- and twice-per-rev terms of either shaft that the record
-    covers at least once (they would tilt the slope of a short record). Returns (R, the residual
+def _ratio_fit(pinion: np.ndarray, gear: np.ndarray, pinion_revs: float,
+               gear_revs: float) -> tuple[float, np.ndarray, float]:
+    """Least-squares θ1 = c + R·θ2 + once- and twice-per-rev terms of either shaft whose cycle the
+    record covers at least half of (they would tilt the slope of a short record). On records of
+    less than one gear revolution a gear once-per-rev is still not fully told from a scale error:
+    30 mrad of it on 1.2 pinion revolutions of a z 15/30 pair tilts R by up to 0.7 % (measured);
+    from one gear revolution on, R comes from the same fit over whole gear revolutions
+    (:func:`_whole_gear_revolutions`).
+    Returns (R, the residual of the whole fit, the fitted gear once-per-rev amplitude in pinion rad). Returns (R, the residual
     of the whole fit, which holds the mesh lines)."""
     cols = [np.ones_like(gear), gear - gear.mean()]
-    for k in (1, 2):
-        if k * gear_revs >= 1.0:
+    for k in (1, 2):  # over 3/4 of a cycle a sinusoid and a ramp are still told apart
+        if k * gear_revs >= GEAR_CYCLE_MIN:
             cols += [np.sin(k * gear), np.cos(k * gear)]
-        if k * pinion_revs >= 1.0:
+        if k * pinion_revs >= GEAR_CYCLE_MIN:
             cols += [np.sin(k * pinion), np.cos(k * pinion)]
     a = np.column_stack(cols)
     coef, *_ = np.linalg.lstsq(a, pinion, rcond=None)
-    return float(coef[1]), pinion - a @ coef
+    gear_once = float(np.hypot(coef[2], coef[3])) if gear_revs >= GEAR_CYCLE_MIN else 0.0
+    return float(coef[1]), pinion - a @ coef, gear_once
+
+
+def _whole_gear_revolutions(gear: np.ndarray) -> np.ndarray:
+    """Mask of the samples within the whole gear revolutions from the first sample: over them a
+    gear once-per-rev is a whole number of cycles, which the ratio fit separates exactly from the
+    ramp (and a least-squares slope keeps the precision of every sample, not of two endpoints)."""
+    span = (gear[-1] - gear[0]) * gear.size / (gear.size - 1)  # the last sample's step included
+    turns = max(1, math.floor(span / (2.0 * np.pi) + 1e-9))
+    return gear - gear[0] <= 2.0 * np.pi * turns
 
 
 def _line_amplitudes(residual: np.ndarray, phase: np.ndarray, orders: list[float]) -> tuple[np.ndarray, float]:
@@ -155,14 +174,22 @@ def check_ratio(file: str, t: np.ndarray, angles: ShaftAngles, teeth: tuple[int,
     z1, z2 = teeth
     expected = z2 / z1
     p, g = angles.pinion_rad, angles.gear_rad
-    p_revs = float(p[-1] - p[0]) / (2 * np.pi)
-    g_revs = float(g[-1] - g[0]) / (2 * np.pi)
-    ratio, residual = _ratio_fit(p, g, p_revs, g_revs)
+    # revolutions covered, the last sample's step included (n samples cover n steps)
+    p_revs = float(p[-1] - p[0]) / (2 * np.pi) * p.size / (p.size - 1)
+    g_revs = float(g[-1] - g[0]) / (2 * np.pi) * g.size / (g.size - 1)
+    ratio, residual, gear_once = _ratio_fit(p, g, p_revs, g_revs)
+    tolerance = RATIO_TOLERANCE
+    if g_revs >= 1.0:
+        whole = _whole_gear_revolutions(g)
+        revs_in = (float(g[whole][-1] - g[0]) / (2 * np.pi), float(p[whole][-1] - p[0]) / (2 * np.pi))
+        ratio = _ratio_fit(p[whole], g[whole], revs_in[1], revs_in[0])[0]
+    else:  # what a gear once-per-rev of the fitted size can tilt on less than one gear revolution
+        tolerance += 3.0 * gear_once / ratio / (2.0 * np.pi * g_revs)
     dev = ratio / expected - 1.0
     scale = (1.0, 1.0)
-    if abs(dev) <= RATIO_TOLERANCE:
+    if abs(dev) <= tolerance:
         return RatioCheck(file, ratio, expected, dev, None, None, None, None, scale,
-                          f"{where}: mean angle ratio {ratio:.6g} = z2/z1 {dev:+.3%}")
+                          f"{where}: mean angle ratio {ratio:.6g} = z2/z1 {dev:+.3%}", tolerance)
     # two hypotheses: the pinion encoder is right (mesh line at pinion order z1) or the gear's
     # (mesh line at gear order z2, i.e. pinion-encoder order z2/R); harmonics 1..3 where sampled
     fs = 1.0 / float(np.median(np.diff(t)))
@@ -186,9 +213,11 @@ def check_ratio(file: str, t: np.ndarray, angles: ShaftAngles, teeth: tuple[int,
         fix = (counts_per_rev[0] / scale[0], counts_per_rev[1] / scale[1])
     order_p = cand[wrong] if wrong else None
     order_g = order_p * ratio if order_p is not None else None
+    allowed = (f"a meshing pair cannot slip more than {RATIO_TOLERANCE:.1%}" if tolerance == RATIO_TOLERANCE else
+               f"more than the {tolerance:.2%} that slip and this record's gear once-per-rev over "
+               f"{g_revs:.3g} gear revolution(s) can explain")
     head = (f"{where}: the mean angle ratio pinion/gear is {ratio:.5g}, expected z2/z1 = {z2}/{z1} = {expected:.5g} "
-            f"({dev:+.2%}; a meshing pair cannot slip more than {RATIO_TOLERANCE:.1%}): a scale error of the "
-            f"measurement chain, most often a wrong counts_per_rev")
+            f"({dev:+.2%}; {allowed}): a scale error of the measurement chain, most often a wrong counts_per_rev")
     if wrong is None:
         sep = abs(z1 - z2 / ratio)
         if not visible:
@@ -207,7 +236,7 @@ def check_ratio(file: str, t: np.ndarray, angles: ShaftAngles, teeth: tuple[int,
         msg = (f"{head}. The mesh line sits at order {order_p:.4g} of the pinion encoder and {order_g:.4g} of the "
                f"gear encoder (z1 = {z1}, z2 = {z2}): the {right} encoder is right, the {wrong} encoder's scale "
                f"is off by {(1.0 / (scale[0] * scale[1]) - 1.0):+.2%}; with {what} the set is consistent")
-    return RatioCheck(file, ratio, expected, dev, wrong, order_p, order_g, fix, scale, msg)
+    return RatioCheck(file, ratio, expected, dev, wrong, order_p, order_g, fix, scale, msg, tolerance)
 
 
 def _fmt(x: float) -> str:

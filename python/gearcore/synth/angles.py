@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -67,12 +67,13 @@ class EncoderRigSet:
 
     path: Path
     model: Model
-    rpm: float                          #: mean pinion speed, rev/min
+    rpm: float                          #: mean pinion speed of the first point, rev/min
     counts_per_rev: tuple[float, float]  #: as the manifest states them
     true_counts_per_rev: tuple[float, float]
     gear_once_per_rev_rad: float        #: DTE amplitude at pinion order z1/z2 (the gear's once-per-rev)
-    t: np.ndarray = field(repr=False)
-    true_dte_rad: np.ndarray = field(repr=False)  #: the true DTE at the latch times, rad on the pinion
+    t: np.ndarray = field(repr=False)             #: latch times of the first point, s
+    true_dte_rad: np.ndarray = field(repr=False)  #: the true DTE at those times, rad on the pinion
+    records: list["RigRecord"] = field(default_factory=list, repr=False)  #: every point's counts and truth
 
 
 def _pinion_angle(t: np.ndarray, t0: float, rpm: float, drift: float, period_s: float, phase: float) -> np.ndarray:
@@ -128,32 +129,40 @@ def rig_record(*, model: Model | None = None, rpm: float = 84.0, torque: float =
 
 
 def encoder_rig_set(out: str | Path, *, latch_hz: float = 10_000.0, corrected: bool = False,
+                    rpm: float | Sequence[float] = 84.0, nominal_model: Model | None = None,
                     overwrite: bool = False, **rig: Any) -> EncoderRigSet:
     """Write the encoder-rig test set of issue 12 (defaults): z 15/30, two encoders of 4000
     counts/rev latched at 10 kHz, the pinion encoder 3 % off in scale (it has 3880 counts/rev) and
     1 mrad eccentric, a gear-side once-per-rev of 30 mrad in the DTE, the speed drifting ±2 %
     (one sinusoidal cycle over the record) around 84 rpm, three revolutions, one operating point,
     reference "none" (arbitrary start angles; the gear counts down). ``rig``: the keywords of
-    :func:`rig_record`.
+    :func:`rig_record` (``model`` is the truth, e.g. with a tooth fault).
 
+    ``rpm``: one speed, or several (one point each, seeds ``seed``, ``seed + 1``, …).
+    ``nominal_model``: the model the manifest names (default: the truth's).
     ``corrected``: the manifest states the true counts per revolution (the set is consistent).
     Returns the path and the truth. Deterministic for a seed.
     """
-    r = rig_record(sample_hz=latch_hz, **rig)
+    speeds = [float(rpm)] if isinstance(rpm, (int, float)) else [float(v) for v in rpm]
+    seed = int(rig.pop("seed", 1))
+    records = [rig_record(sample_hz=latch_hz, rpm=v, seed=seed + i, **rig) for i, v in enumerate(speeds)]
+    r = records[0]
     pinion, gear = rig.get("pinion") or RIG_PINION, rig.get("gear") or RIG_GEAR
-    rpm, revolutions, torque = rig.get("rpm", 84.0), rig.get("revolutions", 3.0), rig.get("torque", 20.0)
+    revolutions, torque = rig.get("revolutions", 3.0), rig.get("torque", 20.0)
     z1, z2 = (int(z) for z in r.model["gear.teeth"])
     stated = (float(pinion.counts_per_rev), float(gear.counts_per_rev))
     true_cpr = (pinion.true_counts_per_rev, gear.true_counts_per_rev)
     cpr = true_cpr if corrected else stated
-    desc = (f"synthetic encoder rig: z {z1}/{z2}, {revolutions:g} revolutions at {rpm:g} rpm "
-            f"±{rig.get('drift', 0.02):.0%}, counts latched at {latch_hz:g} Hz")
-    path = write_angle_set(out, [AngleRecord(t=r.t, pinion=r.pinion_counts, gear=r.gear_counts, torque=torque,
-                                             rpm=rpm)], model=r.model, unit="counts", counts_per_rev=cpr,
+    desc = (f"synthetic encoder rig: z {z1}/{z2}, {revolutions:g} revolutions at "
+            f"{', '.join(f'{v:g}' for v in speeds)} rpm ±{rig.get('drift', 0.02):.0%}, counts latched at "
+            f"{latch_hz:g} Hz")
+    angle_records = [AngleRecord(t=x.t, pinion=x.pinion_counts, gear=x.gear_counts, torque=torque, rpm=v)
+                     for x, v in zip(records, speeds)]
+    path = write_angle_set(out, angle_records, model=nominal_model or r.model, unit="counts", counts_per_rev=cpr,
                            reference="none", description=desc, overwrite=overwrite)
-    return EncoderRigSet(path=path, model=r.model, rpm=rpm, counts_per_rev=cpr, true_counts_per_rev=true_cpr,
+    return EncoderRigSet(path=path, model=r.model, rpm=speeds[0], counts_per_rev=cpr, true_counts_per_rev=true_cpr,
                          gear_once_per_rev_rad=rig.get("gear_once_per_rev_rad", 0.030), t=r.t,
-                         true_dte_rad=r.true_dte_rad)
+                         true_dte_rad=r.true_dte_rad, records=records)
 
 
 #: (A, B) levels for count mod 4, A leading B when counting up
