@@ -306,3 +306,14 @@ def test_rig_builder_makes_a_two_speed_set_with_a_nominal_model(tmp_path):
     s = read_measurement(r.path)
     assert [round(p.rpm) for p in s] == [84, 126] and s.consistent
     assert s.load_model() == rig_model() and r.model == truth and len(r.records) == 2
+
+
+@pytest.mark.parametrize("revs", [2.0, 2.6])
+def test_a_gear_once_per_rev_does_not_tilt_the_ratio_over_whole_gear_revolutions(tmp_path, revs):
+    once = lambda th: 0.03 * np.sin(th * Z1 / Z2 + 0.7) + 2e-4 * np.sin(Z1 * th)  # noqa: E731
+    t, p, g, *_ = angles(revs=revs, dte=once, drift=0.02, cpr=(4000, 4000))
+    check = read_measurement(write(tmp_path / "a", t, p, g, unit="counts", cpr=[4000, 4000]))[0].ratio
+    assert abs(check.deviation) < 2e-5 and check.tolerance == 2e-3
+    t, p, g, *_ = angles(revs=revs, dte=once, drift=0.02, cpr=(4000, 4000), gear_scale=1.03)
+    s = read_measurement(write(tmp_path / "b", t, p, g, unit="counts", cpr=[4000, 4000]), ratio="report")
+    assert s[0].ratio.faulty_encoder == "gear" and s[0].ratio.deviation == pytest.approx(1 / 1.03 - 1, abs=5e-4)
