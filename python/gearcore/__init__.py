@@ -23,8 +23,11 @@ _EXPORTS = {
     "MeasurementSet": "data.measurement", "read_measurement": "data.measurement",
     "write_measurement": "data.measurement",
     "sweep": "sweep", "SweepInterrupted": "sweep",
-    "diagnose": "diagnosis",
+    "diagnose": "diagnosis", "Diagnosis": "diagnosis",
+    "write_angle_set": "data.measurement",
 }
+# short names of subpackage modules: gearcore.encoders is gearcore.data.encoders
+_MODULE_ALIASES = {"encoders": "data.encoders"}
 _SUBPACKAGES = ("analysis", "signal", "data", "diagnosis", "synth", "study", "cli", "model", "simulate", "io_atomic")
 
 __all__ = sorted(_EXPORTS) + ["__version__"]
@@ -35,6 +38,8 @@ def __getattr__(name: str) -> Any:
         value = getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
     elif name in _SUBPACKAGES:
         value = importlib.import_module(f"{__name__}.{name}")
+    elif name in _MODULE_ALIASES:
+        value = importlib.import_module(f"{__name__}.{_MODULE_ALIASES[name]}")
     else:
         raise AttributeError(f"module 'gearcore' has no attribute {name!r}")
     globals()[name] = value
@@ -42,7 +47,7 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_EXPORTS) | set(_SUBPACKAGES))
+    return sorted(set(globals()) | set(_EXPORTS) | set(_SUBPACKAGES) | set(_MODULE_ALIASES))
 
 
 class _Package(types.ModuleType):

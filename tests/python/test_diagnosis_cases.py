@@ -8,10 +8,9 @@ from __future__ import annotations
 import json
 import math
 
-import numpy as np
 import pytest
 
-from diagnosis_cases import SPEEDS, make_set
+from diagnosis_cases import make_set
 from gearcore.diagnosis import diagnose
 from gearcore.synth import SensorChain
 

@@ -19,7 +19,7 @@ from scipy.interpolate import CubicSpline
 from scipy.signal.windows import tukey
 
 from ..model import Model
-from ..signal.noise import NoiseFloor, noise_floor
+from ..signal.noise import NoiseFloor
 from ..signal.orders import fractional_shift
 from scipy.optimize import minimize_scalar
 from ..simulate import SolverError, simulate
