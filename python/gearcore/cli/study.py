@@ -65,7 +65,8 @@ def register(sub: Any) -> None:
     p.add_argument("--readings", action="store_true",
                    help="instead of the study, run it under each alternative reading of the paper (lighter grid) "
                         "and write readings.csv / readings.md: which reading reproduces which statement")
-    p.add_argument("--readings-points", type=positive_int, default=60, help="speeds per curve with --readings")
+    p.add_argument("--readings-points", type=positive_int, default=120,
+                   help="speeds per curve with --readings (default 120: 25 rpm steps, fine enough for the peak statements)")
     p.set_defaults(func=_reproduce)
 
     p = sub.add_parser("sweep", help="sweep speed x torque (x model overrides) for a gear pair")

@@ -91,7 +91,7 @@ class ReadingResult:
         return sum(r.agrees for r in self.rows)
 
 
-def run_readings(readings: Sequence[Reading] | None = None, points: int = 60, workers: int | None = None,
+def run_readings(readings: Sequence[Reading] | None = None, points: int = 120, workers: int | None = None,
                  progress: bool | None = None,
                  on_reading: Callable[[ReadingResult], None] | None = None) -> list[ReadingResult]:
     """Run the lighter study (``points`` speeds over 50-3000 rpm; n = 1.5 and 1.0; 500 and 5000 N m)
@@ -159,7 +159,7 @@ def readings_markdown(results: Sequence[ReadingResult], figure: str | None = Non
                      "; ".join(f"{n}: {b[s].gearcore}" for n, b in zip(names, by) if s in b) + ".")
         note = next((b[s].note for b in by if s in b and b[s].note), "")
         if note:
-            lines.append(f"  Why (from the runs): {note}")
+            lines.append(f"  The study's note on the preset: {note}")
     if figure:
         lines += ["", f"![DF against speed for each reading]({figure})", ""]
     return "\n".join(lines) + "\n"
@@ -198,7 +198,7 @@ def write_readings(out: Path, results: Sequence[ReadingResult]) -> list[Path]:
     return paths
 
 
-def readings(out: Path, points: int = 60, workers: int | None = None, progress: bool | None = None,
+def readings(out: Path, points: int = 120, workers: int | None = None, progress: bool | None = None,
              which: Sequence[Reading] | None = None) -> dict[str, Any]:
     """Run every reading (default: :func:`default_readings`) and write readings.csv, readings.md and
     readings_df.png into ``out``; returns a summary."""
