@@ -1,6 +1,6 @@
 """The chen2014 gear-pair model written out independently of gearcore, for the benchmark peers.
 
-Everything here is derived from the model statement (shared/spec/MODEL.md, preset chen2014):
+Everything here is derived from the model statement (docs/model.md §2–§7, preset chen2014):
 no gearcore code is imported, so a peer that agrees with gearcore cross-validates it.
 
 Dimensionless form: x = S/B, tau = wn t, x' = dx/dtau,

@@ -408,7 +408,7 @@ std::vector<Entry> make_entries() {
   auto ro = [](ModelConfig& c) -> std::optional<RunoutConfig>& { return c.effects.runout; };
   auto tr = [](ModelConfig& c) -> std::optional<TorqueRippleConfig>& { return c.effects.torque_ripple; };
   auto sc = [](ModelConfig& c) -> std::optional<ShaftComplianceConfig>& { return c.effects.shaft_compliance; };
-  opt_int("effects.tooth_fault.tooth", "0..z-1 of its shaft", "faulty tooth index on its shaft (DATA.md angle convention)", tf,
+  opt_int("effects.tooth_fault.tooth", "0..z-1 of its shaft", "faulty tooth index on its shaft (docs/data-format.md §2.2 angle convention)", tf,
           [](ToothFaultConfig& t) -> int& { return t.tooth; });
   opt_num("effects.tooth_fault.depth", "[0, 1)", "fraction of the mesh stiffness lost at the window's peak", tf,
           [](ToothFaultConfig& t) -> double& { return t.depth; });

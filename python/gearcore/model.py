@@ -1,4 +1,4 @@
-"""Gear-pair models: presets, model TOML files (MODEL.md §9) and dotted-key overrides.
+"""Gear-pair models: presets, model TOML files (docs/model.md §13) and dotted-key overrides.
 
 Keys, types, units and ranges live in the C++ core (``gearcore._core.config_keys()``); this module
 only reads and writes TOML and turns it into (dotted key, value) pairs.
@@ -111,7 +111,7 @@ class Model:
         return Model(name=self.name, source=self.source, _config=cfg)
 
     def to_toml(self, path: str | Path | None = None) -> str:
-        """The model as TOML text in the schema of MODEL.md §9; written whole to ``path`` if given."""
+        """The model as TOML text in the schema of docs/model.md §13; written whole to ``path`` if given."""
         text = tomli_w.dumps(_nest(self._config.entries()))
         if path is not None:
             from .io_atomic import write_text_atomic

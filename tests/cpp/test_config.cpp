@@ -1,5 +1,5 @@
 // The model description: dotted-key entries, validation and the error messages that name the key
-// (MODEL.md §9), the operating point and the simulation options.
+// (docs/model.md §13), the operating point and the simulation options.
 #include <gtest/gtest.h>
 
 #include <cmath>

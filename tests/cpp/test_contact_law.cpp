@@ -1,4 +1,4 @@
-// Contact force (MODEL.md §4-5): the damping laws, the backlash function and its limits, and the
+// Contact force (docs/model.md §5, §6): the damping laws, the backlash function and its limits, and the
 // analytic Jacobian of the model against finite differences; the excitation the contact sees from
 // the static TE at gear-shaft orders and gear-side runout, and where the torque ripple acts.
 #include <gtest/gtest.h>

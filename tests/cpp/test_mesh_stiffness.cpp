@@ -1,4 +1,4 @@
-// Time-varying mesh stiffness (MODEL.md §3): the series of eq 22 against the rectangular wave it
+// Time-varying mesh stiffness (docs/model.md §4): the series of eq 22 against the rectangular wave it
 // stands for, computed independently here, and the trigonometric recurrence it is evaluated with;
 // the smoothed (trapezoidal) wave; the geometry with profile shift; the tooth-fault windows.
 #include <gtest/gtest.h>
@@ -60,7 +60,7 @@ TEST(MeshStiffness, PresetContactRatioIsTheSeedsValue) {
   EXPECT_NEAR(preset_eps(), 1.7873, 5e-5);
 }
 
-// a_r and phi_r of MODEL.md §3 are the Fourier amplitude and phase of the rectangular wave:
+// a_r and phi_r of docs/model.md §4 are the Fourier amplitude and phase of the rectangular wave:
 // k - 1 = sum a_r cos(r th - phi_r) = sum (a_r cos phi_r) cos(r th) + (a_r sin phi_r) sin(r th).
 TEST(MeshStiffness, AmplitudesAndPhasesAreFourierCoefficientsOfTheRectangularWave) {
   const int N = 20000;  // per plateau

@@ -1,4 +1,4 @@
-// The numbers of the seed paper that any implementation must reproduce (MODEL.md §2, §7, §8).
+// The numbers of the seed paper that any implementation must reproduce (docs/model.md §3, §9, §10).
 #include <gtest/gtest.h>
 
 #include <cmath>

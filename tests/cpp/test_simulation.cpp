@@ -487,7 +487,7 @@ TEST(SimulationSanity, RecordLayoutAndConsistencyAtThePreset) {
   std::printf("preset 1000 rpm: DF %.8f, %d separations, %ld steps, %.1f ms\n", r.df, r.separations, r.stats.steps, t.ms);
 }
 
-// DF is the maximum of the continuous force (MODEL.md §7): the same with 8 or 64 samples per mesh
+// DF is the maximum of the continuous force (docs/model.md §9): the same with 8 or 64 samples per mesh
 // period at 600 rpm, while the largest of 32 samples falls about 5 % short.
 TEST(SimulationSanity, DfDoesNotDependOnTheSampleRate) {
   const OperatingPoint op{600.0, 5000.0};

@@ -42,7 +42,7 @@ def test_df_independent_of_sample_rate(preset):
     dfs = [gearcore.simulate(preset, 600.0, 5000.0, samples_per_mesh=s).df for s in (4, 32, 128)]
     for d in dfs[1:]:
         assert abs(d / dfs[0] - 1) < 1e-5
-    # while the sampled maximum at 32 samples per mesh underestimates it (MODEL.md §7)
+    # while the sampled maximum at 32 samples per mesh underestimates it (docs/model.md §9)
     r = gearcore.simulate(preset, 600.0, 5000.0, samples_per_mesh=32)
     assert np.max(r.dmf) / r.smf < r.df
 

@@ -1,4 +1,4 @@
-"""Each effect of the catalogue (DATA.md) leaves its own signature in the simulated DTE:
+"""Each effect of the catalogue (docs/data-format.md §7) leaves its own signature in the simulated DTE:
 tooth fault -> mesh-order sidebands and a once-per-revolution event at the faulty tooth; runout -> its
 shaft order; torque ripple -> a line fixed in Hz or in order; shaft compliance -> an extra resonance,
 and the stiff-shaft limit is the one-DOF model. Plus the name/parameter translation of effects.py."""

@@ -470,7 +470,7 @@ def corrupted_sets(draw, base: Path) -> tuple[str, bytes]:
 
 
 def _valid_set(s: MeasurementSet) -> str | None:
-    """Why an accepted set breaks DATA.md, or None."""
+    """Why an accepted set breaks docs/data-format.md §§1–5, or None."""
     if not isinstance(s, MeasurementSet) or not s.points:
         return "not a MeasurementSet with points"
     for p in s.points:
@@ -893,7 +893,7 @@ MANIFEST_REGRESSIONS = {
 
 @pytest.mark.parametrize("edit", list(MANIFEST_REGRESSIONS.values()), ids=list(MANIFEST_REGRESSIONS))
 def test_measurement_manifest_regressions(measurement_base, tmp_path, edit):
-    """gearcore.data.measurement.read_measurement: ValueError naming the manifest (DATA.md, Bad input)."""
+    """gearcore.data.measurement.read_measurement: ValueError naming the manifest (docs/data-format.md §5, bad input)."""
     work = tmp_path / "set"
     shutil.copytree(measurement_base, work)
     text = (work / "measurement.toml").read_text()

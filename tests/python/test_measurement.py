@@ -1,4 +1,4 @@
-"""Measurement sets (DATA.md): round trip, every bad-input case, whole-or-nothing I/O, order tracking."""
+"""Measurement sets (docs/data-format.md §§1–5): round trip, every bad-input case, whole-or-nothing I/O, order tracking."""
 from __future__ import annotations
 
 import math
@@ -139,7 +139,7 @@ def test_writer_validates_points_before_writing(tmp_path):
 
 
 # --------------------------------------------------------------------------------------------
-# bad input: each case of DATA.md names the file, the line, and what was expected
+# bad input: each case of docs/data-format.md §5 names the file, the line, and what was expected
 # --------------------------------------------------------------------------------------------
 
 MANIFEST = """\

@@ -193,7 +193,7 @@ def test_bad_model_argument(preset):
 
 
 def test_out_of_range_override_value_anywhere_in_the_grid_is_an_error(preset):
-    """MODEL.md §9: out-of-range values are errors that name the key. sweep() checks only the first
+    """docs/model.md §13: out-of-range values are errors that name the key. sweep() checks only the first
     value of each overrides_grid list, so a bad later value becomes failed points instead."""
     try:
         ds = sweep(preset, [3000.0], 5000.0, {"mesh.exponent": [1.5, -1.0]}, rtol=RTOL, progress=False)

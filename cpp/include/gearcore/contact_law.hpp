@@ -1,5 +1,5 @@
 #pragma once
-// Contact damping laws (MODEL.md §5). Every law except Kelvin–Voigt multiplies the elastic force:
+// Contact damping laws (docs/model.md §6). Every law except Kelvin–Voigt multiplies the elastic force:
 // F = K delta^n (1 + D(v-) delta_dot), clamped at 0 so that the contact never pulls.
 #include "gearcore/model_config.hpp"
 

@@ -1,5 +1,5 @@
 #pragma once
-// Involute spur-gear geometry of MODEL.md §2: radii, contact ratio, equivalent mass; with profile
+// Involute spur-gear geometry of docs/model.md §3: radii, contact ratio, equivalent mass; with profile
 // shift x1, x2 the operating pressure angle and centre distance of a backlash-free pair.
 #include "gearcore/model_config.hpp"
 

@@ -1,6 +1,6 @@
 #pragma once
 // The user-facing description of a gear pair, in physical units, mirroring the model TOML
-// (MODEL.md §9, effects of DATA.md). Defaults are the chen2014 preset.
+// (docs/model.md §13; effects: docs/model.md §11). Defaults are the chen2014 preset.
 #include <array>
 #include <optional>
 #include <string>
@@ -76,7 +76,7 @@ struct LoadConfig {
   double fluctuation = 0.0;  // sigma of eq 23
 };
 
-// --- effect catalogue (DATA.md); each absent unless its table is given ---
+// --- effect catalogue (docs/data-format.md §7); each absent unless its table is given ---
 
 // Stiffness loss while one tooth of `shaft` meshes: k -> k (1 - depth w(u)), u = (s - offset) / width,
 // s the mesh periods since the tooth entered the mesh, w(u) on 0 <= u < 1 (0 elsewhere):
@@ -139,7 +139,7 @@ struct ModelConfig {
   EffectsConfig effects;
 };
 
-// Throws ConfigError naming the first key out of range (all ranges of MODEL.md / DATA.md).
+// Throws ConfigError naming the first key out of range (all ranges of docs/model.md §13).
 void validate(const ModelConfig& config);
 
 // The names the TOML uses for the enumerations.

@@ -2,11 +2,11 @@
 
 - :func:`harmonics_from_record`: the six TE harmonics of eq 24 from a slow-roll TE record, by the
   paper's eq 25 (``method="eq25"``) or by a direct least-squares fit (``method="lstsq"``);
-- :func:`to_te_table` / :func:`write_model_with_te`: the harmonics as model keys (MODEL.md §9);
+- :func:`to_te_table` / :func:`write_model_with_te`: the harmonics as model keys (docs/model.md §13);
 - :func:`half_backlash_from_side_to_side` / :func:`backlash_from_extremes`: the backlash estimate
   of section 2.3 from a side-to-side rocking test;
 
-Conventions (MODEL.md §4): e_s(t) = h0 + Σ_{i=1..3} h_i sin(iθ + φ_i) + Σ_{i=1..3} h_{3+i} sin(i z1 θ + φ_{3+i}),
+Conventions (docs/model.md §5): e_s(t) = h0 + Σ_{i=1..3} h_i sin(iθ + φ_i) + Σ_{i=1..3} h_{3+i} sin(i z1 θ + φ_{3+i}),
 θ = 2π f1 t the pinion angle from the once-per-rev marker (t = 0), f1 = rpm/60; all in rad on the pinion.
 Amplitudes h1…h6 come out ≥ 0 with phases in (−π, π]; :meth:`TEHarmonics.signed` folds them to
 signed amplitudes with phases in (−π/2, π/2] (Table 1 of the paper has h1 < 0 with φ1 = 0).

@@ -153,7 +153,7 @@ class EffectSpec:
         return tuple(p.name for p in self.parameters if not p.optional)
 
     def normalise(self, params: Mapping[str, Any]) -> dict[str, Any]:
-        """Checked parameters (DATA.md names; ``*_rad``/``*_hz`` TOML-style names accepted)."""
+        """Checked parameters (docs/data-format.md §7 names; ``*_rad``/``*_hz`` TOML-style names accepted)."""
         names = {p.name for p in self.parameters}
         p = dict(params)
         for k in list(p):
