@@ -1,0 +1,360 @@
+"""Pseudo-arclength continuation of periodic orbits (frequency-response curves) with their bifurcations.
+
+Unknowns u = (x / y_scale, (dx/dtau) / y_scale, p / p_scale) with (x, dx/dtau) the state at the
+once-per-revolution marker, p the parameter (speed, torque or a numeric model key), p_scale the
+width of its range and y_scale the static mesh deflection F0 = SMF / (k0 B) in backlash units (the
+marker state moves by a few F0 between coexisting orbits). Each step predicts along the branch tangent, then
+corrects on the hyperplane orthogonal to it with a chord Newton (the last point's extended Jacobian,
+Broyden-updated) on P(y; p) - y = 0; at every accepted point the monodromy matrix and dP/dp are
+evaluated afresh by central differences. The step grows after easy corrections and halves after a
+failed one or a tangent turning by more than ``max_turn_deg``.
+
+Bifurcations between consecutive points: a fold where the tangent's parameter component changes
+sign or det(M - I) does (a multiplier through +1), period doubling where det(M + I) changes sign
+(a multiplier through -1), Neimark-Sacker where the number of complex multipliers outside the unit
+circle changes, grazing where the number of contact events per revolution changes. Each is then
+located by regula falsi (bisection for grazing) on its test function along the arclength.
+"""
+from __future__ import annotations
+
+import sys
+from concurrent.futures import Executor
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import numpy as np
+import xarray as xr
+
+from ..model import Model
+from ..simulate import SolverError
+from .flow_map import FlowMap
+from .periodic_orbit import PeriodicOrbit, ShootingError, newton, orbit_at
+
+BIFURCATIONS = ("", "fold", "period_doubling", "neimark_sacker", "grazing")
+
+
+@dataclass
+class BranchPoint:
+    orbit: PeriodicOrbit
+    u: np.ndarray          # scaled unknowns (x / y_scale, (dx/dtau) / y_scale, p / p_scale)
+    tangent: np.ndarray    # unit tangent in the scaled unknowns
+    jac: np.ndarray        # [M - I, dP/dp * p_scale / y_scale]: the scaled extended Jacobian
+    corrector_iterations: int
+    label: str = ""
+
+
+class _Branch:
+    """The state of one continuation run (the map, the scales, the settings)."""
+
+    def __init__(self, fmap: FlowMap, lo: float, hi: float, tol: float, max_corrector_iterations: int,
+                 y_scale: float):
+        self.fmap, self.lo, self.hi, self.tol = fmap, lo, hi, tol
+        self.p_scale, self.y_scale = hi - lo, y_scale
+        self.max_corrector_iterations = max_corrector_iterations
+        self.n = fmap.size
+
+    def unscale(self, u: np.ndarray) -> tuple[np.ndarray, float]:
+        return np.array(u[: self.n], float) * self.y_scale, float(u[self.n] * self.p_scale)
+
+    def point(self, orbit: PeriodicOrbit, iterations: int, previous_tangent: np.ndarray) -> BranchPoint:
+        jac = np.column_stack([orbit.monodromy - np.eye(self.n), orbit.dstate_dparam * self.p_scale / self.y_scale])
+        u = np.append(orbit.state / self.y_scale, orbit.value / self.p_scale)
+        return BranchPoint(orbit, u, tangent(jac, previous_tangent), jac, iterations)
+
+    def correct(self, u_pred: np.ndarray, normal: np.ndarray, jac: np.ndarray,
+                orient: np.ndarray | None = None) -> BranchPoint:
+        """Chord Newton from ``u_pred`` on the hyperplane normal . (u - u_pred) = 0; the new
+        point's tangent is oriented along ``orient`` (default: the normal)."""
+        u, jac = np.array(u_pred, float), np.array(jac, float)
+        previous: tuple[np.ndarray, np.ndarray] | None = None
+        residual = np.inf
+        for it in range(1, self.max_corrector_iterations + 1):
+            y, p = self.unscale(u)
+            if not self.lo - 0.5 * self.p_scale < p < self.hi + 0.5 * self.p_scale or p <= 0 and self.fmap.param == "rpm":
+                raise ShootingError(f"corrector left the parameter range ({self.fmap.param} = {p:g})", residual, y)
+            mv = self.fmap.evaluate(y, p)
+            g = (mv.image - y) / self.y_scale
+            if previous is not None:  # Broyden's update of the chord Jacobian
+                du, dg = u - previous[0], g - previous[1]
+                jac = jac + np.outer(dg - jac @ du, du) / float(du @ du)
+            new_residual = float(np.max(np.abs(g))) * self.y_scale
+            if new_residual <= self.tol:
+                orbit = orbit_at(self.fmap, p, y, mv, it)
+                return self.point(orbit, it, normal if orient is None else orient)
+            if it > 2 and new_residual > 0.5 * residual:
+                break  # stalled or diverging: a shorter step will do better
+            residual = new_residual
+            previous = (u.copy(), g)
+            step = np.linalg.solve(np.vstack([jac, normal]), -np.append(g, normal @ (u - u_pred)))
+            u = u + step
+        raise ShootingError(f"corrector: no convergence at {self.fmap.param} ~ {self.unscale(u)[1]:g}, "
+                            f"residual {residual:.3e}", residual, self.unscale(u)[0])
+
+
+def tangent(jac: np.ndarray, previous: np.ndarray) -> np.ndarray:
+    """Unit null vector of the n x (n+1) extended Jacobian, oriented along ``previous``."""
+    try:
+        t = np.linalg.solve(np.vstack([jac, previous]), np.append(np.zeros(jac.shape[0]), 1.0))
+    except np.linalg.LinAlgError:
+        t = np.linalg.svd(jac)[2][-1]
+    t = t / np.linalg.norm(t)
+    return t if t @ previous >= 0 else -t
+
+
+def _complex_outside(orbit: PeriodicOrbit) -> int:
+    mu = orbit.multipliers
+    return int(np.sum((np.abs(mu.imag) > 1e-9 * np.abs(mu)) & (np.abs(mu) > 1.0)))
+
+
+#: test functions: a sign change (or, for the integer ones, a change of value) between points
+TESTS: dict[str, Callable[[BranchPoint], float]] = {
+    "fold": lambda b: float(b.tangent[-1]),
+    "period_doubling": lambda b: float(np.real(np.prod(b.orbit.multipliers + 1.0))),
+    "neimark_sacker": lambda b: float(_complex_outside(b.orbit)),
+    "grazing": lambda b: float(b.orbit.contact_events),
+}
+DISCRETE = ("neimark_sacker", "grazing")
+
+
+def _fold_by_multiplier(a: BranchPoint, b: BranchPoint) -> bool:
+    da = np.real(np.prod(a.orbit.multipliers - 1.0))
+    db = np.real(np.prod(b.orbit.multipliers - 1.0))
+    return bool(np.sign(da) != np.sign(db))
+
+
+def detect(a: BranchPoint, b: BranchPoint) -> list[str]:
+    """Bifurcations between two consecutive points, by priority."""
+    found = []
+    for name, f in TESTS.items():
+        fa, fb = f(a), f(b)
+        changed = fa != fb if name in DISCRETE else np.sign(fa) != np.sign(fb)
+        if name == "fold":
+            changed = changed or _fold_by_multiplier(a, b)
+        if changed:
+            found.append(name)
+    return found
+
+
+def locate(branch: _Branch, a: BranchPoint, b: BranchPoint, name: str, iterations: int,
+           tol_param: float) -> list[BranchPoint]:
+    """Points between ``a`` and ``b`` closing in on the bifurcation ``name``; the last is the best."""
+    f = TESTS[name]
+    if name == "fold" and np.sign(f(a)) == np.sign(f(b)):  # found by det(M - I) alone
+        f = lambda p: float(np.real(np.prod(p.orbit.multipliers - 1.0)))  # noqa: E731
+    sa, sb = 0.0, float(np.linalg.norm(b.u - a.u))
+    fa, fb = f(a), f(b)
+    found: list[BranchPoint] = []
+    best = b
+    for _ in range(iterations):
+        if name in DISCRETE or fa == fb:
+            s = 0.5 * (sa + sb)
+        else:
+            s = sa + (sb - sa) * fa / (fa - fb)
+            s = min(max(s, sa + 0.1 * (sb - sa)), sb - 0.1 * (sb - sa))  # keep the bracket shrinking
+        try:
+            c = branch.correct(a.u + s * a.tangent, a.tangent, a.jac)
+        except (ShootingError, SolverError):
+            break
+        fc = f(c)
+        found.append(c)
+        same_as_a = (fc == fa) if name in DISCRETE else (np.sign(fc) == np.sign(fa))
+        if same_as_a:
+            sa, fa = s, fc
+        else:
+            sb, fb, best = s, fc, c
+        pa, pb = branch.unscale(a.u + sa * a.tangent)[1], branch.unscale(a.u + sb * a.tangent)[1]
+        if abs(pb - pa) < tol_param:
+            break
+    found.sort(key=lambda c: float(np.linalg.norm(c.u - a.u)))
+    best.label = name
+    return found
+
+
+class _Rejected(Exception):
+    pass
+
+
+def _parameter_range(param: str, rpm: Any, torque: Any, bounds: Any) -> tuple[float, float, float, float]:
+    """(lo, hi, rpm, torque): the range of ``param`` and the fixed operating point."""
+    def pair(name: str, v: Any) -> tuple[float, float]:
+        try:
+            lo, hi = (float(x) for x in v)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name}: expected a range (lo, hi) for param={param!r}, got {v!r}") from None
+        if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+            raise ValueError(f"{name}: expected finite lo < hi, got ({lo:g}, {hi:g})")
+        return lo, hi
+
+    def scalar(name: str, v: Any) -> float:
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not np.isfinite(v):
+            raise ValueError(f"{name}: expected a number (only {param!r} takes a range), got {v!r}")
+        return float(v)
+
+    if param == "rpm":
+        lo, hi = pair("rpm", rpm)
+        if lo <= 0:
+            raise ValueError(f"rpm: expected speeds > 0 rpm, got {lo:g}")
+        return lo, hi, lo, scalar("torque", torque)
+    if param == "torque":
+        lo, hi = pair("torque", torque)
+        if lo < 0:
+            raise ValueError(f"torque: expected torques >= 0 N*m, got {lo:g}")
+        return lo, hi, scalar("rpm", rpm), lo
+    if bounds is None:
+        raise ValueError(f"bounds: give the range (lo, hi) of {param!r}")
+    lo, hi = pair("bounds", bounds)
+    return lo, hi, scalar("rpm", rpm), scalar("torque", torque)
+
+
+def continuation(model: Model, rpm: Any, torque: Any, *, param: str = "rpm", bounds: Sequence[float] | None = None,
+                 ds: float = 0.02, ds_min: float = 2e-4, ds_max: float = 0.06, max_points: int = 400,
+                 max_turn_deg: float = 20.0, tol: float = 1e-8, max_corrector_iterations: int = 6,
+                 locate_bifurcations: bool = True, locate_iterations: int = 4, guess: Any = None,
+                 fd_step: float = 1e-4, rtol: float = 1e-10, atol: float = 1e-12, samples_per_mesh: int = 32,
+                 workers: int | None = None, executor: Executor | None = None, progress: bool | None = None,
+                 **solver: Any) -> xr.Dataset:
+    """The branch of periodic orbits of ``model`` over a parameter range, by pseudo-arclength continuation.
+
+    ``param="rpm"``: ``rpm=(lo, hi)`` in rev/min at fixed ``torque`` (N m); ``param="torque"``:
+    ``torque=(lo, hi)`` at fixed ``rpm``; any numeric model key (e.g. ``"mesh.damping_ratio"``)
+    with ``bounds=(lo, hi)``. The branch starts at ``lo`` from ``guess`` (a state, a
+    :class:`PeriodicOrbit`, or None: simulate from static equilibrium) and ends where it leaves the
+    range, after ``max_points`` points, or where the step falls below ``ds_min`` (then
+    ``attrs["stop_reason"]`` says why). Steps ``ds``, ``ds_min``, ``ds_max`` are arclengths in the
+    unknowns (x / F0, (dx/dtau) / F0, p / (hi - lo)) with F0 the static mesh deflection in backlash units. ``tol``, ``fd_step``, ``rtol``, ``atol``: as in
+    :func:`periodic_orbit`.
+
+    Returns an ``xarray.Dataset`` along ``point`` (in branch order): ``rpm``, ``torque``, ``value``
+    (the parameter), ``df``, ``dte_ppv``, ``stable``, ``multipliers`` (complex, dimension ``k``),
+    ``bifurcation`` (one of ``BIFURCATIONS``), ``state`` (x, dx/dtau at the marker), the contact
+    summary and the solver figures per point.
+    """
+    lo, hi, rpm0, torque0 = _parameter_range(param, rpm, torque, bounds)
+    _check_steps(ds, ds_min, ds_max, max_points, max_turn_deg)
+    with FlowMap(model, rpm0, torque0, param, samples_per_mesh=samples_per_mesh, rtol=rtol, atol=atol,
+                 fd_step=fd_step, workers=workers, executor=executor, **solver) as fmap:
+        from .periodic_orbit import initial_guess
+
+        y = initial_guess(fmap, lo, guess)
+        y, mv, its = newton(fmap, lo, y, tol, 12)
+        branch = _Branch(fmap, lo, hi, tol, max_corrector_iterations, static_deflection(fmap.point(lo)[0], mv.response))
+        e_p = np.append(np.zeros(fmap.size), 1.0)
+        points = [branch.point(orbit_at(fmap, lo, y, mv, its), its, e_p)]
+        bar = _progress(progress, param, lo, hi)
+        try:
+            stop_reason = _march(branch, points, ds, ds_min, ds_max, max_points, max_turn_deg,
+                                 locate_bifurcations, locate_iterations, bar)
+        finally:
+            bar.close()
+    return branch_dataset(model, points, param, lo, hi, stop_reason,
+                          dict(y_scale=branch.y_scale, rtol=rtol, atol=atol, tol=tol, fd_step=fd_step, samples_per_mesh=samples_per_mesh))
+
+
+def _check_steps(ds: float, ds_min: float, ds_max: float, max_points: int, max_turn_deg: float) -> None:
+    for name, v in (("ds", ds), ("ds_min", ds_min), ("ds_max", ds_max), ("max_turn_deg", max_turn_deg)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < np.inf:
+            raise ValueError(f"{name}: expected a number > 0, got {v!r}")
+    if not ds_min <= ds <= ds_max:
+        raise ValueError(f"ds: expected ds_min <= ds <= ds_max, got {ds_min:g}, {ds:g}, {ds_max:g}")
+    if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
+        raise ValueError(f"max_points: expected an integer >= 2, got {max_points!r}")
+
+
+def _march(branch: _Branch, points: list[BranchPoint], h: float, ds_min: float, ds_max: float, max_points: int,
+           max_turn_deg: float, locate_on: bool, locate_iterations: int, bar: Any) -> str:
+    """Step along the branch until it leaves the range; returns why it stopped."""
+    e_p = np.append(np.zeros(branch.n), 1.0)
+    cos_turn = np.cos(np.radians(max_turn_deg))
+    while len(points) < max_points:
+        a = points[-1]
+        try:
+            u_pred = a.u + h * a.tangent
+            b = branch.correct(u_pred, a.tangent, a.jac)
+            if b.tangent @ a.tangent < cos_turn and h > 2 * ds_min:
+                raise _Rejected(f"tangent turned by {np.degrees(np.arccos(min(1.0, b.tangent @ a.tangent))):.0f} deg")
+            if np.linalg.norm(b.u - u_pred) > h and h > 2 * ds_min:  # the corrector went to another branch?
+                raise _Rejected(f"correction {np.linalg.norm(b.u - u_pred):.3g} longer than the step {h:.3g}")
+        except (ShootingError, SolverError, _Rejected) as e:
+            h *= 0.5
+            if h < ds_min:
+                return f"step below ds_min = {ds_min:g} at {branch.fmap.param} = {a.orbit.value:g}: {e}"
+            continue
+        finished = not branch.lo <= b.orbit.value <= branch.hi
+        if finished:  # land on the end of the range
+            bound = branch.hi if b.orbit.value > branch.hi else branch.lo
+            w = (bound - a.orbit.value) / (b.orbit.value - a.orbit.value)
+            u_pred = a.u + w * (b.u - a.u)
+            u_pred[-1] = bound / branch.p_scale
+            try:
+                b = branch.correct(u_pred, e_p, a.jac, orient=a.tangent)
+            except (ShootingError, SolverError):
+                return f"left the range at {branch.fmap.param} = {b.orbit.value:g}"
+        names = detect(a, b)
+        if names and locate_on:
+            points.extend(locate(branch, a, b, names[0], locate_iterations, 1e-4 * branch.p_scale))
+            names = names[1:]
+        if names and not b.label:
+            b.label = names[0]
+        points.append(b)
+        bar.update(abs(b.orbit.value - a.orbit.value))
+        bar.set_postfix_str(f"{len(points)} points, {branch.fmap.param} = {b.orbit.value:.6g}", refresh=False)
+        if finished:
+            return f"reached {branch.fmap.param} = {b.orbit.value:g}"
+        h = min(1.3 * h, ds_max) if b.corrector_iterations <= 3 else (0.7 * h if b.corrector_iterations >= 5 else h)
+        h = max(h, ds_min)
+    return f"max_points = {max_points} reached"
+
+
+def static_deflection(model: Model, response: Any, floor: float = 1e-3) -> float:
+    """F0 = SMF / (k0 B), the static mesh deflection in backlash units (at least ``floor``)."""
+    return max(response.smf / (model["mesh.stiffness_N_per_m"] * model["mesh.half_backlash_m"]), floor)
+
+
+def _progress(enabled: bool | None, param: str, lo: float, hi: float) -> Any:
+    from tqdm.auto import tqdm
+
+    if enabled is None:
+        enabled = sys.stderr.isatty()
+    return tqdm(total=None, disable=not enabled, desc=f"continuation in {param}", unit=param, leave=False)
+
+
+def branch_dataset(model: Model, points: list[BranchPoint], param: str, lo: float, hi: float, stop_reason: str,
+                   settings: dict[str, Any]) -> xr.Dataset:
+    """The branch as a Dataset along ``point``."""
+    orbits = [p.orbit for p in points]
+    us = np.array([p.u for p in points])
+    arclength = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(us, axis=0), axis=1))])
+    mult = np.array([o.multipliers for o in orbits])
+    data = {
+        "rpm": ("point", [o.rpm for o in orbits], {"units": "rev/min", "long_name": "pinion speed"}),
+        "torque": ("point", [o.torque for o in orbits], {"units": "N m", "long_name": "pinion torque"}),
+        "value": ("point", [o.value for o in orbits], {"long_name": f"continuation parameter {param}"}),
+        "df": ("point", [o.df for o in orbits], {"long_name": "dynamic factor max|DMF|/SMF (eq 37)"}),
+        "dte_ppv": ("point", [o.dte_ppv for o in orbits], {"units": "rad", "long_name": "DTEppv"}),
+        "dte_rms": ("point", [o.response.dte_rms for o in orbits], {"units": "rad", "long_name": "DTErms"}),
+        "stable": ("point", np.array([o.stable for o in orbits], dtype=bool)),
+        "multipliers": (("point", "k"), mult, {"long_name": "Floquet multipliers of the revolution map"}),
+        "max_multiplier_modulus": ("point", np.abs(mult).max(axis=1)),
+        "bifurcation": ("point", np.array([p.label for p in points], dtype=str),
+                        {"flag_meanings": " ".join(b for b in BIFURCATIONS if b)}),
+        "state": (("point", "state_component"), np.array([o.state for o in orbits]),
+                  {"long_name": "state at the once-per-revolution marker (x = S/B, dx/dtau)"}),
+        "contact_events": ("point", np.array([o.contact_events for o in orbits], dtype=np.int32),
+                           {"long_name": "contact entries and exits per revolution"}),
+        "separations": ("point", np.array([o.response.separations for o in orbits], dtype=np.int32)),
+        "back_impacts": ("point", np.array([o.response.back_impacts for o in orbits], dtype=np.int32)),
+        "contact_class": ("point", np.array([o.response.contact_class for o in orbits], dtype=str)),
+        "arclength": ("point", arclength, {"long_name": "pseudo-arclength in (x, dx/dtau) / F0 and p / (hi - lo)"}),
+        "tangent_param": ("point", np.array([p.tangent[-1] for p in points]),
+                          {"long_name": "parameter component of the unit branch tangent"}),
+        "residual": ("point", [o.residual for o in orbits], {"long_name": "max|P(y) - y| (dimensionless)"}),
+        "corrector_iterations": ("point", np.array([p.corrector_iterations for p in points], dtype=np.int32)),
+    }
+    coords = {"point": np.arange(len(points)), "k": np.arange(mult.shape[1]),
+              "state_component": np.array(["x", "dx_dtau"])}
+    ds = xr.Dataset(data, coords=coords)
+    ds.attrs.update({"model": model.to_toml(), "model_name": model.name, "param": param, "lo": lo, "hi": hi,
+                     "map": "one pinion revolution", "stop_reason": stop_reason,
+                     "revolution_forced": int(orbits[0].revolution_forced),
+                     **{k: v for k, v in settings.items()}})
+    return ds
