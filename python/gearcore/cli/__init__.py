@@ -13,7 +13,7 @@ from typing import Sequence
 from ._args import CliError, Parser
 
 #: command modules, in the order ``gearcore --help`` lists them
-COMMANDS = ("simulate", "study", "te", "synth", "diagnose")
+COMMANDS = ("simulate", "study", "te", "synth", "diagnose", "frc", "bifurcation")
 
 
 def build_parser() -> argparse.ArgumentParser:

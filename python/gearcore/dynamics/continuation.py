@@ -210,7 +210,7 @@ def continuation(model: Model, rpm: Any, torque: Any, *, param: str = "rpm", bou
                  ds: float = 0.02, ds_min: float = 2e-4, ds_max: float = 0.06, max_points: int = 400,
                  max_turn_deg: float = 20.0, tol: float = 1e-8, max_corrector_iterations: int = 6,
                  locate_bifurcations: bool = True, locate_iterations: int = 4, guess: Any = None,
-                 fd_step: float = 1e-4, rtol: float = 1e-10, atol: float = 1e-12, samples_per_mesh: int = 32,
+                 fd_step: float = 1e-3, rtol: float = 1e-10, atol: float = 1e-12, samples_per_mesh: int = 32,
                  workers: int | None = None, executor: Executor | None = None, progress: bool | None = None,
                  **solver: Any) -> xr.Dataset:
     """The branch of periodic orbits of ``model`` over a parameter range, by pseudo-arclength continuation.

@@ -71,7 +71,7 @@ class FlowMap:
     """
 
     def __init__(self, model: Model, rpm: float, torque: float, param: str = "rpm", *,
-                 samples_per_mesh: int = 32, rtol: float = 1e-10, atol: float = 1e-12, fd_step: float = 1e-4,
+                 samples_per_mesh: int = 32, rtol: float = 1e-10, atol: float = 1e-12, fd_step: float = 1e-3,
                  workers: int | None = None, executor: Executor | None = None, **solver: Any):
         if not isinstance(model, Model):
             raise ValueError(f"model: expected a gearcore.Model (from load_model), got {type(model).__name__}")

@@ -132,7 +132,7 @@ def newton(fmap: FlowMap, value: float, y: np.ndarray, tol: float, max_iteration
 
 
 def periodic_orbit(model: Model, rpm: float, torque: float, guess: Any = None, *, tol: float = 1e-8,
-                   max_iterations: int = 12, fd_step: float = 1e-4, rtol: float = 1e-10, atol: float = 1e-12,
+                   max_iterations: int = 12, fd_step: float = 1e-3, rtol: float = 1e-10, atol: float = 1e-12,
                    samples_per_mesh: int = 32, param: str = "rpm", workers: int | None = None,
                    executor: Executor | None = None, **solver: Any) -> PeriodicOrbit:
     """The periodic orbit of ``model`` at ``rpm`` (rev/min) and ``torque`` (N m) near ``guess``.

@@ -1,0 +1,136 @@
+"""``gearcore frc``: the frequency-response curve by continuation of periodic orbits, with stability,
+bifurcations and the up and down sweeps for comparison."""
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._args import CliError, number, overrides, positive_int, positive_number
+
+
+def interval_or_number(text: str) -> tuple[float, float] | float:
+    """``LO:HI`` (a range) or a single number."""
+    if ":" not in text:
+        return number(text)
+    parts = text.split(":")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"expected LO:HI or a number, got {text!r}")
+    lo, hi = number(parts[0]), number(parts[1])
+    if not lo < hi:
+        raise argparse.ArgumentTypeError(f"expected LO < HI, got {text!r}")
+    return lo, hi
+
+
+def _ranges(args: argparse.Namespace) -> tuple[str, Any, Any, tuple[float, float] | None]:
+    param = args.param
+    rng = {"rpm": args.rpm, "torque": args.torque}
+    for name, v in rng.items():
+        if isinstance(v, tuple) != (name == param):
+            want = "a range LO:HI" if name == param else "a number (only the --param takes a range)"
+            raise CliError(f"frc: --{name}: expected {want}, got {v!r}")
+    bounds = None
+    if param not in rng:
+        if args.range is None or not isinstance(args.range, tuple):
+            raise CliError(f"frc: --param {param}: give its range as --range LO:HI")
+        bounds = args.range
+    elif args.range is not None:
+        raise CliError(f"frc: --range is for a model key as --param; give {param} as --{param} LO:HI")
+    return param, args.rpm, args.torque, bounds
+
+
+def _sweeps(model: Any, param: str, rpm: Any, torque: Any, values: np.ndarray, workers: int) -> dict[str, tuple]:
+    """Up and down sweeps over ``values`` of the parameter, each point from the last state of the previous."""
+    from ..sweep import sweep
+
+    out = {}
+    if param == "rpm":
+        for mode in ("up", "down"):
+            ds = sweep(model, values, torque, mode=mode, workers=workers, progress=False)
+            out[mode] = (values, ds["df"].isel(torque=0).values)
+        return out
+    from ..simulate import simulate
+
+    for mode, order in (("up", values), ("down", values[::-1])):
+        state, df = None, []
+        for v in order:
+            m = model.with_overrides({param: float(v)}) if param != "torque" else model
+            kw = {"initial_state": list(state)} if state is not None else {}
+            r = simulate(m, rpm, float(v) if param == "torque" else torque, **kw)
+            state = r.final_state
+            df.append(r.df)
+        out[mode] = (order, np.array(df))
+    return out
+
+
+def _run(args: argparse.Namespace) -> int:
+    from ..dynamics import continuation
+    from ..dynamics.branch import sweep_distance, to_csv, to_netcdf
+    from ..dynamics.figures import plot_frc
+    from ..model import load_model
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    param, rpm, torque, bounds = _ranges(args)
+    model = load_model(args.model, overrides(args.overrides))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)  # an unusable output folder fails before the computation
+    branch = continuation(model, rpm, torque, param=param, bounds=bounds, ds_max=args.ds_max,
+                          max_points=args.max_points, rtol=args.rtol, atol=args.rtol * 1e-2, workers=args.workers,
+                          progress=None)
+    lo, hi = branch.attrs["lo"], branch.attrs["hi"]
+    sweeps = {} if args.sweep_points == 0 else _sweeps(model, param, rpm, torque,
+                                                        np.linspace(lo, hi, args.sweep_points), args.workers)
+    for name, (values, df) in sweeps.items():
+        branch[f"sweep_{name}_df"] = (f"sweep_{name}_value", df, {"long_name": f"DF of the {name} sweep"})
+        branch = branch.assign_coords({f"sweep_{name}_value": values})
+        branch[f"sweep_{name}_distance"] = (f"sweep_{name}_value", sweep_distance(branch, values, df),
+                                            {"long_name": "relative DF difference to the nearest stable branch crossing"})
+    title = (f"{model.name}: torque {branch['torque'].values[0]:g} N m" if param != "torque" else model.name)
+    to_netcdf(branch, out / "frc.nc")
+    to_csv(branch, out / "frc.csv")
+    plot_frc(branch, out / "frc.png", sweeps, title=title)
+    _summary(branch, sweeps, out, time.perf_counter() - t0, time.process_time() - c0)
+    return 0
+
+
+def _summary(branch: Any, sweeps: dict, out: Path, wall_s: float, cpu_s: float) -> None:
+    param = branch.attrs["param"]
+    n, stable = branch.sizes["point"], int(branch["stable"].sum())
+    print(f"{branch.attrs['model_name']}: {n} branch points over {param} {branch.attrs['lo']:g}..{branch.attrs['hi']:g}"
+          f" ({stable} stable, {n - stable} unstable); {branch.attrs['stop_reason']}")
+    for i in np.flatnonzero(branch["bifurcation"].values != ""):
+        print(f"  {branch['bifurcation'].values[i]:16s} at {param} = {branch['value'].values[i]:.6g}, "
+              f"DF = {branch['df'].values[i]:.5g}, max|multiplier| = {branch['max_multiplier_modulus'].values[i]:.4g}")
+    for name in sweeps:
+        d = branch[f"sweep_{name}_distance"].values
+        if np.any(np.isfinite(d)):
+            print(f"  sweep {name}: DF within {np.nanmax(d):.2e} (relative) of a stable branch crossing "
+                  f"at {int(np.sum(np.isfinite(d)))} of {d.size} points")
+    print(f"  wrote {out / 'frc.nc'}, frc.csv, frc.png in {wall_s:.0f} s wall, {cpu_s:.0f} s CPU")
+
+
+def register(sub: Any) -> None:
+    """Register ``frc``."""
+    p = sub.add_parser("frc", help="frequency-response curve: continuation of periodic orbits with stability "
+                                   "and bifurcations")
+    p.add_argument("model", metavar="MODEL", help="preset name or model TOML file")
+    p.add_argument("--rpm", type=interval_or_number, required=True,
+                   help="pinion speed, rev/min: LO:HI when continuing in speed, else a number")
+    p.add_argument("--torque", type=interval_or_number, required=True,
+                   help="pinion torque, N*m: a number, or LO:HI with --param torque")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", dest="overrides",
+                   help="override a model key, e.g. --set mesh.exponent=1.0 (repeatable)")
+    p.add_argument("--param", default="rpm", help="continuation parameter: rpm (default), torque or a numeric "
+                                                   "model key (then give --range)")
+    p.add_argument("--range", type=interval_or_number, help="LO:HI of a model key given as --param")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for frc.nc, frc.csv, frc.png")
+    p.add_argument("--sweep-points", type=int, default=61,
+                   help="points of the up and down sweeps drawn for comparison (0: none; default 61)")
+    p.add_argument("--ds-max", type=positive_number, default=0.06, help="largest continuation step (default 0.06)")
+    p.add_argument("--max-points", type=positive_int, default=400, help="most branch points (default 400)")
+    p.add_argument("--rtol", type=positive_number, default=1e-10, help="CVODE relative tolerance (default 1e-10)")
+    p.add_argument("--workers", type=positive_int, default=2, help="threads (default 2)")
+    p.set_defaults(func=_run)
