@@ -42,34 +42,10 @@ def _ranges(args: argparse.Namespace) -> tuple[str, Any, Any, tuple[float, float
     return param, args.rpm, args.torque, bounds
 
 
-def _sweeps(model: Any, param: str, rpm: Any, torque: Any, values: np.ndarray, workers: int) -> dict[str, tuple]:
-    """Up and down sweeps over ``values`` of the parameter, each point from the last state of the previous."""
-    from ..sweep import sweep
-
-    out = {}
-    if param == "rpm":
-        for mode in ("up", "down"):
-            ds = sweep(model, values, torque, mode=mode, workers=workers, progress=False)
-            out[mode] = (values, ds["df"].isel(torque=0).values)
-        return out
-    from ..simulate import simulate
-
-    for mode, order in (("up", values), ("down", values[::-1])):
-        state, df = None, []
-        for v in order:
-            m = model.with_overrides({param: float(v)}) if param != "torque" else model
-            kw = {"initial_state": list(state)} if state is not None else {}
-            r = simulate(m, rpm, float(v) if param == "torque" else torque, **kw)
-            state = r.final_state
-            df.append(r.df)
-        out[mode] = (order, np.array(df))
-    return out
-
-
 def _run(args: argparse.Namespace) -> int:
-    from ..dynamics import continuation
     from ..dynamics.branch import sweep_distance, to_csv, to_netcdf
     from ..dynamics.figures import plot_frc
+    from ..dynamics.frequency_response import frequency_response
     from ..model import load_model
 
     t0, c0 = time.perf_counter(), time.process_time()
@@ -77,32 +53,35 @@ def _run(args: argparse.Namespace) -> int:
     model = load_model(args.model, overrides(args.overrides))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)  # an unusable output folder fails before the computation
-    branch = continuation(model, rpm, torque, param=param, bounds=bounds, ds_max=args.ds_max,
-                          max_points=args.max_points, rtol=args.rtol, atol=args.rtol * 1e-2, workers=args.workers,
-                          progress=None)
-    lo, hi = branch.attrs["lo"], branch.attrs["hi"]
-    sweeps = {} if args.sweep_points == 0 else _sweeps(model, param, rpm, torque,
-                                                        np.linspace(lo, hi, args.sweep_points), args.workers)
-    for name, (values, df) in sweeps.items():
-        branch[f"sweep_{name}_df"] = (f"sweep_{name}_value", df, {"long_name": f"DF of the {name} sweep"})
-        branch = branch.assign_coords({f"sweep_{name}_value": values})
-        branch[f"sweep_{name}_distance"] = (f"sweep_{name}_value", sweep_distance(branch, values, df),
+    branch, sweeps = frequency_response(model, rpm, torque, param=param, bounds=bounds, sweep_points=args.sweep_points,
+                                        max_segments=args.max_segments, ds_max=args.ds_max,
+                                        max_points=args.max_points, rtol=args.rtol, atol=args.rtol * 1e-2,
+                                        workers=args.workers)
+    dots = {}
+    for name, s in sweeps.items():
+        dim = f"sweep_{name}_value"
+        branch = branch.assign_coords({dim: s["value"]})
+        branch[f"sweep_{name}_df"] = (dim, s["df"], {"long_name": f"DF of the {name} sweep"})
+        branch[f"sweep_{name}_distance"] = (dim, sweep_distance(branch, s["value"], s["df"]),
                                             {"long_name": "relative DF difference to the nearest stable branch crossing"})
+        dots[name] = (s["value"], s["df"])
     title = (f"{model.name}: torque {branch['torque'].values[0]:g} N m" if param != "torque" else model.name)
     to_netcdf(branch, out / "frc.nc")
-    to_csv(branch, out / "frc.csv")
-    plot_frc(branch, out / "frc.png", sweeps, title=title)
-    _summary(branch, sweeps, out, time.perf_counter() - t0, time.process_time() - c0)
+    to_csv(branch.drop_dims([d for d in branch.dims if d.startswith("sweep_")]), out / "frc.csv")
+    plot_frc(branch, out / "frc.png", dots, title=title)
+    _summary(branch, dots, out, time.perf_counter() - t0, time.process_time() - c0)
     return 0
 
 
 def _summary(branch: Any, sweeps: dict, out: Path, wall_s: float, cpu_s: float) -> None:
     param = branch.attrs["param"]
     n, stable = branch.sizes["point"], int(branch["stable"].sum())
-    print(f"{branch.attrs['model_name']}: {n} branch points over {param} {branch.attrs['lo']:g}..{branch.attrs['hi']:g}"
-          f" ({stable} stable, {n - stable} unstable); {branch.attrs['stop_reason']}")
+    print(f"{branch.attrs['model_name']}: {n} branch points in {branch.attrs['segments']} segments over {param} "
+          f"{branch.attrs['lo']:g}..{branch.attrs['hi']:g} ({stable} stable, {n - stable} unstable)")
+    for reason in branch.attrs["stop_reason"].split(" | "):
+        print(f"  {reason}")
     for i in np.flatnonzero(branch["bifurcation"].values != ""):
-        print(f"  {branch['bifurcation'].values[i]:16s} at {param} = {branch['value'].values[i]:.6g}, "
+        print(f"  segment {int(branch['segment'].values[i])}: {branch['bifurcation'].values[i]:16s} at {param} = {branch['value'].values[i]:.6g}, "
               f"DF = {branch['df'].values[i]:.5g}, max|multiplier| = {branch['max_multiplier_modulus'].values[i]:.4g}")
     for name in sweeps:
         d = branch[f"sweep_{name}_distance"].values
@@ -127,8 +106,9 @@ def register(sub: Any) -> None:
                                                    "model key (then give --range)")
     p.add_argument("--range", type=interval_or_number, help="LO:HI of a model key given as --param")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for frc.nc, frc.csv, frc.png")
-    p.add_argument("--sweep-points", type=int, default=61,
-                   help="points of the up and down sweeps drawn for comparison (0: none; default 61)")
+    p.add_argument("--sweep-points", type=positive_int, default=41,
+                   help="points of the up and down sweeps that seed the segments and are drawn (default 41)")
+    p.add_argument("--max-segments", type=positive_int, default=6, help="most branch segments (default 6)")
     p.add_argument("--ds-max", type=positive_number, default=0.06, help="largest continuation step (default 0.06)")
     p.add_argument("--max-points", type=positive_int, default=400, help="most branch points (default 400)")
     p.add_argument("--rtol", type=positive_number, default=1e-10, help="CVODE relative tolerance (default 1e-10)")

@@ -27,7 +27,7 @@ import xarray as xr
 
 from ..model import Model
 from ..simulate import SolverError
-from .flow_map import FlowMap
+from .flow_map import FlowMap, check_parameter
 from .periodic_orbit import PeriodicOrbit, ShootingError, newton, orbit_at
 
 BIFURCATIONS = ("", "fold", "period_doubling", "neimark_sacker", "grazing")
@@ -210,6 +210,7 @@ def continuation(model: Model, rpm: Any, torque: Any, *, param: str = "rpm", bou
                  ds: float = 0.02, ds_min: float = 2e-4, ds_max: float = 0.06, max_points: int = 400,
                  max_turn_deg: float = 20.0, tol: float = 1e-8, max_corrector_iterations: int = 6,
                  locate_bifurcations: bool = True, locate_iterations: int = 4, guess: Any = None,
+                 start: float | None = None, direction: str = "up",
                  fd_step: float = 1e-3, rtol: float = 1e-10, atol: float = 1e-12, samples_per_mesh: int = 32,
                  workers: int | None = None, executor: Executor | None = None, progress: bool | None = None,
                  **solver: Any) -> xr.Dataset:
@@ -217,8 +218,9 @@ def continuation(model: Model, rpm: Any, torque: Any, *, param: str = "rpm", bou
 
     ``param="rpm"``: ``rpm=(lo, hi)`` in rev/min at fixed ``torque`` (N m); ``param="torque"``:
     ``torque=(lo, hi)`` at fixed ``rpm``; any numeric model key (e.g. ``"mesh.damping_ratio"``)
-    with ``bounds=(lo, hi)``. The branch starts at ``lo`` from ``guess`` (a state, a
-    :class:`PeriodicOrbit`, or None: simulate from static equilibrium) and ends where it leaves the
+    with ``bounds=(lo, hi)``. The branch starts at ``start`` (default: ``lo`` going up, ``hi`` going
+    down) from ``guess`` (a state, a :class:`PeriodicOrbit`, or None: simulate from static
+    equilibrium), heads in ``direction`` ("up" or "down" in the parameter) and ends where it leaves the
     range, after ``max_points`` points, or where the step falls below ``ds_min`` (then
     ``attrs["stop_reason"]`` says why). Steps ``ds``, ``ds_min``, ``ds_max`` are arclengths in the
     unknowns (x / F0, (dx/dtau) / F0, p / (hi - lo)) with F0 the static mesh deflection in backlash units. ``tol``, ``fd_step``, ``rtol``, ``atol``: as in
@@ -229,17 +231,23 @@ def continuation(model: Model, rpm: Any, torque: Any, *, param: str = "rpm", bou
     ``bifurcation`` (one of ``BIFURCATIONS``), ``state`` (x, dx/dtau at the marker), the contact
     summary and the solver figures per point.
     """
+    check_parameter(model, param)
     lo, hi, rpm0, torque0 = _parameter_range(param, rpm, torque, bounds)
     _check_steps(ds, ds_min, ds_max, max_points, max_turn_deg)
+    if direction not in ("up", "down"):
+        raise ValueError(f"direction: expected 'up' or 'down', got {direction!r}")
+    p0 = (lo if direction == "up" else hi) if start is None else float(start)
+    if not lo <= p0 <= hi:
+        raise ValueError(f"start: expected a value in [{lo:g}, {hi:g}], got {p0:g}")
     with FlowMap(model, rpm0, torque0, param, samples_per_mesh=samples_per_mesh, rtol=rtol, atol=atol,
                  fd_step=fd_step, workers=workers, executor=executor, **solver) as fmap:
         from .periodic_orbit import initial_guess
 
-        y = initial_guess(fmap, lo, guess)
-        y, mv, its = newton(fmap, lo, y, tol, 12)
-        branch = _Branch(fmap, lo, hi, tol, max_corrector_iterations, static_deflection(fmap.point(lo)[0], mv.response))
-        e_p = np.append(np.zeros(fmap.size), 1.0)
-        points = [branch.point(orbit_at(fmap, lo, y, mv, its), its, e_p)]
+        y = initial_guess(fmap, p0, guess)
+        y, mv, its, _ = newton(fmap, p0, y, tol, 12)
+        branch = _Branch(fmap, lo, hi, tol, max_corrector_iterations, static_deflection(fmap.point(p0)[0], mv.response))
+        e_p = np.append(np.zeros(fmap.size), 1.0 if direction == "up" else -1.0)
+        points = [branch.point(orbit_at(fmap, p0, y, mv, its), its, e_p)]
         bar = _progress(progress, param, lo, hi)
         try:
             stop_reason = _march(branch, points, ds, ds_min, ds_max, max_points, max_turn_deg,
@@ -277,7 +285,7 @@ def _march(branch: _Branch, points: list[BranchPoint], h: float, ds_min: float, 
         except (ShootingError, SolverError, _Rejected) as e:
             h *= 0.5
             if h < ds_min:
-                return f"step below ds_min = {ds_min:g} at {branch.fmap.param} = {a.orbit.value:g}: {e}"
+                return _stuck(points, branch, ds_min, e)
             continue
         finished = not branch.lo <= b.orbit.value <= branch.hi
         if finished:  # land on the end of the range
@@ -308,6 +316,19 @@ def _march(branch: _Branch, points: list[BranchPoint], h: float, ds_min: float, 
 def static_deflection(model: Model, response: Any, floor: float = 1e-3) -> float:
     """F0 = SMF / (k0 B), the static mesh deflection in backlash units (at least ``floor``)."""
     return max(response.smf / (model["mesh.stiffness_N_per_m"] * model["mesh.half_backlash_m"]), floor)
+
+
+def _stuck(points: list[BranchPoint], branch: _Branch, ds_min: float, error: Exception) -> str:
+    """Why the march ended below ``ds_min``; the last point is labelled a fold when the branch was
+    turning there (the tangent's parameter component fell below a tenth of its largest value)."""
+    a = points[-1]
+    tp = np.array([abs(p.tangent[-1]) for p in points])
+    turning = tp.size > 2 and tp[-1] < 0.1 * tp.max() and not any(p.label == "fold" for p in points[-3:])
+    if turning and not a.label:
+        a.label = "fold"
+    where = f"{branch.fmap.param} = {a.orbit.value:g}"
+    return (f"step below ds_min = {ds_min:g} at {where}" + (" where the branch turns (fold)" if turning else "")
+            + f": {error}")
 
 
 def _progress(enabled: bool | None, param: str, lo: float, hi: float) -> Any:

@@ -29,6 +29,8 @@ OPERATING_PARAMETERS = ("rpm", "torque")
 
 def check_parameter(model: Model, param: str) -> None:
     """``param`` must be "rpm", "torque" or a numeric scalar model key."""
+    if not isinstance(model, Model):
+        raise ValueError(f"model: expected a gearcore.Model (from load_model), got {type(model).__name__}")
     if not isinstance(param, str) or not param:
         raise ValueError(f"param: expected 'rpm', 'torque' or a dotted model key, got {param!r}")
     if param in OPERATING_PARAMETERS:
@@ -144,8 +146,9 @@ class FlowMap:
                 "which simulate gives only for the two mesh states (x, dx/dtau) of the record's first sample")
 
     def steps(self, state: np.ndarray, value: float, scale: np.ndarray) -> tuple[np.ndarray, float]:
-        """Finite-difference steps: ``fd_step`` times the state scale, and times max(|p|, 1e-3 p-scale)."""
-        return self.fd_step * np.asarray(scale, float), self.fd_step * max(abs(value), 1e-6)
+        """Finite-difference steps: ``fd_step`` times the state scale; 1e-4 |p| for the parameter
+        (a parameter step as large as the state's would straddle the steep ends of branches)."""
+        return self.fd_step * np.asarray(scale, float), 1e-4 * max(abs(value), 1e-6)
 
     def jacobian(self, state: np.ndarray, value: float, scale: np.ndarray,
                  with_param: bool = True) -> tuple[np.ndarray, np.ndarray | None]:

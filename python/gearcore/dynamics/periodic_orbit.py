@@ -53,7 +53,7 @@ class PeriodicOrbit:
     response: Response = field(repr=False)
     residual: float              #: max |P(y) - y| at ``state`` (dimensionless)
     iterations: int              #: Newton iterations
-    dstate_dparam: np.ndarray = field(repr=False)   #: dP/dp at ``state`` (per unit of ``param``)
+    dstate_dparam: np.ndarray | None = field(repr=False)   #: dP/dp at ``state`` per unit of ``param`` (or None)
     scale: np.ndarray = field(repr=False)           #: state range over the orbit (FD step scale)
     revolution_forced: bool = True   #: False: forced at mesh orders only (see the module notes)
 
@@ -106,9 +106,15 @@ def initial_guess(fmap: FlowMap, value: float, guess: Any) -> np.ndarray:
     return y
 
 
-def newton(fmap: FlowMap, value: float, y: np.ndarray, tol: float, max_iterations: int) -> tuple[np.ndarray, Any, int]:
+#: a Newton step this small (dimensionless state) leaves the last monodromy valid at the new state
+REUSE_MONODROMY_STEP = 1e-7
+
+
+def newton(fmap: FlowMap, value: float, y: np.ndarray, tol: float,
+           max_iterations: int) -> tuple[np.ndarray, Any, int, np.ndarray | None]:
     """Newton on P(y) - y with a fresh central-difference monodromy each iteration and step halving
-    when the residual grows. Returns (state, last MapValue at it, iterations)."""
+    when the residual grows. Returns (state, last MapValue at it, iterations, the last monodromy
+    if the last step was below ``REUSE_MONODROMY_STEP``, else None)."""
     current = fmap.evaluate(y, value)
     fmap.check_state_size(current.response)
     residual = float(np.max(np.abs(current.image - y)))
@@ -125,7 +131,7 @@ def newton(fmap: FlowMap, value: float, y: np.ndarray, tol: float, max_iteration
             step = 0.5 * step
         y, current, residual = trial_y, trial, trial_residual
         if residual <= tol and float(np.max(np.abs(step))) <= 100 * tol:
-            return y, current, it
+            return y, current, it, monodromy if float(np.max(np.abs(step))) <= REUSE_MONODROMY_STEP else None
     raise ShootingError(f"periodic_orbit: no convergence in {max_iterations} Newton iterations at "
                         f"{fmap.param} = {value:g}: residual max|P(y) - y| = {residual:.3e} (tolerance {tol:g}) "
                         f"at y = {y.tolist()}", residual, y)
@@ -133,7 +139,8 @@ def newton(fmap: FlowMap, value: float, y: np.ndarray, tol: float, max_iteration
 
 def periodic_orbit(model: Model, rpm: float, torque: float, guess: Any = None, *, tol: float = 1e-8,
                    max_iterations: int = 12, fd_step: float = 1e-3, rtol: float = 1e-10, atol: float = 1e-12,
-                   samples_per_mesh: int = 32, param: str = "rpm", workers: int | None = None,
+                   samples_per_mesh: int = 32, param: str = "rpm", with_param: bool = False,
+                   workers: int | None = None,
                    executor: Executor | None = None, **solver: Any) -> PeriodicOrbit:
     """The periodic orbit of ``model`` at ``rpm`` (rev/min) and ``torque`` (N m) near ``guess``.
 
@@ -142,8 +149,8 @@ def periodic_orbit(model: Model, rpm: float, torque: float, guess: Any = None, *
     when max|P(y) - y| <= ``tol`` (dimensionless state) and the last step is below 100 ``tol``;
     otherwise :class:`ShootingError` gives the residual. ``fd_step`` is the central-difference step
     relative to the orbit's state range; ``rtol``/``atol`` are CVODE's tolerances (keep them well
-    below ``tol`` and ``fd_step``). ``param`` names the parameter whose derivative dP/dp is also
-    returned (for continuation). Independent evaluations run on ``workers`` threads or ``executor``.
+    below ``tol`` and ``fd_step``). With ``with_param``, dP/dp in ``param`` ("rpm", "torque" or a
+    model key) is evaluated too (for continuation). Independent evaluations run on ``workers`` threads or ``executor``.
     Raises ValueError for bad input, ``SolverError`` if the integration fails.
     """
     for name, v, lo in (("tol", tol, 0.0), ("rtol", rtol, 0.0), ("atol", atol, 0.0)):
@@ -155,14 +162,18 @@ def periodic_orbit(model: Model, rpm: float, torque: float, guess: Any = None, *
                  fd_step=fd_step, workers=workers, executor=executor, **solver) as fmap:
         value = fmap.start_value
         y = initial_guess(fmap, value, guess)
-        y, current, iterations = newton(fmap, value, y, tol, max_iterations)
-        return orbit_at(fmap, value, y, current, iterations)
+        y, current, iterations, monodromy = newton(fmap, value, y, tol, max_iterations)
+        return orbit_at(fmap, value, y, current, iterations, with_param=with_param, monodromy=monodromy)
 
 
-def orbit_at(fmap: FlowMap, value: float, y: np.ndarray, current: Any, iterations: int) -> PeriodicOrbit:
-    """The orbit record at a converged state: monodromy, dP/dp and the multipliers there."""
+def orbit_at(fmap: FlowMap, value: float, y: np.ndarray, current: Any, iterations: int, with_param: bool = True,
+             monodromy: np.ndarray | None = None) -> PeriodicOrbit:
+    """The orbit record at a converged state: monodromy (unless given), dP/dp (``with_param``) and
+    the multipliers there."""
     scale = state_scale(current.response)
-    monodromy, dp = fmap.jacobian(y, value, scale)
+    dp = None
+    if monodromy is None or with_param:
+        monodromy, dp = fmap.jacobian(y, value, scale, with_param=with_param)
     model, rpm, torque = fmap.point(value)
     return PeriodicOrbit(rpm=rpm, torque=torque, param=fmap.param, value=float(value), state=np.array(y, float),
                          monodromy=monodromy, multipliers=floquet_multipliers(monodromy),

@@ -1,0 +1,127 @@
+"""Periodic orbits, Floquet multipliers, continuation and Poincaré sections (gearcore.dynamics)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import gearcore
+from gearcore.dynamics import ShootingError, continuation, periodic_orbit
+from gearcore.dynamics.branch import crossings, open_branch, orbits_at, to_csv, to_netcdf
+from gearcore.dynamics.poincare import poincare_sweep, section_period
+
+#: the issue's case: n = 1, xi = 0.03 (two stable responses coexist at 500 N m from 950 to 2350 rpm)
+ISSUE_CASE = {"mesh.exponent": 1.0, "mesh.damping_ratio": 0.03}
+
+
+@pytest.fixture(scope="module")
+def issue_model():
+    return gearcore.load_model("chen2014", ISSUE_CASE)
+
+
+def _linear_model(xi: float):
+    """Constant stiffness, no TE, a purely elastic contact (e = 1) that is never lost: the forced
+    linear oscillator x'' + 2 xi x' + x - 1 = F0 (1 + sigma sin(2 pi fm t))."""
+    return gearcore.load_model("chen2014", {
+        "mesh.damping_ratio": xi, "mesh.exponent": 1.0, "mesh.stiffness_harmonics": 0,
+        "te.shaft_orders_rad": [0.0] * 4, "te.mesh_orders_rad": [0.0] * 3,
+        "contact.restitution_velocity_coefficient": 0.0, "load.fluctuation": 0.1})
+
+
+def test_linear_limit_multipliers_closed_form():
+    xi, rpm, torque = 0.002, 1000.0, 500.0
+    model = _linear_model(xi)
+    F0 = torque / model.geometry["base_radius_m"][0] / (model["mesh.stiffness_N_per_m"] * model["mesh.half_backlash_m"])
+    orbit = periodic_orbit(model, rpm, torque, guess=[1.0 + F0, 0.0], rtol=1e-12, atol=1e-14, tol=1e-10,
+                           fd_step=1e-2, workers=2)
+    assert orbit.response.contact_class == "no_loss"
+    assert not orbit.revolution_forced  # forced at the mesh frequency only: the map is z1 mesh periods
+    wn_T = model.geometry["natural_frequency_rad_s"] * 60.0 / rpm  # the map's period in tau = wn t
+    mu = np.exp((-xi + 1j * np.sqrt(1.0 - xi**2)) * wn_T)
+    expected = np.sort_complex(np.array([mu, np.conj(mu)]))
+    assert np.abs(np.sort_complex(orbit.multipliers) - expected).max() < 1e-6
+    assert orbit.stable and abs(abs(mu) - 0.155) < 0.01  # a multiplier the test can see (|mu| not ~0)
+
+
+def test_stable_orbit_df_equals_simulate_from_its_state(issue_model):
+    orbit = periodic_orbit(issue_model, 1600.0, 500.0, rtol=1e-11, atol=1e-13, tol=1e-9, workers=2)
+    assert orbit.stable and orbit.residual <= 1e-9
+    r = gearcore.simulate(issue_model, 1600.0, 500.0, initial_state=list(orbit.state), rtol=1e-11, atol=1e-13,
+                          transient_time_constants=0.0, min_transient_mesh_periods=0, max_transient_revolutions=3)
+    assert r.periodic
+    assert abs(r.df - orbit.df) <= 1e-8 * orbit.df
+    assert np.abs(np.asarray(r.final_state) - orbit.state).max() < 1e-8
+
+
+def test_no_convergence_reports_the_residual(issue_model):
+    with pytest.raises(ShootingError, match=r"no convergence in 1 Newton iterations .* residual") as info:
+        periodic_orbit(issue_model, 1600.0, 500.0, guess=[0.5, 0.3], max_iterations=1, workers=2)
+    assert info.value.residual > 1e-8
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(rpm=1600.0), "rpm: expected a range"),
+    (dict(rpm=(1700.0, 1600.0)), "expected finite lo < hi"),
+    (dict(rpm=(1600.0, 1700.0), param="gear.teeth"), "single numeric value"),
+    (dict(rpm=1600.0, param="mesh.damping_ratio"), "bounds: give the range"),
+    (dict(rpm=(1600.0, 1700.0), ds=1.0), "ds_min <= ds <= ds_max"),
+])
+def test_continuation_bad_input(issue_model, kwargs, match):
+    args = dict(torque=500.0)
+    args.update(kwargs)
+    rpm = args.pop("rpm")
+    with pytest.raises(ValueError, match=match):
+        continuation(issue_model, rpm, **args)
+
+
+@pytest.fixture(scope="module")
+def low_branch(issue_model):
+    """A short piece of the lower (stable, no contact loss) branch of the issue's case."""
+    return continuation(issue_model, (1580.0, 1620.0), 500.0, ds=0.5, ds_max=0.5, ds_min=1e-3, rtol=1e-10,
+                        atol=1e-12, tol=1e-8, workers=2, progress=False)
+
+
+def test_up_and_down_sweeps_lie_on_the_stable_branch(issue_model, low_branch):
+    assert low_branch["stable"].all() and low_branch.attrs["stop_reason"].startswith("reached rpm = 1620")
+    speeds = low_branch["rpm"].values  # the sweeps run at the branch's own points
+    assert speeds.size >= 3
+    for mode in ("up", "down"):
+        sw = gearcore.sweep(issue_model, speeds, 500.0, mode=mode, rtol=1e-10, atol=1e-12, workers=1, progress=False)
+        df = sw["df"].isel(torque=0).values
+        np.testing.assert_allclose(df, low_branch["df"].values, rtol=1e-6, err_msg=mode)
+
+
+def test_branch_files_round_trip(low_branch, tmp_path):
+    to_netcdf(low_branch, tmp_path / "b.nc")
+    back = open_branch(tmp_path / "b.nc")
+    np.testing.assert_array_equal(back["multipliers"].values, low_branch["multipliers"].values)
+    assert back["stable"].dtype == bool and list(back["bifurcation"].values) == list(low_branch["bifurcation"].values)
+    to_csv(low_branch, tmp_path / "b.csv")
+    assert (tmp_path / "b.csv").read_text().count("\n") == low_branch.sizes["point"] + 1
+    assert len(crossings(low_branch, 1600.0)) == 1
+
+
+def test_fold_at_the_jump_of_a_fine_up_sweep(issue_model):
+    """The lower branch ends at a fold near 2370 rpm; a fine up sweep jumps there."""
+    branch = continuation(issue_model, (2352.0, 2380.0), 500.0, ds=0.2, ds_max=0.4, workers=2, progress=False)
+    folds = branch["value"].values[branch["bifurcation"].values == "fold"]
+    assert folds.size >= 1, branch.attrs["stop_reason"]
+    step = 2.0
+    speeds = np.arange(2352.0, 2380.0 + step / 2, step)
+    sw = gearcore.sweep(issue_model, speeds, 500.0, mode="up", workers=1, progress=False)
+    df = sw["df"].isel(torque=0).values
+    jump = int(np.argmax(np.abs(np.diff(df))))
+    assert abs(df[jump + 1] - df[jump]) > 0.2  # a jump, not the slope of one branch
+    assert speeds[jump] - step <= folds[0] <= speeds[jump + 1] + step
+
+
+def test_poincare_section_period_one_and_cli(issue_model, tmp_path):
+    ds = poincare_sweep(issue_model, [1600.0], 500.0, revolutions=4, transient_revolutions=4, progress=False)
+    assert int(ds["period"].values[0]) == 1 and ds.attrs["section"] == "once per revolution"
+    x = np.array([0.1, 0.2, 0.1, 0.2, 0.1, 0.2])
+    assert section_period(x, x) == 2 and section_period(np.arange(6.0), np.arange(6.0)) == 0
+    from gearcore.cli import main
+
+    assert main(["frc", "chen2014", "--rpm", "1600", "--torque", "500", "--out", str(tmp_path)]) == 2
+    assert main(["bifurcation", "chen2014", "--rpm", "1600,1610", "--torque", "500", "--revolutions", "2",
+                 "--transient-revolutions", "2", "--direction", "up", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "bifurcation.png").stat().st_size > 0 and (tmp_path / "bifurcation.nc").exists()
