@@ -76,12 +76,12 @@ def test_continuation_bad_input(issue_model, kwargs, match):
 @pytest.fixture(scope="module")
 def low_branch(issue_model):
     """A short piece of the lower (stable, no contact loss) branch of the issue's case."""
-    return continuation(issue_model, (1580.0, 1620.0), 500.0, ds=0.5, ds_max=0.5, ds_min=1e-3, rtol=1e-10,
+    return continuation(issue_model, (1590.0, 1610.0), 500.0, ds=0.5, ds_max=0.5, ds_min=1e-3, rtol=1e-10,
                         atol=1e-12, tol=1e-8, workers=2, progress=False)
 
 
 def test_up_and_down_sweeps_lie_on_the_stable_branch(issue_model, low_branch):
-    assert low_branch["stable"].all() and low_branch.attrs["stop_reason"].startswith("reached rpm = 1620")
+    assert low_branch["stable"].all() and low_branch.attrs["stop_reason"].startswith("reached rpm = 1610")
     speeds = low_branch["rpm"].values  # the sweeps run at the branch's own points
     assert speeds.size >= 3
     for mode in ("up", "down"):

@@ -28,7 +28,7 @@ import xarray as xr
 from ..model import Model
 from ..simulate import SolverError
 from .flow_map import FlowMap, check_parameter
-from .periodic_orbit import PeriodicOrbit, ShootingError, newton, orbit_at
+from .periodic_orbit import NOISE_FACTOR, PeriodicOrbit, ShootingError, newton, orbit_at
 
 BIFURCATIONS = ("", "fold", "period_doubling", "neimark_sacker", "grazing")
 
@@ -78,7 +78,9 @@ class _Branch:
                 du, dg = u - previous[0], g - previous[1]
                 jac = jac + np.outer(dg - jac @ du, du) / float(du @ du)
             new_residual = float(np.max(np.abs(g))) * self.y_scale
-            if new_residual <= self.tol:
+            last_step = np.inf if previous is None else float(np.max(np.abs(u - previous[0])[: self.n])) * self.y_scale
+            # converged, or at the map's noise floor: a residual near tol that steps of tol no longer reduce
+            if new_residual <= self.tol or (new_residual <= NOISE_FACTOR * self.tol and last_step <= self.tol):
                 orbit = orbit_at(self.fmap, p, y, mv, it)
                 return self.point(orbit, it, normal if orient is None else orient)
             if it > 2 and new_residual > 0.5 * residual:

@@ -106,6 +106,8 @@ def initial_guess(fmap: FlowMap, value: float, guess: Any) -> np.ndarray:
     return y
 
 
+#: a residual up to this many times tol is accepted once Newton steps fall below tol (integration noise)
+NOISE_FACTOR = 20.0
 #: a Newton step this small (dimensionless state) leaves the last monodromy valid at the new state
 REUSE_MONODROMY_STEP = 1e-7
 
@@ -130,7 +132,8 @@ def newton(fmap: FlowMap, value: float, y: np.ndarray, tol: float,
                 break
             step = 0.5 * step
         y, current, residual = trial_y, trial, trial_residual
-        if residual <= tol and float(np.max(np.abs(step))) <= 100 * tol:
+        small_step = float(np.max(np.abs(step))) <= tol
+        if residual <= tol and float(np.max(np.abs(step))) <= 100 * tol or residual <= NOISE_FACTOR * tol and small_step:
             return y, current, it, monodromy if float(np.max(np.abs(step))) <= REUSE_MONODROMY_STEP else None
     raise ShootingError(f"periodic_orbit: no convergence in {max_iterations} Newton iterations at "
                         f"{fmap.param} = {value:g}: residual max|P(y) - y| = {residual:.3e} (tolerance {tol:g}) "
