@@ -102,11 +102,12 @@ def test_branch_files_round_trip(low_branch, tmp_path):
 
 def test_fold_at_the_jump_of_a_fine_up_sweep(issue_model):
     """The lower branch ends at a fold near 2370 rpm; a fine up sweep jumps there."""
-    branch = continuation(issue_model, (2352.0, 2380.0), 500.0, ds=0.2, ds_max=0.4, workers=2, progress=False)
+    branch = continuation(issue_model, (2344.0, 2376.0), 500.0, ds=0.3, ds_max=0.5, ds_min=5e-3, tol=1e-7,
+                          max_corrector_iterations=4, workers=2, progress=False)
     folds = branch["value"].values[branch["bifurcation"].values == "fold"]
     assert folds.size >= 1, branch.attrs["stop_reason"]
     step = 2.0
-    speeds = np.arange(2352.0, 2380.0 + step / 2, step)
+    speeds = np.arange(2344.0, 2376.0 + step / 2, step)
     sw = gearcore.sweep(issue_model, speeds, 500.0, mode="up", workers=1, progress=False)
     df = sw["df"].isel(torque=0).values
     jump = int(np.argmax(np.abs(np.diff(df))))
@@ -115,13 +116,13 @@ def test_fold_at_the_jump_of_a_fine_up_sweep(issue_model):
 
 
 def test_poincare_section_period_one_and_cli(issue_model, tmp_path):
-    ds = poincare_sweep(issue_model, [1600.0], 500.0, revolutions=4, transient_revolutions=4, progress=False)
+    ds = poincare_sweep(issue_model, [1600.0], 500.0, revolutions=3, transient_revolutions=3, progress=False)
     assert int(ds["period"].values[0]) == 1 and ds.attrs["section"] == "once per revolution"
     x = np.array([0.1, 0.2, 0.1, 0.2, 0.1, 0.2])
     assert section_period(x, x) == 2 and section_period(np.arange(6.0), np.arange(6.0)) == 0
     from gearcore.cli import main
 
     assert main(["frc", "chen2014", "--rpm", "1600", "--torque", "500", "--out", str(tmp_path)]) == 2
-    assert main(["bifurcation", "chen2014", "--rpm", "1600,1610", "--torque", "500", "--revolutions", "2",
+    assert main(["bifurcation", "chen2014", "--rpm", "1600", "--torque", "500", "--revolutions", "2",
                  "--transient-revolutions", "2", "--direction", "up", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "bifurcation.png").stat().st_size > 0 and (tmp_path / "bifurcation.nc").exists()

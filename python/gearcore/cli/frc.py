@@ -55,7 +55,8 @@ def _run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)  # an unusable output folder fails before the computation
     branch, sweeps = frequency_response(model, rpm, torque, param=param, bounds=bounds, sweep_points=args.sweep_points,
                                         max_segments=args.max_segments, ds_max=args.ds_max,
-                                        max_points=args.max_points, rtol=args.rtol, atol=args.rtol * 1e-2,
+                                        max_points=args.max_points, ds_min=args.ds_min, tol=args.tol,
+                                        rtol=args.rtol, atol=args.rtol * 1e-2,
                                         workers=args.workers)
     dots = {}
     for name, s in sweeps.items():
@@ -106,11 +107,15 @@ def register(sub: Any) -> None:
                                                    "model key (then give --range)")
     p.add_argument("--range", type=interval_or_number, help="LO:HI of a model key given as --param")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for frc.nc, frc.csv, frc.png")
-    p.add_argument("--sweep-points", type=positive_int, default=41,
-                   help="points of the up and down sweeps that seed the segments and are drawn (default 41)")
-    p.add_argument("--max-segments", type=positive_int, default=6, help="most branch segments (default 6)")
+    p.add_argument("--sweep-points", type=positive_int, default=35,
+                   help="points of the up and down sweeps that seed the segments and are drawn (default 35)")
+    p.add_argument("--max-segments", type=positive_int, default=5, help="most branch segments (default 5)")
     p.add_argument("--ds-max", type=positive_number, default=0.06, help="largest continuation step (default 0.06)")
-    p.add_argument("--max-points", type=positive_int, default=400, help="most branch points (default 400)")
+    p.add_argument("--ds-min", type=positive_number, default=2e-3,
+                   help="smallest step: a segment ends where steps this short fail (default 2e-3)")
+    p.add_argument("--max-points", type=positive_int, default=200, help="most points per segment (default 200)")
+    p.add_argument("--tol", type=positive_number, default=1e-7,
+                   help="Newton tolerance on max|P(y) - y|, dimensionless state (default 1e-7)")
     p.add_argument("--rtol", type=positive_number, default=1e-10, help="CVODE relative tolerance (default 1e-10)")
     p.add_argument("--workers", type=positive_int, default=2, help="threads (default 2)")
     p.set_defaults(func=_run)
