@@ -16,8 +16,11 @@ def crossings(branch: xr.Dataset, value: float) -> list[dict[str, Any]]:
     """Where the branch crosses ``value`` of its parameter: for each crossing the point index
     before it, the fraction ``w`` to the next point, the interpolated state, DF and stability."""
     p = branch["value"].values
+    segment = branch["segment"].values if "segment" in branch else np.zeros(p.size, int)
     out = []
     for i in range(p.size - 1):
+        if segment[i] != segment[i + 1]:  # no crossing between the end of one segment and the next
+            continue
         a, b = p[i] - value, p[i + 1] - value
         if a == 0 or a * b < 0 or (b == 0 and i == p.size - 2):
             w = 0.0 if a == 0 else (1.0 if b == 0 else a / (a - b))

@@ -30,8 +30,11 @@ def plot_frc(branch: xr.Dataset, path: str | Path, sweeps: Mapping[str, tuple[np
     sweeps (name -> (parameter values, DF)) as dots. Written as PNG at ``path``."""
     fig, ax = subplots(figsize=(8.0, 5.0))
     p, df, stable = branch["value"].values, branch["df"].values, branch["stable"].values.astype(bool)
-    for a, b, st in _segments(stable):
-        ax.plot(p[a:b], df[a:b], color="black", lw=1.6 if st else 1.2, ls="-" if st else "--")
+    segment = branch["segment"].values if "segment" in branch else np.zeros(p.size, int)
+    for seg in np.unique(segment):  # each continued segment on its own: no line joins two segments
+        idx = np.flatnonzero(segment == seg)
+        for a, b, st in _segments(stable[idx]):
+            ax.plot(p[idx[a:b]], df[idx[a:b]], color="black", lw=1.6 if st else 1.2, ls="-" if st else "--")
     ax.plot([], [], color="black", ls="-", label="periodic orbit, stable")
     ax.plot([], [], color="black", ls="--", label="periodic orbit, unstable")
     for name, (marker, color) in MARKERS.items():
