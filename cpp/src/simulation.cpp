@@ -57,6 +57,8 @@ void validate(const SimulationOptions& o) {
     bad("max_events_per_mesh_period", "an integer >= 2", o.max_events_per_mesh_period);
   for (double v : o.initial_state)
     if (!std::isfinite(v)) bad("initial_state", "finite values", v);
+  if (o.record_from_initial_state && o.initial_state.empty())
+    throw ConfigError("record_from_initial_state: needs an initial_state to start the record at");
 }
 
 namespace {
@@ -86,6 +88,9 @@ Start plan_start(const GearPairModel& model, const SimulationOptions& opt) {
     const double tau0 = -ttr * wn;
     return {tau0, model.static_state(tau0)};
   }
+  // a given state sits at a marker, so a transient is whole revolutions (at least one), or none
+  // when the record is to start at that state (a shooting map)
+  if (opt.record_from_initial_state) return {0.0, opt.initial_state};
   const double revs = std::max(1.0, std::ceil(ttr / t_rev - 1e-9));
   return {-revs * (wn / model.shaft_frequency_hz()), opt.initial_state};
 }

@@ -68,6 +68,7 @@ class SimulationOptions:
     max_steps: int
     max_events_per_mesh_period: int
     initial_state: list[float]
+    record_from_initial_state: bool
     quasi_static_speed_ratio: float
     def __init__(self, **options: Any) -> None: ...
     def to_dict(self) -> dict[str, Any]: ...

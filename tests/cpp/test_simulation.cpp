@@ -804,3 +804,25 @@ TEST(TransientStop, EndsAtTheFirstRepeatingMarkerWithTheSameDf) {
 }
 
 }  // namespace
+
+// record_from_initial_state: no transient, the record's first sample is the given state, and the
+// same revolution integrated after the default one-revolution transient gives the same final state.
+TEST(InitialState, RecordFromTheGivenStateSkipsTheTransient) {
+  ModelConfig c;
+  const OperatingPoint op{1000.0, 5000.0};
+  SimulationOptions o;
+  o.rtol = 1e-10;
+  o.atol = 1e-12;
+  const SimulationResult settled = simulate(c, op, o);
+  o.initial_state = settled.final_state;
+  o.record_from_initial_state = true;
+  o.max_extra_revolutions = 0;
+  const SimulationResult r = simulate(c, op, o);
+  EXPECT_EQ(r.transient_s, 0.0);
+  EXPECT_NEAR(r.x.front(), settled.final_state[0], 1e-12 * std::fabs(settled.final_state[0]));
+  EXPECT_NEAR(r.dx_dtau.front(), settled.final_state[1], 1e-9 * std::fabs(settled.final_state[1]));
+  EXPECT_NEAR(r.df, settled.df, 1e-8 * settled.df);  // both lie on the periodic orbit
+  SimulationOptions bad;
+  bad.record_from_initial_state = true;
+  EXPECT_THROW(simulate(c, op, bad), ConfigError);
+}

@@ -38,6 +38,7 @@ struct SimulationOptions {
   long max_steps = 20000000;      // internal steps per simulation
   int max_events_per_mesh_period = 40;     // more contact events than this in one mesh period: error
   std::vector<double> initial_state;       // empty: static equilibrium; else the state at a marker
+  bool record_from_initial_state = false;  // true: no transient, the record starts at initial_state
   // Below this speed ratio N = f_mesh / f_n: the quasi-static path (quasi_static.hpp), where the
   // dynamic one would take ~50 steps per natural period; 0: always dynamic.
   double quasi_static_speed_ratio = 0.0025;

@@ -36,6 +36,8 @@ void visit_simulation_option_fields(Visitor&& visit) {
   visit("max_steps", &O::max_steps, "internal CVODE steps per simulation");
   visit("max_events_per_mesh_period", &O::max_events_per_mesh_period, "more contact events per mesh period: error");
   visit("initial_state", &O::initial_state, "empty: static equilibrium; else the state at a marker");
+  visit("record_from_initial_state", &O::record_from_initial_state,
+        "true: no transient; the record starts at initial_state (a shooting map)");
   visit("quasi_static_speed_ratio", &O::quasi_static_speed_ratio,
         "below this speed ratio N = f_mesh / f_n: the quasi-static path (0: always dynamic)");
 }
