@@ -1,0 +1,187 @@
+"""The truth side of the synthetic rig: the causes hidden in a synthetic set, and the true model.
+
+A cause is either an effect of the diagnosis catalogue (DATA.md names and parameters) or a cause
+the catalogue does not hold (``OUTSIDE``: a plain half-backlash change, a gear tooth's pitch
+error, wrong mesh-order static TE, smoothed stiffness transitions, another impact law). Either may
+carry ``keys``: model keys that change the cause's *form* away from what the diagnosis fits — a
+fault window of another shape, width or position, the ripple at the motor rather than the pinion,
+the side of a runout. Testing the diagnosis on such truths is what keeps it from the inverse crime
+(fitting data made by the very model, in the very form, that fits them).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from ..diagnosis.effects import CATALOGUE, effect_overrides, parse_effect
+from ..model import Model
+
+
+@dataclass(frozen=True)
+class OutsideCause:
+    """A cause the diagnosis catalogue does not hold, as the model keys that make it."""
+
+    name: str
+    parameters: tuple[str, ...]
+    description: str
+    overrides: Callable[[Model, Mapping[str, Any]], dict[str, Any]]
+    #: catalogue effects a diagnosis may name for this cause without being wrong (what it resembles)
+    may_appear_as: tuple[str, ...] = ()
+
+
+def _half_backlash(model: Model, p: Mapping[str, Any]) -> dict[str, Any]:
+    # The gap alone, k0 kept: the contact force k0 B (S/B)^n changes by scale^(1-n) too, which the
+    # catalogue's `backlash` (k0 B^(1-n) kept) does not do.
+    return {"mesh.half_backlash_m": float(model["mesh.half_backlash_m"]) * float(p["scale"])}
+
+
+def pitch_error_series(teeth: int, tooth: int, amplitude_rad: float, width_teeth: float,
+                       orders: int = 64) -> tuple[list[float], list[float]]:
+    """A sin² bump of ``amplitude_rad`` and ``width_teeth`` tooth pitches starting where gear tooth
+    ``tooth`` enters the mesh, as static TE h_k sin(k theta2 + phi_k) at gear orders 1..``orders``
+    (its mean dropped: the DTE's level is arbitrary). Returns (h_k, phi_k)."""
+    n = 8192
+    u = np.arange(n) / n * teeth - tooth  # tooth pitches after the tooth's entry
+    u = np.mod(u, teeth)
+    bump = np.where(u < width_teeth, amplitude_rad * np.sin(np.pi * u / width_teeth) ** 2, 0.0)
+    c = np.fft.rfft(bump) / n
+    a_k, b_k = 2 * c.real[1:orders + 1], -2 * c.imag[1:orders + 1]  # a cos(k th) + b sin(k th)
+    return list(np.hypot(a_k, b_k)), list(np.arctan2(a_k, b_k))
+
+
+def _pitch_error(model: Model, p: Mapping[str, Any]) -> dict[str, Any]:
+    z2 = int(model["gear.teeth"][1])
+    tooth = int(p["tooth"])
+    if not 0 <= tooth < z2:
+        raise ValueError(f"pitch_error: tooth expected 0..{z2 - 1} (gear teeth), got {tooth}")
+    h, phi = pitch_error_series(z2, tooth, float(p["amplitude"]), float(p.get("width", 1.5)))
+    old_h = list(model.entries.get("te.gear_orders_rad", []))
+    old_phi = list(model.entries.get("te.gear_phases_rad", []))
+    if old_h:  # add to what the model has, as vectors
+        old_phi += [0.0] * (len(old_h) - len(old_phi))
+        z = np.zeros(len(h), complex)
+        z[:len(old_h)] = np.array(old_h) * np.exp(1j * np.array(old_phi))
+        z += np.array(h) * np.exp(1j * np.array(phi))
+        h, phi = list(np.abs(z)), list(np.angle(z))
+    return {"te.gear_orders_rad": [float(v) for v in h], "te.gear_phases_rad": [float(v) for v in phi]}
+
+
+def _mesh_te(model: Model, p: Mapping[str, Any]) -> dict[str, Any]:
+    # the measured static TE's first mesh harmonic is wrong by a factor and a phase
+    h = list(model["te.mesh_orders_rad"])
+    ph = list(model["te.mesh_phases_rad"])
+    h[0] *= float(p["scale"])
+    ph[0] += float(p.get("phase", 0.0))
+    return {"te.mesh_orders_rad": h, "te.mesh_phases_rad": ph}
+
+
+def _smoothed_wave(model: Model, p: Mapping[str, Any]) -> dict[str, Any]:
+    return {"mesh.stiffness_wave": "smoothed", "mesh.transition_mesh_periods": float(p["transition"])}
+
+
+_LAWS = ("kelvin_voigt", "lankarani_nikravesh", "flores", "gonthier")
+
+
+def _contact_law(model: Model, p: Mapping[str, Any]) -> dict[str, Any]:
+    law = p["law"]
+    if law not in _LAWS:
+        raise ValueError(f"contact_law: law expected one of {', '.join(_LAWS)}, got {law!r}")
+    return {"contact.law": law}
+
+
+OUTSIDE: dict[str, OutsideCause] = {c.name: c for c in (
+    OutsideCause("half_backlash", ("scale",), "the half backlash alone times scale (k0 kept)", _half_backlash,
+                 ("backlash", "mesh_stiffness", "damping")),
+    OutsideCause("pitch_error", ("tooth", "amplitude", "width"),
+                 "a sin² static-TE bump (rad) while one gear tooth meshes: its pitch error", _pitch_error,
+                 ("runout", "tooth_fault", "encoder_eccentricity")),
+    OutsideCause("mesh_te", ("scale", "phase"), "the first mesh-order static TE times scale, phase added",
+                 _mesh_te, ("mesh_stiffness", "tooth_fault", "damping", "contact_exponent")),
+    OutsideCause("smoothed_wave", ("transition",),
+                 "stiffness steps smoothed into ramps of `transition` mesh periods", _smoothed_wave,
+                 ("mesh_stiffness", "damping", "contact_exponent")),
+    OutsideCause("contact_law", ("law",), "another impact damping law than Hunt-Crossley", _contact_law,
+                 ("damping", "backlash")),
+)}
+
+
+@dataclass(frozen=True)
+class Cause:
+    """One hidden cause: ``effect`` (a catalogue name or a name of ``OUTSIDE``), its parameters
+    (DATA.md names), and ``keys``: model keys that change the cause's form in the truth only."""
+
+    effect: str
+    params: Mapping[str, Any] = field(default_factory=dict)
+    keys: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def in_catalogue(self) -> bool:
+        return self.effect in CATALOGUE
+
+    def overrides(self, model: Model) -> dict[str, Any]:
+        """The model keys that put this cause into ``model``."""
+        if self.effect in OUTSIDE:
+            spec = OUTSIDE[self.effect]
+            unknown = set(self.params) - set(spec.parameters)
+            if unknown:
+                raise ValueError(f"cause {self.effect}: unknown parameter(s) {', '.join(sorted(unknown))}; "
+                                 f"expected {', '.join(spec.parameters)}")
+            out = spec.overrides(model, self.params)
+        elif self.effect in CATALOGUE:
+            out = effect_overrides(model, self.effect, self.params)
+        else:
+            raise ValueError(f"cause {self.effect!r}: neither in the catalogue ({', '.join(CATALOGUE)}) nor "
+                             f"a known outside cause ({', '.join(OUTSIDE)})")
+        out.update(self.keys)
+        return out
+
+    def describe(self) -> str:
+        items = list(self.params.items()) + [(k.rsplit(".", 1)[-1], v) for k, v in self.keys.items()]
+        p = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in items)
+        return f"{self.effect}({p})"
+
+
+def truth_model(model: Model, causes: Sequence[Cause], keys: Mapping[str, Any] | None = None) -> Model:
+    """``model`` with every cause in it, and ``keys`` (truth-only model keys) on top. Two causes
+    that set the same key are an error: the second would silently replace the first."""
+    merged: dict[str, Any] = {}
+    owner: dict[str, str] = {}
+    for c in causes:
+        for k, v in c.overrides(model).items():
+            if k in merged:
+                raise ValueError(f"causes {owner[k]} and {c.effect} both set model key {k}")
+            merged[k], owner[k] = v, c.effect
+    merged.update(keys or {})
+    return model.with_overrides(merged) if merged else model
+
+
+def parse_cause(text: str) -> Cause:
+    """``name:key=value,...`` (a catalogue effect, as ``--effect``, or an outside cause; string
+    values such as ``law=flores`` are kept as text)."""
+    name = text.partition(":")[0].strip()
+    if name in CATALOGUE:
+        return Cause(*parse_effect(text))
+    if name not in OUTSIDE:
+        raise ValueError(f"--cause {text!r}: unknown cause {name!r}; expected a catalogue effect "
+                         f"({', '.join(CATALOGUE)}) or one of {', '.join(OUTSIDE)}")
+    params: dict[str, Any] = {}
+    for item in filter(None, (s.strip() for s in text.partition(":")[2].split(","))):
+        k, eq, v = item.partition("=")
+        if not eq:
+            raise ValueError(f"--cause {text!r}: expected key=value, got {item!r}")
+        try:
+            params[k.strip()] = int(v) if v.strip().lstrip("-").isdigit() else float(v)
+        except ValueError:
+            params[k.strip()] = v.strip()
+    missing = [k for k in OUTSIDE[name].parameters if k not in params and k not in ("width", "phase")]
+    if missing:
+        raise ValueError(f"--cause {text!r}: missing parameter(s) {', '.join(missing)}")
+    return Cause(name, params)
+
+
+def as_causes(effect: str | None, params: Mapping[str, Any] | None, causes: Sequence[Cause]) -> list[Cause]:
+    """The causes of a ``synth`` call: the single ``effect`` of the older interface, then ``causes``."""
+    out = [] if effect in (None, "none") else [Cause(effect, dict(params or {}))]
+    return out + list(causes)
