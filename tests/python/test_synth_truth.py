@@ -1,0 +1,284 @@
+"""The synthetic rig's truth-side variants do what they say, by closed forms: fault windows of other
+shapes (quasi-static linear pair), coloured noise spectra, records that start after the marker,
+speed error and drift in the mesh line, torque ripple at the motor behind a shaft (the shaft's
+transfer function), outside causes, and the hidden-case judge on fixed documents."""
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.signal import welch
+
+import gearcore
+from gearcore.synth import Cause, SensorChain, coloured_noise, parse_cause, synth, truth_model
+from gearcore.synth.truth import pitch_error_series
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from support.hard_cases import HARD_CASES, hard_case  # noqa: E402
+from support.hidden_effects import Case, as_v2, draw_case, judge  # noqa: E402
+
+QUIET = SensorChain(fs_hz=4096.0, noise_rad=0.0, dc_offset_rad=0.0)
+
+
+def _one(model, rpm, torque, causes=(), sensor=QUIET, revolutions=1, truth_keys=None):
+    pts, truth = synth(model, [rpm], [torque], sensor=sensor, revolutions=revolutions, workers=1, causes=causes,
+                       truth_keys=truth_keys)
+    return pts[0], truth
+
+
+# ------------------------------------------------------------------------------------------------
+# fault windows: a linear pair (n = 1, constant stiffness, no TE) at 200 rpm is nearly quasi-static,
+# where the deflection under the fault is delta0 / (1 - d w(u))
+# ------------------------------------------------------------------------------------------------
+
+LINEAR = {"mesh.exponent": 1.0, "mesh.stiffness_harmonics": 0, "te.shaft_orders_rad": [0.0, 0.0, 0.0, 0.0],
+          "te.mesh_orders_rad": [0.0, 0.0, 0.0]}
+SLOW_RPM, PER_REV = 200.0, 2048
+SLOW = SensorChain(fs_hz=PER_REV * SLOW_RPM / 60.0, noise_rad=0.0, dc_offset_rad=0.0)
+
+
+@pytest.fixture(scope="module")
+def windows():
+    model = gearcore.load_model("chen2014", LINEAR)
+    out = {}
+    for window in ("none", "sin2", "rectangular"):
+        causes = () if window == "none" else (
+            Cause("tooth_fault", {"tooth": 17, "depth": 0.1, "width_mesh_periods": 1.0},
+                  {"effects.tooth_fault.window": window}),)
+        out[window] = _one(model, SLOW_RPM, 5000.0, causes, sensor=SLOW)[0]
+    return model, out
+
+
+def test_rectangular_and_sin2_fault_windows_differ_as_the_closed_form_says(windows):
+    model, w = windows
+    rb1, k0 = model.geometry["base_radius_m"][0], model["mesh.stiffness_N_per_m"]
+    delta0 = 5000.0 / (rb1 ** 2 * k0)  # static deflection, rad on the pinion
+    d, z1 = 0.1, 61
+    u = z1 * w["none"].t * SLOW_RPM / 60.0 - 17  # mesh periods after tooth 17 enters
+    diff = {k: w[k].truth_dte - w["none"].truth_dte for k in ("rectangular", "sin2")}
+    for k in diff:  # nothing far from the window
+        assert np.max(np.abs(diff[k][(u < -0.5) | (u > 2.0)])) < 2e-3 * delta0 * d
+    # the peak: delta0 d / (1 - d) for both; the rectangle's plateau holds it across the window's middle
+    assert diff["sin2"].max() == pytest.approx(delta0 * d / (1 - d), rel=0.02)
+    plateau = diff["rectangular"][(u > 0.3) & (u < 0.7)]
+    np.testing.assert_allclose(plateau, delta0 * d / (1 - d), rtol=0.02)
+    # integrated over the window: d / (1 - d) for the rectangle, 1 / sqrt(1 - d) - 1 for sin^2 (ratio 2.054)
+    area = {k: np.sum(v) / (PER_REV / z1) / delta0 for k, v in diff.items()}
+    assert area["rectangular"] == pytest.approx(d / (1 - d), rel=0.01)
+    assert area["sin2"] == pytest.approx(1 / math.sqrt(1 - d) - 1, rel=0.01)
+    assert area["rectangular"] / area["sin2"] == pytest.approx(2.054, rel=0.01)
+
+
+def test_fault_window_offset_moves_the_dip(windows):
+    model, w = windows
+    shifted, _ = _one(model, SLOW_RPM, 5000.0, (Cause("tooth_fault", {"tooth": 17, "depth": 0.1, "width_mesh_periods": 1.0},
+                                                        {"effects.tooth_fault.offset_mesh_periods": 0.5}),), sensor=SLOW)
+    lag = int(round(0.5 / 61 * PER_REV))  # half a mesh period in samples
+    a = w["sin2"].truth_dte - w["none"].truth_dte
+    b = shifted.truth_dte - w["none"].truth_dte
+    np.testing.assert_allclose(b[lag:], a[:-lag], atol=0.05 * np.max(np.abs(a)))
+    assert np.argmax(b) - np.argmax(a) == pytest.approx(lag, abs=2)
+
+
+# ------------------------------------------------------------------------------------------------
+# coloured noise
+# ------------------------------------------------------------------------------------------------
+
+
+def test_pink_noise_falls_as_one_over_f():
+    fs = 25600.0
+    x = coloured_noise(2 ** 17, fs, 3e-7, "pink", np.random.default_rng(1))
+    assert np.std(x) == pytest.approx(3e-7, rel=1e-9)
+    f, p = welch(x, fs, nperseg=8192)
+    sel = (f > 20) & (f < 5000)
+    slope = np.polyfit(np.log(f[sel]), np.log(p[sel]), 1)[0]
+    assert slope == pytest.approx(-1.0, abs=0.1)
+
+
+def test_band_noise_stays_in_its_band_and_lowpass_has_its_corner():
+    fs = 25600.0
+    x = coloured_noise(2 ** 17, fs, 1e-7, "band", np.random.default_rng(2), band_hz=(300.0, 900.0))
+    f, p = welch(x, fs, nperseg=4096)
+    inside = (f >= 300) & (f <= 900)
+    assert p[inside].sum() > 0.97 * p.sum()
+    y = coloured_noise(2 ** 17, fs, 1e-7, "lowpass", np.random.default_rng(3), corner_hz=200.0)
+    f, p = welch(y, fs, nperseg=8192)
+    plateau = np.mean(p[(f > 10) & (f < 40)])
+    at_corner = np.mean(p[(f > 190) & (f < 210)])
+    assert at_corner / plateau == pytest.approx(0.5, rel=0.2)  # 1 / (1 + (f/fc)^2) at f = fc
+    assert np.mean(p[(f > 1900) & (f < 2100)]) / plateau == pytest.approx(1 / 101, rel=0.3)
+
+
+def test_coloured_noise_through_the_sensor_chain(preset):
+    sensor = SensorChain(fs_hz=25600.0, noise_rad=0.0, coloured_noise_rad=2e-7, coloured_noise_kind="pink",
+                         dc_offset_rad=0.0)
+    p, _ = _one(preset, 1500.0, 5000.0, sensor=sensor, revolutions=2)
+    assert np.std(p.dte - p.truth_dte) == pytest.approx(2e-7, rel=1e-6)
+    with pytest.raises(ValueError, match="coloured_noise_kind"):
+        SensorChain(coloured_noise_rad=1e-7, coloured_noise_kind="brown").validate()
+    with pytest.raises(ValueError, match="coloured_band_hz"):
+        SensorChain(coloured_noise_rad=1e-7, coloured_noise_kind="band", coloured_band_hz=(900.0, 300.0)).validate()
+
+
+# ------------------------------------------------------------------------------------------------
+# time and speed
+# ------------------------------------------------------------------------------------------------
+
+
+def test_late_start_is_in_the_t_column_and_the_truth_is_the_later_part(preset):
+    fs = 10000.0
+    early, _ = _one(preset, 1500.0, 5000.0, (Cause("tooth_fault", {"tooth": 17, "depth": 0.1}),),
+                    sensor=SensorChain(fs_hz=fs, noise_rad=0.0, dc_offset_rad=0.0), revolutions=2)
+    late, _ = _one(preset, 1500.0, 5000.0, (Cause("tooth_fault", {"tooth": 17, "depth": 0.1}),),
+                   sensor=SensorChain(fs_hz=fs, noise_rad=0.0, dc_offset_rad=0.0, start_time_s=0.0123), revolutions=2)
+    assert late.t[0] == pytest.approx(0.0123, abs=1e-15) and late.t.size == early.t.size
+    assert np.allclose(np.diff(late.t), 1 / fs, rtol=1e-9)
+    k = 123  # 12.3 ms at 10 kHz
+    # the late record ran one revolution more: the solver (rtol 1e-10) agrees to ~1e-12 rad
+    np.testing.assert_allclose(late.truth_dte[:-k], early.truth_dte[k:], rtol=0, atol=1e-10)
+    assert np.max(np.abs(late.truth_dte[:-k] - early.truth_dte[:-k])) > 1e-5  # it is not the same record
+
+
+def _mesh_line_hz(y, fs, f_guess):
+    nfft = 64 * y.size
+    spec = np.abs(np.fft.rfft((y - y.mean()) * np.hanning(y.size), nfft))
+    f = np.fft.rfftfreq(nfft, 1 / fs)
+    band = (f > 0.9 * f_guess) & (f < 1.1 * f_guess)
+    return f[band][np.argmax(spec[band])]
+
+
+def test_speed_drift_shows_in_the_mesh_line_at_the_start_and_the_end(preset):
+    fs, rpm, drift, err = 20000.0, 1500.0, 0.03, 0.01
+    p, _ = _one(preset, rpm, 5000.0, sensor=SensorChain(fs_hz=fs, noise_rad=0.0, speed_error=err, speed_drift=drift),
+                revolutions=6)
+    n = p.t.size // 4
+    fm = 61 * rpm * (1 + err) / 60
+    first, last = _mesh_line_hz(p.dte[:n], fs, fm), _mesh_line_hz(p.dte[-n:], fs, fm)
+    # the speed goes linearly from (1 - drift/2) to (1 + drift/2) times the true one; the quarters' means
+    # are at -3/8 and +3/8 of the drift
+    assert first == pytest.approx(fm * (1 - 3 / 8 * drift), rel=2e-3)
+    assert last == pytest.approx(fm * (1 + 3 / 8 * drift), rel=2e-3)
+    assert p.true_rpm == pytest.approx(rpm * (1 + err)) and p.rpm == rpm
+
+
+# ------------------------------------------------------------------------------------------------
+# torque ripple at the motor behind the shaft vs at the pinion
+# ------------------------------------------------------------------------------------------------
+
+
+def _line(y, t, f):
+    a = np.column_stack([np.sin(2 * np.pi * f * t), np.cos(2 * np.pi * f * t), np.ones_like(t)])
+    s, c, _ = np.linalg.lstsq(a, y, rcond=None)[0]
+    return complex(s, c)
+
+
+@pytest.mark.parametrize("f_hz", [60.0, 400.0])
+def test_motor_ripple_reaches_the_mesh_through_the_shaft(preset, f_hz):
+    """Below the mesh mode the pinion and gear move as one body; the motor's ripple then reaches them
+    scaled by (1 + 2 i zeta w/ws) / (1 + 2 i zeta w/ws - w^2/wa^2) relative to the same ripple on the
+    pinion, with wa = ws / sqrt(1 + r) the motor on the shaft with the pinion held."""
+    fs_shaft, r, zeta = 300.0, 2.0, 0.02
+    shaft = Cause("shaft_compliance", {"frequency_hz": fs_shaft, "inertia_ratio": r, "damping_ratio": zeta})
+    sensor = SensorChain(fs_hz=10000.0, noise_rad=0.0, dc_offset_rad=0.0)
+    base, _ = _one(preset, 1500.0, 5000.0, (shaft,), sensor=sensor, revolutions=4)
+    lines = {}
+    for where in ("pinion", "motor"):
+        ripple = Cause("torque_ripple", {"frequency_hz": f_hz, "amplitude": 0.01, "phase": 0.0},
+                       {"effects.torque_ripple.location": where})
+        p, _ = _one(preset, 1500.0, 5000.0, (shaft, ripple), sensor=sensor, revolutions=4)
+        lines[where] = _line(p.truth_dte - base.truth_dte, p.t, f_hz)
+    w_ws, w_wa = f_hz / fs_shaft, f_hz / (fs_shaft / math.sqrt(1 + r))
+    expected = (1 + 2j * zeta * w_ws) / (1 + 2j * zeta * w_ws - w_wa ** 2)
+    ratio = lines["motor"] / lines["pinion"]
+    assert abs(ratio) == pytest.approx(abs(expected), rel=0.05), (ratio, expected)
+    assert abs(np.angle(ratio / expected)) < 0.05
+
+
+# ------------------------------------------------------------------------------------------------
+# outside causes and the truth model
+# ------------------------------------------------------------------------------------------------
+
+
+def test_pitch_error_series_rebuilds_the_bump():
+    h, phi = pitch_error_series(61, 20, 1e-5, 1.5)
+    th = np.linspace(0, 2 * np.pi, 4096, endpoint=False)
+    y = sum(hk * np.sin((k + 1) * th + pk) for k, (hk, pk) in enumerate(zip(h, phi)))
+    u = np.mod(th / (2 * np.pi) * 61 - 20, 61)
+    bump = np.where(u < 1.5, 1e-5 * np.sin(np.pi * u / 1.5) ** 2, 0.0)
+    np.testing.assert_allclose(y, bump - bump.mean(), atol=5e-7)  # 64 orders: within 5 % of the bump
+
+
+def test_outside_causes_make_valid_models_and_conflicts_are_refused(preset):
+    for text in ("half_backlash:scale=1.05", "pitch_error:tooth=3,amplitude=1e-5", "mesh_te:scale=1.5",
+                 "smoothed_wave:transition=0.15", "contact_law:law=flores"):
+        m = truth_model(preset, [parse_cause(text)])
+        assert m != preset
+    assert truth_model(preset, [parse_cause("half_backlash:scale=1.05")])["mesh.half_backlash_m"] == pytest.approx(
+        1.05 * preset["mesh.half_backlash_m"])
+    with pytest.raises(ValueError, match="both set model key"):
+        truth_model(preset, [Cause("mesh_stiffness", {"scale": 0.9}), Cause("mesh_stiffness", {"scale": 1.1})])
+    with pytest.raises(ValueError, match="unknown cause"):
+        parse_cause("gremlins:x=1")
+
+
+# ------------------------------------------------------------------------------------------------
+# the hidden-case judge on fixed documents, and the hard cases build
+# ------------------------------------------------------------------------------------------------
+
+
+def _doc(causes, complete=True, verdict=None):
+    return {"format": "gearcore-diagnosis/2", "verdict": verdict or (causes[0]["effect"] if causes else "none"),
+            "causes": causes, "complete": complete, "indistinguishable": []}
+
+
+def test_judge_accepts_the_truth_and_names_what_is_wrong():
+    case = Case(causes=(Cause("tooth_fault", {"tooth": 40, "depth": 0.15}), Cause("mesh_stiffness", {"scale": 0.93})))
+    right = [{"effect": "tooth_fault", "parameters": {"tooth": 40, "depth": 0.152}},
+             {"effect": "mesh_stiffness", "parameters": {"scale": 0.931}}]
+    assert judge(case, _doc(right)).ok
+    j = judge(case, _doc(right[1:]))
+    assert not j.ok and any("tooth_fault not found" in f for f in j.failures)
+    wrong_tooth = [{"effect": "tooth_fault", "parameters": {"tooth": 41, "depth": 0.15}}] + right[1:]
+    assert any("tooth 41" in f for f in judge(case, _doc(wrong_tooth)).failures)
+    # a rectangular window of width 1 is judged by its loss area: a sin^2 fit of width 2 and the same depth
+    rect = Case(causes=(Cause("tooth_fault", {"tooth": 5, "depth": 0.1, "width_mesh_periods": 1.0},
+                              {"effects.tooth_fault.window": "rectangular"}),))
+    assert judge(rect, _doc([{"effect": "tooth_fault", "parameters": {"tooth": 5, "depth": 0.1, "width": 2.0}}])).ok
+    assert not judge(rect, _doc([{"effect": "tooth_fault", "parameters": {"tooth": 5, "depth": 0.1, "width": 1.0}}])).ok
+
+
+def test_judge_null_outside_and_v1():
+    null = Case()
+    assert judge(null, _doc([])).ok
+    assert not judge(null, _doc([{"effect": "damping", "parameters": {"xi": 0.071}}])).ok
+    assert not judge(null, _doc([], complete=False, verdict="unexplained")).ok
+    outside = Case(causes=(Cause("mesh_te", {"scale": 1.5}),))
+    assert not judge(outside, _doc([], complete=True)).ok  # visible, outside the catalogue: not complete
+    assert judge(outside, _doc([], complete=False, verdict="unexplained")).ok
+    v1 = {"verdict": "runout", "parameters": {"order": 3, "amplitude": 1.05e-5, "phase": 0.52}, "gain": {"heldout": 0.9}}
+    assert as_v2(v1)["causes"][0]["effect"] == "runout"
+    assert judge(Case("runout", {"order": 3, "amplitude": 1e-5, "phase": 0.5}), v1).ok
+    assert not judge(Case("runout", {"order": 3, "amplitude": 1.2e-5, "phase": 0.5}), v1).ok  # amplitude 12.5 % off
+
+
+def test_drawn_cases_are_not_the_search_ranges():
+    cases = [draw_case(1000 + i) for i in range(200)]
+    ripple_hz = [c.params["frequency_hz"] for c in cases if c.effect == "torque_ripple" and "frequency_hz" in c.params]
+    runout_orders = {c.params["order"] for c in cases if c.effect == "runout"}
+    assert min(ripple_hz) < 2.0 or max(ripple_hz) > 600.0
+    assert max(runout_orders) > 6
+    assert all(c.sensor.speed_error != 0.0 for c in cases)  # every draw is off the manifest's speed
+    assert draw_case(5).describe() == draw_case(5).describe()  # deterministic for a seed
+
+
+def test_hard_cases_are_listed_and_small():
+    assert len(HARD_CASES) >= 8
+    for name in HARD_CASES:
+        c = hard_case(name)
+        assert len(c.speeds_rpm) * len(c.torques_Nm) <= 6 and c.revolutions == 2
+    assert hard_case("late_start").sensor.start_time_s == 0.0123
+    with pytest.raises(ValueError, match="hard case"):
+        hard_case("nope")
