@@ -46,7 +46,7 @@ def windows():
     out = {}
     for window in ("none", "sin2", "rectangular"):
         causes = () if window == "none" else (
-            Cause("tooth_fault", {"tooth": 17, "depth": 0.1, "width_mesh_periods": 1.0},
+            Cause("tooth_fault", {"tooth": 17, "depth": 0.1, "width": 1.0},
                   {"effects.tooth_fault.window": window}),)
         out[window] = _one(model, SLOW_RPM, 5000.0, causes, sensor=SLOW)[0]
     return model, out
@@ -74,7 +74,7 @@ def test_rectangular_and_sin2_fault_windows_differ_as_the_closed_form_says(windo
 
 def test_fault_window_offset_moves_the_dip(windows):
     model, w = windows
-    shifted, _ = _one(model, SLOW_RPM, 5000.0, (Cause("tooth_fault", {"tooth": 17, "depth": 0.1, "width_mesh_periods": 1.0},
+    shifted, _ = _one(model, SLOW_RPM, 5000.0, (Cause("tooth_fault", {"tooth": 17, "depth": 0.1, "width": 1.0},
                                                         {"effects.tooth_fault.offset_mesh_periods": 0.5}),), sensor=SLOW)
     lag = int(round(0.5 / 61 * PER_REV))  # half a mesh period in samples
     a = w["sin2"].truth_dte - w["none"].truth_dte
@@ -243,11 +243,17 @@ def test_judge_accepts_the_truth_and_names_what_is_wrong():
     assert not j.ok and any("tooth_fault not found" in f for f in j.failures)
     wrong_tooth = [{"effect": "tooth_fault", "parameters": {"tooth": 41, "depth": 0.15}}] + right[1:]
     assert any("tooth 41" in f for f in judge(case, _doc(wrong_tooth)).failures)
-    # a rectangular window of width 1 is judged by its loss area: a sin^2 fit of width 2 and the same depth
-    rect = Case(causes=(Cause("tooth_fault", {"tooth": 5, "depth": 0.1, "width_mesh_periods": 1.0},
+    # a rectangular window of width 1 is judged by its loss's area and centroid: a sin^2 fit of width 2, the
+    # same depth and centred on the rectangle matches; one of width 1 has half the area, one not moved back
+    # is centred half a mesh period late
+    rect = Case(causes=(Cause("tooth_fault", {"tooth": 5, "depth": 0.1, "width": 1.0},
                               {"effects.tooth_fault.window": "rectangular"}),))
-    assert judge(rect, _doc([{"effect": "tooth_fault", "parameters": {"tooth": 5, "depth": 0.1, "width": 2.0}}])).ok
-    assert not judge(rect, _doc([{"effect": "tooth_fault", "parameters": {"tooth": 5, "depth": 0.1, "width": 1.0}}])).ok
+    fit = {"tooth": 5, "depth": 0.1, "width": 2.0, "offset": -0.5}
+    assert judge(rect, _doc([{"effect": "tooth_fault", "parameters": fit}])).ok
+    half = judge(rect, _doc([{"effect": "tooth_fault", "parameters": {**fit, "width": 1.0, "offset": 0.0}}]))
+    assert any("loss area" in f for f in half.failures)
+    late = judge(rect, _doc([{"effect": "tooth_fault", "parameters": {**fit, "offset": 0.0}}]))
+    assert [f for f in late.failures if "centred" in f] and not [f for f in late.failures if "area" in f]
 
 
 def test_judge_null_outside_and_v1():

@@ -26,7 +26,7 @@ def _case(label: str, causes: tuple[Cause, ...] = (), seed: int = 11, **sensor) 
 
 def fault_one_mesh_period() -> Case:
     """A tooth fault (depth 0.12) whose stiffness dip lasts one mesh period, not the contact ratio."""
-    return _case("fault_one_mesh_period", (Cause("tooth_fault", {"tooth": 23, "depth": 0.12, "width_mesh_periods": 1.0}),))
+    return _case("fault_one_mesh_period", (Cause("tooth_fault", {"tooth": 23, "depth": 0.12, "width": 1.0}),))
 
 
 def ripple_47_3_hz() -> Case:

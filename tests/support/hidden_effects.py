@@ -20,21 +20,23 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from gearcore.diagnosis.registry import Tolerance, spec
 from gearcore.model import Model, load_model
 from gearcore.synth import OUTSIDE, Cause, SensorChain, synth, write_synth
 
+# `backlash` is not drawn: at the suite's loads (500 and 5000 N m) contact is never lost, so it cannot be
+# seen (the hard case half_backlash_plus_5 has a load where it is)
 CATALOGUE_DRAWN = ("tooth_fault", "runout", "torque_ripple", "shaft_compliance", "mesh_stiffness", "damping",
-                   "contact_exponent")
+                   "contact_exponent", "encoder_eccentricity")
 EFFECTS_AND_NONE = ("none",) + CATALOGUE_DRAWN
 OUTSIDE_DRAWN = ("half_backlash", "pitch_error", "mesh_te", "smoothed_wave")
 SPEEDS_RPM = tuple(np.linspace(400.0, 2800.0, 9))
 TORQUES_NM = (500.0, 5000.0)
 WINDOWS = ("sin2", "rectangular", "triangular", "asymmetric")
-WINDOW_MEAN = {"sin2": 0.5, "rectangular": 1.0, "triangular": 0.5, "asymmetric": 0.5}  # mean of w(u), u in 0..1
 # acceptance: relative tolerances per parameter (DATA.md names); phases in rad
+# acceptance: the registry's tolerance of each parameter (gearcore.diagnosis.registry); these where it has none
 REL_TOL = {"frequency_hz": 0.01, "order": 0.01, "scale": 0.05, "xi": 0.05, "n": 0.05, "amplitude": 0.10,
-           "inertia_ratio": 0.10, "width": 0.10, "width_mesh_periods": 0.10}
-PHASE_TOL_RAD = 0.1
+           "inertia_ratio": 0.10, "width": 0.10}
 AREA_TOL = 0.10
 
 
@@ -135,15 +137,19 @@ def draw_cause(rng: np.random.Generator, effect: str, model: Model, sensor: Sens
     z1, z2 = model["gear.teeth"]
     if effect == "tooth_fault":
         window = str(rng.choice(WINDOWS))
-        keys: dict[str, Any] = {"effects.tooth_fault.window": window,
-                                "effects.tooth_fault.offset_mesh_periods": float(rng.uniform(-0.3, 0.3))}
+        keys: dict[str, Any] = {"effects.tooth_fault.window": window}
         if window == "asymmetric":
             keys["effects.tooth_fault.peak_fraction"] = float(rng.uniform(0.1, 0.4))
         return Cause(effect, {"tooth": int(rng.integers(0, z1)), "depth": float(rng.uniform(0.05, 0.3)),
-                              "width_mesh_periods": _log_uniform(rng, 0.3, 3.0)}, keys)
+                              "width": _log_uniform(rng, 0.3, 3.0), "offset": float(rng.uniform(-0.3, 0.3))}, keys)
     if effect == "runout":
         return Cause(effect, {"order": int(rng.integers(1, z1 // 2 + 1)), "amplitude": _log_uniform(rng, 2e-6, 1e-4),
                               "phase": float(rng.uniform(-math.pi, math.pi))}, _other_shaft(rng, model, "runout"))
+    if effect == "encoder_eccentricity":
+        shaft = str(rng.choice(("pinion", "gear")))
+        return Cause(effect, {"order": int(rng.integers(1, (z1 if shaft == "pinion" else z2) // 2 + 1)),
+                              "amplitude": _log_uniform(rng, 2e-6, 5e-5), "phase": float(rng.uniform(-math.pi, math.pi)),
+                              "shaft": shaft})
     if effect == "torque_ripple":
         p: dict[str, Any] = {"amplitude": float(rng.uniform(0.01, 0.1)), "phase": float(rng.uniform(-math.pi, math.pi))}
         if rng.uniform() < 0.5:
@@ -231,43 +237,90 @@ class Judgement:
     failures: list[str] = field(default_factory=list)
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
+def window_shape(window: str, u: np.ndarray, peak_fraction: float = 0.2) -> np.ndarray:
+    """The fault window w(u), u = 0..1 across its width (docs/model.md; the model's definitions)."""
+    if window == "sin2":
+        return np.sin(np.pi * u) ** 2
+    if window == "rectangular":
+        return np.ones_like(u)
+    if window == "triangular":
+        return 1.0 - np.abs(2.0 * u - 1.0)
+    p = peak_fraction
+    return np.where(u < p, np.sin(0.5 * np.pi * u / p), np.cos(0.5 * np.pi * (u - p) / (1.0 - p))) ** 2
 
 
-def _truth_area(cause: Cause, model: Model) -> float:
-    """Stiffness loss integrated over the window, in mesh periods (depth x width x mean of w)."""
-    width = float(cause.params.get("width_mesh_periods", model.geometry["contact_ratio"]))
-    window = cause.keys.get("effects.tooth_fault.window", "sin2")
-    return float(cause.params["depth"]) * width * WINDOW_MEAN[window]
+def _loss_moments(depth: float, width: float, offset: float, window: str, peak_fraction: float) -> tuple[float, float]:
+    """(area, centroid) of the stiffness loss in mesh periods after the tooth's entry."""
+    u = (np.arange(4000) + 0.5) / 4000
+    w = window_shape(window, u, peak_fraction)
+    return depth * width * float(w.mean()), offset + width * float((u * w).sum() / w.sum())
+
+
+def _fault_moments(p: dict[str, Any], keys: dict[str, Any], model: Model) -> tuple[float, float]:
+    return _loss_moments(float(p["depth"]), float(p.get("width", model.geometry["contact_ratio"])),
+                         float(p.get("offset", keys.get("effects.tooth_fault.offset_mesh_periods", 0.0))),
+                         keys.get("effects.tooth_fault.window", p.get("window", "sin2")),
+                         float(keys.get("effects.tooth_fault.peak_fraction", 0.2)))
 
 
 def _check_tooth_fault(cause: Cause, got: dict[str, Any], model: Model, j: Judgement) -> None:
+    """Tooth exact; the loss's area (depth x width x mean window) within 10 % and its centroid within
+    0.1 mesh period, which compare a fitted sin² window with a truth of any shape; depth, width and
+    offset themselves when the truth's window is the fitted one (sin²)."""
     if got.get("tooth") != cause.params["tooth"]:
         j.failures.append(f"tooth_fault: tooth {got.get('tooth')} != {cause.params['tooth']}")
-    width = got.get("width", got.get("width_mesh_periods", model.geometry["contact_ratio"]))
-    window = got.get("window", "sin2")
-    if got.get("depth") is None or width is None:
-        j.failures.append("tooth_fault: depth or width not reported")
+    if got.get("depth") is None:
+        j.failures.append("tooth_fault: depth not reported")
         return
-    area = float(got["depth"]) * float(width) * WINDOW_MEAN.get(window, 0.5)
-    err = abs(area / _truth_area(cause, model) - 1.0)
+    area, centre = _fault_moments(got, {}, model)
+    area0, centre0 = _fault_moments(dict(cause.params), dict(cause.keys), model)
+    err = abs(area / area0 - 1.0)
     j.parameter_errors["tooth_fault.loss_area"] = err
     if err > AREA_TOL:
-        j.failures.append(f"tooth_fault: loss area (depth x width x mean window) {area:.4g}, truth "
-                          f"{_truth_area(cause, model):.4g} ({100 * err:.1f} % > {100 * AREA_TOL:g} %)")
-    if cause.keys.get("effects.tooth_fault.window", "sin2") == "sin2":  # same form: depth and width themselves
-        for k_truth, v_got in (("depth", got["depth"]), ("width_mesh_periods", width)):
-            v = float(cause.params.get(k_truth, model.geometry["contact_ratio"]))
-            err = abs(float(v_got) / v - 1.0)
-            j.parameter_errors[f"tooth_fault.{k_truth}"] = err
-            if err > REL_TOL["amplitude"]:
-                j.failures.append(f"tooth_fault: {k_truth} {float(v_got):.4g}, truth {v:.4g} ({100 * err:.1f} %)")
+        j.failures.append(f"tooth_fault: loss area (depth x width x mean window) {area:.4g}, truth {area0:.4g} "
+                          f"({100 * err:.1f} % > {100 * AREA_TOL:g} %)")
+    j.parameter_errors["tooth_fault.centroid_mesh_periods"] = abs(centre - centre0)
+    if abs(centre - centre0) > 0.1:
+        j.failures.append(f"tooth_fault: loss centred {centre:.3f} mesh periods after the tooth's entry, truth {centre0:.3f}")
+    if cause.keys.get("effects.tooth_fault.window", "sin2") == "sin2":
+        truth = {"depth": cause.params["depth"], "width": cause.params.get("width", model.geometry["contact_ratio"])}
+        for k, v in truth.items():
+            _compare(f"tooth_fault", k, got.get(k, model.geometry["contact_ratio"] if k == "width" else None), v, j)
 
 
-def _ripple_at_fitted_location(cause: Cause, case: Case) -> bool:
-    default = "motor" if any(c.effect == "shaft_compliance" for c in case.causes) else "pinion"
-    return cause.keys.get("effects.torque_ripple.location", default) == default
+def _tolerance(effect: str, name: str) -> Any:
+    """The registry's acceptance tolerance of a parameter, else this module's."""
+    try:
+        return spec(effect).parameter(name).tolerance
+    except (KeyError, ValueError):
+        return Tolerance("rel", REL_TOL[name]) if name in REL_TOL else None
+
+
+def _compare(effect: str, name: str, got: Any, truth: Any, j: Judgement) -> None:
+    tol = _tolerance(effect, name)
+    if tol is None:
+        return
+    if got is None:
+        j.failures.append(f"{effect}: {name} missing")
+        return
+    err = tol.error(got, truth)
+    j.parameter_errors[f"{effect}.{name}"] = err
+    if not tol.accepts(got, truth):
+        j.failures.append(f"{effect}: {name} = {_fmt(got)}, truth {_fmt(truth)} ({tol.kind} error {err:.3g} > {tol.value:g})")
+
+
+def _fmt(v: Any) -> str:
+    return f"{v:.5g}" if isinstance(v, float) else str(v)
+
+
+def _default_location(case: Case) -> str:
+    """Where the model puts a ripple without a location: at the motor when there is a shaft."""
+    return "motor" if any(c.effect == "shaft_compliance" for c in case.causes) else "pinion"
+
+
+def _ripple_at_fitted_location(cause: Cause, got: dict[str, Any], case: Case) -> bool:
+    loc = cause.keys.get("effects.torque_ripple.location", cause.params.get("location", _default_location(case)))
+    return got.get("location", _default_location(case)) == loc
 
 
 def _may_be_unidentifiable(cause: Cause, key: str, case: Case) -> bool:
@@ -283,34 +336,23 @@ def _check_parameters(cause: Cause, got: dict[str, Any], case: Case, model: Mode
         _check_tooth_fault(cause, got, model, j)
         return
     z1, z2 = model["gear.teeth"]
-    if e == "runout":
-        if got.get("order") != cause.params["order"]:
-            j.failures.append(f"runout: order {got.get('order')} != {cause.params['order']}")
-        shaft = cause.keys.get("effects.runout.shaft", "pinion")
-        if z1 != z2 and got.get("shaft", "pinion") != shaft:  # with z1 = z2 the shafts are indistinguishable
-            j.failures.append(f"runout: shaft {got.get('shaft', 'pinion')} != {shaft}")
-    compare = [k for k in cause.params if k in REL_TOL and not (e == "runout" and k == "order")]
-    if e == "torque_ripple" and not _ripple_at_fitted_location(cause, case):
-        compare.remove("amplitude")  # the ripple's transfer differs; its size at the fitted location is not the truth's
-    for k in compare:
-        v = float(cause.params[k])
-        if got.get(k) is None:
-            if k in got and _may_be_unidentifiable(cause, k, case):
-                continue  # reported as not identifiable, and rightly
-            j.failures.append(f"{e}: {k} missing (got {sorted(got)})")
-            continue
-        err = abs(float(got[k]) / v - 1.0)
-        j.parameter_errors[f"{e}.{k}"] = err
-        if err > REL_TOL[k]:
-            j.failures.append(f"{e}: {k} = {float(got[k]):.5g}, truth {v:.5g} ({100 * err:.2f} % > {100 * REL_TOL[k]:g} %)")
-    if "phase" in cause.params and (e != "torque_ripple" or _ripple_at_fitted_location(cause, case)):
-        if got.get("phase") is None:
-            j.failures.append(f"{e}: phase missing")
-        else:
-            d = abs(_wrap(float(got["phase"]) - float(cause.params["phase"])))
-            j.parameter_errors[f"{e}.phase_rad"] = d
-            if d > PHASE_TOL_RAD:
-                j.failures.append(f"{e}: phase off by {d:.3f} rad > {PHASE_TOL_RAD}")
+    truth = dict(cause.params)
+    for k in ("shaft", "location"):
+        if f"effects.{e}.{k}" in cause.keys:
+            truth[k] = cause.keys[f"effects.{e}.{k}"]
+    if "shaft" in truth and z1 == z2:
+        truth.pop("shaft")  # with z1 = z2 (and the gear's zero at the marker) the shafts cannot be told apart
+    if e == "torque_ripple" and not _ripple_at_fitted_location(cause, got, case):
+        truth.pop("amplitude", None)  # the ripple's transfer differs: its size elsewhere is not the truth's
+        truth.pop("phase", None)
+    for k, v in truth.items():
+        if k == "damping_ratio":
+            continue  # the shaft mode's damping: drawn, not judged
+        if got.get(k) is None and k in got and _may_be_unidentifiable(cause, k, case):
+            continue  # reported as not identifiable, and rightly
+        if k in ("shaft", "location") and k not in got:
+            got = {**got, k: "pinion" if k == "shaft" else _default_location(case)}
+        _compare(e, k, got.get(k), v, j)
 
 
 def _same_group(a: str, b: str, doc: dict[str, Any]) -> bool:
@@ -327,10 +369,11 @@ def _check_half_backlash(case: Case, found: dict[str, dict[str, Any]], j: Judgem
 
 
 def judge(case: Case, doc: dict[str, Any], model: Model | None = None) -> Judgement:
-    """The acceptance criteria of issue 11: the right set of causes; tooth and orders exact,
-    frequencies within 1 %, scale, xi and n within 5 %, amplitudes (and the inertia ratio, the
-    fault's loss area) within 10 %, phases within 0.1 rad; ``complete`` false when a cause outside
-    the catalogue is visible; nothing named on a null case."""
+    """The acceptance criteria of issue 11: the right set of causes; each parameter within its
+    registry tolerance (tooth and orders exact, frequencies 1 %, scale, xi and n 5 %, amplitudes 10 %,
+    phases as the registry says); a tooth fault's loss area within 10 % and centroid within 0.1 mesh
+    period; ``complete`` false when a cause outside the catalogue is visible; nothing named on a
+    null case."""
     model = model or load_model("chen2014")
     doc = as_v2(doc)
     found = {c["effect"]: dict(c.get("parameters") or {}) for c in doc["causes"]}

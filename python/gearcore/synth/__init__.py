@@ -23,7 +23,7 @@ from ..model import PRESETS, Model, load_model
 from ..simulate import simulate
 from .noise import NOISE_KINDS, coloured_noise
 from .sensor import SensorChain, sense
-from .truth import OUTSIDE, Cause, as_causes, parse_cause, truth_model
+from .truth import OUTSIDE, Cause, as_causes, measurement_terms, parse_cause, truth_model
 
 __all__ = ["Cause", "NOISE_KINDS", "OUTSIDE", "SensorChain", "SynthPoint", "coloured_noise", "parse_cause",
            "sense", "synth", "truth_model", "write_synth"]
@@ -67,7 +67,9 @@ def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: s
     sensor.validate()
     if revolutions < 1:
         raise ValueError(f"revolutions: expected an integer >= 1, got {revolutions!r}")
-    truth = truth_model(model, as_causes(effect, params, causes), truth_keys)
+    all_causes = as_causes(effect, params, causes)
+    truth = truth_model(model, all_causes, truth_keys)
+    encoder_error = measurement_terms(model, all_causes)
     ops = _check_operating_points(rpm, torque)
     z1, z2 = truth["gear.teeth"]
     seeds = np.random.SeedSequence(seed).spawn(len(ops))
@@ -84,7 +86,7 @@ def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: s
         res = simulate(truth, r_true, tq, revolutions=n_sim, samples_per_mesh=spm, rtol=truth_rtol,
                        atol=truth_rtol * 1e-2)
         t, y, clean = sense(res.t, res.dte, res.periodic, sensor, duration, np.random.default_rng(seeds[i]),
-                            rpm=r_true, gear_ratio=z2 / z1)
+                            rpm=r_true, gear_ratio=z2 / z1, measurement=encoder_error)
         return SynthPoint(f"p{i:03d}.csv", r_nom, tq, t, y, clean, r_true, res.contact_class)
 
     with ThreadPoolExecutor(max_workers=workers) as pool:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -118,12 +119,13 @@ def _quantise_encoders(y: np.ndarray, tau: np.ndarray, rpm: float, gear_ratio: f
 
 
 def sense(t_fine: np.ndarray, dte_fine: np.ndarray, periodic: bool, sensor: SensorChain, duration_s: float,
-          rng: np.random.Generator, rpm: float | None = None,
-          gear_ratio: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+          rng: np.random.Generator, rpm: float | None = None, gear_ratio: float = 1.0,
+          measurement: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The sensor chain on one fine record of the true DTE (rad, uniformly sampled, starting at
     the marker; ``periodic``: it repeats with its own length). Returns (t column, measured dte,
     noiseless band-limited dte at the same instants). ``rpm`` (the true pinion speed) and
-    ``gear_ratio`` z2/z1 are needed only for ``counts_per_rev``."""
+    ``gear_ratio`` z2/z1 are needed only for ``counts_per_rev``. ``measurement``: (pinion angle, rad)
+    -> an error of the encoders in rad of DTE (it is in the measurement, and in the noiseless record)."""
     filt = _anti_alias(sensor, t_fine, dte_fine, periodic)
     t = sensor.sample_times(duration_s)
     tau = sensor.simulation_time(t, duration_s)
@@ -137,6 +139,10 @@ def sense(t_fine: np.ndarray, dte_fine: np.ndarray, periodic: bool, sensor: Sens
             raise ValueError(f"sense: the record reads the truth up to {tau[-1]:.6g} s, the simulation "
                              f"ends at {t_fine[-1]:.6g} s")
         clean = CubicSpline(t_fine, filt)(tau)
+    if measurement is not None:
+        if rpm is None:
+            raise ValueError("sense: a measurement-side term needs the true pinion speed rpm")
+        clean = clean + measurement(2 * math.pi * rpm / 60.0 * tau)
     y = clean.copy()
     if sensor.noise_rad > 0:
         y += rng.normal(0.0, sensor.noise_rad, size=t.size)

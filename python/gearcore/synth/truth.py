@@ -16,6 +16,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from ..diagnosis.effects import CATALOGUE, effect_overrides, parse_effect
+from ..diagnosis.registry import spec
 from ..model import Model
 
 
@@ -137,6 +138,17 @@ class Cause:
         out.update(self.keys)
         return out
 
+    def measurement(self, model: Model) -> Callable[[np.ndarray], np.ndarray] | None:
+        """For a measurement-side catalogue effect (an encoder error): pinion angle (rad) -> its DTE
+        term (rad). None for a cause that acts through the dynamics."""
+        if self.effect not in CATALOGUE:
+            return None
+        term = spec(self.effect).measurement
+        if term is None:
+            return None
+        params = spec(self.effect).normalise(self.params)
+        return lambda theta1: term(model, theta1, params)
+
     def describe(self) -> str:
         items = list(self.params.items()) + [(k.rsplit(".", 1)[-1], v) for k, v in self.keys.items()]
         p = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in items)
@@ -179,6 +191,14 @@ def parse_cause(text: str) -> Cause:
     if missing:
         raise ValueError(f"--cause {text!r}: missing parameter(s) {', '.join(missing)}")
     return Cause(name, params)
+
+
+def measurement_terms(model: Model, causes: Sequence[Cause]) -> Callable[[np.ndarray], np.ndarray] | None:
+    """The sum of the measurement-side terms of ``causes`` (None when there is none)."""
+    terms = [f for f in (c.measurement(model) for c in causes) if f is not None]
+    if not terms:
+        return None
+    return lambda theta1: sum(f(theta1) for f in terms)
 
 
 def as_causes(effect: str | None, params: Mapping[str, Any] | None, causes: Sequence[Cause]) -> list[Cause]:
