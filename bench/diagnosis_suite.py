@@ -1,12 +1,18 @@
-"""Randomized hidden-effect suite of `gearcore diagnose` (>= 40 cases).
+"""Randomized hidden-cause suite of `gearcore diagnose` (>= 60 cases; outside `make test`).
 
-Each case draws an effect of the catalogue (or none) and its parameters from the acceptance
-ranges (tests/support/hidden_effects.py), synthesizes a rig set (9 speeds 400-2800 rpm, 500 and 5000 N m,
-noise 2e-7 rad, 25.6 kHz, 2 revolutions), diagnoses it without the truth, and judges the result.
-Prints and writes: accuracy per effect, the confusion matrix, false discoveries on null cases,
-parameter errors and seconds per case.
+Each case draws its causes — none, one catalogue effect, two at once, or one outside the catalogue
+(alone or with a catalogue effect) — and a rig's sensor chain from physical ranges
+(tests/support/hidden_effects.py), synthesizes a rig set (9 speeds 400-2800 rpm, 500 and 5000 N m,
+2 revolutions, 25.6 kHz, white noise 2e-7 rad plus coloured noise, speed error and drift, late
+starts, encoder quantisation), diagnoses it without the truth, and judges the result. With
+``--hard`` the fixed hard cases of issue 11 (tests/support/hard_cases.py) run first.
 
-    .venv/bin/python bench/diagnosis_suite.py --cases 40 --seed 2026 --out bench/diagnosis_results.md
+Prints the seed, and writes the confusion matrix (true cause set vs found), the accuracy per kind
+of case, parameter errors and seconds per case:
+
+    .venv/bin/python bench/diagnosis_suite.py --cases 64 --seed 2026 --out bench/diagnosis_results.md
+    .venv/bin/python bench/diagnosis_suite.py --hard --cases 0          # only the hard cases
+    .venv/bin/python bench/diagnosis_suite.py --only 0-9 --quick        # part of the suite, small sets
 """
 from __future__ import annotations
 
@@ -18,109 +24,193 @@ import tempfile
 import time
 from collections import Counter, defaultdict
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 import gearcore
-from gearcore.diagnosis.diagnose import diagnose, public
 from gearcore.io_atomic import write_text_atomic
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from support.hidden_effects import EFFECTS_AND_NONE, draw_case, judge, make_set  # noqa: E402
+from support.hard_cases import HARD_CASES  # noqa: E402
+from support.hidden_effects import (CATALOGUE_DRAWN, OUTSIDE_DRAWN, Case, as_v2, draw_case, judge,  # noqa: E402
+                                    make_set, quick)
+
+
+def plan(n: int, seed: int) -> list[tuple[str, tuple[str, ...]]]:
+    """(kind, cause names) of ``n`` cases: at least 15 with two causes, 5 with a cause outside the
+    catalogue and 4 null cases once n >= 60; the rest one catalogue effect each, every effect
+    equally often; shuffled by ``seed``."""
+    rng = np.random.default_rng(seed)
+    n_two = min(n, max(15 if n >= 60 else 0, round(0.3 * n)))
+    n_out = min(n - n_two, max(5 if n >= 60 else 0, round(0.12 * n)))
+    n_null = min(n - n_two - n_out, max(4 if n >= 60 else 0, round(0.12 * n)))
+    n_one = n - n_two - n_out - n_null
+    out: list[tuple[str, tuple[str, ...]]] = [("null", ())] * n_null
+    out += [("one", (CATALOGUE_DRAWN[i % len(CATALOGUE_DRAWN)],)) for i in range(n_one)]
+    fixed_pairs = [("torque_ripple", "shaft_compliance"), ("tooth_fault", "mesh_stiffness"),
+                   ("runout", "torque_ripple"), ("runout", "encoder_eccentricity")]
+    for i in range(n_two):
+        pair = fixed_pairs[i] if i < len(fixed_pairs) else tuple(rng.choice(CATALOGUE_DRAWN, 2, replace=False))
+        out.append(("two", tuple(str(e) for e in pair)))
+    for i in range(n_out):
+        outside = OUTSIDE_DRAWN[i % len(OUTSIDE_DRAWN)]
+        with_one = (str(rng.choice(CATALOGUE_DRAWN)),) if i % 2 else ()
+        out.append(("outside", (outside,) + with_one))
+    order = rng.permutation(len(out))
+    return [out[i] for i in order]
+
+
+DIAGNOSIS_MODULE: str | None = None  # --diagnosis: a module with diagnose(path), instead of this branch's
+
+
+def run_diagnosis(path: Path) -> dict[str, Any]:
+    """The diagnosis on this branch (or ``--diagnosis``'s), as a version-2 JSON dict (version 1 read
+    through ``as_v2``)."""
+    if DIAGNOSIS_MODULE:
+        import importlib
+
+        return as_v2(_as_dict(importlib.import_module(DIAGNOSIS_MODULE).diagnose(path)))
+    try:
+        from gearcore.diagnosis.select import diagnose as diagnose_v2  # the registry's forward selection
+    except ImportError:
+        diagnose_v2 = None
+    if diagnose_v2 is not None:
+        return as_v2(_as_dict(diagnose_v2(path)))
+    from gearcore.diagnosis.diagnose import diagnose as diagnose_v1
+
+    return as_v2(diagnose_v1(path))
+
+
+def _as_dict(result: Any) -> dict[str, Any]:
+    return json.loads(result.to_json()) if hasattr(result, "to_json") else result
+
+
+def _parse_only(text: str | None, n: int) -> list[int]:
+    if not text:
+        return list(range(n))
+    out: list[int] = []
+    for part in text.split(","):
+        a, _, b = part.partition("-")
+        out += list(range(int(a), int(b or a) + 1))
+    return [i for i in out if 0 <= i < n]
+
+
+def run_case(i: int, kind: str, case: Case, tmp: Path) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    path = make_set(case, tmp / f"case{i}")
+    t1 = time.perf_counter()
+    try:
+        doc = run_diagnosis(path)
+        j = judge(case, doc)
+        found, failures, perr, complete = j.found, j.failures, j.parameter_errors, j.complete
+        causes = [{"effect": c["effect"], "parameters": c.get("parameters")} for c in doc["causes"]]
+        sims = doc.get("simulations")
+    except Exception as e:  # a crash is a failure of the case, reported, not hidden
+        found, failures, perr, complete, causes, sims = "error", [f"{type(e).__name__}: {e}"], {}, None, [], None
+    t2 = time.perf_counter()
+    return {"i": i, "kind": kind, "case": case.describe(), "truth": case.truth_label(), "found": found,
+            "set_ok": not any(("not found" in f or "named" in f or "null case" in f or f.startswith("complete"))
+                              for f in failures) and found != "error",
+            "complete": complete, "causes": causes, "ok": not failures, "failures": failures,
+            "parameter_errors": perr, "contact": sorted(set(case.contact_classes)), "simulations": sims,
+            "points": len(case.speeds_rpm) * len(case.torques_Nm), "synth_s": t1 - t0, "diagnose_s": t2 - t1}
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cases", type=int, default=40)
+    ap.add_argument("--cases", type=int, default=64, help="random cases (default 64)")
     ap.add_argument("--seed", type=int, default=2026)
+    ap.add_argument("--hard", action="store_true", help="run the hard cases of issue 11 first")
+    ap.add_argument("--only", default=None, help="run only these case indices, e.g. 0-9,20")
+    ap.add_argument("--quick", action="store_true", help="small sets (3 speeds at 5000 N m) instead of 18 points")
+    ap.add_argument("--diagnosis", default=None, help="module whose diagnose(path) to run (default: this branch's)")
     ap.add_argument("--out", default="bench/diagnosis_results.md")
     ap.add_argument("--jsonl", default="bench/diagnosis_results.jsonl")
     ap.add_argument("--summarize", action="store_true", help="only rebuild --out from the rows in --jsonl")
     args = ap.parse_args(argv)
+    global DIAGNOSIS_MODULE
+    DIAGNOSIS_MODULE = args.diagnosis
+    print(f"diagnosis suite: seed {args.seed}, {args.cases} random cases{', hard cases first' if args.hard else ''}",
+          flush=True)
     if args.summarize:
         rows = [json.loads(line) for line in Path(args.jsonl).read_text().splitlines() if line.strip()]
         report = summarize(rows, sum(r["synth_s"] + r["diagnose_s"] for r in rows), args)
         write_text_atomic(Path(args.out), report)
         print(report)
         return 0
+    cases: list[tuple[str, Case]] = [("hard", f()) for f in HARD_CASES.values()] if args.hard else []
+    for i, (kind, names) in enumerate(plan(args.cases, args.seed)):
+        c = draw_case(args.seed * 1000 + i, names)
+        cases.append((kind, quick(c) if args.quick else c))
+    selected = _parse_only(args.only, len(cases))
     Path(args.jsonl).write_text("")  # rows are appended as cases finish: an interrupted run keeps them
-    # every effect and the null case appear equally often, in a random order
-    rng = np.random.default_rng(args.seed)
-    effects = [EFFECTS_AND_NONE[i % len(EFFECTS_AND_NONE)] for i in range(args.cases)]
-    rng.shuffle(effects)
     rows = []
     t_all = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
-        for i, eff in enumerate(effects):
-            case = draw_case(args.seed * 1000 + i, eff)
-            t0 = time.perf_counter()
-            path = make_set(case, Path(tmp) / f"case{i}")
-            t1 = time.perf_counter()
-            try:
-                doc = diagnose(path)
-                j = judge(case, doc)
-                verdict, failures, perr = doc["verdict"], j.failures, j.parameter_errors
-                gain = doc["gain"]["heldout"]
-                params = public(doc)["parameters"]
-            except Exception as e:  # a crash is a failure of the case, reported, not hidden
-                verdict, failures, perr, gain, params = "error", [f"{type(e).__name__}: {e}"], {}, float("nan"), {}
-            t2 = time.perf_counter()
-            row = {"i": i, "case": case.describe(), "effect": case.effect, "truth": case.params, "verdict": verdict,
-                   "parameters": params, "heldout_gain": gain, "ok": not failures, "failures": failures,
-                   "parameter_errors": perr, "synth_s": t1 - t0, "diagnose_s": t2 - t1}
+        for n, i in enumerate(selected):
+            kind, case = cases[i]
+            row = run_case(i, kind, case, Path(tmp))
             rows.append(row)
             with open(args.jsonl, "a") as f:
                 f.write(json.dumps(row, default=float) + "\n")
-            print(f"[{i + 1}/{len(effects)}] {'ok  ' if row['ok'] else 'FAIL'} {case.describe()} -> {verdict} "
-                  f"gain {gain:.3f} ({t2 - t1:.0f} s) {'; '.join(failures)}", flush=True)
-    wall = time.perf_counter() - t_all
-    report = summarize(rows, wall, args)
+            print(f"[{n + 1}/{len(selected)}] {'ok  ' if row['ok'] else 'FAIL'} {row['case']} -> {row['found']} "
+                  f"(complete {row['complete']}, {row['diagnose_s']:.0f} s) {'; '.join(row['failures'])}", flush=True)
+    report = summarize(rows, time.perf_counter() - t_all, args)
     write_text_atomic(Path(args.out), report)
     print(report)
     return 0
 
 
-def summarize(rows, wall, args) -> str:
-    labels = list(EFFECTS_AND_NONE) + ["unexplained", "error"]
-    conf = Counter((r["effect"], r["verdict"]) for r in rows)
-    per = defaultdict(lambda: [0, 0])
+def _confusion(rows: list[dict[str, Any]]) -> list[str]:
+    truths = sorted({r["truth"] for r in rows})
+    founds = sorted({r["found"] for r in rows})
+    conf = Counter((r["truth"], r["found"]) for r in rows)
+    lines = ["| truth \\ found | " + " | ".join(founds) + " |", "|---" * (len(founds) + 1) + "|"]
+    for t in truths:
+        lines.append(f"| {t} | " + " | ".join(str(conf.get((t, f), "")) for f in founds) + " |")
+    return lines
+
+
+def summarize(rows: list[dict[str, Any]], wall: float, args: argparse.Namespace) -> str:
+    per = defaultdict(lambda: [0, 0, 0])
     for r in rows:
-        per[r["effect"]][0] += r["ok"]
-        per[r["effect"]][1] += 1
-    nulls = [r for r in rows if r["effect"] == "none"]
-    false_disc = sum(r["verdict"] not in ("none",) for r in nulls)
-    false_named = sum(r["verdict"] not in ("none", "unexplained") for r in rows if r["effect"] == "none")
+        per[r["kind"]][0] += r["ok"]
+        per[r["kind"]][1] += r["set_ok"]
+        per[r["kind"]][2] += 1
     perr = defaultdict(list)
     for r in rows:
         for k, v in r["parameter_errors"].items():
-            perr[(r["effect"], k)].append(v)
-    secs = [r["diagnose_s"] for r in rows]
+            if v is not None:
+                perr[k].append(v)
+    secs = [r["diagnose_s"] for r in rows] or [0.0]
+    outside = [r for r in rows if r["kind"] == "outside"]
+    named_on_null = sum(bool(r["causes"]) for r in rows if r["truth"] == "none")
     lines = [
-        "# Hidden-effect suite of gearcore diagnose", "",
-        f"{len(rows)} cases{'' if len(rows) >= args.cases else f' (of {args.cases} requested: the run was stopped)'}, "
-        f"seed {args.seed}; {sum(r['ok'] for r in rows)} pass all criteria "
-        f"(verdict; tooth and runout order exact; frequencies and orders within 1 %; scale, xi, n within 5 %; "
-        f"held-out gain >= 0.8). Machine: {platform.machine()}, {platform.processor() or 'cpu'}, "
-        f"Python {sys.version.split()[0]}, gearcore {gearcore.__version__}. Wall time {wall:.0f} s.", "",
-        "## Accuracy per effect", "", "| effect | passed | cases |", "|---|---|---|",
-    ]
-    for e in EFFECTS_AND_NONE:
-        if per[e][1]:
-            lines.append(f"| {e} | {per[e][0]} | {per[e][1]} |")
-    lines += ["", "## Confusion matrix (rows: truth, columns: verdict)", "",
-              "| truth \\ verdict | " + " | ".join(labels) + " |", "|---" * (len(labels) + 1) + "|"]
-    for e in EFFECTS_AND_NONE:
-        lines.append(f"| {e} | " + " | ".join(str(conf.get((e, v), 0)) for v in labels) + " |")
-    lines += ["", f"False discoveries on null cases: {false_named} named an effect, {false_disc - false_named} "
-                  f"said unexplained, of {len(nulls)} null cases.", "",
-              "## Parameter errors (relative)", "", "| effect | parameter | median | max | n |", "|---|---|---|---|---|"]
-    for (e, k), v in sorted(perr.items()):
-        lines.append(f"| {e} | {k} | {np.median(v):.2e} | {np.max(v):.2e} | {len(v)} |")
-    lines += ["", f"Seconds per diagnosis: median {np.median(secs):.1f}, max {np.max(secs):.1f} "
-                  f"(18-point sets, 2 cores).", "", "## Cases", "", "| # | case | verdict | held-out gain | s | failures |",
-              "|---|---|---|---|---|---|"]
+        "# Hidden-cause suite of gearcore diagnose", "",
+        f"Seed {args.seed}; {len(rows)} cases run ({'small sets' if args.quick else 'full sets'}); "
+        f"{sum(r['ok'] for r in rows)} pass every criterion, {sum(r['set_ok'] for r in rows)} have the right set of "
+        f"causes. Criteria (tests/support/hidden_effects.py `judge`): the set of causes; tooth and orders exact, "
+        f"frequencies 1 %, scale, xi, n 5 %, amplitudes 10 %, phases and the rest as the registry's tolerances; a "
+        f"fault's loss area 10 % and centroid 0.1 mesh period; `complete` false when a visible cause is outside the "
+        f"catalogue; nothing named on a null case. Machine: {platform.machine()}, Python {sys.version.split()[0]}, "
+        f"gearcore {gearcore.__version__}, diagnosis {getattr(args, 'diagnosis', None) or 'of this branch'}. "
+        f"Wall time {wall:.0f} s.", "",
+        "## Per kind of case", "", "| kind | all criteria | right set of causes | cases |", "|---|---|---|---|"]
+    for k in ("hard", "null", "one", "two", "outside"):
+        if per[k][2]:
+            lines.append(f"| {k} | {per[k][0]} | {per[k][1]} | {per[k][2]} |")
+    lines += ["", "## Confusion matrix (rows: true cause set, columns: causes found)", ""] + _confusion(rows)
+    lines += ["", f"Null cases with a cause named: {named_on_null} of {sum(r['truth'] == 'none' for r in rows)}. "
+                  f"Cases with a cause outside the catalogue called complete: "
+                  f"{sum(bool(r['complete']) for r in outside)} of {len(outside)}.", "",
+              "## Parameter errors", "", "| parameter | median | max | n |", "|---|---|---|---|"]
+    for k, v in sorted(perr.items()):
+        lines.append(f"| {k} | {np.median(v):.2e} | {np.max(v):.2e} | {len(v)} |")
+    lines += ["", f"Seconds per diagnosis: median {np.median(secs):.1f}, max {np.max(secs):.1f}.", "",
+              "## Cases", "", "| # | kind | case | found | complete | s | failures |", "|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['i']} | {r['case']} | {r['verdict']} | {r['heldout_gain']:.3f} | {r['diagnose_s']:.0f} | "
+        lines.append(f"| {r['i']} | {r['kind']} | {r['case']} | {r['found']} | {r['complete']} | {r['diagnose_s']:.0f} | "
                      f"{'; '.join(r['failures'])} |")
     return "\n".join(lines) + "\n"
 
