@@ -288,3 +288,45 @@ def test_hard_cases_are_listed_and_small():
     assert hard_case("late_start").sensor.start_time_s == 0.0123
     with pytest.raises(ValueError, match="hard case"):
         hard_case("nope")
+
+
+# ------------------------------------------------------------------------------------------------
+# gearcore synth with causes, truth keys and the rig's variants (the synth command alone: its parser)
+# ------------------------------------------------------------------------------------------------
+
+
+def _synth_cli(argv):
+    from gearcore.cli import synth as synth_cli
+    from gearcore.cli._args import Parser
+
+    parser = Parser(prog="gearcore")
+    synth_cli.register(parser.add_subparsers(dest="command", parser_class=Parser))
+    args = parser.parse_args(["synth", "--rpm", "1500", "--torque", "5000", "--workers", "1"] + argv)
+    return args.func(args)
+
+
+def test_synth_cli_causes_truth_keys_and_rig_variants(tmp_path):
+    import json
+
+    from gearcore.data.measurement import read_measurement
+
+    out, truth = tmp_path / "set", tmp_path / "truth.json"
+    assert _synth_cli(["--effect", "tooth_fault:tooth=17,depth=0.1", "--cause", "mesh_te:scale=1.5",
+                       "--truth-key", "effects.tooth_fault.window=rectangular", "--start-time", "0.0123",
+                       "--coloured-noise", "1e-7", "--coloured-kind", "band", "--coloured-band", "200:900",
+                       "--speed-drift", "0.001", "--truth", str(truth), "--out", str(out)]) == 0
+    q = read_measurement(out)[0]
+    assert q.t[0] == pytest.approx(0.0123, abs=1e-15)
+    doc = json.loads(truth.read_text())
+    assert [c["effect"] for c in doc["causes"]] == ["tooth_fault", "mesh_te"]
+    assert [c["in_catalogue"] for c in doc["causes"]] == [True, False]
+    assert doc["truth_keys"] == {"effects.tooth_fault.window": "rectangular"}
+    assert doc["sensor"]["start_time_s"] == 0.0123 and doc["sensor"]["coloured_band_hz"] == [200.0, 900.0]
+    manifest = (out / "measurement.toml").read_text()
+    for secret in ("tooth", "mesh_te", "rectangular", "window"):
+        assert secret not in manifest
+    with pytest.raises(ValueError, match="--effect .*not in the catalogue"):
+        _synth_cli(["--effect", "half_backlash:scale=1.1", "--out", str(tmp_path / "x")])
+    with pytest.raises(ValueError, match="--cause .*unknown cause"):
+        _synth_cli(["--cause", "gremlin:x=1", "--out", str(tmp_path / "x")])
+    assert not (tmp_path / "x").exists()
