@@ -175,21 +175,34 @@ def _line(y, t, f):
     return complex(s, c)
 
 
+SHAFT = Cause("shaft_compliance", {"frequency_hz": 300.0, "inertia_ratio": 2.0, "damping_ratio": 0.05})
+RIPPLE_SENSOR = SensorChain(fs_hz=10000.0, noise_rad=0.0, dc_offset_rad=0.0)
+
+
+def _ripple_run(model, causes):
+    # rtol 1e-8 here: the ratio is checked to 5 %, and the transient of the shaft mode is long
+    pts, _ = synth(model, [1500.0], [5000.0], sensor=RIPPLE_SENSOR, revolutions=3, workers=1, causes=causes,
+                   truth_rtol=1e-8)
+    return pts[0]
+
+
+@pytest.fixture(scope="module")
+def shaft_base(preset):
+    return _ripple_run(preset, (SHAFT,))
+
+
 @pytest.mark.parametrize("f_hz", [60.0, 400.0])
-def test_motor_ripple_reaches_the_mesh_through_the_shaft(preset, f_hz):
+def test_motor_ripple_reaches_the_mesh_through_the_shaft(preset, shaft_base, f_hz):
     """Below the mesh mode the pinion and gear move as one body; the motor's ripple then reaches them
     scaled by (1 + 2 i zeta w/ws) / (1 + 2 i zeta w/ws - w^2/wa^2) relative to the same ripple on the
     pinion, with wa = ws / sqrt(1 + r) the motor on the shaft with the pinion held."""
-    fs_shaft, r, zeta = 300.0, 2.0, 0.02
-    shaft = Cause("shaft_compliance", {"frequency_hz": fs_shaft, "inertia_ratio": r, "damping_ratio": zeta})
-    sensor = SensorChain(fs_hz=10000.0, noise_rad=0.0, dc_offset_rad=0.0)
-    base, _ = _one(preset, 1500.0, 5000.0, (shaft,), sensor=sensor, revolutions=4)
+    fs_shaft, r, zeta = (SHAFT.params[k] for k in ("frequency_hz", "inertia_ratio", "damping_ratio"))
     lines = {}
     for where in ("pinion", "motor"):
         ripple = Cause("torque_ripple", {"frequency_hz": f_hz, "amplitude": 0.01, "phase": 0.0},
                        {"effects.torque_ripple.location": where})
-        p, _ = _one(preset, 1500.0, 5000.0, (shaft, ripple), sensor=sensor, revolutions=4)
-        lines[where] = _line(p.truth_dte - base.truth_dte, p.t, f_hz)
+        p = _ripple_run(preset, (SHAFT, ripple))
+        lines[where] = _line(p.truth_dte - shaft_base.truth_dte, p.t, f_hz)
     w_ws, w_wa = f_hz / fs_shaft, f_hz / (fs_shaft / math.sqrt(1 + r))
     expected = (1 + 2j * zeta * w_ws) / (1 + 2j * zeta * w_ws - w_wa ** 2)
     ratio = lines["motor"] / lines["pinion"]
