@@ -343,3 +343,52 @@ def test_synth_cli_causes_truth_keys_and_rig_variants(tmp_path):
     with pytest.raises(ValueError, match="--cause .*unknown cause"):
         _synth_cli(["--cause", "gremlin:x=1", "--out", str(tmp_path / "x")])
     assert not (tmp_path / "x").exists()
+
+
+# ------------------------------------------------------------------------------------------------
+# the acquisition: two encoders' quantisation, a causal anti-alias filter
+# ------------------------------------------------------------------------------------------------
+
+
+def _tone(f_hz, fine_hz=80000.0, dur=0.5, amp=1e-5):
+    t = np.arange(int(dur * fine_hz)) / fine_hz
+    return t, amp * np.sin(2 * np.pi * f_hz * t)
+
+
+def test_two_encoders_quantise_each_shaft_angle():
+    from gearcore.synth import sense
+
+    t, x = _tone(100.0)
+    counts = (2 ** 16, 2 ** 15)
+    ratio = 2.0  # z2 / z1
+    sensor = SensorChain(fs_hz=10000.0, noise_rad=0.0, dc_offset_rad=0.0, counts_per_rev=counts)
+    ts, y, clean = sense(t, x, True, sensor, 0.5, np.random.default_rng(4), rpm=600.0, gear_ratio=ratio)
+    q1, q2 = 2 * np.pi / counts[0], 2 * np.pi / counts[1]
+    err = y - clean
+    # each counter truncates: the pinion's error spans q1, the gear's term ratio q2 (plus a constant: the
+    # encoders' zeros)
+    assert np.ptp(err) <= q1 + ratio * q2 + 1e-12
+    # both errors uniform and independent: variance (q1^2 + ratio^2 q2^2) / 12
+    assert np.std(err) == pytest.approx(math.sqrt((q1 ** 2 + (ratio * q2) ** 2) / 12), rel=0.1)
+
+
+def test_causal_anti_alias_filter_lags_and_zero_phase_does_not():
+    from scipy.signal import butter, sosfreqz
+
+    from gearcore.synth import sense
+
+    f, fine = 1000.0, 80000.0
+    t, x = _tone(f, fine)
+    out = {}
+    for kind in ("zero_phase", "causal"):
+        sensor = SensorChain(fs_hz=10000.0, noise_rad=0.0, dc_offset_rad=0.0, anti_alias=kind)
+        ts, y, _ = sense(t, x, True, sensor, 0.5, np.random.default_rng(5))
+        out[kind] = _line(y, ts, f) / 1e-5  # sin coefficient + i cos coefficient
+    assert abs(np.angle(out["zero_phase"])) < 1e-3
+    # the causal filter delays by the Butterworth's phase at 1 kHz (an 8th-order corner at 4 kHz)
+    h = sosfreqz(butter(8, 4000.0, fs=fine, output="sos"), worN=[f], fs=fine)[1][0]
+    lag = -np.angle(h)
+    assert lag > 0.3
+    # a delayed sine sin(w t - lag) = cos(lag) sin - sin(lag) cos: the phase of (s + i c) is -lag
+    assert np.angle(out["causal"]) == pytest.approx(-lag, abs=1e-3)
+    assert abs(out["causal"]) == pytest.approx(abs(h), rel=1e-3)
