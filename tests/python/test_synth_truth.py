@@ -392,3 +392,20 @@ def test_causal_anti_alias_filter_lags_and_zero_phase_does_not():
     # a delayed sine sin(w t - lag) = cos(lag) sin - sin(lag) cos: the phase of (s + i c) is -lag
     assert np.angle(out["causal"]) == pytest.approx(-lag, abs=1e-3)
     assert abs(out["causal"]) == pytest.approx(abs(h), rel=1e-3)
+
+
+def test_encoder_eccentricity_is_in_the_measurement_only(preset):
+    sensor = SensorChain(fs_hz=10000.0, noise_rad=0.0, dc_offset_rad=0.0, speed_error=1e-3)
+    base, _ = _one(preset, 1500.0, 5000.0, sensor=sensor, revolutions=2)
+    ecc = Cause("encoder_eccentricity", {"order": 3, "amplitude": 1e-5, "phase": 0.4, "shaft": "pinion"})
+    p, truth = _one(preset, 1500.0, 5000.0, (ecc,), sensor=sensor, revolutions=2)
+    assert truth == preset  # no model key: no dynamics
+    theta1 = 2 * np.pi * p.true_rpm / 60.0 * p.t  # the pinion's true angle (the speed is 0.1 % off)
+    np.testing.assert_allclose(p.truth_dte - base.truth_dte, 1e-5 * np.sin(3 * theta1 + 0.4), atol=1e-12)
+
+
+def test_judge_gear_encoder_error_read_as_the_pinion_one_when_z1_equals_z2():
+    case = Case(causes=(Cause("encoder_eccentricity", {"order": 2, "amplitude": 1e-5, "phase": 0.3, "shaft": "gear"}),))
+    as_pinion = {"order": 2, "amplitude": 1e-5, "phase": 0.3 + math.pi - 2 * math.pi, "shaft": "pinion"}
+    assert judge(case, _doc([{"effect": "encoder_eccentricity", "parameters": as_pinion}])).ok
+    assert not judge(case, _doc([{"effect": "encoder_eccentricity", "parameters": {**as_pinion, "phase": 0.3}}])).ok

@@ -127,7 +127,7 @@ def draw_sensor(rng: np.random.Generator, fs_hz: float = 25600.0, noise_rad: flo
         counts_per_rev=(2 ** 24, 2 ** 24) if rng.uniform() < 1 / 3 else None)
 
 
-def _other_shaft(rng: np.random.Generator, model: Model, prefix: str) -> dict[str, Any]:
+def _other_shaft(rng: np.random.Generator, prefix: str) -> dict[str, Any]:
     return {f"effects.{prefix}.shaft": "gear"} if rng.uniform() < 0.5 else {}
 
 
@@ -144,7 +144,7 @@ def draw_cause(rng: np.random.Generator, effect: str, model: Model, sensor: Sens
                               "width": _log_uniform(rng, 0.3, 3.0), "offset": float(rng.uniform(-0.3, 0.3))}, keys)
     if effect == "runout":
         return Cause(effect, {"order": int(rng.integers(1, z1 // 2 + 1)), "amplitude": _log_uniform(rng, 2e-6, 1e-4),
-                              "phase": float(rng.uniform(-math.pi, math.pi))}, _other_shaft(rng, model, "runout"))
+                              "phase": float(rng.uniform(-math.pi, math.pi))}, _other_shaft(rng, "runout"))
     if effect == "encoder_eccentricity":
         shaft = str(rng.choice(("pinion", "gear")))
         return Cause(effect, {"order": int(rng.integers(1, (z1 if shaft == "pinion" else z2) // 2 + 1)),
@@ -341,7 +341,11 @@ def _check_parameters(cause: Cause, got: dict[str, Any], case: Case, model: Mode
         if f"effects.{e}.{k}" in cause.keys:
             truth[k] = cause.keys[f"effects.{e}.{k}"]
     if "shaft" in truth and z1 == z2:
-        truth.pop("shaft")  # with z1 = z2 (and the gear's zero at the marker) the shafts cannot be told apart
+        # with z1 = z2 (and the gear's zero at the marker) the shafts cannot be told apart; a gear encoder's
+        # error reaches the DTE times -z2/z1 = -1: the pinion's with the phase turned by pi
+        if e == "encoder_eccentricity" and got.get("shaft", "pinion") != truth["shaft"] and "phase" in truth:
+            truth["phase"] = float(truth["phase"]) + math.pi
+        truth.pop("shaft")
     if e == "torque_ripple" and not _ripple_at_fitted_location(cause, got, case):
         truth.pop("amplitude", None)  # the ripple's transfer differs: its size elsewhere is not the truth's
         truth.pop("phase", None)

@@ -30,6 +30,17 @@ class OutsideCause:
     overrides: Callable[[Model, Mapping[str, Any]], dict[str, Any]]
     #: catalogue effects a diagnosis may name for this cause without being wrong (what it resembles)
     may_appear_as: tuple[str, ...] = ()
+    optional: tuple[str, ...] = ()
+
+    def check(self, params: Mapping[str, Any]) -> None:
+        """ValueError naming unknown or missing parameters."""
+        unknown = set(params) - set(self.parameters) - set(self.optional)
+        if unknown:
+            raise ValueError(f"cause {self.name}: unknown parameter(s) {', '.join(sorted(unknown))}; "
+                             f"expected {', '.join(self.parameters + self.optional)}")
+        missing = [k for k in self.parameters if k not in params]
+        if missing:
+            raise ValueError(f"cause {self.name}: missing parameter(s) {', '.join(missing)}")
 
 
 def _half_backlash(model: Model, p: Mapping[str, Any]) -> dict[str, Any]:
@@ -95,11 +106,12 @@ def _contact_law(model: Model, p: Mapping[str, Any]) -> dict[str, Any]:
 OUTSIDE: dict[str, OutsideCause] = {c.name: c for c in (
     OutsideCause("half_backlash", ("scale",), "the half backlash alone times scale (k0 kept)", _half_backlash,
                  ("backlash", "mesh_stiffness", "damping")),
-    OutsideCause("pitch_error", ("tooth", "amplitude", "width"),
-                 "a sin² static-TE bump (rad) while one gear tooth meshes: its pitch error", _pitch_error,
-                 ("runout", "tooth_fault", "encoder_eccentricity")),
-    OutsideCause("mesh_te", ("scale", "phase"), "the first mesh-order static TE times scale, phase added",
-                 _mesh_te, ("mesh_stiffness", "tooth_fault", "damping", "contact_exponent")),
+    OutsideCause("pitch_error", ("tooth", "amplitude"),
+                 "a sin² static-TE bump (rad) over `width` tooth pitches (default 1.5) while one gear tooth "
+                 "meshes: its pitch error", _pitch_error, ("runout", "tooth_fault", "encoder_eccentricity"),
+                 optional=("width",)),
+    OutsideCause("mesh_te", ("scale",), "the first mesh-order static TE times scale, `phase` (rad) added",
+                 _mesh_te, ("mesh_stiffness", "tooth_fault", "damping", "contact_exponent"), optional=("phase",)),
     OutsideCause("smoothed_wave", ("transition",),
                  "stiffness steps smoothed into ramps of `transition` mesh periods", _smoothed_wave,
                  ("mesh_stiffness", "damping", "contact_exponent")),
@@ -124,12 +136,9 @@ class Cause:
     def overrides(self, model: Model) -> dict[str, Any]:
         """The model keys that put this cause into ``model``."""
         if self.effect in OUTSIDE:
-            spec = OUTSIDE[self.effect]
-            unknown = set(self.params) - set(spec.parameters)
-            if unknown:
-                raise ValueError(f"cause {self.effect}: unknown parameter(s) {', '.join(sorted(unknown))}; "
-                                 f"expected {', '.join(spec.parameters)}")
-            out = spec.overrides(model, self.params)
+            outside = OUTSIDE[self.effect]
+            outside.check(self.params)
+            out = outside.overrides(model, self.params)
         elif self.effect in CATALOGUE:
             out = effect_overrides(model, self.effect, self.params)
         else:
@@ -187,9 +196,10 @@ def parse_cause(text: str) -> Cause:
             params[k.strip()] = int(v) if v.strip().lstrip("-").isdigit() else float(v)
         except ValueError:
             params[k.strip()] = v.strip()
-    missing = [k for k in OUTSIDE[name].parameters if k not in params and k not in ("width", "phase")]
-    if missing:
-        raise ValueError(f"--cause {text!r}: missing parameter(s) {', '.join(missing)}")
+    try:
+        OUTSIDE[name].check(params)
+    except ValueError as e:
+        raise ValueError(f"--cause {text!r}: {e}") from None
     return Cause(name, params)
 
 
