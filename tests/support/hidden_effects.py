@@ -285,7 +285,7 @@ def _check_tooth_fault(cause: Cause, got: dict[str, Any], model: Model, j: Judge
     if cause.keys.get("effects.tooth_fault.window", "sin2") == "sin2":
         truth = {"depth": cause.params["depth"], "width": cause.params.get("width", model.geometry["contact_ratio"])}
         for k, v in truth.items():
-            _compare(f"tooth_fault", k, got.get(k, model.geometry["contact_ratio"] if k == "width" else None), v, j)
+            _compare("tooth_fault", k, got.get(k, model.geometry["contact_ratio"] if k == "width" else None), v, j)
 
 
 def _tolerance(effect: str, name: str) -> Any:

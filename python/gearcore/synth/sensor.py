@@ -80,7 +80,12 @@ class SensorChain:
     def simulation_time(self, t: np.ndarray, duration_s: float) -> np.ndarray:
         """The time of the simulation (run at the constant true speed) at which the shafts stand
         where they stand at measured time ``t``: tau(t) = int_0^t (1 + s(t')) dt' with the relative
-        speed deviation s(t) = speed_drift (t - t_mid) / duration, zero at the record's middle."""
+        speed deviation s(t) = speed_drift (t - t_mid) / duration, zero at the record's middle.
+
+        The drift is a warp of the constant-speed solution's time: exact for what is locked to the
+        shafts' angles (static TE, mesh, faults), for what is fixed in Hz (a ripple, a shaft mode) a
+        frequency error of at most |speed_drift| / 2 and a change of the response with speed
+        that is neglected."""
         if self.speed_drift == 0.0:
             return t
         t_mid = self.start_time_s + 0.5 * duration_s
