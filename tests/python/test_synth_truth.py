@@ -23,9 +23,9 @@ from support.hidden_effects import Case, as_v2, draw_case, judge  # noqa: E402
 QUIET = SensorChain(fs_hz=4096.0, noise_rad=0.0, dc_offset_rad=0.0)
 
 
-def _one(model, rpm, torque, causes=(), sensor=QUIET, revolutions=1, truth_keys=None):
+def _one(model, rpm, torque, causes=(), sensor=QUIET, revolutions=1, truth_keys=None, truth_rtol=1e-10):
     pts, truth = synth(model, [rpm], [torque], sensor=sensor, revolutions=revolutions, workers=1, causes=causes,
-                       truth_keys=truth_keys)
+                       truth_keys=truth_keys, truth_rtol=truth_rtol)
     return pts[0], truth
 
 
@@ -36,19 +36,24 @@ def _one(model, rpm, torque, causes=(), sensor=QUIET, revolutions=1, truth_keys=
 
 LINEAR = {"mesh.exponent": 1.0, "mesh.stiffness_harmonics": 0, "te.shaft_orders_rad": [0.0, 0.0, 0.0, 0.0],
           "te.mesh_orders_rad": [0.0, 0.0, 0.0]}
-SLOW_RPM, PER_REV = 200.0, 2048
+SLOW_RPM, PER_REV = 200.0, 61 * 32  # 32 samples per mesh period
 SLOW = SensorChain(fs_hz=PER_REV * SLOW_RPM / 60.0, noise_rad=0.0, dc_offset_rad=0.0)
 
 
 @pytest.fixture(scope="module")
 def windows():
+    """The three fault records, each minus its own level far from the window: the nominal linear pair
+    with constant stiffness and no TE has a constant DTE, so that is the fault's effect alone."""
     model = gearcore.load_model("chen2014", LINEAR)
     out = {}
-    for window in ("none", "sin2", "rectangular"):
-        causes = () if window == "none" else (
-            Cause("tooth_fault", {"tooth": 17, "depth": 0.1, "width": 1.0},
-                  {"effects.tooth_fault.window": window}),)
-        out[window] = _one(model, SLOW_RPM, 5000.0, causes, sensor=SLOW)[0]
+    for name, keys in (("sin2", {}), ("rectangular", {"effects.tooth_fault.window": "rectangular"}),
+                       ("sin2_offset", {"effects.tooth_fault.offset_mesh_periods": 0.5})):
+        cause = Cause("tooth_fault", {"tooth": 17, "depth": 0.1, "width": 1.0}, keys)
+        p = _one(model, SLOW_RPM, 5000.0, (cause,), sensor=SLOW, truth_rtol=1e-8)[0]  # checked to 1 %
+        u = 61 * p.t * SLOW_RPM / 60.0 - 17  # mesh periods after tooth 17 enters
+        far = (u < -0.5) | (u > 2.5)
+        assert np.ptp(p.truth_dte[far]) < 1e-3 * 0.1 * 3.8e-4  # flat away from the fault
+        out[name] = (u, p.truth_dte - np.mean(p.truth_dte[far]))
     return model, out
 
 
@@ -57,30 +62,24 @@ def test_rectangular_and_sin2_fault_windows_differ_as_the_closed_form_says(windo
     rb1, k0 = model.geometry["base_radius_m"][0], model["mesh.stiffness_N_per_m"]
     delta0 = 5000.0 / (rb1 ** 2 * k0)  # static deflection, rad on the pinion
     d, z1 = 0.1, 61
-    u = z1 * w["none"].t * SLOW_RPM / 60.0 - 17  # mesh periods after tooth 17 enters
-    diff = {k: w[k].truth_dte - w["none"].truth_dte for k in ("rectangular", "sin2")}
-    for k in diff:  # nothing far from the window
-        assert np.max(np.abs(diff[k][(u < -0.5) | (u > 2.0)])) < 2e-3 * delta0 * d
+    u, rect = w["rectangular"]
+    sin2 = w["sin2"][1]
     # the peak: delta0 d / (1 - d) for both; the rectangle's plateau holds it across the window's middle
-    assert diff["sin2"].max() == pytest.approx(delta0 * d / (1 - d), rel=0.02)
-    plateau = diff["rectangular"][(u > 0.3) & (u < 0.7)]
-    np.testing.assert_allclose(plateau, delta0 * d / (1 - d), rtol=0.02)
+    assert sin2.max() == pytest.approx(delta0 * d / (1 - d), rel=0.02)
+    np.testing.assert_allclose(rect[(u > 0.3) & (u < 0.7)], delta0 * d / (1 - d), rtol=0.02)
     # integrated over the window: d / (1 - d) for the rectangle, 1 / sqrt(1 - d) - 1 for sin^2 (ratio 2.054)
-    area = {k: np.sum(v) / (PER_REV / z1) / delta0 for k, v in diff.items()}
+    area = {k: np.sum(v) / (PER_REV / z1) / delta0 for k, v in (("rectangular", rect), ("sin2", sin2))}
     assert area["rectangular"] == pytest.approx(d / (1 - d), rel=0.01)
     assert area["sin2"] == pytest.approx(1 / math.sqrt(1 - d) - 1, rel=0.01)
     assert area["rectangular"] / area["sin2"] == pytest.approx(2.054, rel=0.01)
 
 
 def test_fault_window_offset_moves_the_dip(windows):
-    model, w = windows
-    shifted, _ = _one(model, SLOW_RPM, 5000.0, (Cause("tooth_fault", {"tooth": 17, "depth": 0.1, "width": 1.0},
-                                                        {"effects.tooth_fault.offset_mesh_periods": 0.5}),), sensor=SLOW)
+    _, w = windows
+    a, b = w["sin2"][1], w["sin2_offset"][1]
     lag = int(round(0.5 / 61 * PER_REV))  # half a mesh period in samples
-    a = w["sin2"].truth_dte - w["none"].truth_dte
-    b = shifted.truth_dte - w["none"].truth_dte
-    np.testing.assert_allclose(b[lag:], a[:-lag], atol=0.05 * np.max(np.abs(a)))
-    assert np.argmax(b) - np.argmax(a) == pytest.approx(lag, abs=2)
+    np.testing.assert_allclose(b[lag:], a[:-lag], atol=0.02 * np.max(np.abs(a)))
+    assert np.argmax(b) - np.argmax(a) == lag
 
 
 # ------------------------------------------------------------------------------------------------
