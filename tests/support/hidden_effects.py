@@ -171,7 +171,7 @@ def draw_cause(rng: np.random.Generator, effect: str, model: Model, sensor: Sens
     if effect == "half_backlash":
         return Cause(effect, {"scale": _away(rng, 0.9, 1.1, 1.0, 0.03)})
     if effect == "pitch_error":
-        return Cause(effect, {"tooth": int(rng.integers(0, z2)), "amplitude": _log_uniform(rng, 3e-6, 3e-5),
+        return Cause(effect, {"tooth": int(rng.integers(0, z2)), "amplitude": _log_uniform(rng, 5e-6, 3e-5),
                               "width": float(rng.uniform(1.0, 2.0))})
     if effect == "mesh_te":
         scale = float(rng.uniform(1.4, 2.0)) if rng.uniform() < 0.5 else float(rng.uniform(0.0, 0.6))
