@@ -22,6 +22,7 @@ import platform
 import sys
 import tempfile
 import time
+from dataclasses import asdict
 from collections import Counter, defaultdict
 from pathlib import Path
 from typing import Any
@@ -109,7 +110,9 @@ def run_case(i: int, kind: str, case: Case, tmp: Path) -> dict[str, Any]:
     except Exception as e:  # a crash is a failure of the case, reported, not hidden
         found, failures, perr, complete, causes, sims = "error", [f"{type(e).__name__}: {e}"], {}, None, [], None
     t2 = time.perf_counter()
-    return {"i": i, "kind": kind, "case": case.describe(), "truth": case.truth_label(), "found": found,
+    truth_causes = [{"effect": c.effect, "parameters": dict(c.params), "keys": dict(c.keys)} for c in case.causes]
+    return {"i": i, "kind": kind, "case": case.describe(), "truth": case.truth_label(), "truth_causes": truth_causes,
+            "sensor": asdict(case.sensor), "found": found,
             "set_ok": not any(("not found" in f or "named" in f or "null case" in f or f.startswith("complete"))
                               for f in failures) and found != "error",
             "complete": complete, "causes": causes, "ok": not failures, "failures": failures,
@@ -128,6 +131,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="bench/diagnosis_results.md")
     ap.add_argument("--jsonl", default="bench/diagnosis_results.jsonl")
     ap.add_argument("--summarize", action="store_true", help="only rebuild --out from the rows in --jsonl")
+    ap.add_argument("--append", action="store_true", help="append to --jsonl (a run continued) instead of starting it")
     args = ap.parse_args(argv)
     global DIAGNOSIS_MODULE
     DIAGNOSIS_MODULE = args.diagnosis
@@ -144,7 +148,8 @@ def main(argv=None) -> int:
         c = draw_case(args.seed * 1000 + i, names)
         cases.append((kind, quick(c) if args.quick else c))
     selected = _parse_only(args.only, len(cases))
-    Path(args.jsonl).write_text("")  # rows are appended as cases finish: an interrupted run keeps them
+    if not args.append:
+        Path(args.jsonl).write_text("")  # rows are appended as cases finish: an interrupted run keeps them
     rows = []
     t_all = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
@@ -156,6 +161,8 @@ def main(argv=None) -> int:
                 f.write(json.dumps(row, default=float) + "\n")
             print(f"[{n + 1}/{len(selected)}] {'ok  ' if row['ok'] else 'FAIL'} {row['case']} -> {row['found']} "
                   f"(complete {row['complete']}, {row['diagnose_s']:.0f} s) {'; '.join(row['failures'])}", flush=True)
+    if args.append:  # the report covers every row of the run
+        rows = [json.loads(line) for line in Path(args.jsonl).read_text().splitlines() if line.strip()]
     report = summarize(rows, time.perf_counter() - t_all, args)
     write_text_atomic(Path(args.out), report)
     print(report)
