@@ -1,0 +1,118 @@
+"""A noise floor as a function of frequency (coloured noise) from a record's revolution-to-revolution
+difference: everything synchronous with the shaft cancels, the noise does not.
+
+For a residual r and the revolution period T, d(t) = r(t + T) − r(t) has the noise spectrum
+S(f)·2(1 − cos 2πfT). Its Hann-windowed periodogram, divided by that factor averaged over the
+window's main lobe, estimates S(f); a running median over log frequency (robust to a few
+non-synchronous lines) gives the level at each frequency. The level is expressed as the variance a white noise of the same
+local density would have per sample (a white noise of standard deviation σ has level σ² in every
+band).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .orders import fractional_shift
+
+SMOOTHING = 1.25        # the level at f is the median over f / 1.25 .. 1.25 f ...
+MIN_BINS = 31           # ... and at least this many bins (a median of 31 is good to ~20 %)
+MIN_LINE_BINS = 11      # at the low end, a log-log line through at least this many bins
+
+
+@dataclass(frozen=True)
+class NoiseFloor:
+    """Noise level as a function of frequency (log-frequency smoothed, so that coloured noise is
+    followed down to the lowest bins)."""
+
+    freqs_hz: np.ndarray
+    level: np.ndarray        #: white-equivalent variance per sample, rad^2
+    method: str              #: "revolution_difference" or "residual_median" (short records)
+
+    def at(self, f_hz: np.ndarray) -> np.ndarray:
+        """Level at frequencies (log-log interpolation; the end values outside)."""
+        f = np.clip(np.asarray(f_hz, float), self.freqs_hz[0], self.freqs_hz[-1])
+        return np.exp(np.interp(np.log(f), np.log(self.freqs_hz), np.log(self.level)))
+
+    def band_rms(self, f_bins_hz: np.ndarray, n_samples: int) -> float:
+        """RMS (rad) of the noise band-limited to the rfft bins ``f_bins_hz`` of an n-sample record."""
+        return math.sqrt(float(np.sum(self.at(f_bins_hz))) * 2.0 / n_samples)
+
+
+def _robust_loglog(x: np.ndarray, y: np.ndarray, x0: float) -> float:
+    """ln(mean) at x0 of exponential values y = ln X along a straight line in x, robust to a line
+    of the signal in a few bins (values far above the fit are dropped, twice). E[ln X] = ln(mean) −
+    Euler's gamma for exponential X."""
+    keep = np.ones(x.size, bool)
+    for _ in range(3):
+        slope, icpt = np.polyfit(x[keep], y[keep], 1)
+        new = (y - (icpt + slope * x)) < math.log(6.0)
+        if new.sum() < 4 or np.array_equal(new, keep):
+            break
+        keep = new
+    return float(icpt + slope * x0 + np.euler_gamma)
+
+
+def _smoothed(ratio: np.ndarray, f: np.ndarray, ok: np.ndarray, f_lo: float, f_hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """Running median of ratio over f/SMOOTHING .. f SMOOTHING (at least MIN_BINS usable bins), on
+    a log-spaced grid from f_lo to f_hi; the median of exponential values is ln 2 x their mean."""
+    fu, ru = f[ok], ratio[ok]
+    if fu.size < MIN_LINE_BINS:
+        raise ValueError("noise floor: too few usable frequency bins in the band")
+    grid = np.geomspace(max(min(f_lo, fu[0]), 1e-3), max(f_hi, fu[0] * 1.01), 48)
+    level = np.empty(grid.size)
+    for i, g in enumerate(grid):
+        lo, hi = np.searchsorted(fu, g / SMOOTHING), np.searchsorted(fu, g * SMOOTHING)
+        c = int(np.clip(np.searchsorted(fu, g), 0, fu.size - 1))
+        if hi - lo < MIN_BINS and c - MIN_BINS // 2 >= 0:  # widen, centred, where there is room
+            lo, hi = max(0, c - MIN_BINS // 2), min(fu.size, c + MIN_BINS // 2 + 1)
+        if hi - lo >= MIN_BINS:
+            level[i] = np.median(ru[lo:hi]) / math.log(2.0)
+            continue
+        # too few bins near g (the low end, where coloured noise is steep): a straight line in
+        # log-log through the nearest bins; E[ln X] = ln(mean) - Euler's gamma for exponential X
+        m = min(max(MIN_LINE_BINS, 2 * c + 1), fu.size)
+        level[i] = math.exp(_robust_loglog(np.log(fu[:m]), np.log(np.maximum(ru[:m], 1e-300)), math.log(g)))
+    return grid, np.maximum(level, 1e-300)
+
+
+def noise_floor(residual: np.ndarray, fs: float, period_s: float, f_hi: float, f_lo: float = 0.0) -> NoiseFloor:
+    """Noise level per band of a residual (rad) sampled at ``fs`` whose synchronous content repeats
+    every ``period_s``; bands from ``f_lo`` to ``f_hi`` Hz. Records shorter than one period plus 256
+    samples fall back to the median of the residual's own periodogram (method "residual_median":
+    an upper bound, since synchronous lines cannot be told from noise there)."""
+    r = np.asarray(residual, float)
+    n = r.size
+    lag = fs * period_s
+    m = int(math.ceil(lag))
+    margin = 16
+    if n - m - 2 * margin < 256:
+        return _residual_median(r, fs, f_lo, f_hi)
+    shifted, valid = fractional_shift(r, lag)
+    d = (shifted - r)[valid][margin:-margin]
+    d = d - d.mean()
+    nd = d.size
+    h = np.hanning(nd)
+    P = np.abs(np.fft.rfft(d * h)) ** 2
+    f = np.fft.rfftfreq(nd, 1.0 / fs)
+    # the factor 2(1 - cos 2 pi f T) averaged over the window's main lobe (8x finer grid)
+    over = 8
+    W = np.abs(np.fft.fft(h, over * nd)) ** 2
+    W /= W.sum()
+
+    f_fine = np.arange(over * nd) * fs / (over * nd)
+    factor = 2.0 * (1.0 - np.cos(2 * np.pi * f_fine * period_s))
+    eff = np.real(np.fft.ifft(np.fft.fft(factor) * np.conj(np.fft.fft(W))))[::over][: f.size]
+    ok = (eff > 0.5) & (f > 0)
+    ratio = np.where(ok, P / np.maximum(eff, 1e-12) / np.sum(h ** 2), np.nan)
+    return NoiseFloor(*_smoothed(ratio, f, ok, f_lo, f_hi), "revolution_difference")
+
+
+def _residual_median(r: np.ndarray, fs: float, f_lo: float, f_hi: float) -> NoiseFloor:
+    n = r.size
+    h = np.hanning(n)
+    P = np.abs(np.fft.rfft((r - r.mean()) * h)) ** 2 / np.sum(h ** 2)
+    f = np.fft.rfftfreq(n, 1.0 / fs)
+    return NoiseFloor(*_smoothed(P, f, f > 0, f_lo, f_hi), "residual_median")
