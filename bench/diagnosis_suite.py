@@ -191,7 +191,7 @@ def summarize(rows: list[dict[str, Any]], wall: float, args: argparse.Namespace)
             if v is not None:
                 perr[k].append(v)
     secs = [r["diagnose_s"] for r in rows] or [0.0]
-    outside = [r for r in rows if r["kind"] == "outside"]
+    outside = [r for r in rows if "outside:" in r["truth"]]
     named_on_null = sum(bool(r["causes"]) for r in rows if r["truth"] == "none")
     lines = [
         "# Hidden-cause suite of gearcore diagnose", "",
