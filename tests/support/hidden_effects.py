@@ -279,9 +279,13 @@ def _check_tooth_fault(cause: Cause, got: dict[str, Any], model: Model, j: Judge
     if err > AREA_TOL:
         j.failures.append(f"tooth_fault: loss area (depth x width x mean window) {area:.4g}, truth {area0:.4g} "
                           f"({100 * err:.1f} % > {100 * AREA_TOL:g} %)")
-    j.parameter_errors["tooth_fault.centroid_mesh_periods"] = abs(centre - centre0)
-    if abs(centre - centre0) > 0.1:
-        j.failures.append(f"tooth_fault: loss centred {centre:.3f} mesh periods after the tooth's entry, truth {centre0:.3f}")
+    # where the loss sits, in mesh periods from tooth 0's entry (a fit may name the neighbouring tooth with
+    # an offset of about one mesh period: that is the tooth's failure, not the position's)
+    z = int(model["gear.teeth"][0])
+    shift = float(np.remainder(got.get("tooth", 0) + centre - cause.params["tooth"] - centre0 + z / 2, z) - z / 2)
+    j.parameter_errors["tooth_fault.centroid_mesh_periods"] = abs(shift)
+    if abs(shift) > 0.1:
+        j.failures.append(f"tooth_fault: loss centred {shift:+.3f} mesh periods from the truth's")
     if cause.keys.get("effects.tooth_fault.window", "sin2") == "sin2":
         truth = {"depth": cause.params["depth"], "width": cause.params.get("width", model.geometry["contact_ratio"])}
         for k, v in truth.items():
