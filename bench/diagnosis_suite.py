@@ -106,9 +106,11 @@ def run_case(i: int, kind: str, case: Case, tmp: Path) -> dict[str, Any]:
         j = judge(case, doc)
         found, failures, perr, complete = j.found, j.failures, j.parameter_errors, j.complete
         causes = [{"effect": c["effect"], "parameters": c.get("parameters")} for c in doc["causes"]]
+        extra = {"indistinguishable": doc.get("indistinguishable"), "warnings": doc.get("warnings")}
         sims = doc.get("simulations")
     except Exception as e:  # a crash is a failure of the case, reported, not hidden
         found, failures, perr, complete, causes, sims = "error", [f"{type(e).__name__}: {e}"], {}, None, [], None
+        extra = {}
     t2 = time.perf_counter()
     truth_causes = [{"effect": c.effect, "parameters": dict(c.params), "keys": dict(c.keys)} for c in case.causes]
     return {"i": i, "kind": kind, "case": case.describe(), "truth": case.truth_label(), "truth_causes": truth_causes,
@@ -117,7 +119,7 @@ def run_case(i: int, kind: str, case: Case, tmp: Path) -> dict[str, Any]:
                               for f in failures) and found != "error",
             "complete": complete, "causes": causes, "ok": not failures, "failures": failures,
             "parameter_errors": perr, "contact": sorted(set(case.contact_classes)), "simulations": sims,
-            "points": len(case.speeds_rpm) * len(case.torques_Nm), "synth_s": t1 - t0, "diagnose_s": t2 - t1}
+            "points": len(case.speeds_rpm) * len(case.torques_Nm), "synth_s": t1 - t0, "diagnose_s": t2 - t1, **extra}
 
 
 def main(argv=None) -> int:
