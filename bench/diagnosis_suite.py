@@ -107,7 +107,7 @@ def run_case(i: int, kind: str, case: Case, tmp: Path) -> dict[str, Any]:
         found, failures, perr, complete = j.found, j.failures, j.parameter_errors, j.complete
         causes = [{"effect": c["effect"], "parameters": c.get("parameters")} for c in doc["causes"]]
         extra = {"indistinguishable": doc.get("indistinguishable"), "warnings": doc.get("warnings")}
-        sims = doc.get("simulations")
+        sims = (doc.get("details") or {}).get("simulations", doc.get("simulations"))
     except Exception as e:  # a crash is a failure of the case, reported, not hidden
         found, failures, perr, complete, causes, sims = "error", [f"{type(e).__name__}: {e}"], {}, None, [], None
         extra = {}

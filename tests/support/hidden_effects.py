@@ -13,6 +13,7 @@ closer than that the data are, within the noise, the nominal model.
 """
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -334,7 +335,8 @@ def _may_be_unidentifiable(cause: Cause, key: str, case: Case) -> bool:
     return False
 
 
-def _check_parameters(cause: Cause, got: dict[str, Any], case: Case, model: Model, j: Judgement) -> None:
+def _check_parameters(cause: Cause, got: dict[str, Any], case: Case, model: Model, j: Judgement,
+                      case_not_identifiable: str = "") -> None:
     e = cause.effect
     if e == "tooth_fault":
         _check_tooth_fault(cause, got, model, j)
@@ -356,7 +358,8 @@ def _check_parameters(cause: Cause, got: dict[str, Any], case: Case, model: Mode
     for k, v in truth.items():
         if k == "damping_ratio":
             continue  # the shaft mode's damping: drawn, not judged
-        if got.get(k) is None and k in got and _may_be_unidentifiable(cause, k, case):
+        said_unidentifiable = (k in got and got[k] is None) or f"{e}.{k}" in case_not_identifiable
+        if said_unidentifiable and _may_be_unidentifiable(cause, k, case):
             continue  # reported as not identifiable, and rightly
         if k in ("shaft", "location") and k not in got:
             got = {**got, k: "pinion" if k == "shaft" else _default_location(case)}
@@ -396,7 +399,7 @@ def judge(case: Case, doc: dict[str, Any], model: Model | None = None) -> Judgem
         if match is None:
             j.failures.append(f"{name} not found (found {j.found})")
         elif match == name:
-            _check_parameters(cause, found[name], case, model, j)
+            _check_parameters(cause, found[name], case, model, j, json.dumps(doc.get("not_identifiable") or []))
     for name in found:
         if name not in allowed and not any(_same_group(name, t, doc) for t in truth):
             j.failures.append(f"{name} named, not in the truth ({case.truth_label()})")
