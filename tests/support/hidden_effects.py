@@ -13,7 +13,6 @@ closer than that the data are, within the noise, the nominal model.
 """
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -336,7 +335,7 @@ def _may_be_unidentifiable(cause: Cause, key: str, case: Case) -> bool:
 
 
 def _check_parameters(cause: Cause, got: dict[str, Any], case: Case, model: Model, j: Judgement,
-                      case_not_identifiable: str = "") -> None:
+                      not_identifiable: frozenset[str] = frozenset()) -> None:
     e = cause.effect
     if e == "tooth_fault":
         _check_tooth_fault(cause, got, model, j)
@@ -358,12 +357,21 @@ def _check_parameters(cause: Cause, got: dict[str, Any], case: Case, model: Mode
     for k, v in truth.items():
         if k == "damping_ratio":
             continue  # the shaft mode's damping: drawn, not judged
-        said_unidentifiable = (k in got and got[k] is None) or f"{e}.{k}" in case_not_identifiable
+        said_unidentifiable = (k in got and got[k] is None) or {e, f"{e}.{k}"} & not_identifiable
         if said_unidentifiable and _may_be_unidentifiable(cause, k, case):
             continue  # reported as not identifiable, and rightly
         if k in ("shaft", "location") and k not in got:
             got = {**got, k: "pinion" if k == "shaft" else _default_location(case)}
         _compare(e, k, got.get(k), v, j)
+
+
+def _not_identifiable(doc: dict[str, Any]) -> frozenset[str]:
+    """What the diagnosis says it cannot determine: effects (the document's ``not_identifiable``) and
+    ``effect.parameter`` (a cause's own ``not_identifiable`` list)."""
+    out = set(doc.get("not_identifiable") or {})
+    for c in doc["causes"]:
+        out |= {f"{c['effect']}.{k}" for k in c.get("not_identifiable") or []}
+    return frozenset(out)
 
 
 def _same_group(a: str, b: str, doc: dict[str, Any]) -> bool:
@@ -399,7 +407,7 @@ def judge(case: Case, doc: dict[str, Any], model: Model | None = None) -> Judgem
         if match is None:
             j.failures.append(f"{name} not found (found {j.found})")
         elif match == name:
-            _check_parameters(cause, found[name], case, model, j, json.dumps(doc.get("not_identifiable") or []))
+            _check_parameters(cause, found[name], case, model, j, _not_identifiable(doc))
     for name in found:
         if name not in allowed and not any(_same_group(name, t, doc) for t in truth):
             j.failures.append(f"{name} named, not in the truth ({case.truth_label()})")
