@@ -212,7 +212,9 @@ def summarize(rows: list[dict[str, Any]], wall: float, args: argparse.Namespace)
     lines += ["", "## Confusion matrix (rows: true cause set, columns: causes found)", ""] + _confusion(rows)
     lines += ["", f"Null cases with a cause named: {named_on_null} of {sum(r['truth'] == 'none' for r in rows)}. "
                   f"Cases with a cause outside the catalogue called complete: "
-                  f"{sum(bool(r['complete']) for r in outside)} of {len(outside)}.", "",
+                  f"{sum(any(f.startswith('complete = true') for f in r['failures']) for r in outside)} of "
+                  f"{len(outside)} (a plain half-backlash change is exempt: it is the catalogue's backlash, mesh "
+                  f"stiffness and damping together).", "",
               "## Parameter errors", "", "| parameter | median | max | n |", "|---|---|---|---|"]
     for k, v in sorted(perr.items()):
         lines.append(f"| {k} | {np.median(v):.2e} | {np.max(v):.2e} | {len(v)} |")
