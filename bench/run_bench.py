@@ -28,10 +28,8 @@ import datetime as _dt
 import importlib
 import io
 import json
-import math
 import os
 import platform
-import shutil
 import statistics
 import subprocess
 import sys

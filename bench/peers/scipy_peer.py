@@ -13,7 +13,6 @@ reports the fraction of the simulated time it covered, so the caller can extrapo
 """
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np

@@ -6,7 +6,7 @@ import pytest
 
 import gearcore
 from gearcore.dynamics import ShootingError, continuation, periodic_orbit
-from gearcore.dynamics.branch import crossings, open_branch, orbits_at, to_csv, to_netcdf
+from gearcore.dynamics.branch import crossings, open_branch, to_csv, to_netcdf
 from gearcore.dynamics.poincare import poincare_sweep, section_period
 
 #: the issue's case: n = 1, xi = 0.03 (two stable responses coexist at 500 N m from 950 to 2350 rpm)

@@ -33,7 +33,7 @@ OUTSIDE_DRAWN = ("half_backlash", "pitch_error", "mesh_te", "smoothed_wave")
 SPEEDS_RPM = tuple(np.linspace(400.0, 2800.0, 9))
 TORQUES_NM = (500.0, 5000.0)
 WINDOWS = ("sin2", "rectangular", "triangular", "asymmetric")
-# acceptance: relative tolerances per parameter (DATA.md names); phases in rad
+# acceptance: relative tolerances per parameter (docs/data-format.md §7 names); phases in rad
 # acceptance: the registry's tolerance of each parameter (gearcore.diagnosis.registry); these where it has none
 REL_TOL = {"frequency_hz": 0.01, "order": 0.01, "scale": 0.05, "xi": 0.05, "n": 0.05, "amplitude": 0.10,
            "inertia_ratio": 0.10, "width": 0.10}

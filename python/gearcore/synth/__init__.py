@@ -96,7 +96,7 @@ def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: s
 
 def write_synth(out: Path, model: Model, points: Sequence[SynthPoint], description: str = "",
                 overwrite: bool = False) -> Path:
-    """Write the points as a measurement set (DATA.md) whose manifest names the nominal model."""
+    """Write the points as a measurement set (docs/data-format.md §2) whose manifest names the nominal model."""
     # name the preset only when the model is exactly it; otherwise the set carries its own model.toml
     preset = model.source in PRESETS and model == load_model(model.source)
     return write_measurement(out, points, model=model.source if preset else model,

@@ -1,6 +1,6 @@
 """The truth side of the synthetic rig: the causes hidden in a synthetic set, and the true model.
 
-A cause is either an effect of the diagnosis catalogue (DATA.md names and parameters) or a cause
+A cause is either an effect of the diagnosis catalogue (docs/data-format.md §7 names and parameters) or a cause
 the catalogue does not hold (``OUTSIDE``: a plain half-backlash change, a gear tooth's pitch
 error, wrong mesh-order static TE, smoothed stiffness transitions, another impact law). Either may
 carry ``keys``: model keys that change the cause's *form* away from what the diagnosis fits — a
@@ -123,7 +123,7 @@ OUTSIDE: dict[str, OutsideCause] = {c.name: c for c in (
 @dataclass(frozen=True)
 class Cause:
     """One hidden cause: ``effect`` (a catalogue name or a name of ``OUTSIDE``), its parameters
-    (DATA.md names), and ``keys``: model keys that change the cause's form in the truth only."""
+    (docs/data-format.md §7 names), and ``keys``: model keys that change the cause's form in the truth only."""
 
     effect: str
     params: Mapping[str, Any] = field(default_factory=dict)
