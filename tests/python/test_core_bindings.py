@@ -3,6 +3,7 @@ import ast
 import math
 import pickle
 import threading
+import time
 import tomllib
 from pathlib import Path
 
@@ -39,9 +40,10 @@ def test_shapes_and_units(preset):
 
 
 def test_df_independent_of_sample_rate(preset):
-    dfs = [gearcore.simulate(preset, 600.0, 5000.0, samples_per_mesh=s).df for s in (4, 32, 128)]
+    # the located maximum of the continuous force does not depend on the output samples (README: 1e-10)
+    dfs = [gearcore.simulate(preset, 600.0, 5000.0, samples_per_mesh=s).df for s in (4, 8, 64, 128)]
     for d in dfs[1:]:
-        assert abs(d / dfs[0] - 1) < 1e-5
+        assert abs(d / dfs[0] - 1) < 1e-10
     # while the sampled maximum at 32 samples per mesh underestimates it (docs/model.md §9)
     r = gearcore.simulate(preset, 600.0, 5000.0, samples_per_mesh=32)
     assert np.max(r.dmf) / r.smf < r.df
@@ -66,22 +68,31 @@ def test_transient_long_enough(preset):
 
 
 def test_two_threads_run_concurrently(preset):
-    """The GIL is released while C++ integrates: the main thread keeps running Python code."""
-    results = {}
+    """The GIL is released while C++ integrates: the main thread keeps running Python code during
+    the whole call. A call that held the GIL would leave no main-thread tick inside its span, and
+    the largest gap between ticks would be the whole call."""
+    results, spans = {}, {}
 
     def work(key, rpm):
+        t0 = time.perf_counter()
         results[key] = gearcore.simulate(preset, rpm, 5000.0, revolutions=3).df
+        spans[key] = (t0, time.perf_counter())
 
     threads = [threading.Thread(target=work, args=(i, rpm)) for i, rpm in enumerate((700.0, 1300.0))]
-    ticks = 0
+    ticks = []
     for t in threads:
         t.start()
     while any(t.is_alive() for t in threads):
-        ticks += 1
+        ticks.append(time.perf_counter())
         sum(range(200))  # pure-Python work needs the GIL
     for t in threads:
         t.join()
-    assert ticks > 100
+    ticks = np.array(ticks)
+    for key, (a, b) in spans.items():
+        inside = ticks[(ticks > a) & (ticks < b)]
+        assert inside.size > 10, f"thread {key}: {inside.size} main-thread ticks in its {b - a:.3f} s call"
+        gaps = np.diff(np.r_[a, inside, b])
+        assert gaps.max() < 0.5 * (b - a), f"thread {key}: the main thread stalled {gaps.max():.3f} s of {b - a:.3f} s"
     serial = [gearcore.simulate(preset, rpm, 5000.0, revolutions=3).df for rpm in (700.0, 1300.0)]
     assert [results[0], results[1]] == serial  # bit-identical to serial runs
 
