@@ -441,3 +441,10 @@ def test_order_tracking_bad_input():
         synchronous_average(t, np.r_[0, 0, 0, np.nan, np.zeros(96)], 600.0, 64)
     one = synchronous_average(t, np.ones(100), 600.0, 64)
     assert one.revolutions == 1 and math.isnan(one.scatter_rms)
+
+
+def test_a_repeated_operating_point_is_read_with_a_warning(tmp_path):
+    a, b = make_point(600.0), make_point(600.0)
+    s = read_measurement(write_measurement(tmp_path / "rep", [a, b]))
+    assert len(s.points) == 2
+    assert any("the same operating point as p000.csv (600 rpm" in w for w in s.warnings), s.warnings

@@ -516,6 +516,16 @@ def read_measurement(path: str | Path, ratio: str = "error",
         if p.nominal_rpm is not None and p.measured_rpm is not None and abs(p.measured_rpm / p.nominal_rpm - 1) > 0.05:
             warnings.append(f"{folder / p.file}: measured {p.measured_rpm:.6g} rpm, the manifest says "
                             f"{p.nominal_rpm:g} rpm; the measured speed is used")
+    first_at: dict[tuple[float, float], str] = {}
+    for sp in specs:  # a repeat run is legitimate, but it is said, not taken silently
+        if sp.rpm is None:
+            continue
+        op = (sp.rpm, sp.torque)
+        if op in first_at:
+            warnings.append(f"{folder / sp.file}: the same operating point as {first_at[op]} ({op[0]:g} rpm, "
+                            f"{op[1]:g} N m): read as a repeat measurement")
+        else:
+            first_at[op] = sp.file
     return MeasurementSet(path=folder, model=table["model"], description=description, quantity=quantity, unit=unit,
                           reference=reference, points=points, base_radius_m=rb1, counts_per_rev=cpr, teeth=teeth,
                           warnings=warnings)
