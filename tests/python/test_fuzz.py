@@ -908,3 +908,22 @@ def test_measurement_manifest_regressions(measurement_base, tmp_path, edit):
         pytest.fail(f"read_measurement raised {type(e).__name__}: {e}")
     else:
         pytest.fail("read_measurement accepted the corrupted manifest")
+
+
+@pytest.mark.parametrize("argv, module, compute", [
+    (["simulate", "--rpm", "3000", "--torque", "5000", "--json", "adir"], "simulate", "simulate"),
+    (["te", "te.csv", "--rpm", "6", "--write", "adir"], "te", "harmonics_from_record"),
+    (["sweep", "--rpm", "3000", "--torque", "5000", "--out", "afile"], "study", "sweep"),
+    (["synth", "--rpm", "600", "--torque", "5000", "--out", "s", "--truth", "adir"], "synth", "synth"),
+], ids=["simulate --json", "te --write", "sweep --out", "synth --truth"])
+def test_unusable_output_paths_fail_before_the_computation(cli_dir, monkeypatch, argv, module, compute):
+    import importlib
+
+    def must_not_run(*a, **k):
+        raise AssertionError(f"{compute} ran although the output path is unusable")
+
+    monkeypatch.chdir(cli_dir)
+    monkeypatch.setattr(importlib.import_module(f"gearcore.cli.{module}"), compute, must_not_run)
+    rc, _, err, exc = run_cli(argv)
+    assert exc is None and rc == 2, (rc, err, exc)
+    assert "folder" in err or "file" in err, err

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
@@ -84,3 +86,40 @@ def add_model_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", default="chen2014", help="preset name or model TOML file (default chen2014)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", dest="overrides",
                    help="override a model key, e.g. --set mesh.exponent=1.0 (repeatable)")
+
+
+def _usable_parent(path: Path) -> None:
+    """The nearest existing ancestor of ``path`` must be a writable folder."""
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise argparse.ArgumentTypeError(f"{str(path)!r}: {str(parent)!r} is not a folder")
+    if not os.access(parent, os.W_OK):
+        raise argparse.ArgumentTypeError(f"{str(path)!r}: cannot write in {str(parent)!r}")
+
+
+def output_file(text: str) -> str:
+    """A file to write: checked before any work starts (not a folder, in a writable place)."""
+    if not text:
+        raise argparse.ArgumentTypeError("expected a file path, got ''")
+    p = Path(text)
+    if p.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a folder; expected a file path")
+    _usable_parent(p)
+    return text
+
+
+def output_folder(text: str) -> str:
+    """A folder to write into: checked before any work starts (not a file, in a writable place)."""
+    if not text:
+        raise argparse.ArgumentTypeError("expected a folder path, got ''")
+    p = Path(text)
+    if p.exists() and not p.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a file; expected a folder")
+    if p.is_dir():
+        if not os.access(p, os.W_OK):
+            raise argparse.ArgumentTypeError(f"cannot write in {text!r}")
+    else:
+        _usable_parent(p)
+    return text

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ._args import number, overrides, parse_range, positive_int, positive_number
+from ._args import number, output_folder, overrides, parse_range, positive_int, positive_number
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -58,5 +58,5 @@ def register(sub: Any) -> None:
                    help="revolutions integrated before each record (default 40)")
     p.add_argument("--direction", choices=("up", "down", "both"), default="both")
     p.add_argument("--rtol", type=positive_number, default=1e-8, help="CVODE relative tolerance (default 1e-8)")
-    p.add_argument("--out", required=True, metavar="DIR", help="folder for bifurcation.nc, bifurcation.png")
+    p.add_argument("--out", type=output_folder, required=True, metavar="DIR", help="folder for bifurcation.nc, bifurcation.png")
     p.set_defaults(func=_run)

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from ._args import CliError, number, overrides, positive_int, positive_number
+from ._args import CliError, number, output_folder, overrides, positive_int, positive_number
 
 
 def interval_or_number(text: str) -> tuple[float, float] | float:
@@ -106,7 +106,7 @@ def register(sub: Any) -> None:
     p.add_argument("--param", default="rpm", help="continuation parameter: rpm (default), torque or a numeric "
                                                    "model key (then give --range)")
     p.add_argument("--range", type=interval_or_number, help="LO:HI of a model key given as --param")
-    p.add_argument("--out", required=True, metavar="DIR", help="folder for frc.nc, frc.csv, frc.png")
+    p.add_argument("--out", type=output_folder, required=True, metavar="DIR", help="folder for frc.nc, frc.csv, frc.png")
     p.add_argument("--sweep-points", type=positive_int, default=35,
                    help="points of the up and down sweeps that seed the segments and are drawn (default 35)")
     p.add_argument("--max-segments", type=positive_int, default=5, help="most branch segments (default 5)")

@@ -9,7 +9,7 @@ from typing import Any
 from ..io_atomic import write_text_atomic
 from ..model import load_model
 from ..simulate import simulate
-from ._args import add_model_arguments, number, overrides, positive_int
+from ._args import add_model_arguments, number, output_file, overrides, positive_int
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -45,5 +45,5 @@ def register(sub: Any) -> None:
     p.add_argument("--samples-per-mesh", type=positive_int, default=32)
     p.add_argument("--rtol", type=number, default=1e-8)
     p.add_argument("--atol", type=number, default=1e-10)
-    p.add_argument("--json", metavar="FILE", help="write the summary as JSON")
+    p.add_argument("--json", type=output_file, metavar="FILE", help="write the summary as JSON")
     p.set_defaults(func=_run)

@@ -10,7 +10,7 @@ from .. import analysis
 from ..model import load_model, parse_override
 from ..study import figures_for_sweep, readings, reproduce
 from ..sweep import SweepInterrupted, sweep, to_csv, to_netcdf
-from ._args import add_model_arguments, number, parse_range, positive_int
+from ._args import add_model_arguments, number, output_folder, parse_range, positive_int
 
 
 def _reproduce(args: argparse.Namespace) -> int:
@@ -59,7 +59,7 @@ def _sweep(args: argparse.Namespace) -> int:
 def register(sub: Any) -> None:
     """Register ``reproduce`` and ``sweep``."""
     p = sub.add_parser("reproduce", help="the seed paper's whole study on the chen2014 preset, with report.md")
-    p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.add_argument("--out", type=output_folder, default="results", help="output folder (default: results)")
     p.add_argument("--points", type=positive_int, default=300, help="speeds per curve (default 300)")
     p.add_argument("--workers", type=positive_int, default=None, help="threads (default: all cores)")
     p.add_argument("--readings", action="store_true",
@@ -81,5 +81,5 @@ def register(sub: Any) -> None:
     p.add_argument("--revolutions", type=positive_int, default=1)
     p.add_argument("--rtol", type=number, default=1e-8)
     p.add_argument("--fpt", type=number, default=None, help="single pitch deviation f_pt (um) for the ISO curve")
-    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--out", type=output_folder, required=True, help="output folder")
     p.set_defaults(func=_sweep)

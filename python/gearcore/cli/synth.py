@@ -10,7 +10,7 @@ from typing import Any
 from ..io_atomic import write_text_atomic
 from ..model import load_model
 from ..synth import Cause, SensorChain, parse_cause, synth, write_synth
-from ._args import CliError, add_model_arguments, number, overrides, parse_range, positive_int
+from ._args import CliError, add_model_arguments, number, output_file, output_folder, overrides, parse_range, positive_int
 
 
 def band(text: str) -> tuple[float, float]:
@@ -95,7 +95,7 @@ def register(sub: Any) -> None:
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--workers", type=positive_int, default=None)
     p.add_argument("--description", default="synthetic rig data (gearcore synth)")
-    p.add_argument("--truth", default=None, help="also write the hidden truth as JSON to this file")
+    p.add_argument("--truth", type=output_file, default=None, help="also write the hidden truth as JSON to this file")
     p.add_argument("--overwrite", action="store_true")
-    p.add_argument("--out", required=True)
+    p.add_argument("--out", type=output_folder, required=True)
     p.set_defaults(func=_run)

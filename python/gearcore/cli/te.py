@@ -12,7 +12,7 @@ import numpy as np
 from ..data.records import read_record_csv
 from ..data.static_te import METHODS, WINDOWS, TEHarmonics, harmonics_from_record, write_te_model_file
 from ..model import load_model
-from ._args import Parser, add_model_arguments, count, overrides, positive_number
+from ._args import Parser, add_model_arguments, count, output_file, overrides, positive_number
 
 
 def register(subparsers: Any) -> argparse.ArgumentParser:
@@ -33,7 +33,7 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--bandwidth-bins", type=count, default=5, help="eq25 band half-width in lines (default 5)")
     p.add_argument("--zero-phases", action="store_true",
                    help="write phases 0 with signed amplitudes (the paper's choice) instead of the fitted phases")
-    p.add_argument("--write", metavar="OUT.toml",
+    p.add_argument("--write", type=output_file, metavar="OUT.toml",
                    help="write the model with these TE harmonics (the model file's comments are kept: its [te] "
                         "keys are edited in place; OUT.toml may be the model file itself)")
     p.set_defaults(func=run)
