@@ -45,7 +45,7 @@ def _run(args: argparse.Namespace) -> int:
     from ..diagnosis.report import write_report
     from ..io_atomic import write_text_atomic
 
-    ms = read_measurement(args.meas_dir)
+    ms = read_measurement(args.meas_dir, ratio="report")  # a scale error is the diagnosis's to name
     progress = _Progress(len(ms.points), sys.stderr.isatty() and not args.quiet)
     t0 = time.perf_counter()
     try:
@@ -59,8 +59,18 @@ def _run(args: argparse.Namespace) -> int:
     for k, c in enumerate(d.causes):
         params = ", ".join(f"{n} = {v:.6g}" if isinstance(v, float) else f"{n} = {v}" for n, v in c["parameters"].items())
         print(f"cause {k + 1}: {c['effect']}: {params}; held-out gain {c['heldout_gain']:.3f}")
-    print(f"residual: nominal {d.residual['nominal']:.3e} rad, with the causes {d.residual['extended']:.3e} rad, "
-          f"noise floor {d.residual['noise_floor']:.3e} rad")
+    for f in d.measurement_chain:
+        fix = f["counts_per_rev_fix"]
+        print(f"measurement chain: {f['file']}: angle ratio {f['measured_ratio']:.5g} (expected {f['expected_ratio']:.5g})"
+              f"; {'the ' + f['encoder'] + ' encoder' if f['encoder'] else 'an encoder'}'s scale is off"
+              + (f"; counts_per_rev = [{fix[0]:.6g}, {fix[1]:.6g}] makes the set consistent" if fix else ""))
+    if d.residual["nominal"] is not None:
+        print(f"residual: nominal {d.residual['nominal']:.3e} rad, with the causes {d.residual['extended']:.3e} rad, "
+              f"noise floor {d.residual['noise_floor']:.3e} rad")
+    for name, sp in d.speed.items():
+        if "drift" in sp:
+            print(f"speed: {name}: {sp['measured_rpm']:.6g} rpm measured by the pinion encoder "
+                  f"({sp['min_rpm']:.5g} .. {sp['max_rpm']:.5g} rpm, drift ±{100 * sp['drift']:.2g} %)")
     print(d.explain())
     for w in d.warnings:
         print(f"warning: {w}")

@@ -19,6 +19,7 @@ from scipy.interpolate import CubicSpline
 from scipy.signal.windows import tukey
 
 from ..model import Model
+from ..signal.angle import pair_revolutions
 from ..signal.noise import NoiseFloor
 from ..signal.orders import fractional_shift
 from scipy.optimize import minimize_scalar
@@ -46,6 +47,11 @@ class Record:
     #: d(simulated DTE)/d(rpm) at the record's instants, rad/rpm: the residual's component along it
     #: is a speed error, removed as a nuisance parameter of each record
     speed_sensitivity: np.ndarray | None = field(default=None, repr=False)
+    #: an angles set's record, resampled onto the time base t' = (measured pinion angle) / (mean
+    #: angular speed): its speed is measured by the encoder, never searched nor a nuisance
+    angle_tracked: bool = False
+    #: (lowest, highest) pinion speed within the record, rpm (angles sets: measured)
+    speed_range_rpm: tuple[float, float] | None = None
 
     @property
     def theta(self) -> np.ndarray:
@@ -136,18 +142,43 @@ def measure_speed(rec: "Record", angle_rad: np.ndarray, nominal: np.ndarray) -> 
 
 def prepare(ms: Any, model: Model, band_fraction: float = BAND_FRACTION,
             warn: Callable[[str], None] = lambda s: None) -> list[Record]:
-    """Records of a measurement set: start time honoured, band chosen (speeds: :func:`measure_speeds`)."""
+    """Records of a measurement set: start time honoured, band chosen (speeds: :func:`measure_speeds`).
+
+    An angles set's records are order-tracked on the measured pinion angle (:func:`angle_tracked`)."""
     recs = []
     for p in ms.points:
         fs = float(p.sample_rate_hz)
-        t = np.asarray(p.t, float)
-        y = np.asarray(ms.to_rad(p.dte), float)
-        if abs(t[0]) > 0.5 / fs:
-            warn(f"{p.file}: the record starts {t[0]:.6g} s after the marker; its phases are read from there")
+        if getattr(p, "pinion_angle_rad", None) is not None:
+            t, y, rng = angle_tracked(p)
+            rpm, nominal = float(p.rpm), float(p.nominal_rpm or p.rpm)
+        else:
+            t, rng = np.asarray(p.t, float), None
+            y = np.asarray(ms.to_rad(p.dte), float)
+            rpm = nominal = float(p.rpm)
+            if abs(t[0]) > 0.5 / fs:
+                warn(f"{p.file}: the record starts {t[0]:.6g} s after the marker; its phases are read from there")
         f_lo = max(2.0 * fs / t.size, 0.5)
-        recs.append(Record(p.file, float(p.rpm), float(p.rpm), float(p.torque), t, y - y.mean(), fs,
-                           (f_lo, band_fraction * fs)))
+        recs.append(Record(p.file, nominal, rpm, float(p.torque), t, y - y.mean(), fs, (f_lo, band_fraction * fs),
+                           angle_tracked=rng is not None, speed_range_rpm=rng))
     return recs
+
+
+def angle_tracked(p: Any) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
+    """An angles-set point on its equivalent constant-speed time base: t' = θ1 / ω̄ (θ1 the measured
+    pinion angle from the marker, ω̄ the mean measured speed), the DTE resampled (cubic) onto a
+    uniform grid of t' at the record's rate. Returns (t' s, DTE rad, (lowest, highest) speed rpm):
+    at a quasi-static speed the DTE is a function of the pinion angle, so a simulation at ω̄ on
+    these instants is the comparison, whatever the speed drift."""
+    theta = np.asarray(p.pinion_angle_rad, float)
+    y = np.asarray(p.dte, float)
+    keep = np.concatenate([[True], np.diff(theta) > 0])   # the tracking angle never decreases; ties dropped
+    theta, y = theta[keep], y[keep]
+    w = 2.0 * np.pi * float(p.rpm) / 60.0
+    fs = float(p.sample_rate_hz)
+    tp = theta / w
+    grid = tp[0] + np.arange(int(math.floor((tp[-1] - tp[0]) * fs + 1e-9)) + 1) / fs
+    speed = np.asarray(p.speed_rpm(), float)
+    return grid, CubicSpline(tp, y)(grid), (float(speed.min()), float(speed.max()))
 
 
 def make_blocks(recs: Sequence[Record], warn: Callable[[str], None]) -> list[Block]:
@@ -263,7 +294,9 @@ class Evaluator:
             raise KeyboardInterrupt
         r = self.recs[i]
         f1 = r.rpm / 60.0
-        revs = max(1, int(math.ceil((r.t[-1] + 1.0 / r.fs) * f1 - 1e-9)))
+        # whole pair periods (z2/gcd pinion revolutions): the gear's orders are periodic over them
+        pair = pair_revolutions(tuple(int(z) for z in model["gear.teeth"]))
+        revs = pair * max(1, int(math.ceil((r.t[-1] + 1.0 / r.fs) * f1 / pair - 1e-9)))
         t0 = time.perf_counter()
         try:
             res = simulate(model, r.rpm, r.torque, revolutions=revs, sample_interval_s=1.0 / (OVERSAMPLE * r.fs),
@@ -323,9 +356,14 @@ def _model_key(model: Model) -> tuple:
 
 
 def measure_speeds(recs: Sequence[Record], model: Model, ev: "Evaluator") -> None:
-    """Set each record's ``rpm`` to its measured speed (one nominal simulation per record)."""
-    ev.simulate(model, range(len(recs)))
-    for i, r in enumerate(recs):
+    """Set each record's ``rpm`` to its measured speed (one nominal simulation per record); an
+    angles set's records keep the speed their encoder measured."""
+    idx = [i for i, r in enumerate(recs) if not r.angle_tracked]
+    if not idx:
+        return
+    ev.simulate(model, idx)
+    for i in idx:
+        r = recs[i]
         info = ev.info(model, i)
         if info is not None:
             r.rpm = measure_speed(r, info["angle_rad"], info["band_limited"])

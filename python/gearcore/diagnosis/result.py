@@ -63,6 +63,10 @@ class Diagnosis:
     wall_s: float
     simulation_cpu_s: float
     model_name: str
+    #: what is wrong in the measurement chain itself (an encoder's scale: the ratio check), each
+    #: {"finding", "file", "measured_ratio", "expected_ratio", "encoder", "counts_per_rev",
+    #: "counts_per_rev_fix", "scale_fix", "message"}
+    measurement_chain: list[dict[str, Any]] = field(default_factory=list)
     #: arrays for the figures (not written): records, residuals before and after each cause
     data: dict[str, Any] = field(default_factory=dict, repr=False)
 
@@ -91,6 +95,7 @@ class Diagnosis:
             "ranking": self.ranking, "causes": self.causes, "complete": self.complete,
             "indistinguishable": self.indistinguishable, "separating_measurements": self.separating,
             "not_identifiable": self.not_identifiable, "speed": self.speed, "warnings": self.warnings,
+            "measurement_chain": self.measurement_chain,
             "details": {"model": self.model_name, "points": self.points, "training": self.training,
                         "heldout": self.heldout, "level_over_noise": self.level, "whiteness": self.whiteness,
                         "simulations": self.simulations, "simulations_per_point": self.passes,
@@ -107,6 +112,10 @@ class Diagnosis:
     def explain(self) -> str:
         """A plain-language paragraph: what the model missed, the causes, what remains."""
         r, lv = self.residual, self.level
+        if self.measurement_chain:
+            text = ("The measurement chain is inconsistent, so the set was not compared with the model: "
+                    + " ".join(f["message"] for f in self.measurement_chain))
+            return text
         if self.verdict == "none":
             text = (f"The nominal model explains the measurement: what remains ({_g(r['nominal'])} rad RMS) is "
                     f"{_g(lv['nominal'], 3)} times the noise floor measured from the data ({_g(r['noise_floor'])} rad) "
@@ -132,6 +141,29 @@ class Diagnosis:
         return text
 
     @classmethod
+    def measurement_chain_error(cls, ms: Any, checks: Sequence[Any], model_name: str, wall_s: float) -> "Diagnosis":
+        """The diagnosis of a set whose angle ratio is off z2/z1: ``unexplained``, not complete, the
+        ratio checks as ``measurement_chain`` findings and warnings (nothing is simulated: every
+        angle of such a set is off by the scale error, far beyond any effect of the catalogue)."""
+        found = []
+        for c in checks:
+            found.append({"finding": "encoder_scale", "file": c.file, "measured_ratio": c.measured_ratio,
+                          "expected_ratio": c.expected_ratio, "deviation": c.deviation, "encoder": c.faulty_encoder,
+                          "counts_per_rev": list(ms.counts_per_rev) if ms.counts_per_rev else None,
+                          "counts_per_rev_fix": list(c.counts_per_rev_fix) if c.counts_per_rev_fix else None,
+                          "scale_fix": list(c.scale_fix), "message": c.message})
+        warnings = [c.message for c in checks] + [
+            "not diagnosed: the measurement chain is inconsistent (see measurement_chain); fix counts_per_rev in the "
+            "manifest, or read the set with read_measurement(path, scale=<the check's scale_fix>), and diagnose again"]
+        none = {"nominal": None, "extended": None}
+        return cls(verdict="unexplained", causes=[], complete=False, indistinguishable=[], separating={},
+                   speed={p.file: {"nominal_rpm": p.nominal_rpm, "measured_rpm": p.rpm} for p in ms.points},
+                   warnings=warnings, not_identifiable={}, residual={**none, "noise_floor": None},
+                   level=dict(none), whiteness=dict(none), ranking=[], training=[], heldout=[], simulations=0,
+                   points=len(ms.points), wall_s=wall_s, simulation_cpu_s=0.0, model_name=model_name,
+                   measurement_chain=found)
+
+    @classmethod
     def build(cls, problem: "Problem", causes: Sequence["Cause"], run: Any, wall_s: float, level_limit: float,
               white_limit: float) -> "Diagnosis":
         stages: list[list["Cause"]] = [list(causes[:k]) for k in range(len(causes) + 1)]
@@ -152,7 +184,7 @@ class Diagnosis:
             causes=[{"effect": c.name, "parameters": dict(c.params), "uncertainty": dict(c.uncertainty),
                      "heldout_gain": c.heldout_gain, "fit_gain": c.fit_gain} for c in causes],
             complete=bool(complete), indistinguishable=run.indistinguishable, separating=run.separating,
-            speed={r.file: {"nominal_rpm": r.rpm_nominal, "measured_rpm": r.rpm} for r in problem.recs},
+            speed={r.file: _speed(r) for r in problem.recs},
             warnings=list(run.warnings), not_identifiable=dict(run.not_identifiable),
             residual={"nominal": fit_all[0].rms, "extended": fit_all[-1].rms, "noise_floor": floor_band,
                       "nominal_heldout": fit_held[0].rms, "extended_heldout": fit_held[-1].rms},
@@ -182,6 +214,16 @@ class Diagnosis:
         from . import figures
 
         return figures.speed(self, path)
+
+
+def _speed(r: Any) -> dict[str, Any]:
+    """A record's speeds: nominal, measured, and (angles sets) the range within the record and its
+    drift, (highest − lowest) / 2 / measured."""
+    out: dict[str, Any] = {"nominal_rpm": r.rpm_nominal, "measured_rpm": r.rpm}
+    if r.speed_range_rpm is not None:
+        lo, hi = r.speed_range_rpm
+        out.update({"min_rpm": lo, "max_rpm": hi, "drift": 0.5 * (hi - lo) / r.rpm, "source": "pinion encoder"})
+    return out
 
 
 def _g(v: Any, digits: int = 3) -> str:

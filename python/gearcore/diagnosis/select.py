@@ -149,7 +149,7 @@ class _Run:
         moved = False
         for i, r in enumerate(self.p.recs):
             bl = [b for b in self.p.blocks if b.rec == i]
-            if res[i] is None or not bl:
+            if res[i] is None or not bl or r.angle_tracked:
                 continue
             c = float(np.mean([b.speed_coefficient(b.raw_spectrum(res[i])) for b in bl]))
             if abs(c) > 2e-7 * r.rpm:
@@ -161,7 +161,7 @@ class _Run:
             nominal = self.p.residuals([], self.p.all_idx)
             for i, r in enumerate(self.p.recs):
                 info = self.p.ev.info(self.p.model, i)
-                if info is not None and nominal[i] is not None:
+                if info is not None and nominal[i] is not None and not r.angle_tracked:
                     r.speed_sensitivity = info["speed_sensitivity"]
             _reblock(self.p)
 
@@ -253,8 +253,11 @@ def diagnose(measurement: MeasurementSet | str | Path, model: Model | str | None
     """
     t_start = time.perf_counter()
     names = choose_names(effects)
-    ms = measurement if isinstance(measurement, MeasurementSet) else read_measurement(measurement)
+    ms = measurement if isinstance(measurement, MeasurementSet) else read_measurement(measurement, ratio="report")
     model = ms.load_model() if model is None else model if isinstance(model, Model) else load_model(model)
+    bad_ratio = [c for c in ms.ratio_checks if not c.consistent]
+    if bad_ratio:  # a wrong encoder scale makes every angle wrong: named, nothing compared
+        return Diagnosis.measurement_chain_error(ms, bad_ratio, model.name, time.perf_counter() - t_start)
     warnings: list[str] = []
     recs = prepare(ms, model, warn=warnings.append)
     ev = Evaluator(recs, workers, progress=(lambda n: progress("simulating", ev.calls, 0)) if progress else None)
@@ -274,8 +277,8 @@ def diagnose(measurement: MeasurementSet | str | Path, model: Model | str | None
         bad = [recs[i].file for i in problem.all_idx if nominal[i] is None]
         if bad:
             raise SolverError(f"the nominal model fails to simulate at {', '.join(bad)}")
-        for i, r in enumerate(recs):
-            r.speed_sensitivity = ev.info(model, i)["speed_sensitivity"]
+        for i, r in enumerate(recs):  # an encoder-measured speed is no nuisance to fit
+            r.speed_sensitivity = None if r.angle_tracked else ev.info(model, i)["speed_sensitivity"]
         _reblock(problem)
         run = _Run(problem, [spec(n) for n in names], progress)
         run.warnings = warnings
