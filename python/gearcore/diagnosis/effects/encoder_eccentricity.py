@@ -57,6 +57,7 @@ SPEC = EffectSpec(
     harmonic=("amplitude", "phase"),
     rank=25,
     canonical=_canonical,
-    lookalikes={"runout": "a speed near the mesh resonance (runout is filtered by the dynamics, an encoder error "
-                          "is not)"},
+    lookalikes={"runout": "at a quasi-static speed the response to a static-TE runout equals the measured angle "
+                          "error; a speed near the mesh resonance separates them (runout is filtered by the "
+                          "dynamics, an encoder error is not)"},
 )

@@ -15,6 +15,12 @@ def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
         out[_K + "phase_rad"] = p["phase"]
     if p.get("shaft", "pinion") != "pinion":
         out[_K + "shaft"] = p["shaft"]
+    # a runout of more than half the gap (tens of mrad of a gear's once-per-rev) moves both flanks:
+    # with the paper's "gap" combination it would close the backlash, which a geometric error does
+    # not; where the teeth stay on one flank the two combinations give the same response
+    rb1 = float(model.geometry["base_radius_m"][0])
+    if abs(float(p["amplitude"])) * rb1 > 0.5 * float(model["mesh.half_backlash_m"]):
+        out["te.combine"] = "shift"
     return out
 
 
@@ -39,7 +45,8 @@ SPEC = EffectSpec(
     parameters=(
         Parameter("order", "", 1, 64, "order of the shaft's revolution (1 .. z/2 of that shaft)", kind="int",
                   tolerance=EXACT, fitted=False),
-        amplitude_parameter("rad", 1e-2, "amplitude of the static-TE component, on the pinion"),
+        amplitude_parameter("rad", 1e-1, "amplitude of the static-TE component, on the pinion (rigs show "
+                                                  "30 mrad of a gear's once-per-rev)"),
         phase_parameter(),
         shaft_parameter("whose order it is"),
     ),
@@ -49,7 +56,8 @@ SPEC = EffectSpec(
     harmonic=("amplitude", "phase"),
     rank=20,
     canonical=_canonical,
-    lookalikes={"encoder_eccentricity": "a speed near the mesh resonance (runout is filtered by the dynamics, an "
-                                        "encoder error is not)",
+    lookalikes={"encoder_eccentricity": "at a quasi-static speed the response to a static-TE runout equals the "
+                                        "measured angle error; a speed near the mesh resonance separates them (runout "
+                                        "is filtered by the dynamics, an encoder error is not)",
                 "torque_ripple": "another load (a torque ripple scales with the load, a runout does not)"},
 )

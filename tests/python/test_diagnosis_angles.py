@@ -1,0 +1,64 @@
+"""The diagnosis of an angles set (issue 12, item 7): the synthetic encoder rig — z 15/30, two
+4000-count encoders latched at 10 kHz, the pinion's 3 % off in scale and 1 mrad eccentric, a gear
+once-per-rev of 30 mrad, the speed drifting ±2 %, three revolutions at 84 rpm, one point."""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from gearcore.data.measurement import read_measurement
+from gearcore.diagnosis import diagnose
+from gearcore.synth.angles import encoder_rig_set
+
+
+@pytest.fixture(scope="module")
+def rig_sets(tmp_path_factory):
+    root = tmp_path_factory.mktemp("rig")
+    bad = encoder_rig_set(root / "scale_error")
+    good = encoder_rig_set(root / "corrected", corrected=True)
+    return bad, good
+
+
+def _strict(d):
+    return json.loads(json.dumps(d.to_dict(), allow_nan=False))
+
+
+def test_scale_error_is_named_not_diagnosed(rig_sets):
+    bad, _ = rig_sets
+    d = diagnose(bad.path)
+    doc = _strict(d)
+    assert doc["verdict"] == "unexplained" and doc["complete"] is False
+    assert d.simulations == 0
+    (f,) = doc["measurement_chain"]
+    assert f["encoder"] == "pinion"
+    assert f["measured_ratio"] == pytest.approx(1.94, abs=2e-3)
+    assert 3870 <= f["counts_per_rev_fix"][0] <= 3890 and f["counts_per_rev_fix"][1] == pytest.approx(4000, rel=1e-3)
+    assert any("pinion encoder" in w and "3880" in w for w in doc["warnings"])
+
+
+@pytest.mark.slow
+def test_fixed_scale_gives_gear_once_per_rev(rig_sets):
+    """The scale fix of the ratio check applied, or the corrected set: the gear-side once-per-rev
+    named (runout on the gear or the gear encoder's eccentricity, indistinguishable at 84 rpm),
+    30 mrad within 10 %, with a held-out gain on the revolution the fit did not see."""
+    bad, good = rig_sets
+    check = read_measurement(bad.path, ratio="report").ratio_checks[0]
+    fixed = read_measurement(bad.path, scale=check.scale_fix)
+    assert fixed.consistent
+    d = diagnose(good.path)
+    doc = _strict(d)
+    first = doc["causes"][0]
+    assert first["effect"] in ("runout", "encoder_eccentricity")
+    p = first["parameters"]
+    assert p["shaft"] == "gear" and p["order"] == 1
+    dte_amplitude = p["amplitude"] * (1.0 if first["effect"] == "runout" else 30 / 15)
+    assert dte_amplitude == pytest.approx(0.030, rel=0.10)
+    assert first["heldout_gain"] > 0.5
+    assert sorted(doc["indistinguishable"][0]) == ["encoder_eccentricity", "runout"]
+    assert "quasi-static" in next(iter(doc["separating_measurements"].values()))
+    sp = doc["speed"]["p000.csv"]
+    assert sp["measured_rpm"] == pytest.approx(84.0, rel=1e-3)
+    assert sp["drift"] == pytest.approx(0.02, rel=0.15)
+    # the pinion encoder's 1 mrad eccentricity is left in the residual: not complete
+    assert doc["complete"] is False
