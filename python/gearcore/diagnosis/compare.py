@@ -52,6 +52,11 @@ class Record:
     angle_tracked: bool = False
     #: (lowest, highest) pinion speed within the record, rpm (angles sets: measured)
     speed_range_rpm: tuple[float, float] | None = None
+    #: False for an angles set with reference "none": the pinion's zero is the encoder's arbitrary
+    #: one, and the angle at the marker is estimated (:func:`align_zero`)
+    zero_known: bool = True
+    #: the pinion angle added to the measured one, rad (:func:`align_zero`)
+    zero_offset_rad: float = 0.0
 
     @property
     def theta(self) -> np.ndarray:
@@ -159,7 +164,8 @@ def prepare(ms: Any, model: Model, band_fraction: float = BAND_FRACTION,
                 warn(f"{p.file}: the record starts {t[0]:.6g} s after the marker; its phases are read from there")
         f_lo = max(2.0 * fs / t.size, 0.5)
         recs.append(Record(p.file, nominal, rpm, float(p.torque), t, y - y.mean(), fs, (f_lo, band_fraction * fs),
-                           angle_tracked=rng is not None, speed_range_rpm=rng))
+                           angle_tracked=rng is not None, speed_range_rpm=rng,
+                           zero_known=rng is None or getattr(ms, "reference", "") != "none"))
     return recs
 
 
@@ -367,4 +373,43 @@ def measure_speeds(recs: Sequence[Record], model: Model, ev: "Evaluator") -> Non
         info = ev.info(model, i)
         if info is not None:
             r.rpm = measure_speed(r, info["angle_rad"], info["band_limited"])
+    ev.cache.clear()
+
+
+def align_zero(recs: Sequence[Record], model: Model, ev: "Evaluator", warn: Callable[[str], None]) -> None:
+    """Records whose pinion zero is arbitrary (angles sets with reference "none"): the pinion angle
+    at which the nominal model's mesh-order response lines up best with the record's, added to the
+    measured angle (the record's t' shifted). Only the lines from half the mesh order up are
+    compared (Hann-windowed, so that a strong shaft-order line does not leak into them): the
+    model's shaft orders cannot be matched before the causes are known. Phases of shaft-order
+    causes are then relative to this zero."""
+    idx = [i for i, r in enumerate(recs) if not r.zero_known]
+    if not idx:
+        return
+    z1 = int(model["gear.teeth"][0])
+    ev.simulate(model, idx)
+    for i in idx:
+        r, info = recs[i], ev.info(model, i)
+        if info is None:
+            continue
+        ang, xb = info["angle_rad"], info["band_limited"]
+        period = ang[-1] + ang[1] - ang[0]
+        shape = CubicSpline(np.append(ang, period), np.append(xb, xb[0]), bc_type="periodic")
+        w = np.hanning(r.t.size)
+        keep = np.fft.rfftfreq(r.t.size, 1.0 / r.fs) >= 0.5 * z1 * r.rpm / 60.0
+        Y = np.fft.rfft(r.y * w)[keep]
+
+        def cost(offset: float) -> float:
+            S = np.fft.rfft(shape(np.mod(r.theta + offset, period)) * w)[keep]
+            return -float(np.real(np.vdot(S, Y)))
+        grid = np.linspace(0.0, 2.0 * np.pi, 32 * z1, endpoint=False)
+        k = int(np.argmin([cost(g) for g in grid]))
+        step = grid[1] - grid[0]
+        offset = float(minimize_scalar(cost, bounds=(grid[k] - step, grid[k] + step), method="bounded",
+                                       options={"xatol": 1e-6}).x) % (2.0 * np.pi)
+        r.t = r.t + offset / (2.0 * np.pi * r.rpm / 60.0)
+        r.zero_offset_rad = offset
+        warn(f"{r.file}: reference \"none\": the pinion's angle at the marker is not recorded; the nominal model's "
+             f"mesh-order response lines up with the record at {offset:.4g} rad from the encoder's zero, taken as "
+             f"the marker (shaft-order phases are relative to it)")
     ev.cache.clear()

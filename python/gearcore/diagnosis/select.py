@@ -19,7 +19,7 @@ import numpy as np
 from ..data.measurement import MeasurementSet, read_measurement
 from ..model import Model, load_model
 from ..simulate import SolverError
-from .compare import Evaluator, Fitness, fitness, make_blocks, measure_speeds, prepare, reweight, whiteness
+from .compare import Evaluator, Fitness, align_zero, fitness, make_blocks, measure_speeds, prepare, reweight, whiteness
 from .fit import Cause, Problem, levenberg_marquardt
 from .registry import EffectSpec, choose_names, spec
 from .result import Diagnosis, StepRecord
@@ -265,6 +265,7 @@ def diagnose(measurement: MeasurementSet | str | Path, model: Model | str | None
         if progress:
             progress("measuring each point's speed", 0, 0)
         measure_speeds(recs, model, ev)
+        align_zero(recs, model, ev, warnings.append)
         problem = Problem(model, recs, make_blocks(recs, warnings.append), ev)
         if progress:
             progress("comparing with the nominal model", 0, 0)
