@@ -381,8 +381,9 @@ def align_zero(recs: Sequence[Record], model: Model, ev: "Evaluator", warn: Call
     at which the nominal model's mesh-order response lines up best with the record's, added to the
     measured angle (the record's t' shifted). Only the lines from half the mesh order up are
     compared (Hann-windowed, so that a strong shaft-order line does not leak into them): the
-    model's shaft orders cannot be matched before the causes are known. Phases of shaft-order
-    causes are then relative to this zero."""
+    model's shaft orders cannot be matched before the causes are known, so the zero is found to
+    within a tooth pitch, the nearest to the encoder's own. Phases of shaft-order causes are then
+    relative to this zero (records of one set with independent zeros cannot share them)."""
     idx = [i for i, r in enumerate(recs) if not r.zero_known]
     if not idx:
         return
@@ -402,14 +403,16 @@ def align_zero(recs: Sequence[Record], model: Model, ev: "Evaluator", warn: Call
         def cost(offset: float) -> float:
             S = np.fft.rfft(shape(np.mod(r.theta + offset, period)) * w)[keep]
             return -float(np.real(np.vdot(S, Y)))
-        grid = np.linspace(0.0, 2.0 * np.pi, 32 * z1, endpoint=False)
+        # the mesh lines fix the zero to within a tooth pitch only: the offset nearest the encoder's
+        # zero is taken (a zero written at the marker stays there)
+        grid = np.linspace(-np.pi / z1, np.pi / z1, 32, endpoint=False)
         k = int(np.argmin([cost(g) for g in grid]))
         step = grid[1] - grid[0]
         offset = float(minimize_scalar(cost, bounds=(grid[k] - step, grid[k] + step), method="bounded",
-                                       options={"xatol": 1e-6}).x) % (2.0 * np.pi)
+                                       options={"xatol": 1e-6}).x)
         r.t = r.t + offset / (2.0 * np.pi * r.rpm / 60.0)
         r.zero_offset_rad = offset
         warn(f"{r.file}: reference \"none\": the pinion's angle at the marker is not recorded; the nominal model's "
-             f"mesh-order response lines up with the record at {offset:.4g} rad from the encoder's zero, taken as "
-             f"the marker (shaft-order phases are relative to it)")
+             f"mesh-order response lines up with the record at {offset:.4g} rad from the encoder's zero (to within "
+             f"a tooth pitch, {2 * np.pi / z1:.4g} rad), taken as the marker (shaft-order phases are relative to it)")
     ev.cache.clear()
