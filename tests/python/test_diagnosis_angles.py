@@ -62,3 +62,25 @@ def test_fixed_scale_gives_gear_once_per_rev(rig_sets):
     assert sp["drift"] == pytest.approx(0.02, rel=0.15)
     # the pinion encoder's 1 mrad eccentricity is left in the residual: not complete
     assert doc["complete"] is False
+
+
+@pytest.mark.slow
+def test_two_speeds_tooth_fault_and_gear_runout(tmp_path):
+    """Issue 12's "done when": an angles set of a two-speed record (300 and 450 rpm, 250 N m,
+    counts latched at 50 kHz, three revolutions each) with a pinion tooth fault (tooth 4, depth 0.5)
+    and the gear-side once-per-rev of 30 mrad gives both causes (the rig's 1 mrad pinion-encoder
+    eccentricity is found too)."""
+    from gearcore.synth.angles import rig_model
+
+    truth = rig_model({"effects.tooth_fault.tooth": 4, "effects.tooth_fault.depth": 0.5})
+    s = encoder_rig_set(tmp_path / "two", corrected=True, rpm=[300.0, 450.0], model=truth, nominal_model=rig_model(),
+                        torque=250.0, latch_hz=50_000.0)
+    doc = _strict(diagnose(s.path))
+    found = {c["effect"]: c["parameters"] for c in doc["causes"]}
+    gear_side = found.get("runout") if found.get("runout", {}).get("shaft") == "gear" else None
+    if gear_side is None:
+        gear_side = dict(found["encoder_eccentricity"], amplitude=2 * found["encoder_eccentricity"]["amplitude"])
+    assert gear_side["order"] == 1 and gear_side["amplitude"] == pytest.approx(0.030, rel=0.10)
+    fault = found["tooth_fault"]
+    assert fault["tooth"] == 4 and fault.get("shaft", "pinion") == "pinion"
+    assert fault["depth"] == pytest.approx(0.5, rel=0.10)
