@@ -300,9 +300,12 @@ class Evaluator:
             raise KeyboardInterrupt
         r = self.recs[i]
         f1 = r.rpm / 60.0
-        # whole pair periods (z2/gcd pinion revolutions): the gear's orders are periodic over them
+        revs = max(1, int(math.ceil((r.t[-1] + 1.0 / r.fs) * f1 - 1e-9)))
+        # whole pair periods (z2/gcd pinion revolutions), over which the gear's orders are periodic
+        # too, unless that more than doubles the work (the periodic wrap then sits past the record)
         pair = pair_revolutions(tuple(int(z) for z in model["gear.teeth"]))
-        revs = pair * max(1, int(math.ceil((r.t[-1] + 1.0 / r.fs) * f1 / pair - 1e-9)))
+        if pair * math.ceil(revs / pair) <= 2 * revs:
+            revs = pair * math.ceil(revs / pair)
         t0 = time.perf_counter()
         try:
             res = simulate(model, r.rpm, r.torque, revolutions=revs, sample_interval_s=1.0 / (OVERSAMPLE * r.fs),
