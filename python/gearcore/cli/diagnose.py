@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ._args import positive_int
+from ._args import output_file, output_folder, positive_int
 
 
 class _Progress:
@@ -89,7 +89,7 @@ def register(sub: Any) -> None:
     p.add_argument("--model", default=None, help="nominal model (default: the manifest's)")
     p.add_argument("--effects", default=None, help="comma-separated catalogue effects to consider (default: all)")
     p.add_argument("--workers", type=positive_int, default=None)
-    p.add_argument("--json", default=None, help="write the diagnosis JSON (gearcore-diagnosis/2) here")
-    p.add_argument("--report", default=None, help="write report.md and figures into this folder")
+    p.add_argument("--json", type=output_file, default=None, help="write the diagnosis JSON (gearcore-diagnosis/2) here")
+    p.add_argument("--report", type=output_folder, default=None, help="write report.md and figures into this folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
