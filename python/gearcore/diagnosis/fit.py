@@ -84,7 +84,8 @@ class Problem:
         return fitness(self.residuals(causes, self.held_idx if heldout else self.train_idx), blocks)
 
 
-def _vector(res: dict[int, np.ndarray | None], blocks: Sequence[Block]) -> np.ndarray | None:
+def whitened_vector(res: dict[int, np.ndarray | None], blocks: Sequence[Block]) -> np.ndarray | None:
+    """The whitened residual spectra of ``blocks`` as one real vector (None if a record failed)."""
     parts = []
     for b in blocks:
         r = res.get(b.rec)
@@ -159,7 +160,7 @@ def levenberg_marquardt(problem: Problem, fixed: Sequence[Cause], free: Sequence
     slots = _slots(free)
     x = _pack(free, slots)
     if not slots:
-        r = _vector(problem.residuals(list(fixed) + list(free), idx), blocks)
+        r = whitened_vector(problem.residuals(list(fixed) + list(free), idx), blocks)
         return list(free), (math.inf if r is None else float(r @ r)), {}
     bounds = (np.array([s.lo for s in slots]), np.array([s.hi for s in slots]))
     steps = np.array([s.step for s in slots])
@@ -169,7 +170,7 @@ def levenberg_marquardt(problem: Problem, fixed: Sequence[Cause], free: Sequence
 
         def vectors(xs: Sequence[np.ndarray]) -> list[np.ndarray | None]:
             sets = [list(fixed) + _unpack(free, slots, xv) for xv in xs]
-            return [_vector(r, bl) for r in problem.residuals_many(sets, ids)]
+            return [whitened_vector(r, bl) for r in problem.residuals_many(sets, ids)]
         return vectors
 
     if coarse_idx is not None and len(coarse_idx) < len(idx):

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -20,7 +20,7 @@ from ..data.measurement import MeasurementSet, read_measurement
 from ..model import Model, load_model
 from ..simulate import SolverError
 from .compare import Evaluator, Fitness, align_zero, fitness, make_blocks, measure_speeds, prepare, reweight, whiteness
-from .fit import Cause, Problem, levenberg_marquardt
+from .fit import Cause, Problem, levenberg_marquardt, whitened_vector
 from .registry import EffectSpec, choose_names, spec
 from .result import Diagnosis, StepRecord
 from .signature import Signature
@@ -69,7 +69,7 @@ class _Run:
         base_res = self.p.residuals(causes, self.p.train_idx)
         subset = sorted(self.p.train_idx, key=lambda i: -float(np.mean(base_res[i] ** 2)))[:SCREEN_RECORDS]
         blocks = [b for b in self.p.train_blocks if b.rec in subset]
-        r0 = _stack(base_res, blocks)
+        r0 = whitened_vector(base_res, blocks)
         self.screen_chi0 = float(r0 @ r0)
         scored = []
         for s in self.specs:
@@ -81,7 +81,7 @@ class _Run:
             starts = [_perturbed(c) for c in starts]
             outs = self.p.residuals_many([causes + [c] for c in starts], subset)
             for c, res in zip(starts, outs):
-                r = _stack(res, blocks)
+                r = whitened_vector(res, blocks)
                 if r is None:
                     continue
                 d = r0 - r
@@ -202,17 +202,6 @@ def _perturbed(c: Cause) -> Cause:
         if len(c.spec.parameters) == 1:
             p[n] = float(p[n]) * 1.02
     return c.copy(p)
-
-
-def _stack(res: dict[int, np.ndarray | None], blocks: Sequence[Any]) -> np.ndarray | None:
-    parts = []
-    for b in blocks:
-        r = res.get(b.rec)
-        if r is None:
-            return None
-        z = b.whitened(r)
-        parts += [z.real, z.imag]
-    return np.concatenate(parts) * math.sqrt(2.0)
 
 
 def _noise_floors(problem: Problem, warn: Callable[[str], None], causes: Sequence[Cause] | None = None) -> None:

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..registry import EXACT, EffectSpec, Parameter
 from ._common import amplitude_parameter, harmonic_starts, phase_parameter, shaft_parameter
+from .runout import SEPARATED_FROM_AN_ENCODER_ERROR
 
 
 def _term(model: Any, theta1: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
@@ -57,7 +58,5 @@ SPEC = EffectSpec(
     harmonic=("amplitude", "phase"),
     rank=25,
     canonical=_canonical,
-    lookalikes={"runout": "at a quasi-static speed the response to a static-TE runout equals the measured angle "
-                          "error; a speed near the mesh resonance separates them (runout is filtered by the "
-                          "dynamics, an encoder error is not)"},
+    lookalikes={"runout": SEPARATED_FROM_AN_ENCODER_ERROR},
 )

@@ -6,6 +6,11 @@ from typing import Any, Mapping
 from ..registry import EXACT, EffectSpec, Parameter
 from ._common import amplitude_parameter, harmonic_starts, phase_parameter, shaft_parameter
 
+#: what tells a runout from an encoder error of the same order (they look alike at low speed)
+SEPARATED_FROM_AN_ENCODER_ERROR = ("at a quasi-static speed the response to a static-TE runout equals the measured "
+                                   "angle error; a speed near the mesh resonance separates them (runout is "
+                                   "filtered by the dynamics, an encoder error is not)")
+
 _K = "effects.runout."
 
 
@@ -56,8 +61,6 @@ SPEC = EffectSpec(
     harmonic=("amplitude", "phase"),
     rank=20,
     canonical=_canonical,
-    lookalikes={"encoder_eccentricity": "at a quasi-static speed the response to a static-TE runout equals the "
-                                        "measured angle error; a speed near the mesh resonance separates them (runout "
-                                        "is filtered by the dynamics, an encoder error is not)",
+    lookalikes={"encoder_eccentricity": SEPARATED_FROM_AN_ENCODER_ERROR,
                 "torque_ripple": "another load (a torque ripple scales with the load, a runout does not)"},
 )
