@@ -36,6 +36,7 @@ import sys
 import tempfile
 import time
 import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -183,11 +184,8 @@ class Report:
         self.md.write(s + "\n")
 
     def table(self, header, rows):
-        self.w("| " + " | ".join(header) + " |")
-        self.w("|" + "---|" * len(header))
-        for r in rows:
-            self.w("| " + " | ".join(str(c) for c in r) + " |")
-        self.w()
+        for line in md_table(header, rows):
+            self.w(line)
 
     def csv_row(self, **kw):
         self.rows.append(kw)
@@ -205,7 +203,7 @@ def fmt_s(t):
     return "n/a" if t is None or t != t else f"{t:.3g}"
 
 
-def main(argv=None):
+def parse_args(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--bench-binary", default=str(HERE.parent / "build/bench/gearcore_bench"))
     ap.add_argument("--out", default=str(HERE / "results.md"))
@@ -216,19 +214,53 @@ def main(argv=None):
     ap.add_argument("--skip-binary", action="store_true")
     ap.add_argument("--skip-compare", action="store_true", help="no solver-choice table from the binary")
     ap.add_argument("--reproduce-timeout", type=float, default=300.0)
-    args = ap.parse_args(argv)
-    csv_path = Path(args.csv) if args.csv else Path(args.out).with_suffix(".csv")
-    warnings.simplefilter("ignore")
-    t_start = time.perf_counter()
-    load0 = os.getloadavg()
-    rep = Report()
+    return ap.parse_args(argv)
 
-    nbl_status = ensure_numbalsoda()
-    log("numbalsoda:", nbl_status)
-    machine = machine_info()
-    G = Gearcore()
 
-    # ---- references ---------------------------------------------------------------------------
+@dataclass
+class BenchRun:
+    """Everything one run measured; write_report renders it."""
+    machine: list
+    load0: tuple
+    load1: tuple = (0.0, 0.0, 0.0)
+    total: float = 0.0
+    refs: dict = field(default_factory=dict)
+    refs_13: dict = field(default_factory=dict)
+    refs_exact: dict = field(default_factory=dict)
+    G: object = None
+    xval: dict = field(default_factory=dict)
+    gc_py: dict = field(default_factory=dict)
+    cpp_point: dict = field(default_factory=dict)
+    rk4: dict = field(default_factory=dict)
+    lsn: dict = field(default_factory=dict)
+    sp: dict = field(default_factory=dict)
+    nbl_status: object = None
+    jit_rk4: float = float("nan")
+    jit_lsoda: float = float("nan")
+    sweep_rows: list = field(default_factory=list)
+    cpp_md: str = ""
+    cpp_err: object = None
+    repro: dict = field(default_factory=dict)
+    mem: dict = field(default_factory=dict)
+    sweep_rtol: float = 1e-8
+    cpp_rows: list = field(default_factory=list)
+    sweep_retry: object = None
+
+
+@dataclass
+class Peers:
+    """The compiled and scipy peers, their parameters per point and JIT times."""
+    params: dict
+    rk4_numba: object
+    scipy_peer: object
+    lsoda_numba: object = None
+    jit_rk4: float = float("nan")
+    jit_lsoda: float = float("nan")
+    nbl_status: object = None
+
+
+def compute_references(G):
+    """gearcore's converged DF per point: (refs, refs_exact, refs_13)."""
     log("references ...")
     refs, refs_exact, refs_13 = {}, {}, {}
     for p in POINTS:
@@ -236,8 +268,11 @@ def main(argv=None):
         refs_13[p] = G.run(p, 1e-13, 1e-15).df
         if G.exact_key:
             refs_exact[p] = G.run(p, REF_RTOL, REF_ATOL, exact=True).df
+    return refs, refs_exact, refs_13
 
-    # ---- peers: compile --------------------------------------------------------------------
+
+def compile_peers(nbl_status):
+    """Import the peers and JIT-compile the numba ones (timed apart from the runs)."""
     from peers import model as pm
     from peers import rk4_numba
     params = {p: pm.make_params(*p) for p in POINTS}
@@ -257,44 +292,67 @@ def main(argv=None):
             nbl_status = None
             log("numbalsoda peer unusable:", e)
     from peers import scipy_peer
+    return Peers(params=params, rk4_numba=rk4_numba, scipy_peer=scipy_peer, lsoda_numba=lsoda_numba,
+                 jit_rk4=jit_rk4, jit_lsoda=jit_lsoda, nbl_status=nbl_status)
 
-    # ---- cross-validation at tight settings --------------------------------------------------
+
+def cross_validate(args, peers):
+    """DF of every peer at its tight setting, per point."""
     log("cross-validation ...")
     xval = {}
     for p in POINTS:
         row = {}
-        r = rk4_numba.simulate(params[p], TIGHT["rk4_steps"])
+        r = peers.rk4_numba.simulate(peers.params[p], TIGHT["rk4_steps"])
         row["RK4 (numba), h = T_n/%d" % TIGHT["rk4_steps"]] = r["df"]
-        if lsoda_numba:
-            r = lsoda_numba.simulate(params[p], TIGHT["lsoda_rtol"])
+        if peers.lsoda_numba:
+            r = peers.lsoda_numba.simulate(peers.params[p], TIGHT["lsoda_rtol"])
             row["LSODA (numbalsoda), rtol %.0e" % TIGHT["lsoda_rtol"]] = r["df"]
         if not args.skip_scipy:
-            r = scipy_peer.simulate(params[p], "DOP853", TIGHT["scipy_rtol"], max_wall_s=SCIPY_WALL_LIMIT)
+            r = peers.scipy_peer.simulate(peers.params[p], "DOP853", TIGHT["scipy_rtol"], max_wall_s=SCIPY_WALL_LIMIT)
             row["scipy DOP853, rtol %.0e" % TIGHT["scipy_rtol"]] = r["df"] if r["done"] else float("nan")
         xval[p] = row
+    return xval
 
-    # ---- the C++ binary -------------------------------------------------------------------
+
+def run_cpp_binary(args):
+    """The C++ binary's points, solver choice and sweep: (rows of its CSV, its markdown, error or None)."""
     cpp_rows, cpp_md, cpp_err = [], "", None
     binary = Path(args.bench_binary)
-    if not args.skip_binary:
-        if binary.exists():
-            log("C++ binary (points, solver choice, sweep) ...")
-            with tempfile.TemporaryDirectory() as td:
-                cmd = [str(binary), "--tune", "--sweep", "300", "--sweep-threads", f"1,{args.threads}",
-                       "--csv", f"{td}/cpp.csv", "--md", f"{td}/cpp.md", "--quiet"]
-                if not args.skip_compare:
-                    cmd.insert(2, "--compare")
-                try:
-                    subprocess.run(cmd, check=True, timeout=1200, capture_output=True, text=True)
-                    cpp_md = Path(f"{td}/cpp.md").read_text()
-                    cpp_rows = list(csv.DictReader(open(f"{td}/cpp.csv")))
-                except subprocess.CalledProcessError as e:
-                    cpp_err = f"gearcore_bench failed (exit {e.returncode}): {e.stderr.strip()[-500:]}"
-                except subprocess.TimeoutExpired:
-                    cpp_err = "gearcore_bench timed out after 1200 s"
-        else:
-            cpp_err = f"binary {binary} not found (build it: see bench/README.md)"
-    # ---- gearcore Python API at matched accuracy --------------------------------------------
+    if args.skip_binary:
+        return cpp_rows, cpp_md, cpp_err
+    if not binary.exists():
+        return cpp_rows, cpp_md, f"binary {binary} not found (build it: see bench/README.md)"
+    log("C++ binary (points, solver choice, sweep) ...")
+    with tempfile.TemporaryDirectory() as td:
+        cmd = [str(binary), "--tune", "--sweep", "300", "--sweep-threads", f"1,{args.threads}",
+               "--csv", f"{td}/cpp.csv", "--md", f"{td}/cpp.md", "--quiet"]
+        if not args.skip_compare:
+            cmd.insert(2, "--compare")
+        try:
+            subprocess.run(cmd, check=True, timeout=1200, capture_output=True, text=True)
+            cpp_md = Path(f"{td}/cpp.md").read_text()
+            cpp_rows = list(csv.DictReader(open(f"{td}/cpp.csv")))
+        except subprocess.CalledProcessError as e:
+            cpp_err = f"gearcore_bench failed (exit {e.returncode}): {e.stderr.strip()[-500:]}"
+        except subprocess.TimeoutExpired:
+            cpp_err = "gearcore_bench timed out after 1200 s"
+    return cpp_rows, cpp_md, cpp_err
+
+
+def fastest_of_ladder(rows, run):
+    """Time the (at most) two fastest qualifying rungs of rows with timed(); (time, result, setting) or None."""
+    cands = sorted((j for j in range(len(rows) - 1) if rows[j][1] <= TARGET and rows[j + 1][1] <= TARGET),
+                   key=lambda j: rows[j][2])[:2]
+    best = None
+    for j in cands:
+        t, r = timed(lambda: run(rows[j][0]))
+        if best is None or t < best[0]:
+            best = (t, r, rows[j][0])
+    return best
+
+
+def time_gearcore_py(G, refs, cpp_rows):
+    """gearcore's Python API per point at the binary's rtol, or at the fastest rung of its own ladder."""
     log("gearcore Python API ...")
     gc_py = {}
     # the same core: the Python API runs at the rtol the C++ binary picked (its ladder is shown),
@@ -318,28 +376,24 @@ def main(argv=None):
             t0 = time.perf_counter()
             r = G.run(p, rt)
             rows.append((rt, rel_err(r.df, refs[p]), time.perf_counter() - t0))
-        i = pick_rung(rows)
-        cands = sorted((j for j in range(len(rows) - 1) if rows[j][1] <= TARGET and rows[j + 1][1] <= TARGET),
-                       key=lambda j: rows[j][2])[:2]
-        best = None
-        for j in cands:
-            t, r = timed(lambda: G.run(p, rows[j][0]))
-            if best is None or t < best[0]:
-                best = (t, r, rows[j][0])
-        if i is None or best is None:
+        best = fastest_of_ladder(rows, lambda rt: G.run(p, rt))
+        if best is None:  # no rung qualifies (pick_rung(rows) is None) exactly when best is None
             gc_py[p] = dict(time=float("nan"), setting="none of the ladder", err=float("nan"))
             continue
         t, r, rt = best
         gc_py[p] = dict(time=t, setting=f"rtol {rt:.0e}", rtol=rt, err=rel_err(r.df, refs[p]), df=r.df,
                         steps=r.stats["steps"], rhs=r.stats["rhs_evals"], ladder=rows)
+    return gc_py
 
-    # ---- RK4 (numba) ----------------------------------------------------------------------
+
+def time_rk4(peers, refs):
+    """The numba RK4 peer per point at the fewest steps per T_n that qualify."""
     log("RK4 (numba) ...")
     rk4 = {}
     for p in POINTS:
         rows = []
         for n in RK4_LADDER:
-            r = rk4_numba.simulate(params[p], n)
+            r = peers.rk4_numba.simulate(peers.params[p], n)
             rows.append((n, rel_err(r["df"], refs[p]), r["wall_s"]))
             if len(rows) >= 2 and rows[-1][1] <= TARGET and rows[-2][1] <= TARGET:
                 break  # cost grows with n: the first qualifying rung is the fastest
@@ -348,135 +402,181 @@ def main(argv=None):
             rk4[p] = dict(time=float("nan"), setting=f"none up to T_n/{RK4_LADDER[-1]}", err=rows[-1][1])
             continue
         n = rows[i][0]
-        t, r = timed(lambda: rk4_numba.simulate(params[p], n))
+        t, r = timed(lambda: peers.rk4_numba.simulate(peers.params[p], n))
         rk4[p] = dict(time=t, setting=f"h = T_n/{n}", err=rel_err(r["df"], refs[p]), df=r["df"], steps=r["steps"],
                       rhs=r["rhs_evals"], ladder=rows)
+    return rk4
 
-    # ---- LSODA (numbalsoda) ------------------------------------------------------------------
+
+def time_lsoda_numba(peers, refs):
+    """The numbalsoda peer per point at the fastest qualifying rtol ({} when it is missing)."""
     lsn = {}
-    if lsoda_numba:
-        log("LSODA (numbalsoda) ...")
-        for p in POINTS:
-            rows = []
-            for rt in RTOL_LADDER:
-                r = lsoda_numba.simulate(params[p], rt)
-                rows.append((rt, rel_err(r["df"], refs[p]), r["wall_s"]))
-            cands = sorted((j for j in range(len(rows) - 1) if rows[j][1] <= TARGET and rows[j + 1][1] <= TARGET),
-                           key=lambda j: rows[j][2])[:2]
-            best = None
-            for j in cands:
-                t, r = timed(lambda: lsoda_numba.simulate(params[p], rows[j][0]))
-                if best is None or t < best[0]:
-                    best = (t, r, rows[j][0])
-            if best is None:
-                lsn[p] = dict(time=float("nan"), setting="none of the ladder", err=float("nan"))
-                continue
-            t, r, rt = best
-            lsn[p] = dict(time=t, setting=f"rtol {rt:.0e}", err=rel_err(r["df"], refs[p]), df=r["df"],
-                          rhs=r["rhs_evals"], ladder=rows)
+    if not peers.lsoda_numba:
+        return lsn
+    log("LSODA (numbalsoda) ...")
+    for p in POINTS:
+        rows = []
+        for rt in RTOL_LADDER:
+            r = peers.lsoda_numba.simulate(peers.params[p], rt)
+            rows.append((rt, rel_err(r["df"], refs[p]), r["wall_s"]))
+        best = fastest_of_ladder(rows, lambda rt: peers.lsoda_numba.simulate(peers.params[p], rt))
+        if best is None:
+            lsn[p] = dict(time=float("nan"), setting="none of the ladder", err=float("nan"))
+            continue
+        t, r, rt = best
+        lsn[p] = dict(time=t, setting=f"rtol {rt:.0e}", err=rel_err(r["df"], refs[p]), df=r["df"],
+                      rhs=r["rhs_evals"], ladder=rows)
+    return lsn
 
-    # ---- scipy solve_ivp ---------------------------------------------------------------------
+
+def tune_scipy_point(peers, refs, method, p):
+    """--tune-scipy: walk SCIPY_LADDER; (rtol, result at it, {ladder})."""
+    rows = []
+    for rt in SCIPY_LADDER:
+        r = peers.scipy_peer.simulate(peers.params[p], method, rt, max_wall_s=SCIPY_WALL_LIMIT)
+        rows.append((rt, rel_err(r["df"], refs[p]) if r["done"] else float("inf"), r["wall_s"]))
+        log(f"   rtol {rt:.0e}: err {rows[-1][1]:.2e}, {r['wall_s']:.2f} s")
+        if len(rows) >= 2 and rows[-1][1] <= TARGET and rows[-2][1] <= TARGET:
+            break
+    i = pick_rung(rows)
+    rt = rows[i][0] if i is not None else SCIPY_LADDER[-1]
+    r = peers.scipy_peer.simulate(peers.params[p], method, rt, max_wall_s=SCIPY_WALL_LIMIT)
+    return rt, r, dict(ladder=rows)
+
+
+def verify_scipy_point(peers, refs, method, p):
+    """One run at the stored SCIPY_RTOL rung, one rung tighter if it misses; (rtol, result, {})."""
+    rt = SCIPY_RTOL.get((method, p[0]), 1e-8)
+    r = peers.scipy_peer.simulate(peers.params[p], method, rt, max_wall_s=SCIPY_WALL_LIMIT)
+    k = SCIPY_LADDER.index(rt) if rt in SCIPY_LADDER else len(SCIPY_LADDER) - 1
+    if r["done"] and rel_err(r["df"], refs[p]) > TARGET and k + 1 < len(SCIPY_LADDER):
+        rt = SCIPY_LADDER[k + 1]  # verification failed: one rung tighter
+        r = peers.scipy_peer.simulate(peers.params[p], method, rt, max_wall_s=SCIPY_WALL_LIMIT)
+    return rt, r, {}
+
+
+def time_scipy(args, peers, refs):
+    """scipy solve_ivp DOP853 and LSODA per point (one run each; extrapolated past SCIPY_WALL_LIMIT)."""
     sp = {"DOP853": {}, "LSODA": {}}
-    if not args.skip_scipy:
-        for method in sp:
-            for p in POINTS:
-                log(f"scipy {method} {point_label(p)} ...")
-                if args.tune_scipy:
-                    rows, results = [], {}
-                    for rt in SCIPY_LADDER:
-                        r = scipy_peer.simulate(params[p], method, rt, max_wall_s=SCIPY_WALL_LIMIT)
-                        results[rt] = r
-                        rows.append((rt, rel_err(r["df"], refs[p]) if r["done"] else float("inf"), r["wall_s"]))
-                        log(f"   rtol {rt:.0e}: err {rows[-1][1]:.2e}, {r['wall_s']:.2f} s")
-                        if len(rows) >= 2 and rows[-1][1] <= TARGET and rows[-2][1] <= TARGET:
-                            break
-                    i = pick_rung(rows)
-                    rt = rows[i][0] if i is not None else SCIPY_LADDER[-1]
-                    r = scipy_peer.simulate(params[p], method, rt, max_wall_s=SCIPY_WALL_LIMIT)
-                    sp[method][p] = dict(ladder=rows)
-                else:
-                    rt = SCIPY_RTOL.get((method, p[0]), 1e-8)
-                    r = scipy_peer.simulate(params[p], method, rt, max_wall_s=SCIPY_WALL_LIMIT)
-                    k = SCIPY_LADDER.index(rt) if rt in SCIPY_LADDER else len(SCIPY_LADDER) - 1
-                    if r["done"] and rel_err(r["df"], refs[p]) > TARGET and k + 1 < len(SCIPY_LADDER):
-                        rt = SCIPY_LADDER[k + 1]  # verification failed: one rung tighter
-                        r = scipy_peer.simulate(params[p], method, rt, max_wall_s=SCIPY_WALL_LIMIT)
-                    sp[method][p] = {}
-                extrap = not r["done"]
-                t = r["wall_s"] / r["fraction"] if extrap else r["wall_s"]
-                sp[method][p].update(time=t, setting=f"rtol {rt:.0e}", extrapolated=extrap,
-                                     err=rel_err(r["df"], refs[p]) if r["done"] else float("nan"), df=r["df"],
-                                     steps=r["steps"], rhs=r["rhs_evals"], events=r["events"])
+    if args.skip_scipy:
+        return sp
+    for method in sp:
+        for p in POINTS:
+            log(f"scipy {method} {point_label(p)} ...")
+            tune = tune_scipy_point if args.tune_scipy else verify_scipy_point
+            rt, r, sp[method][p] = tune(peers, refs, method, p)
+            extrap = not r["done"]
+            t = r["wall_s"] / r["fraction"] if extrap else r["wall_s"]
+            sp[method][p].update(time=t, setting=f"rtol {rt:.0e}", extrapolated=extrap,
+                                 err=rel_err(r["df"], refs[p]) if r["done"] else float("nan"), df=r["df"],
+                                 steps=r["steps"], rhs=r["rhs_evals"], events=r["events"])
+    return sp
 
-    # the parallel sweep needs both cores: when another process held one (CPU utilisation of the
-    # p-thread sweep < 90 %), measure the sweep once more at the end
-    def sweep_util(rows):
-        u = [float(r["cpu_utilisation"]) for r in rows if r["section"] == "sweep" and
-             r["solver"].endswith(f"threads {args.threads}") and r.get("cpu_utilisation")]
-        return u[0] if u else None
+
+def sweep_util(rows, threads):
+    """CPU utilisation of the binary's `threads`-thread sweep in its CSV rows, or None."""
+    u = [float(r["cpu_utilisation"]) for r in rows if r["section"] == "sweep" and
+         r["solver"].endswith(f"threads {threads}") and r.get("cpu_utilisation")]
+    return u[0] if u else None
+
+
+def retry_sweep(args, cpp_rows):
+    """The parallel sweep needs both cores: when another process held one (CPU utilisation of the
+    p-thread sweep < 90 %), measure the sweep once more. (cpp_rows, possibly with the new sweep, retry info)."""
     sweep_retry = None
-    if cpp_rows and args.threads > 1 and (sweep_util(cpp_rows) or 1.0) < 0.9:
-        log("sweep again (the first parallel sweep did not get all cores) ...")
-        rt = next(float(r["rtol"]) for r in cpp_rows if r["section"] == "sweep")
-        with tempfile.TemporaryDirectory() as td:
-            try:
-                subprocess.run([str(binary), "--no-points", "--sweep", "300", "--sweep-rtol", repr(rt),
-                                "--sweep-threads", f"1,{args.threads}", "--csv", f"{td}/s.csv", "--md", f"{td}/s.md",
-                                "--quiet"], check=True, timeout=600, capture_output=True, text=True)
-                retry_rows = list(csv.DictReader(open(f"{td}/s.csv")))
-                sweep_retry = dict(md=Path(f"{td}/s.md").read_text(), util=sweep_util(retry_rows),
-                                   first_util=sweep_util(cpp_rows), load=os.getloadavg())
-                if (sweep_retry["util"] or 0) > (sweep_retry["first_util"] or 0):
-                    cpp_rows = [r for r in cpp_rows if r["section"] != "sweep"] + retry_rows
-                    sweep_retry["used"] = True
-            except (subprocess.SubprocessError, OSError) as e:
-                sweep_retry = dict(error=str(e)[-300:])
-    cpp_point = {}
-    for r in cpp_rows:
-        if r["section"] == "point":
-            cpp_point[r["point"]] = r
-    sweep_rows = [r for r in cpp_rows if r["section"] == "sweep"]
+    if not (cpp_rows and args.threads > 1 and (sweep_util(cpp_rows, args.threads) or 1.0) < 0.9):
+        return cpp_rows, sweep_retry
+    log("sweep again (the first parallel sweep did not get all cores) ...")
+    rt = next(float(r["rtol"]) for r in cpp_rows if r["section"] == "sweep")
+    with tempfile.TemporaryDirectory() as td:
+        try:
+            subprocess.run([str(Path(args.bench_binary)), "--no-points", "--sweep", "300", "--sweep-rtol", repr(rt),
+                            "--sweep-threads", f"1,{args.threads}", "--csv", f"{td}/s.csv", "--md", f"{td}/s.md",
+                            "--quiet"], check=True, timeout=600, capture_output=True, text=True)
+            retry_rows = list(csv.DictReader(open(f"{td}/s.csv")))
+            sweep_retry = dict(md=Path(f"{td}/s.md").read_text(), util=sweep_util(retry_rows, args.threads),
+                               first_util=sweep_util(cpp_rows, args.threads), load=os.getloadavg())
+            if (sweep_retry["util"] or 0) > (sweep_retry["first_util"] or 0):
+                cpp_rows = [r for r in cpp_rows if r["section"] != "sweep"] + retry_rows
+                sweep_retry["used"] = True
+        except (subprocess.SubprocessError, OSError) as e:
+            sweep_retry = dict(error=str(e)[-300:])
+    return cpp_rows, sweep_retry
 
-    # ---- reproduce ---------------------------------------------------------------------------
+
+def run_reproduce(args):
+    """Wall time of `gearcore reproduce` when the CLI has it: dict(status, time[, detail])."""
     log("gearcore reproduce ...")
     exe = Path(sys.executable).parent / "gearcore"
     repro = dict(status="not available yet", time=None)
     try:
         h = subprocess.run([str(exe), "reproduce", "--help"], capture_output=True, text=True, timeout=120)
-        if h.returncode == 0:
-            with tempfile.TemporaryDirectory() as td:
-                t0 = time.perf_counter()
-                try:
-                    rr = subprocess.run([str(exe), "reproduce", "--out", td], capture_output=True, text=True,
-                                        timeout=args.reproduce_timeout)
-                    dt = time.perf_counter() - t0
-                    last = (rr.stderr.strip().splitlines() or [""])[-1][-300:]
-                    repro = dict(status="ok" if rr.returncode == 0 else f"failed (exit {rr.returncode}): `{last}`",
-                                 time=dt)
-                except subprocess.TimeoutExpired:
-                    repro = dict(status=f"timed out after {args.reproduce_timeout:.0f} s", time=float("inf"))
-        else:
+        if h.returncode != 0:
             repro["detail"] = (h.stderr or h.stdout).strip().splitlines()[-1:] or [""]
+            return repro
+        with tempfile.TemporaryDirectory() as td:
+            t0 = time.perf_counter()
+            try:
+                rr = subprocess.run([str(exe), "reproduce", "--out", td], capture_output=True, text=True,
+                                    timeout=args.reproduce_timeout)
+                dt = time.perf_counter() - t0
+                last = (rr.stderr.strip().splitlines() or [""])[-1][-300:]
+                repro = dict(status="ok" if rr.returncode == 0 else f"failed (exit {rr.returncode}): `{last}`",
+                             time=dt)
+            except subprocess.TimeoutExpired:
+                repro = dict(status=f"timed out after {args.reproduce_timeout:.0f} s", time=float("inf"))
     except (OSError, subprocess.SubprocessError) as e:
         repro["detail"] = [str(e)]
+    return repro
 
-    # ---- sweep memory ------------------------------------------------------------------------
-    log("sweep memory ...")
-    sweep_rtol = min((gc_py[p].get("rtol", 1e-8) for p in POINTS), default=1e-8)
-    mem = sweep_memory(args.threads, sweep_rtol)
 
-    # ---- report ------------------------------------------------------------------------------
-    total = time.perf_counter() - t_start
-    write_report(rep, args, machine, load0, os.getloadavg(), total, refs, refs_13, refs_exact, G, xval, gc_py,
-                 cpp_point, rk4, lsn, sp, nbl_status, jit_rk4, jit_lsoda, sweep_rows, cpp_md, cpp_err, repro, mem,
-                 sweep_rtol, cpp_rows, sweep_retry)
-    Path(args.out).write_text(rep.md.getvalue())
+def write_csv(csv_path, rows):
     with open(csv_path, "w", newline="") as f:
         wr = csv.DictWriter(f, fieldnames=CSV_FIELDS)
         wr.writeheader()
-        for row in rep.rows:
+        for row in rows:
             wr.writerow({k: row.get(k, "") for k in CSV_FIELDS})
-    log(f"wrote {args.out} and {csv_path} in {total:.0f} s")
+
+
+def measure(args):
+    """Run every stage of the benchmark; the BenchRun that write_report renders."""
+    t_start = time.perf_counter()
+    run = BenchRun(machine=[], load0=os.getloadavg())
+    nbl_status = ensure_numbalsoda()
+    log("numbalsoda:", nbl_status)
+    run.machine = machine_info()
+    run.G = G = Gearcore()
+    run.refs, run.refs_exact, run.refs_13 = compute_references(G)
+    peers = compile_peers(nbl_status)
+    run.nbl_status, run.jit_rk4, run.jit_lsoda = peers.nbl_status, peers.jit_rk4, peers.jit_lsoda
+    run.xval = cross_validate(args, peers)
+    cpp_rows, run.cpp_md, run.cpp_err = run_cpp_binary(args)
+    run.gc_py = time_gearcore_py(G, run.refs, cpp_rows)
+    run.rk4 = time_rk4(peers, run.refs)
+    run.lsn = time_lsoda_numba(peers, run.refs)
+    run.sp = time_scipy(args, peers, run.refs)
+    run.cpp_rows, run.sweep_retry = retry_sweep(args, cpp_rows)
+    run.cpp_point = {r["point"]: r for r in run.cpp_rows if r["section"] == "point"}
+    run.sweep_rows = [r for r in run.cpp_rows if r["section"] == "sweep"]
+    run.repro = run_reproduce(args)
+    log("sweep memory ...")
+    run.sweep_rtol = min((run.gc_py[p].get("rtol", 1e-8) for p in POINTS), default=1e-8)
+    run.mem = sweep_memory(args.threads, run.sweep_rtol)
+    run.total = time.perf_counter() - t_start
+    run.load1 = os.getloadavg()
+    return run
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    csv_path = Path(args.csv) if args.csv else Path(args.out).with_suffix(".csv")
+    warnings.simplefilter("ignore")
+    run = measure(args)
+    rep = Report()
+    write_report(rep, args, run)
+    Path(args.out).write_text(rep.md.getvalue())
+    write_csv(csv_path, rep.rows)
+    log(f"wrote {args.out} and {csv_path} in {run.total:.0f} s")
 
 
 MEM_CHILD = r"""
@@ -520,50 +620,56 @@ def target_line(name, figure, met):
     return (name, figure, "**met**" if met is True else ("**not met**" if met is False else "n/a"))
 
 
-def write_report(rep, args, machine, load0, load1, total, refs, refs_13, refs_exact, G, xval, gc_py, cpp_point, rk4,
-                 lsn, sp, nbl_status, jit_rk4, jit_lsoda, sweep_rows, cpp_md, cpp_err, repro, mem, sweep_rtol,
-                 cpp_rows, sweep_retry=None):
-    w = rep.w
+def md_table(header, rows):
+    """A markdown table and the blank line after it, as lines."""
+    return (["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+            + ["| " + " | ".join(str(c) for c in r) + " |" for r in rows] + [""])
+
+
+def header_lines(run):
     now = _dt.datetime.now().strftime("%Y-%m-%d %H:%M")
-    w("# gearcore benchmarks")
-    w()
-    w(f"Generated by `bench/run_bench.py` (`make bench`) on {now}, in {total:.0f} s. Every figure below was "
-      "measured in this one run on this machine, side by side. Times are wall-clock medians of >= 3 runs "
-      "(>= 0.3 s) for gearcore and the compiled peers, one run for the scipy peers; JIT compilation is excluded "
-      f"(numba compilation or cache load, measured separately: RK4 {jit_rk4:.1f} s, LSODA driver "
-      f"{jit_lsoda:.1f} s).")
+    lines = ["# gearcore benchmarks", "",
+             f"Generated by `bench/run_bench.py` (`make bench`) on {now}, in {run.total:.0f} s. Every figure below was "
+             "measured in this one run on this machine, side by side. Times are wall-clock medians of >= 3 runs "
+             "(>= 0.3 s) for gearcore and the compiled peers, one run for the scipy peers; JIT compilation is excluded "
+             f"(numba compilation or cache load, measured separately: RK4 {run.jit_rk4:.1f} s, LSODA driver "
+             f"{run.jit_lsoda:.1f} s)."]
     if CPU_WALL:
         cw = statistics.median(CPU_WALL)
-        w()
-        w(f"Contention check: over the timed single-threaded runs, process CPU time / wall time has median "
-          f"{cw:.2f} (min {min(CPU_WALL):.2f})" + (" — close to 1, so the runs had a core to themselves."
-                                                   if cw > 0.9 else
-                                                   " — another process competed for the cores during this run, "
-                                                   "so absolute times are inflated; the ratios, measured side by "
-                                                   "side, are less affected."))
-    w()
-    w("## Machine")
-    w()
-    rep.table(["", ""], machine + [("load average (1, 5, 15 min) at start / end",
-                                    f"{load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f} / {load1[0]:.2f} {load1[1]:.2f} "
-                                    f"{load1[2]:.2f}")])
+        lines += ["", f"Contention check: over the timed single-threaded runs, process CPU time / wall time has median "
+                  f"{cw:.2f} (min {min(CPU_WALL):.2f})" + (" — close to 1, so the runs had a core to themselves."
+                                                           if cw > 0.9 else
+                                                           " — another process competed for the cores during this "
+                                                           "run, so absolute times are inflated; the ratios, "
+                                                           "measured side by side, are less affected.")]
+    return lines + [""]
 
-    # ---- cpp per point
+
+def machine_lines(run):
+    l0, l1 = run.load0, run.load1
+    return ["## Machine", ""] + md_table(["", ""], run.machine + [(
+        "load average (1, 5, 15 min) at start / end",
+        f"{l0[0]:.2f} {l0[1]:.2f} {l0[2]:.2f} / {l1[0]:.2f} {l1[1]:.2f} {l1[2]:.2f}")])
+
+
+def cpp_per_point(run):
+    """The C++ binary's result per point as the peers' dicts (None where it did not run or failed)."""
     def cpp_for(p):
-        r = cpp_point.get(f"{p[0]:g} rpm / {p[1]:g} N m / n {p[2]:g}")
+        r = run.cpp_point.get(f"{p[0]:g} rpm / {p[1]:g} N m / n {p[2]:g}")
         if not r or r.get("ok") != "1":
             return None
         return dict(time=float(r["time_s"]), setting=f"rtol {float(r['rtol']):.0e}", err=float(r["df_rel_err"]),
                     df=float(r["df"]), steps=int(float(r["steps"])), rhs=int(float(r["rhs_evals"])))
+    return {p: cpp_for(p) for p in POINTS}
 
-    cpp = {p: cpp_for(p) for p in POINTS}
 
-    # ---- targets
+def speed_ratios(run, cpp):
+    """Per point: fastest scipy / compiled peer over gearcore (Python API, C++ binary)."""
     ratios_scipy, ratios_comp, ratios_scipy_cpp, ratios_comp_cpp = [], [], [], []
     for p in POINTS:
-        g = gc_py[p]["time"]
-        sc = [sp[m][p]["time"] for m in sp if p in sp[m]]
-        co = [d[p]["time"] for d in (rk4, lsn) if p in d and d[p]["time"] == d[p]["time"]]
+        g = run.gc_py[p]["time"]
+        sc = [run.sp[m][p]["time"] for m in run.sp if p in run.sp[m]]
+        co = [d[p]["time"] for d in (run.rk4, run.lsn) if p in d and d[p]["time"] == d[p]["time"]]
         if sc and g == g:
             ratios_scipy.append(min(sc) / g)
         if co and g == g:
@@ -573,31 +679,20 @@ def write_report(rep, args, machine, load0, load1, total, refs, refs_13, refs_ex
                 ratios_scipy_cpp.append(min(sc) / cpp[p]["time"])
             if co:
                 ratios_comp_cpp.append(min(co) / cpp[p]["time"])
+    return ratios_scipy, ratios_comp, ratios_scipy_cpp, ratios_comp_cpp
+
+
+def ratio_target(name, ratios, digits, goal):
+    per_point = ", ".join(f"{x:.{digits}f}x" for x in ratios)
+    return target_line(name, f"min {min(ratios):.{digits}f}x (per point: {per_point})", min(ratios) >= goal)
+
+
+def sweep_target(args, run):
     eff = util = None
-    for r in sweep_rows:
+    for r in run.sweep_rows:
         if r["solver"].endswith(f"threads {args.threads}") and args.threads > 1:
             eff = float(r["extra"]) if r["extra"] not in ("", "nan") else None
             util = float(r["cpu_utilisation"]) if r.get("cpu_utilisation") else None
-    mem_mb = None
-    if "maxrss_kb" in mem.get("sweep", {}) and "maxrss_kb" in mem.get("baseline", {}):
-        mem_mb = (mem["sweep"]["maxrss_kb"] - mem["baseline"]["maxrss_kb"]) / 1024.0
-    w("## Targets")
-    w()
-    tl = []
-    if ratios_scipy:
-        tl.append(target_line("gearcore (Python API) >= 100x faster than the scipy peer (faster of DOP853/LSODA) "
-                              "at every point", "min " + f"{min(ratios_scipy):.1f}x (per point: "
-                              + ", ".join(f"{x:.1f}x" for x in ratios_scipy) + ")", min(ratios_scipy) >= 100))
-    if ratios_scipy_cpp:
-        tl.append(target_line("the same, gearcore C++ binary", f"min {min(ratios_scipy_cpp):.1f}x (per point: "
-                              + ", ".join(f"{x:.1f}x" for x in ratios_scipy_cpp) + ")", min(ratios_scipy_cpp) >= 100))
-    if ratios_comp:
-        tl.append(target_line("gearcore (Python API) >= 3x faster than the best compiled peer at every point",
-                              f"min {min(ratios_comp):.2f}x (per point: " + ", ".join(f"{x:.2f}x" for x in ratios_comp)
-                              + ")", min(ratios_comp) >= 3))
-    if ratios_comp_cpp:
-        tl.append(target_line("the same, gearcore C++ binary", f"min {min(ratios_comp_cpp):.2f}x (per point: "
-                              + ", ".join(f"{x:.2f}x" for x in ratios_comp_cpp) + ")", min(ratios_comp_cpp) >= 3))
     eff_txt = "not measured"
     if eff is not None:
         eff_txt = f"{100 * eff:.1f} %"
@@ -605,8 +700,28 @@ def write_report(rep, args, machine, load0, load1, total, refs, refs_13, refs_ex
             eff_txt += f" (CPU time / (p x wall) {100 * util:.0f} %" + (
                 ": another process held a core, so this figure measures the machine, not gearcore)" if util < 0.9
                 else ")")
-    tl.append(target_line(f"300-speed C++ sweep: parallel efficiency >= 85 % on {args.threads} cores", eff_txt,
-                          (eff >= 0.85) if eff is not None else None))
+    return target_line(f"300-speed C++ sweep: parallel efficiency >= 85 % on {args.threads} cores", eff_txt,
+                       (eff >= 0.85) if eff is not None else None)
+
+
+def target_lines(args, run, cpp):
+    ratios_scipy, ratios_comp, ratios_scipy_cpp, ratios_comp_cpp = speed_ratios(run, cpp)
+    mem, repro = run.mem, run.repro
+    mem_mb = None
+    if "maxrss_kb" in mem.get("sweep", {}) and "maxrss_kb" in mem.get("baseline", {}):
+        mem_mb = (mem["sweep"]["maxrss_kb"] - mem["baseline"]["maxrss_kb"]) / 1024.0
+    tl = []
+    if ratios_scipy:
+        tl.append(ratio_target("gearcore (Python API) >= 100x faster than the scipy peer (faster of DOP853/LSODA) "
+                               "at every point", ratios_scipy, 1, 100))
+    if ratios_scipy_cpp:
+        tl.append(ratio_target("the same, gearcore C++ binary", ratios_scipy_cpp, 1, 100))
+    if ratios_comp:
+        tl.append(ratio_target("gearcore (Python API) >= 3x faster than the best compiled peer at every point",
+                               ratios_comp, 2, 3))
+    if ratios_comp_cpp:
+        tl.append(ratio_target("the same, gearcore C++ binary", ratios_comp_cpp, 2, 3))
+    tl.append(sweep_target(args, run))
     rt = repro.get("time")
     tl.append(target_line("`gearcore reproduce` (the full study) < 60 s",
                           repro["status"] if (rt is None or rt == float("inf")) else f"{rt:.1f} s ({repro['status']})",
@@ -614,36 +729,33 @@ def write_report(rep, args, machine, load0, load1, total, refs, refs_13, refs_ex
     tl.append(target_line("300-point sweep peak memory beyond the interpreter < 200 MB",
                           f"{mem_mb:.1f} MB" if mem_mb is not None else "not measured",
                           None if mem_mb is None else mem_mb < 200))
-    rep.table(["target", "measured", "verdict"], tl)
+    return ["## Targets", ""] + md_table(["target", "measured", "verdict"], tl)
 
-    # ---- time per point
-    w("## Time per point at matched accuracy (DF error <= 1e-6 relative)")
-    w()
-    w(f"DF error: relative to gearcore's converged reference (rtol {REF_RTOL:g}, atol {REF_ATOL:g}). Each cell: "
-      "time per point, then the setting used and the DF error reached. Setting = fastest rung of a ladder "
-      "whose DF error, and the next tighter rung's, are <= 1e-6 (atol = rtol/100 throughout; RK4: steps per "
-      "undamped natural period T_n = 2 pi / wn).")
-    w()
-    cols = ["gearcore Python API", "gearcore C++", "scipy DOP853", "scipy LSODA", "RK4 numba", "LSODA numbalsoda"]
-    data = [gc_py, cpp, sp["DOP853"], sp["LSODA"], rk4, lsn]
 
-    def cell(d, p):
-        v = d.get(p) if d else None
-        if not v or v.get("time") is None:
-            return "n/a"
-        t = v["time"]
-        ts = (f"{t * 1e3:.1f} ms" if t < 1 else f"{t:.2f} s") if t == t else "n/a"
-        if v.get("extrapolated"):
-            ts += " (extrapolated)"
-        e = v.get("err", float("nan"))
-        return f"{ts} ({v['setting']}, err {e:.1e})"
+POINT_COLUMNS = ["gearcore Python API", "gearcore C++", "scipy DOP853", "scipy LSODA", "RK4 numba", "LSODA numbalsoda"]
 
-    rep.table(["point"] + cols, [[point_label(p)] + [cell(d, p) for d in data] for p in POINTS])
-    w("Ratios peer time / gearcore time (> 1: gearcore faster):")
-    w()
+
+def point_data(run, cpp):
+    """Per-point result dicts in the order of POINT_COLUMNS."""
+    return [run.gc_py, cpp, run.sp["DOP853"], run.sp["LSODA"], run.rk4, run.lsn]
+
+
+def time_cell(d, p):
+    v = d.get(p) if d else None
+    if not v or v.get("time") is None:
+        return "n/a"
+    t = v["time"]
+    ts = (f"{t * 1e3:.1f} ms" if t < 1 else f"{t:.2f} s") if t == t else "n/a"
+    if v.get("extrapolated"):
+        ts += " (extrapolated)"
+    e = v.get("err", float("nan"))
+    return f"{ts} ({v['setting']}, err {e:.1e})"
+
+
+def ratio_rows(run, cpp, data):
     rows = []
     for p in POINTS:
-        g, c = gc_py[p]["time"], (cpp[p]["time"] if cpp[p] else float("nan"))
+        g, c = run.gc_py[p]["time"], (cpp[p]["time"] if cpp[p] else float("nan"))
         row = [point_label(p), f"{c / g:.2f}" if c == c else "n/a"]
         for d in data[2:]:
             v = d.get(p) if d else None
@@ -652,75 +764,93 @@ def write_report(rep, args, machine, load0, load1, total, refs, refs_13, refs_ex
             else:
                 row.append("n/a")
         rows.append(row)
-    rep.table(["point", "C++ / Python API"] + [f"{n} (vs Python API / vs C++)" for n in cols[2:]], rows)
-    if not nbl_status:
-        w("LSODA with a compiled RHS: `pip install numbalsoda` failed on this machine, so that peer is missing.")
-        w()
-    for name, d in zip(cols, data):
+    return rows
+
+
+def time_per_point_lines(run, cpp):
+    cols, data = POINT_COLUMNS, point_data(run, cpp)
+    lines = ["## Time per point at matched accuracy (DF error <= 1e-6 relative)", "",
+             f"DF error: relative to gearcore's converged reference (rtol {REF_RTOL:g}, atol {REF_ATOL:g}). Each cell: "
+             "time per point, then the setting used and the DF error reached. Setting = fastest rung of a ladder "
+             "whose DF error, and the next tighter rung's, are <= 1e-6 (atol = rtol/100 throughout; RK4: steps per "
+             "undamped natural period T_n = 2 pi / wn).", ""]
+    lines += md_table(["point"] + cols, [[point_label(p)] + [time_cell(d, p) for d in data] for p in POINTS])
+    lines += ["Ratios peer time / gearcore time (> 1: gearcore faster):", ""]
+    lines += md_table(["point", "C++ / Python API"] + [f"{n} (vs Python API / vs C++)" for n in cols[2:]],
+                      ratio_rows(run, cpp, data))
+    if not run.nbl_status:
+        lines += ["LSODA with a compiled RHS: `pip install numbalsoda` failed on this machine, so that peer is missing.",
+                  ""]
+    work = [[point_label(p)] + [f"{v.get('steps', '-')} / {v.get('rhs', '-')}" if v and "rhs" in v else "n/a"
+                                for v in ((d or {}).get(p) for d in data)] for p in POINTS]
+    return lines + ["Work at the chosen settings (steps / RHS evaluations):", ""] + md_table(["point"] + cols, work)
+
+
+def point_csv_rows(run, cpp):
+    rows = []
+    for name, d in zip(POINT_COLUMNS, point_data(run, cpp)):
         for p in POINTS:
             v = (d or {}).get(p)
+            g = run.gc_py[p]["time"]
             if v and v.get("time") is not None:
-                rep.csv_row(section="point", point=point_label(p), solver=name, setting=v.get("setting", ""),
-                            time_s=v["time"], df=v.get("df", ""), df_ref=refs[p], df_rel_err=v.get("err", ""),
-                            steps=v.get("steps", ""), rhs_evals=v.get("rhs", ""),
-                            ratio_to_gearcore=v["time"] / gc_py[p]["time"] if gc_py[p]["time"] == gc_py[p]["time"] else "",
-                            note="extrapolated" if v.get("extrapolated") else "")
-    w("Work at the chosen settings (steps / RHS evaluations):")
-    w()
-    rows = []
-    for p in POINTS:
-        row = [point_label(p)]
-        for d in data:
-            v = (d or {}).get(p)
-            row.append(f"{v.get('steps', '-')} / {v.get('rhs', '-')}" if v and "rhs" in v else "n/a")
-        rows.append(row)
-    rep.table(["point"] + cols, rows)
+                rows.append(dict(section="point", point=point_label(p), solver=name, setting=v.get("setting", ""),
+                                 time_s=v["time"], df=v.get("df", ""), df_ref=run.refs[p], df_rel_err=v.get("err", ""),
+                                 steps=v.get("steps", ""), rhs_evals=v.get("rhs", ""),
+                                 ratio_to_gearcore=v["time"] / g if g == g else "",
+                                 note="extrapolated" if v.get("extrapolated") else ""))
+    return rows
 
-    # ---- cross-validation
-    w("## Cross-validation: peers at tight settings against gearcore")
-    w()
-    w(f"gearcore's reference: rtol {REF_RTOL:g}, atol {REF_ATOL:g}, the preset as shipped. Its own convergence: "
-      "change to rtol 1e-13, atol 1e-15 in the third column."
-      + (" gearcore continues the damping product h(|v|) sign(v) linearly below "
-         "`contact.rate_regularization_m_per_s` (1e-5 m/s by default); the peers implement the exact law, so "
-         "the fourth column gives gearcore with that key set to 0 (the exact law), and the peers' deviations are "
-         "given against both." if G.exact_key else ""))
-    w()
+
+def cross_validation_lines(run):
+    exact = run.G.exact_key
+    refs, refs_exact = run.refs, run.refs_exact
+    lines = ["## Cross-validation: peers at tight settings against gearcore", "",
+             f"gearcore's reference: rtol {REF_RTOL:g}, atol {REF_ATOL:g}, the preset as shipped. Its own convergence: "
+             "change to rtol 1e-13, atol 1e-15 in the third column."
+             + (" gearcore continues the damping product h(|v|) sign(v) linearly below "
+                "`contact.rate_regularization_m_per_s` (1e-5 m/s by default); the peers implement the exact law, so "
+                "the fourth column gives gearcore with that key set to 0 (the exact law), and the peers' deviations "
+                "are given against both." if exact else ""), ""]
     hdr = ["point", "gearcore ref DF", "ref change at 1e-13"]
-    if G.exact_key:
+    if exact:
         hdr += ["gearcore exact law DF", "regularisation effect"]
-    names = list(next(iter(xval.values())).keys()) if xval else []
-    hdr += [f"{n}: DF (dev. vs ref" + (" / vs exact)" if G.exact_key else ")") for n in names]
+    names = list(next(iter(run.xval.values())).keys()) if run.xval else []
+    hdr += [f"{n}: DF (dev. vs ref" + (" / vs exact)" if exact else ")") for n in names]
     rows = []
     for p in POINTS:
-        row = [point_label(p), f"{refs[p]:.10f}", f"{refs_13[p] / refs[p] - 1:.1e}"]
-        if G.exact_key:
+        row = [point_label(p), f"{refs[p]:.10f}", f"{run.refs_13[p] / refs[p] - 1:.1e}"]
+        if exact:
             row += [f"{refs_exact[p]:.10f}", f"{refs_exact[p] / refs[p] - 1:.1e}"]
         for n in names:
-            v = xval[p][n]
-            s = f"{v:.10f} ({v / refs[p] - 1:+.1e}" + (f" / {v / refs_exact[p] - 1:+.1e})" if G.exact_key else ")")
+            v = run.xval[p][n]
+            s = f"{v:.10f} ({v / refs[p] - 1:+.1e}" + (f" / {v / refs_exact[p] - 1:+.1e})" if exact else ")")
             row.append(s if v == v else "n/a (timed out)")
-            rep.csv_row(section="cross_validation", point=point_label(p), solver=n, df=v, df_ref=refs[p],
-                        df_rel_err=rel_err(v, refs[p]), note=f"vs exact law: {rel_err(v, refs_exact[p]):.2e}"
-                        if G.exact_key else "")
         rows.append(row)
-    rep.table(hdr, rows)
+    return lines + md_table(hdr, rows)
 
-    # ---- ladders
-    w("### Tuning ladders (DF error per setting; the chosen rung in bold)")
-    w()
+
+def cross_validation_csv_rows(run):
+    exact = run.G.exact_key
+    names = list(next(iter(run.xval.values())).keys()) if run.xval else []
+    return [dict(section="cross_validation", point=point_label(p), solver=n, df=run.xval[p][n], df_ref=run.refs[p],
+                 df_rel_err=rel_err(run.xval[p][n], run.refs[p]),
+                 note=f"vs exact law: {rel_err(run.xval[p][n], run.refs_exact[p]):.2e}" if exact else "")
+            for p in POINTS for n in names]
+
+
+def ladder_lines(args, run):
+    lines = ["### Tuning ladders (DF error per setting; the chosen rung in bold)", ""]
     gc_name = ("gearcore (rtol; ladder walked by the C++ binary with single runs, C++ times; the Python API "
-               "runs at the binary's pick)" if any((gc_py.get(p) or {}).get("picked_by") for p in POINTS)
+               "runs at the binary's pick)" if any((run.gc_py.get(p) or {}).get("picked_by") for p in POINTS)
                else "gearcore Python API (rtol)")
-    for name, d, fmt_set in ((gc_name, gc_py, lambda s: f"{s:.0e}"),
-                             ("RK4 numba (steps per T_n)", rk4, lambda s: f"{s}"),
-                             ("LSODA numbalsoda (rtol)", lsn, lambda s: f"{s:.0e}"),
-                             ("scipy DOP853 (rtol)", sp["DOP853"], lambda s: f"{s:.0e}"),
-                             ("scipy LSODA (rtol)", sp["LSODA"], lambda s: f"{s:.0e}")):
+    for name, d, fmt_set in ((gc_name, run.gc_py, lambda s: f"{s:.0e}"),
+                             ("RK4 numba (steps per T_n)", run.rk4, lambda s: f"{s}"),
+                             ("LSODA numbalsoda (rtol)", run.lsn, lambda s: f"{s:.0e}"),
+                             ("scipy DOP853 (rtol)", run.sp["DOP853"], lambda s: f"{s:.0e}"),
+                             ("scipy LSODA (rtol)", run.sp["LSODA"], lambda s: f"{s:.0e}")):
         if not d or not any("ladder" in (d.get(p) or {}) for p in POINTS):
             continue
-        w(f"{name}:")
-        w()
+        lines += [f"{name}:", ""]
         for p in POINTS:
             v = d.get(p) or {}
             if "ladder" not in v:
@@ -729,72 +859,93 @@ def write_report(rep, args, machine, load0, load1, total, refs, refs_13, refs_ex
             for s, e, t in v["ladder"]:
                 txt = f"{fmt_set(s)}: {e:.1e} ({t * 1e3:.0f} ms)"
                 items.append(f"**{txt}**" if v.get("setting", "").endswith(fmt_set(s)) else txt)
-            w(f"- {point_label(p)}: " + ", ".join(items))
-        w()
+            lines.append(f"- {point_label(p)}: " + ", ".join(items))
+        lines.append("")
     if not args.tune_scipy and not args.skip_scipy:
-        w("scipy peers: run once at the rungs stored in `SCIPY_RTOL` (found with `run_bench.py --tune-scipy`, same "
-          "rule) and verified above; a failing verification moves one rung tighter.")
-        w()
+        lines += ["scipy peers: run once at the rungs stored in `SCIPY_RTOL` (found with `run_bench.py --tune-scipy`, "
+                  "same rule) and verified above; a failing verification moves one rung tighter.", ""]
+    return lines
 
-    # ---- C++
-    w("## gearcore C++ binary (bench/gearcore_bench)")
-    w()
-    if cpp_err:
-        w(f"Not run: {cpp_err}")
-        w()
-    elif cpp_md:
-        w("`gearcore_bench --tune --compare --sweep 300 --sweep-threads 1," + str(args.threads) + "`:")
-        w()
-        for line in cpp_md.splitlines():
-            if line.startswith("## "):
-                continue
-            w(line.replace("### ", "### C++: "))
-        if sweep_retry:
-            if "error" in sweep_retry:
-                w(f"(A second sweep, run because the first parallel sweep did not get all cores, failed: "
-                  f"{sweep_retry['error']})")
-            else:
-                w(f"The first {args.threads}-thread sweep got {100 * (sweep_retry['first_util'] or 0):.0f} % of "
-                  f"{args.threads} cores (another process was running), so the sweep was measured once more at the end "
-                  f"(load average then {sweep_retry['load'][0]:.2f}): {100 * (sweep_retry['util'] or 0):.0f} % of the "
-                  f"cores; the {'second' if sweep_retry.get('used') else 'first'} measurement is used above and in "
-                  "the targets. The second one:")
-                w()
-                for line in sweep_retry["md"].splitlines():
-                    if line.startswith("## ") or line.startswith("Reference DF"):
-                        continue
-                    w(line.replace("### ", "### C++ (second run): "))
-        for r in cpp_rows:
-            rep.csv_row(section="cpp_" + r["section"], point=r["point"], solver=r["solver"],
-                        setting=f"rtol {float(r['rtol']):.0e}" if r["rtol"] else "", time_s=r["time_s"], df=r["df"],
-                        df_ref=r["df_ref"], df_rel_err=r["df_rel_err"], steps=r["steps"], rhs_evals=r["rhs_evals"],
-                        note=(f"{r['extra_key']} {r['extra']}" if r.get("extra_key") else ""))
 
-    # ---- reproduce, memory
-    w("## `gearcore reproduce`")
-    w()
+def sweep_retry_lines(args, sweep_retry):
+    if "error" in sweep_retry:
+        return [f"(A second sweep, run because the first parallel sweep did not get all cores, failed: "
+                f"{sweep_retry['error']})"]
+    lines = [f"The first {args.threads}-thread sweep got {100 * (sweep_retry['first_util'] or 0):.0f} % of "
+             f"{args.threads} cores (another process was running), so the sweep was measured once more at the end "
+             f"(load average then {sweep_retry['load'][0]:.2f}): {100 * (sweep_retry['util'] or 0):.0f} % of the "
+             f"cores; the {'second' if sweep_retry.get('used') else 'first'} measurement is used above and in "
+             "the targets. The second one:", ""]
+    return lines + [line.replace("### ", "### C++ (second run): ") for line in sweep_retry["md"].splitlines()
+                    if not (line.startswith("## ") or line.startswith("Reference DF"))]
+
+
+def cpp_lines(args, run):
+    lines = ["## gearcore C++ binary (bench/gearcore_bench)", ""]
+    if run.cpp_err:
+        return lines + [f"Not run: {run.cpp_err}", ""]
+    if not run.cpp_md:
+        return lines
+    lines += ["`gearcore_bench --tune --compare --sweep 300 --sweep-threads 1," + str(args.threads) + "`:", ""]
+    lines += [line.replace("### ", "### C++: ") for line in run.cpp_md.splitlines() if not line.startswith("## ")]
+    if run.sweep_retry:
+        lines += sweep_retry_lines(args, run.sweep_retry)
+    return lines
+
+
+def cpp_csv_rows(run):
+    if run.cpp_err or not run.cpp_md:
+        return []
+    return [dict(section="cpp_" + r["section"], point=r["point"], solver=r["solver"],
+                 setting=f"rtol {float(r['rtol']):.0e}" if r["rtol"] else "", time_s=r["time_s"], df=r["df"],
+                 df_ref=r["df_ref"], df_rel_err=r["df_rel_err"], steps=r["steps"], rhs_evals=r["rhs_evals"],
+                 note=(f"{r['extra_key']} {r['extra']}" if r.get("extra_key") else "")) for r in run.cpp_rows]
+
+
+def reproduce_lines(run):
+    repro = run.repro
     if repro.get("time") is None:
-        w("not available yet (`gearcore reproduce --help` fails" + (": " + repro["detail"][0] if repro.get("detail")
-                                                                     else "") + ").")
+        text = "not available yet (`gearcore reproduce --help` fails" + (
+            ": " + repro["detail"][0] if repro.get("detail") else "") + ")."
     else:
-        w(f"`gearcore reproduce --out <tmpdir>`: {repro['time']:.1f} s, {repro['status']}.")
-    w()
-    rep.csv_row(section="reproduce", solver="gearcore reproduce", time_s=repro.get("time") or "",
-                note=repro["status"])
-    w("## Peak memory of a 300-point sweep")
-    w()
-    b, s = mem.get("baseline", {}), mem.get("sweep", {})
+        text = f"`gearcore reproduce --out <tmpdir>`: {repro['time']:.1f} s, {repro['status']}."
+    return ["## `gearcore reproduce`", "", text, ""]
+
+
+def memory_lines(args, run):
+    b, s = run.mem.get("baseline", {}), run.mem.get("sweep", {})
     if "maxrss_kb" in b and "maxrss_kb" in s:
-        w(f"Subprocess running `gearcore._core.simulate_many` over 300 speeds (50..3000 rpm, 5000 N m, rtol "
-          f"{sweep_rtol:.0e}, {args.threads} threads, all 300 results kept): max RSS {s['maxrss_kb'] / 1024:.1f} MB; "
-          f"baseline subprocess that only imports gearcore and loads the model: {b['maxrss_kb'] / 1024:.1f} MB; "
-          f"**peak beyond the interpreter: {(s['maxrss_kb'] - b['maxrss_kb']) / 1024:.1f} MB**. "
-          f"The sweep took {s['wall_s']:.1f} s there ({s['failed']} failed points).")
-        rep.csv_row(section="sweep_memory", solver="gearcore._core.simulate_many", time_s=s["wall_s"],
-                    note=f"peak RSS beyond baseline MB {(s['maxrss_kb'] - b['maxrss_kb']) / 1024:.1f}")
+        text = (f"Subprocess running `gearcore._core.simulate_many` over 300 speeds (50..3000 rpm, 5000 N m, rtol "
+                f"{run.sweep_rtol:.0e}, {args.threads} threads, all 300 results kept): max RSS "
+                f"{s['maxrss_kb'] / 1024:.1f} MB; baseline subprocess that only imports gearcore and loads the "
+                f"model: {b['maxrss_kb'] / 1024:.1f} MB; **peak beyond the interpreter: "
+                f"{(s['maxrss_kb'] - b['maxrss_kb']) / 1024:.1f} MB**. "
+                f"The sweep took {s['wall_s']:.1f} s there ({s['failed']} failed points).")
     else:
-        w(f"not measured: {b.get('error', '')} {s.get('error', '')}")
-    w()
+        text = f"not measured: {b.get('error', '')} {s.get('error', '')}"
+    return ["## Peak memory of a 300-point sweep", "", text, ""]
+
+
+def reproduce_memory_csv_rows(run):
+    rows = [dict(section="reproduce", solver="gearcore reproduce", time_s=run.repro.get("time") or "",
+                 note=run.repro["status"])]
+    b, s = run.mem.get("baseline", {}), run.mem.get("sweep", {})
+    if "maxrss_kb" in b and "maxrss_kb" in s:
+        rows.append(dict(section="sweep_memory", solver="gearcore._core.simulate_many", time_s=s["wall_s"],
+                         note=f"peak RSS beyond baseline MB {(s['maxrss_kb'] - b['maxrss_kb']) / 1024:.1f}"))
+    return rows
+
+
+def write_report(rep, args, run):
+    """Render run into rep: the markdown report section by section, and the CSV rows."""
+    cpp = cpp_per_point(run)
+    for lines in (header_lines(run), machine_lines(run), target_lines(args, run, cpp),
+                  time_per_point_lines(run, cpp), cross_validation_lines(run), ladder_lines(args, run),
+                  cpp_lines(args, run), reproduce_lines(run), memory_lines(args, run)):
+        for line in lines:
+            rep.w(line)
+    rep.rows += (point_csv_rows(run, cpp) + cross_validation_csv_rows(run) + cpp_csv_rows(run)
+                 + reproduce_memory_csv_rows(run))
 
 
 if __name__ == "__main__":
