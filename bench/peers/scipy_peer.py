@@ -43,16 +43,78 @@ def _next_kink_direction(m: PyModel, flank: int, tau: float, y) -> float:
     return -1.0 if rp - rm > 0 else 1.0
 
 
+class _Events:
+    """The terminal event functions of the model: contact entries and exits, penetration-rate kinks."""
+
+    def __init__(self, m: PyModel):
+        self.entry = [_event(m.g_drive, +1.0), _event(m.g_back, -1.0)]
+        self.exit_drive = _event(m.g_drive, -1.0)
+        self.exit_back = _event(m.g_back, +1.0)
+        self.kink_drive = {d: _event(m.g_rate_drive, d) for d in (-1.0, 1.0)}
+        self.kink_back = {d: _event(m.g_rate_back, d) for d in (-1.0, 1.0)}
+
+    def active(self, m: PyModel, flank: int, kink_dir, tau: float, y):
+        """The events of the next segment on `flank` (0: free flight); (events, kink direction)."""
+        if flank == 0:
+            return list(self.entry), kink_dir
+        if kink_dir is None:
+            kink_dir = _next_kink_direction(m, flank, tau, y)
+        if flank == 1:
+            return [self.exit_drive, self.kink_drive[kink_dir]], kink_dir
+        return [self.exit_back, self.kink_back[kink_dir]], kink_dir
+
+
+def _record_steps(m: PyModel, sol, candidates: list, best_sampled: float) -> float:
+    """Append the record steps of one segment to candidates (sampled |force| at ends and midpoint);
+    returns the largest sampled |force| so far."""
+    ts = sol.t
+    for i in range(ts.size - 1):
+        ta, tb = ts[i], ts[i + 1]
+        if tb <= ta:
+            continue
+        ym = sol.sol(0.5 * (ta + tb))
+        fs = max(abs(m.force(ta, *sol.y[:, i])), abs(m.force(0.5 * (ta + tb), ym[0], ym[1])),
+                 abs(m.force(tb, *sol.y[:, i + 1])))
+        best_sampled = max(best_sampled, fs)
+        candidates.append((fs, ta, tb, sol.sol))
+    return best_sampled
+
+
+def _after_segment(sol, flank: int, kink_dir, t_end: float):
+    """State after a segment and the contact state the event that ended it leads to;
+    (tau, y, flank, kink_dir, event hit)."""
+    hit = next((i for i, te in enumerate(sol.t_events) if te.size), None)
+    if hit is None:
+        return t_end, sol.y[:, -1], flank, kink_dir, False
+    tau, y = float(sol.t_events[hit][0]), sol.y_events[hit][0].copy()
+    if flank == 0:
+        flank, kink_dir = (1 if hit == 0 else 2), None
+    elif hit == 0:
+        flank, kink_dir = 0, None
+    else:
+        kink_dir = -kink_dir
+    return tau, y, flank, kink_dir, True
+
+
+def _refined_max(m: PyModel, candidates: list, best_sampled: float):
+    """Golden-section refinement of every step within 1 % of the sampled maximum; (tau, |force|)."""
+    keep = [(ta, tb, s) for fs, ta, tb, s in candidates if fs >= 0.99 * best_sampled]
+    by_t = {}
+    for ta, tb, s in keep:
+        by_t[(ta, tb)] = s
+    best_t, best = 0.0, -1.0
+    for (ta, tb), s in by_t.items():
+        t, f = refine_max(lambda t: abs(m.force(t, *s(t))), [(ta, tb)])
+        if f > best:
+            best_t, best = t, f
+    return best_t, best
+
+
 def simulate(params: Params, method: str = "DOP853", rtol: float = 1e-9, atol: float | None = None,
              max_wall_s: float | None = None) -> dict:
     atol = rtol * 1e-2 if atol is None else atol
     m = PyModel(params)
-    ev_entry_drive = _event(m.g_drive, +1.0)
-    ev_entry_back = _event(m.g_back, -1.0)
-    ev_exit_drive = _event(m.g_drive, -1.0)
-    ev_exit_back = _event(m.g_back, +1.0)
-    kink_drive = {d: _event(m.g_rate_drive, d) for d in (-1.0, 1.0)}
-    kink_back = {d: _event(m.g_rate_back, d) for d in (-1.0, 1.0)}
+    ev = _Events(m)
 
     t0 = time.perf_counter()
     tau = m.tau0
@@ -67,15 +129,7 @@ def simulate(params: Params, method: str = "DOP853", rtol: float = 1e-9, atol: f
     t_record_end = m.tau_record
     for phase, t_end in ((0, 0.0), (1, t_record_end)):
         while tau < t_end:
-            if flank == 0:
-                events = [ev_entry_drive, ev_entry_back]
-            else:
-                if kink_dir is None:
-                    kink_dir = _next_kink_direction(m, flank, tau, y)
-                if flank == 1:
-                    events = [ev_exit_drive, kink_drive[kink_dir]]
-                else:
-                    events = [ev_exit_back, kink_back[kink_dir]]
+            events, kink_dir = ev.active(m, flank, kink_dir, tau, y)
             sol = solve_ivp(m.rhs, (tau, t_end), y, method=method, rtol=rtol, atol=atol, events=events,
                             dense_output=(phase == 1))
             segments += 1
@@ -83,28 +137,9 @@ def simulate(params: Params, method: str = "DOP853", rtol: float = 1e-9, atol: f
                 raise RuntimeError(f"solve_ivp {method} failed at tau = {tau}: {sol.message}")
             steps += sol.t.size - 1
             if phase == 1:
-                ts = sol.t
-                for i in range(ts.size - 1):
-                    ta, tb = ts[i], ts[i + 1]
-                    if tb <= ta:
-                        continue
-                    ym = sol.sol(0.5 * (ta + tb))
-                    fs = max(abs(m.force(ta, *sol.y[:, i])), abs(m.force(0.5 * (ta + tb), ym[0], ym[1])),
-                             abs(m.force(tb, *sol.y[:, i + 1])))
-                    best_sampled = max(best_sampled, fs)
-                    candidates.append((fs, ta, tb, sol.sol))
-            hit = next((i for i, te in enumerate(sol.t_events) if te.size), None)
-            if hit is None:
-                tau, y = t_end, sol.y[:, -1]
-            else:
-                nev += 1
-                tau, y = float(sol.t_events[hit][0]), sol.y_events[hit][0].copy()
-                if flank == 0:
-                    flank, kink_dir = (1 if hit == 0 else 2), None
-                elif hit == 0:
-                    flank, kink_dir = 0, None
-                else:
-                    kink_dir = -kink_dir
+                best_sampled = _record_steps(m, sol, candidates, best_sampled)
+            tau, y, flank, kink_dir, hit = _after_segment(sol, flank, kink_dir, t_end)
+            nev += hit
             if max_wall_s is not None and time.perf_counter() - t0 > max_wall_s:
                 done = False
                 break
@@ -116,16 +151,7 @@ def simulate(params: Params, method: str = "DOP853", rtol: float = 1e-9, atol: f
     fraction = 1.0 if done else (tau - m.tau0) / total
     df = best_t = float("nan")
     if done:
-        keep = [(ta, tb, s) for fs, ta, tb, s in candidates if fs >= 0.99 * best_sampled]
-        by_t = {}
-        for ta, tb, s in keep:
-            by_t[(ta, tb)] = s
-
-        best_t, best = 0.0, -1.0
-        for (ta, tb), s in by_t.items():
-            t, f = refine_max(lambda t: abs(m.force(t, *s(t))), [(ta, tb)])
-            if f > best:
-                best_t, best = t, f
+        best_t, best = _refined_max(m, candidates, best_sampled)
         df = best / m.F0
         wall = time.perf_counter() - t0
     return dict(df=df, steps=steps, rhs_evals=m.nfev, events=nev, segments=segments, wall_s=wall, done=done,
