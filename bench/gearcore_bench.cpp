@@ -125,93 +125,130 @@ std::vector<std::string> split(const std::string& s, char sep) {
   return out;
 }
 
-Args parse(int argc, char** argv) {
-  Args a;
-  auto value = [&](int& i) -> std::string {
+// The command line, one flag at a time; value() takes the flag's argument.
+struct ArgReader {
+  int argc;
+  char** argv;
+  int i = 1;
+  std::string value() {
     if (i + 1 >= argc) usage(std::string(argv[i]) + " needs a value");
     return argv[++i];
-  };
-  for (int i = 1; i < argc; ++i) {
-    const std::string f = argv[i];
-    if (f == "--points") {
-      a.points.clear();
-      for (const auto& p : split(value(i), ',')) {
-        const auto parts = split(p, ':');
-        if (parts.size() < 2 || parts.size() > 3) usage("--points: expected RPM:TORQUE[:EXPONENT], got '" + p + "'");
-        a.points.push_back({to_double(parts[0], f), to_double(parts[1], f), parts.size() == 3 ? to_double(parts[2], f) : 1.5});
-      }
-    } else if (f == "--rtol") {
-      a.rtol = to_double(value(i), f);
-    } else if (f == "--atol") {
-      a.atol = to_double(value(i), f);
-      a.atol_given = true;
-    } else if (f == "--tune") {
-      a.tune = true;
-    } else if (f == "--target") {
-      a.target = to_double(value(i), f);
-    } else if (f == "--ref-rtol") {
-      a.ref_rtol = to_double(value(i), f);
-    } else if (f == "--ref-atol") {
-      a.ref_atol = to_double(value(i), f);
-    } else if (f == "--method") {
-      const auto v = value(i);
-      if (v == "adams") a.solver.method = IntegratorMethod::adams;
-      else if (v == "bdf") a.solver.method = IntegratorMethod::bdf;
-      else usage("--method: expected adams or bdf");
-    } else if (f == "--nonlinear") {
-      const auto v = value(i);
-      if (v == "fixed_point") a.solver.nonlinear = NonlinearSolverKind::fixed_point;
-      else if (v == "newton") a.solver.nonlinear = NonlinearSolverKind::newton;
-      else usage("--nonlinear: expected fixed_point or newton");
-    } else if (f == "--kink-roots") {
-      const auto v = value(i);
-      if (v == "on") a.solver.kink_roots = true;
-      else if (v == "off") a.solver.kink_roots = false;
-      else usage("--kink-roots: expected on or off");
-    } else if (f == "--vector") {
-      const auto v = value(i);
-      if (v == "small") a.solver.small_vector = true;
-      else if (v == "serial") a.solver.small_vector = false;
-      else usage("--vector: expected small or serial");
-    } else if (f == "--compare") {
-      a.compare = true;
-    } else if (f == "--no-points") {
-      a.run_points = false;
-    } else if (f == "--sweep") {
-      a.sweep = static_cast<int>(to_double(value(i), f));
-    } else if (f == "--sweep-range") {
-      const auto parts = split(value(i), ':');
-      if (parts.size() != 2) usage("--sweep-range: expected LO:HI");
-      a.sweep_lo = to_double(parts[0], f);
-      a.sweep_hi = to_double(parts[1], f);
-    } else if (f == "--sweep-torque") {
-      a.sweep_torque = to_double(value(i), f);
-    } else if (f == "--sweep-rtol") {
-      a.sweep_rtol = to_double(value(i), f);
-    } else if (f == "--sweep-threads") {
-      for (const auto& t : split(value(i), ',')) a.sweep_threads.push_back(static_cast<int>(to_double(t, f)));
-    } else if (f == "--repeat") {
-      a.repeat = std::max(1, static_cast<int>(to_double(value(i), f)));
-    } else if (f == "--min-time") {
-      a.min_time = to_double(value(i), f);
-    } else if (f == "--csv") {
-      a.csv = value(i);
-    } else if (f == "--md") {
-      a.md = value(i);
-    } else if (f == "--grid") {
-      a.grid = true;
-    } else if (f == "--grid-rtols") {
-      a.grid_rtols.clear();
-      for (const auto& t : split(value(i), ',')) a.grid_rtols.push_back(to_double(t, f));
-    } else if (f == "--profile") {
-      a.profile = true;
-    } else if (f == "--quiet") {
-      a.quiet = true;
-    } else if (f == "-h" || f == "--help") {
-      usage("help");
-    } else {
-      usage("unknown flag " + f);
-    }
+  }
+};
+
+// A two-valued flag: true for `yes`, false for `no`, usage error otherwise.
+bool either(const std::string& flag, const std::string& v, const char* yes, const char* no) {
+  if (v == yes) return true;
+  if (v != no) usage(flag + ": expected " + yes + " or " + no);
+  return false;
+}
+
+bool parse_solver_flag(const std::string& f, ArgReader& r, Solver& s) {
+  if (f == "--method") {
+    s.method = either(f, r.value(), "adams", "bdf") ? IntegratorMethod::adams : IntegratorMethod::bdf;
+  } else if (f == "--nonlinear") {
+    s.nonlinear = either(f, r.value(), "fixed_point", "newton") ? NonlinearSolverKind::fixed_point
+                                                                 : NonlinearSolverKind::newton;
+  } else if (f == "--kink-roots") {
+    s.kink_roots = either(f, r.value(), "on", "off");
+  } else if (f == "--vector") {
+    s.small_vector = either(f, r.value(), "small", "serial");
+  } else {
+    return false;
+  }
+  return true;
+}
+
+bool parse_sweep_flag(const std::string& f, ArgReader& r, Args& a) {
+  if (f == "--sweep") {
+    a.sweep = static_cast<int>(to_double(r.value(), f));
+  } else if (f == "--sweep-range") {
+    const auto parts = split(r.value(), ':');
+    if (parts.size() != 2) usage("--sweep-range: expected LO:HI");
+    a.sweep_lo = to_double(parts[0], f);
+    a.sweep_hi = to_double(parts[1], f);
+  } else if (f == "--sweep-torque") {
+    a.sweep_torque = to_double(r.value(), f);
+  } else if (f == "--sweep-rtol") {
+    a.sweep_rtol = to_double(r.value(), f);
+  } else if (f == "--sweep-threads") {
+    for (const auto& t : split(r.value(), ',')) a.sweep_threads.push_back(static_cast<int>(to_double(t, f)));
+  } else {
+    return false;
+  }
+  return true;
+}
+
+// Timing, output and the modes other than the benchmark points.
+bool parse_run_flag(const std::string& f, ArgReader& r, Args& a) {
+  if (f == "--repeat") {
+    a.repeat = std::max(1, static_cast<int>(to_double(r.value(), f)));
+  } else if (f == "--min-time") {
+    a.min_time = to_double(r.value(), f);
+  } else if (f == "--csv") {
+    a.csv = r.value();
+  } else if (f == "--md") {
+    a.md = r.value();
+  } else if (f == "--grid") {
+    a.grid = true;
+  } else if (f == "--grid-rtols") {
+    a.grid_rtols.clear();
+    for (const auto& t : split(r.value(), ',')) a.grid_rtols.push_back(to_double(t, f));
+  } else if (f == "--profile") {
+    a.profile = true;
+  } else if (f == "--quiet") {
+    a.quiet = true;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+std::vector<Point> parse_points(const std::string& f, const std::string& list) {
+  std::vector<Point> points;
+  for (const auto& p : split(list, ',')) {
+    const auto parts = split(p, ':');
+    if (parts.size() < 2 || parts.size() > 3) usage("--points: expected RPM:TORQUE[:EXPONENT], got '" + p + "'");
+    points.push_back({to_double(parts[0], f), to_double(parts[1], f), parts.size() == 3 ? to_double(parts[2], f) : 1.5});
+  }
+  return points;
+}
+
+bool parse_point_flag(const std::string& f, ArgReader& r, Args& a) {
+  if (f == "--points") {
+    a.points = parse_points(f, r.value());
+  } else if (f == "--rtol") {
+    a.rtol = to_double(r.value(), f);
+  } else if (f == "--atol") {
+    a.atol = to_double(r.value(), f);
+    a.atol_given = true;
+  } else if (f == "--tune") {
+    a.tune = true;
+  } else if (f == "--target") {
+    a.target = to_double(r.value(), f);
+  } else if (f == "--ref-rtol") {
+    a.ref_rtol = to_double(r.value(), f);
+  } else if (f == "--ref-atol") {
+    a.ref_atol = to_double(r.value(), f);
+  } else if (f == "--compare") {
+    a.compare = true;
+  } else if (f == "--no-points") {
+    a.run_points = false;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+Args parse(int argc, char** argv) {
+  Args a;
+  for (ArgReader r{argc, argv}; r.i < argc; ++r.i) {
+    const std::string f = argv[r.i];
+    if (parse_point_flag(f, r, a) || parse_solver_flag(f, r, a.solver) || parse_sweep_flag(f, r, a) ||
+        parse_run_flag(f, r, a))
+      continue;
+    if (f == "-h" || f == "--help") usage("help");
+    usage("unknown flag " + f);
   }
   if (!a.atol_given) a.atol = a.rtol * 1e-2;
   if (a.sweep_threads.empty()) {
@@ -425,6 +462,206 @@ void accuracy_grid(const Args& args, Output& out) {
   out.line("");
 }
 
+// A table's title, a blank line, its header and its rule.
+void table_head(Output& out, const std::string& title, const std::string& head, const std::string& rule) {
+  out.line(title);
+  out.line("");
+  out.line(head);
+  out.line(rule);
+}
+
+// The converged reference DF per point.
+std::vector<double> references(const Args& args) {
+  std::vector<double> refs;
+  for (const auto& p : args.points) {
+    const Solver ref_solver;  // adams / fixed_point, kinks on
+    const auto r = simulate(config_for(p), {p.rpm, p.torque}, options_for(ref_solver, args.ref_rtol, args.ref_atol));
+    refs.push_back(r.df);
+  }
+  return refs;
+}
+
+std::string point_row(const Point& p, const Measurement& m, double ref) {
+  const auto& st = m.result.stats;
+  return "| " + p.label() + " | " + fmt(m.rtol, "%.0e") + " | " + fmt(m.atol, "%.0e") + " | " +
+         fmt(m.time_s * 1e3, "%.1f") + " | " + fmt(1.0 / m.time_s, "%.1f") + " | " + std::to_string(st.steps) +
+         " | " + std::to_string(st.rhs_evals) + " | " + std::to_string(st.root_returns) + " | " +
+         std::to_string(st.kink_roots) + " | " + std::to_string(st.contact_events) + " | " +
+         fmt(m.time_s / mesh_periods(m.result) * 1e6, "%.1f") + " | " + fmt(m.result.df, "%.9f") + " | " +
+         fmt(ref, "%.9f") + " | " + fmt(m.rel_err, "%.1e") + " |";
+}
+
+// The benchmark points at --rtol or tuned; returns the rtol used at every point that ran.
+std::vector<double> benchmark_points(const Args& args, const std::vector<double>& refs, Output& out) {
+  std::vector<double> picked_rtol;
+  table_head(out,
+             std::string("### Benchmark points (") + args.solver.name() +
+                 (args.tune ? ", rtol tuned to DF error <= " + fmt(args.target) : ", rtol " + fmt(args.rtol)) + ")",
+             "| point | rtol | atol | time/point (ms) | points/s | steps | RHS evals | root returns | kink roots | "
+             "contact events | us per mesh period | DF | DF ref | DF rel. error |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+  for (std::size_t i = 0; i < args.points.size(); ++i) {
+    const auto& p = args.points[i];
+    std::vector<Measurement> ladder;
+    Measurement m = args.tune ? tune(p, args.solver, refs[i], args.target, args.repeat, args.min_time, kLadder.size(), &ladder)
+                              : measure(p, args.solver, args.rtol, args.atol, refs[i], args.repeat, args.min_time);
+    for (auto& l : ladder) {
+      l.section = "ladder";
+      out.row(l);
+    }
+    m.section = "point";
+    out.row(m);
+    if (!m.ok) {
+      out.line("| " + p.label() + " | failed: " + m.error + " |||||||||||||");
+      continue;
+    }
+    picked_rtol.push_back(m.rtol);
+    out.line(point_row(p, m, refs[i]));
+  }
+  out.line("");
+  return picked_rtol;
+}
+
+// --compare: every method / nonlinear solver / kink-root choice, tuned and at the default rtol.
+void solver_comparison(const Args& args, const std::vector<double>& refs, Output& out) {
+  const std::vector<Solver> solvers = {
+      {IntegratorMethod::adams, NonlinearSolverKind::fixed_point, true},
+      {IntegratorMethod::adams, NonlinearSolverKind::fixed_point, false},
+      {IntegratorMethod::adams, NonlinearSolverKind::newton, true},
+      {IntegratorMethod::adams, NonlinearSolverKind::newton, false},
+      {IntegratorMethod::bdf, NonlinearSolverKind::newton, true},
+      {IntegratorMethod::bdf, NonlinearSolverKind::newton, false},
+      {IntegratorMethod::bdf, NonlinearSolverKind::fixed_point, true},
+      {IntegratorMethod::bdf, NonlinearSolverKind::fixed_point, false},
+  };
+  table_head(out,
+             "### Solver choice: time per point at matched accuracy (fastest rtol with DF error <= " + fmt(args.target) +
+                 ") and at the default rtol 1e-8, atol 1e-10",
+             "| point | solver | tuned rtol | time (ms) | steps | RHS evals | DF error | time at 1e-8 (ms) | steps at 1e-8 | "
+             "DF error at 1e-8 |",
+             "|---|---|---|---|---|---|---|---|---|---|");
+  for (std::size_t i = 0; i < args.points.size(); ++i) {
+    const auto& p = args.points[i];
+    for (const auto& s : solvers) {
+      Measurement t = tune(p, s, refs[i], args.target, args.repeat, args.min_time, 10);  // rtol down to 1e-10
+      t.section = "compare_tuned";
+      out.row(t);
+      Measurement d = measure(p, s, 1e-8, 1e-10, refs[i], args.repeat, 0.0);
+      d.section = "compare_default";
+      out.row(d);
+      const std::string tuned = t.ok ? fmt(t.rtol, "%.0e") + " | " + fmt(t.time_s * 1e3, "%.1f") + " | " +
+                                           std::to_string(t.result.stats.steps) + " | " +
+                                           std::to_string(t.result.stats.rhs_evals) + " | " + fmt(t.rel_err, "%.1e")
+                                     : "none | n/a | | | ";
+      const std::string dflt = d.ok ? fmt(d.time_s * 1e3, "%.1f") + " | " + std::to_string(d.result.stats.steps) + " | " +
+                                          fmt(d.rel_err, "%.1e")
+                                    : "failed | | ";
+      out.line("| " + p.label() + " | " + s.name() + " | " + tuned + " | " + dflt + " |");
+    }
+  }
+  out.line("");
+}
+
+// Totals of one sweep run over its points.
+struct SweepTotals {
+  int failed = 0, not_periodic = 0, extra_revs = 0;
+  long steps = 0;
+  double periods = 0;
+};
+
+SweepTotals sweep_totals(const std::vector<SweepOutcome>& res) {
+  SweepTotals s;
+  for (const auto& r : res) {
+    if (!r.ok) { ++s.failed; continue; }
+    s.steps += r.result.stats.steps;
+    s.periods += mesh_periods(r.result);
+    s.not_periodic += r.result.periodic ? 0 : 1;
+    s.extra_revs += r.result.extra_revolutions;
+  }
+  return s;
+}
+
+// One sweep on `threads` threads: its table row and CSV row; returns its wall time.
+double sweep_on(const Args& args, const std::vector<SweepTask>& tasks, const SimulationOptions& o, int threads,
+                double t1, Output& out) {
+  const double cpu0 = process_cpu_s();
+  const auto t0 = Clock::now();
+  const auto res = run_tasks(tasks, o, threads);
+  const double wall = seconds_since(t0);
+  const double cpu = process_cpu_s() - cpu0;
+  // CPU time / (threads x wall): below ~0.9 the threads did not get their cores (other load)
+  const double utilisation = cpu / (threads * wall);
+  const SweepTotals s = sweep_totals(res);
+  if (threads == 1) t1 = wall;
+  const double eff = std::isnan(t1) ? NAN : t1 / (threads * wall);
+  std::ostringstream os;
+  os.precision(10);
+  os << "sweep,\"" << args.sweep << " speeds " << args.sweep_lo << ".." << args.sweep_hi << " rpm\",\""
+     << args.solver.name() << ", threads " << threads << "\"," << o.rtol << "," << o.atol << "," << (s.failed == 0 ? 1 : 0)
+     << "," << wall << "," << args.sweep / wall << "," << s.steps << ",,,,,,,," << s.periods << ","
+     << wall * threads / s.periods * 1e6 << ",,,,1,parallel_efficiency," << eff << "," << utilisation;
+  out.csv.push_back(os.str());
+  out.line("| " + std::to_string(threads) + " | " + fmt(wall, "%.2f") + " | " + fmt(args.sweep / wall, "%.1f") + " | " +
+           fmt(t1 / wall, "%.2f") + " | " + (std::isnan(eff) ? "n/a" : fmt(100 * eff, "%.1f") + " %") + " | " +
+           std::to_string(s.failed) + " | " + std::to_string(s.steps) + " | " + std::to_string(s.extra_revs) + " (" +
+           std::to_string(s.not_periodic) + " points still not periodic) | " +
+           fmt(wall * threads / s.periods * 1e6, "%.1f") + " | " + fmt(100 * utilisation, "%.0f") + " % |");
+  for (std::size_t i = 0; i < res.size(); ++i)
+    if (!res[i].ok && threads == args.sweep_threads.front())
+      out.line("  - failed at " + fmt(tasks[i].op.rpm) + " rpm: " + res[i].error);
+  return wall;
+}
+
+// --sweep N: N speeds on each of --sweep-threads, at --sweep-rtol or the tightest rtol picked.
+void speed_sweep(const Args& args, const std::vector<double>& picked_rtol, Output& out) {
+  double rtol = args.sweep_rtol;
+  if (rtol <= 0) rtol = picked_rtol.empty() ? args.rtol : *std::min_element(picked_rtol.begin(), picked_rtol.end());
+  const double atol = rtol * 1e-2;
+  std::vector<SweepTask> tasks;
+  ModelConfig c;
+  c.mesh.exponent = args.sweep_exponent;
+  for (int i = 0; i < args.sweep; ++i) {
+    const double rpm = args.sweep > 1 ? args.sweep_lo + (args.sweep_hi - args.sweep_lo) * i / (args.sweep - 1) : args.sweep_lo;
+    tasks.push_back({c, {rpm, args.sweep_torque}});
+  }
+  const SimulationOptions o = options_for(args.solver, rtol, atol);
+  table_head(out,
+             "### Sweep: " + std::to_string(args.sweep) + " speeds " + fmt(args.sweep_lo, "%g") + ".." +
+                 fmt(args.sweep_hi, "%g") + " rpm at " + fmt(args.sweep_torque, "%g") + " N m, n " +
+                 fmt(args.sweep_exponent, "%g") + ", " + args.solver.name() + ", rtol " + fmt(rtol, "%.0e") +
+                 ", atol " + fmt(atol, "%.0e") + " (run_tasks)",
+             "| threads | wall (s) | points/s | speed-up | parallel efficiency t1/(p tp) | failed points | "
+             "steps (all points) | extra revolutions (not periodic after one) | us per mesh period (CPU) | "
+             "CPU time / (threads x wall) |",
+             "|---|---|---|---|---|---|---|---|---|---|");
+  double t1 = NAN;
+  for (int threads : args.sweep_threads) {
+    const double wall = sweep_on(args, tasks, o, threads, t1, out);
+    if (threads == 1) t1 = wall;
+  }
+  out.line("");
+}
+
+// Write text to path; false when it cannot be written.
+bool write_text(const std::string& path, const std::string& text) {
+  std::ofstream f(path);
+  f << text;
+  return static_cast<bool>(f);
+}
+
+// Write --csv and --md when given; false (with a message) when one cannot be written.
+bool write_outputs(const Args& args, const Output& out) {
+  std::string csv = std::string(kCsvHeader) + "\n";
+  for (const auto& r : out.csv) csv += r + "\n";
+  for (const auto& [path, text] : {std::make_pair(args.csv, csv), std::make_pair(args.md, out.md.str())}) {
+    if (!path.empty() && !write_text(path, text)) {
+      std::cerr << "gearcore_bench: cannot write " << path << "\n";
+      return false;
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -435,182 +672,21 @@ int main(int argc, char** argv) {
 
   if (args.grid) {
     accuracy_grid(args, out);
-    if (!args.md.empty()) {
-      std::ofstream f(args.md);
-      f << out.md.str();
-      if (!f) return 1;
-    }
-    return 0;
+    return args.md.empty() || write_text(args.md, out.md.str()) ? 0 : 1;
   }
   if (args.profile) {
     profile_points(args);
     return 0;
   }
-  // converged references
-  std::vector<double> refs;
-  for (const auto& p : args.points) {
-    const Solver ref_solver;  // adams / fixed_point, kinks on
-    const auto r = simulate(config_for(p), {p.rpm, p.torque}, options_for(ref_solver, args.ref_rtol, args.ref_atol));
-    refs.push_back(r.df);
-  }
+  const std::vector<double> refs = references(args);
   out.line("## gearcore C++ core (gearcore_bench)");
   out.line("");
   out.line("Reference DF: gearcore at rtol " + fmt(args.ref_rtol) + ", atol " + fmt(args.ref_atol) +
            " (adams/fixed_point, kink roots on). Hardware threads: " + std::to_string(hw) + ".");
   out.line("");
-
   std::vector<double> picked_rtol;
-  if (args.run_points) {
-    out.line(std::string("### Benchmark points (") + args.solver.name() +
-             (args.tune ? ", rtol tuned to DF error <= " + fmt(args.target) : ", rtol " + fmt(args.rtol)) + ")");
-    out.line("");
-    out.line("| point | rtol | atol | time/point (ms) | points/s | steps | RHS evals | root returns | kink roots | "
-             "contact events | us per mesh period | DF | DF ref | DF rel. error |");
-    out.line("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for (std::size_t i = 0; i < args.points.size(); ++i) {
-      const auto& p = args.points[i];
-      std::vector<Measurement> ladder;
-      Measurement m = args.tune ? tune(p, args.solver, refs[i], args.target, args.repeat, args.min_time, kLadder.size(), &ladder)
-                                : measure(p, args.solver, args.rtol, args.atol, refs[i], args.repeat, args.min_time);
-      for (auto& l : ladder) {
-        l.section = "ladder";
-        out.row(l);
-      }
-      m.section = "point";
-      out.row(m);
-      if (!m.ok) {
-        out.line("| " + p.label() + " | failed: " + m.error + " |||||||||||||");
-        continue;
-      }
-      picked_rtol.push_back(m.rtol);
-      const auto& st = m.result.stats;
-      out.line("| " + p.label() + " | " + fmt(m.rtol, "%.0e") + " | " + fmt(m.atol, "%.0e") + " | " +
-               fmt(m.time_s * 1e3, "%.1f") + " | " + fmt(1.0 / m.time_s, "%.1f") + " | " + std::to_string(st.steps) +
-               " | " + std::to_string(st.rhs_evals) + " | " + std::to_string(st.root_returns) + " | " +
-               std::to_string(st.kink_roots) + " | " + std::to_string(st.contact_events) + " | " +
-               fmt(m.time_s / mesh_periods(m.result) * 1e6, "%.1f") + " | " + fmt(m.result.df, "%.9f") + " | " +
-               fmt(refs[i], "%.9f") + " | " + fmt(m.rel_err, "%.1e") + " |");
-    }
-    out.line("");
-  }
-
-  if (args.compare) {
-    const std::vector<Solver> solvers = {
-        {IntegratorMethod::adams, NonlinearSolverKind::fixed_point, true},
-        {IntegratorMethod::adams, NonlinearSolverKind::fixed_point, false},
-        {IntegratorMethod::adams, NonlinearSolverKind::newton, true},
-        {IntegratorMethod::adams, NonlinearSolverKind::newton, false},
-        {IntegratorMethod::bdf, NonlinearSolverKind::newton, true},
-        {IntegratorMethod::bdf, NonlinearSolverKind::newton, false},
-        {IntegratorMethod::bdf, NonlinearSolverKind::fixed_point, true},
-        {IntegratorMethod::bdf, NonlinearSolverKind::fixed_point, false},
-    };
-    out.line("### Solver choice: time per point at matched accuracy (fastest rtol with DF error <= " + fmt(args.target) +
-             ") and at the default rtol 1e-8, atol 1e-10");
-    out.line("");
-    out.line("| point | solver | tuned rtol | time (ms) | steps | RHS evals | DF error | time at 1e-8 (ms) | steps at 1e-8 | "
-             "DF error at 1e-8 |");
-    out.line("|---|---|---|---|---|---|---|---|---|---|");
-    for (std::size_t i = 0; i < args.points.size(); ++i) {
-      const auto& p = args.points[i];
-      for (const auto& s : solvers) {
-        Measurement t = tune(p, s, refs[i], args.target, args.repeat, args.min_time, 10);  // rtol down to 1e-10
-        t.section = "compare_tuned";
-        out.row(t);
-        Measurement d = measure(p, s, 1e-8, 1e-10, refs[i], args.repeat, 0.0);
-        d.section = "compare_default";
-        out.row(d);
-        const std::string tuned = t.ok ? fmt(t.rtol, "%.0e") + " | " + fmt(t.time_s * 1e3, "%.1f") + " | " +
-                                             std::to_string(t.result.stats.steps) + " | " +
-                                             std::to_string(t.result.stats.rhs_evals) + " | " + fmt(t.rel_err, "%.1e")
-                                       : "none | n/a | | | ";
-        const std::string dflt = d.ok ? fmt(d.time_s * 1e3, "%.1f") + " | " + std::to_string(d.result.stats.steps) + " | " +
-                                            fmt(d.rel_err, "%.1e")
-                                      : "failed | | ";
-        out.line("| " + p.label() + " | " + s.name() + " | " + tuned + " | " + dflt + " |");
-      }
-    }
-    out.line("");
-  }
-
-  if (args.sweep > 0) {
-    double rtol = args.sweep_rtol;
-    if (rtol <= 0) rtol = picked_rtol.empty() ? args.rtol : *std::min_element(picked_rtol.begin(), picked_rtol.end());
-    const double atol = rtol * 1e-2;
-    std::vector<SweepTask> tasks;
-    ModelConfig c;
-    c.mesh.exponent = args.sweep_exponent;
-    for (int i = 0; i < args.sweep; ++i) {
-      const double rpm = args.sweep > 1 ? args.sweep_lo + (args.sweep_hi - args.sweep_lo) * i / (args.sweep - 1) : args.sweep_lo;
-      tasks.push_back({c, {rpm, args.sweep_torque}});
-    }
-    const SimulationOptions o = options_for(args.solver, rtol, atol);
-    out.line("### Sweep: " + std::to_string(args.sweep) + " speeds " + fmt(args.sweep_lo, "%g") + ".." + fmt(args.sweep_hi, "%g") +
-             " rpm at " + fmt(args.sweep_torque, "%g") + " N m, n " + fmt(args.sweep_exponent, "%g") + ", " + args.solver.name() +
-             ", rtol " + fmt(rtol, "%.0e") + ", atol " + fmt(atol, "%.0e") + " (run_tasks)");
-    out.line("");
-    out.line("| threads | wall (s) | points/s | speed-up | parallel efficiency t1/(p tp) | failed points | "
-             "steps (all points) | extra revolutions (not periodic after one) | us per mesh period (CPU) | "
-             "CPU time / (threads x wall) |");
-    out.line("|---|---|---|---|---|---|---|---|---|---|");
-    double t1 = NAN;
-    for (int threads : args.sweep_threads) {
-      const double cpu0 = process_cpu_s();
-      const auto t0 = Clock::now();
-      const auto res = run_tasks(tasks, o, threads);
-      const double wall = seconds_since(t0);
-      const double cpu = process_cpu_s() - cpu0;
-      // CPU time / (threads x wall): below ~0.9 the threads did not get their cores (other load)
-      const double utilisation = cpu / (threads * wall);
-      int failed = 0, not_periodic = 0, extra_revs = 0;
-      long steps = 0;
-      double periods = 0;
-      for (const auto& r : res) {
-        if (!r.ok) { ++failed; continue; }
-        steps += r.result.stats.steps;
-        periods += mesh_periods(r.result);
-        not_periodic += r.result.periodic ? 0 : 1;
-        extra_revs += r.result.extra_revolutions;
-      }
-      if (threads == 1) t1 = wall;
-      const double eff = std::isnan(t1) ? NAN : t1 / (threads * wall);
-      {
-        std::ostringstream os;
-        os.precision(10);
-        os << "sweep,\"" << args.sweep << " speeds " << args.sweep_lo << ".." << args.sweep_hi << " rpm\",\""
-           << args.solver.name() << ", threads " << threads << "\"," << rtol << "," << atol << "," << (failed == 0 ? 1 : 0)
-           << "," << wall << "," << args.sweep / wall << "," << steps << ",,,,,,,," << periods << ","
-           << wall * threads / periods * 1e6 << ",,,,1,parallel_efficiency," << eff << "," << utilisation;
-        out.csv.push_back(os.str());
-      }
-      out.line("| " + std::to_string(threads) + " | " + fmt(wall, "%.2f") + " | " + fmt(args.sweep / wall, "%.1f") + " | " +
-               fmt(t1 / wall, "%.2f") + " | " + (std::isnan(eff) ? "n/a" : fmt(100 * eff, "%.1f") + " %") + " | " +
-               std::to_string(failed) + " | " + std::to_string(steps) + " | " + std::to_string(extra_revs) + " (" +
-               std::to_string(not_periodic) + " points still not periodic) | " +
-               fmt(wall * threads / periods * 1e6, "%.1f") + " | " + fmt(100 * utilisation, "%.0f") + " % |");
-      for (std::size_t i = 0; i < res.size(); ++i)
-        if (!res[i].ok && threads == args.sweep_threads.front())
-          out.line("  - failed at " + fmt(tasks[i].op.rpm) + " rpm: " + res[i].error);
-    }
-    out.line("");
-  }
-
-  if (!args.csv.empty()) {
-    std::ofstream f(args.csv);
-    f << kCsvHeader << "\n";
-    for (const auto& r : out.csv) f << r << "\n";
-    if (!f) {
-      std::cerr << "gearcore_bench: cannot write " << args.csv << "\n";
-      return 1;
-    }
-  }
-  if (!args.md.empty()) {
-    std::ofstream f(args.md);
-    f << out.md.str();
-    if (!f) {
-      std::cerr << "gearcore_bench: cannot write " << args.md << "\n";
-      return 1;
-    }
-  }
-  return 0;
+  if (args.run_points) picked_rtol = benchmark_points(args, refs, out);
+  if (args.compare) solver_comparison(args, refs, out);
+  if (args.sweep > 0) speed_sweep(args, picked_rtol, out);
+  return write_outputs(args, out) ? 0 : 1;
 }
