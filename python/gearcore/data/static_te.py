@@ -168,6 +168,40 @@ def _auto_method(tt: np.ndarray, revs: float, bandwidth_bins: int) -> tuple[str,
     return "eq25", ""
 
 
+def _check_harmonics_arguments(method: str, window: str, rpm: float, teeth: int, bandwidth_bins: int) -> None:
+    """ValueError naming the argument of :func:`harmonics_from_record` that is out of range."""
+    if method not in METHODS:
+        raise ValueError(f"method {method!r}: expected one of {', '.join(METHODS)}")
+    if window not in WINDOWS:
+        raise ValueError(f"window {window!r}: expected one of {', '.join(WINDOWS)}")
+    if not isinstance(rpm, (int, float)) or isinstance(rpm, bool) or not math.isfinite(rpm) or rpm <= 0:
+        raise ValueError(f"rpm = {rpm!r}: expected a pinion speed > 0 rev/min")
+    if int(teeth) != teeth or teeth < 1:
+        raise ValueError(f"teeth = {teeth!r}: expected a positive integer (pinion teeth z1)")
+    if int(bandwidth_bins) != bandwidth_bins or bandwidth_bins < 0:
+        raise ValueError(f"bandwidth_bins = {bandwidth_bins!r}: expected an integer >= 0")
+
+
+def _eq25_harmonics(tt: np.ndarray, x: np.ndarray, f1: float, orders: np.ndarray, revs: float, bandwidth_bins: int,
+                    window: str, where: str) -> tuple[float, np.ndarray, np.ndarray]:
+    """Seed eq 25 on a uniformly sampled record (t in s, x in rad, f1 the shaft frequency in Hz):
+    (h0 over the whole revolutions, band amplitudes at ``orders``, phases referred to the marker)."""
+    if revs <= bandwidth_bins:
+        raise ValueError(f"{where}: the record covers {revs:.4g} revolutions; eq 25 sums ±{bandwidth_bins} lines "
+                         f"of 1/{revs:.4g} order, which reaches the neighbouring shaft orders: expected more "
+                         f"than {bandwidth_bins} revolutions (or method='lstsq')")
+    step = float(np.median(np.diff(tt)))
+    n = tt.size
+    amps = eq25_amplitudes(x, 1.0 / step, orders * f1, bandwidth_bins, window)
+    whole = math.floor(revs + 1e-9)
+    n_seg = min(n, int(round(whole / (step * f1))))
+    seg = x[:n_seg]
+    h0 = float(seg.mean())
+    theta0 = 2.0 * np.pi * f1 * tt[0]
+    phases = _wrap(order_phases(seg, n_seg * step * f1, orders) - orders * theta0)
+    return h0, amps, phases
+
+
 def harmonics_from_record(t: ArrayLike, te_rad: ArrayLike, rpm: float, teeth: int, method: str = "auto",
                           bandwidth_bins: int = 5, window: str = "rect", where: str = "record") -> TEHarmonics:
     """Static-TE harmonics h0…h6 and phases from a slow-roll TE record (rad on the pinion, t in s,
@@ -206,16 +240,7 @@ def harmonics_from_record(t: ArrayLike, te_rad: ArrayLike, rpm: float, teeth: in
     ``method="auto"`` (default): eq 25 where it applies (uniform step, whole revolutions, more than
     ``bandwidth_bins`` of them), else least squares, with the reason in :attr:`TEHarmonics.note`.
     """
-    if method not in METHODS:
-        raise ValueError(f"method {method!r}: expected one of {', '.join(METHODS)}")
-    if window not in WINDOWS:
-        raise ValueError(f"window {window!r}: expected one of {', '.join(WINDOWS)}")
-    if not isinstance(rpm, (int, float)) or isinstance(rpm, bool) or not math.isfinite(rpm) or rpm <= 0:
-        raise ValueError(f"rpm = {rpm!r}: expected a pinion speed > 0 rev/min")
-    if int(teeth) != teeth or teeth < 1:
-        raise ValueError(f"teeth = {teeth!r}: expected a positive integer (pinion teeth z1)")
-    if int(bandwidth_bins) != bandwidth_bins or bandwidth_bins < 0:
-        raise ValueError(f"bandwidth_bins = {bandwidth_bins!r}: expected an integer >= 0")
+    _check_harmonics_arguments(method, window, rpm, teeth, bandwidth_bins)
     teeth = int(teeth)
     tt, x = validate_record(t, te_rad, float(rpm), where, value_name="te", uniform=(method == "eq25"))
     f1 = rpm / 60.0
@@ -231,17 +256,7 @@ def harmonics_from_record(t: ArrayLike, te_rad: ArrayLike, rpm: float, teeth: in
         raise ValueError(f"{where}: sample rate {fs:.6g} Hz is too low for mesh order 3 ({3 * teeth * f1:.6g} Hz at "
                          f"{rpm:g} rpm, z1 = {teeth}); expected more than {6 * teeth * f1:.6g} Hz")
     if method == "eq25":
-        if revs <= bandwidth_bins:
-            raise ValueError(f"{where}: the record covers {revs:.4g} revolutions; eq 25 sums ±{bandwidth_bins} lines "
-                             f"of 1/{revs:.4g} order, which reaches the neighbouring shaft orders: expected more "
-                             f"than {bandwidth_bins} revolutions (or method='lstsq')")
-        amps = eq25_amplitudes(x, fs, orders * f1, bandwidth_bins, window)
-        whole = math.floor(revs + 1e-9)
-        n_seg = min(n, int(round(whole / (step * f1))))
-        seg = x[:n_seg]
-        h0 = float(seg.mean())
-        theta0 = 2.0 * np.pi * f1 * tt[0]
-        phases = _wrap(order_phases(seg, n_seg * step * f1, orders) - orders * theta0)
+        h0, amps, phases = _eq25_harmonics(tt, x, f1, orders, revs, bandwidth_bins, window, where)
     else:
         window = "none"
         h0, amps, phases = _lstsq_harmonics(tt, x, f1, orders)
