@@ -23,7 +23,7 @@ GearPairModel::GearPairModel(const ModelConfig& config, const OperatingPoint& op
   wn_ = geom_.natural_frequency_rad_s;
   B_ = config.mesh.half_backlash_m;
   k0B_ = config.mesh.stiffness_N_per_m * B_;
-  const double rb1 = geom_.base_radius_m[0], rb2 = geom_.base_radius_m[1];
+  const double rb1 = geom_.base_radius_m[0];
   smf_ = op.torque_Nm / rb1;
   F0_ = smf_ / k0B_;
   f1_ = op.rpm / 60.0;
@@ -40,6 +40,15 @@ GearPairModel::GearPairModel(const ModelConfig& config, const OperatingPoint& op
   sigma_ = config.load.fluctuation;
   te_scale_ = rb1 / B_;
 
+  setup_te_orders(config);
+  setup_gear_te(config);
+  setup_tooth_fault(config);
+  setup_torque_ripple(config);
+  setup_inertia_shares(config);
+}
+
+// The static-TE sin/cos tables of the shaft and mesh orders, with a low-order runout folded in.
+void GearPairModel::setup_te_orders(const ModelConfig& config) {
   te0_ = config.te.shaft_orders_rad[0];
   for (int i = 0; i < 6; ++i) te_shaft_s_[i] = te_shaft_c_[i] = 0.0;
   for (int i = 0; i < 3; ++i) {
@@ -68,25 +77,29 @@ GearPairModel::GearPairModel(const ModelConfig& config, const OperatingPoint& op
     if (te_shaft_s_[i] != 0.0 || te_shaft_c_[i] != 0.0) { nshaft_ = i + 1; break; }
   nmesh_table_ = std::max(nh_, 3);
   if (nmesh_table_ > kMaxOrders) throw ConfigError("mesh.stiffness_harmonics: at most 256 supported");
+}
 
-  setup_gear_te(config);
-  setup_tooth_fault(config);
-  if (config.effects.torque_ripple) {
-    const auto& r = *config.effects.torque_ripple;
-    ripple_ = true;
-    ripple_amp_ = r.amplitude;
-    ripple_phase_ = r.phase_rad;
-    // Without a location: the pinion in the rigid model, the motor behind the shaft (as before).
-    ripple_at_pinion_ = r.location ? *r.location == RippleLocation::pinion : !config.effects.shaft_compliance;
-    if (r.frequency_hz) {
-      ripple_omega_ = 2.0 * M_PI * (*r.frequency_hz) / wn_;
-      revolution_periodic_ = false;
-    } else {
-      ripple_omega_ = *r.order * omega1_;
-      revolution_periodic_ = revolution_periodic_ && std::fabs(*r.order - std::round(*r.order)) < 1e-12;
-    }
+void GearPairModel::setup_torque_ripple(const ModelConfig& config) {
+  if (!config.effects.torque_ripple) return;
+  const auto& r = *config.effects.torque_ripple;
+  ripple_ = true;
+  ripple_amp_ = r.amplitude;
+  ripple_phase_ = r.phase_rad;
+  // Without a location: the pinion in the rigid model, the motor behind the shaft (as before).
+  ripple_at_pinion_ = r.location ? *r.location == RippleLocation::pinion : !config.effects.shaft_compliance;
+  if (r.frequency_hz) {
+    ripple_omega_ = 2.0 * M_PI * (*r.frequency_hz) / wn_;
+    revolution_periodic_ = false;
+  } else {
+    ripple_omega_ = *r.order * omega1_;
+    revolution_periodic_ = revolution_periodic_ && std::fabs(*r.order - std::round(*r.order)) < 1e-12;
   }
-  // Inertia shares: the quoted me scales all inertias alike, so g1 + g2 = 1 keeps eq 16.
+}
+
+// Inertia shares of the mesh and, with shaft compliance, of the twist mode.
+void GearPairModel::setup_inertia_shares(const ModelConfig& config) {
+  const double rb1 = geom_.base_radius_m[0], rb2 = geom_.base_radius_m[1];
+  // The quoted me scales all inertias alike, so g1 + g2 = 1 keeps eq 16.
   const double c1 = rb1 * rb1 / config.gear.inertia_kgm2[0], c2 = rb2 * rb2 / config.gear.inertia_kgm2[1];
   g1_ = c1 / (c1 + c2);
   g2_ = 1.0 - g1_;

@@ -101,24 +101,24 @@ void validate_tooth_fault(const ToothFaultConfig& t, const GearConfig& gear) {
   }
 }
 
-}  // namespace
-
-void validate(const ModelConfig& c) {
+void validate_gear(const GearConfig& gear) {
   for (int i = 0; i < 2; ++i) {
     const std::string key = std::string("gear.teeth[") + char('0' + i) + "]";
-    require(c.gear.teeth[i] >= 6 && c.gear.teeth[i] <= 1200, key, c.gear.teeth[i], "an integer in 6..1200");
-    require(c.gear.inertia_kgm2[i] > 0 && std::isfinite(c.gear.inertia_kgm2[i]),
-            std::string("gear.inertia_kgm2[") + char('0' + i) + "]", c.gear.inertia_kgm2[i], "> 0 kg m^2");
+    require(gear.teeth[i] >= 6 && gear.teeth[i] <= 1200, key, gear.teeth[i], "an integer in 6..1200");
+    require(gear.inertia_kgm2[i] > 0 && std::isfinite(gear.inertia_kgm2[i]),
+            std::string("gear.inertia_kgm2[") + char('0' + i) + "]", gear.inertia_kgm2[i], "> 0 kg m^2");
   }
-  require(c.gear.module_mm > 0 && std::isfinite(c.gear.module_mm), "gear.module_mm", c.gear.module_mm, "> 0 mm");
-  require(c.gear.pressure_angle_deg > 0 && c.gear.pressure_angle_deg < 45, "gear.pressure_angle_deg",
-          c.gear.pressure_angle_deg, "0 < angle < 45 degrees");
-  require(c.gear.face_width_mm > 0 && std::isfinite(c.gear.face_width_mm), "gear.face_width_mm", c.gear.face_width_mm,
+  require(gear.module_mm > 0 && std::isfinite(gear.module_mm), "gear.module_mm", gear.module_mm, "> 0 mm");
+  require(gear.pressure_angle_deg > 0 && gear.pressure_angle_deg < 45, "gear.pressure_angle_deg",
+          gear.pressure_angle_deg, "0 < angle < 45 degrees");
+  require(gear.face_width_mm > 0 && std::isfinite(gear.face_width_mm), "gear.face_width_mm", gear.face_width_mm,
           "> 0 mm");
-  require(c.gear.addendum_coefficient > 0 && c.gear.addendum_coefficient <= 2, "gear.addendum_coefficient",
-          c.gear.addendum_coefficient, "0 < h_a* <= 2");
-  validate_profile_shift(c.gear);
-  const auto& m = c.mesh;
+  require(gear.addendum_coefficient > 0 && gear.addendum_coefficient <= 2, "gear.addendum_coefficient",
+          gear.addendum_coefficient, "0 < h_a* <= 2");
+  validate_profile_shift(gear);
+}
+
+void validate_mesh(const MeshConfig& m) {
   require(m.stiffness_N_per_m > 0 && std::isfinite(m.stiffness_N_per_m), "mesh.stiffness_N_per_m", m.stiffness_N_per_m,
           "> 0 N/m");
   if (m.equivalent_mass_kg)
@@ -130,7 +130,9 @@ void validate(const ModelConfig& c) {
           "> 0 m");
   require(m.exponent > 0 && m.exponent <= 5, "mesh.exponent", m.exponent, "0 < n <= 5");
   require(m.damping_ratio >= 0 && m.damping_ratio <= 10, "mesh.damping_ratio", m.damping_ratio, "0 <= xi <= 10");
-  const auto& k = c.contact;
+}
+
+void validate_contact(const ContactConfig& k) {
   require(k.restitution_velocity_coefficient >= 0 && k.restitution_velocity_coefficient <= 1,
           "contact.restitution_velocity_coefficient", k.restitution_velocity_coefficient, "0 <= a <= 1");
   require(k.restitution_velocity_exponent > 0 && k.restitution_velocity_exponent <= 2,
@@ -141,6 +143,10 @@ void validate(const ModelConfig& c) {
   require(k.rate_regularization_m_per_s >= 0 && k.rate_regularization_m_per_s < 1, "contact.rate_regularization_m_per_s",
           k.rate_regularization_m_per_s, "0 <= v_reg < 1 m/s");
 
+}
+
+// Checks on what the gear and mesh keys imply together (natural frequency, contact ratio, ramps).
+GearGeometry validate_geometry(const ModelConfig& c) {
   const GearGeometry g = compute_geometry(c);
   require(std::isfinite(g.natural_frequency_rad_s) && g.natural_frequency_rad_s > 0 &&
               g.natural_frequency_rad_s < 1e9,
@@ -149,17 +155,21 @@ void validate(const ModelConfig& c) {
   require(g.contact_ratio > 1.0 && std::isfinite(g.contact_ratio), "contact ratio (from gear.*)", g.contact_ratio,
           "> 1 for continuous meshing (check gear.teeth, gear.addendum_coefficient, gear.pressure_angle_deg)");
 
-  if (m.stiffness_wave == StiffnessWave::smoothed) {
-    if (!m.transition_mesh_periods)
+  if (c.mesh.stiffness_wave == StiffnessWave::smoothed) {
+    if (!c.mesh.transition_mesh_periods)
       throw ConfigError("mesh.transition_mesh_periods: required with mesh.stiffness_wave = \"smoothed\"");
     const double dmax = max_transition_mesh_periods(g.contact_ratio);
-    require(*m.transition_mesh_periods >= 0 && *m.transition_mesh_periods <= dmax, "mesh.transition_mesh_periods",
-            *m.transition_mesh_periods,
+    require(*c.mesh.transition_mesh_periods >= 0 && *c.mesh.transition_mesh_periods <= dmax, "mesh.transition_mesh_periods",
+            *c.mesh.transition_mesh_periods,
             "0 <= width <= min(eps - 1, 2 - eps) = " + format_number(dmax) + " mesh periods (the ramps must not overlap)");
-  } else if (m.transition_mesh_periods) {
+  } else if (c.mesh.transition_mesh_periods) {
     throw ConfigError("mesh.transition_mesh_periods: applies only to mesh.stiffness_wave = \"smoothed\"");
   }
 
+  return g;
+}
+
+void validate_te(const ModelConfig& c) {
   validate_gear_te(c.te);
   for (int i = 0; i < 4; ++i) finite("te.shaft_orders_rad", c.te.shaft_orders_rad[i]);
   for (int i = 0; i < 3; ++i) {
@@ -169,6 +179,10 @@ void validate(const ModelConfig& c) {
   }
   require(std::fabs(c.load.fluctuation) < 1, "load.fluctuation", c.load.fluctuation, "-1 < sigma < 1");
 
+}
+
+// Returns the runout amplitude (rad) that the static-TE gap check must allow for.
+double validate_effects(const ModelConfig& c) {
   const auto& fx = c.effects;
   double extra_te = 0.0;
   if (fx.tooth_fault) validate_tooth_fault(*fx.tooth_fault, c.gear);
@@ -210,17 +224,33 @@ void validate(const ModelConfig& c) {
             "0 <= zeta <= 10");
   }
 
+  return extra_te;
+}
+
+void validate_te_gap(const ModelConfig& c, const GearGeometry& g, double extra_te) {
   // The TE must not close the backlash in the gap reading: b(t) = 1 + Rb1 e_s / B > 0 always.
   if (c.te.combine == TeCombine::gap) {
     double worst = c.te.shaft_orders_rad[0] - extra_te;
     for (int i = 1; i < 4; ++i) worst -= std::fabs(c.te.shaft_orders_rad[i]);
     for (int i = 0; i < 3; ++i) worst -= std::fabs(c.te.mesh_orders_rad[i]);
     for (double h : c.te.gear_orders_rad) worst -= std::fabs(h);
-    const double bmin = 1.0 + g.base_radius_m[0] * worst / m.half_backlash_m;
+    const double bmin = 1.0 + g.base_radius_m[0] * worst / c.mesh.half_backlash_m;
     if (!(bmin > 0))
       throw ConfigError("te.shaft_orders_rad / te.mesh_orders_rad / te.gear_orders_rad: the static TE can close the backlash (lowest gap b = " +
                         format_number(bmin) + " of mesh.half_backlash_m); expected b > 0 with te.combine = \"gap\"");
   }
+}
+
+}  // namespace
+
+void validate(const ModelConfig& c) {
+  validate_gear(c.gear);
+  validate_mesh(c.mesh);
+  validate_contact(c.contact);
+  const GearGeometry g = validate_geometry(c);
+  validate_te(c);
+  const double extra_te = validate_effects(c);
+  validate_te_gap(c, g, extra_te);
 }
 
 }  // namespace gearcore

@@ -133,8 +133,11 @@ class GearPairModel {
   double fault_start_ = 0, fault_period_ = 1, fault_peak_ = 0.2;
   FaultWindow fault_window_ = FaultWindow::sin2;
   double fault_loss(double s) const;  // depth * w(s), 0 outside the window
+  void setup_te_orders(const ModelConfig& config);
   void setup_gear_te(const ModelConfig& config);
   void setup_tooth_fault(const ModelConfig& config);
+  void setup_torque_ripple(const ModelConfig& config);
+  void setup_inertia_shares(const ModelConfig& config);
   void add_gear_te(double tau, double& e, double& de) const;  // gear-side static TE and its rate
   bool ripple_at_pinion_ = false;       // with shaft compliance: at the pinion, not the motor
   // ripple
