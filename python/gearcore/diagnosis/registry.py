@@ -160,13 +160,7 @@ class EffectSpec:
             for short in names:
                 if k in (f"{short}_rad", f"{short}_hz", f"{short}_mesh_periods") and short not in p:
                     p[short] = p.pop(k)
-        unknown = set(p) - names
-        if unknown:
-            raise ValueError(f"effect {self.name}: unknown parameter(s) {', '.join(sorted(unknown))}; "
-                             f"expected {', '.join(q.name for q in self.parameters)}")
-        missing = [k for k in self.required if k not in p]
-        if missing:
-            raise ValueError(f"effect {self.name}: missing parameter(s) {', '.join(missing)}")
+        check_parameter_names(f"effect {self.name}", p, [q.name for q in self.parameters], self.required)
         return {k: self.parameter(k).check(self.name, v) for k, v in p.items()}
 
     def model_overrides(self, model: "Model", params: Mapping[str, Any]) -> dict[str, Any]:
@@ -216,6 +210,17 @@ def spec(name: str) -> EffectSpec:
 def harmonic(amplitude: float, phase: float, angle: np.ndarray) -> np.ndarray:
     """A sin(angle + phase): the phase convention of the model's static TE and runout."""
     return amplitude * np.sin(angle + phase)
+
+
+def check_parameter_names(what: str, given: Mapping[str, Any], allowed: Sequence[str],
+                          required: Sequence[str]) -> None:
+    """ValueError naming ``what``'s unknown or missing parameters."""
+    unknown = set(given) - set(allowed)
+    if unknown:
+        raise ValueError(f"{what}: unknown parameter(s) {', '.join(sorted(unknown))}; expected {', '.join(allowed)}")
+    missing = [k for k in required if k not in given]
+    if missing:
+        raise ValueError(f"{what}: missing parameter(s) {', '.join(missing)}")
 
 
 def choose_names(names: Sequence[str] | str | None) -> list[str]:

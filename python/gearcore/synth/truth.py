@@ -16,7 +16,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from ..diagnosis.effects import CATALOGUE, effect_overrides, parse_effect
-from ..diagnosis.registry import spec
+from ..diagnosis.registry import check_parameter_names, spec
 from ..model import Model
 
 
@@ -34,13 +34,7 @@ class OutsideCause:
 
     def check(self, params: Mapping[str, Any]) -> None:
         """ValueError naming unknown or missing parameters."""
-        unknown = set(params) - set(self.parameters) - set(self.optional)
-        if unknown:
-            raise ValueError(f"cause {self.name}: unknown parameter(s) {', '.join(sorted(unknown))}; "
-                             f"expected {', '.join(self.parameters + self.optional)}")
-        missing = [k for k in self.parameters if k not in params]
-        if missing:
-            raise ValueError(f"cause {self.name}: missing parameter(s) {', '.join(missing)}")
+        check_parameter_names(f"cause {self.name}", params, self.parameters + self.optional, self.parameters)
 
 
 def _half_backlash(model: Model, p: Mapping[str, Any]) -> dict[str, Any]:
