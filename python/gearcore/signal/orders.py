@@ -18,8 +18,13 @@ def order_amplitudes(signal: ArrayLike, revolutions: float, orders: ArrayLike) -
     n = x.size
     if n == 0:
         raise ValueError("signal: expected at least one sample")
-    theta = 2.0 * np.pi * revolutions * np.arange(n) / n  # pinion angle of each sample
-    proj = np.exp(-1j * np.outer(k, theta)) @ x / n
+    bins = k * revolutions
+    if np.all(bins == np.round(bins)) and np.all(np.abs(bins) <= n // 2):
+        # every order a DFT bin: the same projection by one FFT (the sweep asks ~200 orders per point)
+        proj = np.fft.rfft(x)[np.abs(bins).astype(np.intp)] / n
+    else:
+        theta = 2.0 * np.pi * revolutions * np.arange(n) / n  # pinion angle of each sample
+        proj = np.exp(-1j * np.outer(k, theta)) @ x / n
     amp = 2.0 * np.abs(proj)
     amp[k == 0] = np.abs(proj[k == 0])
     return amp
