@@ -221,7 +221,8 @@ Excitation GearPairModel::compute_excitation(double tau) const {
   double cs[6], ss[6];
   harmonic_table(std::cos(th1), std::sin(th1), nshaft_, cs, ss);
   double cm[kMaxOrders], sm[kMaxOrders];
-  const double cos_thm = std::cos(thm), sin_thm = std::sin(thm);
+  double sin_thm, cos_thm;
+  sin_cos(thm, sin_thm, cos_thm);
   harmonic_table(cos_thm, sin_thm, nmesh_table_, cm, sm);
 
   double e = te0_, de = 0.0;
@@ -330,10 +331,12 @@ double GearPairModel::contact_force(const Excitation& ex, const double* y, Flank
   return sign * f;
 }
 
+// The flank tests of contact_force without its force (the step-end resync asks this at every step).
 Flank GearPairModel::flank(const Excitation& ex, const double* y) const {
-  Flank f;
-  contact_force(ex, y, &f);
-  return f;
+  const double u = y[0] - ex.shift;
+  if (u - ex.gap > 0.0) return Flank::drive;
+  if (-u - ex.gap > 0.0) return Flank::back;
+  return Flank::none;
 }
 
 double GearPairModel::penetration_rate_m_per_s(const Excitation& ex, const double* y, Flank f) const {

@@ -5,6 +5,7 @@
 // With a transition width d (mesh periods) each step becomes a linear ramp of width d centred on it:
 // the rectangle convolved with a box of width d, so a_r is multiplied by sinc(pi r d) and phi_r stays.
 #include <algorithm>
+#include <cmath>
 #include <vector>
 
 namespace gearcore {
@@ -38,6 +39,17 @@ class MeshStiffnessSeries {
  private:
   std::vector<double> amplitude_, phase_, cos_coef_, sin_coef_;
 };
+
+// sin and cos of one angle in one libm call where glibc has it (the same bits as std::sin and
+// std::cos; GCC merges the two itself only on some paths).
+inline void sin_cos(double a, double& s, double& c) {
+#if defined(__GLIBC__)
+  ::sincos(a, &s, &c);
+#else
+  s = std::sin(a);
+  c = std::cos(a);
+#endif
+}
 
 // Fills c[r-1] = cos(r a), s[r-1] = sin(r a) for r = 1..n with the Chebyshev recurrence: one sincos
 // call for any number of harmonics.
