@@ -202,30 +202,33 @@ class RecordSampler {
     }
   }
 
-  // A look at the step's ends; a full search only when the step could hold a new maximum (an end
-  // within 1 % of the best so far: steps are a small fraction of any oscillation, so an interior
-  // peak rises far less than that above both ends).
+  // A look at the step's ends; a full search only when the step could hold a new maximum: an end
+  // within 1 % of the best so far (steps are a small fraction of any oscillation, so an interior
+  // peak rises far less than that above both ends), and the force rising out of ta and falling
+  // into tb (a step holds one extremum at most; otherwise its maximum is an end). The slopes are
+  // read 1e-5 of the step inside its ends: an extremum closer to an end than that is within
+  // ~1e-10 of the step's force variation of that end's value.
   void search_peak(double ta, double tb) {
     const double fb = force_at(tb, integ_.y());
     const double fa = last_force_;
     last_force_ = fb;
     consider_max(tb, fb);
     if (std::max(fa, fb) < 0.99 * best_force_) return;
-    constexpr int kScan = 8;
-    double fs[kScan + 1];
-    int jbest = 0;
-    for (int j = 0; j <= kScan; ++j) {
-      const double t = ta + (tb - ta) * j / kScan;
-      integ_.state_at(t, buf_.data());
-      fs[j] = force_at(t, buf_.data());
-      if (fs[j] > fs[jbest]) jbest = j;
-    }
-    const double lo = ta + (tb - ta) * std::max(0, jbest - 1) / kScan;
-    const double hi = ta + (tb - ta) * std::min(kScan, jbest + 1) / kScan;
     auto f = [&](double t) {
       integ_.state_at(t, buf_.data());
       return force_at(t, buf_.data());
     };
+    const double eps = 1e-5 * (tb - ta);
+    if (!(f(ta + eps) > fa && f(tb - eps) > fb)) return;
+    constexpr int kScan = 8;
+    double fs[kScan + 1];
+    int jbest = 0;
+    for (int j = 0; j <= kScan; ++j) {
+      fs[j] = f(ta + (tb - ta) * j / kScan);
+      if (fs[j] > fs[jbest]) jbest = j;
+    }
+    const double lo = ta + (tb - ta) * std::max(0, jbest - 1) / kScan;
+    const double hi = ta + (tb - ta) * std::min(kScan, jbest + 1) / kScan;
     const auto [tm, vm] = golden_max(f, lo, hi, ta + (tb - ta) * jbest / kScan, fs[jbest]);
     consider_max(tm, vm);
   }
