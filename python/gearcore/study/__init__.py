@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -48,8 +49,45 @@ def reproduce(out: Path, points: int = 300, workers: int | None = None, progress
     ds = sweep(model, rpm, [500.0, 5000.0], {EXP: [1.5, 1.0]}, workers=workers, progress=progress,
                rtol=STUDY_RTOL, atol=STUDY_RTOL * 1e-2)
     t_sweep = time.perf_counter() - t_start
-    to_netcdf(ds, out / "study.nc")
-    to_csv(ds, out / "study.csv")
+    hyst = np.linspace(2000.0, 2600.0, hysteresis_points)
+    # the continuation sweeps and the traces integrate in C++ without the GIL while this thread
+    # draws the figures of the main sweep
+    with ThreadPoolExecutor(max_workers=3) as side:
+        jobs = _side_runs(side, model, hyst, workers, progress)
+        made = _study_figures(ds, model, out)
+        to_netcdf(ds, out / "study.nc")
+        to_csv(ds, out / "study.csv")
+        up, down, traces = (jobs[k].result() for k in ("up", "down", "traces"))
+    made.append(figures.time_traces(traces, out / "traces.png"))
+    made.append(figures.up_down_overlay(up, down, out / "updown_n1.0_500Nm.png",
+                                        f"n = 1.0, 500 N m, xi = {HYSTERESIS_XI}: continuation up and down"))
+    diff = np.abs(up["df"].values.ravel() - down["df"].values.ravel())
+    acc = analysis.accuracy_class(model["gear.teeth"][0], model["gear.module_mm"], PAPER_FPT_UM)
+    rows = compare_with_paper(ds, model)
+    wall = time.perf_counter() - t_start
+    report = _report(ds, model, rows, acc, t_sweep, wall, hyst, diff, made, out)
+    write_text_atomic(out / "report.md", report)
+    summary = {"points": int(ds["status"].size), "failed": int((ds["status"] == 1).sum()),
+               "sweep_s": t_sweep, "wall_s": wall, "agree": int(sum(r.agrees for r in rows)), "checks": len(rows),
+               "files": sorted(p.name for p in out.iterdir())}
+    write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def _side_runs(pool: ThreadPoolExecutor, model: Model, hyst: np.ndarray, workers: int | None,
+               progress: bool | None) -> dict[str, Future]:
+    """The continuation sweeps at light load with n = 1.0 (at the preset's xi = 0.07 up and down agree
+    over 450-3000 rpm, searched; with xi = 0.03 the primary resonance region holds coexisting
+    branches) and the three time traces, started on ``pool``."""
+    m1 = model.with_overrides({EXP: 1.0, "mesh.damping_ratio": HYSTERESIS_XI})
+    return {mode: pool.submit(sweep, m1, hyst, [500.0], mode=mode, workers=workers, progress=progress)
+            for mode in ("up", "down")} | {
+        "traces": pool.submit(lambda: [simulate(model, 600.0, 5000.0), simulate(model, 2400.0, 5000.0),
+                                       simulate(model.with_overrides({EXP: 1.0}), 800.0, 500.0)])}
+
+
+def _study_figures(ds: xr.Dataset, model: Model, out: Path) -> list[Path]:
+    """Figs 4, 6-15 of the paper from the study's sweep ``ds``, written into ``out``."""
     acc = analysis.accuracy_class(model["gear.teeth"][0], model["gear.module_mm"], PAPER_FPT_UM)
     made = [figures.kv_curves(out / "fig04_kv_curves.png")]
     names = {(5000.0, 1.5): "fig06", (500.0, 1.5): "fig07", (5000.0, 1.0): "fig11", (500.0, 1.0): "fig12"}
@@ -62,27 +100,7 @@ def reproduce(out: Path, points: int = 300, workers: int | None = None, progress
         made.append(figures.df_vs_speed(ds, model, t, out / f"df_both_n_{t:g}Nm.png", acc.C))
     made.append(figures.harmonic_ratios(ds.sel({EXP: [1.5]}), 5000.0, 500.0, out / "fig10_ratios_n1.5.png"))
     made.append(figures.harmonic_ratios(ds.sel({EXP: [1.0]}), 5000.0, 500.0, out / "fig15_ratios_n1.0.png"))
-    traces = [simulate(model, 600.0, 5000.0), simulate(model, 2400.0, 5000.0),
-              simulate(model.with_overrides({EXP: 1.0}), 800.0, 500.0)]
-    made.append(figures.time_traces(traces, out / "traces.png"))
-    # continuation sweeps at light load with n = 1.0: at the preset's xi = 0.07 up and down agree over
-    # 450-3000 rpm (searched); with xi = 0.03 the primary resonance region holds coexisting branches
-    hyst = np.linspace(2000.0, 2600.0, hysteresis_points)
-    m1 = model.with_overrides({EXP: 1.0, "mesh.damping_ratio": HYSTERESIS_XI})
-    up = sweep(m1, hyst, [500.0], mode="up", workers=workers, progress=progress)
-    down = sweep(m1, hyst, [500.0], mode="down", workers=workers, progress=progress)
-    made.append(figures.up_down_overlay(up, down, out / "updown_n1.0_500Nm.png",
-                                        f"n = 1.0, 500 N m, xi = {HYSTERESIS_XI}: continuation up and down"))
-    diff = np.abs(up["df"].values.ravel() - down["df"].values.ravel())
-    rows = compare_with_paper(ds, model)
-    wall = time.perf_counter() - t_start
-    report = _report(ds, model, rows, acc, t_sweep, wall, hyst, diff, made, out)
-    write_text_atomic(out / "report.md", report)
-    summary = {"points": int(ds["status"].size), "failed": int((ds["status"] == 1).sum()),
-               "sweep_s": t_sweep, "wall_s": wall, "agree": int(sum(r.agrees for r in rows)), "checks": len(rows),
-               "files": sorted(p.name for p in out.iterdir())}
-    write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-    return summary
+    return made
 
 
 def _report(ds, model, rows, acc, t_sweep, wall, hyst, diff, made, out: Path) -> str:
