@@ -32,7 +32,13 @@ struct Ops {
   static void linear_sum(sunrealtype a, N_Vector x, sunrealtype b, N_Vector y, N_Vector z) {
     const sunrealtype *xd = d(x), *yd = d(y);
     sunrealtype* zd = d(z);
-    if (a == b && a != 1.0 && a != -1.0) {
+    if (a == 1.0 && (b == 1.0 || b == -1.0)) {  // CVODE's predictor and its undo: most calls; exact
+      if (b == 1.0) {
+        for (int i = 0; i < N; ++i) zd[i] = xd[i] + yd[i];
+      } else {
+        for (int i = 0; i < N; ++i) zd[i] = xd[i] - yd[i];
+      }
+    } else if (a == b && a != 1.0 && a != -1.0) {
       for (int i = 0; i < N; ++i) zd[i] = a * (xd[i] + yd[i]);
     } else if (a == -b && a != 1.0 && a != -1.0) {
       for (int i = 0; i < N; ++i) zd[i] = a * (xd[i] - yd[i]);
