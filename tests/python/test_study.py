@@ -160,6 +160,17 @@ def test_order_amplitudes_and_phases_exact():
     assert gearcore.order_amplitudes is order_amplitudes
 
 
+def test_order_amplitudes_fft_path_equals_the_projection():
+    # orders on DFT bins take one FFT; off-bin orders, or bins past Nyquist, the dense projection
+    x = np.random.default_rng(7).normal(size=1952)
+    theta = 2.0 * np.pi * 2 * np.arange(x.size) / x.size
+    for orders in (np.arange(0.0, 194.0), [0.5, 1.0, 30.5], [0.0, 500.0]):
+        k = np.asarray(orders, float)
+        proj = np.exp(-1j * np.outer(k, theta)) @ x / x.size
+        direct = np.where(k == 0, 1.0, 2.0) * np.abs(proj)
+        np.testing.assert_allclose(order_amplitudes(x, 2, orders), direct, rtol=1e-11, atol=1e-13)
+
+
 def test_order_spectrum_grid_and_amplitudes():
     x = _synthetic(2, 1024, PARTS, dc=1e-5)
     o, a = order_spectrum(x, 2)
