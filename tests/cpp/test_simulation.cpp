@@ -487,6 +487,21 @@ TEST(SimulationSanity, RecordLayoutAndConsistencyAtThePreset) {
   std::printf("preset 1000 rpm: DF %.8f, %d separations, %ld steps, %.1f ms\n", r.df, r.separations, r.stats.steps, t.ms);
 }
 
+// The peak search looks inside a step only where the force rises out of its start and falls into its
+// end (docs/model.md §9): no sample of a dense record (4096 per mesh period, ~1e-3 of a natural
+// period apart) may exceed that maximum, at a point with separations (1000 rpm) and one without.
+TEST(SimulationSanity, NoDenseSampleExceedsTheDf) {
+  for (const double rpm : {1000.0, 2500.0}) {
+    SimulationOptions o;
+    o.samples_per_mesh = 4096;
+    const SimulationResult r = simulate(ModelConfig{}, OperatingPoint{rpm, 5000.0}, o);
+    const double sampled = *std::max_element(r.dmf_N.begin(), r.dmf_N.end());
+    std::printf("%.0f rpm: DF %.12f, max of %zu samples %.12f\n", rpm, r.df, r.dmf_N.size(), sampled / r.smf_N);
+    EXPECT_GE(r.max_dmf_N, sampled * (1.0 - 1e-12));
+    EXPECT_LT(r.max_dmf_N - sampled, 1e-5 * r.max_dmf_N);  // and the samples come close to it
+  }
+}
+
 // DF is the maximum of the continuous force (docs/model.md §9): the same with 8 or 64 samples per mesh
 // period at 600 rpm, while the largest of 32 samples falls about 5 % short.
 TEST(SimulationSanity, DfDoesNotDependOnTheSampleRate) {
