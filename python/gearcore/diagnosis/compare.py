@@ -332,13 +332,7 @@ class Evaluator:
 
     def simulate(self, model: Model, idx: Sequence[int]) -> dict[int, np.ndarray | None]:
         """Simulated DTE (band-limited, mean removed, on the record's instants) per record index."""
-        key = _model_key(model)
-        todo = [i for i in idx if (key, i) not in self.cache]
-        for i, out in zip(todo, self.pool.map(lambda i: self._one(model, i), todo)):
-            self.cache[(key, i)] = out
-            if len(self.cache) > self.cache_size:
-                self.cache.popitem(last=False)
-        return {i: self.cache[(key, i)][0] for i in idx}
+        return self.simulate_many([model], idx)[0]
 
     def simulate_many(self, models: Sequence[Model | None], idx: Sequence[int]) -> list[dict[int, np.ndarray | None]]:
         """:meth:`simulate` for several models at once, all simulations in one parallel batch."""
@@ -347,6 +341,10 @@ class Evaluator:
                      if (k, i) not in self.cache}.items())
         for ((k, i), _), out in zip(todo, self.pool.map(lambda kv: self._one(*kv[1]), todo)):
             self.cache[(k, i)] = out
+        for k in keys:  # least recently used first out: the nominal and the current fit stay
+            for i in idx:
+                if k is not None:
+                    self.cache.move_to_end((k, i))
         outs = [{i: (None if k is None else self.cache[(k, i)][0]) for i in idx} for k in keys]
         while len(self.cache) > self.cache_size:
             self.cache.popitem(last=False)
@@ -361,22 +359,37 @@ class Evaluator:
 
 
 def _model_key(model: Model) -> tuple:
-    return tuple(sorted((k, repr(v)) for k, v in model.entries.items()))
+    """Models equal to 12 significant digits share a response (a fitted value that went through a
+    change of parameters, e.g. amplitude and phase from their quadrature pair, is the same model)."""
+    return tuple(sorted((k, _rounded(v)) for k, v in model.entries.items()))
+
+
+def _rounded(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.12g}"
+    if isinstance(v, (list, tuple)):
+        return "[" + ",".join(_rounded(x) for x in v) + "]"
+    return repr(v)
 
 
 def measure_speeds(recs: Sequence[Record], model: Model, ev: "Evaluator") -> None:
     """Set each record's ``rpm`` to its measured speed (one nominal simulation per record); an
     angles set's records keep the speed their encoder measured."""
     idx = [i for i, r in enumerate(recs) if not r.angle_tracked]
-    if not idx:
-        return
-    ev.simulate(model, idx)
+    # a record of more than 1.2 revolutions is measured by its own periodicity: no simulation
+    short = [i for i in idx if recs[i].revolutions <= 1.2]
+    if short:
+        ev.simulate(model, short)
     for i in idx:
         r = recs[i]
+        if i not in short:
+            r.rpm = measure_speed(r, np.zeros(0), np.zeros(0))
+            continue
         info = ev.info(model, i)
         if info is not None:
             r.rpm = measure_speed(r, info["angle_rad"], info["band_limited"])
-    ev.cache.clear()
+    if short:
+        ev.cache.clear()
 
 
 def align_zero(recs: Sequence[Record], model: Model, ev: "Evaluator", warn: Callable[[str], None]) -> None:

@@ -1,10 +1,12 @@
 """Fitting causes to the data: predictions of a set of causes (the model's dynamics plus
-measurement-side terms), their whitened residual vector, and a Levenberg–Marquardt fit on
-finite-difference sensitivities whose simulations run in one parallel batch per iteration."""
+measurement-side terms), their whitened residual vector, and a Levenberg–Marquardt fit whose
+sensitivities come from finite differences once (one parallel batch), are updated by Broyden from
+every trial and kept for the next fit; parameters that enter the prediction linearly (an encoder's
+angle error) are solved by linear least squares at every step (variable projection)."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Sequence
 
 import numpy as np
@@ -44,6 +46,9 @@ class Problem:
         self.train_idx = sorted({b.rec for b in self.train_blocks})
         self.held_idx = sorted({b.rec for b in self.held_blocks})
         self.all_idx = list(range(len(recs)))
+        #: sensitivities left by fits, per (cause, its discrete parameters, slot, record): time
+        #: series d(residual)/d(parameter), reused by the next joint refit
+        self.memory: dict[tuple, np.ndarray] = {}
 
     def model_of(self, causes: Sequence[Cause]) -> Model | None:
         ov: dict[str, Any] = {}
@@ -103,23 +108,31 @@ class _Slot:
     lo: float
     hi: float
     step: float
+    #: exactly linear in the prediction (a measurement-side harmonic in quadrature): solved by linear
+    #: least squares at every evaluation (variable projection), never simulated
+    linear: bool = False
+    #: the largest move of one iteration (a trust region: far steps of a nonlinear parameter, a
+    #: window's width or position, land in another valley)
+    cap: float = math.inf
 
 
-def _slots(causes: Sequence[Cause]) -> list[_Slot]:
+def _slots(causes: Sequence[Cause], only: Sequence[str] | None = None) -> list[_Slot]:
     slots = []
     for ci, c in enumerate(causes):
-        names = c.spec.fitted_names(c.params)
-        if c.spec.harmonic and all(n in c.params for n in c.spec.harmonic):
+        names = [n for n in c.spec.fitted_names(c.params) if only is None or n in only]
+        if c.spec.harmonic and all(n in c.params for n in c.spec.harmonic) and (only is None or c.spec.harmonic[0] in only):
             a_name, ph_name = c.spec.harmonic
             names = [n for n in names if n not in c.spec.harmonic]
             hi = c.spec.parameter(a_name).high
             step = max(0.05 * abs(float(c.params[a_name])), 1e-9)
-            slots += [_Slot(ci, (a_name, ph_name, "c"), -hi, hi, step), _Slot(ci, (a_name, ph_name, "s"), -hi, hi, step)]
+            lin = c.spec.measurement is not None
+            slots += [_Slot(ci, (a_name, ph_name, q), -hi, hi, step, lin) for q in ("c", "s")]
         for n in names:
             p = c.spec.parameter(n)
             v = float(c.params[n])
             step = p.step * max(abs(v), 1e-12) if p.relative_step else p.step
-            slots.append(_Slot(ci, (n,), p.low, p.high, step))
+            cap = max(0.5 * abs(v), step) if p.relative_step else 0.15 * (p.high - p.low)
+            slots.append(_Slot(ci, (n,), p.low, p.high, step, cap=cap))
     return slots
 
 
@@ -149,68 +162,256 @@ def _unpack(causes: Sequence[Cause], slots: Sequence[_Slot], x: np.ndarray) -> l
     return out
 
 
+Residuals = dict[int, np.ndarray]   # per record, time domain (rad)
+
+
+def _whiten(res: Residuals, blocks: Sequence[Block]) -> np.ndarray:
+    """Whitened vector of per-record time series, or of (samples x k) columns (k columns)."""
+    parts = []
+    for b in blocks:
+        r = res[b.rec]
+        if r.ndim == 1:
+            z = b.whitened(r)
+            parts += [z.real, z.imag]
+        else:
+            z = np.column_stack([b.whitened(r[:, j]) for j in range(r.shape[1])])
+            parts += [z.real, z.imag]
+    if not parts:
+        return np.zeros(0)
+    return math.sqrt(2.0) * np.concatenate(parts, axis=0)
+
+
+class _Fit:
+    """One least-squares fit of ``free`` causes (``fixed`` held). Sensitivities are kept per record
+    in the time domain (so that they survive a reweighting of the blocks and serve the next fit):
+    finite differences, then Broyden updates from every trial; the exactly linear slots are
+    projected out (variable projection) and cost no simulation."""
+
+    def __init__(self, problem: Problem, fixed: Sequence[Cause], free: Sequence[Cause], blocks: Sequence[Block],
+                 only: Sequence[str] | None = None):
+        self.p, self.fixed, self.free, self.all_blocks = problem, list(fixed), list(free), list(blocks)
+        self.slots = _slots(free, only)
+        self.nl = [j for j, s in enumerate(self.slots) if not s.linear]
+        self.lin = [j for j, s in enumerate(self.slots) if s.linear]
+        self.x = _pack(free, self.slots)
+        self.lo = np.array([s.lo for s in self.slots])
+        self.hi = np.array([s.hi for s in self.slots])
+        self.steps = np.array([s.step for s in self.slots])
+        self.caps = np.array([s.cap for s in self.slots])
+        self.x[self.lin] = 0.0        # the linear slots are solved, not iterated
+        self.Jt: dict[int, np.ndarray] = {}    # record -> (samples x nonlinear slots) d(residual)/dx
+        self.fresh = True             # Jt from finite differences at the current x (not updated, not reused)
+        self.untested = False         # Jt (partly) from an earlier fit, no trial made with it yet
+        self._basis: dict[int, np.ndarray] = {}
+
+    # -- evaluation ------------------------------------------------------------------------------
+    def residuals(self, xs: Sequence[np.ndarray], ids: Sequence[int]) -> list[Residuals | None]:
+        sets = [self.fixed + _unpack(self.free, self.slots, xv) for xv in xs]
+        out = []
+        for res in self.p.residuals_many(sets, ids):
+            out.append(None if any(res[i] is None for i in ids) else res)  # type: ignore[misc]
+        return out
+
+    def basis(self, i: int) -> np.ndarray:
+        """d(residual)/d(linear slots) on record i: minus the centred unit harmonics."""
+        if i not in self._basis:
+            cols = []
+            for j in self.lin:
+                s = self.slots[j]
+                c = self.free[s.cause]
+                unit = {**c.params, s.names[0]: 1.0, s.names[1]: 0.0 if s.names[2] == "c" else 0.5 * math.pi}
+                term = np.asarray(c.spec.measurement(self.p.model, self.p.recs[i].theta, unit), float)
+                cols.append(-(term - term.mean()))
+            self._basis[i] = np.column_stack(cols) if cols else np.zeros((self.p.recs[i].y.size, 0))
+        return self._basis[i]
+
+    def projector(self, blocks: Sequence[Block]) -> np.ndarray | None:
+        if not self.lin:
+            return None
+        B = _whiten({b.rec: self.basis(b.rec) for b in blocks}, blocks)
+        u, sv, _ = np.linalg.svd(B, full_matrices=False)
+        return u[:, sv > 1e-10 * max(float(sv.max(initial=0.0)), 1e-300)]
+
+    @staticmethod
+    def project(Q: np.ndarray | None, v: np.ndarray) -> np.ndarray:
+        return v if Q is None else v - Q @ (Q.T @ v)
+
+    # -- sensitivities ---------------------------------------------------------------------------
+    def memory_key(self, j: int, i: int) -> tuple:
+        s = self.slots[j]
+        c = self.free[s.cause]
+        discrete = tuple(sorted((k, repr(v)) for k, v in c.params.items() if k not in c.spec.fitted_names(c.params)
+                                and not (c.spec.harmonic and k in c.spec.harmonic)))
+        return (c.name, discrete, s.names, i)
+
+    def sensitivities(self, res0: Residuals, ids: Sequence[int], reuse: bool) -> bool:
+        """Fill Jt for ``ids`` (from the problem's memory when ``reuse``, else finite differences)."""
+        missing = [i for i in ids if i not in self.Jt]
+        if reuse:
+            for i in list(missing):
+                keys = [self.memory_key(j, i) for j in self.nl]
+                if all(k in self.p.memory for k in keys):
+                    self.Jt[i] = np.column_stack([self.p.memory[k] for k in keys])
+                    missing.remove(i)
+                    self.fresh, self.untested = False, True
+        if not missing or not self.nl:
+            return True
+        h = np.where(self.x + self.steps > self.hi, -self.steps, self.steps)
+        xs = []
+        for j in self.nl:
+            xj = self.x.copy()
+            xj[j] += h[j]
+            xs.append(xj)
+        cols = self.residuals(xs, missing)
+        if any(c is None for c in cols):
+            return False
+        for i in missing:
+            self.Jt[i] = np.column_stack([(c[i] - res0[i]) / h[j] for c, j in zip(cols, self.nl)])  # type: ignore[index]
+        return True
+
+    def refresh(self, res0: Residuals, ids: Sequence[int]) -> bool:
+        self.Jt = {}
+        self.fresh = True
+        return self.sensitivities(res0, ids, reuse=False)
+
+    def broyden(self, res0: Residuals, res1: Residuals, dx: np.ndarray, ids: Sequence[int]) -> None:
+        """Rank-one update of every record's sensitivities from one trial (steps scaled by the FD steps)."""
+        d = dx[self.nl]
+        w = d / self.steps[self.nl] ** 2
+        den = float(d @ w)
+        if den <= 0:
+            return
+        for i in ids:
+            self.Jt[i] = self.Jt[i] + np.outer(res1[i] - res0[i] - self.Jt[i] @ d, w) / den
+        self.fresh = False
+
+    def remember(self, ids: Sequence[int]) -> None:
+        for i in ids:
+            for k, j in enumerate(self.nl):
+                self.p.memory[self.memory_key(j, i)] = self.Jt[i][:, k]
+
+    # -- iterations ------------------------------------------------------------------------------
+    def iterate(self, ids: Sequence[int], max_iter: int, reuse: bool) -> tuple[float, Residuals | None]:
+        """Levenberg–Marquardt on the records ``ids``. Stops when the whitened chi2 a step gains (or
+        is predicted to gain) is below its uncertainty, max(1, chi2/dof): the parameters then move
+        by less than their 1-sigma."""
+        blocks = [b for b in self.all_blocks if b.rec in set(ids)]
+        Q = self.projector(blocks)
+        res0 = self.residuals([self.x], ids)[0]
+        if res0 is None:
+            return math.inf, None
+        f0 = self.project(Q, _whiten(res0, blocks))
+        chi = float(f0 @ f0)
+        if not self.nl or not self.sensitivities(res0, ids, reuse):
+            return chi, res0
+        lam = 1e-3
+        for _ in range(max_iter):
+            tol = max(1.0, chi / max(1, f0.size))
+            accepted = False
+            for _attempt in range(4):
+                J = self.project(Q, _whiten({i: self.Jt[i] for i in ids}, blocks))
+                A, g = J.T @ J, J.T @ f0
+                dx = np.zeros_like(self.x)
+                try:
+                    dx[self.nl] = -np.linalg.solve(A + lam * np.diag(np.diag(A) + 1e-30), g)
+                except np.linalg.LinAlgError:
+                    break
+                dx *= min(1.0, float(np.min(self.caps / np.maximum(np.abs(dx), 1e-300))))
+                xn = np.clip(self.x + dx, self.lo, self.hi)
+                dx = xn - self.x
+                lin = f0 + J @ dx[self.nl]
+                if chi - float(lin @ lin) < tol and not self.untested:
+                    return chi, res0   # converged: no step would gain beyond the uncertainty
+                res1 = self.residuals([xn], ids)[0]
+                self.untested = False
+                f1 = None if res1 is None else self.project(Q, _whiten(res1, blocks))
+                if f1 is not None:
+                    self.broyden(res0, res1, dx, ids)  # type: ignore[arg-type]
+                if f1 is not None and float(f1 @ f1) < chi:
+                    gained = chi - float(f1 @ f1)
+                    self.x, res0, f0, chi, lam = xn, res1, f1, float(f1 @ f1), lam / 10
+                    accepted = True
+                    break
+                if not self.fresh:     # an updated or reused Jacobian misled: finite differences again
+                    if not self.refresh(res0, ids):
+                        break
+                else:
+                    lam *= 10
+            if not accepted or gained < tol:
+                break
+        return chi, res0
+
+    def solve_linear(self, res0: Residuals, ids: Sequence[int]) -> None:
+        """The linear slots at their least-squares values for the current nonlinear ones."""
+        if not self.lin:
+            return
+        blocks = [b for b in self.all_blocks if b.rec in set(ids)]
+        B = _whiten({b.rec: self.basis(b.rec) for b in blocks}, blocks)
+        r = _whiten(res0, blocks)
+        self.x[self.lin] = np.clip(np.linalg.lstsq(B, -r, rcond=None)[0], self.lo[self.lin], self.hi[self.lin])
+
+    def jacobian(self, ids: Sequence[int]) -> np.ndarray:
+        """The whitened Jacobian of every slot (slot order) on ``ids``."""
+        blocks = [b for b in self.all_blocks if b.rec in set(ids)]
+        J = np.zeros((0, len(self.slots)))
+        cols = {}
+        if self.nl:
+            Jn = _whiten({i: self.Jt[i] for i in ids}, blocks)
+            cols.update({j: Jn[:, k] for k, j in enumerate(self.nl)})
+        if self.lin:
+            Bl = _whiten({b.rec: self.basis(b.rec) for b in blocks}, blocks)
+            cols.update({j: Bl[:, k] for k, j in enumerate(self.lin)})
+        if cols:
+            J = np.column_stack([cols[j] for j in range(len(self.slots))])
+        return J
+
+
 def levenberg_marquardt(problem: Problem, fixed: Sequence[Cause], free: Sequence[Cause], idx: Sequence[int],
-                        blocks: Sequence[Block], max_iter: int = 6,
-                        coarse_idx: Sequence[int] | None = None) -> tuple[list[Cause], float, dict[str, float]]:
+                        blocks: Sequence[Block], max_iter: int = 8,
+                        coarse_idx: Sequence[int] | None = None,
+                        reuse: bool = False, only: Sequence[str] | None = None
+                        ) -> tuple[list[Cause], float, dict[str, float]]:
     """Fit the continuous parameters of ``free`` (with ``fixed`` causes held) on ``blocks``.
 
-    With ``coarse_idx`` the iterations run on those records first and one more on all of ``idx``
-    (the simulations of a fit scale with its records). Returns the fitted causes, their chi2 and
-    1-sigma uncertainties ("cause.param")."""
-    slots = _slots(free)
-    x = _pack(free, slots)
-    if not slots:
+    With ``coarse_idx`` the iterations run on those records only and the others of ``idx`` are
+    evaluated at the solution (the simulations of a fit scale with its records: half the records
+    halve them); ``reuse`` starts from the sensitivities earlier
+    fits left in ``problem.memory`` (a joint refit). Returns the fitted causes, their chi2 and
+    1-sigma uncertainties ("cause.param"). ``only``: fit these parameters, hold the others."""
+    f = _Fit(problem, fixed, free, blocks, only)
+    if not f.slots:
         r = whitened_vector(problem.residuals(list(fixed) + list(free), idx), blocks)
         return list(free), (math.inf if r is None else float(r @ r)), {}
-    bounds = (np.array([s.lo for s in slots]), np.array([s.hi for s in slots]))
-    steps = np.array([s.step for s in slots])
+    fit_idx = list(coarse_idx) if coarse_idx is not None and 0 < len(coarse_idx) < len(idx) else list(idx)
+    chi, res0 = f.iterate(fit_idx, max_iter, reuse)
+    if res0 is None:
+        return list(free), math.inf, {}
+    f.solve_linear(res0, fit_idx)
+    have_j = not f.nl or all(i in f.Jt for i in fit_idx)
+    if f.nl and have_j:
+        f.remember(fit_idx)
+    # the other records are only evaluated at the solution (their responses serve the scores); the
+    # covariance is the fitted records' scaled to all of idx (each record adds about as much)
+    x = f.x
+    causes = _unpack(free, f.slots, x)
+    full = whitened_vector(problem.residuals(list(fixed) + causes, idx), blocks)
+    chi_all = math.inf if full is None else float(full @ full)
+    n_fit = sum(2 * b.bins.size for b in blocks if b.rec in set(fit_idx))
+    n_all = sum(2 * b.bins.size for b in blocks if b.rec in set(idx))
+    J = f.jacobian(fit_idx) * math.sqrt(n_all / max(n_fit, 1)) if have_j else None
+    return causes, chi_all, _uncertainty(free, f.slots, x, J, chi_all, n_all)
 
-    def vectors_on(ids: Sequence[int]):
-        bl = [b for b in blocks if b.rec in set(ids)]
 
-        def vectors(xs: Sequence[np.ndarray]) -> list[np.ndarray | None]:
-            sets = [list(fixed) + _unpack(free, slots, xv) for xv in xs]
-            return [whitened_vector(r, bl) for r in problem.residuals_many(sets, ids)]
-        return vectors
-
-    if coarse_idx is not None and len(coarse_idx) < len(idx):
-        x, _, _, _ = _iterate(vectors_on(coarse_idx), x, bounds, steps, max_iter)
-        max_iter = 1
-    x, chi, J, r0 = _iterate(vectors_on(idx), x, bounds, steps, max_iter)
-    n = 0 if r0 is None else r0.size
-    return _unpack(free, slots, x), chi, _uncertainty(free, slots, x, J, chi, n)
-
-
-def _iterate(vectors: Any, x: np.ndarray, bounds: tuple[np.ndarray, np.ndarray], steps: np.ndarray,
-             max_iter: int) -> tuple[np.ndarray, float, np.ndarray | None, np.ndarray | None]:
-    """Levenberg–Marquardt iterations; every Jacobian's columns are simulated in one batch. Stops
-    when an iteration gains less than max(2, 1e-3 chi2): below that the gain is noise."""
-    lo, hi = bounds
-    r0 = vectors([x])[0]
-    if r0 is None:
-        return x, math.inf, None, None
-    chi = float(r0 @ r0)
-    lam, J = 1e-3, None
-    for _ in range(max_iter):
-        h = np.where(x + steps > hi, -steps, steps)
-        cols = vectors([x + h[j] * np.eye(x.size)[j] for j in range(x.size)])
-        if any(c is None for c in cols):
-            break
-        J = np.column_stack([(c - r0) / h[j] for j, c in enumerate(cols)])
-        A, g = J.T @ J, J.T @ r0
-        gained = 0.0
-        for _ in range(3):
-            dx = -np.linalg.solve(A + lam * np.diag(np.diag(A) + 1e-30), g)
-            xn = np.clip(x + dx, lo, hi)
-            rn = vectors([xn])[0]
-            if rn is not None and float(rn @ rn) < chi:
-                gained = chi - float(rn @ rn)
-                x, r0, chi, lam = xn, rn, float(rn @ rn), lam / 10
-                break
-            lam *= 10
-        if gained < max(2.0, 1e-3 * chi):
-            break
-    return x, chi, J, r0
+def below_mesh_order(problem: Problem, blocks: Sequence[Block], fraction: float) -> list[Block]:
+    """The blocks restricted to their lines below ``fraction`` of their record's mesh frequency."""
+    z1 = int(problem.model["gear.teeth"][0])
+    out = []
+    for b in blocks:
+        keep = b.freqs < fraction * z1 * problem.recs[b.rec].rpm / 60.0
+        if keep.any():
+            out.append(replace(b, freqs=b.freqs[keep], bins=b.bins[keep], weight=b.weight[keep],
+                               nuisance=None if b.nuisance is None else b.nuisance[keep]))
+    return out
 
 
 def _uncertainty(free: Sequence[Cause], slots: Sequence[_Slot], x: np.ndarray, J: np.ndarray | None,

@@ -136,6 +136,14 @@ class EffectSpec:
     #: (nominal model, params) -> the same effect in its canonical parameters (e.g. a fault window's
     #: offset folded into the tooth index)
     canonical: Callable[["Model", Mapping[str, Any]], dict[str, Any]] | None = None
+    #: the parameter the response is nearly proportional to (a depth, an amplitude): screening
+    #: scales a start's value of it by the factor that fits best
+    linear_scale: str | None = None
+    #: (parameters, fraction of the mesh frequency): after the full fit those parameters are fitted
+    #: again on the lines below that fraction of each record's mesh frequency, where the effect's
+    #: form does not show (a fault window's shape), so that what it changes there (the loss area) is
+    #: read right whatever the truth's form
+    low_band: tuple[tuple[str, ...], float] | None = None
 
     @property
     def side(self) -> str:

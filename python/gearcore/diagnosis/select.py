@@ -20,7 +20,7 @@ from ..data.measurement import MeasurementSet, read_measurement
 from ..model import Model, load_model
 from ..simulate import SolverError
 from .compare import Evaluator, Fitness, align_zero, fitness, make_blocks, measure_speeds, prepare, reweight, whiteness
-from .fit import Cause, Problem, levenberg_marquardt, whitened_vector
+from .fit import Cause, Problem, below_mesh_order, levenberg_marquardt, whitened_vector
 from .registry import EffectSpec, choose_names, spec
 from .result import Diagnosis, StepRecord
 from .signature import Signature
@@ -31,9 +31,11 @@ WHITE_LIMIT = 14.0         # whiteness statistic below this: white (compare.whit
 MIN_HELDOUT_CHI2 = 25.0    # a cause must remove this much chi2 on held-out blocks ...
 MIN_HELDOUT_GAIN = 0.02    # ... and at least 2 % of the held-out residual
 MAX_CAUSES = 3
-SCREEN_RECORDS = 3         # starts are screened on this many training records
+SCREEN_RECORDS = 2         # starts are screened on this many training records
 FIT_CANDIDATES = 3         # this many candidates are fitted fully per step
 EQUAL_CHI2 = 0.02          # held-out chi2 within 2 % (and 25): indistinguishable
+MIN_SCREEN_GAIN = 0.02     # a candidate whose screening removes < 2 % of the chi2 is not fitted
+FIT_FRACTION = 0.6         # nor one (model-side) removing < 60 % of what the best candidate removes
 
 Progress = Callable[[str, int, int], None]   # (stage, simulations done, simulations expected)
 
@@ -84,10 +86,11 @@ class _Run:
                 r = whitened_vector(res, blocks)
                 if r is None:
                     continue
-                d = r0 - r
+                d = r0 - r   # the start's effect, linearised: chi2 left by its best multiple
                 dd = float(d @ d)
-                chi = float(r0 @ r0) - (float(r0 @ d) ** 2 / dd if dd > 0 else 0.0)
-                scored.append((chi, c))
+                alpha = float(r0 @ d) / dd if dd > 0 else 0.0
+                chi = float(r0 @ r0) - alpha * float(r0 @ d)
+                scored.append((chi, _scaled(c, alpha)))
         best: dict[str, tuple[float, Cause]] = {}
         for chi, c in scored:
             if c.name not in best or chi < best[c.name][0]:
@@ -107,17 +110,25 @@ class _Run:
         fits = []
         chi_now = ranked[0][0] if ranked else 0.0
         for chi_screen, cand in ranked[:FIT_CANDIDATES]:
-            if fits and chi_screen > chi_now + 0.7 * (self.screen_chi0 - chi_now):
-                break  # removes less than 30 % of what the best candidate removes: not worth a fit
+            removed = self.screen_chi0 - chi_screen
+            if removed < MIN_SCREEN_GAIN * self.screen_chi0:
+                break  # predicted to remove too little to ever pass the held-out test: no fit
+            if fits and cand.spec.side == "model" and removed < FIT_FRACTION * (self.screen_chi0 - chi_now):
+                continue  # removes much less than the best candidate: not worth a fit
             self.stage(f"fitting {cand.name}")
             fitted, _, unc = levenberg_marquardt(self.p, causes, [cand], self.p.train_idx, self.p.train_blocks,
                                                  coarse_idx=self.coarse_idx(causes))
             c = fitted[0]
+            if c.spec.low_band:
+                c, unc_low = self.low_band_refit(causes, c)
+                unc.update(unc_low)
+            # scored before the canonical form (another tooth index and offset for the same window):
+            # the training records' responses are then the fit's own, not simulated again
+            held = self.p.score(causes + [c], heldout=True)
+            train = self.p.score(causes + [c], heldout=False)
             if c.spec.canonical:
                 c.params = c.spec.canonical(self.p.model, c.params)
             c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items()}
-            held = self.p.score(causes + [c], heldout=True)
-            train = self.p.score(causes + [c], heldout=False)
             c.heldout_gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
             c.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
             fits.append((held, train, c))
@@ -138,6 +149,15 @@ class _Run:
                 self.separating[f"{best.name}/{other.name}"] = best.spec.lookalikes.get(
                     other.name, other.spec.lookalikes.get(best.name, "another operating point (speed or load)"))
         return best
+
+    def low_band_refit(self, fixed: Sequence[Cause], c: Cause) -> tuple[Cause, dict[str, float]]:
+        """``c``'s low-band parameters fitted again on the lines below its fraction of the mesh
+        frequency (EffectSpec.low_band), the others held."""
+        names, fraction = c.spec.low_band  # type: ignore[misc]
+        low = below_mesh_order(self.p, self.p.train_blocks, fraction)
+        refit, _, unc = levenberg_marquardt(self.p, list(fixed), [c], self.p.train_idx, low, only=names,
+                                            coarse_idx=self.coarse_idx(fixed), reuse=True)
+        return refit[0], unc
 
     def refine_speeds(self, causes: Sequence[Cause]) -> None:
         """A cause found may have biased a record's speed (a ripple in Hz does not repeat every
@@ -186,11 +206,38 @@ class _Run:
                 self.stage("refitting the causes jointly")
                 gains = [c.heldout_gain for c in causes]
                 causes, _, unc = levenberg_marquardt(self.p, [], causes, self.p.train_idx, self.p.train_blocks,
-                                                     max_iter=3, coarse_idx=self.coarse_idx(causes))
+                                                     max_iter=4, coarse_idx=self.coarse_idx(causes), reuse=True)
+                for k, c in enumerate(causes):
+                    if c.spec.low_band:
+                        causes[k], unc_low = self.low_band_refit(causes[:k] + causes[k + 1:], c)
+                        unc.update(unc_low)
                 for c, g in zip(causes, gains):
                     c.heldout_gain = g
                     c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items() if k.startswith(c.name + ".")}
         return causes
+
+
+def _scaled(c: Cause, alpha: float) -> Cause:
+    """The start moved to the best multiple ``alpha`` of its effect (the screening's linearisation):
+    its depth or amplitude times alpha, or a calibration's step from the nominal times alpha."""
+    p = dict(c.params)
+    if not math.isfinite(alpha) or alpha == 0.0:
+        return c
+    name = c.spec.linear_scale
+    if name and name in p:
+        if alpha < 0 and not c.spec.harmonic:
+            return c     # a loss of the opposite sign: not this effect; fitted from its start if at all
+        if alpha < 0:
+            p[c.spec.harmonic[1]] = math.remainder(float(p.get(c.spec.harmonic[1], 0.0)) + math.pi, 2 * math.pi)
+        q = c.spec.parameter(name)
+        p[name] = float(np.clip(abs(alpha) * float(p[name]), q.low + 1e-12 * (q.high - q.low), q.high))
+        return c.copy(p)
+    if c.spec.overrides is not None and len(c.spec.parameters) == 1 and c.spec.parameters[0].name in p:
+        q = c.spec.parameters[0]
+        nominal = float(p[q.name]) / 1.02   # _perturbed moved the nominal start by 2 %
+        p[q.name] = float(np.clip(nominal + min(max(alpha, -10.0), 10.0) * (float(p[q.name]) - nominal), q.low, q.high))
+        return c.copy(p)
+    return c
 
 
 def _perturbed(c: Cause) -> Cause:

@@ -56,6 +56,7 @@ SPEC = EffectSpec(
     measurement=_term,
     starts=_starts,
     harmonic=("amplitude", "phase"),
+    linear_scale="amplitude",
     rank=25,
     canonical=_canonical,
     lookalikes={"runout": SEPARATED_FROM_AN_ENCODER_ERROR},

@@ -59,6 +59,7 @@ SPEC = EffectSpec(
     overrides=_overrides,
     starts=_starts,
     harmonic=("amplitude", "phase"),
+    linear_scale="amplitude",
     rank=20,
     canonical=_canonical,
     lookalikes={"encoder_eccentricity": SEPARATED_FROM_AN_ENCODER_ERROR,

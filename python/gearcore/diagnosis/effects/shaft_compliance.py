@@ -44,6 +44,6 @@ SPEC = EffectSpec(
     overrides=_overrides,
     starts=_starts,
     rank=40,
-    max_starts=12,
+    max_starts=6,
     lookalikes={"mesh_stiffness": "a speed that puts a mesh harmonic on the second mode"},
 )

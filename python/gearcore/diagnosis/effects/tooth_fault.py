@@ -22,19 +22,23 @@ def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _starts(sig: Any) -> list[dict[str, Any]]:
-    """The tooth whose pass lines up with the peak of the residual's synchronous average, and its
-    neighbours; the window starts as wide as the contact ratio."""
+    """Windows centred where the residual's synchronous average peaks, one mesh period wide, then
+    as wide as the contact ratio, then half and twice that: the width trades off with the depth
+    along a valley that a start on the wrong side of it does not leave."""
     out = []
     shafts = ("pinion", "gear") if sig.supports(_K + "shaft") else ("pinion",)
-    width0 = float(min(max(sig.contact_ratio, 0.3), 3.0))
+    eps = float(min(max(sig.contact_ratio, 0.3), 3.0))
+    offsets = sig.supports(_K + "offset_mesh_periods")
     for shaft in shafts:
         z = sig.teeth(shaft)
         theta, score = sig.tsa_peak(shaft)
-        j0 = int(round(theta * z / (2 * math.pi) - width0 / 2.0)) % z
-        for dj in (0, -1, 1):
-            s = {"tooth": (j0 + dj) % z, "depth": 0.1, "width": width0, "_score": score - 1e-3 * abs(dj)}
-            if sig.supports(_K + "offset_mesh_periods"):
-                s["offset"] = 0.0
+        for k, width in enumerate((1.0, eps, 0.5, 2.0 * eps)):
+            width = float(min(max(width, 0.3), 3.0))
+            start = theta * z / (2 * math.pi) - width / 2.0   # the window's start, in teeth from tooth 0
+            tooth = int(math.floor(start + 0.5)) if offsets else int(round(start))
+            s = {"tooth": tooth % z, "depth": 0.1, "width": width, "_score": score - 1e-3 * k}
+            if offsets:
+                s["offset"] = float(start - tooth)
             if shaft != "pinion":
                 s["shaft"] = shaft
             out.append(s)
@@ -70,5 +74,7 @@ SPEC = EffectSpec(
     starts=_starts,
     rank=10,
     canonical=_canonical,
+    linear_scale="depth",
+    low_band=(("depth",), 0.25),
     lookalikes={"runout": "more revolutions per record (a fault repeats once per revolution with many orders)"},
 )

@@ -54,6 +54,7 @@ SPEC = EffectSpec(
     overrides=_overrides,
     starts=_starts,
     harmonic=("amplitude", "phase"),
+    linear_scale="amplitude",
     rank=30,
     lookalikes={"runout": "another load (a torque ripple scales with the load, a runout does not)"},
 )
