@@ -54,6 +54,9 @@ class _Run:
         self.not_identifiable: dict[str, str] = {}
         self.indistinguishable: list[list[str]] = []
         self.separating: dict[str, str] = {}
+        self.screen_subset: list[int] = []
+        #: screened starts' effects on the screening records: start key -> (its linear value, residual change)
+        self.effects: dict[tuple, tuple[float, dict[int, np.ndarray]]] = {}
 
     def stage(self, name: str) -> None:
         if self.progress:
@@ -67,29 +70,42 @@ class _Run:
                          [res[i] for i in self.p.train_idx], lost)
 
     def screen(self, causes: list[Cause], sig: Signature) -> list[tuple[float, Cause]]:
-        """Every candidate's best start by the chi2 a scaled copy of its start would leave."""
+        """Every candidate's best start by the chi2 a scaled copy of its start would leave, on the
+        records the nominal misses most. A start's effect (its residual minus the base's) is kept
+        and serves the later steps too (effects of small causes add): only new starts are simulated."""
         base_res = self.p.residuals(causes, self.p.train_idx)
-        subset = sorted(self.p.train_idx, key=lambda i: -float(np.mean(base_res[i] ** 2)))[:SCREEN_RECORDS]
+        if not self.screen_subset:
+            self.screen_subset = sorted(self.p.train_idx, key=lambda i: -float(np.mean(base_res[i] ** 2)))[:SCREEN_RECORDS]
+        subset = self.screen_subset
         blocks = [b for b in self.p.train_blocks if b.rec in subset]
         r0 = whitened_vector(base_res, blocks)
         self.screen_chi0 = float(r0 @ r0)
         scored = []
         for s in self.specs:
-            if s.name in {c.name for c in causes}:
+            if s.name in {c.name for c in causes} or s.name in self.not_identifiable:
                 continue
-            if s.name in self.not_identifiable:
-                continue
-            starts = [Cause(s, s.normalise(st)) for st in s.starts(sig)[:s.max_starts]]
-            starts = [_perturbed(c) for c in starts]
-            outs = self.p.residuals_many([causes + [c] for c in starts], subset)
-            for c, res in zip(starts, outs):
-                r = whitened_vector(res, blocks)
-                if r is None:
+            starts = [_perturbed(Cause(s, s.normalise(st))) for st in s.starts(sig)[:s.max_starts]]
+            new = [c for c in starts if _effect_key(c) not in self.effects]
+            outs = self.p.residuals_many([causes + [c] for c in new], subset)
+            for c, res in zip(new, outs):
+                if all(res[i] is not None for i in subset):
+                    self.effects[_effect_key(c)] = (_linear_value(c), {i: res[i] - base_res[i] for i in subset})
+            for c in starts:
+                if _effect_key(c) not in self.effects:
                     continue
-                d = r0 - r   # the start's effect, linearised: chi2 left by its best multiple
+                value, effect = self.effects[_effect_key(c)]
+                k = _linear_value(c) / value if value else 1.0
+                d = -k * whitened_vector(effect, blocks)  # the start's effect, linearised
+                if c.spec.harmonic:   # a harmonic's phase turns its lines: the best complex multiple
+                    dz, rz = -k * _complex(effect, blocks), _complex(base_res, blocks)
+                    dd = float(np.vdot(dz, dz).real)
+                    gamma = complex(np.vdot(dz, rz)) / dd if dd > 0 else 0j
+                    chi = float(r0 @ r0) - 2.0 * abs(gamma) ** 2 * dd
+                    scored.append((chi, _scaled(c, abs(gamma), turn=float(np.angle(gamma)))))
+                    continue
                 dd = float(d @ d)
                 alpha = float(r0 @ d) / dd if dd > 0 else 0.0
-                chi = float(r0 @ r0) - alpha * float(r0 @ d)
+                chi = float(r0 @ r0) - alpha * float(r0 @ d)   # chi2 left by its best multiple
                 scored.append((chi, _scaled(c, alpha)))
         best: dict[str, tuple[float, Cause]] = {}
         for chi, c in scored:
@@ -178,6 +194,8 @@ class _Run:
         if moved:
             self.stage("refining the speeds")
             self.p.ev.cache.clear()
+            self.effects.clear()
+            self.p.memory.clear()
             nominal = self.p.residuals([], self.p.all_idx)
             for i, r in enumerate(self.p.recs):
                 info = self.p.ev.info(self.p.model, i)
@@ -217,13 +235,32 @@ class _Run:
         return causes
 
 
-def _scaled(c: Cause, alpha: float) -> Cause:
+def _linear_value(c: Cause) -> float:
+    name = c.spec.linear_scale
+    return float(c.params[name]) if name and name in c.params else 1.0
+
+
+def _effect_key(c: Cause) -> tuple:
+    """A start, less the value of its linear parameter (its effect scales with it)."""
+    return (c.name, tuple(sorted((k, repr(v)) for k, v in c.params.items() if k != c.spec.linear_scale)))
+
+
+def _complex(res: dict[int, np.ndarray], blocks: Sequence) -> np.ndarray:
+    """The whitened complex spectra of per-record series, block after block."""
+    return np.concatenate([b.whitened(res[b.rec]) for b in blocks]) if blocks else np.zeros(0, complex)
+
+
+def _scaled(c: Cause, alpha: float, turn: float = 0.0) -> Cause:
     """The start moved to the best multiple ``alpha`` of its effect (the screening's linearisation):
-    its depth or amplitude times alpha, or a calibration's step from the nominal times alpha."""
+    its depth or amplitude times alpha (a harmonic's phase turned by ``turn``), or a calibration's
+    step from the nominal times alpha."""
     p = dict(c.params)
     if not math.isfinite(alpha) or alpha == 0.0:
         return c
     name = c.spec.linear_scale
+    if turn and c.spec.harmonic:
+        ph = c.spec.harmonic[1]
+        p[ph] = math.remainder(float(p.get(ph, 0.0)) + turn, 2 * math.pi)
     if name and name in p:
         if alpha < 0 and not c.spec.harmonic:
             return c     # a loss of the opposite sign: not this effect; fitted from its start if at all
