@@ -35,6 +35,8 @@ SCREEN_RECORDS = 2         # starts are screened on this many training records
 FIT_CANDIDATES = 3         # this many candidates are fitted fully per step
 EQUAL_CHI2 = 0.02          # held-out chi2 within 2 % (and 25): indistinguishable
 MIN_SCREEN_GAIN = 0.02     # a candidate whose screening removes < 2 % of the chi2 is not fitted
+LOW_BAND_ORDERS = 8        # a low-band refit needs this many orders of the effect's shaft in its band
+COARSE_MIN_RECORDS = 8     # fits iterate on every other training record from this many on
 FIT_FRACTION = 0.6         # nor one (model-side) removing < 60 % of what the best candidate removes
 
 Progress = Callable[[str, int, int], None]   # (stage, simulations done, simulations expected)
@@ -85,23 +87,23 @@ class _Run:
             if s.name in {c.name for c in causes} or s.name in self.not_identifiable:
                 continue
             starts = [_perturbed(Cause(s, s.normalise(st))) for st in s.starts(sig)[:s.max_starts]]
-            new = [c for c in starts if _effect_key(c) not in self.effects]
+            # a harmonic in quadrature too: the pair gives its best amplitude and phase by least squares
+            quads = [_quadrature(c) for c in starts] if s.harmonic else []
+            new = [c for c in starts + quads if _effect_key(c) not in self.effects]
             outs = self.p.residuals_many([causes + [c] for c in new], subset)
             for c, res in zip(new, outs):
                 if all(res[i] is not None for i in subset):
                     self.effects[_effect_key(c)] = (_linear_value(c), {i: res[i] - base_res[i] for i in subset})
-            for c in starts:
+            for n, c in enumerate(starts):
                 if _effect_key(c) not in self.effects:
                     continue
-                value, effect = self.effects[_effect_key(c)]
-                k = _linear_value(c) / value if value else 1.0
-                d = -k * whitened_vector(effect, blocks)  # the start's effect, linearised
-                if c.spec.harmonic:   # a harmonic's phase turns its lines: the best complex multiple
-                    dz, rz = -k * _complex(effect, blocks), _complex(base_res, blocks)
-                    dd = float(np.vdot(dz, dz).real)
-                    gamma = complex(np.vdot(dz, rz)) / dd if dd > 0 else 0j
-                    chi = float(r0 @ r0) - 2.0 * abs(gamma) ** 2 * dd
-                    scored.append((chi, _scaled(c, abs(gamma), turn=float(np.angle(gamma)))))
+                d = self._effect(c, blocks)   # the start's effect, linearised
+                if quads and _effect_key(quads[n]) in self.effects:
+                    D = np.column_stack([d, self._effect(quads[n], blocks)])
+                    a, *_ = np.linalg.lstsq(D, r0, rcond=None)
+                    left = r0 - D @ a
+                    amp = math.hypot(a[0], a[1])   # a0 sin(.) + a1 cos(.) = amp sin(. + atan2(a1, a0))
+                    scored.append((float(left @ left), _scaled(c, amp, turn=math.atan2(a[1], a[0]))))
                     continue
                 dd = float(d @ d)
                 alpha = float(r0 @ d) / dd if dd > 0 else 0.0
@@ -113,9 +115,18 @@ class _Run:
                 best[c.name] = (chi, c)
         return sorted(best.values(), key=lambda t: t[0])
 
+    def _effect(self, c: Cause, blocks: Sequence) -> np.ndarray:
+        """Whitened change of the residual that start ``c`` makes (its stored effect, scaled to its
+        linear parameter's value), sign such that the residual with it is r0 - effect."""
+        value, effect = self.effects[_effect_key(c)]
+        k = _linear_value(c) / value if value else 1.0
+        return -k * whitened_vector(effect, blocks)
+
     def coarse_idx(self, causes: Sequence[Cause]) -> list[int]:
-        """Every other training record (by speed and load): where a fit iterates before its last step."""
-        return self.p.train_idx[::2]
+        """Every other training record (by speed and load) when there are enough of them: the records
+        a fit iterates on (the others are evaluated at its solution)."""
+        train = self.p.train_idx
+        return train[::2] if len(train) >= COARSE_MIN_RECORDS else list(train)
 
     def step(self, causes: list[Cause]) -> Cause | None:
         sig = self.signature(causes)
@@ -170,6 +181,9 @@ class _Run:
         """``c``'s low-band parameters fitted again on the lines below its fraction of the mesh
         frequency (EffectSpec.low_band), the others held."""
         names, fraction = c.spec.low_band  # type: ignore[misc]
+        z = int(self.p.model["gear.teeth"][0 if c.params.get("shaft", "pinion") == "pinion" else 1])
+        if fraction * z < LOW_BAND_ORDERS:
+            return c, {}   # too few of the shaft's orders below that band to read anything from
         low = below_mesh_order(self.p, self.p.train_blocks, fraction)
         refit, _, unc = levenberg_marquardt(self.p, list(fixed), [c], self.p.train_idx, low, only=names,
                                             coarse_idx=self.coarse_idx(fixed), reuse=True)
@@ -245,9 +259,10 @@ def _effect_key(c: Cause) -> tuple:
     return (c.name, tuple(sorted((k, repr(v)) for k, v in c.params.items() if k != c.spec.linear_scale)))
 
 
-def _complex(res: dict[int, np.ndarray], blocks: Sequence) -> np.ndarray:
-    """The whitened complex spectra of per-record series, block after block."""
-    return np.concatenate([b.whitened(res[b.rec]) for b in blocks]) if blocks else np.zeros(0, complex)
+def _quadrature(c: Cause) -> Cause:
+    """A harmonic start a quarter period on (its phase + pi/2)."""
+    ph = c.spec.harmonic[1]  # type: ignore[index]
+    return c.copy({**c.params, ph: math.remainder(float(c.params.get(ph, 0.0)) + 0.5 * math.pi, 2 * math.pi)})
 
 
 def _scaled(c: Cause, alpha: float, turn: float = 0.0) -> Cause:
@@ -267,7 +282,8 @@ def _scaled(c: Cause, alpha: float, turn: float = 0.0) -> Cause:
         if alpha < 0:
             p[c.spec.harmonic[1]] = math.remainder(float(p.get(c.spec.harmonic[1], 0.0)) + math.pi, 2 * math.pi)
         q = c.spec.parameter(name)
-        p[name] = float(np.clip(abs(alpha) * float(p[name]), q.low + 1e-12 * (q.high - q.low), q.high))
+        # at most half the range: a multiple that large means a chance correlation, not this effect
+        p[name] = float(np.clip(abs(alpha) * float(p[name]), q.low + 1e-12 * (q.high - q.low), 0.5 * q.high))
         return c.copy(p)
     if c.spec.overrides is not None and len(c.spec.parameters) == 1 and c.spec.parameters[0].name in p:
         q = c.spec.parameters[0]

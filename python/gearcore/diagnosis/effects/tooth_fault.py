@@ -32,17 +32,19 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
     for shaft in shafts:
         z = sig.teeth(shaft)
         theta, score = sig.tsa_peak(shaft)
-        for k, width in enumerate((1.0, eps, 0.5, 2.0 * eps)):
+        for k, width in enumerate((1.0, eps, 2.0 * eps, 0.5)):
             width = float(min(max(width, 0.3), 3.0))
             start = theta * z / (2 * math.pi) - width / 2.0   # the window's start, in teeth from tooth 0
             tooth = int(math.floor(start + 0.5)) if offsets else int(round(start))
-            s = {"tooth": tooth % z, "depth": 0.1, "width": width, "_score": score - 1e-3 * k}
+            s = {"tooth": tooth % z, "depth": 0.1, "width": width, "_score": (-k, score)}  # widths first, shafts by score
             if offsets:
                 s["offset"] = float(start - tooth)
             if shaft != "pinion":
                 s["shaft"] = shaft
             out.append(s)
-    out.sort(key=lambda s: -s.pop("_score"))
+    out.sort(key=lambda s: s["_score"], reverse=True)
+    for s in out:
+        del s["_score"]
     return out
 
 
@@ -75,6 +77,7 @@ SPEC = EffectSpec(
     rank=10,
     canonical=_canonical,
     linear_scale="depth",
+    max_starts=6,
     low_band=(("depth",), 0.25),
     lookalikes={"runout": "more revolutions per record (a fault repeats once per revolution with many orders)"},
 )
