@@ -116,10 +116,33 @@ class _Slot:
     cap: float = math.inf
 
 
+def _in_space(c: Cause) -> bool:
+    return c.spec.fit_space is not None and all(p.name in c.params for p in c.spec.fit_space.parameters)
+
+
+def _to_space(model: Model, c: Cause) -> Cause:
+    """The cause with its fit coordinates added to its parameters (EffectSpec.fit_space)."""
+    if c.spec.fit_space is None:
+        return c
+    return c.copy({**c.params, **c.spec.fit_space.to_fit(model, c.params)})
+
+
+def _parameter(c: Cause, name: str) -> Any:
+    if _in_space(c):
+        for p in c.spec.fit_space.parameters:  # type: ignore[union-attr]
+            if p.name == name:
+                return p
+    return c.spec.parameter(name)
+
+
 def _slots(causes: Sequence[Cause], only: Sequence[str] | None = None) -> list[_Slot]:
     slots = []
     for ci, c in enumerate(causes):
-        names = [n for n in c.spec.fitted_names(c.params) if only is None or n in only]
+        names = c.spec.fitted_names(c.params)
+        if _in_space(c):   # fitted in the spec's own coordinates (those replace the ones they map from)
+            space = c.spec.fit_space
+            names = [n for n in names if n not in space.replaces] + [p.name for p in space.parameters]  # type: ignore[union-attr]
+        names = [n for n in names if only is None or n in only]
         if c.spec.harmonic and all(n in c.params for n in c.spec.harmonic) and (only is None or c.spec.harmonic[0] in only):
             a_name, ph_name = c.spec.harmonic
             names = [n for n in names if n not in c.spec.harmonic]
@@ -128,7 +151,7 @@ def _slots(causes: Sequence[Cause], only: Sequence[str] | None = None) -> list[_
             lin = c.spec.measurement is not None
             slots += [_Slot(ci, (a_name, ph_name, q), -hi, hi, step, lin) for q in ("c", "s")]
         for n in names:
-            p = c.spec.parameter(n)
+            p = _parameter(c, n)
             v = float(c.params[n])
             step = p.step * max(abs(v), 1e-12) if p.relative_step else p.step
             cap = max(0.5 * abs(v), step) if p.relative_step else 0.15 * (p.high - p.low)
@@ -148,7 +171,8 @@ def _pack(causes: Sequence[Cause], slots: Sequence[_Slot]) -> np.ndarray:
     return np.array(x)
 
 
-def _unpack(causes: Sequence[Cause], slots: Sequence[_Slot], x: np.ndarray) -> list[Cause]:
+def _unpack(causes: Sequence[Cause], slots: Sequence[_Slot], x: np.ndarray, model: Model | None = None) -> list[Cause]:
+    """Causes with the slots' values; with ``model``, fit coordinates mapped back to the spec's parameters."""
     out = [c.copy() for c in causes]
     quad: dict[tuple[int, str, str], list[float]] = {}
     for s, v in zip(slots, x):
@@ -159,6 +183,10 @@ def _unpack(causes: Sequence[Cause], slots: Sequence[_Slot], x: np.ndarray) -> l
     for (ci, a_name, ph_name), (c, sn) in quad.items():
         out[ci].params[a_name] = math.hypot(c, sn)
         out[ci].params[ph_name] = math.atan2(sn, c)
+    if model is not None:
+        for c in out:
+            if _in_space(c):
+                c.params = c.spec.fit_space.from_fit(model, c.params)  # type: ignore[union-attr]
     return out
 
 
@@ -189,11 +217,12 @@ class _Fit:
 
     def __init__(self, problem: Problem, fixed: Sequence[Cause], free: Sequence[Cause], blocks: Sequence[Block],
                  only: Sequence[str] | None = None):
-        self.p, self.fixed, self.free, self.all_blocks = problem, list(fixed), list(free), list(blocks)
-        self.slots = _slots(free, only)
+        self.p, self.fixed, self.all_blocks = problem, list(fixed), list(blocks)
+        self.free = [_to_space(problem.model, c) for c in free]
+        self.slots = _slots(self.free, only)
         self.nl = [j for j, s in enumerate(self.slots) if not s.linear]
         self.lin = [j for j, s in enumerate(self.slots) if s.linear]
-        self.x = _pack(free, self.slots)
+        self.x = _pack(self.free, self.slots)
         self.lo = np.array([s.lo for s in self.slots])
         self.hi = np.array([s.hi for s in self.slots])
         self.steps = np.array([s.step for s in self.slots])
@@ -206,7 +235,7 @@ class _Fit:
 
     # -- evaluation ------------------------------------------------------------------------------
     def residuals(self, xs: Sequence[np.ndarray], ids: Sequence[int]) -> list[Residuals | None]:
-        sets = [self.fixed + _unpack(self.free, self.slots, xv) for xv in xs]
+        sets = [self.fixed + _unpack(self.free, self.slots, xv, self.p.model) for xv in xs]
         out = []
         for res in self.p.residuals_many(sets, ids):
             out.append(None if any(res[i] is None for i in ids) else res)  # type: ignore[misc]
@@ -393,13 +422,34 @@ def levenberg_marquardt(problem: Problem, fixed: Sequence[Cause], free: Sequence
     # the other records are only evaluated at the solution (their responses serve the scores); the
     # covariance is the fitted records' scaled to all of idx (each record adds about as much)
     x = f.x
-    causes = _unpack(free, f.slots, x)
+    causes = _unpack(f.free, f.slots, x, problem.model)
     full = whitened_vector(problem.residuals(list(fixed) + causes, idx), blocks)
     chi_all = math.inf if full is None else float(full @ full)
     n_fit = sum(2 * b.bins.size for b in blocks if b.rec in set(fit_idx))
     n_all = sum(2 * b.bins.size for b in blocks if b.rec in set(idx))
     J = f.jacobian(fit_idx) * math.sqrt(n_all / max(n_fit, 1)) if have_j else None
-    return causes, chi_all, _uncertainty(free, f.slots, x, J, chi_all, n_all)
+    slots = f.slots
+    if J is not None and any(_in_space(c) for c in f.free):
+        slots = _slots(causes, only)
+        x, J = _pack(causes, slots), J @ _space_derivative(problem.model, causes, slots, f.free, f.slots)
+    return causes, chi_all, _uncertainty(causes, slots, x, J, chi_all, n_all)
+
+
+def _space_derivative(model: Model, causes: Sequence[Cause], slots: Sequence[_Slot], space_causes: Sequence[Cause],
+                      space_slots: Sequence[_Slot]) -> np.ndarray:
+    """d(fit coordinates)/d(spec parameters) by central differences of the (closed-form) map."""
+    x = _pack(causes, slots)
+    D = np.zeros((len(space_slots), len(slots)))
+    for j, s in enumerate(slots):
+        h = 1e-4 * max(abs(x[j]), s.step)
+        cols = []
+        for sign in (1.0, -1.0):
+            xj = x.copy()
+            xj[j] += sign * h
+            moved = [_to_space(model, c) for c in _unpack(causes, slots, xj)]
+            cols.append(_pack(moved, space_slots))
+        D[:, j] = (cols[0] - cols[1]) / (2 * h)
+    return D
 
 
 def below_mesh_order(problem: Problem, blocks: Sequence[Block], fraction: float) -> list[Block]:

@@ -109,6 +109,19 @@ class Parameter:
 
 
 @dataclass(frozen=True)
+class FitSpace:
+    """Coordinates an effect is fitted in when its own parameters trade off along a curved valley
+    (a shaft mode's open frequency and inertia ratio): ``parameters`` replace those named in
+    ``replaces``; ``to_fit(model, params)`` gives their values, ``from_fit(model, params)`` (params
+    holding the coordinates) the spec's parameters again, coordinates removed."""
+
+    parameters: tuple["Parameter", ...]
+    replaces: tuple[str, ...]
+    to_fit: Callable[["Model", Mapping[str, Any]], dict[str, float]]
+    from_fit: Callable[["Model", Mapping[str, Any]], dict[str, Any]]
+
+
+@dataclass(frozen=True)
 class EffectSpec:
     """One effect of the catalogue (see the module docstring)."""
 
@@ -144,6 +157,8 @@ class EffectSpec:
     #: form does not show (a fault window's shape), so that what it changes there (the loss area) is
     #: read right whatever the truth's form
     low_band: tuple[tuple[str, ...], float] | None = None
+    #: other coordinates to fit in (see FitSpace); the spec's parameters are what is reported
+    fit_space: FitSpace | None = None
 
     @property
     def side(self) -> str:
