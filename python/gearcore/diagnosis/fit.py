@@ -52,8 +52,9 @@ class Problem:
 
     def model_of(self, causes: Sequence[Cause]) -> Model | None:
         ov: dict[str, Any] = {}
-        for c in causes:
-            ov.update(c.spec.model_overrides(self.model, c.params))
+        for c in causes:  # in canonical form: one model (and one cached response) however it is written
+            params = c.spec.canonical(self.model, c.params) if c.spec.canonical else c.params
+            ov.update(c.spec.model_overrides(self.model, params))
         try:
             return self.model.with_overrides(ov) if ov else self.model
         except ValueError:

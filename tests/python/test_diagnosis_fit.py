@@ -1,0 +1,96 @@
+"""The fits of the diagnosis: what each device of gearcore.diagnosis.fit buys, on numbers that can
+fail — the fit coordinates of a shaft mode (closed form), the evaluator's key, an encoder error
+solved by linear least squares at no simulation, and a fault window of another shape read by its
+loss area and centroid (the truth's window is not the fitted sin^2)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import gearcore
+from diagnosis_cases import make_set
+from gearcore.diagnosis import diagnose
+from gearcore.diagnosis.compare import _model_key
+from gearcore.diagnosis.effects import shaft_compliance
+
+
+def test_shaft_mode_coordinates_follow_the_valley():
+    """Open frequency and inertia ratio trade off along a valley on which the lower coupled mode
+    stays put: (900 Hz, 2) and (932 Hz, 2.86) — where an earlier fit stopped — share it to 0.2 %,
+    and the map back to the open frequency is exact."""
+    m = gearcore.load_model("chen2014")
+    a = shaft_compliance._to_fit(m, {"frequency_hz": 900.0, "inertia_ratio": 2.0})["coupled_hz"]
+    b = shaft_compliance._to_fit(m, {"frequency_hz": 932.0, "inertia_ratio": 2.86})["coupled_hz"]
+    assert b / a - 1 == pytest.approx(0.0, abs=2e-3)
+    assert a < 900.0  # the mesh's compliance lowers the motor-pinion mode
+    for f, r in ((30.0, 0.3), (900.0, 2.0), (4000.0, 10.0)):
+        c = shaft_compliance._to_fit(m, {"frequency_hz": f, "inertia_ratio": r})
+        back = shaft_compliance._from_fit(m, {"inertia_ratio": r, **c})
+        assert back["frequency_hz"] == pytest.approx(f, rel=1e-9) and "coupled_hz" not in back
+    # rigid shaft: the lower mode tends to motor+pinion against the gear on the mesh, never above it
+    i1, i2 = m["gear.inertia_kgm2"]
+    rb1, rb2 = m.geometry["base_radius_m"]
+    k0 = m["mesh.stiffness_N_per_m"]
+    rigid = math.sqrt(k0 * (rb1 ** 2 / (3.0 * i1) + rb2 ** 2 / i2)) / (2 * math.pi)
+    assert shaft_compliance._lower_mode_hz(m, 1e6, 2.0) == pytest.approx(rigid, rel=1e-3)
+    assert shaft_compliance._from_fit(m, {"inertia_ratio": 2.0, "coupled_hz": 1.5 * rigid})["frequency_hz"] == 1e5
+
+
+def test_evaluator_key_ignores_round_off():
+    """A value that went through a change of parameters (amplitude and phase from their quadrature
+    pair) is the same model: one cached response."""
+    m = gearcore.load_model("chen2014")
+    a = m.with_overrides({"effects.runout.order": 3, "effects.runout.amplitude_rad": 2e-5})
+    b = m.with_overrides({"effects.runout.order": 3, "effects.runout.amplitude_rad": math.hypot(2e-5 * 0.6, 2e-5 * 0.8)})
+    c = m.with_overrides({"effects.runout.order": 3, "effects.runout.amplitude_rad": 2.0001e-5})
+    assert _model_key(a) == _model_key(b) != _model_key(c)
+
+
+@pytest.mark.slow
+def test_encoder_error_costs_no_simulation(tmp_path):
+    """An encoder's angle error enters the measured DTE linearly: screened and fitted by linear
+    least squares on the nominal's responses, it costs no simulation beyond those (one per point),
+    and its amplitude and phase come out to 1 %."""
+    def term(theta1):
+        return 3e-6 * np.sin(5 * theta1 + 0.4)
+    path = make_set(tmp_path / "s", speeds=(700.0, 1300.0, 1900.0), measurement_term=term, seed=3)
+    d = diagnose(path, effects=["encoder_eccentricity"])
+    assert d.verdict == "encoder_eccentricity", d.explain()
+    p = d.causes[0]["parameters"]
+    assert p["order"] == 5 and p.get("shaft", "pinion") == "pinion"
+    assert p["amplitude"] == pytest.approx(3e-6, rel=0.01)
+    assert abs(math.remainder(p["phase"] - 0.4, 2 * math.pi)) < 0.01
+    assert d.simulations == d.points   # the nominal at each point, nothing else
+    assert d.complete
+
+
+@pytest.mark.slow
+def test_triangular_window_loss_area_and_centroid(tmp_path):
+    """The truth's loss is a triangle one mesh period wide (depth 0.2), the fit's a sin^2: tooth
+    exact, the loss area (depth x width / 2 against 0.2 x 1 / 2) within 10 % and its centroid (the
+    tooth's entry + 0.5 mesh period) within 0.1 mesh period — read below a quarter of the mesh
+    frequency, where the window's shape does not show. An earlier fit named tooth 11, 45 % low."""
+    path = make_set(tmp_path / "s", [("tooth_fault", {"tooth": 12, "depth": 0.2})],
+                    {"effects.tooth_fault.window": "triangular", "effects.tooth_fault.width_mesh_periods": 1.0})
+    d = diagnose(path, effects=["tooth_fault", "mesh_stiffness"])
+    assert d.verdict == "tooth_fault", d.explain()
+    p = d.causes[0]["parameters"]
+    assert p["tooth"] == 12
+    assert p["depth"] * p["width"] / 2 == pytest.approx(0.2 * 1.0 / 2, rel=0.10)
+    assert p["tooth"] + p.get("offset", 0.0) + p["width"] / 2 == pytest.approx(12.5, abs=0.1)
+    assert d.simulations / d.points <= 25
+
+
+@pytest.mark.slow
+def test_shaft_mode_within_one_percent(tmp_path):
+    """Fitted as (lower coupled mode, ratio), the shaft mode's open frequency comes out within the
+    issue's 1 % and the ratio within 10 % (an earlier fit stopped 4 % and 49 % off along the valley)."""
+    path = make_set(tmp_path / "s", [("shaft_compliance", {"frequency_hz": 900.0, "inertia_ratio": 2.0})])
+    d = diagnose(path, effects=["shaft_compliance"])
+    assert d.verdict == "shaft_compliance", d.explain()
+    p = d.causes[0]["parameters"]
+    assert p["frequency_hz"] == pytest.approx(900.0, rel=0.01)
+    assert p["inertia_ratio"] == pytest.approx(2.0, rel=0.10)
+    assert d.causes[0]["uncertainty"]["frequency_hz"] < 9.0
