@@ -362,8 +362,8 @@ class _Fit:
                     self.x, res0, f0, chi, lam = xn, res1, f1, float(f1 @ f1), lam / 10
                     accepted = True
                     break
-                if not self.fresh:     # an updated or reused Jacobian misled: finite differences again
-                    if not self.refresh(res0, ids):
+                if not self.fresh and _attempt > 0:   # an updated or reused Jacobian misled twice:
+                    if not self.refresh(res0, ids):      # finite differences again
                         break
                 else:
                     lam *= 10
