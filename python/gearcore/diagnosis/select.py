@@ -149,8 +149,7 @@ class _Run:
             if c.spec.low_band:
                 c, unc_low = self.low_band_refit(causes, c)
                 unc.update(unc_low)
-            # scored before the canonical form (another tooth index and offset for the same window):
-            # the training records' responses are then the fit's own, not simulated again
+            # (a cause's model is built from its canonical form: scored before or after, one response)
             held = self.p.score(causes + [c], heldout=True)
             train = self.p.score(causes + [c], heldout=False)
             if c.spec.canonical:
