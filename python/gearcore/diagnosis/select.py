@@ -37,7 +37,7 @@ EQUAL_CHI2 = 0.02          # held-out chi2 within 2 % (and 25): indistinguishabl
 MIN_SCREEN_GAIN = 0.02     # a candidate whose screening removes < 2 % of the chi2 is not fitted
 LOW_BAND_ORDERS = 8        # a low-band refit needs this many orders of the effect's shaft in its band
 COARSE_MIN_RECORDS = 8     # fits iterate on every other training record from this many on
-FIT_FRACTION = 0.6         # nor one (model-side) removing < 60 % of what the best candidate removes
+FIT_FRACTION = 0.3         # nor one (model-side) removing < 30 % of what the best candidate removes
 
 Progress = Callable[[str, int, int], None]   # (stage, simulations done, simulations expected)
 
