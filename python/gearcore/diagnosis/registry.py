@@ -109,6 +109,19 @@ class Parameter:
 
 
 @dataclass(frozen=True)
+class FitSpace:
+    """Coordinates an effect is fitted in when its own parameters trade off along a curved valley
+    (a shaft mode's open frequency and inertia ratio): ``parameters`` replace those named in
+    ``replaces``; ``to_fit(model, params)`` gives their values, ``from_fit(model, params)`` (params
+    holding the coordinates) the spec's parameters again, coordinates removed."""
+
+    parameters: tuple["Parameter", ...]
+    replaces: tuple[str, ...]
+    to_fit: Callable[["Model", Mapping[str, Any]], dict[str, float]]
+    from_fit: Callable[["Model", Mapping[str, Any]], dict[str, Any]]
+
+
+@dataclass(frozen=True)
 class EffectSpec:
     """One effect of the catalogue (see the module docstring)."""
 
@@ -136,6 +149,16 @@ class EffectSpec:
     #: (nominal model, params) -> the same effect in its canonical parameters (e.g. a fault window's
     #: offset folded into the tooth index)
     canonical: Callable[["Model", Mapping[str, Any]], dict[str, Any]] | None = None
+    #: the parameter the response is nearly proportional to (a depth, an amplitude): screening
+    #: scales a start's value of it by the factor that fits best
+    linear_scale: str | None = None
+    #: (parameters, fraction of the mesh frequency): after the full fit those parameters are fitted
+    #: again on the lines below that fraction of each record's mesh frequency, where the effect's
+    #: form does not show (a fault window's shape), so that what it changes there (the loss area) is
+    #: read right whatever the truth's form
+    low_band: tuple[tuple[str, ...], float] | None = None
+    #: other coordinates to fit in (see FitSpace); the spec's parameters are what is reported
+    fit_space: FitSpace | None = None
 
     @property
     def side(self) -> str:

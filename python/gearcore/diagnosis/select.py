@@ -20,7 +20,7 @@ from ..data.measurement import MeasurementSet, read_measurement
 from ..model import Model, load_model
 from ..simulate import SolverError
 from .compare import Evaluator, Fitness, align_zero, fitness, make_blocks, measure_speeds, prepare, reweight, whiteness
-from .fit import Cause, Problem, levenberg_marquardt, whitened_vector
+from .fit import Cause, Problem, below_mesh_order, levenberg_marquardt, whitened_vector
 from .registry import EffectSpec, choose_names, spec
 from .result import Diagnosis, StepRecord
 from .signature import Signature
@@ -31,9 +31,13 @@ WHITE_LIMIT = 14.0         # whiteness statistic below this: white (compare.whit
 MIN_HELDOUT_CHI2 = 25.0    # a cause must remove this much chi2 on held-out blocks ...
 MIN_HELDOUT_GAIN = 0.02    # ... and at least 2 % of the held-out residual
 MAX_CAUSES = 3
-SCREEN_RECORDS = 3         # starts are screened on this many training records
+SCREEN_RECORDS = 2         # starts are screened on this many training records
 FIT_CANDIDATES = 3         # this many candidates are fitted fully per step
 EQUAL_CHI2 = 0.02          # held-out chi2 within 2 % (and 25): indistinguishable
+MIN_SCREEN_GAIN = 0.02     # a candidate whose screening removes < 2 % of the chi2 is not fitted
+LOW_BAND_ORDERS = 8        # a low-band refit needs this many orders of the effect's shaft in its band
+COARSE_MIN_RECORDS = 8     # fits iterate on every other training record from this many on
+FIT_FRACTION = 0.3         # nor one (model-side) removing < 30 % of what the best candidate removes
 
 Progress = Callable[[str, int, int], None]   # (stage, simulations done, simulations expected)
 
@@ -52,6 +56,9 @@ class _Run:
         self.not_identifiable: dict[str, str] = {}
         self.indistinguishable: list[list[str]] = []
         self.separating: dict[str, str] = {}
+        self.screen_subset: list[int] = []
+        #: screened starts' effects on the screening records: start key -> (its linear value, residual change)
+        self.effects: dict[tuple, tuple[float, dict[int, np.ndarray]]] = {}
 
     def stage(self, name: str) -> None:
         if self.progress:
@@ -65,38 +72,61 @@ class _Run:
                          [res[i] for i in self.p.train_idx], lost)
 
     def screen(self, causes: list[Cause], sig: Signature) -> list[tuple[float, Cause]]:
-        """Every candidate's best start by the chi2 a scaled copy of its start would leave."""
+        """Every candidate's best start by the chi2 a scaled copy of its start would leave, on the
+        records the nominal misses most. A start's effect (its residual minus the base's) is kept
+        and serves the later steps too (effects of small causes add): only new starts are simulated."""
         base_res = self.p.residuals(causes, self.p.train_idx)
-        subset = sorted(self.p.train_idx, key=lambda i: -float(np.mean(base_res[i] ** 2)))[:SCREEN_RECORDS]
+        if not self.screen_subset:
+            self.screen_subset = sorted(self.p.train_idx, key=lambda i: -float(np.mean(base_res[i] ** 2)))[:SCREEN_RECORDS]
+        subset = self.screen_subset
         blocks = [b for b in self.p.train_blocks if b.rec in subset]
         r0 = whitened_vector(base_res, blocks)
         self.screen_chi0 = float(r0 @ r0)
         scored = []
         for s in self.specs:
-            if s.name in {c.name for c in causes}:
+            if s.name in {c.name for c in causes} or s.name in self.not_identifiable:
                 continue
-            if s.name in self.not_identifiable:
-                continue
-            starts = [Cause(s, s.normalise(st)) for st in s.starts(sig)[:s.max_starts]]
-            starts = [_perturbed(c) for c in starts]
-            outs = self.p.residuals_many([causes + [c] for c in starts], subset)
-            for c, res in zip(starts, outs):
-                r = whitened_vector(res, blocks)
-                if r is None:
+            starts = [_perturbed(Cause(s, s.normalise(st))) for st in s.starts(sig)[:s.max_starts]]
+            # a harmonic in quadrature too: the pair gives its best amplitude and phase by least squares
+            quads = [_quadrature(c) for c in starts] if s.harmonic else []
+            new = [c for c in starts + quads if _effect_key(c) not in self.effects]
+            outs = self.p.residuals_many([causes + [c] for c in new], subset)
+            for c, res in zip(new, outs):
+                if all(res[i] is not None for i in subset):
+                    self.effects[_effect_key(c)] = (_linear_value(c), {i: res[i] - base_res[i] for i in subset})
+            for n, c in enumerate(starts):
+                if _effect_key(c) not in self.effects:
                     continue
-                d = r0 - r
+                d = self._effect(c, blocks)   # the start's effect, linearised
+                if quads and _effect_key(quads[n]) in self.effects:
+                    D = np.column_stack([d, self._effect(quads[n], blocks)])
+                    a, *_ = np.linalg.lstsq(D, r0, rcond=None)
+                    left = r0 - D @ a
+                    amp = math.hypot(a[0], a[1])   # a0 sin(.) + a1 cos(.) = amp sin(. + atan2(a1, a0))
+                    scored.append((float(left @ left), _scaled(c, amp, turn=math.atan2(a[1], a[0]))))
+                    continue
                 dd = float(d @ d)
-                chi = float(r0 @ r0) - (float(r0 @ d) ** 2 / dd if dd > 0 else 0.0)
-                scored.append((chi, c))
+                alpha = float(r0 @ d) / dd if dd > 0 else 0.0
+                chi = float(r0 @ r0) - alpha * float(r0 @ d)   # chi2 left by its best multiple
+                scored.append((chi, _scaled(c, alpha)))
         best: dict[str, tuple[float, Cause]] = {}
         for chi, c in scored:
             if c.name not in best or chi < best[c.name][0]:
                 best[c.name] = (chi, c)
         return sorted(best.values(), key=lambda t: t[0])
 
+    def _effect(self, c: Cause, blocks: Sequence) -> np.ndarray:
+        """Whitened change of the residual that start ``c`` makes (its stored effect, scaled to its
+        linear parameter's value), sign such that the residual with it is r0 - effect."""
+        value, effect = self.effects[_effect_key(c)]
+        k = _linear_value(c) / value if value else 1.0
+        return -k * whitened_vector(effect, blocks)
+
     def coarse_idx(self, causes: Sequence[Cause]) -> list[int]:
-        """Every other training record (by speed and load): where a fit iterates before its last step."""
-        return self.p.train_idx[::2]
+        """Every other training record (by speed and load) when there are enough of them: the records
+        a fit iterates on (the others are evaluated at its solution)."""
+        train = self.p.train_idx
+        return train[::2] if len(train) >= COARSE_MIN_RECORDS else list(train)
 
     def step(self, causes: list[Cause]) -> Cause | None:
         sig = self.signature(causes)
@@ -107,17 +137,24 @@ class _Run:
         fits = []
         chi_now = ranked[0][0] if ranked else 0.0
         for chi_screen, cand in ranked[:FIT_CANDIDATES]:
-            if fits and chi_screen > chi_now + 0.7 * (self.screen_chi0 - chi_now):
-                break  # removes less than 30 % of what the best candidate removes: not worth a fit
+            removed = self.screen_chi0 - chi_screen
+            if removed < MIN_SCREEN_GAIN * self.screen_chi0:
+                break  # predicted to remove too little to ever pass the held-out test: no fit
+            if fits and cand.spec.side == "model" and removed < FIT_FRACTION * (self.screen_chi0 - chi_now):
+                continue  # removes much less than the best candidate: not worth a fit
             self.stage(f"fitting {cand.name}")
             fitted, _, unc = levenberg_marquardt(self.p, causes, [cand], self.p.train_idx, self.p.train_blocks,
                                                  coarse_idx=self.coarse_idx(causes))
             c = fitted[0]
+            if c.spec.low_band:
+                c, unc_low = self.low_band_refit(causes, c)
+                unc.update(unc_low)
+            # (a cause's model is built from its canonical form: scored before or after, one response)
+            held = self.p.score(causes + [c], heldout=True)
+            train = self.p.score(causes + [c], heldout=False)
             if c.spec.canonical:
                 c.params = c.spec.canonical(self.p.model, c.params)
             c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items()}
-            held = self.p.score(causes + [c], heldout=True)
-            train = self.p.score(causes + [c], heldout=False)
             c.heldout_gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
             c.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
             fits.append((held, train, c))
@@ -139,6 +176,18 @@ class _Run:
                     other.name, other.spec.lookalikes.get(best.name, "another operating point (speed or load)"))
         return best
 
+    def low_band_refit(self, fixed: Sequence[Cause], c: Cause) -> tuple[Cause, dict[str, float]]:
+        """``c``'s low-band parameters fitted again on the lines below its fraction of the mesh
+        frequency (EffectSpec.low_band), the others held."""
+        names, fraction = c.spec.low_band  # type: ignore[misc]
+        z = int(self.p.model["gear.teeth"][0 if c.params.get("shaft", "pinion") == "pinion" else 1])
+        if fraction * z < LOW_BAND_ORDERS:
+            return c, {}   # too few of the shaft's orders below that band to read anything from
+        low = below_mesh_order(self.p, self.p.train_blocks, fraction)
+        refit, _, unc = levenberg_marquardt(self.p, list(fixed), [c], self.p.train_idx, low, only=names,
+                                            coarse_idx=self.coarse_idx(fixed), reuse=True)
+        return refit[0], unc
+
     def refine_speeds(self, causes: Sequence[Cause]) -> None:
         """A cause found may have biased a record's speed (a ripple in Hz does not repeat every
         revolution): once the residual is near the noise, the speed error it still shows is
@@ -158,6 +207,8 @@ class _Run:
         if moved:
             self.stage("refining the speeds")
             self.p.ev.cache.clear()
+            self.effects.clear()
+            self.p.memory.clear()
             nominal = self.p.residuals([], self.p.all_idx)
             for i, r in enumerate(self.p.recs):
                 info = self.p.ev.info(self.p.model, i)
@@ -186,11 +237,59 @@ class _Run:
                 self.stage("refitting the causes jointly")
                 gains = [c.heldout_gain for c in causes]
                 causes, _, unc = levenberg_marquardt(self.p, [], causes, self.p.train_idx, self.p.train_blocks,
-                                                     max_iter=3, coarse_idx=self.coarse_idx(causes))
+                                                     max_iter=4, coarse_idx=self.coarse_idx(causes), reuse=True)
+                for k, c in enumerate(causes):
+                    if c.spec.low_band:
+                        causes[k], unc_low = self.low_band_refit(causes[:k] + causes[k + 1:], c)
+                        unc.update(unc_low)
                 for c, g in zip(causes, gains):
                     c.heldout_gain = g
                     c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items() if k.startswith(c.name + ".")}
         return causes
+
+
+def _linear_value(c: Cause) -> float:
+    name = c.spec.linear_scale
+    return float(c.params[name]) if name and name in c.params else 1.0
+
+
+def _effect_key(c: Cause) -> tuple:
+    """A start, less the value of its linear parameter (its effect scales with it)."""
+    return (c.name, tuple(sorted((k, repr(v)) for k, v in c.params.items() if k != c.spec.linear_scale)))
+
+
+def _quadrature(c: Cause) -> Cause:
+    """A harmonic start a quarter period on (its phase + pi/2)."""
+    ph = c.spec.harmonic[1]  # type: ignore[index]
+    return c.copy({**c.params, ph: math.remainder(float(c.params.get(ph, 0.0)) + 0.5 * math.pi, 2 * math.pi)})
+
+
+def _scaled(c: Cause, alpha: float, turn: float = 0.0) -> Cause:
+    """The start moved to the best multiple ``alpha`` of its effect (the screening's linearisation):
+    its depth or amplitude times alpha (a harmonic's phase turned by ``turn``), or a calibration's
+    step from the nominal times alpha."""
+    p = dict(c.params)
+    if not math.isfinite(alpha) or alpha == 0.0:
+        return c
+    name = c.spec.linear_scale
+    if turn and c.spec.harmonic:
+        ph = c.spec.harmonic[1]
+        p[ph] = math.remainder(float(p.get(ph, 0.0)) + turn, 2 * math.pi)
+    if name and name in p:
+        if alpha < 0 and not c.spec.harmonic:
+            return c     # a loss of the opposite sign: not this effect; fitted from its start if at all
+        if alpha < 0:
+            p[c.spec.harmonic[1]] = math.remainder(float(p.get(c.spec.harmonic[1], 0.0)) + math.pi, 2 * math.pi)
+        q = c.spec.parameter(name)
+        # at most half the range: a multiple that large means a chance correlation, not this effect
+        p[name] = float(np.clip(abs(alpha) * float(p[name]), q.low + 1e-12 * (q.high - q.low), 0.5 * q.high))
+        return c.copy(p)
+    if c.spec.overrides is not None and len(c.spec.parameters) == 1 and c.spec.parameters[0].name in p:
+        q = c.spec.parameters[0]
+        nominal = float(p[q.name]) / 1.02   # _perturbed moved the nominal start by 2 %
+        p[q.name] = float(np.clip(nominal + min(max(alpha, -10.0), 10.0) * (float(p[q.name]) - nominal), q.low, q.high))
+        return c.copy(p)
+    return c
 
 
 def _perturbed(c: Cause) -> Cause:
