@@ -59,9 +59,21 @@ void validate(const SimulationOptions& o) {
     if (!std::isfinite(v)) bad("initial_state", "finite values", v);
   if (o.record_from_initial_state && o.initial_state.empty())
     throw ConfigError("record_from_initial_state: needs an initial_state to start the record at");
+  if (o.start_mesh_period < 0) bad("start_mesh_period", "an integer >= 0", o.start_mesh_period);
+  if (o.record_mesh_periods < 0 || o.record_mesh_periods > 10000000)
+    bad("record_mesh_periods", "an integer in 0..10000000 (0: whole revolutions)", o.record_mesh_periods);
+  if ((o.start_mesh_period > 0 || o.record_mesh_periods > 0) && !o.record_from_initial_state)
+    throw ConfigError("start_mesh_period, record_mesh_periods: need record_from_initial_state (a segment from a given state)");
 }
 
 namespace {
+
+// The record's length in tau = wn t: `revolutions` revolutions, or a segment of mesh periods.
+double record_length_tau(const GearPairModel& model, const SimulationOptions& opt) {
+  const double wn = model.natural_frequency_rad_s();
+  return opt.record_mesh_periods > 0 ? opt.record_mesh_periods * wn / model.mesh_frequency_hz()
+                                     : opt.revolutions * wn / model.shaft_frequency_hz();
+}
 
 // "(rpm R, torque T N*m)" for error messages
 std::string where(const GearPairModel& m) {
@@ -90,7 +102,7 @@ Start plan_start(const GearPairModel& model, const SimulationOptions& opt) {
   }
   // a given state sits at a marker, so a transient is whole revolutions (at least one), or none
   // when the record is to start at that state (a shooting map)
-  if (opt.record_from_initial_state) return {0.0, opt.initial_state};
+  if (opt.record_from_initial_state) return {opt.start_mesh_period * (wn / model.mesh_frequency_hz()), opt.initial_state};
   const double revs = std::max(1.0, std::ceil(ttr / t_rev - 1e-9));
   return {-revs * (wn / model.shaft_frequency_hz()), opt.initial_state};
 }
@@ -138,11 +150,13 @@ class RecordSampler {
   RecordSampler(const GearPairModel& model, const SimulationOptions& opt, CvodeIntegrator& integ)
       : model_(model), integ_(integ), n_(model.state_size()) {
     const double wn = model.natural_frequency_rad_s();
-    const double tau_record = opt.revolutions * wn / model.shaft_frequency_hz();
+    const double tau_record = record_length_tau(model, opt);
+    const long mesh_periods = opt.record_mesh_periods > 0 ? opt.record_mesh_periods
+                                                          : static_cast<long>(opt.revolutions) * model.pinion_teeth();
     // samples t_k = k dt with t_k < record length: the grid k / fs of a rig record that long
     n_samples_ = opt.sample_interval_s > 0
                      ? static_cast<long>(std::ceil(tau_record / (opt.sample_interval_s * wn) - 1e-9))
-                     : static_cast<long>(opt.revolutions) * model.pinion_teeth() * opt.samples_per_mesh;
+                     : mesh_periods * opt.samples_per_mesh;
     sample_dtau_ = opt.sample_interval_s > 0 ? opt.sample_interval_s * wn
                                              : wn / model.mesh_frequency_hz() / opt.samples_per_mesh;
     buf_.resize(n_);
@@ -383,15 +397,16 @@ class Run {
       throw ConfigError("initial_state: expected " + std::to_string(n) + " values for this model, got " +
                         std::to_string(opt.initial_state.size()));
     }
-    const double record_s = opt.revolutions / model_.shaft_frequency_hz();
+    const double record_s = record_length_tau(model_, opt) / wn_;
     if (opt.sample_interval_s >= record_s) {
       throw ConfigError("sample_interval_s: expected less than the record's length " + format_number(record_s) +
-                        " s (revolutions / shaft frequency), got " + format_number(opt.sample_interval_s) + " s");
+                        " s (revolutions / shaft frequency, or record_mesh_periods / mesh frequency), got " + format_number(opt.sample_interval_s) + " s");
     }
   }
 
   SimulationResult run() {
-    if (quasi_static_applies(model_, opt_)) return simulate_quasi_static(model_, opt_);
+    // the quasi-static path has no given start state: a shooting map always integrates
+    if (!opt_.record_from_initial_state && quasi_static_applies(model_, opt_)) return simulate_quasi_static(model_, opt_);
     SimulationResult res;
     const Start start = plan_start(model_, opt_);
     CvodeIntegrator integ(model_, opt_, start.tau0, start.y0);
@@ -400,7 +415,7 @@ class Run {
     tau_ = start.tau0;
     run_transient(integ, events);
     res.transient_s = (tau_ - start.tau0) / wn_;  // re-recorded revolutions are not transient
-    const double tau_record = opt_.revolutions * wn_ / model_.shaft_frequency_hz();
+    const double tau_record = record_length_tau(model_, opt_);
     std::vector<double> y_start(model_.state_size());
     for (int attempt = 0;; ++attempt) {
       rec_start_ = tau_;
@@ -415,7 +430,7 @@ class Run {
       }
       res.periodicity_residual = periodicity_residual(y_start, integ.y(), rec.range());
       res.periodic = is_periodic(y_start, integ.y(), rec.range(), opt_, opt_.periodicity_tolerance, 100.0);
-      if (res.periodic || attempt >= opt_.max_extra_revolutions) break;
+      if (res.periodic || attempt >= opt_.max_extra_revolutions || opt_.record_mesh_periods > 0) break;
     }
     integ.accumulate_stats(stats_);
     res.stats = stats_;

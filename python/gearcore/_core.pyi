@@ -69,6 +69,8 @@ class SimulationOptions:
     max_events_per_mesh_period: int
     initial_state: list[float]
     record_from_initial_state: bool
+    start_mesh_period: int
+    record_mesh_periods: int
     quasi_static_speed_ratio: float
     def __init__(self, **options: Any) -> None: ...
     def to_dict(self) -> dict[str, Any]: ...

@@ -826,3 +826,41 @@ TEST(InitialState, RecordFromTheGivenStateSkipsTheTransient) {
   bad.record_from_initial_state = true;
   EXPECT_THROW(simulate(c, op, bad), ConfigError);
 }
+
+// start_mesh_period / record_mesh_periods: two segments (mesh periods 0..k and k..z1) chained end
+// to start give the state one revolution later, and the segments' samples are the revolution's.
+TEST(InitialState, SegmentsOfMeshPeriodsChainToTheRevolution) {
+  ModelConfig c;
+  const OperatingPoint op{1000.0, 5000.0};
+  SimulationOptions o;
+  o.rtol = 1e-10;
+  o.atol = 1e-12;
+  o.samples_per_mesh = 8;
+  const SimulationResult settled = simulate(c, op, o);
+  o.initial_state = settled.final_state;
+  o.record_from_initial_state = true;
+  o.max_extra_revolutions = 0;
+  const SimulationResult rev = simulate(c, op, o);
+  const int z1 = static_cast<int>(rev.x.size()) / o.samples_per_mesh, k = 25;
+  SimulationOptions first = o, second = o;
+  first.record_mesh_periods = k;
+  const SimulationResult a = simulate(c, op, first);
+  ASSERT_EQ(a.x.size(), static_cast<std::size_t>(k * o.samples_per_mesh));
+  second.initial_state = a.final_state;
+  second.start_mesh_period = k;
+  second.record_mesh_periods = z1 - k;
+  const SimulationResult b = simulate(c, op, second);
+  ASSERT_EQ(b.x.size(), static_cast<std::size_t>((z1 - k) * o.samples_per_mesh));
+  for (std::size_t i = 0; i < rev.final_state.size(); ++i)
+    EXPECT_NEAR(b.final_state[i], rev.final_state[i], 1e-8 * (1.0 + std::fabs(rev.final_state[i]))) << i;
+  EXPECT_NEAR(a.x[3], rev.x[3], 1e-9);  // the stop time changes CVODE's steps, not the trajectory
+  EXPECT_NEAR(b.x[5], rev.x[k * o.samples_per_mesh + 5], 1e-8);
+  EXPECT_NEAR(std::max(a.df, b.df), rev.df, 1e-8 * rev.df);
+  SimulationOptions bad = o;
+  bad.record_from_initial_state = false;
+  bad.record_mesh_periods = 3;
+  EXPECT_THROW(simulate(c, op, bad), ConfigError);
+  bad = o;
+  bad.start_mesh_period = -1;
+  EXPECT_THROW(simulate(c, op, bad), ConfigError);
+}

@@ -39,6 +39,11 @@ struct SimulationOptions {
   int max_events_per_mesh_period = 40;     // more contact events than this in one mesh period: error
   std::vector<double> initial_state;       // empty: static equilibrium; else the state at a marker
   bool record_from_initial_state = false;  // true: no transient, the record starts at initial_state
+  // With record_from_initial_state: initial_state is the state this many mesh periods after a
+  // marker, and (record_mesh_periods > 0) the record is that many mesh periods long instead of
+  // `revolutions` revolutions, never repeated: one segment of a multiple-shooting map.
+  int start_mesh_period = 0;
+  int record_mesh_periods = 0;
   // Below this speed ratio N = f_mesh / f_n: the quasi-static path (quasi_static.hpp), where the
   // dynamic one would take ~50 steps per natural period; 0: always dynamic.
   double quasi_static_speed_ratio = 0.0025;

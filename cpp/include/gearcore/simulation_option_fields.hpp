@@ -38,6 +38,8 @@ void visit_simulation_option_fields(Visitor&& visit) {
   visit("initial_state", &O::initial_state, "empty: static equilibrium; else the state at a marker");
   visit("record_from_initial_state", &O::record_from_initial_state,
         "true: no transient; the record starts at initial_state (a shooting map)");
+  visit("start_mesh_period", &O::start_mesh_period, "with record_from_initial_state: initial_state is this many mesh periods after a marker");
+  visit("record_mesh_periods", &O::record_mesh_periods, "> 0 with record_from_initial_state: record this many mesh periods, not revolutions");
   visit("quasi_static_speed_ratio", &O::quasi_static_speed_ratio,
         "below this speed ratio N = f_mesh / f_n: the quasi-static path (0: always dynamic)");
 }
