@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import gearcore
+import gearcore.dynamics.branch
 from gearcore.dynamics import ShootingError, continuation, periodic_orbit
 from gearcore.dynamics.branch import crossings, open_branch, to_csv, to_netcdf
 from gearcore.dynamics.poincare import poincare_sweep, section_period
@@ -33,7 +34,7 @@ def test_linear_limit_multipliers_closed_form():
     F0 = torque / model.geometry["base_radius_m"][0] / (model["mesh.stiffness_N_per_m"] * model["mesh.half_backlash_m"])
     orbit = periodic_orbit(model, rpm, torque, guess=[1.0 + F0, 0.0], rtol=1e-12, atol=1e-14, tol=1e-10,
                            fd_step=1e-2, workers=2)
-    assert orbit.response.contact_class == "no_loss"
+    assert orbit.contact_class == "no_loss"
     assert not orbit.revolution_forced  # forced at the mesh frequency only: the map is z1 mesh periods
     wn_T = model.geometry["natural_frequency_rad_s"] * 60.0 / rpm  # the map's period in tau = wn t
     mu = np.exp((-xi + 1j * np.sqrt(1.0 - xi**2)) * wn_T)
@@ -50,6 +51,50 @@ def test_stable_orbit_df_equals_simulate_from_its_state(issue_model):
     assert r.periodic
     assert abs(r.df - orbit.df) <= 1e-8 * orbit.df
     assert np.abs(np.asarray(r.final_state) - orbit.state).max() < 1e-8
+
+
+#: mesh-forced (no shaft-order TE), light load and little damping: near f_mesh = 2 f_n the period-one
+#: orbit loses stability by period doubling (a mesh-period multiplier through -1; with z1 = 61 odd
+#: the revolution map's multiplier crosses -1 too)
+PD_CASE = {"mesh.damping_ratio": 0.01, "mesh.exponent": 1.0, "te.shaft_orders_rad": [0.0] * 4}
+
+
+def _revolution_growth(model, rpm, orbit, revolutions=3):
+    """|x - x*| at the marker after the last revolution over that after the one before, and
+    whether the deviation alternates in sign from mesh period to mesh period, from ``simulate``
+    started at the orbit's state + 1e-6 in x (independent of the finite-difference Jacobians)."""
+    start = np.array(orbit.state) + np.array([1e-6, 0.0])
+    r = gearcore.simulate(model, rpm, 100.0, revolutions=revolutions, samples_per_mesh=1, rtol=1e-11, atol=1e-13,
+                          initial_state=list(start), record_from_initial_state=True, max_extra_revolutions=0)
+    d = np.append(r.x, r.final_state[0]) - orbit.state[0]
+    z1 = int(model["gear.teeth"][0])
+    tail = d[-z1 - 1:]
+    return abs(d[-1]) / abs(d[-z1 - 1]), bool(np.all(tail[1:] * tail[:-1] < 0))
+
+
+def test_period_doubling_detected_located_and_checked_by_simulation():
+    model = gearcore.load_model("chen2014", PD_CASE)
+    branch = continuation(model, (4885.0, 4920.0), 100.0, direction="down", ds=0.1, ds_max=0.3, tol=1e-8,
+                          locate_iterations=8, workers=2, progress=False)
+    labels = branch["bifurcation"].values
+    assert list(labels).count("period_doubling") == 1, branch.attrs["stop_reason"]
+    i = int(np.flatnonzero(labels == "period_doubling")[0])
+    pd = float(branch["value"].values[i])
+    mu = branch["multipliers"].values[i]
+    assert abs(mu[np.argmin(mu.real)] + 1.0) < 0.05  # located where a real multiplier is -1
+    assert branch["stable"].values[0] and not branch["stable"].values[-1]
+    above, below = pd + 1.5, pd - 1.5
+    orbits = {}
+    for rpm in (above, below):
+        (orbits[rpm],) = [o for o in gearcore.dynamics.branch.orbits_at(branch, rpm, workers=2)]
+    growth_above, alternating_above = _revolution_growth(model, above, orbits[above])
+    growth_below, alternating_below = _revolution_growth(model, below, orbits[below])
+    assert growth_above < 0.9 and growth_below > 1.1 and alternating_above and alternating_below
+    for rpm, growth in ((above, growth_above), (below, growth_below)):  # the multiplier's size, by simulation
+        assert abs(abs(orbits[rpm].multipliers[0]) - growth) < 0.05 * growth
+    single = periodic_orbit(model, below, 100.0, guess=orbits[below].state, segments=1, tol=1e-8, workers=2)
+    assert np.abs(single.state - orbits[below].state).max() < 1e-7  # single and multiple shooting agree
+    np.testing.assert_allclose(single.multipliers[0].real, orbits[below].multipliers[0].real, rtol=1e-2)
 
 
 def test_no_convergence_reports_the_residual(issue_model):

@@ -14,7 +14,8 @@ from ..model import Model, model_from_toml_text
 
 def crossings(branch: xr.Dataset, value: float) -> list[dict[str, Any]]:
     """Where the branch crosses ``value`` of its parameter: for each crossing the point index
-    before it, the fraction ``w`` to the next point, the interpolated state, DF and stability."""
+    before it, the fraction ``w`` to the next point, the interpolated state (the segment states,
+    m x n, where the branch has them), DF and stability."""
     p = branch["value"].values
     segment = branch["segment"].values if "segment" in branch else np.zeros(p.size, int)
     out = []
@@ -25,6 +26,9 @@ def crossings(branch: xr.Dataset, value: float) -> list[dict[str, Any]]:
         if a == 0 or a * b < 0 or (b == 0 and i == p.size - 2):
             w = 0.0 if a == 0 else (1.0 if b == 0 else a / (a - b))
             state = (1 - w) * branch["state"].values[i] + w * branch["state"].values[i + 1]
+            if "segment_states" in branch:
+                s = branch["segment_states"].values
+                state = (1 - w) * s[i] + w * s[i + 1]
             df = (1 - w) * branch["df"].values[i] + w * branch["df"].values[i + 1]
             stable = bool(branch["stable"].values[i] and branch["stable"].values[i + 1])
             out.append({"index": i, "w": float(w), "state": state, "df": float(df), "stable": stable})
@@ -50,7 +54,10 @@ def orbits_at(branch: xr.Dataset, value: float, **options: Any) -> list[Any]:
         torque = value
     else:
         model = model.with_overrides({param: float(value)})
-    kw = {k: branch.attrs[k] for k in ("rtol", "atol", "tol", "fd_step", "samples_per_mesh") if k in branch.attrs}
+    kw = {k: branch.attrs[k] for k in ("rtol", "atol", "tol", "fd_step", "samples_per_mesh", "segments")
+          if k in branch.attrs}
+    if "segments" in kw:
+        kw["segments"] = int(kw["segments"])
     kw.update(options)
     return [periodic_orbit(model, rpm, torque, guess=c["state"], param=param, **kw) for c in crossings(branch, value)]
 

@@ -1,19 +1,22 @@
 """Pseudo-arclength continuation of periodic orbits (frequency-response curves) with their bifurcations.
 
-Unknowns u = (x / y_scale, (dx/dtau) / y_scale, p / p_scale) with (x, dx/dtau) the state at the
-once-per-revolution marker, p the parameter (speed, torque or a numeric model key), p_scale the
-width of its range and y_scale the static mesh deflection F0 = SMF / (k0 B) in backlash units (the
-marker state moves by a few F0 between coexisting orbits). Each step predicts along the branch tangent, then
-corrects on the hyperplane orthogonal to it with a chord Newton (the last point's extended Jacobian,
-Broyden-updated) on P(y; p) - y = 0; at every accepted point the monodromy matrix and dP/dp are
-evaluated afresh by central differences. The step grows after easy corrections and halves after a
-failed one or a tangent turning by more than ``max_turn_deg``.
+Unknowns u = (Y / w, p / p_scale) with Y the states (x, dx/dtau) at the starts of the m shooting
+segments (:mod:`gearcore.dynamics.flow_map`), p the parameter (speed, torque or a numeric model key),
+p_scale the width of its range and w = F0 sqrt(m), F0 the static mesh deflection in backlash units
+(the marker state moves by a few F0 between coexisting orbits; sqrt(m) makes the state part of a
+step an RMS over the segments). Each step predicts along the branch tangent, then corrects on the
+hyperplane orthogonal to it with a chord Newton (the last point's extended Jacobian,
+Broyden-updated) on the continuity conditions P_i(y_i; p) - y_(i+1) = 0; at every accepted point
+the segment Jacobians and dP_i/dp are evaluated afresh by central differences. The step grows after
+easy corrections and halves after a failed one or a tangent turning by more than ``max_turn_deg``.
 
 Bifurcations between consecutive points: a fold where the tangent's parameter component changes
-sign or det(M - I) does (a multiplier through +1), period doubling where det(M + I) changes sign
-(a multiplier through -1), Neimark-Sacker where the number of complex multipliers outside the unit
-circle changes, grazing where the number of contact events per revolution changes. Each is then
-located by regula falsi (bisection for grazing) on its test function along the arclength.
+sign or det(M - I) does (a multiplier through +1; M the monodromy matrix, the product of the segment
+Jacobians), period doubling where det(M + I) changes sign (a multiplier through -1), Neimark-Sacker
+where the number of complex multipliers outside the unit circle changes, grazing where the number
+of contact events per revolution changes. Each but grazing is then located by regula falsi on its
+test function along the arclength; grazing is marked at the first point past it (where each mesh
+period of a revolution loses contact in turn, grazings come in cascades of dozens).
 """
 from __future__ import annotations
 
@@ -27,8 +30,8 @@ import xarray as xr
 
 from ..model import Model
 from ..simulate import SolverError
-from .flow_map import FlowMap, check_parameter
-from .periodic_orbit import NOISE_FACTOR, PeriodicOrbit, ShootingError, newton, orbit_at
+from .flow_map import DEFAULT_SEGMENTS, FlowMap, check_parameter, residual, shooting_matrix, state_scale
+from .periodic_orbit import NOISE_FACTOR, PeriodicOrbit, ShootingError, Solution, initial_states, newton, orbit_at
 
 BIFURCATIONS = ("", "fold", "period_doubling", "neimark_sacker", "grazing")
 
@@ -36,9 +39,9 @@ BIFURCATIONS = ("", "fold", "period_doubling", "neimark_sacker", "grazing")
 @dataclass
 class BranchPoint:
     orbit: PeriodicOrbit
-    u: np.ndarray          # scaled unknowns (x / y_scale, (dx/dtau) / y_scale, p / p_scale)
+    u: np.ndarray          # scaled unknowns (segment states / w, p / p_scale)
     tangent: np.ndarray    # unit tangent in the scaled unknowns
-    jac: np.ndarray        # [M - I, dP/dp * p_scale / y_scale]: the scaled extended Jacobian
+    jac: np.ndarray        # [d(residual)/dY, d(residual)/dp * p_scale / w]: the scaled extended Jacobian
     corrector_iterations: int
     label: str = ""
 
@@ -50,47 +53,61 @@ class _Branch:
                  y_scale: float):
         self.fmap, self.lo, self.hi, self.tol = fmap, lo, hi, tol
         self.p_scale, self.y_scale = hi - lo, y_scale
+        self.w = y_scale * np.sqrt(fmap.segments)  # the unit of the segment states in u
         self.max_corrector_iterations = max_corrector_iterations
-        self.n = fmap.size
+        self.shape = (fmap.segments, fmap.size)
+        self.n = fmap.segments * fmap.size  # unknowns besides the parameter
 
     def unscale(self, u: np.ndarray) -> tuple[np.ndarray, float]:
-        return np.array(u[: self.n], float) * self.y_scale, float(u[self.n] * self.p_scale)
+        return np.array(u[: self.n], float).reshape(self.shape) * self.w, float(u[self.n] * self.p_scale)
 
     def point(self, orbit: PeriodicOrbit, iterations: int, previous_tangent: np.ndarray) -> BranchPoint:
-        jac = np.column_stack([orbit.monodromy - np.eye(self.n), orbit.dstate_dparam * self.p_scale / self.y_scale])
-        u = np.append(orbit.state / self.y_scale, orbit.value / self.p_scale)
+        jac = np.column_stack([shooting_matrix(orbit.segment_jacobians),
+                               orbit.segment_dparam.reshape(-1) * self.p_scale / self.w])
+        u = np.append(orbit.segment_states.reshape(-1) / self.w, orbit.value / self.p_scale)
         return BranchPoint(orbit, u, tangent(jac, previous_tangent), jac, iterations)
+
+    def extended_jacobian(self, states: np.ndarray, value: float, values: list[Any]) -> np.ndarray:
+        """[d(residual)/dY, d(residual)/dp * p_scale / w] by central differences at (states, value)."""
+        blocks, dp = self.fmap.jacobian(states, value, state_scale([v.response for v in values], self.fmap.size))
+        return np.column_stack([shooting_matrix(blocks), dp.reshape(-1) * self.p_scale / self.w])
 
     def correct(self, u_pred: np.ndarray, normal: np.ndarray, jac: np.ndarray,
                 orient: np.ndarray | None = None) -> BranchPoint:
-        """Chord Newton from ``u_pred`` on the hyperplane normal . (u - u_pred) = 0; the new
-        point's tangent is oriented along ``orient`` (default: the normal)."""
+        """Chord Newton from ``u_pred`` on the hyperplane normal . (u - u_pred) = 0; where it
+        stalls, once, a fresh extended Jacobian at the current point and another
+        ``max_corrector_iterations``. The new point's tangent is oriented along ``orient``
+        (default: the normal)."""
         u, jac = np.array(u_pred, float), np.array(jac, float)
         previous: tuple[np.ndarray, np.ndarray] | None = None
-        residual = np.inf
-        for it in range(1, self.max_corrector_iterations + 1):
+        norm, budget, refreshed, it = np.inf, self.max_corrector_iterations, False, 0
+        while it < budget:
+            it += 1
             y, p = self.unscale(u)
             if not self.lo - 0.5 * self.p_scale < p < self.hi + 0.5 * self.p_scale or p <= 0 and self.fmap.param == "rpm":
-                raise ShootingError(f"corrector left the parameter range ({self.fmap.param} = {p:g})", residual, y)
-            mv = self.fmap.evaluate(y, p)
-            g = (mv.image - y) / self.y_scale
+                raise ShootingError(f"corrector left the parameter range ({self.fmap.param} = {p:g})", norm, y[0])
+            values = self.fmap.evaluate(y, p)
+            g = residual(y, values).reshape(-1) / self.w
             if previous is not None:  # Broyden's update of the chord Jacobian
                 du, dg = u - previous[0], g - previous[1]
                 jac = jac + np.outer(dg - jac @ du, du) / float(du @ du)
-            new_residual = float(np.max(np.abs(g))) * self.y_scale
-            last_step = np.inf if previous is None else float(np.max(np.abs(u - previous[0])[: self.n])) * self.y_scale
+            new_residual = float(np.max(np.abs(g))) * self.w
+            last_step = np.inf if previous is None else float(np.max(np.abs(u - previous[0])[: self.n])) * self.w
             # converged, or at the map's noise floor: a residual near tol that steps of tol no longer reduce
             if new_residual <= self.tol or (new_residual <= NOISE_FACTOR * self.tol and last_step <= self.tol):
-                orbit = orbit_at(self.fmap, p, y, mv, it)
+                orbit = orbit_at(self.fmap, p, Solution(y, values, it, None))
                 return self.point(orbit, it, normal if orient is None else orient)
-            if it > 2 and new_residual > 0.5 * residual:
-                break  # stalled or diverging: a shorter step will do better
-            residual = new_residual
+            stalled = it > 2 and new_residual > 0.5 * norm or it == budget
+            if stalled and refreshed or not np.isfinite(new_residual):
+                break  # a shorter step will do better
+            if stalled:  # the chord Jacobian is too stale: a fresh one, once
+                jac, refreshed, budget = self.extended_jacobian(y, p, values), True, it + self.max_corrector_iterations
+            norm = min(norm, new_residual)
             previous = (u.copy(), g)
             step = np.linalg.solve(np.vstack([jac, normal]), -np.append(g, normal @ (u - u_pred)))
             u = u + step
         raise ShootingError(f"corrector: no convergence at {self.fmap.param} ~ {self.unscale(u)[1]:g}, "
-                            f"residual {residual:.3e}", residual, self.unscale(u)[0])
+                            f"residual {norm:.3e}", norm, self.unscale(u)[0][0])
 
 
 def tangent(jac: np.ndarray, previous: np.ndarray) -> np.ndarray:
@@ -146,9 +163,11 @@ def locate(branch: _Branch, a: BranchPoint, b: BranchPoint, name: str, iteration
     sa, sb = 0.0, float(np.linalg.norm(b.u - a.u))
     fa, fb = f(a), f(b)
     found: list[BranchPoint] = []
-    best = b
+    best, failed_at = b, None
     for _ in range(iterations):
-        if name in DISCRETE or fa == fb:
+        if failed_at is not None:  # the last trial did not converge: one nearer the known point a
+            s = 0.5 * (sa + failed_at)
+        elif name in DISCRETE or fa == fb:
             s = 0.5 * (sa + sb)
         else:
             s = sa + (sb - sa) * fa / (fa - fb)
@@ -156,7 +175,9 @@ def locate(branch: _Branch, a: BranchPoint, b: BranchPoint, name: str, iteration
         try:
             c = branch.correct(a.u + s * a.tangent, a.tangent, a.jac)
         except (ShootingError, SolverError):
-            break
+            failed_at = s
+            continue
+        failed_at = None
         fc = f(c)
         found.append(c)
         same_as_a = (fc == fa) if name in DISCRETE else (np.sign(fc) == np.sign(fa))
@@ -212,8 +233,8 @@ def continuation(model: Model, rpm: Any, torque: Any, *, param: str = "rpm", bou
                  ds: float = 0.02, ds_min: float = 2e-4, ds_max: float = 0.06, max_points: int = 400,
                  max_turn_deg: float = 20.0, tol: float = 1e-8, max_corrector_iterations: int = 6,
                  locate_bifurcations: bool = True, locate_iterations: int = 4, guess: Any = None,
-                 start: float | None = None, direction: str = "up",
-                 fd_step: float = 1e-3, rtol: float = 1e-10, atol: float = 1e-12, samples_per_mesh: int = 32,
+                 start: float | None = None, direction: str = "up", segments: int = DEFAULT_SEGMENTS,
+                 fd_step: float = 1e-4, rtol: float = 1e-10, atol: float = 1e-12, samples_per_mesh: int = 32,
                  workers: int | None = None, executor: Executor | None = None, progress: bool | None = None,
                  **solver: Any) -> xr.Dataset:
     """The branch of periodic orbits of ``model`` over a parameter range, by pseudo-arclength continuation.
@@ -225,13 +246,15 @@ def continuation(model: Model, rpm: Any, torque: Any, *, param: str = "rpm", bou
     equilibrium), heads in ``direction`` ("up" or "down" in the parameter) and ends where it leaves the
     range, after ``max_points`` points, or where the step falls below ``ds_min`` (then
     ``attrs["stop_reason"]`` says why). Steps ``ds``, ``ds_min``, ``ds_max`` are arclengths in the
-    unknowns (x / F0, (dx/dtau) / F0, p / (hi - lo)) with F0 the static mesh deflection in backlash units. ``tol``, ``fd_step``, ``rtol``, ``atol``: as in
-    :func:`periodic_orbit`.
+    unknowns (segment states / (F0 sqrt(segments)), p / (hi - lo)) with F0 the static mesh deflection in
+    backlash units. ``segments`` (shooting segments per revolution), ``tol``, ``fd_step``, ``rtol``,
+    ``atol``: as in :func:`periodic_orbit`.
 
     Returns an ``xarray.Dataset`` along ``point`` (in branch order): ``rpm``, ``torque``, ``value``
     (the parameter), ``df``, ``dte_ppv``, ``stable``, ``multipliers`` (complex, dimension ``k``),
-    ``bifurcation`` (one of ``BIFURCATIONS``), ``state`` (x, dx/dtau at the marker), the contact
-    summary and the solver figures per point.
+    ``bifurcation`` (one of ``BIFURCATIONS``), ``state`` (x, dx/dtau at the marker),
+    ``segment_states`` (at the starts of the shooting segments), the contact summary and the solver
+    figures per point.
     """
     check_parameter(model, param)
     lo, hi, rpm0, torque0 = _parameter_range(param, rpm, torque, bounds)
@@ -241,15 +264,13 @@ def continuation(model: Model, rpm: Any, torque: Any, *, param: str = "rpm", bou
     p0 = (lo if direction == "up" else hi) if start is None else float(start)
     if not lo <= p0 <= hi:
         raise ValueError(f"start: expected a value in [{lo:g}, {hi:g}], got {p0:g}")
-    with FlowMap(model, rpm0, torque0, param, samples_per_mesh=samples_per_mesh, rtol=rtol, atol=atol,
-                 fd_step=fd_step, workers=workers, executor=executor, **solver) as fmap:
-        from .periodic_orbit import initial_guess
-
-        y = initial_guess(fmap, p0, guess)
-        y, mv, its, _ = newton(fmap, p0, y, tol, 12)
-        branch = _Branch(fmap, lo, hi, tol, max_corrector_iterations, static_deflection(fmap.point(p0)[0], mv.response))
-        e_p = np.append(np.zeros(fmap.size), 1.0 if direction == "up" else -1.0)
-        points = [branch.point(orbit_at(fmap, p0, y, mv, its), its, e_p)]
+    with FlowMap(model, rpm0, torque0, param, segments=segments, samples_per_mesh=samples_per_mesh, rtol=rtol,
+                 atol=atol, fd_step=fd_step, workers=workers, executor=executor, **solver) as fmap:
+        sol = newton(fmap, p0, initial_states(fmap, p0, guess), tol, 12)
+        f0 = static_deflection(fmap.point(p0)[0], sol.values[0].response)
+        branch = _Branch(fmap, lo, hi, tol, max_corrector_iterations, f0)
+        e_p = np.append(np.zeros(branch.n), 1.0 if direction == "up" else -1.0)
+        points = [branch.point(orbit_at(fmap, p0, sol), sol.iterations, e_p)]
         bar = _progress(progress, param, lo, hi)
         try:
             stop_reason = _march(branch, points, ds, ds_min, ds_max, max_points, max_turn_deg,
@@ -257,7 +278,7 @@ def continuation(model: Model, rpm: Any, torque: Any, *, param: str = "rpm", bou
         finally:
             bar.close()
     return branch_dataset(model, points, param, lo, hi, stop_reason,
-                          dict(y_scale=branch.y_scale, rtol=rtol, atol=atol, tol=tol, fd_step=fd_step, samples_per_mesh=samples_per_mesh))
+                          dict(y_scale=branch.y_scale, segments=fmap.segments, rtol=rtol, atol=atol, tol=tol, fd_step=fd_step, samples_per_mesh=samples_per_mesh))
 
 
 def _check_steps(ds: float, ds_min: float, ds_max: float, max_points: int, max_turn_deg: float) -> None:
@@ -300,7 +321,7 @@ def _march(branch: _Branch, points: list[BranchPoint], h: float, ds_min: float, 
             except (ShootingError, SolverError):
                 return f"left the range at {branch.fmap.param} = {b.orbit.value:g}"
         names = detect(a, b)
-        if names and locate_on:
+        if names and locate_on and names[0] != "grazing":  # grazing: marked where seen (it comes in cascades)
             points.extend(locate(branch, a, b, names[0], locate_iterations, 1e-4 * branch.p_scale))
             names = names[1:]
         if names and not b.label:
@@ -354,7 +375,7 @@ def branch_dataset(model: Model, points: list[BranchPoint], param: str, lo: floa
         "value": ("point", [o.value for o in orbits], {"long_name": f"continuation parameter {param}"}),
         "df": ("point", [o.df for o in orbits], {"long_name": "dynamic factor max|DMF|/SMF (eq 37)"}),
         "dte_ppv": ("point", [o.dte_ppv for o in orbits], {"units": "rad", "long_name": "DTEppv"}),
-        "dte_rms": ("point", [o.response.dte_rms for o in orbits], {"units": "rad", "long_name": "DTErms"}),
+        "dte_rms": ("point", [o.dte_rms for o in orbits], {"units": "rad", "long_name": "DTErms"}),
         "stable": ("point", np.array([o.stable for o in orbits], dtype=bool)),
         "multipliers": (("point", "k"), mult, {"long_name": "Floquet multipliers of the revolution map"}),
         "max_multiplier_modulus": ("point", np.abs(mult).max(axis=1)),
@@ -362,19 +383,25 @@ def branch_dataset(model: Model, points: list[BranchPoint], param: str, lo: floa
                         {"flag_meanings": " ".join(b for b in BIFURCATIONS if b)}),
         "state": (("point", "state_component"), np.array([o.state for o in orbits]),
                   {"long_name": "state at the once-per-revolution marker (x = S/B, dx/dtau)"}),
+        "segment_states": (("point", "shooting_segment", "state_component"), np.array([o.segment_states for o in orbits]),
+                           {"long_name": "states at the starts of the shooting segments"}),
         "contact_events": ("point", np.array([o.contact_events for o in orbits], dtype=np.int32),
                            {"long_name": "contact entries and exits per revolution"}),
-        "separations": ("point", np.array([o.response.separations for o in orbits], dtype=np.int32)),
-        "back_impacts": ("point", np.array([o.response.back_impacts for o in orbits], dtype=np.int32)),
-        "contact_class": ("point", np.array([o.response.contact_class for o in orbits], dtype=str)),
-        "arclength": ("point", arclength, {"long_name": "pseudo-arclength in (x, dx/dtau) / F0 and p / (hi - lo)"}),
+        "separations": ("point", np.array([o.separations for o in orbits], dtype=np.int32)),
+        "back_impacts": ("point", np.array([o.back_impacts for o in orbits], dtype=np.int32)),
+        "contact_class": ("point", np.array([o.contact_class for o in orbits], dtype=str)),
+        "arclength": ("point", arclength, {"long_name": "pseudo-arclength in segment states / (F0 sqrt(m)) and p / (hi - lo)"}),
         "tangent_param": ("point", np.array([p.tangent[-1] for p in points]),
                           {"long_name": "parameter component of the unit branch tangent"}),
-        "residual": ("point", [o.residual for o in orbits], {"long_name": "max|P(y) - y| (dimensionless)"}),
+        "residual": ("point", [o.residual for o in orbits],
+                     {"long_name": "max|P_i(y_i) - y_(i+1)| over the shooting segments (dimensionless)"}),
         "corrector_iterations": ("point", np.array([p.corrector_iterations for p in points], dtype=np.int32)),
     }
-    coords = {"point": np.arange(len(points)), "k": np.arange(mult.shape[1]),
-              "state_component": np.array(["x", "dx_dtau"])}
+    n = orbits[0].state.size
+    names = ["x", "dx_dtau", "y", "dy_dtau"][:n]  # y: the shaft twist (docs/model.md §11.4)
+    coords = {"point": np.arange(len(points)), "k": np.arange(mult.shape[1]), "state_component": np.array(names),
+              "shooting_segment": np.arange(orbits[0].segment_states.shape[0]),
+              "segment_start_mesh_period": ("shooting_segment", orbits[0].boundaries[:-1])}
     ds = xr.Dataset(data, coords=coords)
     ds.attrs.update({"model": model.to_toml(), "model_name": model.name, "param": param, "lo": lo, "hi": hi,
                      "map": "one pinion revolution", "stop_reason": stop_reason,

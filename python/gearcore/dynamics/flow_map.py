@@ -1,10 +1,18 @@
-"""The once-per-revolution map of the event-located flow and its finite-difference Jacobian.
+"""The once-per-revolution map of the event-located flow, cut into shooting segments, and the
+finite-difference Jacobians of the segments.
 
-The map P(y; p) takes the state y at a once-per-revolution marker to the state one pinion revolution
-later, at parameter value p (speed, torque or a numeric model key). It is evaluated through the
-public :func:`gearcore.simulate` only: ``initial_state`` is the state at a marker and the transient is
-skipped (``record_from_initial_state``), so the record starts at the given state and its ``final_state``, one revolution later, is
-P(y); at a fixed point the record is the periodic orbit itself.
+The revolution (z1 mesh periods) is cut at whole mesh periods b_0 = 0 < b_1 < ... < b_m = z1 into
+m shooting segments. Segment i maps the state y_i at mesh period b_i to its state P_i(y_i; p) at
+b_(i+1), at parameter value p (speed, torque or a numeric model key). Each is one call of the public
+:func:`gearcore.simulate`: ``initial_state`` y_i, ``start_mesh_period`` b_i, ``record_mesh_periods``
+b_(i+1) - b_i and no transient (``record_from_initial_state``), so the record is the segment and its
+``final_state`` is P_i(y_i). The revolution map is P = P_(m-1) o ... o P_0 and its Jacobian (the
+monodromy matrix) is the product of the segments' Jacobians.
+
+Multiple shooting (m > 1) solves P_i(y_i) - y_(i+1) = 0 (y_m = y_0) for all segment states at once:
+a saddle that expands perturbations by 1e10 per revolution expands them by only 1e10^(1/m) per
+segment, so the Newton system stays well conditioned where single shooting (m = 1) cannot hold the
+orbit. The work per Jacobian is the same (2 n evaluations of every segment: 2 n revolutions).
 """
 from __future__ import annotations
 
@@ -18,9 +26,13 @@ import numpy as np
 from ..model import Model
 from ..simulate import SOLVER_OPTIONS, Response, simulate
 
-#: solver settings the map fixes (a map over exactly one transient revolution, nothing re-recorded)
-MAP_SOLVER_SETTINGS: dict[str, Any] = dict(revolutions=1, record_from_initial_state=True, max_extra_revolutions=0)
+#: solver settings the map fixes (a segment from a given state, nothing re-recorded)
+MAP_SOLVER_SETTINGS: dict[str, Any] = dict(record_from_initial_state=True, max_extra_revolutions=0)
+#: options the map sets per segment
+SEGMENT_SETTINGS = ("initial_state", "start_mesh_period", "record_mesh_periods", "revolutions")
 OPERATING_PARAMETERS = ("rpm", "torque")
+#: default number of shooting segments per revolution
+DEFAULT_SEGMENTS = 16
 
 
 def check_parameter(model: Model, param: str) -> None:
@@ -50,32 +62,46 @@ def is_revolution_forced(model: Model) -> bool:
     return any(k.startswith("effects.") and not k.startswith("effects.shaft_compliance.") for k in entries)
 
 
+def segment_boundaries(pinion_teeth: int, segments: int) -> np.ndarray:
+    """Mesh periods b_0 = 0 < ... < b_m = z1 cutting the revolution into ``segments`` nearly equal parts."""
+    if isinstance(segments, bool) or not isinstance(segments, (int, np.integer)) or not 1 <= segments <= pinion_teeth:
+        raise ValueError(f"segments: expected an integer in 1..{pinion_teeth} (the pinion's teeth: mesh periods "
+                         f"per revolution), got {segments!r}")
+    return np.round(np.linspace(0, pinion_teeth, int(segments) + 1)).astype(int)
+
+
 @dataclass(frozen=True)
 class MapValue:
-    """One evaluation of the map: P(y) (dimensionless state), and the simulation whose record is
-    the revolution after it."""
+    """One evaluation of a segment: its end state P_i(y) (dimensionless) and the simulation whose
+    record is the segment."""
 
     image: np.ndarray
     response: Response
 
 
 class FlowMap:
-    """P(y; p) at fixed other settings, with a central-difference Jacobian evaluated in parallel.
+    """The segment maps P_i(y; p) at fixed other settings, with central-difference Jacobians
+    evaluated in parallel.
 
     ``rpm`` (rev/min) and ``torque`` (N m) are the operating point; the value of ``param`` given
-    to :meth:`evaluate` replaces the one they (or the model) hold. ``rtol``/``atol`` are CVODE's
-    tolerances on the dimensionless state. ``fd_step`` is the finite-difference step relative to
-    the state scale (and to the parameter's magnitude).
+    to :meth:`evaluate` replaces the one they (or the model) hold. ``segments`` shooting segments
+    per revolution (1: single shooting). ``rtol``/``atol`` are CVODE's tolerances on the
+    dimensionless state. ``fd_step`` is the finite-difference step relative to the state scale:
+    small, because near grazing the map is not smooth on the scale of 1e-3 of the orbit's range (at
+    1069.8 rpm on the issue's case, n = 1, a step of 6e-4 in x changes the contact events and
+    dP/dx by a factor 150; steps of 6e-5 and 6e-6 agree within 4 %), and large against the map's
+    noise (~5e-10 at rtol 1e-10: 1e-5 gives errors of 1e-3 per column where dx/dtau spans 0.01).
     """
 
     def __init__(self, model: Model, rpm: float, torque: float, param: str = "rpm", *,
-                 samples_per_mesh: int = 32, rtol: float = 1e-10, atol: float = 1e-12, fd_step: float = 1e-3,
-                 workers: int | None = None, executor: Executor | None = None, **solver: Any):
+                 segments: int = DEFAULT_SEGMENTS, samples_per_mesh: int = 32, rtol: float = 1e-10,
+                 atol: float = 1e-12, fd_step: float = 1e-4, workers: int | None = None,
+                 executor: Executor | None = None, **solver: Any):
         if not isinstance(model, Model):
             raise ValueError(f"model: expected a gearcore.Model (from load_model), got {type(model).__name__}")
         check_parameter(model, param)
         for name in solver:
-            if name in MAP_SOLVER_SETTINGS or name == "initial_state":
+            if name in MAP_SOLVER_SETTINGS or name in SEGMENT_SETTINGS:
                 raise ValueError(f"{name}: set by the shooting map itself, not a free option here")
             if name not in SOLVER_OPTIONS:
                 raise ValueError(f"unknown solver option {name!r}; known: {', '.join(SOLVER_OPTIONS)}")
@@ -83,9 +109,11 @@ class FlowMap:
             raise ValueError(f"fd_step: expected a relative step in (0, 0.1), got {fd_step!r}")
         self.model, self.rpm, self.torque, self.param = model, float(rpm), float(torque), param
         self.fd_step = float(fd_step)
+        self.boundaries = segment_boundaries(int(model["gear.teeth"][0]), segments)
+        self.segments = self.boundaries.size - 1
         self.sim: dict[str, Any] = dict(samples_per_mesh=samples_per_mesh, rtol=rtol, atol=atol, **solver,
                                         **MAP_SOLVER_SETTINGS)
-        self.size = 2
+        self.size = 0  # states per segment: set from the first simulation (2, or 4 with shaft compliance)
         self._own_pool = executor is None
         self.pool = executor or ThreadPoolExecutor(max_workers=workers or min(os.cpu_count() or 1, 8))
 
@@ -116,56 +144,104 @@ class FlowMap:
             return self.model, self.rpm, float(value)
         return self.model.with_overrides({self.param: float(value)}), self.rpm, self.torque
 
-    def simulate(self, value: float, state: np.ndarray | None = None, **overrides: Any) -> Response:
-        """``simulate`` at parameter ``value``: from ``state`` at a marker with the map's settings,
-        or (state None) from static equilibrium with the core's own transient and ``overrides``."""
+    def settle(self, value: float, **overrides: Any) -> Response:
+        """``simulate`` at parameter ``value`` from static equilibrium with the core's own transient;
+        sets the state size."""
         model, rpm, torque = self.point(value)
-        if state is None:
-            kw = {k: v for k, v in self.sim.items() if k not in MAP_SOLVER_SETTINGS}
-            kw.update(overrides)
-            return simulate(model, rpm, torque, **kw)
-        return simulate(model, rpm, torque, initial_state=[float(v) for v in state], **self.sim)
+        kw = {k: v for k, v in self.sim.items() if k not in MAP_SOLVER_SETTINGS}
+        kw.update(overrides)
+        r = simulate(model, rpm, torque, **kw)
+        self.size = np.asarray(r.final_state).size
+        return r
 
-    def evaluate(self, state: np.ndarray, value: float) -> MapValue:
-        """P(state) at parameter ``value``."""
-        r = self.simulate(value, state)
+    def evaluate_segment(self, i: int, state: np.ndarray, value: float) -> MapValue:
+        """P_i(state) at parameter ``value``."""
+        model, rpm, torque = self.point(value)
+        b = self.boundaries
+        r = simulate(model, rpm, torque, initial_state=[float(v) for v in state], start_mesh_period=int(b[i]),
+                     record_mesh_periods=int(b[i + 1] - b[i]), **self.sim)
         if np.isnan(r.periodicity_residual):
             raise ValueError(f"model {self.model.name!r} is not periodic over a pinion revolution (a torque ripple "
                              "fixed in Hz?): it has no periodic orbit to shoot for")
-        return MapValue(np.asarray(r.final_state, float)[:self.size].copy(), r)
+        return MapValue(np.asarray(r.final_state, float).copy(), r)
 
-    def check_state_size(self, response: Response) -> None:
-        if np.asarray(response.final_state).size != self.size:
-            raise ValueError(
-                f"model {self.model.name!r} has {np.asarray(response.final_state).size} state variables "
-                "(shaft compliance); the shooting map needs the full state one revolution after a given one, "
-                "which simulate gives only for the two mesh states (x, dx/dtau) of the record's first sample")
+    def evaluate(self, states: np.ndarray, value: float) -> list[MapValue]:
+        """Every segment from its state (``states``: m x n), in parallel."""
+        jobs = [self.pool.submit(self.evaluate_segment, i, states[i], value) for i in range(self.segments)]
+        return [j.result() for j in jobs]
 
-    def steps(self, state: np.ndarray, value: float, scale: np.ndarray) -> tuple[np.ndarray, float]:
-        """Finite-difference steps: ``fd_step`` times the state scale; 1e-4 |p| for the parameter
-        (a parameter step as large as the state's would straddle the steep ends of branches)."""
-        return self.fd_step * np.asarray(scale, float), 1e-4 * max(abs(value), 1e-6)
+    def chain(self, state: np.ndarray, value: float) -> tuple[np.ndarray, list[MapValue]]:
+        """The segment states of the trajectory from ``state`` at the marker (one revolution,
+        segment after segment) and the segments' values; the last image is P(state)."""
+        states, values = [np.asarray(state, float)], []
+        for i in range(self.segments):
+            values.append(self.evaluate_segment(i, states[-1], value))
+            states.append(values[-1].image)
+        self.size = states[0].size
+        return np.array(states[:-1]), values
 
-    def jacobian(self, state: np.ndarray, value: float, scale: np.ndarray,
+    def jacobian(self, states: np.ndarray, value: float, scale: np.ndarray,
                  with_param: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
-        """(dP/dy, dP/dp) at (state, value) by central differences, the 2 n (+ 2) evaluations in
-        parallel; dP/dp is None unless ``with_param``."""
-        hy, hp = self.steps(state, value, scale)
+        """(dP_i/dy, dP_i/dp) of every segment at its state (m x n x n and m x n) by central
+        differences, the 2 m n (+ 2 m) evaluations in parallel; dP_i/dp is None unless ``with_param``.
+        Steps: ``fd_step`` times the state scale; 1e-4 |p| for the parameter (a parameter step as
+        large as the state's would straddle the steep ends of branches)."""
+        hy, hp = self.fd_step * np.asarray(scale, float), 1e-4 * max(abs(value), 1e-6)
+        m, n = self.segments, self.size
         jobs = []
-        for i in range(self.size):
-            for sign in (1.0, -1.0):
-                y = np.array(state, float)
-                y[i] += sign * hy[i]
-                jobs.append(self.pool.submit(self.evaluate, y, value))
-        if with_param:
-            for sign in (1.0, -1.0):
-                jobs.append(self.pool.submit(self.evaluate, np.array(state, float), value + sign * hp))
-        images = [j.result().image for j in jobs]
-        dy = np.column_stack([(images[2 * i] - images[2 * i + 1]) / (2.0 * hy[i]) for i in range(self.size)])
-        dp = (images[-2] - images[-1]) / (2.0 * hp) if with_param else None
-        return dy, dp
+        for i in range(m):
+            for j in range(n):
+                for sign in (1.0, -1.0):
+                    y = np.array(states[i], float)
+                    y[j] += sign * hy[j]
+                    jobs.append(self.pool.submit(self.evaluate_segment, i, y, value))
+            if with_param:
+                for sign in (1.0, -1.0):
+                    jobs.append(self.pool.submit(self.evaluate_segment, i, np.array(states[i], float),
+                                                 value + sign * hp))
+        images = iter([j.result().image for j in jobs])
+        dy, dp = np.zeros((m, n, n)), np.zeros((m, n))
+        for i in range(m):
+            for j in range(n):
+                dy[i, :, j] = (next(images) - next(images)) / (2.0 * hy[j])
+            if with_param:
+                dp[i] = (next(images) - next(images)) / (2.0 * hp)
+        return dy, dp if with_param else None
 
 
-def state_scale(response: Response, floor: float = 1e-2) -> np.ndarray:
-    """The scale of each mesh state over a record: its range, at least ``floor`` (dimensionless)."""
-    return np.array([max(float(np.ptp(response.x)), floor), max(float(np.ptp(response.dx_dtau)), floor)])
+def residual(states: np.ndarray, values: list[MapValue]) -> np.ndarray:
+    """The continuity conditions P_i(y_i) - y_(i+1) (y_m = y_0), m x n."""
+    return np.array([v.image for v in values]) - np.roll(states, -1, axis=0)
+
+
+def shooting_matrix(blocks: np.ndarray) -> np.ndarray:
+    """d(residual)/d(states) (m n x m n): the segment Jacobians on the block diagonal and -I on the
+    block super-diagonal (wrapping round: the last segment ends at the first state)."""
+    m, n, _ = blocks.shape
+    a = np.zeros((m * n, m * n))
+    for i in range(m):
+        a[i * n:(i + 1) * n, i * n:(i + 1) * n] += blocks[i]
+        k = (i + 1) % m
+        a[i * n:(i + 1) * n, k * n:(k + 1) * n] -= np.eye(n)
+    return a
+
+
+def monodromy(blocks: np.ndarray) -> np.ndarray:
+    """The revolution map's Jacobian: the product of the segments' Jacobians, last segment first."""
+    out = np.eye(blocks.shape[1])
+    for b in blocks:
+        out = b @ out
+    return out
+
+
+def state_scale(responses: list[Response], size: int, floor: float = 1e-2) -> np.ndarray:
+    """The scale of each state over the orbit's segments: the range of x and dx/dtau, at least
+    ``floor`` (dimensionless); further states (the shaft twist and its rate, which the record does
+    not sample) get the range of their values at the segment ends, at least ``floor``."""
+    x = np.concatenate([r.x for r in responses])
+    v = np.concatenate([r.dx_dtau for r in responses])
+    scale = [max(float(np.ptp(x)), floor), max(float(np.ptp(v)), floor)]
+    if size > 2:
+        ends = np.array([np.asarray(r.final_state, float) for r in responses])
+        scale += [max(float(np.ptp(ends[:, j])), floor) for j in range(2, size)]
+    return np.array(scale)

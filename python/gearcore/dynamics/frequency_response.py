@@ -25,7 +25,8 @@ def parameter_sweep(model: Model, rpm: float, torque: float, param: str, values:
     """A continuation sweep in ``param`` over ``values`` (in that order): each point starts from the
     last state of the previous one (the first, or one after a failure, from static equilibrium),
     with ``simulate``'s own transient. Returns values, df, final states and ok flags."""
-    df, states, ok = np.full(values.size, np.nan), np.full((values.size, 2), np.nan), np.zeros(values.size, bool)
+    df, ok = np.full(values.size, np.nan), np.zeros(values.size, bool)
+    states: np.ndarray | None = None  # values x n, n from the first result (2, or 4 with shaft compliance)
     state = None
     for i, v in enumerate(values):
         m, r_rpm, r_torque = model, rpm, torque
@@ -41,7 +42,11 @@ def parameter_sweep(model: Model, rpm: float, torque: float, param: str, values:
         except SolverError:
             state = None
             continue
-        df[i], states[i], ok[i], state = r.df, np.asarray(r.final_state)[:2], True, r.final_state
+        if states is None:
+            states = np.full((values.size, np.asarray(r.final_state).size), np.nan)
+        df[i], states[i], ok[i], state = r.df, np.asarray(r.final_state), True, r.final_state
+    if states is None:
+        states = np.full((values.size, 2), np.nan)
     return {"value": np.asarray(values, float), "df": df, "state": states, "ok": ok}
 
 

@@ -1,16 +1,18 @@
-"""Periodic orbits by shooting on the once-per-revolution map, with Floquet multipliers.
+"""Periodic orbits by multiple shooting on the once-per-revolution map, with Floquet multipliers.
 
-Newton on G(y) = P(y) - y, where P is the map over one pinion revolution of the event-located flow
-(:mod:`gearcore.dynamics.flow_map`); its Jacobian dP/dy (the monodromy matrix) comes from central
-differences of the flow with steps relative to the orbit's state range. The eigenvalues of the
-monodromy matrix are the Floquet multipliers: the orbit is stable when all lie inside the unit circle.
+Newton on the continuity conditions P_i(y_i) - y_(i+1) = 0 of m shooting segments of the revolution
+(:mod:`gearcore.dynamics.flow_map`; m = 1 is single shooting on P(y) - y), with the segments'
+Jacobians from central differences of the flow with steps relative to the orbit's state range. Their
+product is the monodromy matrix, whose eigenvalues are the Floquet multipliers: the orbit is stable
+when all lie inside the unit circle. The orbit's record (DF, DTE, contact events) is the union of
+the segments' records, each integrated from its own state, so an unstable orbit's record does not
+drift off it as one revolution integrated from the marker state would.
 
 The map is always the revolution map. With shaft-order excitation that is the forcing period; for a
 model forced only at mesh orders (no shaft-order TE, no effects) the forcing period is the mesh
 period and the revolution map is its z1-th iterate: an orbit of period one mesh period is a fixed
 point too and its multipliers are the mesh-period multipliers to the power z1 (the same stability;
-for odd z1 a multiplier -1 stays -1). ``simulate`` records whole revolutions from a marker, so a
-mesh-period map is not offered.
+for odd z1 a multiplier -1 stays -1).
 """
 from __future__ import annotations
 
@@ -22,7 +24,8 @@ import numpy as np
 
 from ..model import Model
 from ..simulate import Response, SolverError
-from .flow_map import FlowMap, is_revolution_forced, state_scale
+from .flow_map import (DEFAULT_SEGMENTS, FlowMap, MapValue, is_revolution_forced, monodromy, residual,
+                       shooting_matrix, state_scale)
 
 
 class ShootingError(SolverError):
@@ -38,9 +41,11 @@ class ShootingError(SolverError):
 class PeriodicOrbit:
     """A periodic orbit of period one pinion revolution.
 
-    ``state`` is (x, dx/dtau) at the once-per-revolution marker (dimensionless, x = S/B, tau = wn t);
-    ``monodromy`` is dP/dy there, ``multipliers`` its eigenvalues by decreasing modulus;
-    ``response`` is ``simulate`` over one revolution of the orbit.
+    ``state`` is (x, dx/dtau) at the once-per-revolution marker (dimensionless, x = S/B, tau = wn t;
+    four values with shaft compliance); ``segment_states`` the states at the starts of the shooting
+    segments (the first is ``state``); ``monodromy`` is dP/dy at the marker, ``multipliers`` its
+    eigenvalues by decreasing modulus; ``segments`` the simulations of the shooting segments, whose
+    records together are the orbit over one revolution.
     """
 
     rpm: float                   #: pinion speed, rev/min
@@ -50,11 +55,14 @@ class PeriodicOrbit:
     state: np.ndarray
     monodromy: np.ndarray
     multipliers: np.ndarray
-    response: Response = field(repr=False)
-    residual: float              #: max |P(y) - y| at ``state`` (dimensionless)
+    segments: tuple[Response, ...] = field(repr=False)
+    residual: float              #: max |P_i(y_i) - y_(i+1)| over the segments (dimensionless)
     iterations: int              #: Newton iterations
-    dstate_dparam: np.ndarray | None = field(repr=False)   #: dP/dp at ``state`` per unit of ``param`` (or None)
-    scale: np.ndarray = field(repr=False)           #: state range over the orbit (FD step scale)
+    segment_states: np.ndarray = field(repr=False)      #: m x n states at the segment starts
+    segment_jacobians: np.ndarray = field(repr=False)   #: m x n x n: dP_i/dy_i
+    segment_dparam: np.ndarray | None = field(repr=False)   #: m x n: dP_i/dp per unit of ``param`` (or None)
+    boundaries: np.ndarray = field(repr=False)          #: segment starts and end, in mesh periods
+    scale: np.ndarray = field(repr=False)               #: state range over the orbit (FD step scale)
     revolution_forced: bool = True   #: False: forced at mesh orders only (see the module notes)
 
     @property
@@ -64,96 +72,159 @@ class PeriodicOrbit:
 
     @property
     def df(self) -> float:
-        """Dynamic factor of the orbit (eq 37)."""
-        return self.response.df
+        """Dynamic factor of the orbit (eq 37): the largest of the segments'."""
+        return max(float(r.df) for r in self.segments)
+
+    @property
+    def dte(self) -> np.ndarray:
+        """DTE over the revolution (the segments' samples in order), rad."""
+        return np.concatenate([r.dte for r in self.segments])
 
     @property
     def dte_ppv(self) -> float:
         """Peak-to-peak DTE of the orbit, rad."""
-        return self.response.dte_ppv
+        return float(np.ptp(self.dte))
+
+    @property
+    def dte_rms(self) -> float:
+        """RMS of the DTE about its mean, rad."""
+        return float(np.std(self.dte))
 
     @property
     def contact_events(self) -> int:
         """Contact entries and exits per revolution."""
-        return len(self.response.events)
+        return sum(len(r.events) for r in self.segments)
+
+    @property
+    def separations(self) -> int:
+        """Drive-flank exits per revolution."""
+        return sum(int(r.separations) for r in self.segments)
+
+    @property
+    def back_impacts(self) -> int:
+        """Back-flank entries per revolution."""
+        return sum(int(r.back_impacts) for r in self.segments)
+
+    @property
+    def contact_class(self) -> str:
+        """The worst of the segments' contact classes ("no_loss", "drive_separation", "double_sided")."""
+        classes = {r.contact_class for r in self.segments}
+        return next(c for c in ("double_sided", "drive_separation", "no_loss") if c in classes)
 
     @property
     def period_s(self) -> float:
         """The orbit's period: one pinion revolution, s."""
-        return 1.0 / self.response.shaft_frequency_hz
+        return 1.0 / self.segments[0].shaft_frequency_hz
+
+    @property
+    def dstate_dparam(self) -> np.ndarray | None:
+        """dP/dp of the revolution map at the marker (chained through the segments), or None."""
+        if self.segment_dparam is None:
+            return None
+        d = np.zeros(self.state.size)
+        for jac, dp in zip(self.segment_jacobians, self.segment_dparam):
+            d = jac @ d + dp
+        return d
 
 
-def floquet_multipliers(monodromy: np.ndarray) -> np.ndarray:
-    """Eigenvalues of the monodromy matrix, complex, by decreasing modulus."""
-    mu = np.linalg.eigvals(np.asarray(monodromy, float)).astype(complex)
-    return mu[np.argsort(-np.abs(mu), kind="stable")]
+def floquet_multipliers(monodromy_matrix: np.ndarray, segment_jacobians: np.ndarray | None = None) -> np.ndarray:
+    """Eigenvalues of the monodromy matrix, complex, by decreasing modulus.
+
+    With the segment Jacobians of a two-state orbit, a pair of real multipliers is (mu1, det / mu1)
+    with det the product of the segments' determinants: the product matrix of a saddle that expands
+    1e19 per revolution holds its small multiplier only as rounding noise."""
+    mu = np.linalg.eigvals(np.asarray(monodromy_matrix, float)).astype(complex)
+    mu = mu[np.argsort(-np.abs(mu), kind="stable")]
+    if segment_jacobians is not None and mu.size == 2 and np.all(mu.imag == 0) and mu[0] != 0:
+        det = float(np.prod([np.linalg.det(j) for j in segment_jacobians]))
+        mu[1] = det / mu[0].real
+    return mu
 
 
-def initial_guess(fmap: FlowMap, value: float, guess: Any) -> np.ndarray:
-    """The starting state: a given state or orbit, or the end of a simulation from static equilibrium."""
-    if guess is None:
-        r = fmap.simulate(value, None)
-        fmap.check_state_size(r)
-        return np.asarray(r.final_state, float)
+def initial_states(fmap: FlowMap, value: float, guess: Any) -> np.ndarray:
+    """The starting segment states (m x n): a given orbit or m x n states, or the segments of the
+    revolution from a given marker state or from the end of a simulation from static equilibrium."""
     if isinstance(guess, PeriodicOrbit):
-        return np.asarray(guess.state, float)
-    try:
-        y = np.asarray(guess, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ValueError(f"guess: expected a state (x, dx/dtau), a PeriodicOrbit or None, got {guess!r}") from None
-    if y.size != fmap.size or not np.all(np.isfinite(y)):
-        raise ValueError(f"guess: expected {fmap.size} finite values (x, dx/dtau), got {y.tolist()}")
-    return y
+        guess = guess.segment_states
+    if guess is None:
+        y = np.asarray(fmap.settle(value).final_state, float)
+    else:
+        try:
+            y = np.asarray(guess, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"guess: expected a state (x, dx/dtau), segment states, a PeriodicOrbit or None, "
+                             f"got {guess!r}") from None
+        if not np.all(np.isfinite(y)) or y.ndim not in (1, 2):
+            raise ValueError(f"guess: expected finite values (x, dx/dtau) or m x n segment states, got {y.tolist()}")
+        if y.ndim == 2:
+            if y.shape[0] != fmap.segments:
+                raise ValueError(f"guess: {y.shape[0]} segment states for {fmap.segments} shooting segments")
+            fmap.size = y.shape[1]
+            return y
+    return fmap.chain(y, value)[0]
 
 
 #: a residual up to this many times tol is accepted once Newton steps fall below tol (integration noise)
 NOISE_FACTOR = 20.0
-#: a Newton step this small (dimensionless state) leaves the last monodromy valid at the new state
-REUSE_MONODROMY_STEP = 1e-7
+#: a Newton step this small (dimensionless state) leaves the last Jacobians valid at the new states
+REUSE_JACOBIAN_STEP = 1e-7
 
 
-def newton(fmap: FlowMap, value: float, y: np.ndarray, tol: float,
-           max_iterations: int) -> tuple[np.ndarray, Any, int, np.ndarray | None]:
-    """Newton on P(y) - y with a fresh central-difference monodromy each iteration and step halving
-    when the residual grows. Returns (state, last MapValue at it, iterations, the last monodromy
-    if the last step was below ``REUSE_MONODROMY_STEP``, else None)."""
-    current = fmap.evaluate(y, value)
-    fmap.check_state_size(current.response)
-    residual = float(np.max(np.abs(current.image - y)))
+@dataclass
+class Solution:
+    """Newton's result: the segment states, their map values, the iterations, and the last
+    segment Jacobians when still valid at the states (else None)."""
+
+    states: np.ndarray
+    values: list[MapValue]
+    iterations: int
+    blocks: np.ndarray | None
+
+
+def newton(fmap: FlowMap, value: float, states: np.ndarray, tol: float, max_iterations: int) -> Solution:
+    """Newton on the continuity conditions with fresh central-difference segment Jacobians each
+    iteration and step halving when the residual grows."""
+    current = fmap.evaluate(states, value)
+    r = residual(states, current)
+    norm = float(np.max(np.abs(r)))
+    m, n = states.shape
     for it in range(1, max_iterations + 1):
-        scale = state_scale(current.response)
-        monodromy, _ = fmap.jacobian(y, value, scale, with_param=False)
-        step = np.linalg.solve(monodromy - np.eye(fmap.size), -(current.image - y))
-        for _halving in range(6):
-            trial_y = y + step
-            trial = fmap.evaluate(trial_y, value)
-            trial_residual = float(np.max(np.abs(trial.image - trial_y)))
-            if trial_residual < max(residual, 10 * tol) or _halving == 5:
+        blocks, _ = fmap.jacobian(states, value, state_scale([v.response for v in current], n), with_param=False)
+        step = np.linalg.solve(shooting_matrix(blocks), -r.reshape(-1)).reshape(m, n)
+        for halving in range(6):
+            trial_states = states + step
+            trial = fmap.evaluate(trial_states, value)
+            trial_r = residual(trial_states, trial)
+            trial_norm = float(np.max(np.abs(trial_r)))
+            if trial_norm < max(norm, 10 * tol) or halving == 5:
                 break
             step = 0.5 * step
-        y, current, residual = trial_y, trial, trial_residual
-        small_step = float(np.max(np.abs(step))) <= tol
-        if residual <= tol and float(np.max(np.abs(step))) <= 100 * tol or residual <= NOISE_FACTOR * tol and small_step:
-            return y, current, it, monodromy if float(np.max(np.abs(step))) <= REUSE_MONODROMY_STEP else None
+        states, current, r, norm = trial_states, trial, trial_r, trial_norm
+        step_size = float(np.max(np.abs(step)))
+        if norm <= tol and step_size <= 100 * tol or norm <= NOISE_FACTOR * tol and step_size <= tol:
+            return Solution(states, current, it, blocks if step_size <= REUSE_JACOBIAN_STEP else None)
     raise ShootingError(f"periodic_orbit: no convergence in {max_iterations} Newton iterations at "
-                        f"{fmap.param} = {value:g}: residual max|P(y) - y| = {residual:.3e} (tolerance {tol:g}) "
-                        f"at y = {y.tolist()}", residual, y)
+                        f"{fmap.param} = {value:g}: residual max|P_i(y_i) - y_(i+1)| = {norm:.3e} (tolerance {tol:g}) "
+                        f"at y = {states[0].tolist()}", norm, states[0])
 
 
 def periodic_orbit(model: Model, rpm: float, torque: float, guess: Any = None, *, tol: float = 1e-8,
-                   max_iterations: int = 12, fd_step: float = 1e-3, rtol: float = 1e-10, atol: float = 1e-12,
-                   samples_per_mesh: int = 32, param: str = "rpm", with_param: bool = False,
-                   workers: int | None = None,
+                   max_iterations: int = 12, segments: int = DEFAULT_SEGMENTS, fd_step: float = 1e-4,
+                   rtol: float = 1e-10, atol: float = 1e-12, samples_per_mesh: int = 32, param: str = "rpm",
+                   with_param: bool = False, workers: int | None = None,
                    executor: Executor | None = None, **solver: Any) -> PeriodicOrbit:
     """The periodic orbit of ``model`` at ``rpm`` (rev/min) and ``torque`` (N m) near ``guess``.
 
-    ``guess``: (x, dx/dtau) at the once-per-revolution marker, a :class:`PeriodicOrbit`, or None
-    (the state reached by ``simulate`` from static equilibrium). Newton on the revolution map stops
-    when max|P(y) - y| <= ``tol`` (dimensionless state) and the last step is below 100 ``tol``;
-    otherwise :class:`ShootingError` gives the residual. ``fd_step`` is the central-difference step
-    relative to the orbit's state range; ``rtol``/``atol`` are CVODE's tolerances (keep them well
-    below ``tol`` and ``fd_step``). With ``with_param``, dP/dp in ``param`` ("rpm", "torque" or a
-    model key) is evaluated too (for continuation). Independent evaluations run on ``workers`` threads or ``executor``.
+    ``guess``: (x, dx/dtau) at the once-per-revolution marker, the states at the starts of the
+    ``segments`` shooting segments (m x n), a :class:`PeriodicOrbit`, or None (the state reached by
+    ``simulate`` from static equilibrium). ``segments``: shooting segments per revolution, cut at
+    whole mesh periods (1: single shooting; more for strongly unstable orbits, at the same cost per
+    Newton iteration). Newton stops when the continuity residual max|P_i(y_i) - y_(i+1)| <= ``tol``
+    (dimensionless state) and the last step is below 100 ``tol``; otherwise :class:`ShootingError`
+    gives the residual. ``fd_step`` is the central-difference step relative to the orbit's state
+    range; ``rtol``/``atol`` are CVODE's tolerances (keep them well below ``tol`` and ``fd_step``).
+    With ``with_param``, dP_i/dp in ``param`` ("rpm", "torque" or a model key) is evaluated too (for
+    continuation). Independent evaluations run on ``workers`` threads or ``executor``.
     Raises ValueError for bad input, ``SolverError`` if the integration fails.
     """
     for name, v, lo in (("tol", tol, 0.0), ("rtol", rtol, 0.0), ("atol", atol, 0.0)):
@@ -161,25 +232,26 @@ def periodic_orbit(model: Model, rpm: float, torque: float, guess: Any = None, *
             raise ValueError(f"{name}: expected a number > 0, got {v!r}")
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, int) or max_iterations < 1:
         raise ValueError(f"max_iterations: expected an integer >= 1, got {max_iterations!r}")
-    with FlowMap(model, rpm, torque, param, samples_per_mesh=samples_per_mesh, rtol=rtol, atol=atol,
-                 fd_step=fd_step, workers=workers, executor=executor, **solver) as fmap:
+    with FlowMap(model, rpm, torque, param, segments=segments, samples_per_mesh=samples_per_mesh, rtol=rtol,
+                 atol=atol, fd_step=fd_step, workers=workers, executor=executor, **solver) as fmap:
         value = fmap.start_value
-        y = initial_guess(fmap, value, guess)
-        y, current, iterations, monodromy = newton(fmap, value, y, tol, max_iterations)
-        return orbit_at(fmap, value, y, current, iterations, with_param=with_param, monodromy=monodromy)
+        sol = newton(fmap, value, initial_states(fmap, value, guess), tol, max_iterations)
+        return orbit_at(fmap, value, sol, with_param=with_param)
 
 
-def orbit_at(fmap: FlowMap, value: float, y: np.ndarray, current: Any, iterations: int, with_param: bool = True,
-             monodromy: np.ndarray | None = None) -> PeriodicOrbit:
-    """The orbit record at a converged state: monodromy (unless given), dP/dp (``with_param``) and
-    the multipliers there."""
-    scale = state_scale(current.response)
-    dp = None
-    if monodromy is None or with_param:
-        monodromy, dp = fmap.jacobian(y, value, scale, with_param=with_param)
+def orbit_at(fmap: FlowMap, value: float, sol: Solution, with_param: bool = True) -> PeriodicOrbit:
+    """The orbit record at converged segment states: the segment Jacobians (unless still valid),
+    dP_i/dp (``with_param``) and the multipliers."""
+    responses = [v.response for v in sol.values]
+    scale = state_scale(responses, fmap.size)
+    blocks, dp = sol.blocks, None
+    if blocks is None or with_param:
+        blocks, dp = fmap.jacobian(sol.states, value, scale, with_param=with_param)
     model, rpm, torque = fmap.point(value)
-    return PeriodicOrbit(rpm=rpm, torque=torque, param=fmap.param, value=float(value), state=np.array(y, float),
-                         monodromy=monodromy, multipliers=floquet_multipliers(monodromy),
-                         response=current.response, residual=float(np.max(np.abs(current.image - y))),
-                         iterations=iterations, dstate_dparam=dp, scale=scale,
+    mono = monodromy(blocks)
+    return PeriodicOrbit(rpm=rpm, torque=torque, param=fmap.param, value=float(value), state=np.array(sol.states[0]),
+                         monodromy=mono, multipliers=floquet_multipliers(mono, blocks), segments=tuple(responses),
+                         residual=float(np.max(np.abs(residual(sol.states, sol.values)))),
+                         iterations=sol.iterations, segment_states=np.array(sol.states), segment_jacobians=blocks,
+                         segment_dparam=dp, boundaries=fmap.boundaries.copy(), scale=scale,
                          revolution_forced=is_revolution_forced(model))
