@@ -97,6 +97,19 @@ def test_period_doubling_detected_located_and_checked_by_simulation():
     np.testing.assert_allclose(single.multipliers[0].real, orbits[below].multipliers[0].real, rtol=1e-2)
 
 
+def test_shaft_compliance_orbit_has_four_states_and_matches_simulate():
+    """With shaft compliance the map carries all four states (x, x', y, y'): the orbit's DF and
+    state are what simulate gives from it."""
+    model = gearcore.load_model("chen2014", dict(ISSUE_CASE, **{"effects.shaft_compliance.frequency_hz": 900.0,
+                                                                "effects.shaft_compliance.inertia_ratio": 2.0}))
+    orbit = periodic_orbit(model, 1600.0, 500.0, tol=1e-9, workers=2)
+    assert orbit.state.size == 4 and orbit.multipliers.size == 4 and orbit.stable
+    r = gearcore.simulate(model, 1600.0, 500.0, initial_state=list(orbit.state), rtol=1e-10, atol=1e-12,
+                          transient_time_constants=0.0, min_transient_mesh_periods=0, max_transient_revolutions=3)
+    assert r.periodic and abs(r.df - orbit.df) <= 1e-8 * orbit.df
+    assert np.abs(np.asarray(r.final_state) - orbit.state).max() < 1e-8
+
+
 def test_no_convergence_reports_the_residual(issue_model):
     with pytest.raises(ShootingError, match=r"no convergence in 1 Newton iterations .* residual") as info:
         periodic_orbit(issue_model, 1600.0, 500.0, guess=[0.5, 0.3], max_iterations=1, workers=2)
@@ -146,9 +159,10 @@ def test_branch_files_round_trip(low_branch, tmp_path):
 
 
 def test_fold_at_the_jump_of_a_fine_up_sweep(issue_model):
-    """The lower branch ends at a fold near 2370 rpm; a fine up sweep jumps there."""
+    """The branch from 2344 rpm turns at a fold near 2370 rpm (a multiplier through +1); a fine up
+    sweep jumps there."""
     branch = continuation(issue_model, (2344.0, 2376.0), 500.0, ds=0.3, ds_max=0.5, ds_min=5e-3, tol=1e-7,
-                          max_corrector_iterations=4, workers=2, progress=False)
+                          max_corrector_iterations=4, max_points=18, workers=2, progress=False)  # past the fold
     folds = branch["value"].values[branch["bifurcation"].values == "fold"]
     assert folds.size >= 1, branch.attrs["stop_reason"]
     step = 2.0

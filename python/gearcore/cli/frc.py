@@ -56,7 +56,7 @@ def _run(args: argparse.Namespace) -> int:
     branch, sweeps = frequency_response(model, rpm, torque, param=param, bounds=bounds, sweep_points=args.sweep_points,
                                         max_segments=args.max_segments, ds_max=args.ds_max,
                                         max_points=args.max_points, ds_min=args.ds_min, tol=args.tol,
-                                        rtol=args.rtol, atol=args.rtol * 1e-2,
+                                        rtol=args.rtol, atol=args.rtol * 1e-2, segments=args.shooting_segments,
                                         workers=args.workers)
     dots = {}
     for name, s in sweeps.items():
@@ -110,7 +110,10 @@ def register(sub: Any) -> None:
     p.add_argument("--sweep-points", type=positive_int, default=35,
                    help="points of the up and down sweeps that seed the segments and are drawn (default 35)")
     p.add_argument("--max-segments", type=positive_int, default=5, help="most branch segments (default 5)")
-    p.add_argument("--ds-max", type=positive_number, default=0.06, help="largest continuation step (default 0.06)")
+    p.add_argument("--ds-max", type=positive_number, default=0.12, help="largest continuation step (default 0.12)")
+    p.add_argument("--shooting-segments", type=positive_int, default=16,
+                   help="multiple-shooting segments per revolution, whole mesh periods each (default 16; 1: single "
+                        "shooting, which cannot hold strongly unstable orbits)")
     p.add_argument("--ds-min", type=positive_number, default=2e-3,
                    help="smallest step: a segment ends where steps this short fail (default 2e-3)")
     p.add_argument("--max-points", type=positive_int, default=200, help="most points per segment (default 200)")

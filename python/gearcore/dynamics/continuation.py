@@ -55,8 +55,20 @@ class _Branch:
         self.p_scale, self.y_scale = hi - lo, y_scale
         self.w = y_scale * np.sqrt(fmap.segments)  # the unit of the segment states in u
         self.max_corrector_iterations = max_corrector_iterations
+        self.known: list[xr.Dataset] = []  # branches computed before: the march stops where it joins one
         self.shape = (fmap.segments, fmap.size)
         self.n = fmap.segments * fmap.size  # unknowns besides the parameter
+
+    def joined(self, b: BranchPoint) -> str:
+        """Where ``b`` lies on a branch computed before (``known``): why the march stops, else ""."""
+        from .branch import crossings
+
+        for k, other in enumerate(self.known):
+            for c in crossings(other, b.orbit.value):
+                if np.shape(c["state"]) == b.orbit.segment_states.shape and \
+                        np.max(np.abs(c["state"] - b.orbit.segment_states)) < 0.2 * self.y_scale:
+                    return f"joined branch {k} at {self.fmap.param} = {b.orbit.value:g}"
+        return ""
 
     def unscale(self, u: np.ndarray) -> tuple[np.ndarray, float]:
         return np.array(u[: self.n], float).reshape(self.shape) * self.w, float(u[self.n] * self.p_scale)
@@ -76,11 +88,14 @@ class _Branch:
                 orient: np.ndarray | None = None) -> BranchPoint:
         """Chord Newton from ``u_pred`` on the hyperplane normal . (u - u_pred) = 0; where it
         stalls, once, a fresh extended Jacobian at the current point and another
-        ``max_corrector_iterations``. The new point's tangent is oriented along ``orient``
+        ``max_corrector_iterations``. If it still stalls, the best iterate is taken when its
+        residual is within ``NOISE_FACTOR`` tol (the noise floor of segments that expand
+        perturbations by hundreds). The new point's tangent is oriented along ``orient``
         (default: the normal)."""
         u, jac = np.array(u_pred, float), np.array(jac, float)
         previous: tuple[np.ndarray, np.ndarray] | None = None
         norm, budget, refreshed, it = np.inf, self.max_corrector_iterations, False, 0
+        best: tuple[float, np.ndarray, float, list[Any]] | None = None
         while it < budget:
             it += 1
             y, p = self.unscale(u)
@@ -92,6 +107,8 @@ class _Branch:
                 du, dg = u - previous[0], g - previous[1]
                 jac = jac + np.outer(dg - jac @ du, du) / float(du @ du)
             new_residual = float(np.max(np.abs(g))) * self.w
+            if best is None or new_residual < best[0]:
+                best = (new_residual, y, p, values)
             last_step = np.inf if previous is None else float(np.max(np.abs(u - previous[0])[: self.n])) * self.w
             # converged, or at the map's noise floor: a residual near tol that steps of tol no longer reduce
             if new_residual <= self.tol or (new_residual <= NOISE_FACTOR * self.tol and last_step <= self.tol):
@@ -106,6 +123,9 @@ class _Branch:
             previous = (u.copy(), g)
             step = np.linalg.solve(np.vstack([jac, normal]), -np.append(g, normal @ (u - u_pred)))
             u = u + step
+        if best is not None and best[0] <= NOISE_FACTOR * self.tol:
+            orbit = orbit_at(self.fmap, best[2], Solution(best[1], best[3], it, None))
+            return self.point(orbit, it, normal if orient is None else orient)
         raise ShootingError(f"corrector: no convergence at {self.fmap.param} ~ {self.unscale(u)[1]:g}, "
                             f"residual {norm:.3e}", norm, self.unscale(u)[0][0])
 
@@ -236,7 +256,7 @@ def continuation(model: Model, rpm: Any, torque: Any, *, param: str = "rpm", bou
                  start: float | None = None, direction: str = "up", segments: int = DEFAULT_SEGMENTS,
                  fd_step: float = 1e-4, rtol: float = 1e-10, atol: float = 1e-12, samples_per_mesh: int = 32,
                  workers: int | None = None, executor: Executor | None = None, progress: bool | None = None,
-                 **solver: Any) -> xr.Dataset:
+                 join: Sequence[xr.Dataset] = (), **solver: Any) -> xr.Dataset:
     """The branch of periodic orbits of ``model`` over a parameter range, by pseudo-arclength continuation.
 
     ``param="rpm"``: ``rpm=(lo, hi)`` in rev/min at fixed ``torque`` (N m); ``param="torque"``:
@@ -244,8 +264,9 @@ def continuation(model: Model, rpm: Any, torque: Any, *, param: str = "rpm", bou
     with ``bounds=(lo, hi)``. The branch starts at ``start`` (default: ``lo`` going up, ``hi`` going
     down) from ``guess`` (a state, a :class:`PeriodicOrbit`, or None: simulate from static
     equilibrium), heads in ``direction`` ("up" or "down" in the parameter) and ends where it leaves the
-    range, after ``max_points`` points, or where the step falls below ``ds_min`` (then
-    ``attrs["stop_reason"]`` says why). Steps ``ds``, ``ds_min``, ``ds_max`` are arclengths in the
+    range, after ``max_points`` points, where the step falls below ``ds_min``, or where it reaches
+    one of the branches ``join`` computed before (a point whose segment states are within 0.2 F0 of
+    a crossing of that branch); ``attrs["stop_reason"]`` says why. Steps ``ds``, ``ds_min``, ``ds_max`` are arclengths in the
     unknowns (segment states / (F0 sqrt(segments)), p / (hi - lo)) with F0 the static mesh deflection in
     backlash units. ``segments`` (shooting segments per revolution), ``tol``, ``fd_step``, ``rtol``,
     ``atol``: as in :func:`periodic_orbit`.
@@ -269,6 +290,7 @@ def continuation(model: Model, rpm: Any, torque: Any, *, param: str = "rpm", bou
         sol = newton(fmap, p0, initial_states(fmap, p0, guess), tol, 12)
         f0 = static_deflection(fmap.point(p0)[0], sol.values[0].response)
         branch = _Branch(fmap, lo, hi, tol, max_corrector_iterations, f0)
+        branch.known = list(join)
         e_p = np.append(np.zeros(branch.n), 1.0 if direction == "up" else -1.0)
         points = [branch.point(orbit_at(fmap, p0, sol), sol.iterations, e_p)]
         bar = _progress(progress, param, lo, hi)
@@ -327,11 +349,15 @@ def _march(branch: _Branch, points: list[BranchPoint], h: float, ds_min: float, 
         if names and not b.label:
             b.label = names[0]
         points.append(b)
+        joined = branch.joined(b)
+        if joined:
+            return joined
         bar.update(abs(b.orbit.value - a.orbit.value))
         bar.set_postfix_str(f"{len(points)} points, {branch.fmap.param} = {b.orbit.value:.6g}", refresh=False)
         if finished:
             return f"reached {branch.fmap.param} = {b.orbit.value:g}"
-        h = min(1.3 * h, ds_max) if b.corrector_iterations <= 3 else (0.7 * h if b.corrector_iterations >= 5 else h)
+        # corrector iterations (one revolution each) are cheap next to a point's Jacobians (2 n + 2 revolutions)
+        h = min(1.3 * h, ds_max) if b.corrector_iterations <= 4 else (0.7 * h if b.corrector_iterations >= 6 else h)
         h = max(h, ds_min)
     return f"max_points = {max_points} reached"
 

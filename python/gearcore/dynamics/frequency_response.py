@@ -1,8 +1,9 @@
 """The frequency-response curve as the union of continued branch segments, seeded from up and down sweeps.
 
-Single shooting over a pinion revolution follows stable orbits and mildly unstable ones, but not
-orbits whose revolution multiplier is huge (a saddle whose mesh-period multiplier is 1.5 has
-1.5^61 ~ 5e10 over a revolution of 61 mesh periods): a segment then ends near a fold. So the curve
+Multiple shooting holds strongly unstable orbits (the saddle between the two stable responses of
+the issue's case expands perturbations by ~1e36 per revolution at 1600 rpm), so a segment follows a
+branch through its folds; but a curve may have pieces that no single branch joins, and a segment
+ends where the corrector fails (multipliers beyond ~1e40 with 16 shooting segments). So the curve
 is assembled from several segments: one from each end of the range, and one (in both directions)
 from every sweep point that no segment found so far explains.
 """
@@ -80,7 +81,8 @@ def frequency_response(model: Model, rpm: Any, torque: Any, *, param: str = "rpm
     Arguments as for :func:`continuation`. Up and down sweeps over ``sweep_points`` values run
     first; a segment starts at each end of the range from the sweep's state there, then from every
     sweep point whose DF differs by more than ``seed_tolerance`` (relative) from all stable
-    crossings found so far, in both directions, up to ``max_segments`` segments.
+    crossings found so far, in both directions, up to ``max_segments`` segments; each stops where it
+    runs into a segment found before.
 
     Returns (branch, sweeps): the Dataset of :func:`continuation` with a ``segment`` variable along
     ``point`` and ``attrs["stop_reason"]`` per segment, and {"up": ..., "down": ...} with each
@@ -102,7 +104,11 @@ def frequency_response(model: Model, rpm: Any, torque: Any, *, param: str = "rpm
     segments: list[xr.Dataset] = []
     failures: list[str] = []
     tried: set[tuple[float, ...]] = set()
-    while seeds and len(segments) < max_segments:
+    while len(segments) < max_segments:
+        if not seeds and segments:
+            seeds.extend(_unexplained(sweeps, segments, seed_tolerance, tried))
+        if not seeds:
+            break
         start, state, both = seeds.pop(0)
         key = (start, *np.asarray(state, float).tolist())
         if key in tried:
@@ -110,6 +116,7 @@ def frequency_response(model: Model, rpm: Any, torque: Any, *, param: str = "rpm
         tried.add(key)
         if segments and _explained(segments, start, _sweep_df_at(sweeps, start, state), seed_tolerance):
             continue
+        options["join"] = list(segments)  # a segment stops where it runs into one found before
         try:
             if not both and start == hi:  # the upper end: continue downward, store in parameter order
                 seg = continuation(model, rpm, torque, param=param, bounds=bounds, guess=state, direction="down",
@@ -121,8 +128,6 @@ def frequency_response(model: Model, rpm: Any, torque: Any, *, param: str = "rpm
             failures.append(f"seed at {param} = {start:g}: {e}")
             continue
         segments.append(seg)
-        if not seeds:
-            seeds.extend(_unexplained(sweeps, segments, seed_tolerance, tried))
     merged = _merge(segments, param)
     merged.attrs["seed_failures"] = " | ".join(failures)
     return merged, sweeps
