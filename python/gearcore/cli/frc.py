@@ -111,12 +111,14 @@ def register(sub: Any) -> None:
                    help="points of the up and down sweeps that seed the segments and are drawn (default 35)")
     p.add_argument("--max-segments", type=positive_int, default=5, help="most branch segments (default 5)")
     p.add_argument("--ds-max", type=positive_number, default=0.12, help="largest continuation step (default 0.12)")
-    p.add_argument("--shooting-segments", type=positive_int, default=16,
-                   help="multiple-shooting segments per revolution, whole mesh periods each (default 16; 1: single "
-                        "shooting, which cannot hold strongly unstable orbits)")
+    p.add_argument("--shooting-segments", type=positive_int, default=32,
+                   help="multiple-shooting segments per revolution, whole mesh periods each (default 32: the saddle "
+                        "of the n = 1 case expands 5e36 per revolution, ~14 per segment; 1: single shooting, which "
+                        "cannot hold strongly unstable orbits)")
     p.add_argument("--ds-min", type=positive_number, default=2e-3,
                    help="smallest step: a segment ends where steps this short fail (default 2e-3)")
-    p.add_argument("--max-points", type=positive_int, default=200, help="most points per segment (default 200)")
+    p.add_argument("--max-points", type=positive_int, default=300,
+                   help="most points per segment and direction (default 300)")
     p.add_argument("--tol", type=positive_number, default=1e-7,
                    help="Newton tolerance on max|P(y) - y|, dimensionless state (default 1e-7)")
     p.add_argument("--rtol", type=positive_number, default=1e-10, help="CVODE relative tolerance (default 1e-10)")

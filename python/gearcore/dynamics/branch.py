@@ -54,10 +54,9 @@ def orbits_at(branch: xr.Dataset, value: float, **options: Any) -> list[Any]:
         torque = value
     else:
         model = model.with_overrides({param: float(value)})
-    kw = {k: branch.attrs[k] for k in ("rtol", "atol", "tol", "fd_step", "samples_per_mesh", "segments")
-          if k in branch.attrs}
-    if "segments" in kw:
-        kw["segments"] = int(kw["segments"])
+    kw = {k: branch.attrs[k] for k in ("rtol", "atol", "tol", "fd_step", "samples_per_mesh") if k in branch.attrs}
+    if "shooting_segment" in branch.sizes:  # Newton from the branch's segment states: as many segments
+        kw["segments"] = int(branch.sizes["shooting_segment"])
     kw.update(options)
     return [periodic_orbit(model, rpm, torque, guess=c["state"], param=param, **kw) for c in crossings(branch, value)]
 

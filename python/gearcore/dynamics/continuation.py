@@ -300,7 +300,7 @@ def continuation(model: Model, rpm: Any, torque: Any, *, param: str = "rpm", bou
         finally:
             bar.close()
     return branch_dataset(model, points, param, lo, hi, stop_reason,
-                          dict(y_scale=branch.y_scale, segments=fmap.segments, rtol=rtol, atol=atol, tol=tol, fd_step=fd_step, samples_per_mesh=samples_per_mesh))
+                          dict(y_scale=branch.y_scale, shooting_segments=fmap.segments, rtol=rtol, atol=atol, tol=tol, fd_step=fd_step, samples_per_mesh=samples_per_mesh))
 
 
 def _check_steps(ds: float, ds_min: float, ds_max: float, max_points: int, max_turn_deg: float) -> None:
@@ -357,7 +357,7 @@ def _march(branch: _Branch, points: list[BranchPoint], h: float, ds_min: float, 
         if finished:
             return f"reached {branch.fmap.param} = {b.orbit.value:g}"
         # corrector iterations (one revolution each) are cheap next to a point's Jacobians (2 n + 2 revolutions)
-        h = min(1.3 * h, ds_max) if b.corrector_iterations <= 4 else (0.7 * h if b.corrector_iterations >= 6 else h)
+        h = min(1.3 * h, ds_max) if b.corrector_iterations <= 5 else (0.7 * h if b.corrector_iterations >= 7 else h)
         h = max(h, ds_min)
     return f"max_points = {max_points} reached"
 
