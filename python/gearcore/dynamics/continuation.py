@@ -14,7 +14,8 @@ Bifurcations between consecutive points: a fold where the tangent's parameter co
 sign or det(M - I) does (a multiplier through +1; M the monodromy matrix, the product of the segment
 Jacobians), period doubling where det(M + I) changes sign (a multiplier through -1), Neimark-Sacker
 where the number of complex multipliers outside the unit circle changes, grazing where the number
-of contact events per revolution changes. Each but grazing is then located by regula falsi on its
+of contact events per revolution changes (then only the tangent marks a fold: the multipliers of
+a non-smooth map jump). Each but grazing is then located by regula falsi on its
 test function along the arclength; grazing is marked at the first point past it (where each mesh
 period of a revolution loses contact in turn, grazings come in cascades of dozens).
 """
@@ -162,12 +163,18 @@ def _fold_by_multiplier(a: BranchPoint, b: BranchPoint) -> bool:
 
 
 def detect(a: BranchPoint, b: BranchPoint) -> list[str]:
-    """Bifurcations between two consecutive points, by priority."""
+    """Bifurcations between two consecutive points, by priority. Where the contact events change
+    between them (grazing) the map is not smooth and its multipliers jump: a multiplier jumping
+    across +1 or -1 there is not a smooth fold or period doubling, so only the tangent's turning
+    marks a fold."""
     found = []
+    grazed = a.orbit.contact_events != b.orbit.contact_events
     for name, f in TESTS.items():
+        if grazed and name in ("period_doubling", "neimark_sacker"):
+            continue
         fa, fb = f(a), f(b)
         changed = fa != fb if name in DISCRETE else np.sign(fa) != np.sign(fb)
-        if name == "fold":
+        if name == "fold" and not grazed:
             changed = changed or _fold_by_multiplier(a, b)
         if changed:
             found.append(name)
