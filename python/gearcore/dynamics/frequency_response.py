@@ -3,7 +3,7 @@
 Multiple shooting holds strongly unstable orbits (the saddle between the two stable responses of
 the issue's case expands perturbations by ~1e36 per revolution at 1600 rpm), so a segment follows a
 branch through its folds; but a curve may have pieces that no single branch joins, and a segment
-ends where the corrector fails (multipliers beyond ~1e40 with 16 shooting segments). So the curve
+ends where the corrector fails (with 16 shooting segments one did at 1266 rpm, multipliers ~9e40). So the curve
 is assembled from several segments: one from each end of the range, and one (in both directions)
 from every sweep point that no segment found so far explains.
 """
