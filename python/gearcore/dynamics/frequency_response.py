@@ -1,11 +1,12 @@
 """The frequency-response curve as the union of continued branch segments, seeded from up and down sweeps.
 
 Multiple shooting holds strongly unstable orbits (the saddle between the two stable responses of
-the issue's case expands perturbations by ~1e36 per revolution at 1600 rpm), so a segment follows a
+the issue's case expands perturbations by 5e36 per revolution at 1600 rpm), so a segment follows a
 branch through its folds; but a curve may have pieces that no single branch joins, and a segment
-ends where the corrector fails (with 16 shooting segments one did at 1266 rpm, multipliers ~9e40). So the curve
-is assembled from several segments: one from each end of the range, and one (in both directions)
-from every sweep point that no segment found so far explains.
+ends where the corrector fails (with 16 shooting segments one did at 1266 rpm, multipliers ~9e40).
+So the curve is assembled from several segments: one from each end of the range, and one (in both
+directions) from every sweep point that no segment found so far explains; a segment stops where it
+runs into one found before.
 """
 from __future__ import annotations
 
