@@ -41,18 +41,32 @@ class NoiseFloor:
         return math.sqrt(float(np.sum(self.at(f_bins_hz))) * 2.0 / n_samples)
 
 
-def _robust_loglog(x: np.ndarray, y: np.ndarray, x0: float) -> float:
-    """ln(mean) at x0 of exponential values y = ln X along a straight line in x, robust to a line
-    of the signal in a few bins (values far above the fit are dropped, twice). E[ln X] = ln(mean) −
-    Euler's gamma for exponential X."""
+def _exponential_loglog(x: np.ndarray, y: np.ndarray, x0: float) -> float:
+    """ln(mean) at x0 of exponential values y whose ln(mean) is a straight line in x, by maximum
+    likelihood, robust to a line of the signal in a few bins (values far above the fit dropped).
+
+    Not a least-squares line through ln y: ln of an exponential value has a heavy lower tail (one
+    bin in 150 lies 5 below its mean), and three such bins among a dozen tilt the line so far that
+    the floor extrapolated to the lowest bins is off by orders of magnitude. The likelihood
+    sum(y/mu + ln mu) weighs a low value by y/mu, not by ln y."""
+    A = np.column_stack([np.ones_like(x), x - x0])
     keep = np.ones(x.size, bool)
+    coef = np.array([math.log(max(float(np.mean(y)), 1e-300)), 0.0])
     for _ in range(3):
-        slope, icpt = np.polyfit(x[keep], y[keep], 1)
-        new = (y - (icpt + slope * x)) < math.log(6.0)
+        Ak, yk = A[keep], y[keep]
+        for _ in range(30):  # Newton steps on the exponential likelihood (log link)
+            ratio = yk * np.exp(-(Ak @ coef))
+            grad = Ak.T @ (1.0 - ratio)
+            hess = (Ak * ratio[:, None]).T @ Ak
+            step = np.linalg.solve(hess + 1e-12 * np.eye(2), grad)
+            coef = coef - np.clip(step, -2.0, 2.0)
+            if np.max(np.abs(step)) < 1e-8:
+                break
+        new = y * np.exp(-(A @ coef)) < 8.0   # P(X > 8 mean) = 3e-4: a signal's line, not the noise
         if new.sum() < 4 or np.array_equal(new, keep):
             break
         keep = new
-    return float(icpt + slope * x0 + np.euler_gamma)
+    return float(coef[0])
 
 
 def _smoothed(ratio: np.ndarray, f: np.ndarray, ok: np.ndarray, f_lo: float, f_hi: float) -> tuple[np.ndarray, np.ndarray]:
@@ -72,9 +86,9 @@ def _smoothed(ratio: np.ndarray, f: np.ndarray, ok: np.ndarray, f_lo: float, f_h
             level[i] = np.median(ru[lo:hi]) / math.log(2.0)
             continue
         # too few bins near g (the low end, where coloured noise is steep): a straight line in
-        # log-log through the nearest bins; E[ln X] = ln(mean) - Euler's gamma for exponential X
+        # log-log through the nearest bins, fitted by the exponential likelihood
         m = min(max(MIN_LINE_BINS, 2 * c + 1), fu.size)
-        level[i] = math.exp(_robust_loglog(np.log(fu[:m]), np.log(np.maximum(ru[:m], 1e-300)), math.log(g)))
+        level[i] = math.exp(_exponential_loglog(np.log(fu[:m]), ru[:m], math.log(g)))
     return grid, np.maximum(level, 1e-300)
 
 
