@@ -23,6 +23,7 @@ from ..signal.angle import pair_revolutions
 from ..signal.noise import NoiseFloor
 from ..signal.orders import fractional_shift
 from scipy.optimize import minimize_scalar
+from scipy.special import gammaincc, gammaln, logsumexp
 from ..simulate import SolverError, simulate
 
 BAND_FRACTION = 0.25      # compare below 0.25 fs, where a rig's anti-alias filter is flat
@@ -81,6 +82,8 @@ class Block:
     bins: np.ndarray = field(repr=False)
     weight: np.ndarray = field(repr=False)   #: 1 / sqrt(noise level x sum(taper^2)) per bin
     nuisance: np.ndarray | None = field(default=None, repr=False)  #: spectrum of the speed sensitivity
+    #: variance of ln(noise level) per bin: how far the floor these weights come from may be off
+    floor_ln_var: np.ndarray | None = field(default=None, repr=False)
 
     def raw_spectrum(self, r: np.ndarray) -> np.ndarray:
         x = r[self.start:self.stop]
@@ -220,7 +223,8 @@ def _block(recs: Sequence[Record], i: int, start: int, stop: int, heldout: bool)
     bins = np.flatnonzero((f > lo) & (f <= hi))
     taper = tukey(n, TAPER)
     level = r.noise.at(f[bins]) if r.noise is not None else np.ones(bins.size)
-    b = Block(i, start, stop, heldout, f[bins], taper, bins, 1.0 / np.sqrt(level * np.sum(taper ** 2)))
+    b = Block(i, start, stop, heldout, f[bins], taper, bins, 1.0 / np.sqrt(level * np.sum(taper ** 2)),
+              floor_ln_var=r.noise.ln_var_at(f[bins]) if r.noise is not None else None)
     if r.speed_sensitivity is not None:
         b.nuisance = b.raw_spectrum(r.speed_sensitivity)
     return b
@@ -258,24 +262,53 @@ def fitness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block]) ->
     return Fitness(chi2, dof, math.sqrt(float(np.mean(power))) if power else math.nan)
 
 
+WHITE_GROUP = 16          # broad structure: sums of this many neighbouring bins
+
+
+def _log_tail(x: np.ndarray, ln_var: np.ndarray, dof: int) -> np.ndarray:
+    """ln P(S > x) for S, the sum of ``dof`` unit exponential values (one whitened bin: 1; a group:
+    its size) scaled by a noise floor whose ln is off by N(0, ln_var): the tail averaged over the
+    floor's own error (Gauss-Hermite), so that a floor estimated from few bins is no structure."""
+    nodes, weights = np.polynomial.hermite.hermgauss(12)
+    rho = np.exp(np.sqrt(2.0 * np.asarray(ln_var, float))[:, None] * nodes[None, :])  # (n, 12)
+    y = np.asarray(x, float)[:, None] / rho
+    if dof == 1:
+        log_q = -y
+    else:
+        q = gammaincc(dof, y)
+        # far in the tail, Q(a, y) ~ y^(a-1) e^-y / Gamma(a) (1 + (a-1)/y)
+        asym = (dof - 1) * np.log(np.maximum(y, 1e-300)) - y - gammaln(dof) + np.log1p((dof - 1) / np.maximum(y, 1e-300))
+        log_q = np.where(q > 1e-280, np.log(np.maximum(q, 1e-300)), asym)
+    return logsumexp(log_q + np.log(weights)[None, :], axis=1) - 0.5 * math.log(math.pi)
+
+
 def whiteness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block]) -> float:
-    """How far the whitened residual is from white noise, about 0 for noise and above ~14 for
-    structure (p < 1e-6): the larger of the largest bin's excess over the expected maximum of that
-    many exponential values (ln n) and, for broad structure, 3 x (the largest 16-bin mean's
-    distance from 1 in standard deviations, less 4)."""
-    line, broad, total = 0.0, 0.0, 0
+    """How far the whitened residual is from white noise at the measured floor: -ln of the
+    Bonferroni p-value of its most significant bin (a line) or group of 16 neighbouring bins (broad
+    structure), each tail allowing for the floor's own estimation error. About 0 (or below) for
+    noise; 14 is p = 1e-6 over the whole band."""
+    line, broad, n_bins, n_groups = -math.inf, -math.inf, 0, 0
     for b in blocks:
         r = residuals.get(b.rec)
         if r is None:
             return math.inf
         p = np.abs(b.whitened(r)) ** 2
-        total += p.size
-        if p.size:
-            line = max(line, float(p.max()))
-        m = p.size // 16
+        if not p.size:
+            continue
+        v = b.floor_ln_var if b.floor_ln_var is not None else np.zeros(p.size)
+        n_bins += p.size
+        line = max(line, float(-np.min(_log_tail(p, v, 1))))
+        m = p.size // WHITE_GROUP
         if m:
-            broad = max(broad, float((p[: 16 * m].reshape(m, 16).mean(axis=1).max() - 1.0) / 0.25))
-    return max(line - math.log(max(total, 1)), 3.0 * (broad - 4.0))
+            n_groups += m
+            sums = p[: WHITE_GROUP * m].reshape(m, WHITE_GROUP).sum(axis=1)
+            vg = v[: WHITE_GROUP * m].reshape(m, WHITE_GROUP).mean(axis=1)
+            broad = max(broad, float(-np.min(_log_tail(sums, vg, WHITE_GROUP))))
+    if not n_bins:
+        return 0.0
+    line -= math.log(n_bins)
+    broad = broad - math.log(n_groups) if n_groups else -math.inf
+    return max(line, broad)
 
 
 class Evaluator:

@@ -20,6 +20,9 @@ from .orders import fractional_shift
 SMOOTHING = 1.25        # the level at f is the median over f / 1.25 .. 1.25 f ...
 MIN_BINS = 31           # ... and at least this many bins (a median of 31 is good to ~20 %)
 MIN_LINE_BINS = 11      # at the low end, a log-log line through at least this many bins
+# neighbouring bins of a Hann-windowed periodogram are correlated: n bins hold about n / 1.5
+# independent values (its equivalent noise bandwidth, 1.5 bins)
+HANN_BINS_PER_VALUE = 1.5
 
 
 @dataclass(frozen=True)
@@ -30,20 +33,30 @@ class NoiseFloor:
     freqs_hz: np.ndarray
     level: np.ndarray        #: white-equivalent variance per sample, rad^2
     method: str              #: "revolution_difference" or "residual_median" (short records)
+    #: variance of ln(level) as an estimate (a median of n periodogram bins: ~3/n): how far the
+    #: floor itself may be off, which a test of the residual against it must allow for
+    ln_var: np.ndarray | None = None
 
     def at(self, f_hz: np.ndarray) -> np.ndarray:
         """Level at frequencies (log-log interpolation; the end values outside)."""
         f = np.clip(np.asarray(f_hz, float), self.freqs_hz[0], self.freqs_hz[-1])
         return np.exp(np.interp(np.log(f), np.log(self.freqs_hz), np.log(self.level)))
 
+    def ln_var_at(self, f_hz: np.ndarray) -> np.ndarray:
+        """Variance of ln(level) at frequencies (0 where unknown)."""
+        if self.ln_var is None:
+            return np.zeros(np.shape(f_hz))
+        f = np.clip(np.asarray(f_hz, float), self.freqs_hz[0], self.freqs_hz[-1])
+        return np.interp(np.log(f), np.log(self.freqs_hz), self.ln_var)
+
     def band_rms(self, f_bins_hz: np.ndarray, n_samples: int) -> float:
         """RMS (rad) of the noise band-limited to the rfft bins ``f_bins_hz`` of an n-sample record."""
         return math.sqrt(float(np.sum(self.at(f_bins_hz))) * 2.0 / n_samples)
 
 
-def _exponential_loglog(x: np.ndarray, y: np.ndarray, x0: float) -> float:
-    """ln(mean) at x0 of exponential values y whose ln(mean) is a straight line in x, by maximum
-    likelihood, robust to a line of the signal in a few bins (values far above the fit dropped).
+def _exponential_loglog(x: np.ndarray, y: np.ndarray, x0: float) -> tuple[float, float]:
+    """(ln(mean) at x0, its variance) of exponential values y whose ln(mean) is a straight line in
+    x, by maximum likelihood, robust to a line of the signal in a few bins (values far above the fit dropped).
 
     Not a least-squares line through ln y: ln of an exponential value has a heavy lower tail (one
     bin in 150 lies 5 below its mean), and three such bins among a dozen tilt the line so far that
@@ -66,17 +79,21 @@ def _exponential_loglog(x: np.ndarray, y: np.ndarray, x0: float) -> float:
         if new.sum() < 4 or np.array_equal(new, keep):
             break
         keep = new
-    return float(coef[0])
+    cov = np.linalg.inv(A[keep].T @ A[keep] + 1e-12 * np.eye(2))  # the likelihood's Fisher information
+    return float(coef[0]), HANN_BINS_PER_VALUE * float(cov[0, 0])
 
 
-def _smoothed(ratio: np.ndarray, f: np.ndarray, ok: np.ndarray, f_lo: float, f_hi: float) -> tuple[np.ndarray, np.ndarray]:
+def _smoothed(ratio: np.ndarray, f: np.ndarray, ok: np.ndarray, f_lo: float, f_hi: float,
+              bins_per_value: float = HANN_BINS_PER_VALUE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Running median of ratio over f/SMOOTHING .. f SMOOTHING (at least MIN_BINS usable bins), on
-    a log-spaced grid from f_lo to f_hi; the median of exponential values is ln 2 x their mean."""
+    a log-spaced grid from f_lo to f_hi; the median of exponential values is ln 2 x their mean.
+    Returns (grid, level, variance of ln level): the median of n independent exponential values
+    has var(ln median) = 1 / (n ln^2 2)."""
     fu, ru = f[ok], ratio[ok]
     if fu.size < MIN_LINE_BINS:
         raise ValueError("noise floor: too few usable frequency bins in the band")
     grid = np.geomspace(max(min(f_lo, fu[0]), 1e-3), max(f_hi, fu[0] * 1.01), 48)
-    level = np.empty(grid.size)
+    level, ln_var = np.empty(grid.size), np.empty(grid.size)
     for i, g in enumerate(grid):
         lo, hi = np.searchsorted(fu, g / SMOOTHING), np.searchsorted(fu, g * SMOOTHING)
         c = int(np.clip(np.searchsorted(fu, g), 0, fu.size - 1))
@@ -84,12 +101,14 @@ def _smoothed(ratio: np.ndarray, f: np.ndarray, ok: np.ndarray, f_lo: float, f_h
             lo, hi = max(0, c - MIN_BINS // 2), min(fu.size, c + MIN_BINS // 2 + 1)
         if hi - lo >= MIN_BINS:
             level[i] = np.median(ru[lo:hi]) / math.log(2.0)
+            ln_var[i] = bins_per_value / ((hi - lo) * math.log(2.0) ** 2)
             continue
         # too few bins near g (the low end, where coloured noise is steep): a straight line in
         # log-log through the nearest bins, fitted by the exponential likelihood
         m = min(max(MIN_LINE_BINS, 2 * c + 1), fu.size)
-        level[i] = math.exp(_exponential_loglog(np.log(fu[:m]), ru[:m], math.log(g)))
-    return grid, np.maximum(level, 1e-300)
+        ln_level, ln_var[i] = _exponential_loglog(np.log(fu[:m]), ru[:m], math.log(g))
+        level[i] = math.exp(ln_level)
+    return grid, np.maximum(level, 1e-300), ln_var
 
 
 def _difference_ratio(r: np.ndarray, fs: float, period_s: float) -> tuple[np.ndarray, np.ndarray] | None:
@@ -138,7 +157,8 @@ def pooled_noise_floor(records: list[tuple[np.ndarray, float, float]], f_hi: flo
     ratio = np.concatenate([p[1] for p in parts])
     order = np.argsort(f)
     f, ratio = f[order], ratio[order]
-    return NoiseFloor(*_smoothed(ratio, f, np.ones(f.size, bool), f_lo, f_hi), "revolution_difference")
+    grid, level, ln_var = _smoothed(ratio, f, np.ones(f.size, bool), f_lo, f_hi)
+    return NoiseFloor(grid, level, "revolution_difference", ln_var)
 
 
 def _residual_median(r: np.ndarray, fs: float, f_lo: float, f_hi: float) -> NoiseFloor:
@@ -146,4 +166,5 @@ def _residual_median(r: np.ndarray, fs: float, f_lo: float, f_hi: float) -> Nois
     h = np.hanning(n)
     P = np.abs(np.fft.rfft((r - r.mean()) * h)) ** 2 / np.sum(h ** 2)
     f = np.fft.rfftfreq(n, 1.0 / fs)
-    return NoiseFloor(*_smoothed(P, f, f > 0, f_lo, f_hi), "residual_median")
+    grid, level, ln_var = _smoothed(P, f, f > 0, f_lo, f_hi)
+    return NoiseFloor(grid, level, "residual_median", ln_var)
