@@ -58,6 +58,18 @@ class Record:
     zero_known: bool = True
     #: the pinion angle added to the measured one, rad (:func:`align_zero`)
     zero_offset_rad: float = 0.0
+    #: relative speed change from the record's first sample to its last, measured (:func:`measure_speeds`)
+    drift: float = 0.0
+
+    @property
+    def sim_t(self) -> np.ndarray:
+        """Where the constant-speed simulation is read: the record's instants warped by its speed
+        drift, t + drift (t^2/2 - t_mid t) / duration (zero at the record's middle)."""
+        if self.drift == 0.0:
+            return self.t
+        duration = self.t.size / self.fs
+        t_mid = self.t[0] + 0.5 * duration
+        return self.t + self.drift / duration * (0.5 * self.t * self.t - t_mid * self.t)
 
     @property
     def theta(self) -> np.ndarray:
@@ -81,7 +93,8 @@ class Block:
     taper: np.ndarray = field(repr=False)
     bins: np.ndarray = field(repr=False)
     weight: np.ndarray = field(repr=False)   #: 1 / sqrt(noise level x sum(taper^2)) per bin
-    nuisance: np.ndarray | None = field(default=None, repr=False)  #: spectrum of the speed sensitivity
+    #: spectra (bins x 2) of the response's sensitivity to the speed and to a linear speed drift
+    nuisance: np.ndarray | None = field(default=None, repr=False)
     #: variance of ln(noise level) per bin: how far the floor these weights come from may be off
     floor_ln_var: np.ndarray | None = field(default=None, repr=False)
 
@@ -89,18 +102,25 @@ class Block:
         x = r[self.start:self.stop]
         return np.fft.rfft((x - x.mean()) * self.taper)[self.bins]
 
+    def _nuisance_coefficients(self, X: np.ndarray) -> np.ndarray:
+        """The (speed error rpm, speed drift) that best explain a spectrum, by noise-weighted
+        least squares on the nuisance columns."""
+        Q = self.nuisance * self.weight[:, None]
+        A = np.concatenate([Q.real, Q.imag])
+        y = X * self.weight
+        coef, *_ = np.linalg.lstsq(A, np.concatenate([y.real, y.imag]), rcond=None)
+        return coef
+
     def speed_coefficient(self, X: np.ndarray) -> float:
-        """The speed error (rpm) that best explains a spectrum, by noise-weighted least squares."""
+        """The speed error (rpm, at the record's middle) that best explains a spectrum."""
         if self.nuisance is None:
             return 0.0
-        q = self.nuisance * self.weight
-        qq = float(np.sum(np.abs(q) ** 2))
-        return float(np.real(np.vdot(q, X * self.weight)) / qq) if qq > 0 else 0.0
+        return float(self._nuisance_coefficients(X)[0])
 
     def spectrum(self, r: np.ndarray) -> np.ndarray:
-        """In-band spectrum of r with the record's speed error projected out."""
+        """In-band spectrum of r with the record's speed error and drift projected out."""
         X = self.raw_spectrum(r)
-        return X if self.nuisance is None else X - self.speed_coefficient(X) * self.nuisance
+        return X if self.nuisance is None else X - self.nuisance @ self._nuisance_coefficients(X)
 
     def whitened(self, r: np.ndarray) -> np.ndarray:
         """In-band spectrum over the noise: unit-variance complex values where r is noise."""
@@ -226,8 +246,19 @@ def _block(recs: Sequence[Record], i: int, start: int, stop: int, heldout: bool)
     b = Block(i, start, stop, heldout, f[bins], taper, bins, 1.0 / np.sqrt(level * np.sum(taper ** 2)),
               floor_ln_var=r.noise.ln_var_at(f[bins]) if r.noise is not None else None)
     if r.speed_sensitivity is not None:
-        b.nuisance = b.raw_spectrum(r.speed_sensitivity)
+        b.nuisance = np.column_stack([b.raw_spectrum(r.speed_sensitivity), b.raw_spectrum(drift_sensitivity(r))])
     return b
+
+
+def drift_sensitivity(r: Record) -> np.ndarray:
+    """d(simulated DTE)/d(drift) for a speed that drifts linearly by ``drift`` (relative) over the
+    record, zero at its middle: the shafts stand at time t where the constant-speed solution is at
+    t + drift (t^2/2 - t_mid t) / duration, so the DTE moves by y'(t) times that; from the speed
+    sensitivity y'(t) t / rpm. A rig's drive is never perfectly steady: unprojected, a drift of
+    1e-4 over two revolutions shows as structure far above the noise."""
+    duration = r.t.size / r.fs
+    t_mid = r.t[0] + 0.5 * duration
+    return r.speed_sensitivity * r.rpm * (0.5 * r.t - t_mid) / duration
 
 
 def reweight(blocks: Sequence[Block], recs: Sequence[Record]) -> list[Block]:
@@ -333,7 +364,8 @@ class Evaluator:
             raise KeyboardInterrupt
         r = self.recs[i]
         f1 = r.rpm / 60.0
-        revs = max(1, int(math.ceil((r.t[-1] + 1.0 / r.fs) * f1 - 1e-9)))
+        t_read = r.sim_t
+        revs = max(1, int(math.ceil((t_read[-1] + 1.0 / r.fs) * f1 - 1e-9)))
         # whole pair periods (z2/gcd pinion revolutions), over which the gear's orders are periodic
         # too, unless that more than doubles the work (the periodic wrap then sits past the record)
         pair = pair_revolutions(tuple(int(z) for z in model["gear.teeth"]))
@@ -359,9 +391,9 @@ class Evaluator:
         xb = np.fft.irfft(X, n=x.size)
         period = revs / f1
         spline = CubicSpline(np.append(res.t, period), np.append(xb, xb[0]), bc_type="periodic")
-        s = spline(r.t)
+        s = spline(t_read)
         return s - s.mean(), {"contact_class": res.contact_class, "angle_rad": 2 * np.pi * f1 * res.t,
-                              "band_limited": xb, "speed_sensitivity": spline.derivative()(r.t) * r.t / r.rpm}
+                              "band_limited": xb, "speed_sensitivity": spline.derivative()(t_read) * t_read / r.rpm}
 
     def simulate(self, model: Model, idx: Sequence[int]) -> dict[int, np.ndarray | None]:
         """Simulated DTE (band-limited, mean removed, on the record's instants) per record index."""
@@ -398,8 +430,9 @@ def _model_key(model: Model) -> tuple:
 
 
 def measure_speeds(recs: Sequence[Record], model: Model, ev: "Evaluator") -> None:
-    """Set each record's ``rpm`` to its measured speed (one nominal simulation per record); an
-    angles set's records keep the speed their encoder measured."""
+    """Set each record's ``rpm`` to its measured speed (one nominal simulation per record) and its
+    ``drift`` (:func:`measure_drift`); an angles set's records keep the speed their encoder
+    measured."""
     idx = [i for i, r in enumerate(recs) if not r.angle_tracked]
     if not idx:
         return
@@ -409,7 +442,37 @@ def measure_speeds(recs: Sequence[Record], model: Model, ev: "Evaluator") -> Non
         info = ev.info(model, i)
         if info is not None:
             r.rpm = measure_speed(r, info["angle_rad"], info["band_limited"])
+        r.drift = measure_drift(r)
     ev.cache.clear()
+
+
+DRIFT_SPAN = 2e-3          # a speed drift is searched within +-0.2 % over the record
+
+
+def measure_drift(rec: Record) -> float:
+    """A record's linear speed drift (relative change from its first sample to its last), from
+    the record alone: the drift whose warp of the revolution period makes the record most periodic.
+    Everything synchronous counts (as for the speed), whatever the model says, so that a cause the
+    model lacks cannot bias it. 0 for records of fewer than 1.2 revolutions."""
+    if rec.revolutions <= 1.2:
+        return 0.0
+    t, y = rec.t, rec.y
+    duration = t.size / rec.fs
+    t_mid = t[0] + 0.5 * duration
+    period = 60.0 / rec.rpm
+    shape = CubicSpline(t, y)
+
+    def cost(drift: float) -> float:
+        # one revolution after t at the drifting speed (its speed at the revolution's middle)
+        later = t + period / (1.0 + drift * (t + 0.5 * period - t_mid) / duration)
+        ok = later <= t[-1]
+        return float(np.mean((shape(later[ok]) - y[ok]) ** 2))
+
+    grid = np.linspace(-DRIFT_SPAN, DRIFT_SPAN, 41)
+    k = int(np.argmin([cost(g) for g in grid]))
+    step = grid[1] - grid[0]
+    return float(minimize_scalar(cost, bounds=(grid[k] - step, grid[k] + step), method="bounded",
+                                 options={"xatol": 1e-8}).x)
 
 
 def align_zero(recs: Sequence[Record], model: Model, ev: "Evaluator", warn: Callable[[str], None]) -> None:

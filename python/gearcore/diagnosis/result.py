@@ -223,6 +223,8 @@ def _speed(r: Any) -> dict[str, Any]:
     if r.speed_range_rpm is not None:
         lo, hi = r.speed_range_rpm
         out.update({"min_rpm": lo, "max_rpm": hi, "drift": 0.5 * (hi - lo) / r.rpm, "source": "pinion encoder"})
+    elif getattr(r, "drift", 0.0):
+        out["speed_drift"] = r.drift  # relative change from the first sample to the last, measured
     return out
 
 

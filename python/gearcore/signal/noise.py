@@ -63,9 +63,14 @@ def _exponential_loglog(x: np.ndarray, y: np.ndarray, x0: float) -> tuple[float,
     the floor extrapolated to the lowest bins is off by orders of magnitude. The likelihood
     sum(y/mu + ln mu) weighs a low value by y/mu, not by ln y."""
     A = np.column_stack([np.ones_like(x), x - x0])
-    keep = np.ones(x.size, bool)
-    coef = np.array([math.log(max(float(np.mean(y)), 1e-300)), 0.0])
-    for _ in range(3):
+    # start from the least-squares line through ln y (E[ln X] = ln mean - Euler's gamma): biased by
+    # low values, but not pulled up by a strong line, so that the first trimming finds the line
+    ly = np.log(np.maximum(y, 1e-300))
+    coef = np.linalg.lstsq(A, ly, rcond=None)[0] + np.array([np.euler_gamma, 0.0])
+    keep = y * np.exp(-(A @ coef)) < 8.0
+    if keep.sum() < 4:
+        keep = np.ones(x.size, bool)
+    for _ in range(5):
         Ak, yk = A[keep], y[keep]
         for _ in range(30):  # Newton steps on the exponential likelihood (log link)
             ratio = yk * np.exp(-(Ak @ coef))
