@@ -14,6 +14,9 @@ from gearcore.diagnosis.effects import effect_overrides
 from gearcore.synth import SensorChain, synth
 
 SPEEDS = (700.0, 1300.0, 1900.0, 2500.0)
+#: a rig's sensor chain, the default of every set: 0.03 % fast, drifting 0.02 % over the record,
+#: low-pass coloured noise of 1e-7 rad on top of 2e-7 rad white (none of which the fitted model has)
+RIG = SensorChain(noise_rad=2e-7, coloured_noise_rad=1e-7, speed_error=3e-4, speed_drift=2e-4)
 
 
 def truth_model(causes: Sequence[tuple[str, Mapping[str, Any]]] = (), keys: Mapping[str, Any] | None = None):
@@ -31,7 +34,7 @@ def make_set(out: Path, causes=(), keys=None, speeds=SPEEDS, torques=(5000.0,), 
     """A rig set of the truth; ``start_s`` drops the first samples (the record then starts that
     long after the marker); ``measurement_term(theta1)`` adds a sensor-side DTE term."""
     nominal, truth = truth_model(causes, keys)
-    sensor = sensor or SensorChain(noise_rad=2e-7)
+    sensor = sensor or RIG
     pts, _ = synth(truth, speeds, torques, sensor=sensor, revolutions=revolutions, seed=seed)
     for p in pts:
         if measurement_term is not None:

@@ -18,8 +18,8 @@ import numpy as np
 from .orders import fractional_shift
 
 SMOOTHING = 1.25        # the level at f is the median over f / 1.25 .. 1.25 f ...
-MIN_BINS = 31           # ... and at least this many bins (a median of 31 is good to ~20 %)
-MIN_LINE_BINS = 11      # at the low end, a log-log line through at least this many bins
+MIN_BINS = 31           # ... when that holds this many bins (a median of 31 is good to ~30 %)
+MIN_LINE_BINS = 15      # else a local log-log line through the nearest this many bins
 # neighbouring bins of a Hann-windowed periodogram are correlated: n bins hold about n / 1.5
 # independent values (its equivalent noise bandwidth, 1.5 bins)
 HANN_BINS_PER_VALUE = 1.5
@@ -101,17 +101,15 @@ def _smoothed(ratio: np.ndarray, f: np.ndarray, ok: np.ndarray, f_lo: float, f_h
     level, ln_var = np.empty(grid.size), np.empty(grid.size)
     for i, g in enumerate(grid):
         lo, hi = np.searchsorted(fu, g / SMOOTHING), np.searchsorted(fu, g * SMOOTHING)
-        c = int(np.clip(np.searchsorted(fu, g), 0, fu.size - 1))
-        if hi - lo < MIN_BINS and c - MIN_BINS // 2 >= 0:  # widen, centred, where there is room
-            lo, hi = max(0, c - MIN_BINS // 2), min(fu.size, c + MIN_BINS // 2 + 1)
         if hi - lo >= MIN_BINS:
             level[i] = np.median(ru[lo:hi]) / math.log(2.0)
             ln_var[i] = bins_per_value / ((hi - lo) * math.log(2.0) ** 2)
             continue
-        # too few bins near g (the low end, where coloured noise is steep): a straight line in
-        # log-log through the nearest bins, fitted by the exponential likelihood
-        m = min(max(MIN_LINE_BINS, 2 * c + 1), fu.size)
-        ln_level, ln_var[i] = _exponential_loglog(np.log(fu[:m]), ru[:m], math.log(g))
+        # too few bins near g (the low end, where coloured noise is steep and short records hold
+        # few bins): a straight line in log-log through the nearest bins, by the exponential
+        # likelihood; local, so that a band of noise is followed rather than averaged with white
+        near = np.sort(np.argsort(np.abs(np.log(fu) - math.log(g)))[:MIN_LINE_BINS])
+        ln_level, ln_var[i] = _exponential_loglog(np.log(fu[near]), ru[near], math.log(g))
         level[i] = math.exp(ln_level)
     return grid, np.maximum(level, 1e-300), ln_var
 
