@@ -179,6 +179,7 @@ class _Run:
             new = self.step(causes)
             if new is None:
                 break
+            before = causes
             causes = causes + [new]
             self.refine_speeds(causes)
             _noise_floors(self.p, self.warnings.append, causes)
@@ -190,7 +191,33 @@ class _Run:
                 for c, g in zip(causes, gains):
                     c.heldout_gain = g
                     c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items() if k.startswith(c.name + ".")}
+                if not self.holds_its_own(causes):
+                    causes = before
+                    _noise_floors(self.p, self.warnings.append, causes)
+                    break
         return causes
+
+    def holds_its_own(self, causes: list[Cause]) -> bool:
+        """The newest cause, once all are refitted jointly, must still carry a held-out gain of its
+        own (by the acceptance rule: 25 in chi2 and 2 % of the RMS) against the others at their joint
+        values. A calibration added after a cause of another form often fits that form's mismatch
+        (a damping 1e-4 off the nominal beside a sin^2 fault window): the joint refit takes it back
+        to the others, and the cause is dropped (said in the warnings)."""
+        newest, rest = causes[-1], causes[:-1]
+        full, without = self.p.score(causes, heldout=True), self.p.score(rest, heldout=True)
+        cost = without.chi2 - full.chi2
+        own = 1.0 - full.rms / without.rms if without.rms > 0 else 0.0
+        if cost >= MIN_HELDOUT_CHI2 and own >= MIN_HELDOUT_GAIN:
+            return True
+        self.warnings.append(
+            f"{newest.name} was added ({_params_text(newest.params)}) and dropped again: refitted jointly with "
+            f"{', '.join(c.name for c in rest)}, it keeps a held-out gain of only {own:.3g} ({cost:.3g} in chi2) of its "
+            f"own; what it fitted is the others' form mismatch, not a cause")
+        return False
+
+
+def _params_text(p: dict) -> str:
+    return ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in p.items())
 
 
 def _perturbed(c: Cause) -> Cause:
