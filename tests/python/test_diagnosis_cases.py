@@ -152,10 +152,13 @@ def test_cause_outside_the_catalogue_is_not_complete(tmp_path):
     path = make_set(tmp_path / "s", keys={"te.mesh_orders_rad": [1.27e-5, 1.9474e-6, 1.5414e-6]},
                     speeds=(700.0, 1000.0, 1300.0))
     d = diagnose(path, effects=["mesh_stiffness", "runout"])
-    _strict(d)
+    doc = _strict(d)
     assert not d.complete
     assert d.level["extended"] > 1.5
     assert "complete: false" in d.explain() or d.verdict == "unexplained"
+    line = doc["details"]["remaining_line"]  # what is left, said where it is: the first mesh harmonic
+    assert line["mesh_harmonic"] == 1 and line["power_over_noise"] > 100
+    assert "mesh harmonic 1" in d.explain()
 
 
 def test_one_operating_point_held_out_on_revolutions(tmp_path):

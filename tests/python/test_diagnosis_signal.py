@@ -132,3 +132,47 @@ def test_parse_and_bad_parameters(preset):
 def test_strict_json_cleaning():
     doc = clean({"a": float("nan"), "b": [1.0, float("inf"), np.float64(2.5)], "c": np.int64(3), "d": np.bool_(True)})
     assert json.dumps(doc, allow_nan=False) == '{"a": null, "b": [1.0, null, 2.5], "c": 3, "d": true}'
+
+
+def _noise_records(seed: int, kind: str, line_rad: float = 0.0) -> list:
+    """Four 2-revolution records of white (2e-7) + coloured (1e-7) noise only, as the comparison
+    blocks them, with the pooled floor; ``line_rad``: a non-synchronous sine at 333.3 Hz in the first."""
+    from gearcore.diagnosis.compare import _block
+    from gearcore.signal.noise import pooled_noise_floor
+    from gearcore.synth.noise import coloured_noise
+
+    rng = np.random.default_rng(seed)
+    recs = []
+    for rpm in (700.0, 1300.0, 1900.0, 2500.0):
+        n = int(2 * 60 / rpm * FS)
+        t = np.arange(n) / FS
+        y = rng.normal(0, 2e-7, n) + coloured_noise(n, FS, 1e-7, kind, rng, 5.0, (60.0, 200.0))
+        if line_rad and not recs:
+            y = y + line_rad * np.sin(2 * np.pi * 333.3 * t)
+        recs.append(Record("x", rpm, rpm, 5000.0, t, y - y.mean(), FS, (2 * FS / n, 0.25 * FS)))
+    floor = pooled_noise_floor([(r.y, FS, 60 / r.rpm) for r in recs], 0.25 * FS, min(r.band_hz[0] for r in recs))
+    for r in recs:
+        r.noise = floor
+    return recs, [_block(recs, i, 0, r.t.size, False) for i, r in enumerate(recs)]
+
+
+def test_whiteness_null_distribution_and_power():
+    """Coloured noise alone stays white against the floor measured from it (the statistic is -ln of
+    a Bonferroni p-value that allows for the floor's own error: the old one reached 343 on these
+    sets), and a sine of half the white noise's standard deviation is found, where it is."""
+    from gearcore.diagnosis.compare import fitness, strongest_line, whiteness
+
+    worst = 0.0
+    for seed in range(12):
+        for kind in ("lowpass", "band"):
+            recs, blocks = _noise_records(seed, kind)
+            res = {i: r.y for i, r in enumerate(recs)}
+            worst = max(worst, whiteness(res, blocks))
+            assert fitness(res, blocks).level == pytest.approx(1.0, abs=0.12)
+    assert worst < 10.0
+    recs, blocks = _noise_records(0, "lowpass", line_rad=1e-7)
+    res = {i: r.y for i, r in enumerate(recs)}
+    assert whiteness(res, blocks) > 14.0
+    line = strongest_line(res, blocks, recs, 61)
+    assert line["file"] == "x" and line["frequency_hz"] == pytest.approx(333.3, abs=6.0)
+    assert line["mesh_harmonic"] is None

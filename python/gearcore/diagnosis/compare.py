@@ -342,6 +342,37 @@ def whiteness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block]) 
     return max(line, broad)
 
 
+def strongest_line(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block], recs: Sequence[Record],
+                   z1: int) -> dict[str, Any] | None:
+    """The most significant whitened bin of a residual (what makes it not white, when it is not):
+    its record, frequency, pinion order, the mesh harmonic it sits on (within 1 % of an order, or
+    None), its power over the noise floor there, and -ln of its Bonferroni p-value."""
+    best: tuple[float, Block, int, float] | None = None
+    n_bins = sum(b.bins.size for b in blocks)
+    for b in blocks:
+        r = residuals.get(b.rec)
+        if r is None or not b.bins.size:
+            continue
+        p = np.abs(b.whitened(r)) ** 2
+        v = b.floor_ln_var if b.floor_ln_var is not None else np.zeros(p.size)
+        stat = -_log_tail(p, v, 1)
+        k = int(np.argmax(stat))
+        if best is None or stat[k] > best[0]:
+            best = (float(stat[k]), b, k, float(p[k]))
+    if best is None:
+        return None
+    stat, b, k, power = best
+    i = b.rec
+    f = float(b.freqs[k])
+    order = f / (recs[i].rpm / 60.0)
+    harmonic = round(order / z1)
+    # a bin is 1/(revolutions) orders wide: within one bin of a mesh harmonic counts as on it
+    on_mesh = harmonic >= 1 and abs(order - harmonic * z1) <= max(0.01 * z1, 1.0 / recs[i].revolutions)
+    return {"file": recs[i].file, "frequency_hz": f, "pinion_order": order,
+            "mesh_harmonic": int(harmonic) if on_mesh else None, "power_over_noise": power,
+            "minus_ln_p": stat - math.log(max(n_bins, 1))}
+
+
 class Evaluator:
     """Simulates models on every record's instants (threads; the GIL is released in the core),
     caches the responses by model, and counts the simulations."""

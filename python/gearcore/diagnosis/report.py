@@ -47,6 +47,8 @@ def write_report(d: Any, out: Path) -> Path:
 | with the causes | {_num(d.residual['extended'])} | {_num(d.level['extended'])} |
 | noise floor (from the data, per band) | {_num(d.residual['noise_floor'])} | 1 |
 
+Whiteness of what remains (-ln of the Bonferroni p-value of its strongest bin or 16-bin group; white below 14): nominal {_num(d.whiteness['nominal'])}, with the causes {_num(d.whiteness['extended'])}.
+
 ## Candidates of the first step
 
 | effect | held-out gain | fit gain | parameters |

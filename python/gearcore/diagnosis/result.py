@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
-from .compare import fitness, whiteness
+from .compare import fitness, strongest_line, whiteness
 
 if TYPE_CHECKING:
     from .fit import Cause, Problem
@@ -67,6 +67,8 @@ class Diagnosis:
     #: {"finding", "file", "measured_ratio", "expected_ratio", "encoder", "counts_per_rev",
     #: "counts_per_rev_fix", "scale_fix", "message"}
     measurement_chain: list[dict[str, Any]] = field(default_factory=list)
+    #: when what remains is not white: its most significant line (compare.strongest_line)
+    remaining_line: dict[str, Any] | None = None
     #: arrays for the figures (not written): records, residuals before and after each cause
     data: dict[str, Any] = field(default_factory=dict, repr=False)
 
@@ -100,6 +102,7 @@ class Diagnosis:
                         "heldout": self.heldout, "level_over_noise": self.level, "whiteness": self.whiteness,
                         "simulations": self.simulations, "simulations_per_point": self.passes,
                         "simulation_cpu_s": self.simulation_cpu_s, "wall_s": self.wall_s,
+                        "remaining_line": self.remaining_line,
                         "residual_heldout": {"nominal": self.residual.get("nominal_heldout"),
                                              "extended": self.residual.get("extended_heldout")}},
         }
@@ -132,6 +135,8 @@ class Diagnosis:
                     + ("that is the noise, the explanation is complete." if self.complete else
                        "well above the noise or not white, so something the catalogue does not hold is still there "
                        "(complete: false)."))
+        if self.remaining_line and not self.complete:
+            text += " " + _remaining_text(self.remaining_line)
         for pair in self.indistinguishable:
             key = "/".join(pair)
             text += (f" {pair[0]} and {pair[1]} fit these data equally well; to separate them: "
@@ -174,6 +179,9 @@ class Diagnosis:
         floor_band = math.sqrt(float(np.mean([problem.recs[b.rec].noise.band_rms(b.freqs, b.stop - b.start) ** 2
                                               for b in problem.blocks])))
         complete = fit_all[-1].level < level_limit and white[-1] < white_limit
+        line = None
+        if white[-1] >= white_limit:
+            line = strongest_line(res[-1], problem.blocks, problem.recs, int(problem.model["gear.teeth"][0]))
         verdict = causes[0].name if causes else ("none" if complete else "unexplained")
         ranking = []
         if run.steps:
@@ -195,6 +203,7 @@ class Diagnosis:
             heldout=[problem.recs[i].file for i in problem.held_idx],
             simulations=problem.ev.calls, points=len(problem.recs), wall_s=wall_s,
             simulation_cpu_s=problem.ev.cpu_s, model_name=problem.model.name,
+            remaining_line=line,
             data={"records": problem.recs, "blocks": problem.blocks, "residuals": res, "model": problem.model,
                   "causes": list(causes)},
         )
@@ -226,6 +235,15 @@ def _speed(r: Any) -> dict[str, Any]:
     elif getattr(r, "drift", 0.0):
         out["speed_drift"] = r.drift  # relative change from the first sample to the last, measured
     return out
+
+
+def _remaining_text(line: dict[str, Any]) -> str:
+    """What makes the remainder not white, in words."""
+    where = (f"mesh harmonic {line['mesh_harmonic']}" if line.get("mesh_harmonic") else
+             f"pinion order {_g(line['pinion_order'], 4)}")
+    return (f"Its strongest line is at {_g(line['frequency_hz'], 5)} Hz in {line['file']} ({where}), "
+            f"{_g(line['power_over_noise'], 3)} x the noise power there (-ln p = {_g(line['minus_ln_p'], 3)}): "
+            f"the causes named do not account for it.")
 
 
 def _g(v: Any, digits: int = 3) -> str:
