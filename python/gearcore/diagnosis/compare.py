@@ -23,6 +23,7 @@ from ..signal.angle import pair_revolutions
 from ..signal.noise import NoiseFloor
 from ..signal.orders import fractional_shift
 from scipy.optimize import minimize_scalar
+from scipy.special import gammaincc, gammaln, logsumexp
 from ..simulate import SolverError, simulate
 
 BAND_FRACTION = 0.25      # compare below 0.25 fs, where a rig's anti-alias filter is flat
@@ -57,6 +58,18 @@ class Record:
     zero_known: bool = True
     #: the pinion angle added to the measured one, rad (:func:`align_zero`)
     zero_offset_rad: float = 0.0
+    #: relative speed change from the record's first sample to its last, measured (:func:`measure_speeds`)
+    drift: float = 0.0
+
+    @property
+    def sim_t(self) -> np.ndarray:
+        """Where the constant-speed simulation is read: the record's instants warped by its speed
+        drift, t + drift (t^2/2 - t_mid t) / duration (zero at the record's middle)."""
+        if self.drift == 0.0:
+            return self.t
+        duration = self.t.size / self.fs
+        t_mid = self.t[0] + 0.5 * duration
+        return self.t + self.drift / duration * (0.5 * self.t * self.t - t_mid * self.t)
 
     @property
     def theta(self) -> np.ndarray:
@@ -80,24 +93,34 @@ class Block:
     taper: np.ndarray = field(repr=False)
     bins: np.ndarray = field(repr=False)
     weight: np.ndarray = field(repr=False)   #: 1 / sqrt(noise level x sum(taper^2)) per bin
-    nuisance: np.ndarray | None = field(default=None, repr=False)  #: spectrum of the speed sensitivity
+    #: spectra (bins x 2) of the response's sensitivity to the speed and to a linear speed drift
+    nuisance: np.ndarray | None = field(default=None, repr=False)
+    #: variance of ln(noise level) per bin: how far the floor these weights come from may be off
+    floor_ln_var: np.ndarray | None = field(default=None, repr=False)
 
     def raw_spectrum(self, r: np.ndarray) -> np.ndarray:
         x = r[self.start:self.stop]
         return np.fft.rfft((x - x.mean()) * self.taper)[self.bins]
 
+    def _nuisance_coefficients(self, X: np.ndarray) -> np.ndarray:
+        """The (speed error rpm, speed drift) that best explain a spectrum, by noise-weighted
+        least squares on the nuisance columns."""
+        Q = self.nuisance * self.weight[:, None]
+        A = np.concatenate([Q.real, Q.imag])
+        y = X * self.weight
+        coef, *_ = np.linalg.lstsq(A, np.concatenate([y.real, y.imag]), rcond=None)
+        return coef
+
     def speed_coefficient(self, X: np.ndarray) -> float:
-        """The speed error (rpm) that best explains a spectrum, by noise-weighted least squares."""
+        """The speed error (rpm, at the record's middle) that best explains a spectrum."""
         if self.nuisance is None:
             return 0.0
-        q = self.nuisance * self.weight
-        qq = float(np.sum(np.abs(q) ** 2))
-        return float(np.real(np.vdot(q, X * self.weight)) / qq) if qq > 0 else 0.0
+        return float(self._nuisance_coefficients(X)[0])
 
     def spectrum(self, r: np.ndarray) -> np.ndarray:
-        """In-band spectrum of r with the record's speed error projected out."""
+        """In-band spectrum of r with the record's speed error and drift projected out."""
         X = self.raw_spectrum(r)
-        return X if self.nuisance is None else X - self.speed_coefficient(X) * self.nuisance
+        return X if self.nuisance is None else X - self.nuisance @ self._nuisance_coefficients(X)
 
     def whitened(self, r: np.ndarray) -> np.ndarray:
         """In-band spectrum over the noise: unit-variance complex values where r is noise."""
@@ -220,10 +243,22 @@ def _block(recs: Sequence[Record], i: int, start: int, stop: int, heldout: bool)
     bins = np.flatnonzero((f > lo) & (f <= hi))
     taper = tukey(n, TAPER)
     level = r.noise.at(f[bins]) if r.noise is not None else np.ones(bins.size)
-    b = Block(i, start, stop, heldout, f[bins], taper, bins, 1.0 / np.sqrt(level * np.sum(taper ** 2)))
+    b = Block(i, start, stop, heldout, f[bins], taper, bins, 1.0 / np.sqrt(level * np.sum(taper ** 2)),
+              floor_ln_var=r.noise.ln_var_at(f[bins]) if r.noise is not None else None)
     if r.speed_sensitivity is not None:
-        b.nuisance = b.raw_spectrum(r.speed_sensitivity)
+        b.nuisance = np.column_stack([b.raw_spectrum(r.speed_sensitivity), b.raw_spectrum(drift_sensitivity(r))])
     return b
+
+
+def drift_sensitivity(r: Record) -> np.ndarray:
+    """d(simulated DTE)/d(drift) for a speed that drifts linearly by ``drift`` (relative) over the
+    record, zero at its middle: the shafts stand at time t where the constant-speed solution is at
+    t + drift (t^2/2 - t_mid t) / duration, so the DTE moves by y'(t) times that; from the speed
+    sensitivity y'(t) t / rpm. A rig's drive is never perfectly steady: unprojected, a drift of
+    1e-4 over two revolutions shows as structure far above the noise."""
+    duration = r.t.size / r.fs
+    t_mid = r.t[0] + 0.5 * duration
+    return r.speed_sensitivity * r.rpm * (0.5 * r.t - t_mid) / duration
 
 
 def reweight(blocks: Sequence[Block], recs: Sequence[Record]) -> list[Block]:
@@ -258,24 +293,84 @@ def fitness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block]) ->
     return Fitness(chi2, dof, math.sqrt(float(np.mean(power))) if power else math.nan)
 
 
+WHITE_GROUP = 16          # broad structure: sums of this many neighbouring bins
+
+
+def _log_tail(x: np.ndarray, ln_var: np.ndarray, dof: int) -> np.ndarray:
+    """ln P(S > x) for S, the sum of ``dof`` unit exponential values (one whitened bin: 1; a group:
+    its size) scaled by a noise floor whose ln is off by N(0, ln_var): the tail averaged over the
+    floor's own error (Gauss-Hermite), so that a floor estimated from few bins is no structure."""
+    nodes, weights = np.polynomial.hermite.hermgauss(12)
+    rho = np.exp(np.sqrt(2.0 * np.asarray(ln_var, float))[:, None] * nodes[None, :])  # (n, 12)
+    y = np.asarray(x, float)[:, None] / rho
+    if dof == 1:
+        log_q = -y
+    else:
+        q = gammaincc(dof, y)
+        # far in the tail, Q(a, y) ~ y^(a-1) e^-y / Gamma(a) (1 + (a-1)/y)
+        asym = (dof - 1) * np.log(np.maximum(y, 1e-300)) - y - gammaln(dof) + np.log1p((dof - 1) / np.maximum(y, 1e-300))
+        log_q = np.where(q > 1e-280, np.log(np.maximum(q, 1e-300)), asym)
+    return logsumexp(log_q + np.log(weights)[None, :], axis=1) - 0.5 * math.log(math.pi)
+
+
 def whiteness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block]) -> float:
-    """How far the whitened residual is from white noise, about 0 for noise and above ~14 for
-    structure (p < 1e-6): the larger of the largest bin's excess over the expected maximum of that
-    many exponential values (ln n) and, for broad structure, 3 x (the largest 16-bin mean's
-    distance from 1 in standard deviations, less 4)."""
-    line, broad, total = 0.0, 0.0, 0
+    """How far the whitened residual is from white noise at the measured floor: -ln of the
+    Bonferroni p-value of its most significant bin (a line) or group of 16 neighbouring bins (broad
+    structure), each tail allowing for the floor's own estimation error. About 0 (or below) for
+    noise; 14 is p = 1e-6 over the whole band."""
+    line, broad, n_bins, n_groups = -math.inf, -math.inf, 0, 0
     for b in blocks:
         r = residuals.get(b.rec)
         if r is None:
             return math.inf
         p = np.abs(b.whitened(r)) ** 2
-        total += p.size
-        if p.size:
-            line = max(line, float(p.max()))
-        m = p.size // 16
+        if not p.size:
+            continue
+        v = b.floor_ln_var if b.floor_ln_var is not None else np.zeros(p.size)
+        n_bins += p.size
+        line = max(line, float(-np.min(_log_tail(p, v, 1))))
+        m = p.size // WHITE_GROUP
         if m:
-            broad = max(broad, float((p[: 16 * m].reshape(m, 16).mean(axis=1).max() - 1.0) / 0.25))
-    return max(line - math.log(max(total, 1)), 3.0 * (broad - 4.0))
+            n_groups += m
+            sums = p[: WHITE_GROUP * m].reshape(m, WHITE_GROUP).sum(axis=1)
+            vg = v[: WHITE_GROUP * m].reshape(m, WHITE_GROUP).mean(axis=1)
+            broad = max(broad, float(-np.min(_log_tail(sums, vg, WHITE_GROUP))))
+    if not n_bins:
+        return 0.0
+    line -= math.log(n_bins)
+    broad = broad - math.log(n_groups) if n_groups else -math.inf
+    return max(line, broad)
+
+
+def strongest_line(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block], recs: Sequence[Record],
+                   z1: int) -> dict[str, Any] | None:
+    """The most significant whitened bin of a residual (what makes it not white, when it is not):
+    its record, frequency, pinion order, the mesh harmonic it sits on (within 1 % of an order, or
+    None), its power over the noise floor there, and -ln of its Bonferroni p-value."""
+    best: tuple[float, Block, int, float] | None = None
+    n_bins = sum(b.bins.size for b in blocks)
+    for b in blocks:
+        r = residuals.get(b.rec)
+        if r is None or not b.bins.size:
+            continue
+        p = np.abs(b.whitened(r)) ** 2
+        v = b.floor_ln_var if b.floor_ln_var is not None else np.zeros(p.size)
+        stat = -_log_tail(p, v, 1)
+        k = int(np.argmax(stat))
+        if best is None or stat[k] > best[0]:
+            best = (float(stat[k]), b, k, float(p[k]))
+    if best is None:
+        return None
+    stat, b, k, power = best
+    i = b.rec
+    f = float(b.freqs[k])
+    order = f / (recs[i].rpm / 60.0)
+    harmonic = round(order / z1)
+    # a bin is 1/(revolutions) orders wide: within one bin of a mesh harmonic counts as on it
+    on_mesh = harmonic >= 1 and abs(order - harmonic * z1) <= max(0.01 * z1, 1.0 / recs[i].revolutions)
+    return {"file": recs[i].file, "frequency_hz": f, "pinion_order": order,
+            "mesh_harmonic": int(harmonic) if on_mesh else None, "power_over_noise": power,
+            "minus_ln_p": stat - math.log(max(n_bins, 1))}
 
 
 class Evaluator:
@@ -300,7 +395,8 @@ class Evaluator:
             raise KeyboardInterrupt
         r = self.recs[i]
         f1 = r.rpm / 60.0
-        revs = max(1, int(math.ceil((r.t[-1] + 1.0 / r.fs) * f1 - 1e-9)))
+        t_read = r.sim_t
+        revs = max(1, int(math.ceil((t_read[-1] + 1.0 / r.fs) * f1 - 1e-9)))
         # whole pair periods (z2/gcd pinion revolutions), over which the gear's orders are periodic
         # too, unless that more than doubles the work (the periodic wrap then sits past the record)
         pair = pair_revolutions(tuple(int(z) for z in model["gear.teeth"]))
@@ -326,9 +422,9 @@ class Evaluator:
         xb = np.fft.irfft(X, n=x.size)
         period = revs / f1
         spline = CubicSpline(np.append(res.t, period), np.append(xb, xb[0]), bc_type="periodic")
-        s = spline(r.t)
+        s = spline(t_read)
         return s - s.mean(), {"contact_class": res.contact_class, "angle_rad": 2 * np.pi * f1 * res.t,
-                              "band_limited": xb, "speed_sensitivity": spline.derivative()(r.t) * r.t / r.rpm}
+                              "band_limited": xb, "speed_sensitivity": spline.derivative()(t_read) * t_read / r.rpm}
 
     def simulate(self, model: Model, idx: Sequence[int]) -> dict[int, np.ndarray | None]:
         """Simulated DTE (band-limited, mean removed, on the record's instants) per record index."""
@@ -373,8 +469,10 @@ def _rounded(v: Any) -> str:
 
 
 def measure_speeds(recs: Sequence[Record], model: Model, ev: "Evaluator") -> None:
-    """Set each record's ``rpm`` to its measured speed (one nominal simulation per record); an
-    angles set's records keep the speed their encoder measured."""
+    """Set each record's ``rpm`` to its measured speed and its ``drift`` (:func:`measure_drift`):
+    from the record's own periodicity when it holds more than 1.2 revolutions (no simulation),
+    else from one nominal simulation (no drift); an angles set's records keep the speed their
+    encoder measured."""
     idx = [i for i, r in enumerate(recs) if not r.angle_tracked]
     # a record of more than 1.2 revolutions is measured by its own periodicity: no simulation
     short = [i for i in idx if recs[i].revolutions <= 1.2]
@@ -384,12 +482,42 @@ def measure_speeds(recs: Sequence[Record], model: Model, ev: "Evaluator") -> Non
         r = recs[i]
         if i not in short:
             r.rpm = measure_speed(r, np.zeros(0), np.zeros(0))
+            r.drift = measure_drift(r)
             continue
         info = ev.info(model, i)
         if info is not None:
             r.rpm = measure_speed(r, info["angle_rad"], info["band_limited"])
     if short:
         ev.cache.clear()
+
+
+DRIFT_SPAN = 2e-3          # a speed drift is searched within +-0.2 % over the record
+
+
+def measure_drift(rec: Record) -> float:
+    """A record's linear speed drift (relative change from its first sample to its last), from
+    the record alone: the drift whose warp of the revolution period makes the record most periodic.
+    Everything synchronous counts (as for the speed), whatever the model says, so that a cause the
+    model lacks cannot bias it. 0 for records of fewer than 1.2 revolutions."""
+    if rec.revolutions <= 1.2:
+        return 0.0
+    t, y = rec.t, rec.y
+    duration = t.size / rec.fs
+    t_mid = t[0] + 0.5 * duration
+    period = 60.0 / rec.rpm
+    shape = CubicSpline(t, y)
+
+    def cost(drift: float) -> float:
+        # one revolution after t at the drifting speed (its speed at the revolution's middle)
+        later = t + period / (1.0 + drift * (t + 0.5 * period - t_mid) / duration)
+        ok = later <= t[-1]
+        return float(np.mean((shape(later[ok]) - y[ok]) ** 2))
+
+    grid = np.linspace(-DRIFT_SPAN, DRIFT_SPAN, 41)
+    k = int(np.argmin([cost(g) for g in grid]))
+    step = grid[1] - grid[0]
+    return float(minimize_scalar(cost, bounds=(grid[k] - step, grid[k] + step), method="bounded",
+                                 options={"xatol": 1e-8}).x)
 
 
 def align_zero(recs: Sequence[Record], model: Model, ev: "Evaluator", warn: Callable[[str], None]) -> None:
