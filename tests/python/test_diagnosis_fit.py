@@ -51,7 +51,7 @@ def test_evaluator_key_ignores_round_off():
 @pytest.mark.slow
 def test_encoder_error_costs_no_simulation(tmp_path):
     """An encoder's angle error enters the measured DTE linearly: screened and fitted by linear
-    least squares on the nominal's responses, it costs no simulation beyond those (one per point),
+    least squares on the nominal's responses, it costs no simulation beyond those (one per point and speed estimate),
     and its amplitude and phase come out to 1 %."""
     def term(theta1):
         return 3e-6 * np.sin(5 * theta1 + 0.4)
@@ -62,7 +62,9 @@ def test_encoder_error_costs_no_simulation(tmp_path):
     assert p["order"] == 5 and p.get("shaft", "pinion") == "pinion"
     assert p["amplitude"] == pytest.approx(3e-6, rel=0.01)
     assert abs(math.remainder(p["phase"] - 0.4, 2 * math.pi)) < 0.01
-    assert d.simulations == d.points   # the nominal at each point, nothing else
+    # the nominal at each point (once more when the residual refines the measured speeds: the
+    # rig's speed drifts), nothing else
+    assert d.simulations <= 2 * d.points
     assert d.complete
 
 
