@@ -96,3 +96,13 @@ def test_shaft_mode_within_one_percent(tmp_path):
     assert p["frequency_hz"] == pytest.approx(900.0, rel=0.01)
     assert p["inertia_ratio"] == pytest.approx(2.0, rel=0.10)
     assert d.causes[0]["uncertainty"]["frequency_hz"] < 9.0
+
+
+def test_choice_parameters_are_judged_exactly():
+    """A choice (where a ripple acts, which shaft) is right or wrong, whatever tolerance it carries:
+    the suite's judge once crashed converting 'motor' to a number."""
+    from gearcore.diagnosis.registry import AMPLITUDE, spec
+    location = spec("torque_ripple").parameter("location")
+    assert location.tolerance.accepts("pinion", "pinion") and not location.tolerance.accepts("motor", "pinion")
+    assert location.tolerance.error("motor", "pinion") == 1.0
+    assert AMPLITUDE.accepts("motor", "motor") and not AMPLITUDE.accepts("motor", "pinion")

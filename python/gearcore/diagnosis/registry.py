@@ -36,8 +36,8 @@ class Tolerance:
     def accepts(self, got: Any, truth: Any) -> bool:
         if got is None:
             return False
-        if self.kind == "exact":
-            return got == truth
+        if self.kind == "exact" or isinstance(got, str) or isinstance(truth, str):
+            return got == truth  # a choice (a shaft, a location) is right or wrong
         g, t = float(got), float(truth)
         if self.kind == "rel":
             return abs(g / t - 1.0) <= self.value if t != 0 else abs(g) <= self.value
@@ -49,7 +49,7 @@ class Tolerance:
         """The error in the tolerance's own measure (None when not comparable)."""
         if got is None:
             return None
-        if self.kind == "exact":
+        if self.kind == "exact" or isinstance(got, str) or isinstance(truth, str):
             return 0.0 if got == truth else 1.0
         g, t = float(got), float(truth)
         if self.kind == "rel":

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from ..registry import FREQUENCY, EffectSpec, Parameter
+from ..registry import EXACT, FREQUENCY, EffectSpec, Parameter
 from ._common import amplitude_parameter, phase_parameter
 
 _K = "effects.torque_ripple."
@@ -48,7 +48,7 @@ SPEC = EffectSpec(
         amplitude_parameter("", 0.9, "amplitude as a fraction of the drive torque"),
         phase_parameter(),
         Parameter("location", "", 0, 0, "where the ripple acts (default pinion)", kind="choice",
-                  choices=("pinion", "motor"), fitted=False, optional=True),
+                  choices=("pinion", "motor"), tolerance=EXACT, fitted=False, optional=True),
     ),
     model_keys=(_K + "frequency_hz", _K + "order", _K + "amplitude", _K + "phase_rad", _K + "location"),
     overrides=_overrides,
