@@ -97,7 +97,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=24, help="null sets per group (default 24)")
     ap.add_argument("--drift", action="store_true", help="also a group with speed drift and encoder counts")
     ap.add_argument("--outside", type=int, default=3, help="seeds per outside-catalogue cause (default 3)")
-    ap.add_argument("--out", default="notes/diag-verdict-null.md")
+    ap.add_argument("--out", default="bench/diagnosis_null_results.md")
     args = ap.parse_args(argv)
     plan = [(f"null:{s}", Case(label=f"null {s}", seed=s, sensor=rig(s, False))) for s in range(args.seeds)]
     if args.drift:
