@@ -125,17 +125,19 @@ def test_calibration_damping(tmp_path):
 
 
 def test_shaft_compliance(tmp_path):
-    """The truth's shaft mode is damped at 5 % (the fit keeps the model's 2 %): the mode is named,
-    and what the other damping leaves is not called noise."""
+    """The truth's shaft mode is damped at 5 % (the model's default is 2 %), through the rig chain:
+    the mode is named and its frequency, inertia ratio and damping are fitted (the issue's 1 % on
+    the frequency; a damping held at the default pulled the frequency ~4 % off)."""
     path = make_set(tmp_path / "s", [("shaft_compliance", {"frequency_hz": 900.0, "inertia_ratio": 2.0,
                                                            "damping_ratio": 0.05})])
     d = diagnose(path, effects=["shaft_compliance"])
     _strict(d)
     assert d.verdict == "shaft_compliance", d.explain()
-    # the issue's target is 1 %; the mode frequency and inertia ratio trade off along a valley and
-    # the fit stops ~4 % off (reported as not met)
-    assert d.causes[0]["parameters"]["frequency_hz"] == pytest.approx(900.0, rel=0.06)
-    assert not d.complete and d.level["extended"] > 3
+    p = d.causes[0]["parameters"]
+    assert p["frequency_hz"] == pytest.approx(900.0, rel=0.01)
+    assert p["inertia_ratio"] == pytest.approx(2.0, rel=0.1)
+    assert p["damping_ratio"] == pytest.approx(0.05, rel=0.1)
+    assert d.level["extended"] < 0.01 * d.level["nominal"]
 
 
 def test_backlash_without_back_flank_contact_cannot_be_seen(tmp_path):

@@ -11,6 +11,7 @@ from scipy.optimize import brentq
 from ..registry import FREQUENCY, EffectSpec, FitSpace, Parameter, Tolerance
 
 _K = "effects.shaft_compliance."
+START_DAMPING = 0.02      # the model's default shaft damping (docs/model.md §13)
 
 
 def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
@@ -28,7 +29,7 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
     grid = np.geomspace(20.0, hi, max(2, int(math.log(hi / 20.0) / math.log(1.6)) + 1))
     peak = sig.resonance_hz(20.0, hi) or math.sqrt(20.0 * hi)
     grid = sorted(grid, key=lambda f: abs(math.log(f / peak)))
-    return [{"frequency_hz": float(f), "inertia_ratio": r} for f in grid for r in (0.7, 3.0)]
+    return [{"frequency_hz": float(f), "inertia_ratio": r, "damping_ratio": START_DAMPING} for f in grid for r in (0.7, 3.0)]
 
 
 def _lower_mode_hz(model: Any, f_open_hz: float, ratio: float) -> float:
@@ -73,8 +74,10 @@ _PARAMS = (
               tolerance=FREQUENCY, step=2e-3),
     Parameter("inertia_ratio", "", 0.05, 50.0, "motor inertia / pinion inertia", tolerance=Tolerance("rel", 0.1),
               step=1e-2),
+    # fitted: a rig's shaft (couplings, bearings) is rarely damped as the model's default, and a
+    # fixed wrong damping pulls the mode frequency off to fit the resonance's width
     Parameter("damping_ratio", "", 0.0, 10.0, "damping ratio of the shaft mode (the model's default when absent)",
-              optional=True, fitted=False),
+              optional=True, step=1e-2),
 )
 
 #: fitted as (lower coupled mode, ratio): along the valley of (open frequency, ratio) the lower mode
