@@ -132,12 +132,14 @@ class Block:
         return float(2.0 * np.sum(np.abs(X) ** 2) / ((self.stop - self.start) * np.sum(self.taper ** 2)))
 
 
-def _scan(cost: Callable[[float], float], centre: float, span: float, step: float) -> float:
-    """Minimise a sharp 1-D cost: a scan at ``step``, then a bounded refinement."""
+def _scan(cost: Callable[[float], float], centre: float, span: float, step: float, xatol: float | None = None) -> float:
+    """Minimise a sharp 1-D cost: a scan at ``step``, then a bounded refinement (to ``xatol``,
+    by default 1e-10 of the centre)."""
     grid = np.linspace(centre - span, centre + span, max(3, min(2001, int(2 * span / step) + 1)))
     i = int(np.argmin([cost(g) for g in grid]))
     lo, hi = grid[max(0, i - 1)], grid[min(grid.size - 1, i + 1)]
-    return float(minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10 * centre}).x)
+    tol = 1e-10 * centre if xatol is None else xatol
+    return float(minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": tol}).x)
 
 
 def measure_speed(rec: "Record", angle_rad: np.ndarray, nominal: np.ndarray) -> float:
@@ -513,11 +515,7 @@ def measure_drift(rec: Record) -> float:
         ok = later <= t[-1]
         return float(np.mean((shape(later[ok]) - y[ok]) ** 2))
 
-    grid = np.linspace(-DRIFT_SPAN, DRIFT_SPAN, 41)
-    k = int(np.argmin([cost(g) for g in grid]))
-    step = grid[1] - grid[0]
-    return float(minimize_scalar(cost, bounds=(grid[k] - step, grid[k] + step), method="bounded",
-                                 options={"xatol": 1e-8}).x)
+    return _scan(cost, 0.0, DRIFT_SPAN, DRIFT_SPAN / 20, xatol=1e-8)
 
 
 def align_zero(recs: Sequence[Record], model: Model, ev: "Evaluator", warn: Callable[[str], None]) -> None:

@@ -127,7 +127,7 @@ class Diagnosis:
             text = (f"The nominal model misses the measurement ({_g(r['nominal'])} rad RMS, {_g(lv['nominal'], 3)} x the "
                     f"noise floor), and no effect of the catalogue explains it on data the fits did not see.")
         else:
-            parts = [f"{c['effect']} ({_params(c['parameters'])}; held-out gain {_g(c.get('heldout_gain'), 2)})"
+            parts = [f"{c['effect']} ({params_text(c['parameters'])}; held-out gain {_g(c.get('heldout_gain'), 2)})"
                      for c in self.causes]
             text = (f"The nominal model misses the measurement by {_g(r['nominal'])} rad RMS, {_g(lv['nominal'], 3)} x "
                     f"the noise floor of {_g(r['noise_floor'])} rad. Causes found, in order: " + "; ".join(parts) + ". "
@@ -250,5 +250,6 @@ def _g(v: Any, digits: int = 3) -> str:
     return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.{digits}g}"
 
 
-def _params(p: dict[str, Any]) -> str:
+def params_text(p: dict[str, Any]) -> str:
+    """Parameters as 'name = value, ...' (floats to 4 digits)."""
     return ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in p.items())

@@ -22,7 +22,7 @@ from ..simulate import SolverError
 from .compare import Evaluator, Fitness, align_zero, fitness, make_blocks, measure_speeds, prepare, reweight, whiteness
 from .fit import Cause, Problem, below_mesh_order, levenberg_marquardt, whitened_vector
 from .registry import EffectSpec, choose_names, spec
-from .result import Diagnosis, StepRecord
+from .result import Diagnosis, StepRecord, params_text
 from .signature import Signature
 from ..signal.noise import pooled_noise_floor
 
@@ -265,14 +265,10 @@ class _Run:
         if cost >= MIN_HELDOUT_CHI2 and own >= MIN_HELDOUT_GAIN:
             return True
         self.warnings.append(
-            f"{newest.name} was added ({_params_text(newest.params)}) and dropped again: refitted jointly with "
+            f"{newest.name} was added ({params_text(newest.params)}) and dropped again: refitted jointly with "
             f"{', '.join(c.name for c in rest)}, it keeps a held-out gain of only {own:.3g} ({cost:.3g} in chi2) of its "
             f"own; what it fitted is the others' form mismatch, not a cause")
         return False
-
-
-def _params_text(p: dict) -> str:
-    return ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in p.items())
 
 
 def _linear_value(c: Cause) -> float:
