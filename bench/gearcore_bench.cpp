@@ -3,7 +3,7 @@
 //
 //   gearcore_bench [--points 300:5000:1.5,...] [--rtol R --atol A | --tune] [--target 1e-6]
 //                  [--method adams|bdf] [--nonlinear fixed_point|newton] [--kink-roots on|off]
-//                  [--vector small|serial] [--profile]
+//                  [--vector small|serial] [--transient-tolerance-factor F] [--profile]
 //                  [--compare] [--sweep N] [--sweep-threads 1,2] [--sweep-rtol R]
 //                  [--repeat N] [--min-time S] [--csv FILE] [--md FILE] [--quiet]
 //
@@ -62,11 +62,17 @@ struct Solver {
   NonlinearSolverKind nonlinear = NonlinearSolverKind::fixed_point;
   bool kink_roots = true;
   bool small_vector = true;  // --vector small|serial
+  double transient_tolerance_factor = SimulationOptions{}.transient_tolerance_factor;  // --transient-tolerance-factor
   std::string name() const {
     std::string s = method == IntegratorMethod::adams ? "adams" : "bdf";
     s += nonlinear == NonlinearSolverKind::newton ? "/newton" : "/fixed_point";
     s += kink_roots ? ", kinks on" : ", kinks off";
     if (!small_vector) s += ", serial N_Vector";
+    if (transient_tolerance_factor != SimulationOptions{}.transient_tolerance_factor) {
+      std::ostringstream os;
+      os << ", transient at " << transient_tolerance_factor << "x tol";
+      s += os.str();
+    }
     return s;
   }
 };
@@ -98,7 +104,7 @@ struct Args {
   std::cerr << "gearcore_bench: " << msg << "\n"
             << "usage: gearcore_bench [--points RPM:TORQUE:N,...] [--rtol R] [--atol A] [--tune] [--target E]\n"
             << "       [--method adams|bdf] [--nonlinear fixed_point|newton] [--kink-roots on|off] [--compare]\n"
-            << "       [--vector small|serial] [--profile (one run per point at --rtol, no reference)]\n"
+            << "       [--vector small|serial] [--transient-tolerance-factor F] [--profile (one run per point at --rtol, no reference)]\n"
             << "       [--grid [--grid-rtols 1e-7,1e-8,...] (32-point DF accuracy grid against --ref-rtol)]\n"
             << "       [--no-points] [--sweep N] [--sweep-range LO:HI] [--sweep-threads 1,2] [--sweep-rtol R]\n"
             << "       [--ref-rtol R] [--ref-atol A] [--repeat N] [--min-time S] [--csv FILE] [--md FILE] [--quiet]\n";
@@ -153,6 +159,8 @@ bool parse_solver_flag(const std::string& f, ArgReader& r, Solver& s) {
     s.kink_roots = either(f, r.value(), "on", "off");
   } else if (f == "--vector") {
     s.small_vector = either(f, r.value(), "small", "serial");
+  } else if (f == "--transient-tolerance-factor") {
+    s.transient_tolerance_factor = to_double(r.value(), f);
   } else {
     return false;
   }
@@ -274,6 +282,7 @@ SimulationOptions options_for(const Solver& s, double rtol, double atol) {
   o.nonlinear = s.nonlinear;
   o.kink_roots = s.kink_roots;
   o.small_vector = s.small_vector;
+  o.transient_tolerance_factor = s.transient_tolerance_factor;
   return o;
 }
 
@@ -416,13 +425,14 @@ void accuracy_grid(const Args& args, Output& out) {
   for (double n : {1.0, 1.5})
     for (double torque : {500.0, 5000.0})
       for (int k = 0; k < 8; ++k) tasks.push_back({config_for({0, 0, n}), {200.0 + 2700.0 * k / 7.0, torque}});
-  auto run = [&](double rtol, double atol) {
+  auto run = [&](double rtol, double atol, bool reference) {
     SimulationOptions o = options_for(args.solver, rtol, atol);
+    if (reference) o.transient_tolerance_factor = 1.0;  // the reference at its tolerance throughout
     return run_tasks(tasks, o, 0);
   };
-  const auto ref = run(args.ref_rtol, args.ref_atol);
+  const auto ref = run(args.ref_rtol, args.ref_atol, true);
   std::vector<std::vector<SweepOutcome>> at;
-  for (double r : args.grid_rtols) at.push_back(run(r, r * 1e-2));
+  for (double r : args.grid_rtols) at.push_back(run(r, r * 1e-2, false));
   std::string head = "| n | torque (N m) | rpm | DF ref |", rule = "|---|---|---|---|";
   for (double r : args.grid_rtols) { head += " err at " + fmt(r, "%.0e") + " |"; rule += "---|"; }
   out.line("### DF accuracy over the 32-point grid (reference rtol " + fmt(args.ref_rtol) + ", atol " + fmt(args.ref_atol) +
@@ -474,7 +484,8 @@ void table_head(Output& out, const std::string& title, const std::string& head, 
 std::vector<double> references(const Args& args) {
   std::vector<double> refs;
   for (const auto& p : args.points) {
-    const Solver ref_solver;  // adams / fixed_point, kinks on
+    Solver ref_solver;  // adams / fixed_point, kinks on, the transient at the reference's tolerance
+    ref_solver.transient_tolerance_factor = 1.0;
     const auto r = simulate(config_for(p), {p.rpm, p.torque}, options_for(ref_solver, args.ref_rtol, args.ref_atol));
     refs.push_back(r.df);
   }

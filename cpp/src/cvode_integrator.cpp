@@ -30,6 +30,21 @@ int rhs_cb(sunrealtype t, N_Vector y, N_Vector ydot, void* user) {
   return 0;
 }
 
+// The error weights of CVodeSVtolerances, 1 / (rtol |y_i| + atol_i), computed in one loop; the
+// tolerances live in the user data so that they can change between steps (CVodeSVtolerances
+// between CVode calls leaves CVODE 6 without its weight function's data until a CVodeReInit).
+int ewt_cb(N_Vector y, N_Vector w, void* user) {
+  const auto* c = static_cast<const RhsContext*>(user);
+  const double* yy = data(y);
+  double* ww = data(w);
+  for (int i = 0; i < c->model->state_size(); ++i) {
+    const double tol = c->rtol * std::fabs(yy[i]) + c->atol[i];
+    if (!(tol > 0.0)) return -1;
+    ww[i] = 1.0 / tol;
+  }
+  return 0;
+}
+
 int jac_cb(sunrealtype t, N_Vector y, N_Vector, SUNMatrix J, void* user, N_Vector, N_Vector, N_Vector) {
   auto* c = static_cast<RhsContext*>(user);
   c->model->jacobian(c->excitation(t), data(y), SUNDenseMatrix_Data(J), c->memory);
@@ -56,7 +71,7 @@ int root_cb_contact_only(sunrealtype t, N_Vector y, sunrealtype* g, void* user) 
 
 CvodeIntegrator::CvodeIntegrator(const GearPairModel& model, const SimulationOptions& opt, double tau0,
                                  const std::vector<double>& y0)
-    : model_(model), small_vector_(opt.small_vector), n_(model.state_size()), wn_(model.natural_frequency_rad_s()) {
+    : model_(model), small_vector_(opt.small_vector), n_(model.state_size()), rtol_(opt.rtol), wn_(model.natural_frequency_rad_s()) {
   ctx_data_.model = &model;
   y_.reset(new_vector());
   std::copy(y0.begin(), y0.end(), y());
@@ -71,10 +86,10 @@ CvodeIntegrator::CvodeIntegrator(const GearPairModel& model, const SimulationOpt
   check(compat::install_error_sink(ctx_, mem_.get(), &sink_), "install error handler", tau0);
   check(CVodeInit(mem_.get(), rhs_cb, tau0, y_.get()), "CVodeInit", tau0);
   check(CVodeSetUserData(mem_.get(), &ctx_data_), "CVodeSetUserData", tau0);
-  atol_.reset(new_vector());
   for (int i = 0; i < n_; ++i)  // state layout: displacement, velocity (, twist, twist rate)
-    N_VGetArrayPointer(atol_.get())[i] = (i % 2 == 1) ? opt.atol * opt.velocity_atol_factor : opt.atol;
-  check(CVodeSVtolerances(mem_.get(), opt.rtol, atol_.get()), "CVodeSVtolerances", tau0);
+    base_atol_[i] = (i % 2 == 1) ? opt.atol * opt.velocity_atol_factor : opt.atol;
+  scale_tolerances(1.0);
+  check(CVodeWFtolerances(mem_.get(), ewt_cb), "CVodeWFtolerances", tau0);
   setup_nonlinear_solver(nonlinear, tau0);
   // kink roots only pay off when the integration restarts at them
   roots_ = (opt.kink_roots && opt.restart_at_events) ? GearPairModel::kRootCount : 2;
@@ -88,6 +103,7 @@ CvodeIntegrator::CvodeIntegrator(const GearPairModel& model, const SimulationOpt
     check(CVodeSetMaxStep(mem_.get(), hmax), "CVodeSetMaxStep", tau0);
   }
 }
+
 
 void CvodeIntegrator::setup_nonlinear_solver(NonlinearSolverKind nonlinear, double tau0) {
   if (nonlinear == NonlinearSolverKind::newton) {
@@ -148,6 +164,11 @@ long CvodeIntegrator::steps_so_far() const {
   long steps = 0;
   CVodeGetNumSteps(mem_.get(), &steps);
   return steps;
+}
+
+void CvodeIntegrator::scale_tolerances(double factor) {
+  ctx_data_.rtol = factor * rtol_;
+  for (int i = 0; i < n_; ++i) ctx_data_.atol[i] = factor * base_atol_[i];
 }
 
 void CvodeIntegrator::restart(double tau, SolverStats& s) {

@@ -51,6 +51,8 @@ void validate(const SimulationOptions& o) {
     bad("quasi_static_speed_ratio", "a speed ratio f_mesh / f_n in [0, 1) (0: always dynamic)", o.quasi_static_speed_ratio);
   if (!(o.transient_periodicity_tolerance >= 0 && std::isfinite(o.transient_periodicity_tolerance)))
     bad("transient_periodicity_tolerance", "a finite number >= 0 (0: the full transient)", o.transient_periodicity_tolerance);
+  if (!(o.transient_tolerance_factor >= 1 && o.transient_tolerance_factor <= 1e6))
+    bad("transient_tolerance_factor", "a factor in [1, 1e6] (1: the transient at rtol and atol throughout)", o.transient_tolerance_factor);
   if (!(o.periodicity_tolerance > 0)) bad("periodicity_tolerance", "a number > 0", o.periodicity_tolerance);
   if (o.max_steps < 1) bad("max_steps", "an integer >= 1", static_cast<double>(o.max_steps));
   if (o.max_events_per_mesh_period < 2)
@@ -450,6 +452,7 @@ class Run {
     const double tau_rev = wn_ / model_.shaft_frequency_hz();
     const long markers = static_cast<long>(std::floor(-tau_ / tau_rev + 1e-9));
     if (!(opt_.transient_periodicity_tolerance > 0) || !model_.revolution_periodic() || markers < 2) {
+      run_loose_prefix(integ, events);
       integrate(integ, events, nullptr, nullptr, nullptr, 0.0);
       return;
     }
@@ -464,6 +467,23 @@ class Run {
       if (is_periodic(previous, integ.y(), range, opt_, opt_.transient_periodicity_tolerance, 1.0)) return;
       previous.assign(integ.y(), integ.y() + n);
     }
+  }
+
+  // The transient's start at transient_tolerance_factor times the tolerances (rtol at most 1e-4), up to the last
+  // ln(100 factor) decay times before the record (tau = 0): an error made there is damped by at
+  // least e^-k = 1 / (100 factor) by the record, so it stays below 1 % of the tolerance. Not with
+  // the periodicity stop, whose marker test would read states of the looser integration.
+  void run_loose_prefix(CvodeIntegrator& integ, EventTracker& events) {
+    // measured: a looser rtol than 1e-4 makes the preset's contact chatter at 800 rpm / 500 N m
+    constexpr double kLooseRtolCap = 1e-4;
+    const double factor = std::min(opt_.transient_tolerance_factor, std::max(1.0, kLooseRtolCap / opt_.rtol));
+    const double decay_tau = model_.decay_time_s() * wn_;
+    if (!(factor > 1.0) || !std::isfinite(decay_tau)) return;
+    const double tau_switch = -std::log(100.0 * factor) * decay_tau;
+    if (!(tau_switch > tau_)) return;
+    integ.scale_tolerances(factor);
+    integrate(integ, events, nullptr, nullptr, nullptr, tau_switch);
+    integ.scale_tolerances(1.0);
   }
 
   // Integrates to tau_end step by step; with a record, samples it and logs its events; with a

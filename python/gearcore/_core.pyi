@@ -63,6 +63,7 @@ class SimulationOptions:
     min_transient_mesh_periods: int
     max_transient_revolutions: int
     transient_periodicity_tolerance: float
+    transient_tolerance_factor: float
     max_extra_revolutions: int
     periodicity_tolerance: float
     max_steps: int

@@ -16,6 +16,10 @@ namespace gearcore {
 struct RhsContext {
   const GearPairModel* model = nullptr;
   ContactMemory memory;
+  // CVODE's error weights are 1 / (rtol |y_i| + atol_i), these scaled by a factor during a
+  // transient's start (CvodeIntegrator::scale_tolerances)
+  double rtol = 0;
+  double atol[4] = {0, 0, 0, 0};
   // CVODE evaluates the right-hand side, roots and outputs repeatedly at one time: cache by tau
   double cached_tau = std::numeric_limits<double>::quiet_NaN();
   Excitation cached{};
@@ -42,6 +46,8 @@ class CvodeIntegrator {
   void root_info(int* info, double tau) const;
   // Restart at tau from the current state (new step history, kink roots re-armed).
   void restart(double tau, SolverStats& s);
+  // rtol and atol times `factor` from the next error weights on (1: the options' tolerances).
+  void scale_tolerances(double factor);
   void accumulate_stats(SolverStats& s) const;
   long steps_so_far() const;
 
@@ -59,11 +65,13 @@ class CvodeIntegrator {
   bool small_vector_;
   int n_;
   int roots_ = 2;
+  double rtol_;
   double wn_;
   RhsContext ctx_data_;
   sundials::Context ctx_;
   compat::ErrorSink sink_;
-  NVectorPtr y_, tmp_, atol_;
+  NVectorPtr y_, tmp_;
+  double base_atol_[4] = {0, 0, 0, 0};
   MatrixPtr A_;
   LinearSolverPtr ls_;
   NonlinearSolverPtr nls_;

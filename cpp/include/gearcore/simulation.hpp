@@ -33,6 +33,10 @@ struct SimulationOptions {
   // A transient of two revolutions or more ends at the first marker where the state repeats the
   // previous marker's within this fraction of its range (plus rtol |y| + atol); 0: the full count.
   double transient_periodicity_tolerance = 1e-8;
+  // The transient up to its last ln(100 x) decay times runs at x times rtol and atol (rtol at most
+  // 1e-4): an error made there reaches the record damped by e^-k over the k decay times left
+  // (<= 1 % of rtol); 1: off.
+  double transient_tolerance_factor = 1000.0;
   int max_extra_revolutions = 8;  // re-record while the record is not periodic
   double periodicity_tolerance = 1e-6;     // state change over the record, relative to its range
   long max_steps = 20000000;      // internal steps per simulation

@@ -31,6 +31,8 @@ void visit_simulation_option_fields(Visitor&& visit) {
   visit("max_transient_revolutions", &O::max_transient_revolutions, "transient of at most this many revolutions");
   visit("transient_periodicity_tolerance", &O::transient_periodicity_tolerance,
         "a transient of >= 2 revolutions ends where the marker states repeat to this fraction (0: full count)");
+  visit("transient_tolerance_factor", &O::transient_tolerance_factor,
+        "the transient but its last ln(100 x) decay times runs at x times rtol and atol (1: off)");
   visit("max_extra_revolutions", &O::max_extra_revolutions, "re-record at most this often while not periodic");
   visit("periodicity_tolerance", &O::periodicity_tolerance, "state change over the record, relative to its range");
   visit("max_steps", &O::max_steps, "internal CVODE steps per simulation");
