@@ -93,7 +93,7 @@ CvodeIntegrator::CvodeIntegrator(const GearPairModel& model, const SimulationOpt
   setup_nonlinear_solver(nonlinear, tau0);
   // kink roots only pay off when the integration restarts at them
   roots_ = (opt.kink_roots && opt.restart_at_events) ? GearPairModel::kRootCount : 2;
-  model.arm_kink_roots(excitation(tau0), y0.data(), ctx_data_.memory);
+  model.arm_kink_roots(excitation(tau0), y0.data(), model.flank(excitation(tau0), y0.data()), ctx_data_.memory);
   check(CVodeRootInit(mem_.get(), roots_, roots_ == GearPairModel::kRootCount ? root_cb : root_cb_contact_only),
         "CVodeRootInit", tau0);
   check(CVodeSetNoInactiveRootWarn(mem_.get()), "CVodeSetNoInactiveRootWarn", tau0);
@@ -171,9 +171,9 @@ void CvodeIntegrator::scale_tolerances(double factor) {
   for (int i = 0; i < n_; ++i) ctx_data_.atol[i] = factor * base_atol_[i];
 }
 
-void CvodeIntegrator::restart(double tau, SolverStats& s) {
+void CvodeIntegrator::restart(double tau, Flank in_contact, SolverStats& s) {
   accumulate_stats(s);
-  model_.arm_kink_roots(excitation(tau), y(), ctx_data_.memory);
+  model_.arm_kink_roots(excitation(tau), y(), in_contact, ctx_data_.memory);
   check(CVodeReInit(mem_.get(), tau, y_.get()), "CVodeReInit", tau);
   s.restarts++;
 }

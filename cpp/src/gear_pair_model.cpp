@@ -423,15 +423,17 @@ void GearPairModel::roots(const Excitation& ex, const double* y, double* g, cons
   const double u = y[0] - ex.shift, du = y[1] - ex.shift_rate;
   g[0] = u - ex.gap;             // drive boundary
   g[1] = u + ex.gap;             // back boundary
-  g[2] = du - ex.gap_rate - mem.kink_offset[0];  // drive penetration rate (damping kink)
-  g[3] = du + ex.gap_rate - mem.kink_offset[1];  // minus the back penetration rate
+  g[2] = mem.kink_live[0] ? du - ex.gap_rate - mem.kink_offset[0] : 1.0;  // drive penetration rate (damping kink)
+  g[3] = mem.kink_live[1] ? du + ex.gap_rate - mem.kink_offset[1] : 1.0;  // minus the back penetration rate
 }
 
-void GearPairModel::arm_kink_roots(const Excitation& ex, const double* y, ContactMemory& mem) const {
+void GearPairModel::arm_kink_roots(const Excitation& ex, const double* y, Flank in_contact, ContactMemory& mem) const {
   const double du = y[1] - ex.shift_rate;
   const double rd = du - ex.gap_rate, rb = du + ex.gap_rate;
   mem.kink_offset[0] = rd > 0 ? -kKinkBand : kKinkBand;
   mem.kink_offset[1] = rb > 0 ? -kKinkBand : kKinkBand;
+  mem.kink_live[0] = in_contact == Flank::drive;
+  mem.kink_live[1] = in_contact == Flank::back;
 }
 
 std::vector<double> GearPairModel::static_state(double tau) const {

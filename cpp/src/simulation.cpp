@@ -288,15 +288,20 @@ class EventTracker {
     return restart && opt_.restart_at_events;
   }
 
+  Flank tracked() const { return tracked_; }
+
   // Resynchronise the tracked flank with the state at a step end (a pair of crossings inside one
   // step is invisible to sign-change rootfinding; the right-hand side is state-based regardless).
-  void resync(double tau, double rec_start, SimulationResult* res, SolverStats& stats) {
+  // Returns true when the flank changed: the integration restarts there, as at a root, so that
+  // the kink roots are armed for the new flank.
+  bool resync(double tau, double rec_start, SimulationResult* res, SolverStats& stats) {
     const Flank actual = model_.flank(integ_.excitation(tau), integ_.y());
-    if (actual == tracked_) return;
+    if (actual == tracked_) return false;
     stats.resynced_events++;
     if (tracked_ != Flank::none) change(tau, Flank::none, tracked_, false);
     if (actual != Flank::none) change(tau, actual, actual, true);
     flush(rec_start, res, stats);
+    return opt_.restart_at_events;
   }
 
  private:
@@ -508,13 +513,11 @@ class Run {
         throw SolverError("CVode made no progress over 1000 returns at t = " + format_number(tret / wn_) + " s " +
                               where(model_), tret / wn_);
       tau_ = tret;
-      if (flag == CV_ROOT_RETURN) {
-        if (events.on_roots(tret, rec_start_, res, stats_)) {
-          integ.restart(tret, stats_);
-          integ.set_stop_time(tau_end);
-        }
-      } else {
-        events.resync(tret, rec_start_, res, stats_);
+      const bool restart = flag == CV_ROOT_RETURN ? events.on_roots(tret, rec_start_, res, stats_)
+                                                  : events.resync(tret, rec_start_, res, stats_);
+      if (restart && flag != CV_TSTOP_RETURN) {
+        integ.restart(tret, events.tracked(), stats_);
+        integ.set_stop_time(tau_end);
       }
       check_step_budget(integ, tret);
       if (flag == CV_TSTOP_RETURN) break;

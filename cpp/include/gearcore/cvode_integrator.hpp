@@ -44,8 +44,9 @@ class CvodeIntegrator {
   void state_at(double tau, double* out);
   // CVodeGetRootInfo of the last root return (at tau).
   void root_info(int* info, double tau) const;
-  // Restart at tau from the current state (new step history, kink roots re-armed).
-  void restart(double tau, SolverStats& s);
+  // Restart at tau from the current state (new step history, kink roots re-armed for the flank
+  // in contact).
+  void restart(double tau, Flank in_contact, SolverStats& s);
   // rtol and atol times `factor` from the next error weights on (1: the options' tolerances).
   void scale_tolerances(double factor);
   void accumulate_stats(SolverStats& s) const;

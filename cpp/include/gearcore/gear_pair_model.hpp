@@ -28,10 +28,12 @@ struct Excitation {
 
 // What one integration carries from call to call, kept by the integrator so that the model
 // itself holds no solver state: v- of the current contact episode on each flank (impact mode;
-// <= 0: none, use the continuous law) and the armed offsets of the kink roots.
+// <= 0: none, use the continuous law), the armed offsets of the kink roots and which of them is
+// live (only the flank in contact at the last restart: the other one's kinks change nothing).
 struct ContactMemory {
   double impact_v_m_per_s[2] = {0.0, 0.0};  // drive, back
   double kink_offset[2] = {0.0, 0.0};
+  bool kink_live[2] = {true, true};
   void set_impact_velocity(Flank f, double v_m_per_s) { impact_v_m_per_s[f == Flank::back ? 1 : 0] = v_m_per_s; }
 };
 
@@ -65,8 +67,9 @@ class GearPairModel {
   bool impact_mode() const { return impact_mode_; }
 
   // The kink roots fire where a penetration rate crosses a small band around 0 (hysteresis), so a
-  // rate resting at 0 cannot flood the solver with roots. Re-armed only when CVODE restarts.
-  void arm_kink_roots(const Excitation& ex, const double* y, ContactMemory& mem) const;
+  // rate resting at 0 cannot flood the solver with roots. Re-armed only when CVODE restarts, live
+  // only for the flank in contact then (`in_contact`): a dead kink root is a constant 1.
+  void arm_kink_roots(const Excitation& ex, const double* y, Flank in_contact, ContactMemory& mem) const;
   static constexpr double kKinkBand = 1e-6;  // dimensionless rate, ~6e-6 m/s for the preset
 
   // Static equilibrium at tau (drive flank loaded by the mean stiffness).
