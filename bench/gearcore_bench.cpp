@@ -3,7 +3,7 @@
 //
 //   gearcore_bench [--points 300:5000:1.5,...] [--rtol R --atol A | --tune] [--target 1e-6]
 //                  [--method adams|bdf] [--nonlinear fixed_point|newton] [--kink-roots on|off]
-//                  [--vector small|serial] [--transient-tolerance-factor F] [--profile]
+//                  [--vector small|serial] [--transient-tolerance-factor F] [--velocity-atol-factor F] [--profile]
 //                  [--compare] [--sweep N] [--sweep-threads 1,2] [--sweep-rtol R]
 //                  [--repeat N] [--min-time S] [--csv FILE] [--md FILE] [--quiet]
 //
@@ -63,6 +63,7 @@ struct Solver {
   bool kink_roots = true;
   bool small_vector = true;  // --vector small|serial
   double transient_tolerance_factor = SimulationOptions{}.transient_tolerance_factor;  // --transient-tolerance-factor
+  double velocity_atol_factor = SimulationOptions{}.velocity_atol_factor;  // --velocity-atol-factor
   std::string name() const {
     std::string s = method == IntegratorMethod::adams ? "adams" : "bdf";
     s += nonlinear == NonlinearSolverKind::newton ? "/newton" : "/fixed_point";
@@ -71,6 +72,11 @@ struct Solver {
     if (transient_tolerance_factor != SimulationOptions{}.transient_tolerance_factor) {
       std::ostringstream os;
       os << ", transient at " << transient_tolerance_factor << "x tol";
+      s += os.str();
+    }
+    if (velocity_atol_factor != SimulationOptions{}.velocity_atol_factor) {
+      std::ostringstream os;
+      os << ", velocity atol x" << velocity_atol_factor;
       s += os.str();
     }
     return s;
@@ -104,7 +110,7 @@ struct Args {
   std::cerr << "gearcore_bench: " << msg << "\n"
             << "usage: gearcore_bench [--points RPM:TORQUE:N,...] [--rtol R] [--atol A] [--tune] [--target E]\n"
             << "       [--method adams|bdf] [--nonlinear fixed_point|newton] [--kink-roots on|off] [--compare]\n"
-            << "       [--vector small|serial] [--transient-tolerance-factor F] [--profile (one run per point at --rtol, no reference)]\n"
+            << "       [--vector small|serial] [--transient-tolerance-factor F] [--velocity-atol-factor F] [--profile (one run per point at --rtol, no reference)]\n"
             << "       [--grid [--grid-rtols 1e-7,1e-8,...] (32-point DF accuracy grid against --ref-rtol)]\n"
             << "       [--no-points] [--sweep N] [--sweep-range LO:HI] [--sweep-threads 1,2] [--sweep-rtol R]\n"
             << "       [--ref-rtol R] [--ref-atol A] [--repeat N] [--min-time S] [--csv FILE] [--md FILE] [--quiet]\n";
@@ -161,6 +167,8 @@ bool parse_solver_flag(const std::string& f, ArgReader& r, Solver& s) {
     s.small_vector = either(f, r.value(), "small", "serial");
   } else if (f == "--transient-tolerance-factor") {
     s.transient_tolerance_factor = to_double(r.value(), f);
+  } else if (f == "--velocity-atol-factor") {
+    s.velocity_atol_factor = to_double(r.value(), f);
   } else {
     return false;
   }
@@ -283,6 +291,7 @@ SimulationOptions options_for(const Solver& s, double rtol, double atol) {
   o.kink_roots = s.kink_roots;
   o.small_vector = s.small_vector;
   o.transient_tolerance_factor = s.transient_tolerance_factor;
+  o.velocity_atol_factor = s.velocity_atol_factor;
   return o;
 }
 
@@ -427,7 +436,10 @@ void accuracy_grid(const Args& args, Output& out) {
       for (int k = 0; k < 8; ++k) tasks.push_back({config_for({0, 0, n}), {200.0 + 2700.0 * k / 7.0, torque}});
   auto run = [&](double rtol, double atol, bool reference) {
     SimulationOptions o = options_for(args.solver, rtol, atol);
-    if (reference) o.transient_tolerance_factor = 1.0;  // the reference at its tolerance throughout
+    if (reference) {  // the reference at its tolerance throughout, the default weights
+      o.transient_tolerance_factor = 1.0;
+      o.velocity_atol_factor = SimulationOptions{}.velocity_atol_factor;
+    }
     return run_tasks(tasks, o, 0);
   };
   const auto ref = run(args.ref_rtol, args.ref_atol, true);

@@ -879,3 +879,37 @@ TEST(InitialState, SegmentsOfMeshPeriodsChainToTheRevolution) {
   bad.start_mesh_period = -1;
   EXPECT_THROW(simulate(c, op, bad), ConfigError);
 }
+
+// The transient's start at 1000x the tolerances (transient_tolerance_factor): its errors are damped
+// by e^-11.5 before the record, so DF stays within a small fraction of rtol of the transient at
+// the full tolerance, with fewer steps (2500 rpm: 43 % of the simulated time is transient).
+TEST(TransientTolerance, LooseStartKeepsDfWithFewerSteps) {
+  const ModelConfig c;
+  const OperatingPoint op{2500.0, 5000.0};
+  SimulationOptions o;
+  o.samples_per_mesh = 4;
+  o.transient_tolerance_factor = 1.0;
+  const SimulationResult full = simulate(c, op, o);
+  o.transient_tolerance_factor = 1000.0;
+  const SimulationResult loose = simulate(c, op, o);
+  std::printf("loose transient start: %ld steps instead of %ld; DF rel diff %.2e\n", loose.stats.steps, full.stats.steps,
+              loose.df / full.df - 1.0);
+  EXPECT_NEAR(loose.df / full.df - 1.0, 0.0, 1e-8);  // measured 3e-10 at rtol 1e-8
+  EXPECT_LT(static_cast<double>(loose.stats.steps), 0.95 * static_cast<double>(full.stats.steps));  // measured -11 %
+  EXPECT_NEAR(loose.transient_s, full.transient_s, 1e-15);
+  EXPECT_EQ(loose.separations, full.separations);
+  // the idle flank's kink root is dead: without contact events, every root return is a kink
+  EXPECT_EQ(loose.stats.contact_events, 0);
+  EXPECT_EQ(loose.stats.root_returns, loose.stats.kink_roots);
+  EXPECT_GT(loose.stats.kink_roots, 100);
+  for (double bad_factor : {0.5, 2e6, std::nan("")}) {
+    SimulationOptions bad;
+    bad.transient_tolerance_factor = bad_factor;
+    try {
+      simulate(c, op, bad);
+      ADD_FAILURE() << "no error for transient_tolerance_factor " << bad_factor;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("transient_tolerance_factor"), std::string::npos) << e.what();
+    }
+  }
+}
