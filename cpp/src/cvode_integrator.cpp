@@ -104,7 +104,6 @@ CvodeIntegrator::CvodeIntegrator(const GearPairModel& model, const SimulationOpt
   }
 }
 
-
 void CvodeIntegrator::setup_nonlinear_solver(NonlinearSolverKind nonlinear, double tau0) {
   if (nonlinear == NonlinearSolverKind::newton) {
     A_.reset(SUNDenseMatrix(n_, n_, ctx_));

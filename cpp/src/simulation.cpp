@@ -515,9 +515,9 @@ class Run {
       tau_ = tret;
       const bool restart = flag == CV_ROOT_RETURN ? events.on_roots(tret, rec_start_, res, stats_)
                                                   : events.resync(tret, rec_start_, res, stats_);
-      if (restart && flag != CV_TSTOP_RETURN) {
+      if (restart) {  // at a stop time too: the next stretch starts with the kink roots of the new flank
         integ.restart(tret, events.tracked(), stats_);
-        integ.set_stop_time(tau_end);
+        if (flag != CV_TSTOP_RETURN) integ.set_stop_time(tau_end);
       }
       check_step_budget(integ, tret);
       if (flag == CV_TSTOP_RETURN) break;

@@ -93,8 +93,8 @@ def test_a_model_file_with_the_new_keys_round_trips():
         assert back.entries[key] == value, key
 
 
-def _dte(model, rpm=1500.0, torque=5000.0):
-    return gearcore.simulate(model, rpm, torque, revolutions=1, samples_per_mesh=8).dte
+def _dte(model, rpm=1500.0, torque=5000.0, **options):
+    return gearcore.simulate(model, rpm, torque, revolutions=1, samples_per_mesh=8, **options).dte
 
 
 def test_gear_runout_of_an_equal_pair_is_pinion_runout_with_the_phase_moved(preset):
@@ -105,7 +105,10 @@ def test_gear_runout_of_an_equal_pair_is_pinion_runout_with_the_phase_moved(pres
                                   "effects.runout.shaft": "gear"})
     pinion = preset.with_overrides({"effects.runout.order": 2, "effects.runout.amplitude_rad": 2e-5,
                                     "effects.runout.phase_rad": p + 2 * a})
-    d_gear, d_pinion, d_none = _dte(gear), _dte(pinion), _dte(preset)
+    # the two formulations agree to the solver's accuracy: at rtol 1e-8 that is ~3e-8 of the DTE,
+    # 2e-6 of the runout's effect, so the comparison runs at rtol 1e-10
+    tight = {"rtol": 1e-10, "atol": 1e-12}
+    d_gear, d_pinion, d_none = _dte(gear, **tight), _dte(pinion, **tight), _dte(preset, **tight)
     scale = np.ptp(d_gear - d_none)
     assert scale > 1e-6  # the runout is visible
     np.testing.assert_allclose(d_gear, d_pinion, rtol=0, atol=1e-6 * scale)
