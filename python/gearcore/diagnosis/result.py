@@ -69,6 +69,9 @@ class Diagnosis:
     measurement_chain: list[dict[str, Any]] = field(default_factory=list)
     #: when what remains is not white: its most significant line (compare.strongest_line)
     remaining_line: dict[str, Any] | None = None
+    #: catalogue forms tried on a line and found unable to make it (select.line_check): each
+    #: {"effect", "parameters", "line_left", "worst_file", "worst_frequency_hz", "why"}
+    cannot_belong: list[dict[str, Any]] = field(default_factory=list)
     #: arrays for the figures (not written): records, residuals before and after each cause
     data: dict[str, Any] = field(default_factory=dict, repr=False)
 
@@ -102,7 +105,7 @@ class Diagnosis:
                         "heldout": self.heldout, "level_over_noise": self.level, "whiteness": self.whiteness,
                         "simulations": self.simulations, "simulations_per_point": self.passes,
                         "simulation_cpu_s": self.simulation_cpu_s, "wall_s": self.wall_s,
-                        "remaining_line": self.remaining_line,
+                        "remaining_line": self.remaining_line, "cannot_belong": self.cannot_belong,
                         "residual_heldout": {"nominal": self.residual.get("nominal_heldout"),
                                              "extended": self.residual.get("extended_heldout")}},
         }
@@ -137,6 +140,8 @@ class Diagnosis:
                        "(complete: false)."))
         if self.remaining_line and not self.complete:
             text += " " + _remaining_text(self.remaining_line)
+        for c in self.cannot_belong:
+            text += f" {c['why']}."
         for pair in self.indistinguishable:
             key = "/".join(pair)
             text += (f" {pair[0]} and {pair[1]} fit these data equally well; to separate them: "
@@ -204,6 +209,7 @@ class Diagnosis:
             simulations=problem.ev.calls, points=len(problem.recs), wall_s=wall_s,
             simulation_cpu_s=problem.ev.cpu_s, model_name=problem.model.name,
             remaining_line=line,
+            cannot_belong=[_cannot_belong(c) for c in getattr(run, "cannot_belong", [])],
             data={"records": problem.recs, "blocks": problem.blocks, "residuals": res, "model": problem.model,
                   "causes": list(causes)},
         )
@@ -235,6 +241,17 @@ def _speed(r: Any) -> dict[str, Any]:
     elif getattr(r, "drift", 0.0):
         out["speed_drift"] = r.drift  # relative change from the first sample to the last, measured
     return out
+
+
+def _cannot_belong(check: Any) -> dict[str, Any]:
+    """A select.LineCheck as the JSON's entry, with why the form cannot make the line."""
+    why = (f"{check.effect} ({params_text(check.params)}) was tried on the line it fits and cannot belong: "
+           f"fitted, it still leaves {100 * check.fraction_left:.0f} % of that line's power over the noise "
+           f"({check.left:.3g} x the noise summed over {check.bins} bins; strongest at {_g(check.worst_hz, 5)} Hz in "
+           f"{check.worst_file}), where a cause of its form leaves the noise — the line follows another law over "
+           f"the loads and speeds than {check.effect}'s")
+    return {"effect": check.effect, "parameters": dict(check.params), "line_left": check.fraction_left,
+            "worst_file": check.worst_file, "worst_frequency_hz": check.worst_hz, "why": why}
 
 
 def _remaining_text(line: dict[str, Any]) -> str:

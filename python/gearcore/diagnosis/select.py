@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -38,6 +39,8 @@ MIN_SCREEN_GAIN = 0.02     # a candidate whose screening removes < 2 % of the ch
 LOW_BAND_ORDERS = 8        # a low-band refit needs this many orders of the effect's shaft in its band
 COARSE_MIN_RECORDS = 8     # fits iterate on every other training record from this many on
 FIT_FRACTION = 0.3         # nor one (model-side) removing < 30 % of what the best candidate removes
+LINE_LEFT_MAX = 0.15       # a harmonic cause leaving more of its own line than this (fitted) cannot make it ...
+LINE_FLOOR = 10.0          # ... when what it leaves there is above this many times the noise per bin
 
 Progress = Callable[[str, int, int], None]   # (stage, simulations done, simulations expected)
 
@@ -57,6 +60,8 @@ class _Run:
         self.indistinguishable: list[list[str]] = []
         self.separating: dict[str, str] = {}
         self.screen_subset: list[int] = []
+        #: harmonic causes that fitted their line's frequency but not its form (belongs)
+        self.cannot_belong: list[LineCheck] = []
         #: screened starts' effects on the screening records: start key -> (its linear value, residual change)
         self.effects: dict[tuple, tuple[float, dict[int, np.ndarray]]] = {}
 
@@ -163,18 +168,31 @@ class _Run:
         if not fits:
             return None
         fits.sort(key=lambda f: f[0].chi2)
-        held, train, best = fits[0]
-        gain_chi2 = held_before.chi2 - held.chi2
-        k = len(best.spec.fitted_names(best.params)) + len([n for n in best.params if n in ("tooth", "order")])
-        bic_gain = (train_before.chi2 - train.chi2) - k * math.log(max(train.dof, 2))
-        if gain_chi2 < MIN_HELDOUT_CHI2 or (best.heldout_gain or 0) < MIN_HELDOUT_GAIN or bic_gain <= 0:
+        for n, (held, train, best) in enumerate(fits):
+            if not _accepted(held_before, train_before, held, train, best):
+                return None   # the best left fails the acceptance: so do the others (larger chi2)
+            if self.belongs(causes, best):
+                break
+        else:
             return None
-        for h, _, other in fits[1:]:
+        for h, _, other in fits[n + 1:]:
             if h.chi2 - held.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2):
                 self.indistinguishable.append([best.name, other.name])
                 self.separating[f"{best.name}/{other.name}"] = best.spec.lookalikes.get(
                     other.name, other.spec.lookalikes.get(best.name, "another operating point (speed or load)"))
         return best
+
+    def belongs(self, causes: Sequence[Cause], c: Cause) -> bool:
+        """Whether a harmonic cause's form can be what makes its own line (line_check): fitted, it
+        must take that line down to the noise over the records. One that leaves more than
+        LINE_LEFT_MAX of it, well above the floor, is only the catalogue's nearest form to a line it
+        cannot produce (a static TE error at the mesh order read as a torque ripple there: the TE's
+        response does not scale with the load); it is not named (Diagnosis.cannot_belong says why)."""
+        check = line_check(self.p, list(causes) + [c], len(causes))
+        if check is None or check.fraction_left <= LINE_LEFT_MAX or check.left <= LINE_FLOOR * check.bins:
+            return True
+        self.cannot_belong.append(check)
+        return False
 
     def low_band_refit(self, fixed: Sequence[Cause], c: Cause) -> tuple[Cause, dict[str, float]]:
         """``c``'s low-band parameters fitted again on the lines below its fraction of the mesh
@@ -269,6 +287,84 @@ class _Run:
             f"{', '.join(c.name for c in rest)}, it keeps a held-out gain of only {own:.3g} ({cost:.3g} in chi2) of its "
             f"own; what it fitted is the others' form mismatch, not a cause")
         return False
+
+
+def line_hz(c: Cause, model: Model, rpm: float) -> float | None:
+    """The frequency (Hz) of a harmonic cause's own line at a pinion speed ``rpm``: fixed in Hz, or
+    its order of the pinion's (or the gear's) revolution; None for a cause without one line."""
+    if not c.spec.harmonic:
+        return None
+    if "frequency_hz" in c.params:
+        return float(c.params["frequency_hz"])
+    if "order" not in c.params:
+        return None
+    z1, z2 = (int(z) for z in model["gear.teeth"])
+    shaft_hz = rpm / 60.0 * (z1 / z2 if c.params.get("shaft", "pinion") == "gear" else 1.0)
+    return float(c.params["order"]) * shaft_hz
+
+
+@dataclass
+class LineCheck:
+    """How much of a harmonic cause's own line it leaves, summed over the records: the whitened
+    power at its line's bins with every cause (``left``) and with this one removed (``without``),
+    less the noise's expected share (one per bin), and the bins counted."""
+
+    effect: str
+    params: dict[str, Any]
+    left: float
+    without: float
+    bins: int
+    #: the record where the line is left strongest, and the line's frequency there (Hz)
+    worst_file: str | None = None
+    worst_hz: float | None = None
+
+    @property
+    def fraction_left(self) -> float:
+        return self.left / self.without if self.without > 0 else 0.0
+
+
+def line_check(problem: Problem, causes: Sequence[Cause], k: int,
+               res_all: dict[int, np.ndarray | None] | None = None) -> LineCheck | None:
+    """What cause ``k`` of ``causes`` leaves of its own line (LineCheck), or None when it has no
+    line. A cause of the right form, fitted, takes its line down to the noise at every record; one
+    that only resembles what is there (a torque ripple at the mesh order standing in for a static TE
+    error, whose response does not scale with the load as a ripple's does) leaves much of it."""
+    c = causes[k]
+    if line_hz(c, problem.model, problem.recs[0].rpm) is None:
+        return None
+    idx = problem.all_idx
+    if res_all is None:
+        res_all = problem.residuals(causes, idx)
+    res_without = problem.residuals([x for j, x in enumerate(causes) if j != k], idx)
+    left = without = 0.0
+    bins = 0
+    worst: tuple[float, str | None, float | None] = (-math.inf, None, None)
+    for b in problem.blocks:
+        ra, rw = res_all.get(b.rec), res_without.get(b.rec)
+        f = line_hz(c, problem.model, problem.recs[b.rec].rpm)
+        if ra is None or rw is None or f is None or not b.freqs.size:
+            continue
+        df = problem.recs[b.rec].fs / (b.stop - b.start)
+        near = np.abs(b.freqs - f) <= 1.5 * df
+        if not near.any():
+            continue
+        pa = float(np.sum(np.abs(b.whitened(ra)[near]) ** 2)) - near.sum()
+        pw = float(np.sum(np.abs(b.whitened(rw)[near]) ** 2)) - near.sum()
+        left += max(pa, 0.0)
+        without += max(pw, 0.0)
+        bins += int(near.sum())
+        if pa > worst[0]:
+            worst = (pa, problem.recs[b.rec].file, f)
+    return LineCheck(c.name, dict(c.params), left, without, bins, worst[1], worst[2])
+
+
+def _accepted(held_before: Fitness, train_before: Fitness, held: Fitness, train: Fitness, c: Cause) -> bool:
+    """The acceptance rule of a step: the held-out chi2 falls by MIN_HELDOUT_CHI2 and the held-out
+    RMS by MIN_HELDOUT_GAIN, and the training chi2 by more than the BIC's price of its parameters."""
+    k = len(c.spec.fitted_names(c.params)) + len([n for n in c.params if n in ("tooth", "order")])
+    bic_gain = (train_before.chi2 - train.chi2) - k * math.log(max(train.dof, 2))
+    return held_before.chi2 - held.chi2 >= MIN_HELDOUT_CHI2 and (c.heldout_gain or 0) >= MIN_HELDOUT_GAIN \
+        and bic_gain > 0
 
 
 def _linear_value(c: Cause) -> float:
