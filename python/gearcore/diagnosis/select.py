@@ -20,7 +20,7 @@ import numpy as np
 from ..data.measurement import MeasurementSet, read_measurement
 from ..model import Model, load_model
 from ..simulate import SolverError
-from .compare import Evaluator, Fitness, align_zero, fitness, make_blocks, measure_speeds, prepare, reweight, whiteness
+from .compare import Evaluator, Fitness, align_zero, strongest_line, fitness, make_blocks, measure_speeds, prepare, reweight, whiteness
 from .fit import Cause, Problem, below_mesh_order, levenberg_marquardt, whitened_vector
 from .registry import EffectSpec, choose_names, spec
 from .result import Diagnosis, StepRecord, params_text
@@ -62,6 +62,8 @@ class _Run:
         self.screen_subset: list[int] = []
         #: harmonic causes that fitted their line's frequency but not its form (belongs)
         self.cannot_belong: list[LineCheck] = []
+        #: the remaining line as ("hz" | "order", value) hypotheses of the current step (remaining_lines)
+        self.remaining: list[tuple[str, float]] = []
         #: screened starts' effects on the screening records: start key -> (its linear value, residual change)
         self.effects: dict[tuple, tuple[float, dict[int, np.ndarray]]] = {}
 
@@ -81,6 +83,7 @@ class _Run:
         records the nominal misses most. A start's effect (its residual minus the base's) is kept
         and serves the later steps too (effects of small causes add): only new starts are simulated."""
         base_res = self.p.residuals(causes, self.p.train_idx)
+        self.remaining = remaining_lines(self.p, base_res)
         if not self.screen_subset:
             self.screen_subset = sorted(self.p.train_idx, key=lambda i: -float(np.mean(base_res[i] ** 2)))[:SCREEN_RECORDS]
         subset = self.screen_subset
@@ -91,7 +94,8 @@ class _Run:
         for s in self.specs:
             if s.name in {c.name for c in causes} or s.name in self.not_identifiable:
                 continue
-            starts = [_perturbed(Cause(s, s.normalise(st))) for st in s.starts(sig)[:s.max_starts]]
+            own = s.starts(sig)
+            starts = [_perturbed(Cause(s, s.normalise(st))) for st in own[:s.max_starts] + self.line_starts(s, own)]
             # a harmonic in quadrature too: the pair gives its best amplitude and phase by least squares
             quads = [_quadrature(c) for c in starts] if s.harmonic else []
             new = [c for c in starts + quads if _effect_key(c) not in self.effects]
@@ -119,6 +123,29 @@ class _Run:
             if c.name not in best or chi < best[c.name][0]:
                 best[c.name] = (chi, c)
         return sorted(best.values(), key=lambda t: t[0])
+
+    def line_starts(self, s: EffectSpec, own: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+        """Starts of a harmonic effect at the remaining line(s) (remaining_lines) that its own
+        starts do not already hold: its first start moved to that frequency or order."""
+        if not s.harmonic or not own or not self.remaining:
+            return []
+        names = {q.name for q in s.parameters}
+        out: list[dict[str, Any]] = []
+        for unit, value in self.remaining:
+            key = "frequency_hz" if unit == "hz" else "order"
+            if key not in names:
+                continue
+            q = s.parameter(key)
+            v = float(round(value)) if q.kind == "int" else float(value)
+            if not q.low <= v <= q.high:
+                continue
+            st = {k: x for k, x in own[0].items() if k not in ("frequency_hz", "order")}
+            st[key] = int(v) if q.kind == "int" else v
+            near = [o for o in list(own) + out if key in o and abs(float(o[key]) - v) <= 2e-3 * max(abs(v), 1.0)
+                    and o.get("shaft") == st.get("shaft")]
+            if not near:
+                out.append(st)
+        return out
 
     def _effect(self, c: Cause, blocks: Sequence) -> np.ndarray:
         """Whitened change of the residual that start ``c`` makes (its stored effect, scaled to its
@@ -356,6 +383,61 @@ def line_check(problem: Problem, causes: Sequence[Cause], k: int,
         if pa > worst[0]:
             worst = (pa, problem.recs[b.rec].file, f)
     return LineCheck(c.name, dict(c.params), left, without, bins, worst[1], worst[2])
+
+
+REMAINING_MESH_HARMONICS = 3   # sidebands of a remaining line are sought around this many mesh harmonics
+
+
+def remaining_lines(problem: Problem, res: dict[int, np.ndarray | None]) -> list[tuple[str, float]]:
+    """Where what remains has its strongest line (compare.strongest_line on the training records),
+    as the frequencies and orders a harmonic cause could make it from: the line itself (in Hz and
+    as a pinion order; none for a line on a mesh harmonic) and, when it sits beside one, its distance from it (a ripple or
+    runout seen only through the sidebands it modulates onto the mesh response, its own line below
+    the band). Each refined on every training record at once (refine_line). [("hz"|"order", value)]."""
+    z1 = int(problem.model["gear.teeth"][0])
+    line = strongest_line(res, problem.train_blocks, problem.recs, z1)
+    if line is None or line["minus_ln_p"] < WHITE_LIMIT or line["mesh_harmonic"] is not None:
+        return []   # a line on a mesh harmonic: the calibrations' (and the effects' own) starts are there
+    rec = next(r for r in problem.recs if r.file == line["file"])
+    f, f1 = float(line["frequency_hz"]), rec.rpm / 60.0
+    k = round(f / (z1 * f1))
+    out: list[tuple[str, float]] = []
+    for unit in ("hz", "order"):
+        u = 1.0 if unit == "hz" else f1
+        out.append((unit, refine_line(problem, res, f / u, unit, (0,), rec.revolutions)))
+        d = abs(f - k * z1 * f1)
+        if k >= 1 and d / f1 > 0.5:
+            ks = tuple(range(1, REMAINING_MESH_HARMONICS + 1))
+            out.append((unit, refine_line(problem, res, d / u, unit, ks, rec.revolutions)))
+    return out
+
+
+def refine_line(problem: Problem, res: dict[int, np.ndarray | None], centre: float, unit: str,
+                mesh_harmonics: Sequence[int], revolutions: float) -> float:
+    """The line (Hz, or pinion order when ``unit`` is "order") near ``centre`` that holds most of
+    the training residuals' noise-weighted power, as a line of its own (``mesh_harmonics`` (0,))
+    or as sidebands k z1 ± it of the mesh harmonics k: a scan of +-1.5 bins of the record the line
+    was read from (``revolutions`` long), 1/16 bin apart."""
+    z1 = int(problem.model["gear.teeth"][0])
+    idx = [i for i in problem.train_idx if res.get(i) is not None]
+    f1s = {i: problem.recs[i].rpm / 60.0 for i in idx}
+    bin_width = (1.0 / (revolutions / f1s[idx[0]])) if unit == "hz" else 1.0 / revolutions
+    grid = centre + bin_width * np.arange(-24, 25) / 16.0
+    grid = grid[grid > 0]
+    power = np.zeros(grid.size)
+    for i in idx:
+        r = problem.recs[i]
+        u = 1.0 if unit == "hz" else f1s[i]
+        x = (res[i] - np.mean(res[i])) * np.hanning(res[i].size)
+        w = 1.0 / float(np.mean(r.noise.level)) if r.noise is not None else 1.0
+        for k in mesh_harmonics:
+            for sign in ((1.0,) if k == 0 else (1.0, -1.0)):
+                f = k * z1 * f1s[i] + sign * grid * u
+                ok = (f > r.band_hz[0]) & (f < r.band_hz[1])
+                if ok.any():
+                    e = np.exp(-2j * np.pi * np.outer(f[ok], r.t))
+                    power[ok] += w * np.abs(e @ x) ** 2
+    return float(grid[int(np.argmax(power))]) if power.any() else centre
 
 
 def _accepted(held_before: Fitness, train_before: Fitness, held: Fitness, train: Fitness, c: Cause) -> bool:
