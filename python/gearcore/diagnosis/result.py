@@ -176,8 +176,7 @@ class Diagnosis:
     @classmethod
     def build(cls, problem: "Problem", causes: Sequence["Cause"], run: Any, wall_s: float, level_limit: float,
               white_limit: float) -> "Diagnosis":
-        stages: list[list["Cause"]] = [list(causes[:k]) for k in range(len(causes) + 1)]
-        res = problem.residuals_many(stages, problem.all_idx)
+        res = _stage_residuals(problem, causes, getattr(run, "stage_residuals", {}))
         fit_all = [fitness(r, problem.blocks) for r in res]
         fit_held = [fitness(r, problem.held_blocks) for r in res]
         white = [whiteness(r, problem.blocks) for r in res]
@@ -229,6 +228,16 @@ class Diagnosis:
         from . import figures
 
         return figures.speed(self, path)
+
+
+def _stage_residuals(problem: "Problem", causes: Sequence["Cause"], kept: dict[int, Any]) -> list[Any]:
+    """The residual on every record with the first k causes, k = 0 .. len(causes): those the
+    selection kept (the first k causes as they stood when the next was sought; the last, all
+    causes at their final values), the others simulated (one batch)."""
+    missing = [k for k in range(len(causes) + 1) if k not in kept]
+    made = problem.residuals_many([list(causes[:k]) for k in missing], problem.all_idx) if missing else []
+    got = dict(zip(missing, made))
+    return [kept[k] if k in kept else got[k] for k in range(len(causes) + 1)]
 
 
 def _speed(r: Any) -> dict[str, Any]:

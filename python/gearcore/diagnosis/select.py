@@ -64,6 +64,9 @@ class _Run:
         self.cannot_belong: list[LineCheck] = []
         #: the remaining line as ("hz" | "order", value) hypotheses of the current step (remaining_lines)
         self.remaining: list[tuple[str, float]] = []
+        #: residuals (every record) with the first k causes, as they stood when the (k+1)-th was
+        #: sought: the report's stages, kept so that it simulates nothing again
+        self.stage_residuals: dict[int, dict[int, np.ndarray | None]] = {}
         #: screened starts' effects on the screening records: start key -> (its linear value, residual change)
         self.effects: dict[tuple, tuple[float, dict[int, np.ndarray]]] = {}
 
@@ -96,6 +99,8 @@ class _Run:
                 continue
             own = s.starts(sig)
             starts = [_perturbed(Cause(s, s.normalise(st))) for st in own[:s.max_starts] + self.line_starts(s, own)]
+            starts += [Cause(s, s.normalise(st)) for st in _calibration_starts(s, own)]
+            nominal = _calibration_nominal(s, own)
             # a harmonic in quadrature too: the pair gives its best amplitude and phase by least squares
             quads = [_quadrature(c) for c in starts] if s.harmonic else []
             new = [c for c in starts + quads if _effect_key(c) not in self.effects]
@@ -117,7 +122,7 @@ class _Run:
                 dd = float(d @ d)
                 alpha = float(r0 @ d) / dd if dd > 0 else 0.0
                 chi = float(r0 @ r0) - alpha * float(r0 @ d)   # chi2 left by its best multiple
-                scored.append((chi, _scaled(c, alpha)))
+                scored.append((chi, _scaled(c, alpha, nominal=nominal)))
         best: dict[str, tuple[float, Cause]] = {}
         for chi, c in scored:
             if c.name not in best or chi < best[c.name][0]:
@@ -251,6 +256,7 @@ class _Run:
                 moved = True
         if moved:
             self.stage("refining the speeds")
+            self.stage_residuals.clear()
             self.p.ev.cache.clear()
             self.effects.clear()
             self.p.memory.clear()
@@ -270,6 +276,7 @@ class _Run:
         causes: list[Cause] = []
         for _ in range(MAX_CAUSES):
             res = self.p.residuals(causes, self.p.all_idx)
+            self.stage_residuals[len(causes)] = res
             if _at_floor(fitness(res, self.p.blocks), whiteness(res, self.p.blocks)):
                 break
             new = self.step(causes)
@@ -293,6 +300,7 @@ class _Run:
                     c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items() if k.startswith(c.name + ".")}
                 if not self.holds_its_own(causes):
                     causes = before
+                    self.stage_residuals = {k: r for k, r in self.stage_residuals.items() if k <= len(causes)}
                     _noise_floors(self.p, self.warnings.append, causes)
                     break
         return causes
@@ -465,10 +473,37 @@ def _quadrature(c: Cause) -> Cause:
     return c.copy({**c.params, ph: math.remainder(float(c.params.get(ph, 0.0)) + 0.5 * math.pi, 2 * math.pi)})
 
 
-def _scaled(c: Cause, alpha: float, turn: float = 0.0) -> Cause:
+CALIBRATION_SPAN = 0.15    # a calibration is screened from its nominal too at +-15 % (clipped to its range)
+
+
+def _calibration_nominal(s: EffectSpec, own: Sequence[dict[str, Any]]) -> float | None:
+    """A one-parameter calibration's nominal value (its own start), else None."""
+    if s.overrides is None or len(s.parameters) != 1 or s.linear_scale or not own:
+        return None
+    v = own[0].get(s.parameters[0].name)
+    return float(v) if isinstance(v, (int, float)) else None
+
+
+def _calibration_starts(s: EffectSpec, own: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Starts of a one-parameter calibration CALIBRATION_SPAN either side of its nominal: a change
+    of 20-30 % (a mesh stiffness, a contact exponent) moves a resonance, and the response to a 2 %
+    step from the nominal then points the wrong way; a step of the change's own size does not."""
+    nominal = _calibration_nominal(s, own)
+    if nominal is None or nominal == 0.0:
+        return []
+    q = s.parameters[0]
+    out = []
+    for sign in (-1.0, 1.0):
+        v = float(np.clip(nominal * (1.0 + sign * CALIBRATION_SPAN), q.low, q.high))
+        if abs(v - nominal) > 0.5 * CALIBRATION_SPAN * abs(nominal):
+            out.append({q.name: v})
+    return out
+
+
+def _scaled(c: Cause, alpha: float, turn: float = 0.0, nominal: float | None = None) -> Cause:
     """The start moved to the best multiple ``alpha`` of its effect (the screening's linearisation):
     its depth or amplitude times alpha (a harmonic's phase turned by ``turn``), or a calibration's
-    step from the nominal times alpha."""
+    step from the nominal (``nominal``, by default the start less _perturbed's 2 %) times alpha."""
     p = dict(c.params)
     if not math.isfinite(alpha) or alpha == 0.0:
         return c
@@ -487,7 +522,8 @@ def _scaled(c: Cause, alpha: float, turn: float = 0.0) -> Cause:
         return c.copy(p)
     if c.spec.overrides is not None and len(c.spec.parameters) == 1 and c.spec.parameters[0].name in p:
         q = c.spec.parameters[0]
-        nominal = float(p[q.name]) / 1.02   # _perturbed moved the nominal start by 2 %
+        if nominal is None:
+            nominal = float(p[q.name]) / 1.02   # _perturbed moved the nominal start by 2 %
         p[q.name] = float(np.clip(nominal + min(max(alpha, -10.0), 10.0) * (float(p[q.name]) - nominal), q.low, q.high))
         return c.copy(p)
     return c

@@ -1,0 +1,91 @@
+"""The forward selection's verdicts (gearcore.diagnosis.select): a line the catalogue cannot make
+is not named as a catalogue cause, and a second cause seen only through the line it leaves is
+found. The truths come through the rig chain of diagnosis_cases (speed error, drift, coloured
+noise) and differ in form from what the diagnosis fits."""
+from __future__ import annotations
+
+import json
+
+import gearcore
+import pytest
+from diagnosis_cases import make_set
+from gearcore.diagnosis import diagnose
+from gearcore.diagnosis.select import line_hz
+from gearcore.diagnosis.fit import Cause
+from gearcore.diagnosis.registry import spec
+
+
+def _mesh_te_keys(scale: float, phase: float) -> dict:
+    """The static TE's first mesh harmonic scaled and shifted: outside the catalogue (no effect
+    changes the mesh-order static TE; a torque ripple at the mesh order only resembles it, and its
+    response grows with the load where the TE's does not)."""
+    m = gearcore.load_model("chen2014")
+    h, ph = list(m["te.mesh_orders_rad"]), list(m["te.mesh_phases_rad"])
+    h[0] *= scale
+    ph[0] += phase
+    return {"te.mesh_orders_rad": h, "te.mesh_phases_rad": ph}
+
+
+def test_line_hz_of_harmonic_causes():
+    m = gearcore.load_model("chen2014")
+    ripple_hz = Cause(spec("torque_ripple"), {"frequency_hz": 47.3, "amplitude": 0.01, "phase": 0.0})
+    ripple_order = Cause(spec("torque_ripple"), {"order": 2.5, "amplitude": 0.01, "phase": 0.0})
+    runout_gear = Cause(spec("runout"), {"order": 3, "amplitude": 1e-6, "phase": 0.0, "shaft": "gear"})
+    damping = Cause(spec("damping"), {"xi": 0.08})
+    z1, z2 = (int(z) for z in m["gear.teeth"])
+    assert line_hz(ripple_hz, m, 1200.0) == 47.3
+    assert line_hz(ripple_order, m, 1200.0) == pytest.approx(2.5 * 20.0)
+    assert line_hz(runout_gear, m, 1200.0) == pytest.approx(3 * 20.0 * z1 / z2)
+    assert line_hz(damping, m, 1200.0) is None
+
+
+def test_mesh_te_error_outside_the_catalogue_is_not_named(tmp_path):
+    # at two loads: a torque ripple at the mesh order can follow the TE's line at one load only
+    path = make_set(tmp_path / "set", keys=_mesh_te_keys(1.6, 0.3), speeds=(900.0, 1500.0, 2100.0),
+                    torques=(500.0, 5000.0))
+    d = diagnose(path, workers=2)
+    doc = json.loads(d.to_json())
+    assert doc["causes"] == [], doc["causes"]
+    assert doc["verdict"] == "unexplained" and doc["complete"] is False
+    line = doc["details"]["remaining_line"]
+    assert line is not None and line["mesh_harmonic"] == 1
+    tried = doc["details"]["cannot_belong"]
+    assert [c["effect"] for c in tried] == ["torque_ripple"]
+    assert tried[0]["line_left"] > 0.15 and abs(tried[0]["parameters"]["order"] - 61) < 0.1
+    assert "cannot belong" in d.explain()
+
+
+def test_second_cause_found_from_the_remaining_line(tmp_path):
+    # a ripple below the band's lowest line (records of two revolutions): seen only through the
+    # sidebands it puts on the mesh harmonics, found at the line the contact exponent leaves
+    path = make_set(tmp_path / "set", causes=[("contact_exponent", {"n": 1.37}),
+                                               ("torque_ripple", {"frequency_hz": 7.3, "amplitude": 0.04,
+                                                                  "phase": 1.2})])
+    d = diagnose(path, workers=2)
+    found = {c["effect"]: c["parameters"] for c in d.causes}
+    assert set(found) == {"contact_exponent", "torque_ripple"}, found
+    assert found["torque_ripple"]["frequency_hz"] == pytest.approx(7.3, rel=0.01)
+    assert found["torque_ripple"]["amplitude"] == pytest.approx(0.04, rel=0.1)
+    assert found["contact_exponent"]["n"] == pytest.approx(1.37, rel=0.05)
+    assert d.cannot_belong == []
+
+
+def test_report_stages_are_not_simulated_again(tmp_path, monkeypatch):
+    # the residual after each cause comes from the selection: building the verdict simulates nothing
+    from gearcore.diagnosis import result
+
+    path = make_set(tmp_path / "set", causes=[("torque_ripple", {"frequency_hz": 83.0, "amplitude": 0.03,
+                                                                 "phase": 0.4})], speeds=(900.0, 1500.0, 2100.0))
+    calls = {}
+    build = result.Diagnosis.build.__func__
+
+    def counting(cls, problem, causes, run, *a, **k):
+        before = problem.ev.calls
+        out = build(cls, problem, causes, run, *a, **k)
+        calls["build"] = problem.ev.calls - before
+        return out
+    monkeypatch.setattr(result.Diagnosis, "build", classmethod(counting))
+    d = diagnose(path, workers=2)
+    assert [c["effect"] for c in d.causes] == ["torque_ripple"]
+    assert calls["build"] == 0
+    assert len(d.data["residuals"]) == 2 and d.level["extended"] < d.level["nominal"]
