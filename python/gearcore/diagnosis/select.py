@@ -425,7 +425,8 @@ def refine_line(problem: Problem, res: dict[int, np.ndarray | None], centre: flo
     """The line (Hz, or pinion order when ``unit`` is "order") near ``centre`` that holds most of
     the training residuals' noise-weighted power, as a line of its own (``mesh_harmonics`` (0,))
     or as sidebands k z1 ± it of the mesh harmonics k: a scan of +-1.5 bins of the record the line
-    was read from (``revolutions`` long), 1/16 bin apart."""
+    was read from (``revolutions`` long), 1/16 bin apart; ``centre`` itself where no record resolves
+    the sidebands from the mesh line."""
     z1 = int(problem.model["gear.teeth"][0])
     idx = [i for i in problem.train_idx if res.get(i) is not None]
     f1s = {i: problem.recs[i].rpm / 60.0 for i in idx}
@@ -442,6 +443,8 @@ def refine_line(problem: Problem, res: dict[int, np.ndarray | None], centre: flo
             for sign in ((1.0,) if k == 0 else (1.0, -1.0)):
                 f = k * z1 * f1s[i] + sign * grid * u
                 ok = (f > r.band_hz[0]) & (f < r.band_hz[1])
+                if k:   # within the Hann main lobe (2 bins) of the mesh line: its leakage, not a sideband
+                    ok &= grid * u > 2.0 * r.fs / r.t.size
                 if ok.any():
                     e = np.exp(-2j * np.pi * np.outer(f[ok], r.t))
                     power[ok] += w * np.abs(e @ x) ** 2
