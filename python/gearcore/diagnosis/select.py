@@ -99,35 +99,47 @@ class _Run:
                 continue
             own = s.starts(sig)
             starts = [_perturbed(Cause(s, s.normalise(st))) for st in own[:s.max_starts] + self.line_starts(s, own)]
-            starts += [Cause(s, s.normalise(st)) for st in _calibration_starts(s, own)]
             nominal = _calibration_nominal(s, own)
-            # a harmonic in quadrature too: the pair gives its best amplitude and phase by least squares
-            quads = [_quadrature(c) for c in starts] if s.harmonic else []
-            new = [c for c in starts + quads if _effect_key(c) not in self.effects]
-            outs = self.p.residuals_many([causes + [c] for c in new], subset)
-            for c, res in zip(new, outs):
-                if all(res[i] is not None for i in subset):
-                    self.effects[_effect_key(c)] = (_linear_value(c), {i: res[i] - base_res[i] for i in subset})
-            for n, c in enumerate(starts):
-                if _effect_key(c) not in self.effects:
-                    continue
-                d = self._effect(c, blocks)   # the start's effect, linearised
-                if quads and _effect_key(quads[n]) in self.effects:
-                    D = np.column_stack([d, self._effect(quads[n], blocks)])
-                    a, *_ = np.linalg.lstsq(D, r0, rcond=None)
-                    left = r0 - D @ a
-                    amp = math.hypot(a[0], a[1])   # a0 sin(.) + a1 cos(.) = amp sin(. + atan2(a1, a0))
-                    scored.append((float(left @ left), _scaled(c, amp, turn=math.atan2(a[1], a[0]))))
-                    continue
-                dd = float(d @ d)
-                alpha = float(r0 @ d) / dd if dd > 0 else 0.0
-                chi = float(r0 @ r0) - alpha * float(r0 @ d)   # chi2 left by its best multiple
-                scored.append((chi, _scaled(c, alpha, nominal=nominal)))
+            found = self._score_starts(causes, subset, base_res, blocks, r0, starts, nominal)
+            if nominal is not None and any(abs(alpha) >= CALIBRATION_NONLINEAR for _, _, alpha in found):
+                # a 2 % step's best multiple this large: a change beyond its linear range, screened
+                # again from starts of the change's own size
+                extra = [Cause(s, s.normalise(st)) for st in _calibration_starts(s, own)]
+                found += self._score_starts(causes, subset, base_res, blocks, r0, extra, nominal)
+            scored += [(chi, c) for chi, c, _ in found]
         best: dict[str, tuple[float, Cause]] = {}
         for chi, c in scored:
             if c.name not in best or chi < best[c.name][0]:
                 best[c.name] = (chi, c)
         return sorted(best.values(), key=lambda t: t[0])
+
+    def _score_starts(self, causes: Sequence[Cause], subset: Sequence[int], base_res: dict, blocks: Sequence,
+                      r0: np.ndarray, starts: Sequence[Cause], nominal: float | None) -> list[tuple[float, Cause, float]]:
+        """(chi2 left, the start at its best multiple, that multiple) of each start: simulated on
+        the screening records unless its effect is known (a harmonic with its quadrature)."""
+        quads = [_quadrature(c) for c in starts] if starts and starts[0].spec.harmonic else []
+        new = [c for c in list(starts) + quads if _effect_key(c) not in self.effects]
+        outs = self.p.residuals_many([list(causes) + [c] for c in new], subset)
+        for c, res in zip(new, outs):
+            if all(res[i] is not None for i in subset):
+                self.effects[_effect_key(c)] = (_linear_value(c), {i: res[i] - base_res[i] for i in subset})
+        scored = []
+        for n, c in enumerate(starts):
+            if _effect_key(c) not in self.effects:
+                continue
+            d = self._effect(c, blocks)   # the start's effect, linearised
+            if quads and _effect_key(quads[n]) in self.effects:
+                D = np.column_stack([d, self._effect(quads[n], blocks)])
+                a, *_ = np.linalg.lstsq(D, r0, rcond=None)
+                left = r0 - D @ a
+                amp = math.hypot(a[0], a[1])   # a0 sin(.) + a1 cos(.) = amp sin(. + atan2(a1, a0))
+                scored.append((float(left @ left), _scaled(c, amp, turn=math.atan2(a[1], a[0])), amp))
+                continue
+            dd = float(d @ d)
+            alpha = float(r0 @ d) / dd if dd > 0 else 0.0
+            chi = float(r0 @ r0) - alpha * float(r0 @ d)   # chi2 left by its best multiple
+            scored.append((chi, _scaled(c, alpha, nominal=nominal), alpha))
+        return scored
 
     def line_starts(self, s: EffectSpec, own: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
         """Starts of a harmonic effect at the remaining line(s) (remaining_lines) that its own
@@ -476,7 +488,8 @@ def _quadrature(c: Cause) -> Cause:
     return c.copy({**c.params, ph: math.remainder(float(c.params.get(ph, 0.0)) + 0.5 * math.pi, 2 * math.pi)})
 
 
-CALIBRATION_SPAN = 0.15    # a calibration is screened from its nominal too at +-15 % (clipped to its range)
+CALIBRATION_SPAN = 0.15    # a calibration is screened from its nominal too at +-15 % (clipped to its range) ...
+CALIBRATION_NONLINEAR = 5.0  # ... when the best multiple of its 2 % step is at least this (a 10 % change)
 
 
 def _calibration_nominal(s: EffectSpec, own: Sequence[dict[str, Any]]) -> float | None:
