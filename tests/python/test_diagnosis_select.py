@@ -104,3 +104,20 @@ def test_report_stages_are_not_simulated_again(tmp_path, monkeypatch):
     assert [c["effect"] for c in d.causes] == ["torque_ripple"]
     assert calls["build"] == 0
     assert len(d.data["residuals"]) == 2 and d.level["extended"] < d.level["nominal"]
+
+
+def test_calibration_at_its_nominal_is_not_named():
+    # a damping 0.3 % off the nominal: within the noise of what the data can tell, not a cause
+    from types import SimpleNamespace
+
+    from gearcore.diagnosis import select
+
+    run = select._Run.__new__(select._Run)
+    run.warnings = []
+    sig = SimpleNamespace(model=gearcore.load_model("chen2014"))
+    xi0 = float(sig.model["mesh.damping_ratio"])
+    near = Cause(spec("damping"), {"xi": xi0 * 1.003}, heldout_gain=0.05)
+    far = Cause(spec("damping"), {"xi": xi0 * 1.2}, heldout_gain=0.05)
+    ripple = Cause(spec("torque_ripple"), {"frequency_hz": 80.0, "amplitude": 1e-4, "phase": 0.0})
+    assert not run.off_nominal(sig, near) and "within 1 % of its nominal" in run.warnings[0]
+    assert run.off_nominal(sig, far) and run.off_nominal(sig, ripple)

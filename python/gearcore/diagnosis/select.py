@@ -41,6 +41,7 @@ COARSE_MIN_RECORDS = 8     # fits iterate on every other training record from th
 FIT_FRACTION = 0.3         # nor one (model-side) removing < 30 % of what the best candidate removes
 LINE_LEFT_MAX = 0.15       # a harmonic cause leaving more of its own line than this (fitted) cannot make it ...
 LINE_FLOOR = 10.0          # ... when what it leaves there is above this many times the noise per bin
+NOMINAL_RESOLUTION = 0.01  # a calibration fitted closer than 1 % to its nominal is not a cause
 
 Progress = Callable[[str, int, int], None]   # (stage, simulations done, simulations expected)
 
@@ -215,7 +216,7 @@ class _Run:
         for n, (held, train, best) in enumerate(fits):
             if not _accepted(held_before, train_before, held, train, best):
                 return None   # the best left fails the acceptance: so do the others (larger chi2)
-            if self.belongs(causes, best):
+            if self.belongs(causes, best) and self.off_nominal(sig, best):
                 break
         else:
             return None
@@ -225,6 +226,24 @@ class _Run:
                 self.separating[f"{best.name}/{other.name}"] = best.spec.lookalikes.get(
                     other.name, other.spec.lookalikes.get(best.name, "another operating point (speed or load)"))
         return best
+
+    def off_nominal(self, sig: Signature, c: Cause) -> bool:
+        """Whether a one-parameter calibration moved from its nominal by at least NOMINAL_RESOLUTION
+        (relative). Closer, the data cannot tell it from the nominal model at the precision it is
+        judged by (5 %); what it fits is the mismatch of another cause's form (a mesh stiffness
+        fitted 0.1 % off beside a ripple it lacks), and it is not named (said in the warnings)."""
+        if not _is_calibration(c.spec):
+            return True
+        nominal = _calibration_nominal(c.spec, c.spec.starts(sig))
+        if nominal is None or nominal == 0.0:
+            return True
+        value = float(c.params[c.spec.parameters[0].name])
+        if abs(value / nominal - 1.0) >= NOMINAL_RESOLUTION:
+            return True
+        self.warnings.append(
+            f"{c.name} fitted at {params_text(c.params)}, within {100 * NOMINAL_RESOLUTION:.0f} % of its nominal "
+            f"{nominal:.4g} (held-out gain {c.heldout_gain:.3g}): not named, what it fits is another form's mismatch")
+        return False
 
     def belongs(self, causes: Sequence[Cause], c: Cause) -> bool:
         """Whether a harmonic cause's form can be what makes its own line (line_check): fitted, it
@@ -492,9 +511,14 @@ CALIBRATION_SPAN = 0.15    # a calibration is screened from its nominal too at +
 CALIBRATION_NONLINEAR = 5.0  # ... when the best multiple of its 2 % step is at least this (a 10 % change)
 
 
+def _is_calibration(s: EffectSpec) -> bool:
+    """A model number off by a factor or of another value: one parameter, no line, no depth."""
+    return s.overrides is not None and len(s.parameters) == 1 and not s.linear_scale and not s.harmonic
+
+
 def _calibration_nominal(s: EffectSpec, own: Sequence[dict[str, Any]]) -> float | None:
     """A one-parameter calibration's nominal value (its own start), else None."""
-    if s.overrides is None or len(s.parameters) != 1 or s.linear_scale or not own:
+    if not _is_calibration(s) or not own:
         return None
     v = own[0].get(s.parameters[0].name)
     return float(v) if isinstance(v, (int, float)) else None
