@@ -20,7 +20,8 @@ import numpy as np
 from ..data.measurement import MeasurementSet, read_measurement
 from ..model import Model, load_model
 from ..simulate import SolverError
-from .compare import Evaluator, Fitness, align_zero, strongest_line, fitness, make_blocks, measure_speeds, prepare, reweight, whiteness
+from .compare import (Evaluator, Fitness, align_zero, fitness, make_blocks, measure_speeds, prepare, reweight,
+                      strongest_line, whiteness)
 from .fit import Cause, Problem, below_mesh_order, levenberg_marquardt, whitened_vector
 from .registry import EffectSpec, choose_names, spec
 from .result import Diagnosis, StepRecord, params_text
