@@ -469,7 +469,10 @@ def refine_line(problem: Problem, res: dict[int, np.ndarray | None], centre: flo
     for i in idx:
         r = problem.recs[i]
         u = 1.0 if unit == "hz" else f1s[i]
-        x = (res[i] - np.mean(res[i])) * np.hanning(res[i].size)
+        n = res[i].size
+        pad = int(2 ** math.ceil(math.log2(16 * n)))   # the periodogram 1/16 bin apart, read by interpolation
+        spectrum = np.abs(np.fft.rfft((res[i] - np.mean(res[i])) * np.hanning(n), n=pad)) ** 2
+        axis = np.fft.rfftfreq(pad, 1.0 / r.fs)
         w = 1.0 / float(np.mean(r.noise.level)) if r.noise is not None else 1.0
         for k in mesh_harmonics:
             for sign in ((1.0,) if k == 0 else (1.0, -1.0)):
@@ -478,8 +481,7 @@ def refine_line(problem: Problem, res: dict[int, np.ndarray | None], centre: flo
                 if k:   # within the Hann main lobe (2 bins) of the mesh line: its leakage, not a sideband
                     ok &= grid * u > 2.0 * r.fs / r.t.size
                 if ok.any():
-                    e = np.exp(-2j * np.pi * np.outer(f[ok], r.t))
-                    power[ok] += w * np.abs(e @ x) ** 2
+                    power[ok] += w * np.interp(f[ok], axis, spectrum)
     return float(grid[int(np.argmax(power))]) if power.any() else centre
 
 
