@@ -11,15 +11,17 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from ..data.measurement import MeasurementSet, read_measurement
 from ..model import Model, load_model
 from ..simulate import SolverError
-from .compare import Evaluator, Fitness, align_zero, fitness, make_blocks, measure_speeds, prepare, reweight, whiteness
+from .compare import (Evaluator, Fitness, align_zero, fitness, make_blocks, measure_speeds, prepare, reweight,
+                      strongest_line, whiteness)
 from .fit import Cause, Problem, below_mesh_order, levenberg_marquardt, whitened_vector
 from .registry import EffectSpec, choose_names, spec
 from .result import Diagnosis, StepRecord, params_text
@@ -38,6 +40,9 @@ MIN_SCREEN_GAIN = 0.02     # a candidate whose screening removes < 2 % of the ch
 LOW_BAND_ORDERS = 8        # a low-band refit needs this many orders of the effect's shaft in its band
 COARSE_MIN_RECORDS = 8     # fits iterate on every other training record from this many on
 FIT_FRACTION = 0.3         # nor one (model-side) removing < 30 % of what the best candidate removes
+LINE_LEFT_MAX = 0.15       # a harmonic cause leaving more of its own line than this (fitted) cannot make it ...
+LINE_FLOOR = 10.0          # ... when what it leaves there is above this many times the noise per bin
+NOMINAL_RESOLUTION = 0.01  # a calibration fitted closer than 1 % to its nominal is not a cause
 
 Progress = Callable[[str, int, int], None]   # (stage, simulations done, simulations expected)
 
@@ -57,6 +62,13 @@ class _Run:
         self.indistinguishable: list[list[str]] = []
         self.separating: dict[str, str] = {}
         self.screen_subset: list[int] = []
+        #: harmonic causes that fitted their line's frequency but not its form (belongs)
+        self.cannot_belong: list[LineCheck] = []
+        #: the remaining line as ("hz" | "order", value) hypotheses of the current step (remaining_lines)
+        self.remaining: list[tuple[str, float]] = []
+        #: residuals (every record) with the first k causes, as they stood when the (k+1)-th was
+        #: sought: the report's stages, kept so that it simulates nothing again
+        self.stage_residuals: dict[int, dict[int, np.ndarray | None]] = {}
         #: screened starts' effects on the screening records: start key -> (its linear value, residual change)
         self.effects: dict[tuple, tuple[float, dict[int, np.ndarray]]] = {}
 
@@ -76,6 +88,7 @@ class _Run:
         records the nominal misses most. A start's effect (its residual minus the base's) is kept
         and serves the later steps too (effects of small causes add): only new starts are simulated."""
         base_res = self.p.residuals(causes, self.p.train_idx)
+        self.remaining = remaining_lines(self.p, base_res)
         if not self.screen_subset:
             self.screen_subset = sorted(self.p.train_idx, key=lambda i: -float(np.mean(base_res[i] ** 2)))[:SCREEN_RECORDS]
         subset = self.screen_subset
@@ -86,34 +99,72 @@ class _Run:
         for s in self.specs:
             if s.name in {c.name for c in causes} or s.name in self.not_identifiable:
                 continue
-            starts = [_perturbed(Cause(s, s.normalise(st))) for st in s.starts(sig)[:s.max_starts]]
-            # a harmonic in quadrature too: the pair gives its best amplitude and phase by least squares
-            quads = [_quadrature(c) for c in starts] if s.harmonic else []
-            new = [c for c in starts + quads if _effect_key(c) not in self.effects]
-            outs = self.p.residuals_many([causes + [c] for c in new], subset)
-            for c, res in zip(new, outs):
-                if all(res[i] is not None for i in subset):
-                    self.effects[_effect_key(c)] = (_linear_value(c), {i: res[i] - base_res[i] for i in subset})
-            for n, c in enumerate(starts):
-                if _effect_key(c) not in self.effects:
-                    continue
-                d = self._effect(c, blocks)   # the start's effect, linearised
-                if quads and _effect_key(quads[n]) in self.effects:
-                    D = np.column_stack([d, self._effect(quads[n], blocks)])
-                    a, *_ = np.linalg.lstsq(D, r0, rcond=None)
-                    left = r0 - D @ a
-                    amp = math.hypot(a[0], a[1])   # a0 sin(.) + a1 cos(.) = amp sin(. + atan2(a1, a0))
-                    scored.append((float(left @ left), _scaled(c, amp, turn=math.atan2(a[1], a[0]))))
-                    continue
-                dd = float(d @ d)
-                alpha = float(r0 @ d) / dd if dd > 0 else 0.0
-                chi = float(r0 @ r0) - alpha * float(r0 @ d)   # chi2 left by its best multiple
-                scored.append((chi, _scaled(c, alpha)))
+            own = s.starts(sig)
+            starts = [_perturbed(Cause(s, s.normalise(st))) for st in own[:s.max_starts] + self.line_starts(s, own)]
+            nominal = _calibration_nominal(s, own)
+            found = self._score_starts(causes, subset, base_res, blocks, r0, starts, nominal)
+            if nominal is not None and any(abs(alpha) >= CALIBRATION_NONLINEAR for _, _, alpha in found):
+                # a 2 % step's best multiple this large: a change beyond its linear range, screened
+                # again from starts of the change's own size
+                extra = [Cause(s, s.normalise(st)) for st in _calibration_starts(s, own)]
+                found += self._score_starts(causes, subset, base_res, blocks, r0, extra, nominal)
+            scored += [(chi, c) for chi, c, _ in found]
         best: dict[str, tuple[float, Cause]] = {}
         for chi, c in scored:
             if c.name not in best or chi < best[c.name][0]:
                 best[c.name] = (chi, c)
         return sorted(best.values(), key=lambda t: t[0])
+
+    def _score_starts(self, causes: Sequence[Cause], subset: Sequence[int], base_res: dict, blocks: Sequence,
+                      r0: np.ndarray, starts: Sequence[Cause], nominal: float | None) -> list[tuple[float, Cause, float]]:
+        """(chi2 left, the start at its best multiple, that multiple) of each start: simulated on
+        the screening records unless its effect is known (a harmonic with its quadrature)."""
+        quads = [_quadrature(c) for c in starts] if starts and starts[0].spec.harmonic else []
+        new = [c for c in list(starts) + quads if _effect_key(c) not in self.effects]
+        outs = self.p.residuals_many([list(causes) + [c] for c in new], subset)
+        for c, res in zip(new, outs):
+            if all(res[i] is not None for i in subset):
+                self.effects[_effect_key(c)] = (_linear_value(c), {i: res[i] - base_res[i] for i in subset})
+        scored = []
+        for n, c in enumerate(starts):
+            if _effect_key(c) not in self.effects:
+                continue
+            d = self._effect(c, blocks)   # the start's effect, linearised
+            if quads and _effect_key(quads[n]) in self.effects:
+                D = np.column_stack([d, self._effect(quads[n], blocks)])
+                a, *_ = np.linalg.lstsq(D, r0, rcond=None)
+                left = r0 - D @ a
+                amp = math.hypot(a[0], a[1])   # a0 sin(.) + a1 cos(.) = amp sin(. + atan2(a1, a0))
+                scored.append((float(left @ left), _scaled(c, amp, turn=math.atan2(a[1], a[0])), amp))
+                continue
+            dd = float(d @ d)
+            alpha = float(r0 @ d) / dd if dd > 0 else 0.0
+            chi = float(r0 @ r0) - alpha * float(r0 @ d)   # chi2 left by its best multiple
+            scored.append((chi, _scaled(c, alpha, nominal=nominal), alpha))
+        return scored
+
+    def line_starts(self, s: EffectSpec, own: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+        """Starts of a harmonic effect at the remaining line(s) (remaining_lines) that its own
+        starts do not already hold: its first start moved to that frequency or order."""
+        if not s.harmonic or not own or not self.remaining:
+            return []
+        names = {q.name for q in s.parameters}
+        out: list[dict[str, Any]] = []
+        for unit, value in self.remaining:
+            key = "frequency_hz" if unit == "hz" else "order"
+            if key not in names:
+                continue
+            q = s.parameter(key)
+            v = float(round(value)) if q.kind == "int" else float(value)
+            if not q.low <= v <= q.high:
+                continue
+            st = {k: x for k, x in own[0].items() if k not in ("frequency_hz", "order")}
+            st[key] = int(v) if q.kind == "int" else v
+            near = [o for o in list(own) + out if key in o and abs(float(o[key]) - v) <= 2e-3 * max(abs(v), 1.0)
+                    and o.get("shaft") == st.get("shaft")]
+            if not near:
+                out.append(st)
+        return out
 
     def _effect(self, c: Cause, blocks: Sequence) -> np.ndarray:
         """Whitened change of the residual that start ``c`` makes (its stored effect, scaled to its
@@ -163,18 +214,49 @@ class _Run:
         if not fits:
             return None
         fits.sort(key=lambda f: f[0].chi2)
-        held, train, best = fits[0]
-        gain_chi2 = held_before.chi2 - held.chi2
-        k = len(best.spec.fitted_names(best.params)) + len([n for n in best.params if n in ("tooth", "order")])
-        bic_gain = (train_before.chi2 - train.chi2) - k * math.log(max(train.dof, 2))
-        if gain_chi2 < MIN_HELDOUT_CHI2 or (best.heldout_gain or 0) < MIN_HELDOUT_GAIN or bic_gain <= 0:
+        for n, (held, train, best) in enumerate(fits):
+            if not _accepted(held_before, train_before, held, train, best):
+                return None   # the best left fails the acceptance: so do the others (larger chi2)
+            if self.belongs(causes, best) and self.off_nominal(sig, best):
+                break
+        else:
             return None
-        for h, _, other in fits[1:]:
+        for h, _, other in fits[n + 1:]:
             if h.chi2 - held.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2):
                 self.indistinguishable.append([best.name, other.name])
                 self.separating[f"{best.name}/{other.name}"] = best.spec.lookalikes.get(
                     other.name, other.spec.lookalikes.get(best.name, "another operating point (speed or load)"))
         return best
+
+    def off_nominal(self, sig: Signature, c: Cause) -> bool:
+        """Whether a one-parameter calibration moved from its nominal by at least NOMINAL_RESOLUTION
+        (relative). Closer, the data cannot tell it from the nominal model at the precision it is
+        judged by (5 %); what it fits is the mismatch of another cause's form (a mesh stiffness
+        fitted 0.1 % off beside a ripple it lacks), and it is not named (said in the warnings)."""
+        if not _is_calibration(c.spec):
+            return True
+        nominal = _calibration_nominal(c.spec, c.spec.starts(sig))
+        if nominal is None or nominal == 0.0:
+            return True
+        value = float(c.params[c.spec.parameters[0].name])
+        if abs(value / nominal - 1.0) >= NOMINAL_RESOLUTION:
+            return True
+        self.warnings.append(
+            f"{c.name} fitted at {params_text(c.params)}, within {100 * NOMINAL_RESOLUTION:.0f} % of its nominal "
+            f"{nominal:.4g} (held-out gain {c.heldout_gain:.3g}): not named, what it fits is another form's mismatch")
+        return False
+
+    def belongs(self, causes: Sequence[Cause], c: Cause) -> bool:
+        """Whether a harmonic cause's form can be what makes its own line (line_check): fitted, it
+        must take that line down to the noise over the records. One that leaves more than
+        LINE_LEFT_MAX of it, well above the floor, is only the catalogue's nearest form to a line it
+        cannot produce (a static TE error at the mesh order read as a torque ripple there: the TE's
+        response does not scale with the load); it is not named (Diagnosis.cannot_belong says why)."""
+        check = line_check(self.p, list(causes) + [c], len(causes))
+        if check is None or check.fraction_left <= LINE_LEFT_MAX or check.left <= LINE_FLOOR * check.bins:
+            return True
+        self.cannot_belong.append(check)
+        return False
 
     def low_band_refit(self, fixed: Sequence[Cause], c: Cause) -> tuple[Cause, dict[str, float]]:
         """``c``'s low-band parameters fitted again on the lines below its fraction of the mesh
@@ -206,6 +288,7 @@ class _Run:
                 moved = True
         if moved:
             self.stage("refining the speeds")
+            self.stage_residuals.clear()
             self.p.ev.cache.clear()
             self.effects.clear()
             self.p.memory.clear()
@@ -225,6 +308,7 @@ class _Run:
         causes: list[Cause] = []
         for _ in range(MAX_CAUSES):
             res = self.p.residuals(causes, self.p.all_idx)
+            self.stage_residuals[len(causes)] = res
             if _at_floor(fitness(res, self.p.blocks), whiteness(res, self.p.blocks)):
                 break
             new = self.step(causes)
@@ -248,6 +332,7 @@ class _Run:
                     c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items() if k.startswith(c.name + ".")}
                 if not self.holds_its_own(causes):
                     causes = before
+                    self.stage_residuals = {k: r for k, r in self.stage_residuals.items() if k <= len(causes)}
                     _noise_floors(self.p, self.warnings.append, causes)
                     break
         return causes
@@ -271,6 +356,144 @@ class _Run:
         return False
 
 
+def line_hz(c: Cause, model: Model, rpm: float) -> float | None:
+    """The frequency (Hz) of a harmonic cause's own line at a pinion speed ``rpm``: fixed in Hz, or
+    its order of the pinion's (or the gear's) revolution; None for a cause without one line."""
+    if not c.spec.harmonic:
+        return None
+    if "frequency_hz" in c.params:
+        return float(c.params["frequency_hz"])
+    if "order" not in c.params:
+        return None
+    z1, z2 = (int(z) for z in model["gear.teeth"])
+    shaft_hz = rpm / 60.0 * (z1 / z2 if c.params.get("shaft", "pinion") == "gear" else 1.0)
+    return float(c.params["order"]) * shaft_hz
+
+
+@dataclass
+class LineCheck:
+    """How much of a harmonic cause's own line it leaves, summed over the records: the whitened
+    power at its line's bins with every cause (``left``) and with this one removed (``without``),
+    less the noise's expected share (one per bin), and the bins counted."""
+
+    effect: str
+    params: dict[str, Any]
+    left: float
+    without: float
+    bins: int
+    #: the record where the line is left strongest, and the line's frequency there (Hz)
+    worst_file: str | None = None
+    worst_hz: float | None = None
+
+    @property
+    def fraction_left(self) -> float:
+        return self.left / self.without if self.without > 0 else 0.0
+
+
+def line_check(problem: Problem, causes: Sequence[Cause], k: int,
+               res_all: dict[int, np.ndarray | None] | None = None) -> LineCheck | None:
+    """What cause ``k`` of ``causes`` leaves of its own line (LineCheck), or None when it has no
+    line. A cause of the right form, fitted, takes its line down to the noise at every record; one
+    that only resembles what is there (a torque ripple at the mesh order standing in for a static TE
+    error, whose response does not scale with the load as a ripple's does) leaves much of it."""
+    c = causes[k]
+    if line_hz(c, problem.model, problem.recs[0].rpm) is None:
+        return None
+    idx = problem.all_idx
+    if res_all is None:
+        res_all = problem.residuals(causes, idx)
+    res_without = problem.residuals([x for j, x in enumerate(causes) if j != k], idx)
+    left = without = 0.0
+    bins = 0
+    worst: tuple[float, str | None, float | None] = (-math.inf, None, None)
+    for b in problem.blocks:
+        ra, rw = res_all.get(b.rec), res_without.get(b.rec)
+        f = line_hz(c, problem.model, problem.recs[b.rec].rpm)
+        if ra is None or rw is None or f is None or not b.freqs.size:
+            continue
+        df = problem.recs[b.rec].fs / (b.stop - b.start)
+        near = np.abs(b.freqs - f) <= 1.5 * df
+        if not near.any():
+            continue
+        pa = float(np.sum(np.abs(b.whitened(ra)[near]) ** 2)) - near.sum()
+        pw = float(np.sum(np.abs(b.whitened(rw)[near]) ** 2)) - near.sum()
+        left += max(pa, 0.0)
+        without += max(pw, 0.0)
+        bins += int(near.sum())
+        if pa > worst[0]:
+            worst = (pa, problem.recs[b.rec].file, f)
+    return LineCheck(c.name, dict(c.params), left, without, bins, worst[1], worst[2])
+
+
+REMAINING_MESH_HARMONICS = 3   # sidebands of a remaining line are sought around this many mesh harmonics
+
+
+def remaining_lines(problem: Problem, res: dict[int, np.ndarray | None]) -> list[tuple[str, float]]:
+    """Where what remains has its strongest line (compare.strongest_line on the training records),
+    as the frequencies and orders a harmonic cause could make it from: the line itself (in Hz and
+    as a pinion order; none for a line on a mesh harmonic) and, when it sits beside one, its distance from it (a ripple or
+    runout seen only through the sidebands it modulates onto the mesh response, its own line below
+    the band). Each refined on every training record at once (refine_line). [("hz"|"order", value)]."""
+    z1 = int(problem.model["gear.teeth"][0])
+    line = strongest_line(res, problem.train_blocks, problem.recs, z1)
+    if line is None or line["minus_ln_p"] < WHITE_LIMIT or line["mesh_harmonic"] is not None:
+        return []   # a line on a mesh harmonic: the calibrations' (and the effects' own) starts are there
+    rec = next(r for r in problem.recs if r.file == line["file"])
+    f, f1 = float(line["frequency_hz"]), rec.rpm / 60.0
+    k = round(f / (z1 * f1))
+    out: list[tuple[str, float]] = []
+    for unit in ("hz", "order"):
+        u = 1.0 if unit == "hz" else f1
+        out.append((unit, refine_line(problem, res, f / u, unit, (0,), rec.revolutions)))
+        d = abs(f - k * z1 * f1)
+        if k >= 1 and d / f1 > 0.5:
+            ks = tuple(range(1, REMAINING_MESH_HARMONICS + 1))
+            out.append((unit, refine_line(problem, res, d / u, unit, ks, rec.revolutions)))
+    return out
+
+
+def refine_line(problem: Problem, res: dict[int, np.ndarray | None], centre: float, unit: str,
+                mesh_harmonics: Sequence[int], revolutions: float) -> float:
+    """The line (Hz, or pinion order when ``unit`` is "order") near ``centre`` that holds most of
+    the training residuals' noise-weighted power, as a line of its own (``mesh_harmonics`` (0,))
+    or as sidebands k z1 ± it of the mesh harmonics k: a scan of +-1.5 bins of the record the line
+    was read from (``revolutions`` long), 1/16 bin apart; ``centre`` itself where no record resolves
+    the sidebands from the mesh line."""
+    z1 = int(problem.model["gear.teeth"][0])
+    idx = [i for i in problem.train_idx if res.get(i) is not None]
+    f1s = {i: problem.recs[i].rpm / 60.0 for i in idx}
+    bin_width = (1.0 / (revolutions / f1s[idx[0]])) if unit == "hz" else 1.0 / revolutions
+    grid = centre + bin_width * np.arange(-24, 25) / 16.0
+    grid = grid[grid > 0]
+    power = np.zeros(grid.size)
+    for i in idx:
+        r = problem.recs[i]
+        u = 1.0 if unit == "hz" else f1s[i]
+        n = res[i].size
+        pad = int(2 ** math.ceil(math.log2(16 * n)))   # the periodogram 1/16 bin apart, read by interpolation
+        spectrum = np.abs(np.fft.rfft((res[i] - np.mean(res[i])) * np.hanning(n), n=pad)) ** 2
+        axis = np.fft.rfftfreq(pad, 1.0 / r.fs)
+        w = 1.0 / float(np.mean(r.noise.level)) if r.noise is not None else 1.0
+        for k in mesh_harmonics:
+            for sign in ((1.0,) if k == 0 else (1.0, -1.0)):
+                f = k * z1 * f1s[i] + sign * grid * u
+                ok = (f > r.band_hz[0]) & (f < r.band_hz[1])
+                if k:   # within the Hann main lobe (2 bins) of the mesh line: its leakage, not a sideband
+                    ok &= grid * u > 2.0 * r.fs / r.t.size
+                if ok.any():
+                    power[ok] += w * np.interp(f[ok], axis, spectrum)
+    return float(grid[int(np.argmax(power))]) if power.any() else centre
+
+
+def _accepted(held_before: Fitness, train_before: Fitness, held: Fitness, train: Fitness, c: Cause) -> bool:
+    """The acceptance rule of a step: the held-out chi2 falls by MIN_HELDOUT_CHI2 and the held-out
+    RMS by MIN_HELDOUT_GAIN, and the training chi2 by more than the BIC's price of its parameters."""
+    k = len(c.spec.fitted_names(c.params)) + len([n for n in c.params if n in ("tooth", "order")])
+    bic_gain = (train_before.chi2 - train.chi2) - k * math.log(max(train.dof, 2))
+    return held_before.chi2 - held.chi2 >= MIN_HELDOUT_CHI2 and (c.heldout_gain or 0) >= MIN_HELDOUT_GAIN \
+        and bic_gain > 0
+
+
 def _linear_value(c: Cause) -> float:
     name = c.spec.linear_scale
     return float(c.params[name]) if name and name in c.params else 1.0
@@ -287,10 +510,43 @@ def _quadrature(c: Cause) -> Cause:
     return c.copy({**c.params, ph: math.remainder(float(c.params.get(ph, 0.0)) + 0.5 * math.pi, 2 * math.pi)})
 
 
-def _scaled(c: Cause, alpha: float, turn: float = 0.0) -> Cause:
+CALIBRATION_SPAN = 0.15    # a calibration is screened from its nominal too at +-15 % (clipped to its range) ...
+CALIBRATION_NONLINEAR = 5.0  # ... when the best multiple of its 2 % step is at least this (a 10 % change)
+
+
+def _is_calibration(s: EffectSpec) -> bool:
+    """A model number off by a factor or of another value: one parameter, no line, no depth."""
+    return s.overrides is not None and len(s.parameters) == 1 and not s.linear_scale and not s.harmonic
+
+
+def _calibration_nominal(s: EffectSpec, own: Sequence[dict[str, Any]]) -> float | None:
+    """A one-parameter calibration's nominal value (its own start), else None."""
+    if not _is_calibration(s) or not own:
+        return None
+    v = own[0].get(s.parameters[0].name)
+    return float(v) if isinstance(v, (int, float)) else None
+
+
+def _calibration_starts(s: EffectSpec, own: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Starts of a one-parameter calibration CALIBRATION_SPAN either side of its nominal: a change
+    of 20-30 % (a mesh stiffness, a contact exponent) moves a resonance, and the response to a 2 %
+    step from the nominal then points the wrong way; a step of the change's own size does not."""
+    nominal = _calibration_nominal(s, own)
+    if nominal is None or nominal == 0.0:
+        return []
+    q = s.parameters[0]
+    out = []
+    for sign in (-1.0, 1.0):
+        v = float(np.clip(nominal * (1.0 + sign * CALIBRATION_SPAN), q.low, q.high))
+        if abs(v - nominal) > 0.5 * CALIBRATION_SPAN * abs(nominal):
+            out.append({q.name: v})
+    return out
+
+
+def _scaled(c: Cause, alpha: float, turn: float = 0.0, nominal: float | None = None) -> Cause:
     """The start moved to the best multiple ``alpha`` of its effect (the screening's linearisation):
     its depth or amplitude times alpha (a harmonic's phase turned by ``turn``), or a calibration's
-    step from the nominal times alpha."""
+    step from the nominal (``nominal``, by default the start less _perturbed's 2 %) times alpha."""
     p = dict(c.params)
     if not math.isfinite(alpha) or alpha == 0.0:
         return c
@@ -309,7 +565,8 @@ def _scaled(c: Cause, alpha: float, turn: float = 0.0) -> Cause:
         return c.copy(p)
     if c.spec.overrides is not None and len(c.spec.parameters) == 1 and c.spec.parameters[0].name in p:
         q = c.spec.parameters[0]
-        nominal = float(p[q.name]) / 1.02   # _perturbed moved the nominal start by 2 %
+        if nominal is None:
+            nominal = float(p[q.name]) / 1.02   # _perturbed moved the nominal start by 2 %
         p[q.name] = float(np.clip(nominal + min(max(alpha, -10.0), 10.0) * (float(p[q.name]) - nominal), q.low, q.high))
         return c.copy(p)
     return c
