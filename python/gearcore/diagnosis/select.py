@@ -19,6 +19,7 @@ import numpy as np
 from ..data.measurement import MeasurementSet, read_measurement
 from ..model import Model, load_model
 from ..simulate import SolverError
+from . import calibrate
 from .compare import Evaluator, Fitness, align_zero, fitness, make_blocks, measure_speeds, prepare, reweight, whiteness
 from .fit import Cause, Problem, below_mesh_order, levenberg_marquardt, whitened_vector
 from .registry import EffectSpec, choose_names, spec
@@ -85,6 +86,10 @@ class _Run:
         scored = []
         for s in self.specs:
             if s.name in {c.name for c in causes} or s.name in self.not_identifiable:
+                continue
+            if calibrate.scanned(s):   # diag-calib: a calibration is scanned over its range, not linearised
+                found = calibrate.scan_start(self.p, causes, s, subset, blocks) if s.starts(sig) else None
+                scored += [found] if found else []
                 continue
             starts = [_perturbed(Cause(s, s.normalise(st))) for st in s.starts(sig)[:s.max_starts]]
             # a harmonic in quadrature too: the pair gives its best amplitude and phase by least squares

@@ -8,10 +8,10 @@ not reached). Where the teeth never reach the back flank the gap never shows: no
 """
 from __future__ import annotations
 
-
 from typing import Any, Mapping
 
 from ..registry import CALIBRATION, EffectSpec, Parameter
+from ._calibration import SCAN_STEPS
 
 
 def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
@@ -29,6 +29,9 @@ def _identifiable(sig: Any) -> str | None:
             "back flank, so the gap never enters the response (a speed and load with back-flank impacts would "
             "show it)")
 
+
+# the gap sets the free flight between impacts: 10 % in B is a clear change of their timing
+SCAN_STEPS["backlash"] = ("log", 0.1)
 
 SPEC = EffectSpec(
     name="backlash",
