@@ -70,3 +70,59 @@ def scan_start(problem: Problem, causes: Sequence[Cause], s: EffectSpec, idx: Se
             if chi_v < chi_best:
                 best, chi_best = v, chi_v
     return chi_best, Cause(s, {q.name: best})
+
+
+#: a calibration fitted alone that removes this much of the training RMS but fails the held-out
+#: test hints at a second calibration it is traded against (n and xi, k0 and n)
+PAIR_MIN_FIT_GAIN = 0.05
+PAIR_FIRSTS = 2   # this many such calibrations are tried as the first of a pair
+
+
+def joint_pair(run, causes: Sequence[Cause]) -> list[Cause] | None:
+    """Two calibrations that only explain the data together, or None.
+
+    When the last selection step failed but calibrations fitted alone removed much of the training
+    residual, each of them (the best ``PAIR_FIRSTS``) is held at its fitted value while every other
+    calibration is scanned over its range; the pair whose scan leaves least is fitted jointly and
+    accepted by the step's rules (held-out chi2 and gain, BIC for two parameters). An n off by 0.45
+    beside a damping five times lower moves the resonances and their heights at once: alone, each
+    fit compensates the other's error and does not generalise to the held-out blocks."""
+    from .fit import levenberg_marquardt
+    from .registry import spec as spec_of
+    from . import select as sel   # (imported here: select imports this module)
+
+    if not run.steps or not run.screen_subset:
+        return None
+    taken = {c.name for c in causes}
+    firsts = sorted((c for c in run.steps[-1].candidates if c[0] in SCAN_STEPS and (c[3] or 0.0) >= PAIR_MIN_FIT_GAIN),
+                    key=lambda c: -(c[3] or 0.0))[:PAIR_FIRSTS]
+    if not firsts:
+        return None
+    p = run.p
+    sig = run.signature(causes)
+    blocks = [b for b in p.train_blocks if b.rec in run.screen_subset]
+    best: tuple[float, list[Cause]] | None = None
+    for name, params, *_ in firsts:
+        first = Cause(spec_of(name), dict(params))
+        for s in run.specs:
+            if s.name in taken or s.name == name or s.name in run.not_identifiable or not scanned(s) or not s.starts(sig):
+                continue
+            found = scan_start(p, list(causes) + [first], s, run.screen_subset, blocks)
+            if found and (best is None or found[0] < best[0]):
+                best = (found[0], [first, found[1]])
+    if best is None:
+        return None
+    run.stage(f"fitting {best[1][0].name} and {best[1][1].name} jointly")
+    pair, _, unc = levenberg_marquardt(p, list(causes), best[1], p.train_idx, p.train_blocks,
+                                       coarse_idx=run.coarse_idx(causes))
+    held_before, train_before = p.score(causes, heldout=True), p.score(causes, heldout=False)
+    held, train = p.score(list(causes) + pair, heldout=True), p.score(list(causes) + pair, heldout=False)
+    gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
+    bic_gain = (train_before.chi2 - train.chi2) - 2 * math.log(max(train.dof, 2))
+    if held_before.chi2 - held.chi2 < sel.MIN_HELDOUT_CHI2 or gain < sel.MIN_HELDOUT_GAIN or bic_gain <= 0:
+        return None
+    for c in pair:
+        c.heldout_gain = gain
+        c.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
+        c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items() if k.startswith(c.name + ".")}
+    return pair

@@ -233,10 +233,11 @@ class _Run:
             if _at_floor(fitness(res, self.p.blocks), whiteness(res, self.p.blocks)):
                 break
             new = self.step(causes)
-            if new is None:
+            added = [new] if new is not None else calibrate.joint_pair(self, causes)  # diag-calib: a pair of calibrations
+            if not added:
                 break
             before = causes
-            causes = causes + [new]
+            causes = causes + added
             self.refine_speeds(causes)
             _noise_floors(self.p, self.warnings.append, causes)
             if len(causes) > 1:
