@@ -21,11 +21,26 @@ from .compare import Block
 from .effects._calibration import SCAN_STEPS
 from .fit import Cause, Problem, whitened_vector
 from .registry import EffectSpec
+from .signature import Signature
 
 
 def scanned(s: EffectSpec) -> bool:
     """Whether ``s`` is a one-parameter calibration screened by a scan."""
     return s.name in SCAN_STEPS and s.overrides is not None and len(s.parameters) == 1
+
+
+#: a calibration is scanned when at least this share of the residual's synchronous energy is at
+#: the mesh orders (Signature.mesh_fraction): it changes nothing else. Below, a fault's or a
+#: runout's residual (~1/z1 there), it is screened by the linearisation and costs one simulation
+SCAN_MESH_FRACTION = 0.3
+#: ... and the residual at the mesh orders is at least this share of the measurement there
+#: (Signature.mesh_change): a smaller change is linear enough for the screen's linearisation
+SCAN_MESH_CHANGE = 0.05
+
+
+def worth_scanning(s: EffectSpec, sig: Signature) -> bool:
+    """Whether calibration ``s`` is scanned against the residual of ``sig``."""
+    return scanned(s) and sig.mesh_fraction >= SCAN_MESH_FRACTION and sig.mesh_change >= SCAN_MESH_CHANGE
 
 
 def grid(s: EffectSpec) -> np.ndarray:
@@ -100,6 +115,8 @@ def joint_pair(run, causes: Sequence[Cause]) -> list[Cause] | None:
         return None
     p = run.p
     sig = run.signature(causes)
+    if not any(worth_scanning(s, sig) for s in run.specs):
+        return None
     blocks = [b for b in p.train_blocks if b.rec in run.screen_subset]
     best: tuple[float, list[Cause]] | None = None
     for name, params, *_ in firsts:

@@ -87,7 +87,7 @@ class _Run:
         for s in self.specs:
             if s.name in {c.name for c in causes} or s.name in self.not_identifiable:
                 continue
-            if calibrate.scanned(s):   # diag-calib: a calibration is scanned over its range, not linearised
+            if calibrate.worth_scanning(s, sig):   # diag-calib: a calibration scanned over its range, not linearised
                 found = calibrate.scan_start(self.p, causes, s, subset, blocks) if s.starts(sig) else None
                 scored += [found] if found else []
                 continue

@@ -16,6 +16,9 @@ from ..signal.orders import order_coefficients
 from ..signal.sinusoid import strongest_frequency
 from .compare import Record
 
+MESH_FRACTION_HARMONICS = 2   # Signature.mesh_fraction reads the pinion orders up to this many mesh orders ...
+MESH_FRACTION_RECORDS = 3     # ... on this many records (those the nominal misses most)
+
 
 @dataclass
 class Signature:
@@ -63,6 +66,43 @@ class Signature:
             amp += c / len(self.recs)
         best = np.argsort(energy)[::-1][:count]
         return [(int(ks[i]), float(amp[i])) for i in best if energy[i] > 0]
+
+    @cached_property
+    def mesh_fraction(self) -> float:
+        """The share of the residual's synchronous energy over the noise (pinion orders up to
+        ``MESH_FRACTION_HARMONICS`` mesh orders, the loudest records) that sits at the mesh orders (multiples of the
+        pinion's teeth). A calibration (k0, n, xi, the gap) changes only the mesh-periodic response:
+        near 1 for its residual, about 1/z1 for a fault or a runout (every order alike)."""
+        z = self.teeth("pinion")
+        total = mesh = 0.0
+        loudest = sorted(range(len(self.recs)), key=lambda i: -float(np.mean(self.residuals[i] ** 2)))[:MESH_FRACTION_RECORDS]
+        for r, res in ((self.recs[i], self.residuals[i]) for i in loudest):
+            kmax = min(int(r.band_hz[1] / (r.rpm / 60.0)), MESH_FRACTION_HARMONICS * z)
+            if kmax < z:
+                continue
+            ks = np.arange(1, kmax + 1)
+            c = np.concatenate([order_coefficients(res, r.theta, part) for part in np.array_split(ks, max(1, ks.size // 64))])
+            # |c_k|^2 of white noise of RMS s over n samples is 4 s^2 / n on average: what exceeds it
+            excess = np.maximum(np.abs(c) ** 2 * res.size / (4.0 * self._noise_rms(r) ** 2) - 1.0, 0.0)
+            total += float(excess.sum())
+            mesh += float(excess[ks % z == 0].sum())
+        return mesh / total if total > 0 else 0.0
+
+    @cached_property
+    def mesh_change(self) -> float:
+        """RMS of the residual at the first ``MESH_FRACTION_HARMONICS`` mesh orders over that of the
+        measurement there (the loudest records): how far the model's mesh-periodic response is off.
+        Small, a calibration's change is small too and its linearisation at the nominal holds."""
+        z = self.teeth("pinion")
+        res_e = meas_e = 0.0
+        loudest = sorted(range(len(self.recs)), key=lambda i: -float(np.mean(self.residuals[i] ** 2)))[:MESH_FRACTION_RECORDS]
+        for i in loudest:
+            r = self.recs[i]
+            ks = z * np.arange(1, MESH_FRACTION_HARMONICS + 1)
+            ks = ks[ks * r.rpm / 60.0 < r.band_hz[1]]
+            res_e += float(np.sum(np.abs(order_coefficients(self.residuals[i], r.theta, ks)) ** 2))
+            meas_e += float(np.sum(np.abs(order_coefficients(r.y, r.theta, ks)) ** 2))
+        return math.sqrt(res_e / meas_e) if meas_e > 0 else 0.0
 
     def tsa_peak(self, shaft: str) -> tuple[float, float]:
         """(angle of ``shaft`` in rad, score) where the residual's synchronous average deviates most."""
