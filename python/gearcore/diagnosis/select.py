@@ -20,6 +20,7 @@ import numpy as np
 from ..data.measurement import MeasurementSet, read_measurement
 from ..model import Model, load_model
 from ..simulate import SolverError
+from . import calibrate
 from .compare import (Evaluator, Fitness, align_zero, fitness, make_blocks, measure_speeds, prepare, reweight,
                       strongest_line, whiteness)
 from .fit import Cause, Problem, below_mesh_order, levenberg_marquardt, whitened_vector
@@ -98,6 +99,10 @@ class _Run:
         scored = []
         for s in self.specs:
             if s.name in {c.name for c in causes} or s.name in self.not_identifiable:
+                continue
+            if calibrate.worth_scanning(s, sig):   # a calibration scanned over its range, not linearised (calibrate.py)
+                scanned = calibrate.scan_start(self.p, causes, s, subset, blocks) if s.starts(sig) else None
+                scored += [scanned] if scanned else []
                 continue
             own = s.starts(sig)
             starts = [_perturbed(Cause(s, s.normalise(st))) for st in own[:s.max_starts] + self.line_starts(s, own)]
@@ -312,10 +317,11 @@ class _Run:
             if _at_floor(fitness(res, self.p.blocks), whiteness(res, self.p.blocks)):
                 break
             new = self.step(causes)
-            if new is None:
+            added = [new] if new is not None else calibrate.joint_pair(self, causes)  # diag-calib: a pair of calibrations
+            if not added:
                 break
             before = causes
-            causes = causes + [new]
+            causes = causes + added
             self.refine_speeds(causes)
             _noise_floors(self.p, self.warnings.append, causes)
             if len(causes) > 1:

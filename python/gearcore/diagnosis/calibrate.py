@@ -1,0 +1,145 @@
+"""Starts of the calibrations (one model number off: k0, n, xi, the backlash) from a scan over
+their whole range, not from a linearisation at the nominal.
+
+A calibration's chi2 is far from quadratic in its parameter: a 12-28 % stiffness change moves the
+resonances by 6-13 %, across their half-power width, so the residual's change at the nominal
+(+2 %) predicts neither the value nor the gain, and Levenberg–Marquardt from such a start stops in
+a side valley; another cause (a partial fit of another calibration, a shaft mode) then wins the
+step and the rest is soaked up by stand-ins. The scan evaluates the chi2 on the screening
+records at a grid finer than the valley around the truth (effects._calibration.SCAN_STEPS), takes
+the best grid point and a parabola through it and its neighbours: one batch of simulations, a
+start inside the truth's valley and the chi2 actually left there (the screen's score).
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from .compare import Block
+from .effects._calibration import SCAN_STEPS
+from .fit import Cause, Problem, whitened_vector
+from .registry import EffectSpec
+from .signature import Signature
+
+
+def scanned(s: EffectSpec) -> bool:
+    """Whether ``s`` is a one-parameter calibration screened by a scan."""
+    return s.name in SCAN_STEPS and s.overrides is not None and len(s.parameters) == 1
+
+
+#: a calibration is scanned when at least this share of the residual's synchronous energy is at
+#: the mesh orders (Signature.mesh_fraction): it changes nothing else. Below, a fault's or a
+#: runout's residual (~1/z1 there), it is screened by the linearisation and costs one simulation
+SCAN_MESH_FRACTION = 0.3
+#: ... and the residual at the mesh orders is at least this share of the measurement there
+#: (Signature.mesh_change): a smaller change is linear enough for the screen's linearisation
+SCAN_MESH_CHANGE = 0.05
+
+
+def worth_scanning(s: EffectSpec, sig: Signature) -> bool:
+    """Whether calibration ``s`` is scanned against the residual of ``sig``."""
+    return scanned(s) and sig.mesh_fraction >= SCAN_MESH_FRACTION and sig.mesh_change >= SCAN_MESH_CHANGE
+
+
+def grid(s: EffectSpec) -> np.ndarray:
+    """The scan's values of ``s``'s parameter over its range (both ends included)."""
+    q = s.parameters[0]
+    spacing, step = SCAN_STEPS[s.name]
+    if spacing == "log":
+        n = int(math.ceil(math.log(q.high / q.low) / step)) + 1
+        return np.geomspace(q.low, q.high, n)
+    n = int(math.ceil((q.high - q.low) / step)) + 1
+    return np.linspace(q.low, q.high, n)
+
+
+def _chi2(problem: Problem, sets: Sequence[Sequence[Cause]], idx: Sequence[int], blocks: Sequence[Block]) -> list[float]:
+    out = []
+    for res in problem.residuals_many(sets, idx):
+        w = whitened_vector(res, blocks)
+        out.append(math.inf if w is None else float(w @ w))
+    return out
+
+
+def scan_start(problem: Problem, causes: Sequence[Cause], s: EffectSpec, idx: Sequence[int],
+               blocks: Sequence[Block]) -> tuple[float, Cause] | None:
+    """(chi2 left, the cause at its best value) of calibration ``s`` added to ``causes``, scanned
+    over its range on the records ``idx`` (their ``blocks``); None when no value simulates."""
+    q = s.parameters[0]
+    values = grid(s)
+    log = SCAN_STEPS[s.name][0] == "log"
+    chis = _chi2(problem, [list(causes) + [Cause(s, {q.name: float(v)})] for v in values], idx, blocks)
+    k = int(np.argmin(chis))
+    if not math.isfinite(chis[k]):
+        return None
+    best, chi_best = float(values[k]), chis[k]
+    if 0 < k < values.size - 1 and all(math.isfinite(chis[j]) for j in (k - 1, k + 1)):
+        u = np.log(values[k - 1:k + 2]) if log else values[k - 1:k + 2]
+        a, b, c = chis[k - 1:k + 2]
+        den = a - 2 * b + c
+        if den > 0:   # the parabola's vertex, within the neighbours' interval
+            shift = 0.5 * (a - c) / den * (u[2] - u[0]) / 2
+            v = float(np.exp(u[1] + shift) if log else u[1] + shift)
+            chi_v = _chi2(problem, [list(causes) + [Cause(s, {q.name: v})]], idx, blocks)[0]
+            if chi_v < chi_best:
+                best, chi_best = v, chi_v
+    return chi_best, Cause(s, {q.name: best})
+
+
+#: a calibration fitted alone that removes this much of the training RMS but fails the held-out
+#: test hints at a second calibration it is traded against (n and xi, k0 and n)
+PAIR_MIN_FIT_GAIN = 0.05
+PAIR_FIRSTS = 2   # this many such calibrations are tried as the first of a pair
+
+
+def joint_pair(run, causes: Sequence[Cause]) -> list[Cause] | None:
+    """Two calibrations that only explain the data together, or None.
+
+    When the last selection step failed but calibrations fitted alone removed much of the training
+    residual, each of them (the best ``PAIR_FIRSTS``) is held at its fitted value while every other
+    calibration is scanned over its range; the pair whose scan leaves least is fitted jointly and
+    accepted by the step's rules (held-out chi2 and gain, BIC for two parameters). An n off by 0.45
+    beside a damping five times lower moves the resonances and their heights at once: alone, each
+    fit compensates the other's error and does not generalise to the held-out blocks."""
+    from .fit import levenberg_marquardt
+    from .registry import spec as spec_of
+    from . import select as sel   # (imported here: select imports this module)
+
+    if not run.steps or not run.screen_subset:
+        return None
+    taken = {c.name for c in causes}
+    firsts = sorted((c for c in run.steps[-1].candidates if c[0] in SCAN_STEPS and (c[3] or 0.0) >= PAIR_MIN_FIT_GAIN),
+                    key=lambda c: -(c[3] or 0.0))[:PAIR_FIRSTS]
+    if not firsts:
+        return None
+    p = run.p
+    sig = run.signature(causes)
+    if not any(worth_scanning(s, sig) for s in run.specs):
+        return None
+    blocks = [b for b in p.train_blocks if b.rec in run.screen_subset]
+    best: tuple[float, list[Cause]] | None = None
+    for name, params, *_ in firsts:
+        first = Cause(spec_of(name), dict(params))
+        for s in run.specs:
+            if s.name in taken or s.name == name or s.name in run.not_identifiable or not scanned(s) or not s.starts(sig):
+                continue
+            found = scan_start(p, list(causes) + [first], s, run.screen_subset, blocks)
+            if found and (best is None or found[0] < best[0]):
+                best = (found[0], [first, found[1]])
+    if best is None:
+        return None
+    run.stage(f"fitting {best[1][0].name} and {best[1][1].name} jointly")
+    pair, _, unc = levenberg_marquardt(p, list(causes), best[1], p.train_idx, p.train_blocks,
+                                       coarse_idx=run.coarse_idx(causes))
+    held_before, train_before = p.score(causes, heldout=True), p.score(causes, heldout=False)
+    held, train = p.score(list(causes) + pair, heldout=True), p.score(list(causes) + pair, heldout=False)
+    gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
+    bic_gain = (train_before.chi2 - train.chi2) - 2 * math.log(max(train.dof, 2))
+    if held_before.chi2 - held.chi2 < sel.MIN_HELDOUT_CHI2 or gain < sel.MIN_HELDOUT_GAIN or bic_gain <= 0:
+        return None
+    for c in pair:
+        c.heldout_gain = gain
+        c.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
+        c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items() if k.startswith(c.name + ".")}
+    return pair
