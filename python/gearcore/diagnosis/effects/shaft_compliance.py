@@ -8,10 +8,11 @@ import numpy as np
 
 from scipy.optimize import brentq
 
+from ...analysis import linear_modes_hz
 from ..registry import FREQUENCY, EffectSpec, FitSpace, Parameter, Tolerance
 
 _K = "effects.shaft_compliance."
-START_DAMPING = 0.02      # the model's default shaft damping (docs/model.md §13)
+START_DAMPING = 0.1       # broad: the fit narrows it (the model's default is 0.02, docs/model.md §11.4)
 
 
 def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
@@ -22,28 +23,101 @@ def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _starts(sig: Any) -> list[dict[str, Any]]:
-    """A log grid of mode frequencies from 20 Hz to the band limit (steps of 1.6x) at inertia
-    ratios 0.7 and 3, the ones nearest where the residual's energy concentrates in Hz (a
-    resonance the model lacks) first."""
+    """Shaft modes whose loaded coupled modes sit where the measured lines are amplified most
+    over the prediction (a resonance the model lacks: it may be the lower or the upper coupled
+    mode, at inertia ratios 0.5, 1.5 and 5), then a log grid from 20 Hz to the band limit (steps of
+    1.6x, ratios 0.7 and 3) ordered by how near its modes come to those lines. Every start's
+    damping is broad (START_DAMPING): a lightly damped mode's basin in frequency is about its
+    damping ratio wide, a broad one's wide enough to slide into and narrow from there."""
     hi = sig.band_limit_hz
+    peaks = _amplified_lines(sig)
+    starts = [(f, r) for f_obs, torque, _ in peaks for r in (0.5, 1.5, 5.0)
+              for f in _open_hz_for_mode(sig.model, f_obs, r, _loaded_stiffness(sig.model, torque))]
     grid = np.geomspace(20.0, hi, max(2, int(math.log(hi / 20.0) / math.log(1.6)) + 1))
-    peak = sig.resonance_hz(20.0, hi) or math.sqrt(20.0 * hi)
-    grid = sorted(grid, key=lambda f: abs(math.log(f / peak)))
-    return [{"frequency_hz": float(f), "inertia_ratio": r, "damping_ratio": START_DAMPING} for f in grid for r in (0.7, 3.0)]
+    targets = [(f_obs, _loaded_stiffness(sig.model, torque)) for f_obs, torque, _ in peaks]
+
+    def distance(f: float, r: float) -> float:
+        if not targets:
+            return abs(math.log(f / math.sqrt(20.0 * hi)))
+        return min(abs(math.log(m / f_obs)) for f_obs, k in targets for m in _modes_hz(sig.model, f, r, k))
+    starts += sorted(((float(f), r) for f in grid for r in (0.7, 3.0)), key=lambda fr: distance(*fr))
+    out: list[dict[str, Any]] = []
+    for f, r in starts:   # nearly equal starts screened once
+        if 20.0 <= f <= 4.0 * hi and not any(abs(math.log(f / q["frequency_hz"])) < 0.03 and
+                                             abs(math.log(r / q["inertia_ratio"])) < 0.1 for q in out):
+            out.append({"frequency_hz": float(f), "inertia_ratio": r, "damping_ratio": START_DAMPING})
+    return out
 
 
-def _lower_mode_hz(model: Any, f_open_hz: float, ratio: float) -> float:
-    """The lower coupled mode (Hz) of motor, pinion and gear on the shaft and the mean mesh
-    stiffness: the mode a record shows, where the open frequency and the ratio trade off."""
+def _amplified_lines(sig: Any, count: int = 3) -> list[tuple[float, float, float]]:
+    """(frequency Hz, torque N m, log amplification) of the line each training record measures most
+    amplified over its prediction (significant lines only: 100x the noise), the ``count`` most
+    amplified of different frequencies first."""
+    found = []
+    for r, res in zip(sig.recs, sig.residuals):
+        n = res.size
+        w = np.hanning(n)
+        f = np.fft.rfftfreq(n, 1.0 / r.fs)
+        ok = (f >= max(20.0, r.band_hz[0])) & (f <= r.band_hz[1])
+        Y = np.abs(np.fft.rfft(w * r.y)[ok]) ** 2
+        P = np.abs(np.fft.rfft(w * (r.y - res))[ok]) ** 2
+        floor = (r.noise.at(f[ok]) if r.noise is not None else np.full(ok.sum(), 1e-30)) * float(np.sum(w * w))
+        gain = np.log((Y + floor) / (P + floor))
+        gain[np.maximum(Y, P) < 100.0 * floor] = 0.0
+        if gain.size and gain.max() > math.log(2.0):
+            k = int(np.argmax(gain))
+            found.append((float(f[ok][k]), float(r.torque), float(gain[k])))
+    found.sort(key=lambda x: -x[2])
+    out: list[tuple[float, float, float]] = []
+    for x in found:
+        if not any(abs(math.log(x[0] / y[0])) < 0.05 and x[1] == y[1] for y in out):
+            out.append(x)
+    return out[:count]
+
+
+def _loaded_stiffness(model: Any, torque: float) -> float:
+    """The mesh stiffness (N/m) of the nominal linearised at ``torque``: its mesh mode's."""
+    f_mesh = linear_modes_hz(model, torque)[0]
+    return (2 * math.pi * f_mesh) ** 2 / _mesh_compliance(model)
+
+
+def _mesh_compliance(model: Any) -> float:
     i1, i2 = (float(v) for v in model["gear.inertia_kgm2"])
     rb1, rb2 = (float(v) for v in model.geometry["base_radius_m"])
-    k0 = float(model["mesh.stiffness_N_per_m"])
+    return rb1 ** 2 / i1 + rb2 ** 2 / i2
+
+
+def _modes_hz(model: Any, f_open_hz: float, ratio: float, k_mesh: float | None = None) -> tuple[float, float]:
+    """The two coupled modes (Hz) of motor, pinion and gear on the shaft and a mesh stiffness
+    ``k_mesh`` (N/m; default the model's)."""
+    i1, i2 = (float(v) for v in model["gear.inertia_kgm2"])
+    rb1, rb2 = (float(v) for v in model.geometry["base_radius_m"])
+    k0 = float(model["mesh.stiffness_N_per_m"]) if k_mesh is None else k_mesh
     i0 = ratio * i1
     ks = (2 * math.pi * f_open_hz) ** 2 / (1.0 / i0 + 1.0 / i1)
     K = np.array([[ks, -ks, 0.0], [-ks, ks + k0 * rb1 ** 2, -k0 * rb1 * rb2], [0.0, -k0 * rb1 * rb2, k0 * rb2 ** 2]])
     m = 1.0 / np.sqrt([i0, i1, i2])
     w2 = np.sort(np.linalg.eigvalsh(K * np.outer(m, m)))
-    return math.sqrt(max(float(w2[1]), 0.0)) / (2 * math.pi)
+    return (math.sqrt(max(float(w2[1]), 0.0)) / (2 * math.pi), math.sqrt(max(float(w2[2]), 0.0)) / (2 * math.pi))
+
+
+def _open_hz_for_mode(model: Any, f_mode_hz: float, ratio: float, k_mesh: float) -> list[float]:
+    """The open frequencies (Hz) at which the lower, or the upper, coupled mode is ``f_mode_hz``
+    (each mode rises with the shaft's stiffness; none where the mode cannot reach it)."""
+    out = []
+    lo, hi = math.log(1.0), math.log(1e7)
+    for which in (0, 1):
+        def gap(log_f: float) -> float:
+            return math.log(_modes_hz(model, math.exp(log_f), ratio, k_mesh)[which] / f_mode_hz)
+        if gap(lo) < 0 < gap(hi):
+            out.append(float(math.exp(brentq(gap, lo, hi, xtol=1e-6))))
+    return out
+
+
+def _lower_mode_hz(model: Any, f_open_hz: float, ratio: float) -> float:
+    """The lower coupled mode (Hz) of motor, pinion and gear on the shaft and the mean mesh
+    stiffness: the mode a record shows, where the open frequency and the ratio trade off."""
+    return _modes_hz(model, f_open_hz, ratio)[0]
 
 
 def _to_fit(model: Any, p: Mapping[str, Any]) -> dict[str, float]:
@@ -96,7 +170,7 @@ SPEC = EffectSpec(
     overrides=_overrides,
     starts=_starts,
     rank=40,
-    max_starts=6,
+    max_starts=8,
     fit_space=_SPACE,
     lookalikes={"mesh_stiffness": "a speed that puts a mesh harmonic on the second mode"},
 )
