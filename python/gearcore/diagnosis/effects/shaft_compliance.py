@@ -30,9 +30,11 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
     damping is broad (START_DAMPING): a lightly damped mode's basin in frequency is about its
     damping ratio wide, a broad one's wide enough to slide into and narrow from there."""
     hi = sig.band_limit_hz
-    peaks = _amplified_lines(sig)
-    starts = [(f, r) for f_obs, torque, _ in peaks for r in (0.5, 1.5, 5.0)
-              for f in _open_hz_for_mode(sig.model, f_obs, r, _loaded_stiffness(sig.model, torque))]
+    lines = _amplified_lines(sig, 8)
+    peaks = lines[:3]
+    starts = [fr for a, b in _pairs(lines) for fr in _open_hz_for_modes(sig.model, a[0], b[0], _loaded_stiffness(sig.model, a[1]))]
+    starts += [(f, r) for f_obs, torque, _ in peaks for r in (0.5, 1.5, 5.0)
+               for f in _open_hz_for_mode(sig.model, f_obs, r, _loaded_stiffness(sig.model, torque))]
     grid = np.geomspace(20.0, hi, max(2, int(math.log(hi / 20.0) / math.log(1.6)) + 1))
     targets = [(f_obs, _loaded_stiffness(sig.model, torque)) for f_obs, torque, _ in peaks]
 
@@ -51,7 +53,7 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
 
 def _amplified_lines(sig: Any, count: int = 3) -> list[tuple[float, float, float]]:
     """(frequency Hz, torque N m, log amplification) of the line each training record measures most
-    amplified over its prediction (significant lines only: 100x the noise), the ``count`` most
+    amplified over its prediction (lines predicted at 100x the noise or more), the ``count`` most
     amplified of different frequencies first."""
     found = []
     for r, res in zip(sig.recs, sig.residuals):
@@ -63,7 +65,7 @@ def _amplified_lines(sig: Any, count: int = 3) -> list[tuple[float, float, float
         P = np.abs(np.fft.rfft(w * (r.y - res))[ok]) ** 2
         floor = (r.noise.at(f[ok]) if r.noise is not None else np.full(ok.sum(), 1e-30)) * float(np.sum(w * w))
         gain = np.log((Y + floor) / (P + floor))
-        gain[np.maximum(Y, P) < 100.0 * floor] = 0.0
+        gain[P < 100.0 * floor] = 0.0   # a resonance amplifies lines the prediction has (a new line is another cause)
         if gain.size and gain.max() > math.log(2.0):
             k = int(np.argmax(gain))
             found.append((float(f[ok][k]), float(r.torque), float(gain[k])))
@@ -73,6 +75,32 @@ def _amplified_lines(sig: Any, count: int = 3) -> list[tuple[float, float, float
         if not any(abs(math.log(x[0] / y[0])) < 0.05 and x[1] == y[1] for y in out):
             out.append(x)
     return out[:count]
+
+
+def _pairs(lines: list[tuple[float, float, float]], count: int = 3) -> list[tuple[tuple, tuple]]:
+    """Pairs of amplified lines at one load that may be its lower and upper coupled modes (the
+    nominal's mesh mode between them), the most amplified pairs first."""
+    pairs = [(a, b) for a in lines for b in lines if a[1] == b[1] and a[0] < b[0]]
+    pairs.sort(key=lambda ab: -(ab[0][2] + ab[1][2]))
+    return pairs[:count]
+
+
+def _open_hz_for_modes(model: Any, f_lower_hz: float, f_upper_hz: float, k_mesh: float) -> list[tuple[float, float]]:
+    """(open frequency Hz, inertia ratio) whose coupled modes at mesh stiffness ``k_mesh`` are
+    ``f_lower_hz`` and ``f_upper_hz`` (none when no shaft gives that pair)."""
+    low, high = _PARAMS[1].low, _PARAMS[1].high
+
+    def gap(log_r: float) -> float:
+        f = _open_hz_for_mode(model, f_lower_hz, math.exp(log_r), k_mesh, which=(0,))
+        return math.log(_modes_hz(model, f[0], math.exp(log_r), k_mesh)[1] / f_upper_hz) if f else math.nan
+    grid = np.linspace(math.log(low), math.log(high), 16)
+    vals = [gap(x) for x in grid]
+    out = []
+    for x0, x1, g0, g1 in zip(grid[:-1], grid[1:], vals[:-1], vals[1:]):
+        if math.isfinite(g0) and math.isfinite(g1) and g0 * g1 < 0:
+            r = math.exp(brentq(gap, x0, x1, xtol=1e-4))
+            out.append((_open_hz_for_mode(model, f_lower_hz, r, k_mesh, which=(0,))[0], r))
+    return out
 
 
 def _loaded_stiffness(model: Any, torque: float) -> float:
@@ -101,14 +129,15 @@ def _modes_hz(model: Any, f_open_hz: float, ratio: float, k_mesh: float | None =
     return (math.sqrt(max(float(w2[1]), 0.0)) / (2 * math.pi), math.sqrt(max(float(w2[2]), 0.0)) / (2 * math.pi))
 
 
-def _open_hz_for_mode(model: Any, f_mode_hz: float, ratio: float, k_mesh: float) -> list[float]:
+def _open_hz_for_mode(model: Any, f_mode_hz: float, ratio: float, k_mesh: float,
+                      which: tuple[int, ...] = (0, 1)) -> list[float]:
     """The open frequencies (Hz) at which the lower, or the upper, coupled mode is ``f_mode_hz``
     (each mode rises with the shaft's stiffness; none where the mode cannot reach it)."""
     out = []
     lo, hi = math.log(1.0), math.log(1e7)
-    for which in (0, 1):
+    for mode in which:
         def gap(log_f: float) -> float:
-            return math.log(_modes_hz(model, math.exp(log_f), ratio, k_mesh)[which] / f_mode_hz)
+            return math.log(_modes_hz(model, math.exp(log_f), ratio, k_mesh)[mode] / f_mode_hz)
         if gap(lo) < 0 < gap(hi):
             out.append(float(math.exp(brentq(gap, lo, hi, xtol=1e-6))))
     return out
