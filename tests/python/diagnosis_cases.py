@@ -11,7 +11,7 @@ import numpy as np
 import gearcore
 from gearcore.data.measurement import write_measurement
 from gearcore.diagnosis.effects import effect_overrides
-from gearcore.synth import SensorChain, synth
+from gearcore.synth import Cause, SensorChain, synth
 
 SPEEDS = (700.0, 1300.0, 1900.0, 2500.0)
 #: a rig's sensor chain, the default of every set: 0.03 % fast, drifting 0.02 % over the record,
@@ -30,12 +30,14 @@ def truth_model(causes: Sequence[tuple[str, Mapping[str, Any]]] = (), keys: Mapp
 
 
 def make_set(out: Path, causes=(), keys=None, speeds=SPEEDS, torques=(5000.0,), sensor: SensorChain | None = None,
-             revolutions: int = 2, start_s: float = 0.0, seed: int = 5, measurement_term=None) -> Path:
+             revolutions: int = 2, start_s: float = 0.0, seed: int = 5, measurement_term=None,
+             truth_causes: Sequence[Cause] = ()) -> Path:
     """A rig set of the truth; ``start_s`` drops the first samples (the record then starts that
-    long after the marker); ``measurement_term(theta1)`` adds a sensor-side DTE term."""
+    long after the marker); ``measurement_term(theta1)`` adds a sensor-side DTE term;
+    ``truth_causes``: synth causes on top (their per-point forms, e.g. a hysteretic shaft damping)."""
     nominal, truth = truth_model(causes, keys)
     sensor = sensor or RIG
-    pts, _ = synth(truth, speeds, torques, sensor=sensor, revolutions=revolutions, seed=seed)
+    pts, _ = synth(truth, speeds, torques, sensor=sensor, revolutions=revolutions, seed=seed, causes=truth_causes)
     for p in pts:
         if measurement_term is not None:
             p.dte = p.dte + measurement_term(2 * np.pi * p.rpm * (1 + sensor.speed_error) / 60.0 * p.t)

@@ -13,10 +13,10 @@ import pytest
 
 import numpy as np
 
-from diagnosis_cases import make_set, truth_model
+from diagnosis_cases import SPEEDS, make_set, truth_model
 from support.hidden_effects import window_shape
 from gearcore.diagnosis import diagnose
-from gearcore.synth import SensorChain
+from gearcore.synth import Cause, SensorChain, hysteretic_shaft_damping
 
 pytestmark = pytest.mark.slow
 U = (np.arange(4000) + 0.5) / 4000   # across a fault window, for its mean
@@ -125,19 +125,25 @@ def test_calibration_damping(tmp_path):
 
 
 def test_shaft_compliance(tmp_path):
-    """The truth's shaft mode is damped at 5 % (the model's default is 2 %), through the rig chain:
-    the mode is named and its frequency, inertia ratio and damping are fitted (the issue's 1 % on
-    the frequency; a damping held at the default pulled the frequency ~4 % off)."""
-    path = make_set(tmp_path / "s", [("shaft_compliance", {"frequency_hz": 900.0, "inertia_ratio": 2.0,
-                                                           "damping_ratio": 0.05})])
+    """The truth's shaft is damped hysteretically (a loss factor 0.1, frequency-independent: its
+    viscous equivalent at each record's mesh frequency runs from 6.3 % at 700 rpm to 1.8 % at
+    2500 rpm), through the rig chain; the fitted model has one viscous damping for every record.
+    The mode is named, its open frequency read within the issue's 1 % and the inertia ratio within
+    10 %; the fitted damping lies among the truth's per-record values."""
+    shaft = {"frequency_hz": 900.0, "inertia_ratio": 2.0}
+    truth = Cause("shaft_compliance", shaft, point_keys=hysteretic_shaft_damping(0.1))
+    path = make_set(tmp_path / "s", truth_causes=[truth])
     d = diagnose(path, effects=["shaft_compliance"])
     _strict(d)
     assert d.verdict == "shaft_compliance", d.explain()
     p = d.causes[0]["parameters"]
     assert p["frequency_hz"] == pytest.approx(900.0, rel=0.01)
     assert p["inertia_ratio"] == pytest.approx(2.0, rel=0.1)
-    assert p["damping_ratio"] == pytest.approx(0.05, rel=0.1)
-    assert d.level["extended"] < 0.01 * d.level["nominal"]
+    nominal = truth_model()[0].with_overrides({"effects.shaft_compliance.frequency_hz": 900.0})
+    per_point = [hysteretic_shaft_damping(0.1)(nominal, rpm, 5000.0)["effects.shaft_compliance.damping_ratio"]
+                 for rpm in SPEEDS]
+    assert min(per_point) <= p["damping_ratio"] <= max(per_point)
+    assert d.level["extended"] < 0.05 * d.level["nominal"]
 
 
 def test_backlash_without_back_flank_contact_cannot_be_seen(tmp_path):

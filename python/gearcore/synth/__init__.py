@@ -23,10 +23,11 @@ from ..model import PRESETS, Model, load_model
 from ..simulate import simulate
 from .noise import NOISE_KINDS, coloured_noise
 from .sensor import SensorChain, sense
-from .truth import OUTSIDE, Cause, as_causes, measurement_terms, parse_cause, truth_model
+from .truth import (OUTSIDE, Cause, as_causes, hysteretic_shaft_damping, measurement_terms, parse_cause, truth_at,
+                    truth_model)
 
-__all__ = ["Cause", "NOISE_KINDS", "OUTSIDE", "SensorChain", "SynthPoint", "coloured_noise", "parse_cause",
-           "sense", "synth", "truth_model", "write_synth"]
+__all__ = ["Cause", "NOISE_KINDS", "OUTSIDE", "SensorChain", "SynthPoint", "coloured_noise", "hysteretic_shaft_damping",
+           "parse_cause", "sense", "synth", "truth_at", "truth_model", "write_synth"]
 
 
 @dataclass
@@ -83,7 +84,7 @@ def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: s
         # starts late or the speed drifts)
         n_sim = max(revolutions, math.ceil(sensor.time_needed_s(duration) / t_rev - 1e-9))
         spm = max(64, int(math.ceil(4.0 * sensor.fs_hz / (z1 * r_true / 60.0))))
-        res = simulate(truth, r_true, tq, revolutions=n_sim, samples_per_mesh=spm, rtol=truth_rtol,
+        res = simulate(truth_at(truth, all_causes, r_true, tq), r_true, tq, revolutions=n_sim, samples_per_mesh=spm, rtol=truth_rtol,
                        atol=truth_rtol * 1e-2)
         t, y, clean = sense(res.t, res.dte, res.periodic, sensor, duration, np.random.default_rng(seeds[i]),
                             rpm=r_true, gear_ratio=z2 / z1, measurement=encoder_error)

@@ -10,6 +10,7 @@ the side of a runout. Testing the diagnosis on such truths is what keeps it from
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
@@ -122,6 +123,9 @@ class Cause:
     effect: str
     params: Mapping[str, Any] = field(default_factory=dict)
     keys: Mapping[str, Any] = field(default_factory=dict)
+    #: (true model, rpm, torque N m) -> model keys of this cause at one operating point: a form the
+    #: fitted model, one set of parameters for every point, cannot have (see hysteretic_shaft_damping)
+    point_keys: Callable[[Model, float, float], Mapping[str, Any]] | None = None
 
     @property
     def in_catalogue(self) -> bool:
@@ -170,6 +174,32 @@ def truth_model(model: Model, causes: Sequence[Cause], keys: Mapping[str, Any] |
             merged[k], owner[k] = v, c.effect
     merged.update(keys or {})
     return model.with_overrides(merged) if merged else model
+
+
+def truth_at(truth: Model, causes: Sequence[Cause], rpm: float, torque: float) -> Model:
+    """The true model at one operating point: ``truth`` with the causes' per-point keys."""
+    keys: dict[str, Any] = {}
+    for c in causes:
+        if c.point_keys is not None:
+            keys.update(c.point_keys(truth, rpm, torque))
+    return truth.with_overrides(keys) if keys else truth
+
+
+def hysteretic_shaft_damping(loss_factor: float) -> Callable[[Model, float, float], dict[str, Any]]:
+    """Per-point keys of a shaft whose damping is hysteretic (structural: a loss factor η that does
+    not depend on frequency, as in a rubber coupling or a bolted joint) rather than viscous. Its
+    viscous equivalent c = η ks / ω depends on the frequency ω of the twist; each record twists the
+    shaft mostly at its mesh frequency fm, so the truth takes there the damping ratio
+    ζ = (η / 2) f_s / fm (f_s the shaft's open frequency; ζ = η/2 where fm = f_s). The fitted model
+    has one viscous ζ for every point: the mode's width differs from record to record."""
+    if not (0 < loss_factor <= 2 and math.isfinite(loss_factor)):
+        raise ValueError(f"hysteretic_shaft_damping: loss_factor expected in (0, 2], got {loss_factor!r}")
+
+    def keys(model: Model, rpm: float, torque: float) -> dict[str, Any]:
+        f_s = float(model["effects.shaft_compliance.frequency_hz"])
+        f_mesh = int(model["gear.teeth"][0]) * rpm / 60.0
+        return {"effects.shaft_compliance.damping_ratio": float(np.clip(0.5 * loss_factor * f_s / f_mesh, 1e-3, 1.0))}
+    return keys
 
 
 def parse_cause(text: str) -> Cause:

@@ -12,6 +12,7 @@ from ...analysis import linear_modes_hz
 from ..registry import FREQUENCY, EffectSpec, FitSpace, Parameter, Tolerance
 
 _K = "effects.shaft_compliance."
+LINE_STARTS = 4          # starts read from amplified lines (the octave grid follows)
 START_DAMPING = 0.1       # broad: the fit narrows it (the model's default is 0.02, docs/model.md §11.4)
 
 
@@ -23,31 +24,33 @@ def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _starts(sig: Any) -> list[dict[str, Any]]:
-    """Shaft modes whose loaded coupled modes sit where the measured lines are amplified most
-    over the prediction (a resonance the model lacks: it may be the lower or the upper coupled
-    mode, at inertia ratios 0.5, 1.5 and 5), then a log grid from 20 Hz to the band limit (steps of
-    1.6x, ratios 0.7 and 3) ordered by how near its modes come to those lines. Every start's
-    damping is broad (START_DAMPING): a lightly damped mode's basin in frequency is about its
-    damping ratio wide, a broad one's wide enough to slide into and narrow from there."""
+    """Shaft modes whose loaded coupled modes sit where the measured lines are amplified most over
+    the prediction (a resonance the model lacks: a pair of such lines at one load read as the lower
+    and the upper coupled mode, or one line as either at inertia ratios 0.5 and 3), at most
+    LINE_STARTS of them, then an octave grid of open frequencies from 20 Hz to the band limit at
+    ratio 1.5 (an amplified line may be another cause's). Every start's damping is broad
+    (START_DAMPING): a lightly damped mode's basin in frequency is about its damping ratio wide, a
+    broad one's wide enough to slide into and narrow from there."""
     hi = sig.band_limit_hz
     lines = _amplified_lines(sig, 8)
-    peaks = lines[:3]
-    starts = [fr for a, b in _pairs(lines) for fr in _open_hz_for_modes(sig.model, a[0], b[0], _loaded_stiffness(sig.model, a[1]))]
-    starts += [(f, r) for f_obs, torque, _ in peaks for r in (0.5, 1.5, 5.0)
-               for f in _open_hz_for_mode(sig.model, f_obs, r, _loaded_stiffness(sig.model, torque))]
-    grid = np.geomspace(20.0, hi, max(2, int(math.log(hi / 20.0) / math.log(1.6)) + 1))
-    targets = [(f_obs, _loaded_stiffness(sig.model, torque)) for f_obs, torque, _ in peaks]
-
-    def distance(f: float, r: float) -> float:
-        if not targets:
-            return abs(math.log(f / math.sqrt(20.0 * hi)))
-        return min(abs(math.log(m / f_obs)) for f_obs, k in targets for m in _modes_hz(sig.model, f, r, k))
-    starts += sorted(((float(f), r) for f in grid for r in (0.7, 3.0)), key=lambda fr: distance(*fr))
+    from_lines = [fr for a, b in _pairs(lines) for fr in _open_hz_for_modes(sig.model, a[0], b[0],
+                                                                              _loaded_stiffness(sig.model, a[1]))]
+    from_lines += [(f, r) for f_obs, torque, _ in lines[:2] for r in (0.5, 3.0)
+                   for f in _open_hz_for_mode(sig.model, f_obs, r, _loaded_stiffness(sig.model, torque))]
+    grid = np.geomspace(20.0, hi, max(2, int(math.log(hi / 20.0) / math.log(2.0)) + 1))
     out: list[dict[str, Any]] = []
-    for f, r in starts:   # nearly equal starts screened once
-        if 20.0 <= f <= 4.0 * hi and not any(abs(math.log(f / q["frequency_hz"])) < 0.03 and
-                                             abs(math.log(r / q["inertia_ratio"])) < 0.1 for q in out):
-            out.append({"frequency_hz": float(f), "inertia_ratio": r, "damping_ratio": START_DAMPING})
+    for k, (f, r) in enumerate(_unique(from_lines)[:LINE_STARTS] + [(float(f), 1.5) for f in grid]):
+        if 20.0 <= f <= 4.0 * hi and not any(abs(math.log(f / q["frequency_hz"])) < 0.1 and
+                                             abs(math.log(r / q["inertia_ratio"])) < 0.3 for q in out):
+            out.append({"frequency_hz": float(f), "inertia_ratio": float(r), "damping_ratio": START_DAMPING})
+    return out
+
+
+def _unique(starts: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    out: list[tuple[float, float]] = []
+    for f, r in starts:
+        if not any(abs(math.log(f / g)) < 0.03 and abs(math.log(r / q)) < 0.1 for g, q in out):
+            out.append((f, r))
     return out
 
 
@@ -199,7 +202,7 @@ SPEC = EffectSpec(
     overrides=_overrides,
     starts=_starts,
     rank=40,
-    max_starts=8,
+    max_starts=13,
     fit_space=_SPACE,
     lookalikes={"mesh_stiffness": "a speed that puts a mesh harmonic on the second mode"},
 )
