@@ -408,3 +408,33 @@ def test_judge_gear_encoder_error_read_as_the_pinion_one_when_z1_equals_z2():
     as_pinion = {"order": 2, "amplitude": 1e-5, "phase": 0.3 + math.pi - 2 * math.pi, "shaft": "pinion"}
     assert judge(case, _doc([{"effect": "encoder_eccentricity", "parameters": as_pinion}])).ok
     assert not judge(case, _doc([{"effect": "encoder_eccentricity", "parameters": {**as_pinion, "phase": 0.3}}])).ok
+
+
+# ------------------------------------------------------------------------------------------------
+# a hysteretically damped shaft: one loss factor, a viscous equivalent per operating point
+# ------------------------------------------------------------------------------------------------
+
+
+def test_hysteretic_shaft_damping_is_the_viscous_equivalent_at_each_mesh_frequency():
+    """ζ = (η/2) f_s / fm: η/2 where the mesh frequency is the shaft's open frequency, half that at
+    twice the speed; and synth's record at a point is the model with that point's damping."""
+    from gearcore.synth import hysteretic_shaft_damping, truth_at
+    nominal = gearcore.load_model("chen2014")
+    shaft = Cause("shaft_compliance", {"frequency_hz": 610.0, "inertia_ratio": 2.0},
+                  point_keys=hysteretic_shaft_damping(0.08))
+    truth = truth_model(nominal, [shaft])
+    key = "effects.shaft_compliance.damping_ratio"
+    rpm_at_fs = 610.0 * 60.0 / 61
+    assert shaft.point_keys(truth, rpm_at_fs, 500.0)[key] == pytest.approx(0.04, rel=1e-12)
+    assert shaft.point_keys(truth, 2 * rpm_at_fs, 500.0)[key] == pytest.approx(0.02, rel=1e-12)
+    assert truth_at(truth, [shaft], 2 * rpm_at_fs, 500.0)[key] == pytest.approx(0.02, rel=1e-12)
+    with pytest.raises(ValueError, match="loss_factor"):
+        hysteretic_shaft_damping(0.0)
+    p, _ = _one(nominal, 1200.0, 500.0, causes=[shaft])
+    viscous = Cause("shaft_compliance", {"frequency_hz": 610.0, "inertia_ratio": 2.0,
+                                         "damping_ratio": 0.04 * rpm_at_fs / 1200.0})
+    q, _ = _one(nominal, 1200.0, 500.0, causes=[viscous])
+    other = Cause("shaft_compliance", {"frequency_hz": 610.0, "inertia_ratio": 2.0, "damping_ratio": 0.04})
+    r, _ = _one(nominal, 1200.0, 500.0, causes=[other])
+    assert np.max(np.abs(p.dte - q.dte)) < 1e-12
+    assert np.max(np.abs(p.dte - r.dte)) > 1e-9   # the damping the point has matters at all
