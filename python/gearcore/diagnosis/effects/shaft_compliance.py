@@ -26,7 +26,7 @@ def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
 def _starts(sig: Any) -> list[dict[str, Any]]:
     """Shaft modes whose loaded coupled modes sit where the measured lines are amplified most over
     the prediction (a resonance the model lacks: a pair of such lines at one load read as the lower
-    and the upper coupled mode, or one line as either at inertia ratios 0.5 and 3), at most
+    and the upper coupled mode, or one line as either at inertia ratio 1.5, then 0.5 and 5), at most
     LINE_STARTS of them, then an octave grid of open frequencies from 20 Hz to the band limit at
     ratio 1.5 (an amplified line may be another cause's). Every start's damping is broad
     (START_DAMPING): a lightly damped mode's basin in frequency is about its damping ratio wide, a
@@ -35,7 +35,7 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
     lines = _amplified_lines(sig, 8)
     from_lines = [fr for a, b in _pairs(lines) for fr in _open_hz_for_modes(sig.model, a[0], b[0],
                                                                               _loaded_stiffness(sig.model, a[1]))]
-    from_lines += [(f, r) for f_obs, torque, _ in lines[:2] for r in (0.5, 3.0)
+    from_lines += [(f, r) for ratios in ((1.5,), (0.5, 5.0)) for f_obs, torque, _ in lines[:2] for r in ratios
                    for f in _open_hz_for_mode(sig.model, f_obs, r, _loaded_stiffness(sig.model, torque))]
     grid = np.geomspace(20.0, hi, max(2, int(math.log(hi / 20.0) / math.log(2.0)) + 1))
     out: list[dict[str, Any]] = []
