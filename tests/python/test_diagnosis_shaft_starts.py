@@ -46,14 +46,16 @@ def test_a_pair_of_modes_gives_the_shaft_back(f_hz, ratio):
 def test_starts_sit_where_a_predicted_line_is_amplified():
     """A record whose prediction has a line at 1600 Hz that the measurement shows 5 times larger
     (a resonance the model lacks there), and a line the prediction lacks (another cause): the
-    first starts put a coupled mode at 1600 Hz; an octave grid up to the band limit follows."""
+    first starts put a coupled mode at 1600 Hz, broadly damped; the grid's nearest the residual's
+    energy peak follow at the model's default damping."""
     fs, n = 25600.0, 8192
     t = np.arange(n) / fs
     pred = 1e-5 * np.sin(2 * np.pi * 1600.0 * t) + 1e-5 * np.sin(2 * np.pi * 400.0 * t)
     y = 5 * 1e-5 * np.sin(2 * np.pi * 1600.0 * t) + 1e-5 * np.sin(2 * np.pi * 400.0 * t) + 1e-5 * np.sin(2 * np.pi * 900.0 * t)
     rec = SimpleNamespace(y=y, fs=fs, band_hz=(10.0, 6400.0), torque=5000.0, rpm=1000.0,
                           noise=NoiseFloor(np.array([1.0, 1e4]), np.array([1e-14, 1e-14]), "revolution_difference"))
-    sig = SimpleNamespace(recs=[rec], residuals=[y - pred], model=MODEL, band_limit_hz=6400.0)
+    sig = SimpleNamespace(recs=[rec], residuals=[y - pred], model=MODEL, band_limit_hz=6400.0,
+                          resonance_hz=lambda lo, hi: 900.0)
     lines = sc._amplified_lines(sig)
     assert len(lines) == 1 and lines[0][0] == pytest.approx(1600.0, rel=2e-3)
     starts = sc.SPEC.starts(sig)
@@ -61,7 +63,9 @@ def test_starts_sit_where_a_predicted_line_is_amplified():
     first = starts[0]
     modes = sc._modes_hz(MODEL, first["frequency_hz"], first["inertia_ratio"], k)
     assert min(abs(math.log(m / 1600.0)) for m in modes) < 1e-3
-    assert all(s["damping_ratio"] == sc.START_DAMPING for s in starts)
-    grid = [s["frequency_hz"] for s in starts if s["inertia_ratio"] == 1.5]
-    assert min(grid) == pytest.approx(20.0) and max(grid) == pytest.approx(6400.0, rel=0.01)
+    assert first["damping_ratio"] == sc.START_DAMPING
+    grid = [s for s in starts if s["damping_ratio"] == sc.GRID_DAMPING]
+    assert len(grid) == 2 * sc.GRID_FREQUENCIES and {s["inertia_ratio"] for s in grid} == {0.7, 3.0}
+    # the grid's frequencies nearest the residual's energy peak (900 Hz), from a grid 20 Hz ... 6400 Hz
+    assert min(abs(math.log(s["frequency_hz"] / 900.0)) for s in grid) < math.log(1.6) / 2
     assert len(starts) <= sc.SPEC.max_starts

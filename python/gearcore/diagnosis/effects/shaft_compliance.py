@@ -12,8 +12,10 @@ from ...analysis import linear_modes_hz
 from ..registry import FREQUENCY, EffectSpec, FitSpace, Parameter, Tolerance
 
 _K = "effects.shaft_compliance."
-LINE_STARTS = 4          # starts read from amplified lines (the octave grid follows)
-START_DAMPING = 0.1       # broad: the fit narrows it (the model's default is 0.02, docs/model.md §11.4)
+LINE_STARTS = 4           # starts read from amplified lines (the grid follows)
+START_DAMPING = 0.1       # theirs: broad, the fit narrows it (a line is a few % off the mode it marks)
+GRID_FREQUENCIES = 3      # the grid's open frequencies nearest the residual's energy peak, at 2 ratios
+GRID_DAMPING = 0.02       # the grid's: the model's default (docs/model.md §11.4)
 
 
 def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
@@ -27,23 +29,24 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
     """Shaft modes whose loaded coupled modes sit where the measured lines are amplified most over
     the prediction (a resonance the model lacks: a pair of such lines at one load read as the lower
     and the upper coupled mode, or one line as either at inertia ratio 1.5, then 0.5 and 5), at most
-    LINE_STARTS of them, then an octave grid of open frequencies from 20 Hz to the band limit at
-    ratio 1.5 (an amplified line may be another cause's). Every start's damping is broad
-    (START_DAMPING): a lightly damped mode's basin in frequency is about its damping ratio wide, a
-    broad one's wide enough to slide into and narrow from there."""
+    LINE_STARTS of them, their damping broad (START_DAMPING: a lightly damped mode's basin in
+    frequency is about its damping ratio wide, a broad one's wide enough to slide into from a line
+    a few % off the mode, and narrow from there); then a log grid of open frequencies from 20 Hz to
+    the band limit (steps of 1.6x) at ratios 0.7 and 3, the GRID_FREQUENCIES nearest where the
+    residual's energy concentrates, at the model's default damping (an amplified line may be
+    another cause's)."""
     hi = sig.band_limit_hz
     lines = _amplified_lines(sig, 8)
     from_lines = [fr for a, b in _pairs(lines) for fr in _open_hz_for_modes(sig.model, a[0], b[0],
                                                                               _loaded_stiffness(sig.model, a[1]))]
     from_lines += [(f, r) for ratios in ((1.5,), (0.5, 5.0)) for f_obs, torque, _ in lines[:2] for r in ratios
                    for f in _open_hz_for_mode(sig.model, f_obs, r, _loaded_stiffness(sig.model, torque))]
-    grid = np.geomspace(20.0, hi, max(2, int(math.log(hi / 20.0) / math.log(2.0)) + 1))
-    out: list[dict[str, Any]] = []
-    for k, (f, r) in enumerate(_unique(from_lines)[:LINE_STARTS] + [(float(f), 1.5) for f in grid]):
-        if 20.0 <= f <= 4.0 * hi and not any(abs(math.log(f / q["frequency_hz"])) < 0.1 and
-                                             abs(math.log(r / q["inertia_ratio"])) < 0.3 for q in out):
-            out.append({"frequency_hz": float(f), "inertia_ratio": float(r), "damping_ratio": START_DAMPING})
-    return out
+    grid = np.geomspace(20.0, hi, max(2, int(math.log(hi / 20.0) / math.log(1.6)) + 1))
+    peak = sig.resonance_hz(20.0, hi) or math.sqrt(20.0 * hi)
+    grid = sorted(grid, key=lambda f: abs(math.log(f / peak)))[:GRID_FREQUENCIES]
+    out = [{"frequency_hz": float(f), "inertia_ratio": float(r), "damping_ratio": START_DAMPING}
+           for f, r in _unique(from_lines)[:LINE_STARTS] if 20.0 <= f <= 4.0 * hi]
+    return out + [{"frequency_hz": float(f), "inertia_ratio": r, "damping_ratio": GRID_DAMPING} for f in grid for r in (0.7, 3.0)]
 
 
 def _unique(starts: list[tuple[float, float]]) -> list[tuple[float, float]]:
@@ -202,7 +205,7 @@ SPEC = EffectSpec(
     overrides=_overrides,
     starts=_starts,
     rank=40,
-    max_starts=13,
+    max_starts=10,
     fit_space=_SPACE,
     lookalikes={"mesh_stiffness": "a speed that puts a mesh harmonic on the second mode"},
 )
