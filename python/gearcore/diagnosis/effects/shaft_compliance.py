@@ -8,10 +8,14 @@ import numpy as np
 
 from scipy.optimize import brentq
 
+from ...analysis import linear_modes_hz
 from ..registry import FREQUENCY, EffectSpec, FitSpace, Parameter, Tolerance
 
 _K = "effects.shaft_compliance."
-START_DAMPING = 0.02      # the model's default shaft damping (docs/model.md §13)
+LINE_STARTS = 4           # starts read from amplified lines (the grid follows)
+START_DAMPING = 0.1       # theirs: broad, the fit narrows it (a line is a few % off the mode it marks)
+GRID_FREQUENCIES = 3      # the grid's open frequencies nearest the residual's energy peak, at 2 ratios
+GRID_DAMPING = 0.02       # the grid's: the model's default (docs/model.md §11.4)
 
 
 def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
@@ -22,28 +26,133 @@ def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _starts(sig: Any) -> list[dict[str, Any]]:
-    """A log grid of mode frequencies from 20 Hz to the band limit (steps of 1.6x) at inertia
-    ratios 0.7 and 3, the ones nearest where the residual's energy concentrates in Hz (a
-    resonance the model lacks) first."""
+    """Shaft modes whose loaded coupled modes sit where the measured lines are amplified most over
+    the prediction (a resonance the model lacks: a pair of such lines at one load read as the lower
+    and the upper coupled mode, or one line as either at inertia ratio 1.5, then 0.5 and 5), at most
+    LINE_STARTS of them, their damping broad (START_DAMPING: a lightly damped mode's basin in
+    frequency is about its damping ratio wide, a broad one's wide enough to slide into from a line
+    a few % off the mode, and narrow from there); then a log grid of open frequencies from 20 Hz to
+    the band limit (steps of 1.6x) at ratios 0.7 and 3, the GRID_FREQUENCIES nearest where the
+    residual's energy concentrates, at the model's default damping (an amplified line may be
+    another cause's)."""
     hi = sig.band_limit_hz
+    lines = _amplified_lines(sig, 8)
+    from_lines = [fr for a, b in _pairs(lines) for fr in _open_hz_for_modes(sig.model, a[0], b[0],
+                                                                              _loaded_stiffness(sig.model, a[1]))]
+    from_lines += [(f, r) for ratios in ((1.5,), (0.5, 5.0)) for f_obs, torque, _ in lines[:2] for r in ratios
+                   for f in _open_hz_for_mode(sig.model, f_obs, r, _loaded_stiffness(sig.model, torque))]
     grid = np.geomspace(20.0, hi, max(2, int(math.log(hi / 20.0) / math.log(1.6)) + 1))
     peak = sig.resonance_hz(20.0, hi) or math.sqrt(20.0 * hi)
-    grid = sorted(grid, key=lambda f: abs(math.log(f / peak)))
-    return [{"frequency_hz": float(f), "inertia_ratio": r, "damping_ratio": START_DAMPING} for f in grid for r in (0.7, 3.0)]
+    grid = sorted(grid, key=lambda f: abs(math.log(f / peak)))[:GRID_FREQUENCIES]
+    out = [{"frequency_hz": float(f), "inertia_ratio": float(r), "damping_ratio": START_DAMPING}
+           for f, r in _unique(from_lines)[:LINE_STARTS] if 20.0 <= f <= 4.0 * hi]
+    return out + [{"frequency_hz": float(f), "inertia_ratio": r, "damping_ratio": GRID_DAMPING} for f in grid for r in (0.7, 3.0)]
 
 
-def _lower_mode_hz(model: Any, f_open_hz: float, ratio: float) -> float:
-    """The lower coupled mode (Hz) of motor, pinion and gear on the shaft and the mean mesh
-    stiffness: the mode a record shows, where the open frequency and the ratio trade off."""
+def _unique(starts: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    out: list[tuple[float, float]] = []
+    for f, r in starts:
+        if not any(abs(math.log(f / g)) < 0.03 and abs(math.log(r / q)) < 0.1 for g, q in out):
+            out.append((f, r))
+    return out
+
+
+def _amplified_lines(sig: Any, count: int = 3) -> list[tuple[float, float, float]]:
+    """(frequency Hz, torque N m, log amplification) of the line each training record measures most
+    amplified over its prediction (lines predicted at 100x the noise or more), the ``count`` most
+    amplified of different frequencies first."""
+    found = []
+    for r, res in zip(sig.recs, sig.residuals):
+        n = res.size
+        w = np.hanning(n)
+        f = np.fft.rfftfreq(n, 1.0 / r.fs)
+        ok = (f >= max(20.0, r.band_hz[0])) & (f <= r.band_hz[1])
+        Y = np.abs(np.fft.rfft(w * r.y)[ok]) ** 2
+        P = np.abs(np.fft.rfft(w * (r.y - res))[ok]) ** 2
+        floor = (r.noise.at(f[ok]) if r.noise is not None else np.full(ok.sum(), 1e-30)) * float(np.sum(w * w))
+        gain = np.log((Y + floor) / (P + floor))
+        gain[P < 100.0 * floor] = 0.0   # a resonance amplifies lines the prediction has (a new line is another cause)
+        if gain.size and gain.max() > math.log(2.0):
+            k = int(np.argmax(gain))
+            found.append((float(f[ok][k]), float(r.torque), float(gain[k])))
+    found.sort(key=lambda x: -x[2])
+    out: list[tuple[float, float, float]] = []
+    for x in found:
+        if not any(abs(math.log(x[0] / y[0])) < 0.05 and x[1] == y[1] for y in out):
+            out.append(x)
+    return out[:count]
+
+
+def _pairs(lines: list[tuple[float, float, float]], count: int = 3) -> list[tuple[tuple, tuple]]:
+    """Pairs of amplified lines at one load that may be its lower and upper coupled modes (the
+    nominal's mesh mode between them), the most amplified pairs first."""
+    pairs = [(a, b) for a in lines for b in lines if a[1] == b[1] and a[0] < b[0]]
+    pairs.sort(key=lambda ab: -(ab[0][2] + ab[1][2]))
+    return pairs[:count]
+
+
+def _open_hz_for_modes(model: Any, f_lower_hz: float, f_upper_hz: float, k_mesh: float) -> list[tuple[float, float]]:
+    """(open frequency Hz, inertia ratio) whose coupled modes at mesh stiffness ``k_mesh`` are
+    ``f_lower_hz`` and ``f_upper_hz`` (none when no shaft gives that pair)."""
+    low, high = _PARAMS[1].low, _PARAMS[1].high
+
+    def gap(log_r: float) -> float:
+        f = _open_hz_for_mode(model, f_lower_hz, math.exp(log_r), k_mesh, which=(0,))
+        return math.log(_modes_hz(model, f[0], math.exp(log_r), k_mesh)[1] / f_upper_hz) if f else math.nan
+    grid = np.linspace(math.log(low), math.log(high), 16)
+    vals = [gap(x) for x in grid]
+    out = []
+    for x0, x1, g0, g1 in zip(grid[:-1], grid[1:], vals[:-1], vals[1:]):
+        if math.isfinite(g0) and math.isfinite(g1) and g0 * g1 < 0:
+            r = math.exp(brentq(gap, x0, x1, xtol=1e-4))
+            out.append((_open_hz_for_mode(model, f_lower_hz, r, k_mesh, which=(0,))[0], r))
+    return out
+
+
+def _loaded_stiffness(model: Any, torque: float) -> float:
+    """The mesh stiffness (N/m) of the nominal linearised at ``torque``: its mesh mode's."""
+    f_mesh = linear_modes_hz(model, torque)[0]
+    return (2 * math.pi * f_mesh) ** 2 / _mesh_compliance(model)
+
+
+def _mesh_compliance(model: Any) -> float:
     i1, i2 = (float(v) for v in model["gear.inertia_kgm2"])
     rb1, rb2 = (float(v) for v in model.geometry["base_radius_m"])
-    k0 = float(model["mesh.stiffness_N_per_m"])
+    return rb1 ** 2 / i1 + rb2 ** 2 / i2
+
+
+def _modes_hz(model: Any, f_open_hz: float, ratio: float, k_mesh: float | None = None) -> tuple[float, float]:
+    """The two coupled modes (Hz) of motor, pinion and gear on the shaft and a mesh stiffness
+    ``k_mesh`` (N/m; default the model's)."""
+    i1, i2 = (float(v) for v in model["gear.inertia_kgm2"])
+    rb1, rb2 = (float(v) for v in model.geometry["base_radius_m"])
+    k0 = float(model["mesh.stiffness_N_per_m"]) if k_mesh is None else k_mesh
     i0 = ratio * i1
     ks = (2 * math.pi * f_open_hz) ** 2 / (1.0 / i0 + 1.0 / i1)
     K = np.array([[ks, -ks, 0.0], [-ks, ks + k0 * rb1 ** 2, -k0 * rb1 * rb2], [0.0, -k0 * rb1 * rb2, k0 * rb2 ** 2]])
     m = 1.0 / np.sqrt([i0, i1, i2])
     w2 = np.sort(np.linalg.eigvalsh(K * np.outer(m, m)))
-    return math.sqrt(max(float(w2[1]), 0.0)) / (2 * math.pi)
+    return (math.sqrt(max(float(w2[1]), 0.0)) / (2 * math.pi), math.sqrt(max(float(w2[2]), 0.0)) / (2 * math.pi))
+
+
+def _open_hz_for_mode(model: Any, f_mode_hz: float, ratio: float, k_mesh: float,
+                      which: tuple[int, ...] = (0, 1)) -> list[float]:
+    """The open frequencies (Hz) at which the lower, or the upper, coupled mode is ``f_mode_hz``
+    (each mode rises with the shaft's stiffness; none where the mode cannot reach it)."""
+    out = []
+    lo, hi = math.log(1.0), math.log(1e7)
+    for mode in which:
+        def gap(log_f: float) -> float:
+            return math.log(_modes_hz(model, math.exp(log_f), ratio, k_mesh)[mode] / f_mode_hz)
+        if gap(lo) < 0 < gap(hi):
+            out.append(float(math.exp(brentq(gap, lo, hi, xtol=1e-6))))
+    return out
+
+
+def _lower_mode_hz(model: Any, f_open_hz: float, ratio: float) -> float:
+    """The lower coupled mode (Hz) of motor, pinion and gear on the shaft and the mean mesh
+    stiffness: the mode a record shows, where the open frequency and the ratio trade off."""
+    return _modes_hz(model, f_open_hz, ratio)[0]
 
 
 def _to_fit(model: Any, p: Mapping[str, Any]) -> dict[str, float]:
@@ -96,7 +205,7 @@ SPEC = EffectSpec(
     overrides=_overrides,
     starts=_starts,
     rank=40,
-    max_starts=6,
+    max_starts=10,
     fit_space=_SPACE,
     lookalikes={"mesh_stiffness": "a speed that puts a mesh harmonic on the second mode"},
 )

@@ -1,0 +1,71 @@
+"""The shaft mode's starts read from the residual (no simulation of the diagnosis): the coupled
+modes the starts are placed by are the model's linearised ones at the record's load, and a pair of
+measured modes gives back the shaft that has them — up to an open frequency far above the mesh
+mode (the issue's range: 20 Hz to the band limit)."""
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import gearcore
+from gearcore.analysis import linear_modes_hz
+from gearcore.diagnosis.effects import shaft_compliance as sc
+from gearcore.signal.noise import NoiseFloor
+
+MODEL = gearcore.load_model("chen2014")
+
+
+def _with_shaft(f_hz: float, ratio: float):
+    return MODEL.with_overrides({"effects.shaft_compliance.frequency_hz": f_hz,
+                                 "effects.shaft_compliance.inertia_ratio": ratio})
+
+
+@pytest.mark.parametrize("f_hz, ratio, torque", [(55.0, 2.5, 5000.0), (775.0, 2.28, 500.0),
+                                                 (3697.0, 1.49, 5000.0), (4773.0, 0.84, 500.0)])
+def test_coupled_modes_at_the_load_are_the_models(f_hz, ratio, torque):
+    k = sc._loaded_stiffness(MODEL, torque)
+    ours = sc._modes_hz(MODEL, f_hz, ratio, k)
+    theirs = linear_modes_hz(_with_shaft(f_hz, ratio), torque)
+    assert ours == pytest.approx(theirs, rel=5e-3)
+
+
+@pytest.mark.parametrize("f_hz, ratio", [(775.0, 2.28), (2387.0, 7.8), (3697.0, 1.49)])
+def test_a_pair_of_modes_gives_the_shaft_back(f_hz, ratio):
+    k = sc._loaded_stiffness(MODEL, 5000.0)
+    lower, upper = sc._modes_hz(MODEL, f_hz, ratio, k)
+    found = sc._open_hz_for_modes(MODEL, lower, upper, k)
+    assert any(abs(f / f_hz - 1) < 1e-3 and abs(r / ratio - 1) < 1e-2 for f, r in found), found
+    # one mode alone, at the ratio: the open frequency, from the lower and from the upper mode
+    for mode in (lower, upper):
+        assert any(abs(f / f_hz - 1) < 1e-4 for f in sc._open_hz_for_mode(MODEL, mode, ratio, k))
+
+
+def test_starts_sit_where_a_predicted_line_is_amplified():
+    """A record whose prediction has a line at 1600 Hz that the measurement shows 5 times larger
+    (a resonance the model lacks there), and a line the prediction lacks (another cause): the
+    first starts put a coupled mode at 1600 Hz, broadly damped; the grid's nearest the residual's
+    energy peak follow at the model's default damping."""
+    fs, n = 25600.0, 8192
+    t = np.arange(n) / fs
+    pred = 1e-5 * np.sin(2 * np.pi * 1600.0 * t) + 1e-5 * np.sin(2 * np.pi * 400.0 * t)
+    y = 5 * 1e-5 * np.sin(2 * np.pi * 1600.0 * t) + 1e-5 * np.sin(2 * np.pi * 400.0 * t) + 1e-5 * np.sin(2 * np.pi * 900.0 * t)
+    rec = SimpleNamespace(y=y, fs=fs, band_hz=(10.0, 6400.0), torque=5000.0, rpm=1000.0,
+                          noise=NoiseFloor(np.array([1.0, 1e4]), np.array([1e-14, 1e-14]), "revolution_difference"))
+    sig = SimpleNamespace(recs=[rec], residuals=[y - pred], model=MODEL, band_limit_hz=6400.0,
+                          resonance_hz=lambda lo, hi: 900.0)
+    lines = sc._amplified_lines(sig)
+    assert len(lines) == 1 and lines[0][0] == pytest.approx(1600.0, rel=2e-3)
+    starts = sc.SPEC.starts(sig)
+    k = sc._loaded_stiffness(MODEL, 5000.0)
+    first = starts[0]
+    modes = sc._modes_hz(MODEL, first["frequency_hz"], first["inertia_ratio"], k)
+    assert min(abs(math.log(m / 1600.0)) for m in modes) < 1e-3
+    assert first["damping_ratio"] == sc.START_DAMPING
+    grid = [s for s in starts if s["damping_ratio"] == sc.GRID_DAMPING]
+    assert len(grid) == 2 * sc.GRID_FREQUENCIES and {s["inertia_ratio"] for s in grid} == {0.7, 3.0}
+    # the grid's frequencies nearest the residual's energy peak (900 Hz), from a grid 20 Hz ... 6400 Hz
+    assert min(abs(math.log(s["frequency_hz"] / 900.0)) for s in grid) < math.log(1.6) / 2
+    assert len(starts) <= sc.SPEC.max_starts
