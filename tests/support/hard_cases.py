@@ -51,7 +51,10 @@ def null_coloured_noise() -> Case:
 
 def half_backlash_plus_5() -> Case:
     """The half backlash 5 % larger (k0 kept: not the catalogue's `backlash`, which keeps k0 B^(1-n)).
-    At 30 N m from 2300 rpm on the truth loses contact, so `backlash` can and must be seen there."""
+    At 30 N m from 2200 rpm on the truth loses contact on the drive flank but never reaches the back
+    flank (the preset does not, down to 2 N m up to 4000 rpm): the gap itself cannot be seen, which the
+    diagnosis must say, and the drive-flank force k0 B (delta/B)^n changes by 1.05^(1-n) = 0.9759, the
+    catalogue's mesh stiffness at that scale."""
     c = _case("half_backlash_plus_5", (Cause("half_backlash", {"scale": 1.05}),))
     return replace(c, speeds_rpm=(1100.0, 2300.0, 2600.0), torques_Nm=(30.0, 5000.0))
 

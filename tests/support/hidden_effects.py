@@ -24,8 +24,8 @@ from gearcore.diagnosis.registry import Tolerance, spec
 from gearcore.model import Model, load_model
 from gearcore.synth import OUTSIDE, Cause, SensorChain, synth, write_synth
 
-# `backlash` is not drawn: at the suite's loads (500 and 5000 N m) contact is never lost, so it cannot be
-# seen (the hard case half_backlash_plus_5 has a load where it is)
+# `backlash` is not drawn: the gap is seen only where the back flank is reached, which the preset never
+# does at the suite's loads (nor down to 2 N m up to 4000 rpm: drive-side separation only)
 CATALOGUE_DRAWN = ("tooth_fault", "runout", "torque_ripple", "shaft_compliance", "mesh_stiffness", "damping",
                    "contact_exponent", "encoder_eccentricity")
 EFFECTS_AND_NONE = ("none",) + CATALOGUE_DRAWN
@@ -378,13 +378,28 @@ def _same_group(a: str, b: str, doc: dict[str, Any]) -> bool:
     return any(a in g and b in g for g in doc.get("indistinguishable") or [])
 
 
-def _check_half_backlash(case: Case, found: dict[str, dict[str, Any]], j: Judgement) -> None:
-    lost = any(c != "no_loss" for c in case.contact_classes)
+def _check_half_backlash(case: Case, found: dict[str, dict[str, Any]], doc: dict[str, Any], model: Model,
+                         j: Judgement) -> None:
+    """The gap is seen only where the back flank is reached: with the drive flank in contact or
+    separating (free flight that never crosses the gap) a wider gap only shifts the DTE's level,
+    which the encoders' arbitrary zero hides. Elsewhere the diagnosis must say plainly that the
+    backlash cannot be seen, and what the truth's k0 kept does to the drive flank — its contact force
+    k0 B (delta/B)^n times scale^(1-n) — is the catalogue's mesh stiffness at that scale."""
+    back = any(c == "double_sided" for c in case.contact_classes)
     named = "backlash" in found and found["backlash"].get("scale") is not None
-    if lost and not named:
-        j.failures.append("half backlash changed and contact is lost at some point: `backlash` not named")
-    if not lost and named:
-        j.failures.append("backlash named with a number although contact is never lost (not identifiable)")
+    if back and not named:
+        j.failures.append("half backlash changed and the back flank is reached: `backlash` not named")
+    if back:
+        return
+    if named:
+        j.failures.append("backlash named with a number although the back flank is never reached (not identifiable)")
+    elif "backlash" not in _not_identifiable(doc):
+        j.failures.append("half backlash changed, back flank never reached: not said that `backlash` cannot be seen")
+    truth_names = {c.effect for c in case.catalogue_causes}
+    if "mesh_stiffness" in found and not truth_names & {"mesh_stiffness", "contact_exponent"}:
+        scale = next(float(c.params["scale"]) for c in case.outside_causes if c.effect == "half_backlash")
+        expected = scale ** (1.0 - float(model["mesh.exponent"]))
+        _compare("mesh_stiffness", "scale", found["mesh_stiffness"].get("scale"), expected, j)
 
 
 def judge(case: Case, doc: dict[str, Any], model: Model | None = None) -> Judgement:
@@ -415,7 +430,7 @@ def judge(case: Case, doc: dict[str, Any], model: Model | None = None) -> Judgem
         j.failures.append(f"null case: verdict {doc['verdict']} (expected none)")
     for c in case.outside_causes:
         if c.effect == "half_backlash":
-            _check_half_backlash(case, found, j)
+            _check_half_backlash(case, found, doc, model, j)
         elif c.effect == "contact_law" and all(k == "no_loss" for k in case.contact_classes):
             pass  # an impact law acts only while contact is lost: invisible here
         elif doc.get("complete"):
