@@ -567,6 +567,21 @@ def measure(args):
     return run
 
 
+GENERATED_MARKER = "<!-- bench/run_bench.py (make bench) writes everything below this line; the notes above it are kept -->"
+
+
+def with_kept_notes(generated: str, out: Path) -> str:
+    """The report to write to ``out``: where ``out`` holds notes above GENERATED_MARKER (the speed
+    work's hand-written record), those are kept and this run's report replaces what follows the
+    marker, its headings one level down; otherwise the report alone."""
+    old = out.read_text() if out.exists() else ""
+    if GENERATED_MARKER not in old:
+        return generated
+    lines = generated.splitlines()
+    body = ["#" + ln if ln.startswith("#") else ln for ln in lines[1:]]   # lines[0]: the report's own title
+    return old[:old.index(GENERATED_MARKER)] + GENERATED_MARKER + "\n\n## `make bench`\n" + "\n".join(body) + "\n"
+
+
 def main(argv=None):
     args = parse_args(argv)
     csv_path = Path(args.csv) if args.csv else Path(args.out).with_suffix(".csv")
@@ -574,7 +589,9 @@ def main(argv=None):
     run = measure(args)
     rep = Report()
     write_report(rep, args, run)
-    Path(args.out).write_text(rep.md.getvalue())
+    from gearcore.io_atomic import write_text_atomic
+
+    write_text_atomic(args.out, with_kept_notes(rep.md.getvalue(), Path(args.out)))
     write_csv(csv_path, rep.rows)
     log(f"wrote {args.out} and {csv_path} in {run.total:.0f} s")
 
