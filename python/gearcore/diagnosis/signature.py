@@ -106,6 +106,29 @@ class Signature:
 
     def tsa_peak(self, shaft: str) -> tuple[float, float]:
         """(angle of ``shaft`` in rad, score) where the residual's synchronous average deviates most."""
+        smooth = self._tsa_deviation(shaft)
+        k = int(np.argmax(smooth))
+        return (k + 0.5) / smooth.size * 2 * np.pi, float(smooth[k])
+
+    def tsa_centroid(self, shaft: str) -> float:
+        """Angle of ``shaft`` (rad) at the centroid of the synchronous average's deviation over the
+        run of bins about its peak above half the peak: the middle of a wide loss, whose peak may
+        sit at either of its edges (a sudden loss and return)."""
+        smooth = self._tsa_deviation(shaft)
+        nb, k = smooth.size, int(np.argmax(smooth))
+        half = 0.5 * smooth[k]
+        lo = hi = 0
+        while lo < nb // 2 and smooth[(k - lo - 1) % nb] > half:
+            lo += 1
+        while hi < nb // 2 and smooth[(k + hi + 1) % nb] > half:
+            hi += 1
+        idx = np.arange(k - lo, k + hi + 1)
+        w = smooth[idx % nb]
+        return (float((idx * w).sum() / w.sum()) + 0.5) / nb * 2 * np.pi
+
+    def _tsa_deviation(self, shaft: str) -> np.ndarray:
+        """Per bin (8 a tooth of ``shaft``): the residual's squared synchronous-average deviation
+        over the noise, summed over the records and smoothed over 5 bins."""
         z = self.teeth(shaft)
         nb = 8 * z
         acc = np.zeros(nb)
@@ -114,9 +137,7 @@ class Signature:
             b = np.minimum(((ang % (2 * np.pi)) / (2 * np.pi) * nb).astype(int), nb - 1)
             s = np.bincount(b, weights=res, minlength=nb) / np.maximum(np.bincount(b, minlength=nb), 1)
             acc += ((s - s.mean()) / self._noise_rms(r)) ** 2
-        smooth = np.convolve(np.concatenate([acc[-2:], acc, acc[:2]]), np.ones(5) / 5, mode="valid")
-        k = int(np.argmax(smooth))
-        return (k + 0.5) / nb * 2 * np.pi, float(smooth[k])
+        return np.convolve(np.concatenate([acc[-2:], acc, acc[:2]]), np.ones(5) / 5, mode="valid")
 
     def strongest_lines(self, f_lo: float, f_hi: float) -> list[tuple[float, float, float]]:
         """Per training record: (frequency Hz, shaft frequency Hz, amplitude / noise) of the

@@ -8,6 +8,7 @@ from ..registry import AMPLITUDE, EXACT, EffectSpec, Parameter, Tolerance
 from ._common import shaft_parameter
 
 _K = "effects.tooth_fault."
+OFFSET_RANGE = 1.5   # mesh periods the fitted window's start may move from its start's tooth
 
 
 def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
@@ -23,8 +24,9 @@ def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
 
 def _starts(sig: Any) -> list[dict[str, Any]]:
     """Windows centred where the residual's synchronous average peaks, one mesh period wide, then
-    as wide as the contact ratio, then half and twice that: the width trades off with the depth
-    along a valley that a start on the wrong side of it does not leave."""
+    as wide as the contact ratio, then twice that (up to 3, centred on the middle of the average's
+    deviation: a wide loss may peak at an edge), then half a mesh period: the width trades off with
+    the depth along a valley that a start on the wrong side of it does not leave."""
     out = []
     shafts = ("pinion", "gear") if sig.supports(_K + "shaft") else ("pinion",)
     eps = float(min(max(sig.contact_ratio, 0.3), 3.0))
@@ -32,9 +34,11 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
     for shaft in shafts:
         z = sig.teeth(shaft)
         theta, score = sig.tsa_peak(shaft)
+        middle = sig.tsa_centroid(shaft)
         for k, width in enumerate((1.0, eps, 2.0 * eps, 0.5)):
             width = float(min(max(width, 0.3), 3.0))
-            start = theta * z / (2 * math.pi) - width / 2.0   # the window's start, in teeth from tooth 0
+            centre = middle if width > eps else theta   # a wide window centred on the loss's middle, not its peak
+            start = centre * z / (2 * math.pi) - width / 2.0   # the window's start, in teeth from tooth 0
             tooth = int(math.floor(start + 0.5)) if offsets else int(round(start))
             s = {"tooth": tooth % z, "depth": 0.1, "width": width, "_score": (-k, score)}  # widths first, shafts by score
             if offsets:
@@ -67,7 +71,8 @@ SPEC = EffectSpec(
         Parameter("depth", "", 0.0, 0.9, "fraction of the mesh stiffness lost at the window's peak", tolerance=AMPLITUDE),
         Parameter("width", "mesh periods", 0.3, 3.0, "width of the stiffness window", tolerance=Tolerance("rel", 0.15),
                   optional=True, step=0.02, relative_step=False),
-        Parameter("offset", "mesh periods", -0.5, 0.5, "position of the window after the tooth's entry",
+        # fitted over +-OFFSET_RANGE so that a start one tooth off walks to the window (reported in [-0.5, 0.5))
+        Parameter("offset", "mesh periods", -OFFSET_RANGE, OFFSET_RANGE, "position of the window after the tooth's entry",
                   tolerance=Tolerance("abs", 0.1), optional=True, step=0.02, relative_step=False),
         shaft_parameter("whose tooth is faulty"),
     ),
