@@ -102,17 +102,59 @@ def joint_pair(run, causes: Sequence[Cause]) -> list[Cause] | None:
     accepted by the step's rules (held-out chi2 and gain, BIC for two parameters). An n off by 0.45
     beside a damping five times lower moves the resonances and their heights at once: alone, each
     fit compensates the other's error and does not generalise to the held-out blocks."""
+    if not run.steps or not run.screen_subset:
+        return None
+    return _pair(run, causes, _firsts(run, None), list(causes))
+
+
+def rival_pair(run, causes: Sequence[Cause], winner: Cause) -> list[Cause] | None:
+    """A pair of calibrations that explains the data better than the step's ``winner`` (itself a
+    calibration), or None.
+
+    When two calibrations fitted alone both removed much of the training residual (k0 7 % and n
+    0.235 high: each alone fits half of the other's change), the winner alone is a compromise;
+    the next step then finds the other calibration's change small and a shaft mode or a ripple at
+    twice the mesh order soaks it up. The pair (joint_pair's search) replaces the winner when it
+    passes the step's acceptance against the winner and its second calibration is off its nominal."""
+    from . import select as sel   # (imported here: select imports this module)
+
+    if winner.name not in SCAN_STEPS or not run.steps:
+        return None
+    firsts = _firsts(run, winner.name)
+    if not firsts or not any(f[0] != winner.name for f in run.steps[-1].candidates
+                             if f[0] in SCAN_STEPS and (f[3] or 0.0) >= PAIR_MIN_FIT_GAIN):
+        return None
+    pair = _pair(run, causes, firsts, list(causes) + [winner])
+    if pair is None:
+        return None
+    sig = run.signature(causes)
+    for c in pair:
+        nominal = sel._calibration_nominal(c.spec, c.spec.starts(sig))
+        value = float(c.params[c.spec.parameters[0].name])
+        if nominal and abs(value / nominal - 1.0) < sel.NOMINAL_RESOLUTION:
+            return None   # one of the two at its nominal: the winner alone is the answer
+    return pair
+
+
+def _firsts(run, winner: str | None) -> list:
+    """The last step's calibrations that removed at least PAIR_MIN_FIT_GAIN of the training RMS
+    (the best PAIR_FIRSTS; ``winner`` first when given)."""
+    cands = [c for c in run.steps[-1].candidates if c[0] in SCAN_STEPS and (c[3] or 0.0) >= PAIR_MIN_FIT_GAIN]
+    cands.sort(key=lambda c: (c[0] != winner, -(c[3] or 0.0)))
+    return cands[:PAIR_FIRSTS]
+
+
+def _pair(run, causes: Sequence[Cause], firsts: Sequence, baseline: list[Cause]) -> list[Cause] | None:
+    """Each of ``firsts`` held while every other calibration is scanned; the best pair fitted jointly,
+    accepted against ``baseline`` by the step's rules (held-out chi2 and gain, BIC for the pair's
+    extra parameters); its gains are reported against ``causes``."""
     from .fit import levenberg_marquardt
     from .registry import spec as spec_of
     from . import select as sel   # (imported here: select imports this module)
 
-    if not run.steps or not run.screen_subset:
+    if not firsts or not run.screen_subset:
         return None
     taken = {c.name for c in causes}
-    firsts = sorted((c for c in run.steps[-1].candidates if c[0] in SCAN_STEPS and (c[3] or 0.0) >= PAIR_MIN_FIT_GAIN),
-                    key=lambda c: -(c[3] or 0.0))[:PAIR_FIRSTS]
-    if not firsts:
-        return None
     p = run.p
     sig = run.signature(causes)
     if not any(worth_scanning(s, sig) for s in run.specs):
@@ -132,14 +174,16 @@ def joint_pair(run, causes: Sequence[Cause]) -> list[Cause] | None:
     run.stage(f"fitting {best[1][0].name} and {best[1][1].name} jointly")
     pair, _, unc = levenberg_marquardt(p, list(causes), best[1], p.train_idx, p.train_blocks,
                                        coarse_idx=run.coarse_idx(causes))
-    held_before, train_before = p.score(causes, heldout=True), p.score(causes, heldout=False)
+    held_base, train_base = p.score(baseline, heldout=True), p.score(baseline, heldout=False)
     held, train = p.score(list(causes) + pair, heldout=True), p.score(list(causes) + pair, heldout=False)
-    gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
-    bic_gain = (train_before.chi2 - train.chi2) - 2 * math.log(max(train.dof, 2))
-    if held_before.chi2 - held.chi2 < sel.MIN_HELDOUT_CHI2 or gain < sel.MIN_HELDOUT_GAIN or bic_gain <= 0:
+    gain = 1.0 - held.rms / held_base.rms if held_base.rms > 0 else 0.0
+    extra = len(pair) - (len(baseline) - len(causes))   # parameters the pair adds over the baseline
+    bic_gain = (train_base.chi2 - train.chi2) - extra * math.log(max(train.dof, 2))
+    if held_base.chi2 - held.chi2 < sel.MIN_HELDOUT_CHI2 or gain < sel.MIN_HELDOUT_GAIN or bic_gain <= 0:
         return None
+    held_before, train_before = p.score(causes, heldout=True), p.score(causes, heldout=False)
     for c in pair:
-        c.heldout_gain = gain
+        c.heldout_gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
         c.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
         c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items() if k.startswith(c.name + ".")}
     return pair

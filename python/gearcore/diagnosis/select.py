@@ -317,7 +317,10 @@ class _Run:
             if _at_floor(fitness(res, self.p.blocks), whiteness(res, self.p.blocks)):
                 break
             new = self.step(causes)
-            added = [new] if new is not None else calibrate.joint_pair(self, causes)  # diag-calib: a pair of calibrations
+            if new is not None:   # a calibration winning a step may be half of a pair (calibrate.rival_pair)
+                added = calibrate.rival_pair(self, causes, new) or [new]
+            else:                 # diag-calib: a pair of calibrations
+                added = calibrate.joint_pair(self, causes)
             if not added:
                 break
             before = causes
