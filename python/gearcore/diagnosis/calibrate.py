@@ -91,6 +91,9 @@ def scan_start(problem: Problem, causes: Sequence[Cause], s: EffectSpec, idx: Se
 #: test hints at a second calibration it is traded against (n and xi, k0 and n)
 PAIR_MIN_FIT_GAIN = 0.05
 PAIR_FIRSTS = 2   # this many such calibrations are tried as the first of a pair
+#: a rival pair is fitted only when its scan leaves less than this share of the winner's chi2 on the
+#: screening records (a single calibration's truth: the other's scan stays at its nominal, ~1)
+PAIR_SCAN_LEFT = 0.5
 
 
 def joint_pair(run, causes: Sequence[Cause]) -> list[Cause] | None:
@@ -120,11 +123,12 @@ def rival_pair(run, causes: Sequence[Cause], winner: Cause) -> list[Cause] | Non
 
     if winner.name not in SCAN_STEPS or not run.steps:
         return None
-    firsts = _firsts(run, winner.name)
-    if not firsts or not any(f[0] != winner.name for f in run.steps[-1].candidates
-                             if f[0] in SCAN_STEPS and (f[3] or 0.0) >= PAIR_MIN_FIT_GAIN):
+    firsts = [f for f in _firsts(run, winner.name) if f[0] == winner.name]
+    # the second: another calibration that, fitted alone at this step, removed much too (one scan each)
+    seconds = {f[0] for f in _firsts(run, None) if f[0] != winner.name}
+    if not firsts or not seconds:
         return None
-    pair = _pair(run, causes, firsts, list(causes) + [winner])
+    pair = _pair(run, causes, firsts, list(causes) + [winner], seconds, PAIR_SCAN_LEFT)
     if pair is None:
         return None
     sig = run.signature(causes)
@@ -144,10 +148,13 @@ def _firsts(run, winner: str | None) -> list:
     return cands[:PAIR_FIRSTS]
 
 
-def _pair(run, causes: Sequence[Cause], firsts: Sequence, baseline: list[Cause]) -> list[Cause] | None:
-    """Each of ``firsts`` held while every other calibration is scanned; the best pair fitted jointly,
-    accepted against ``baseline`` by the step's rules (held-out chi2 and gain, BIC for the pair's
-    extra parameters); its gains are reported against ``causes``."""
+def _pair(run, causes: Sequence[Cause], firsts: Sequence, baseline: list[Cause], seconds: set[str] | None = None,
+          scan_left: float | None = None) -> list[Cause] | None:
+    """Each of ``firsts`` held while every other calibration (of ``seconds`` when given) is scanned;
+    the best pair fitted jointly (only when its scan leaves less than ``scan_left`` of ``baseline``'s
+    chi2 on the screening records, when given), accepted against ``baseline`` by the step's rules
+    (held-out chi2 and gain, BIC for the pair's extra parameters); its gains are reported against
+    ``causes``."""
     from .fit import levenberg_marquardt
     from .registry import spec as spec_of
     from . import select as sel   # (imported here: select imports this module)
@@ -166,11 +173,15 @@ def _pair(run, causes: Sequence[Cause], firsts: Sequence, baseline: list[Cause])
         for s in run.specs:
             if s.name in taken or s.name == name or s.name in run.not_identifiable or not scanned(s) or not s.starts(sig):
                 continue
+            if seconds is not None and s.name not in seconds:
+                continue
             found = scan_start(p, list(causes) + [first], s, run.screen_subset, blocks)
             if found and (best is None or found[0] < best[0]):
                 best = (found[0], [first, found[1]])
     if best is None:
         return None
+    if scan_left is not None and best[0] >= scan_left * _chi2(p, [baseline], run.screen_subset, blocks)[0]:
+        return None   # the pair's start barely improves on the baseline: not worth a joint fit
     run.stage(f"fitting {best[1][0].name} and {best[1][1].name} jointly")
     pair, _, unc = levenberg_marquardt(p, list(causes), best[1], p.train_idx, p.train_blocks,
                                        coarse_idx=run.coarse_idx(causes))
