@@ -159,6 +159,9 @@ class EffectSpec:
     low_band: tuple[tuple[str, ...], float] | None = None
     #: other coordinates to fit in (see FitSpace); the spec's parameters are what is reported
     fit_space: FitSpace | None = None
+    #: Levenberg–Marquardt iterations of its fit from a screened start (a fit stops early once no
+    #: step gains beyond the uncertainty, so more only cost where the start is far off)
+    fit_iterations: int = 8
 
     @property
     def side(self) -> str:

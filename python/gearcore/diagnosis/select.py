@@ -200,7 +200,7 @@ class _Run:
                 continue  # removes much less than the best candidate: not worth a fit
             self.stage(f"fitting {cand.name}")
             fitted, _, unc = levenberg_marquardt(self.p, causes, [cand], self.p.train_idx, self.p.train_blocks,
-                                                 coarse_idx=self.coarse_idx(causes))
+                                                 max_iter=cand.spec.fit_iterations, coarse_idx=self.coarse_idx(causes))
             c = fitted[0]
             if c.spec.low_band:
                 c, unc_low = self.low_band_refit(causes, c)

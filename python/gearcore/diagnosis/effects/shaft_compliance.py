@@ -207,5 +207,9 @@ SPEC = EffectSpec(
     rank=40,
     max_starts=10,
     fit_space=_SPACE,
+    # a start read from one amplified line has a guessed inertia ratio (1.5): the fit then walks the
+    # valley of (open frequency, ratio) the line leaves, which takes more than 8 steps (suite case #61,
+    # shaft 4773 Hz / 0.84 from a start at 5142 Hz / 1.5: 4836 Hz after 8 iterations, 4771 Hz after 16)
+    fit_iterations=16,
     lookalikes={"mesh_stiffness": "a speed that puts a mesh harmonic on the second mode"},
 )
