@@ -162,6 +162,9 @@ class EffectSpec:
     #: Levenberg–Marquardt iterations of its fit from a screened start (a fit stops early once no
     #: step gains beyond the uncertainty, so more only cost where the start is far off)
     fit_iterations: int = 8
+    #: how many of its best screened starts are fitted (the fit of the least training chi2 is kept):
+    #: where the screening's best start and the truth lie in different basins of a nonlinear fit
+    fit_starts: int = 1
 
     @property
     def side(self) -> str:

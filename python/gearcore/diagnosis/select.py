@@ -67,6 +67,8 @@ class _Run:
         self.cannot_belong: list[LineCheck] = []
         #: the remaining line as ("hz" | "order", value) hypotheses of the current step (remaining_lines)
         self.remaining: list[tuple[str, float]] = []
+        #: per effect, its screened starts after the best, to be fitted too (EffectSpec.fit_starts)
+        self.alternates: dict[str, list[Cause]] = {}
         #: residuals (every record) with the first k causes, as they stood when the (k+1)-th was
         #: sought: the report's stages, kept so that it simulates nothing again
         self.stage_residuals: dict[int, dict[int, np.ndarray | None]] = {}
@@ -114,6 +116,8 @@ class _Run:
                 extra = [Cause(s, s.normalise(st)) for st in _calibration_starts(s, own)]
                 found += self._score_starts(causes, subset, base_res, blocks, r0, extra, nominal)
             scored += [(chi, c) for chi, c, _ in found]
+        scored.sort(key=lambda t: t[0])
+        self.alternates = {s.name: [c for _, c in scored if c.name == s.name][1:s.fit_starts] for s in self.specs}
         best: dict[str, tuple[float, Cause]] = {}
         for chi, c in scored:
             if c.name not in best or chi < best[c.name][0]:
@@ -199,8 +203,7 @@ class _Run:
             if fits and cand.spec.side == "model" and removed < FIT_FRACTION * (self.screen_chi0 - chi_now):
                 continue  # removes much less than the best candidate: not worth a fit
             self.stage(f"fitting {cand.name}")
-            fitted, _, unc = levenberg_marquardt(self.p, causes, [cand], self.p.train_idx, self.p.train_blocks,
-                                                 max_iter=cand.spec.fit_iterations, coarse_idx=self.coarse_idx(causes))
+            fitted, unc = self.fit_candidate(causes, cand)
             c = fitted[0]
             if c.spec.low_band:
                 c, unc_low = self.low_band_refit(causes, c)
@@ -232,6 +235,17 @@ class _Run:
                 self.separating[f"{best.name}/{other.name}"] = best.spec.lookalikes.get(
                     other.name, other.spec.lookalikes.get(best.name, "another operating point (speed or load)"))
         return best
+
+    def fit_candidate(self, causes: Sequence[Cause], cand: Cause) -> tuple[list[Cause], dict[str, float]]:
+        """The candidate fitted from its screened start, and from the effect's next best ones
+        (EffectSpec.fit_starts): the fit of the least training chi2 with its uncertainties."""
+        best: tuple[float, list[Cause], dict[str, float]] | None = None
+        for start in [cand] + self.alternates.get(cand.name, []):
+            fitted, chi, unc = levenberg_marquardt(self.p, causes, [start], self.p.train_idx, self.p.train_blocks,
+                                                   max_iter=cand.spec.fit_iterations, coarse_idx=self.coarse_idx(causes))
+            if best is None or chi < best[0]:
+                best = (chi, fitted, unc)
+        return best[1], best[2]
 
     def off_nominal(self, sig: Signature, c: Cause) -> bool:
         """Whether a one-parameter calibration moved from its nominal by at least NOMINAL_RESOLUTION

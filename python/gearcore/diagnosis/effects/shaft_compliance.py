@@ -211,5 +211,9 @@ SPEC = EffectSpec(
     # valley of (open frequency, ratio) the line leaves, which takes more than 8 steps (suite case #61,
     # shaft 4773 Hz / 0.84 from a start at 5142 Hz / 1.5: 4836 Hz after 8 iterations, 4771 Hz after 16)
     fit_iterations=16,
+    # the best two screened starts fitted: the screening's best is often a start at the right
+    # frequency and the wrong ratio (suite case #16, shaft 775 Hz / 2.28: from 936 Hz / 0.7 the fit
+    # ends at 730 Hz / 0.87, training chi2 1.4e8; from 936 Hz / 3.0 at 776 Hz / 2.32, chi2 6.1e7)
+    fit_starts=2,
     lookalikes={"mesh_stiffness": "a speed that puts a mesh harmonic on the second mode"},
 )
