@@ -69,3 +69,34 @@ def test_starts_sit_where_a_predicted_line_is_amplified():
     # the grid's frequencies nearest the residual's energy peak (900 Hz), from a grid 20 Hz ... 6400 Hz
     assert min(abs(math.log(s["frequency_hz"] / 900.0)) for s in grid) < math.log(1.6) / 2
     assert len(starts) <= sc.SPEC.max_starts
+
+
+def test_the_best_two_screened_starts_are_fitted_and_the_better_fit_kept(monkeypatch):
+    """The shaft asks for its best two screened starts to be fitted (a start at the right frequency
+    and the wrong inertia ratio ends in another basin, suite case #16): the candidate's fit is the
+    one of the least training chi2, each from its own start with the shaft's iteration budget."""
+    from gearcore.diagnosis import select
+    from gearcore.diagnosis.fit import Cause
+
+    assert sc.SPEC.fit_starts == 2 and sc.SPEC.fit_iterations > 8
+    screened = Cause(sc.SPEC, {"frequency_hz": 936.0, "inertia_ratio": 0.7, "damping_ratio": 0.02})
+    second = Cause(sc.SPEC, {"frequency_hz": 936.0, "inertia_ratio": 3.0, "damping_ratio": 0.02})
+    calls = []
+
+    def fake_fit(problem, fixed, free, idx, blocks, max_iter=8, coarse_idx=None, **_):
+        calls.append((dict(free[0].params), max_iter))
+        chi = 6.1e7 if free[0].params["inertia_ratio"] == 3.0 else 1.4e8
+        return [Cause(sc.SPEC, {**free[0].params, "frequency_hz": 776.0})], chi, {"shaft_compliance.frequency_hz": chi}
+
+    monkeypatch.setattr(select, "levenberg_marquardt", fake_fit)
+    run = select._Run(SimpleNamespace(train_idx=[0, 1], train_blocks=[]), [sc.SPEC], None)
+    run.alternates = {sc.SPEC.name: [second]}
+    fitted, unc = run.fit_candidate([], screened)
+    assert [c["inertia_ratio"] for c, _ in calls] == [0.7, 3.0]
+    assert all(n == sc.SPEC.fit_iterations for _, n in calls)
+    assert fitted[0].params["inertia_ratio"] == 3.0 and unc["shaft_compliance.frequency_hz"] == 6.1e7
+    # an effect asking for one start is fitted once
+    calls.clear()
+    run.alternates = {sc.SPEC.name: []}
+    run.fit_candidate([], screened)
+    assert len(calls) == 1
