@@ -189,8 +189,7 @@ def _pair(run, causes: Sequence[Cause], firsts: Sequence, baseline: list[Cause],
     held, train = p.score(list(causes) + pair, heldout=True), p.score(list(causes) + pair, heldout=False)
     gain = 1.0 - held.rms / held_base.rms if held_base.rms > 0 else 0.0
     extra = len(pair) - (len(baseline) - len(causes))   # parameters the pair adds over the baseline
-    bic_gain = (train_base.chi2 - train.chi2) - extra * math.log(max(train.dof, 2))
-    if held_base.chi2 - held.chi2 < sel.MIN_HELDOUT_CHI2 or gain < sel.MIN_HELDOUT_GAIN or bic_gain <= 0:
+    if not sel.passes_acceptance(held_base, train_base, held, train, gain, extra):
         return None
     held_before, train_before = p.score(causes, heldout=True), p.score(causes, heldout=False)
     for c in pair:

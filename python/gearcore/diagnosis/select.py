@@ -508,13 +508,19 @@ def refine_line(problem: Problem, res: dict[int, np.ndarray | None], centre: flo
     return float(grid[int(np.argmax(power))]) if power.any() else centre
 
 
-def _accepted(held_before: Fitness, train_before: Fitness, held: Fitness, train: Fitness, c: Cause) -> bool:
+def passes_acceptance(held_before: Fitness, train_before: Fitness, held: Fitness, train: Fitness,
+                      heldout_gain: float, n_params: int) -> bool:
     """The acceptance rule of a step: the held-out chi2 falls by MIN_HELDOUT_CHI2 and the held-out
-    RMS by MIN_HELDOUT_GAIN, and the training chi2 by more than the BIC's price of its parameters."""
+    RMS by MIN_HELDOUT_GAIN (``heldout_gain``), and the training chi2 by more than the BIC's price
+    of ``n_params`` parameters."""
+    bic_gain = (train_before.chi2 - train.chi2) - n_params * math.log(max(train.dof, 2))
+    return held_before.chi2 - held.chi2 >= MIN_HELDOUT_CHI2 and heldout_gain >= MIN_HELDOUT_GAIN and bic_gain > 0
+
+
+def _accepted(held_before: Fitness, train_before: Fitness, held: Fitness, train: Fitness, c: Cause) -> bool:
+    """passes_acceptance for cause ``c`` (its fitted parameters, tooth and order counted)."""
     k = len(c.spec.fitted_names(c.params)) + len([n for n in c.params if n in ("tooth", "order")])
-    bic_gain = (train_before.chi2 - train.chi2) - k * math.log(max(train.dof, 2))
-    return held_before.chi2 - held.chi2 >= MIN_HELDOUT_CHI2 and (c.heldout_gain or 0) >= MIN_HELDOUT_GAIN \
-        and bic_gain > 0
+    return passes_acceptance(held_before, train_before, held, train, c.heldout_gain or 0, k)
 
 
 def _linear_value(c: Cause) -> float:
