@@ -128,6 +128,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--hard", action="store_true", help="run the hard cases of issue 11 first")
     ap.add_argument("--only", default=None, help="run only these case indices, e.g. 0-9,20")
+    ap.add_argument("--hysteretic-shaft", action="store_true",
+                    help="drawn shaft modes damped by a loss factor (per-record viscous equivalent), not viscously")
     ap.add_argument("--quick", action="store_true", help="small sets (3 speeds at 5000 N m) instead of 18 points")
     ap.add_argument("--diagnosis", default=None, help="module whose diagnose(path) to run (default: this branch's)")
     ap.add_argument("--out", default="bench/diagnosis_results.md")
@@ -147,7 +149,7 @@ def main(argv=None) -> int:
         return 0
     cases: list[tuple[str, Case]] = [("hard", f()) for f in HARD_CASES.values()] if args.hard else []
     for i, (kind, names) in enumerate(plan(args.cases, args.seed)):
-        c = draw_case(args.seed * 1000 + i, names)
+        c = draw_case(args.seed * 1000 + i, names, hysteretic_shaft=args.hysteretic_shaft)
         cases.append((kind, quick(c) if args.quick else c))
     selected = _parse_only(args.only, len(cases))
     if not args.append:
@@ -197,7 +199,8 @@ def summarize(rows: list[dict[str, Any]], wall: float, args: argparse.Namespace)
     named_on_null = sum(bool(r["causes"]) for r in rows if r["truth"] == "none")
     lines = [
         "# Hidden-cause suite of gearcore diagnose", "",
-        f"Seed {args.seed}; {len(rows)} cases run ({'small sets' if args.quick else 'full sets'}); "
+        f"Seed {args.seed}; {len(rows)} cases run ({'small sets' if args.quick else 'full sets'}"
+        f"{'; shaft modes damped hysteretically' if getattr(args, 'hysteretic_shaft', False) else ''}); "
         f"{sum(r['ok'] for r in rows)} pass every criterion, {sum(r['set_ok'] for r in rows)} have the right set of "
         f"causes. Criteria (tests/support/hidden_effects.py `judge`): the set of causes; tooth and orders exact, "
         f"frequencies 1 %, scale, xi, n 5 %, amplitudes 10 %, phases and the rest as the registry's tolerances; a "

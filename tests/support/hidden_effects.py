@@ -22,7 +22,7 @@ import numpy as np
 
 from gearcore.diagnosis.registry import Tolerance, spec
 from gearcore.model import Model, load_model
-from gearcore.synth import OUTSIDE, Cause, SensorChain, synth, write_synth
+from gearcore.synth import OUTSIDE, Cause, SensorChain, hysteretic_shaft_damping, synth, write_synth
 
 # `backlash` is not drawn: the gap is seen only where the back flank is reached, which the preset never
 # does at the suite's loads (nor down to 2 N m up to 4000 rpm: drive-side separation only)
@@ -87,6 +87,8 @@ class Case:
             rig.append(f"{s.coloured_noise_kind} noise {s.coloured_noise_rad:.2g}")
         if s.counts_per_rev:
             rig.append(f"{s.counts_per_rev[0]} counts")
+        if any(c.point_keys is not None for c in self.causes):
+            rig.append("hysteretic shaft")
         causes = " + ".join(c.describe() for c in self.causes) or "none"
         return f"{self.label + ': ' if self.label else ''}{causes} [{', '.join(rig)}] seed={self.seed}"
 
@@ -132,8 +134,9 @@ def _other_shaft(rng: np.random.Generator, prefix: str) -> dict[str, Any]:
 
 
 def draw_cause(rng: np.random.Generator, effect: str, model: Model, sensor: SensorChain,
-               with_shaft: bool = False) -> Cause:
-    """One cause with parameters from physical ranges (and form variants in ``keys``)."""
+               with_shaft: bool = False, hysteretic_shaft: bool = False) -> Cause:
+    """One cause with parameters from physical ranges (and form variants in ``keys``);
+    ``hysteretic_shaft``: a shaft mode damped by a loss factor instead of viscously."""
     z1, z2 = model["gear.teeth"]
     if effect == "tooth_fault":
         window = str(rng.choice(WINDOWS))
@@ -159,9 +162,12 @@ def draw_cause(rng: np.random.Generator, effect: str, model: Model, sensor: Sens
         keys = {"effects.torque_ripple.location": str(rng.choice(("pinion", "motor")))} if with_shaft else {}
         return Cause(effect, p, keys)
     if effect == "shaft_compliance":
-        return Cause(effect, {"frequency_hz": _log_uniform(rng, 20.0, band_limit_hz(sensor)),
-                              "inertia_ratio": _log_uniform(rng, 0.3, 10.0),
-                              "damping_ratio": float(rng.uniform(0.01, 0.1))})
+        p = {"frequency_hz": _log_uniform(rng, 20.0, band_limit_hz(sensor)), "inertia_ratio": _log_uniform(rng, 0.3, 10.0),
+             "damping_ratio": float(rng.uniform(0.01, 0.1))}
+        # hysteretic: one loss factor, so the truth's viscous equivalent differs from record to record
+        # (the fit has one viscous ratio); `damping_ratio` is then the truth's where the mesh frequency
+        # equals the shaft's open frequency (synth.hysteretic_shaft_damping)
+        return Cause(effect, p, point_keys=hysteretic_shaft_damping(2.0 * p["damping_ratio"]) if hysteretic_shaft else None)
     if effect == "mesh_stiffness":
         return Cause(effect, {"scale": _away(rng, 0.7, 1.3, 1.0, 0.05)})
     if effect == "damping":
@@ -183,10 +189,11 @@ def draw_cause(rng: np.random.Generator, effect: str, model: Model, sensor: Sens
 
 
 def draw_case(seed: int, effect: str | Sequence[str] | None = None, model: Model | None = None,
-              variants: bool = True) -> Case:
+              variants: bool = True, hysteretic_shaft: bool = False) -> Case:
     """A random case from physical ranges. ``effect``: one name, a sequence of names (several
     causes at once; names of ``OUTSIDE`` too), or None (drawn: none or one catalogue effect).
-    ``variants``: the sensor chain is drawn too (else the default white-noise chain)."""
+    ``variants``: the sensor chain is drawn too (else the default white-noise chain).
+    ``hysteretic_shaft``: a drawn shaft mode is damped hysteretically (the same draws otherwise)."""
     rng = np.random.default_rng(seed)
     model = model or load_model("chen2014")
     if effect is None:
@@ -196,7 +203,8 @@ def draw_case(seed: int, effect: str | Sequence[str] | None = None, model: Model
     if len(set(names)) != len(names):
         raise ValueError(f"effects {names}: each cause at most once")
     sensor = draw_sensor(rng) if variants else SensorChain()
-    causes = tuple(draw_cause(rng, n, model, sensor, with_shaft="shaft_compliance" in names) for n in names)
+    causes = tuple(draw_cause(rng, n, model, sensor, with_shaft="shaft_compliance" in names,
+                              hysteretic_shaft=hysteretic_shaft) for n in names)
     return Case(seed=seed, causes=causes, sensor=sensor, effect=causes[0].effect if causes else "none")
 
 
