@@ -7,6 +7,13 @@ rectangular-window tooth fault one mesh period wide + a runout of order 3 on the
 0.03 % off and coloured noise) in a temporary folder. Prints one row per stage: simulations, per
 point, wall seconds; then the causes found. Stages are told apart by wrapping the functions of
 ``gearcore.diagnosis`` that run them (a simulation belongs to the innermost stage running).
+
+With ``--suite K[,K...]`` it runs suite cases instead (bench/diagnosis_suite.py's case K of
+``--cases``/``--seed``, drawn and synthesized as the suite does) and judges each; ``--jsonl`` then
+gets one row per case: the judge's verdict, simulations per stage (each LM fit split into its
+finite-difference Jacobians, its trials and its evaluation at the solution on every record; the
+screening into its starts and its calibration range scans) and the repeats (a model simulated on a
+record it had been simulated on before: a response the evaluator's cache had dropped).
 """
 from __future__ import annotations
 
@@ -21,7 +28,7 @@ import time
 from pathlib import Path
 
 import gearcore
-from gearcore.diagnosis import compare, fit, select
+from gearcore.diagnosis import calibrate, compare, fit, result, select
 from gearcore.synth import Cause, SensorChain, synth, write_synth
 
 SPEEDS = (600.0, 1000.0, 1400.0, 1800.0, 2200.0, 2600.0)
@@ -44,13 +51,30 @@ class Profile:
     def __init__(self) -> None:
         self.stack: list[str] = ["other"]
         self.sims: dict[str, int] = {}
+        self.repeats: dict[str, int] = {}
         self.wall: dict[str, float] = {}
         self.lock = threading.Lock()
         self.t_enter: list[float] = []
+        self.seen: set[tuple] = set()
 
-    def count(self) -> None:
+    def reset(self) -> None:
+        self.__init__()
+
+    def count(self, key: tuple | None = None) -> None:
         with self.lock:
-            self.sims[self.stack[-1]] = self.sims.get(self.stack[-1], 0) + 1
+            stage = self.stack[-1]
+            self.sims[stage] = self.sims.get(stage, 0) + 1
+            if key is not None:
+                if key in self.seen:
+                    self.repeats[stage] = self.repeats.get(stage, 0) + 1
+                self.seen.add(key)
+
+    def context(self) -> str:
+        """The nearest enclosing fit context (what an LM fit or a score is part of)."""
+        for name in reversed(self.stack):
+            if name in CONTEXTS:
+                return name
+        return "other"
 
     @contextlib.contextmanager
     def stage(self, name: str):
@@ -70,6 +94,11 @@ class Profile:
                 self.t_enter[-1] = end
 
 
+#: the stages an LM fit, a score or a range scan is attributed to (the nearest enclosing one)
+CONTEXTS = ("screening", "candidate fit", "low-band refit", "joint refit", "calibration pair", "line check",
+            "holds its own", "speed refinement", "verdict/report", "step")
+
+
 def _wrap(prof: Profile, owner, attr: str, name) -> None:
     f = getattr(owner, attr)
 
@@ -85,21 +114,92 @@ def instrument(prof: Profile) -> None:
     one = compare.Evaluator._one
 
     def counted(self, model, i):
-        prof.count()
+        prof.count((compare._model_key(model), i, self.recs[i].rpm))
         return one(self, model, i)
     compare.Evaluator._one = counted
     _wrap(prof, select, "measure_speeds", "speed measurement")
     _wrap(prof, select, "align_zero", "speed measurement")
     _wrap(prof, select, "_noise_floors", "noise floor")
     _wrap(prof, select._Run, "signature", "signature")
+    _wrap(prof, select._Run, "step", "step")
     _wrap(prof, select._Run, "screen", "screening")
+    _wrap(prof, select._Run, "_score_starts", "screening: starts")
+    _wrap(prof, calibrate, "scan_start", lambda *a, **k: f"{prof.context()}: range scans")
+    _wrap(prof, select, "remaining_lines", "screening: remaining line")
+    _wrap(prof, select._Run, "fit_candidate", "candidate fit")
+    _wrap(prof, select._Run, "low_band_refit", "low-band refit")
     _wrap(prof, select._Run, "refine_speeds", "speed refinement")
-    _wrap(prof, fit.Problem, "score", "held-out / training scoring")
+    _wrap(prof, select._Run, "holds_its_own", "holds its own")
+    _wrap(prof, select, "line_check", "line check")
+    _wrap(prof, calibrate, "_pair", "calibration pair")
+    _wrap(prof, result.Diagnosis, "build", "verdict/report")
+    _wrap(prof, fit.Problem, "score", lambda *a, **k: f"{prof.context()}: scoring")
+    _wrap(prof, fit._Fit, "sensitivities", lambda *a, **k: f"{prof.context()}: LM FD Jacobian")
+    _wrap(prof, fit._Fit, "iterate", lambda *a, **k: f"{prof.context()}: LM trials")
 
     def lm_label(problem, fixed, free, *a, **k):
-        return "joint refits" if len(free) > 1 else "candidate LM fits"
-    _wrap(prof, select, "levenberg_marquardt", lm_label)
+        ctx = prof.context()
+        if ctx == "step" or ctx == "other":
+            ctx = "joint refit" if len(free) > 1 else "candidate fit"
+        return f"{ctx}: LM at the solution"
+    _wrap(prof, fit, "levenberg_marquardt", lm_label)
+    for mod in (select, calibrate):
+        if hasattr(mod, "levenberg_marquardt"):
+            setattr(mod, "levenberg_marquardt", fit.levenberg_marquardt)
     _wrap(prof, select, "diagnose", "other")
+
+
+def _stage_rows(prof: Profile, n: int) -> list[dict]:
+    rows = []
+    for k in sorted(set(prof.sims) | set(prof.wall), key=lambda k: -prof.sims.get(k, 0)):
+        s = prof.sims.get(k, 0)
+        rows.append({"stage": k, "simulations": s, "repeats": prof.repeats.get(k, 0), "per_point": s / n,
+                     "wall_s": prof.wall.get(k, 0.0)})
+    return rows
+
+
+def _print_rows(rows: list[dict]) -> None:
+    print(f"{'stage':44s} {'sims':>6s} {'rep':>5s} {'/point':>7s} {'wall s':>7s}")
+    for r in rows:
+        if r["simulations"] or r["wall_s"] > 0.05:
+            print(f"{r['stage']:44s} {r['simulations']:6d} {r['repeats']:5d} {r['per_point']:7.2f} {r['wall_s']:7.2f}")
+
+
+def suite_cases(args, prof: Profile) -> None:
+    """The suite's cases ``args.suite``, each profiled and judged (one JSON row each)."""
+    import sys
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    import diagnosis_suite as suite
+    from support.hidden_effects import draw_case, judge, make_set
+
+    plan = suite.plan(args.cases, args.seed)
+    out = open(args.jsonl, "a") if args.jsonl else None
+    for k in suite._parse_only(args.suite, len(plan)):
+        kind, names = plan[k]
+        case = draw_case(args.seed * 1000 + k, names)
+        with tempfile.TemporaryDirectory() as tmp:
+            path = make_set(case, Path(tmp) / "set")
+            prof.reset()
+            load = os.getloadavg()[0]
+            t0 = time.perf_counter()
+            d = select.diagnose(path, effects=args.effects, workers=args.workers)
+            wall = time.perf_counter() - t0
+        doc = json.loads(d.to_json())
+        j = judge(case, doc)
+        n = d.points
+        rows = _stage_rows(prof, n)
+        print(f"case {k} ({kind}) {case.describe()}\n  -> {j.found} complete {j.complete}; "
+              f"{'ok' if not j.failures else 'FAIL: ' + '; '.join(j.failures)}\n  {d.simulations} simulations "
+              f"({d.simulations / n:.1f} per point), {wall:.1f} s, load before {load:.2f}", flush=True)
+        _print_rows(rows)
+        if out:
+            out.write(json.dumps({"k": k, "kind": kind, "case": case.describe(), "found": j.found,
+                                  "complete": j.complete, "failures": j.failures, "ok": not j.failures,
+                                  "parameter_errors": j.parameter_errors, "causes": doc["causes"],
+                                  "points": n, "simulations": d.simulations, "wall_s": wall, "load": load,
+                                  "stages": rows}, default=str) + "\n")
+            out.flush()
 
 
 def main() -> None:
@@ -108,11 +208,19 @@ def main() -> None:
     ap.add_argument("--effects")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", type=Path, help="write the stage table as JSON here")
+    ap.add_argument("--suite", help="suite case indices instead of one set, e.g. 0,3,12-14")
+    ap.add_argument("--cases", type=int, default=64, help="the suite's random cases (with --suite)")
+    ap.add_argument("--seed", type=int, default=2026, help="the suite's seed (with --suite)")
+    ap.add_argument("--jsonl", type=Path, help="with --suite: append one row per case here")
     args = ap.parse_args()
     prof = Profile()
+    instrument(prof)
+    if args.suite:
+        suite_cases(args, prof)
+        return
     with tempfile.TemporaryDirectory() as tmp:
         path = args.set or reference_set(Path(tmp) / "set")
-        instrument(prof)
+        prof.reset()
         load = os.getloadavg()[0]
         t0 = time.perf_counter()
         d = select.diagnose(path, effects=args.effects, workers=args.workers)
@@ -120,12 +228,8 @@ def main() -> None:
     n = d.points
     print(f"{n} points, {d.simulations} simulations ({d.simulations / n:.1f} per point), {wall:.1f} s wall, "
           f"load before {load:.2f}")
-    print(f"{'stage':32s} {'sims':>6s} {'/point':>7s} {'wall s':>7s}")
-    rows = []
-    for k in sorted(set(prof.sims) | set(prof.wall), key=lambda k: -prof.sims.get(k, 0)):
-        s = prof.sims.get(k, 0)
-        rows.append({"stage": k, "simulations": s, "per_point": s / n, "wall_s": prof.wall.get(k, 0.0)})
-        print(f"{k:32s} {s:6d} {s / n:7.2f} {prof.wall.get(k, 0.0):7.2f}")
+    rows = _stage_rows(prof, n)
+    _print_rows(rows)
     print(d.explain())
     if args.json:
         args.json.write_text(json.dumps({"points": n, "simulations": d.simulations, "wall_s": wall, "load": load,
