@@ -27,6 +27,8 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
+
 import gearcore
 from gearcore.diagnosis import calibrate, compare, fit, result, select
 from gearcore.synth import Cause, SensorChain, synth, write_synth
@@ -202,6 +204,72 @@ def suite_cases(args, prof: Profile) -> None:
             out.flush()
 
 
+#: the table's stage groups: a profiled stage label's prefix (before the colon) and its part
+GROUPS = (("screening: range scans", "screening: calibration range scans"),
+          ("screening: starts", "screening: starts"),
+          ("candidate fit: LM FD Jacobian", "candidate LM fits: FD Jacobians"),
+          ("candidate fit: LM trials", "candidate LM fits: trials (Broyden-updated)"),
+          ("candidate fit: LM at the solution", "candidate LM fits: the other training records at the solution"),
+          ("step: scoring", "held-out scoring of the candidates"),
+          ("low-band refit", "low-band refits"),
+          ("calibration pair", "calibration pairs (scans, fits, scores)"),
+          ("joint refit", "joint refits"), ("other: LM", "joint refits"),
+          ("holds its own", "holds its own (joint held-out scores)"),
+          ("line check", "line checks"),
+          ("speed refinement", "speed refinement + noise floor again"), ("noise floor", "speed refinement + noise floor again"),
+          ("verdict/report", "verdict / report stages"),
+          ("other", "nominal (and the rest)"))
+
+
+def _group(stage: str) -> str:
+    for prefix, name in GROUPS:
+        if stage.startswith(prefix):
+            return name
+    return stage
+
+
+def compare(before: Path, after: Path) -> str:
+    """Markdown tables of two --suite --jsonl runs: sims per point per stage group, and per case."""
+    rows = {}
+    for tag, path in (("before", before), ("after", after)):
+        for line in path.read_text().splitlines():
+            if line.strip():
+                d = json.loads(line)
+                rows.setdefault(d["k"], {})[tag] = d
+    ks = [k for k in rows if len(rows[k]) == 2]
+    pts = sum(rows[k]["before"]["points"] for k in ks)
+    tot = {"before": {}, "after": {}}
+    for k in ks:
+        for tag in tot:
+            for st in rows[k][tag]["stages"]:
+                g = _group(st["stage"])
+                tot[tag][g] = tot[tag].get(g, 0) + st["simulations"]
+    out = [f"| stage | before: sims per point | after: sims per point |", "|---|---|---|"]
+    names = []
+    for _, g in GROUPS:
+        if g not in names:
+            names.append(g)
+    for g in names + sorted((set(tot["before"]) | set(tot["after"])) - set(names)):
+        b, a = tot["before"].get(g, 0), tot["after"].get(g, 0)
+        if b or a:
+            out.append(f"| {g} | {b / pts:.2f} | {a / pts:.2f} |")
+    sb, sa = sum(tot["before"].values()), sum(tot["after"].values())
+    out.append(f"| **total** | **{sb / pts:.2f}** | **{sa / pts:.2f}** |")
+    med = {tag: float(np.median([rows[k][tag]["simulations"] / rows[k][tag]["points"] for k in ks])) for tag in tot}
+    secs = {tag: float(np.median([rows[k][tag]["wall_s"] for k in ks])) for tag in tot}
+    out.append(f"| median of the cases (sims per point; seconds) | {med['before']:.1f}; {secs['before']:.0f} s | "
+               f"{med['after']:.1f}; {secs['after']:.0f} s |")
+    out += ["", "| case | kind | truth (suite) | found before → after | judge before → after | sims per point before → after "
+            "| s before → after (load) |", "|---|---|---|---|---|---|---|"]
+    for k in sorted(ks):
+        b, a = rows[k]["before"], rows[k]["after"]
+        verdict = lambda d: "ok" if d["ok"] else "FAIL"
+        out.append(f"| {k} | {b['kind']} | {b['case'].split(' [')[0]} | {b['found']} → {a['found']} | "
+                   f"{verdict(b)} → {verdict(a)} | {b['simulations'] / b['points']:.1f} → {a['simulations'] / a['points']:.1f} | "
+                   f"{b['wall_s']:.0f} ({b['load']:.0f}) → {a['wall_s']:.0f} ({a['load']:.0f}) |")
+    return "\n".join(out)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", type=Path)
@@ -212,7 +280,12 @@ def main() -> None:
     ap.add_argument("--cases", type=int, default=64, help="the suite's random cases (with --suite)")
     ap.add_argument("--seed", type=int, default=2026, help="the suite's seed (with --suite)")
     ap.add_argument("--jsonl", type=Path, help="with --suite: append one row per case here")
+    ap.add_argument("--compare", nargs=2, type=Path, metavar=("BEFORE", "AFTER"),
+                    help="print the tables of two --suite --jsonl runs (no diagnosis)")
     args = ap.parse_args()
+    if args.compare:
+        print(compare(*args.compare))
+        return
     prof = Profile()
     instrument(prof)
     if args.suite:

@@ -106,3 +106,53 @@ def test_choice_parameters_are_judged_exactly():
     assert location.tolerance.accepts("pinion", "pinion") and not location.tolerance.accepts("motor", "pinion")
     assert location.tolerance.error("motor", "pinion") == 1.0
     assert AMPLITUDE.accepts("motor", "motor") and not AMPLITUDE.accepts("motor", "pinion")
+
+
+def _problem(path):
+    """The diagnosis's Problem of a set, built as diagnose() builds it (speeds, blocks, noise floor)."""
+    from gearcore.data.measurement import read_measurement
+    from gearcore.diagnosis import select
+    from gearcore.diagnosis.compare import Evaluator, make_blocks, measure_speeds, prepare
+    from gearcore.diagnosis.fit import Problem
+
+    ms = read_measurement(path, ratio="report")
+    model = ms.load_model()
+    recs = prepare(ms, model)
+    ev = Evaluator(recs, 2)
+    measure_speeds(recs, model, ev)
+    problem = Problem(model, recs, make_blocks(recs, lambda s: None), ev)
+    select._noise_floors(problem, lambda s: None)
+    problem.residuals([], problem.all_idx)
+    for i, r in enumerate(recs):
+        r.speed_sensitivity = ev.info(model, i)["speed_sensitivity"]
+    select._reblock(problem)
+    return problem
+
+
+@pytest.mark.slow
+def test_a_fit_that_cannot_beat_the_set_without_it_gives_up(tmp_path):
+    """levenberg_marquardt's give_up: a shaft mode started at 1500 Hz on a set with none (a tooth
+    fault) starts far above the chi2 without it and cannot come below it. Given that chi2 it stops
+    after a few iterations (infinite chi2, the other records not evaluated) at under half the
+    simulations of the fit run out (measured: 14 against 40); run out, it indeed ends above that
+    chi2 (77 times it) — the step's test would have refused it, so giving up changes no answer."""
+    from gearcore.diagnosis.fit import Cause, levenberg_marquardt, whitened_vector
+    from gearcore.diagnosis.registry import spec
+
+    path = make_set(tmp_path / "s", [("tooth_fault", {"tooth": 12, "depth": 0.15})], speeds=(700.0, 1300.0, 1900.0))
+    p = _problem(path)
+    start = Cause(spec("shaft_compliance"), {"frequency_hz": 1500.0, "inertia_ratio": 2.0, "damping_ratio": 0.02})
+    base = whitened_vector(p.residuals([], p.train_idx), p.train_blocks)
+    give_up = float(base @ base)
+    calls = p.ev.calls
+    _, chi_given_up, unc = levenberg_marquardt(p, [], [start], p.train_idx, p.train_blocks, max_iter=16,
+                                               give_up=give_up)
+    spent_given_up = p.ev.calls - calls
+    p.ev.cache.clear()
+    calls = p.ev.calls
+    _, chi_full, _ = levenberg_marquardt(p, [], [start], p.train_idx, p.train_blocks, max_iter=16)
+    spent_full = p.ev.calls - calls
+    p.ev.close()
+    assert chi_given_up == math.inf and unc == {}
+    assert chi_full > give_up
+    assert spent_given_up <= 0.5 * spent_full, (spent_given_up, spent_full)

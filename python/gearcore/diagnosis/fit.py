@@ -233,6 +233,7 @@ class _Fit:
         self.fresh = True             # Jt from finite differences at the current x (not updated, not reused)
         self.untested = False         # Jt (partly) from an earlier fit, no trial made with it yet
         self._basis: dict[int, np.ndarray] = {}
+        self.gave_up = False          # stopped: it could not reach its give_up chi2 (iterate)
 
     # -- evaluation ------------------------------------------------------------------------------
     def residuals(self, xs: Sequence[np.ndarray], ids: Sequence[int]) -> list[Residuals | None]:
@@ -321,10 +322,14 @@ class _Fit:
                 self.p.memory[self.memory_key(j, i)] = self.Jt[i][:, k]
 
     # -- iterations ------------------------------------------------------------------------------
-    def iterate(self, ids: Sequence[int], max_iter: int, reuse: bool) -> tuple[float, Residuals | None]:
+    def iterate(self, ids: Sequence[int], max_iter: int, reuse: bool,
+                give_up: float | None = None) -> tuple[float, Residuals | None]:
         """Levenberg–Marquardt on the records ``ids``. Stops when the whitened chi2 a step gains (or
         is predicted to gain) is below its uncertainty, max(1, chi2/dof): the parameters then move
-        by less than their 1-sigma."""
+        by less than their 1-sigma. With ``give_up`` (a chi2 on these records) it also stops, and
+        sets ``gave_up``, when the chi2 it would reach in the iterations left, gaining each as much
+        as the last one did, stays above it (a start in another valley crawling down a slope), or
+        when it ends above it."""
         blocks = [b for b in self.all_blocks if b.rec in set(ids)]
         Q = self.projector(blocks)
         res0 = self.residuals([self.x], ids)[0]
@@ -335,7 +340,7 @@ class _Fit:
         if not self.nl or not self.sensitivities(res0, ids, reuse):
             return chi, res0
         lam = 1e-3
-        for _ in range(max_iter):
+        for it in range(max_iter):
             tol = max(1.0, chi / max(1, f0.size))
             accepted = False
             for _attempt in range(4):
@@ -351,7 +356,7 @@ class _Fit:
                 dx = xn - self.x
                 lin = f0 + J @ dx[self.nl]
                 if chi - float(lin @ lin) < tol and not self.untested:
-                    return chi, res0   # converged: no step would gain beyond the uncertainty
+                    break   # converged: no step would gain beyond the uncertainty
                 res1 = self.residuals([xn], ids)[0]
                 self.untested = False
                 f1 = None if res1 is None else self.project(Q, _whiten(res1, blocks))
@@ -369,6 +374,10 @@ class _Fit:
                     lam *= 10
             if not accepted or gained < tol:
                 break
+            if give_up is not None and chi - (max_iter - 1 - it) * gained > give_up:
+                break
+        if give_up is not None and chi > give_up:
+            self.gave_up = True
         return chi, res0
 
     def solve_linear(self, res0: Residuals, ids: Sequence[int]) -> None:
@@ -399,7 +408,8 @@ class _Fit:
 def levenberg_marquardt(problem: Problem, fixed: Sequence[Cause], free: Sequence[Cause], idx: Sequence[int],
                         blocks: Sequence[Block], max_iter: int = 8,
                         coarse_idx: Sequence[int] | None = None,
-                        reuse: bool = False, only: Sequence[str] | None = None
+                        reuse: bool = False, only: Sequence[str] | None = None,
+                        give_up: float | None = None
                         ) -> tuple[list[Cause], float, dict[str, float]]:
     """Fit the continuous parameters of ``free`` (with ``fixed`` causes held) on ``blocks``.
 
@@ -407,15 +417,18 @@ def levenberg_marquardt(problem: Problem, fixed: Sequence[Cause], free: Sequence
     evaluated at the solution (the simulations of a fit scale with its records: half the records
     halve them); ``reuse`` starts from the sensitivities earlier
     fits left in ``problem.memory`` (a joint refit). Returns the fitted causes, their chi2 and
-    1-sigma uncertainties ("cause.param"). ``only``: fit these parameters, hold the others."""
+    1-sigma uncertainties ("cause.param"). ``only``: fit these parameters, hold the others.
+    ``give_up``: a chi2 on the iterated records that the fit must be able to reach (_Fit.iterate),
+    else it stops there and returns an infinite chi2 without evaluating the other records (a
+    candidate's start that cannot get below the chi2 without it: it would fail the step's test)."""
     f = _Fit(problem, fixed, free, blocks, only)
     if not f.slots:
         r = whitened_vector(problem.residuals(list(fixed) + list(free), idx), blocks)
         return list(free), (math.inf if r is None else float(r @ r)), {}
     fit_idx = list(coarse_idx) if coarse_idx is not None and 0 < len(coarse_idx) < len(idx) else list(idx)
-    chi, res0 = f.iterate(fit_idx, max_iter, reuse)
-    if res0 is None:
-        return list(free), math.inf, {}
+    chi, res0 = f.iterate(fit_idx, max_iter, reuse, give_up)
+    if res0 is None or f.gave_up:
+        return _unpack(f.free, f.slots, f.x, problem.model) if res0 is not None else list(free), math.inf, {}
     f.solve_linear(res0, fit_idx)
     have_j = not f.nl or all(i in f.Jt for i in fit_idx)
     if f.nl and have_j:

@@ -41,6 +41,12 @@ MIN_SCREEN_GAIN = 0.02     # a candidate whose screening removes < 2 % of the ch
 LOW_BAND_ORDERS = 8        # a low-band refit needs this many orders of the effect's shaft in its band
 COARSE_MIN_RECORDS = 8     # fits iterate on every other training record from this many on
 FIT_FRACTION = 0.3         # nor one (model-side) removing < 30 % of what the best candidate removes
+#: once a step's best fit leaves a training chi2 below RACE_AT_NOISE x its degrees of freedom (what
+#: remains is about the noise), a later candidate (not a calibration: a pair may need its fit) stops
+#: when it cannot come below RACE_BEHIND x that chi2 (levenberg_marquardt's give_up): it could
+#: neither win the step nor fit the data as well (indistinguishable: within 2 %)
+RACE_AT_NOISE = 1.5
+RACE_BEHIND = 2.0
 LINE_LEFT_MAX = 0.15       # a harmonic cause leaving more of its own line than this (fitted) cannot make it ...
 LINE_FLOOR = 10.0          # ... when what it leaves there is above this many times the noise per bin
 NOMINAL_RESOLUTION = 0.01  # a calibration fitted closer than 1 % to its nominal is not a cause
@@ -195,6 +201,7 @@ class _Run:
         held_before = self.p.score(causes, heldout=True)
         train_before = self.p.score(causes, heldout=False)
         fits = []
+        race: float | None = None   # the training chi2 a later candidate must be able to reach
         chi_now = ranked[0][0] if ranked else 0.0
         for chi_screen, cand in ranked[:FIT_CANDIDATES]:
             removed = self.screen_chi0 - chi_screen
@@ -203,7 +210,9 @@ class _Run:
             if fits and cand.spec.side == "model" and removed < FIT_FRACTION * (self.screen_chi0 - chi_now):
                 continue  # removes much less than the best candidate: not worth a fit
             self.stage(f"fitting {cand.name}")
-            fitted, unc = self.fit_candidate(causes, cand)
+            fitted, unc = self.fit_candidate(causes, cand, None if _is_calibration(cand.spec) else race)
+            if not fitted:
+                continue  # no start got below the chi2 without it: it would fail the acceptance
             c = fitted[0]
             if c.spec.low_band:
                 c, unc_low = self.low_band_refit(causes, c)
@@ -217,6 +226,8 @@ class _Run:
             c.heldout_gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
             c.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
             fits.append((held, train, c))
+            if train.chi2 <= RACE_AT_NOISE * train.dof:
+                race = min(race if race is not None else math.inf, RACE_BEHIND * train.chi2)
         self.steps.append(StepRecord(len(causes), [(c.name, dict(c.params), c.heldout_gain, c.fit_gain,
                                                      h.chi2 + t.chi2) for h, t, c in fits]))
         if not fits:
@@ -236,16 +247,28 @@ class _Run:
                     other.name, other.spec.lookalikes.get(best.name, "another operating point (speed or load)"))
         return best
 
-    def fit_candidate(self, causes: Sequence[Cause], cand: Cause) -> tuple[list[Cause], dict[str, float]]:
+    def fit_candidate(self, causes: Sequence[Cause], cand: Cause,
+                      race: float | None = None) -> tuple[list[Cause], dict[str, float]]:
         """The candidate fitted from its screened start, and from the effect's next best ones
-        (EffectSpec.fit_starts): the fit of the least training chi2 with its uncertainties."""
+        (EffectSpec.fit_starts): the fit of the least training chi2 with its uncertainties; ([], {})
+        when no start can get below the chi2 of ``causes`` alone on the records the fits iterate on
+        (levenberg_marquardt's give_up: such a fit removes nothing and would fail the acceptance),
+        nor below ``race`` (a training chi2 on every training record, scaled to those records)."""
+        coarse = self.coarse_idx(causes)
+        coarse_blocks = [b for b in self.p.train_blocks if b.rec in coarse]
+        base = whitened_vector(self.p.residuals(causes, coarse), coarse_blocks)
+        give_up = math.inf if base is None else float(base @ base)
+        if race is not None:
+            share = sum(b.bins.size for b in coarse_blocks) / max(sum(b.bins.size for b in self.p.train_blocks), 1)
+            give_up = min(give_up, race * share)
         best: tuple[float, list[Cause], dict[str, float]] | None = None
         for start in [cand] + self.alternates.get(cand.name, []):
             fitted, chi, unc = levenberg_marquardt(self.p, causes, [start], self.p.train_idx, self.p.train_blocks,
-                                                   max_iter=cand.spec.fit_iterations, coarse_idx=self.coarse_idx(causes))
-            if best is None or chi < best[0]:
+                                                   max_iter=cand.spec.fit_iterations, coarse_idx=coarse,
+                                                   give_up=give_up if math.isfinite(give_up) else None)
+            if math.isfinite(chi) and (best is None or chi < best[0]):
                 best = (chi, fitted, unc)
-        return best[1], best[2]
+        return (best[1], best[2]) if best is not None else ([], {})
 
     def off_nominal(self, sig: Signature, c: Cause) -> bool:
         """Whether a one-parameter calibration moved from its nominal by at least NOMINAL_RESOLUTION
@@ -296,7 +319,7 @@ class _Run:
         res = self.p.residuals(causes, self.p.all_idx)
         if fitness(res, self.p.blocks).level > 2.0:
             return  # a cause still missing would bias the speeds it is read from
-        moved = False
+        moved: set[int] = set()
         for i, r in enumerate(self.p.recs):
             bl = [b for b in self.p.blocks if b.rec == i]
             if res[i] is None or not bl or r.angle_tracked:
@@ -304,11 +327,14 @@ class _Run:
             c = float(np.mean([b.speed_coefficient(b.raw_spectrum(res[i])) for b in bl]))
             if abs(c) > 2e-7 * r.rpm:
                 r.rpm += c
-                moved = True
+                moved.add(i)
         if moved:
             self.stage("refining the speeds")
             self.stage_residuals.clear()
-            self.p.ev.cache.clear()
+            # only the moved records' responses are stale (the cache is keyed by model and record):
+            # the others' stay, an identical simulation spared
+            for key in [k for k in self.p.ev.cache if k[1] in moved]:
+                del self.p.ev.cache[key]
             self.effects.clear()
             self.p.memory.clear()
             nominal = self.p.residuals([], self.p.all_idx)
