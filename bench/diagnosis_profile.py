@@ -228,7 +228,7 @@ def _group(stage: str) -> str:
     return stage
 
 
-def compare(before: Path, after: Path) -> str:
+def compare_runs(before: Path, after: Path) -> str:
     """Markdown tables of two --suite --jsonl runs: sims per point per stage group, and per case."""
     rows = {}
     for tag, path in (("before", before), ("after", after)):
@@ -284,7 +284,7 @@ def main() -> None:
                     help="print the tables of two --suite --jsonl runs (no diagnosis)")
     args = ap.parse_args()
     if args.compare:
-        print(compare(*args.compare))
+        print(compare_runs(*args.compare))
         return
     prof = Profile()
     instrument(prof)

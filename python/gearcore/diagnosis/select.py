@@ -201,7 +201,14 @@ class _Run:
         held_before = self.p.score(causes, heldout=True)
         train_before = self.p.score(causes, heldout=False)
         fits = []
-        race: float | None = None   # the training chi2 a later candidate must be able to reach
+        # the chi2 a candidate's fit must be able to reach on the records it iterates on (fit_candidate):
+        # that of the causes alone, then (RACE_*) twice the best fit's, scaled to those records
+        coarse = self.coarse_idx(causes)
+        coarse_blocks = [b for b in self.p.train_blocks if b.rec in coarse]
+        base = whitened_vector(self.p.residuals(causes, coarse), coarse_blocks)
+        give_up = math.inf if base is None else float(base @ base)
+        share = sum(b.bins.size for b in coarse_blocks) / max(sum(b.bins.size for b in self.p.train_blocks), 1)
+        race = math.inf
         chi_now = ranked[0][0] if ranked else 0.0
         for chi_screen, cand in ranked[:FIT_CANDIDATES]:
             removed = self.screen_chi0 - chi_screen
@@ -210,7 +217,8 @@ class _Run:
             if fits and cand.spec.side == "model" and removed < FIT_FRACTION * (self.screen_chi0 - chi_now):
                 continue  # removes much less than the best candidate: not worth a fit
             self.stage(f"fitting {cand.name}")
-            fitted, unc = self.fit_candidate(causes, cand, None if _is_calibration(cand.spec) else race)
+            reach = give_up if _is_calibration(cand.spec) else min(give_up, race * share)  # (a pair may need a calibration's fit)
+            fitted, unc = self.fit_candidate(causes, cand, reach if math.isfinite(reach) else None)
             if not fitted:
                 continue  # no start got below the chi2 without it: it would fail the acceptance
             c = fitted[0]
@@ -227,7 +235,7 @@ class _Run:
             c.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
             fits.append((held, train, c))
             if train.chi2 <= RACE_AT_NOISE * train.dof:
-                race = min(race if race is not None else math.inf, RACE_BEHIND * train.chi2)
+                race = min(race, RACE_BEHIND * train.chi2)
         self.steps.append(StepRecord(len(causes), [(c.name, dict(c.params), c.heldout_gain, c.fit_gain,
                                                      h.chi2 + t.chi2) for h, t, c in fits]))
         if not fits:
@@ -248,25 +256,21 @@ class _Run:
         return best
 
     def fit_candidate(self, causes: Sequence[Cause], cand: Cause,
-                      race: float | None = None) -> tuple[list[Cause], dict[str, float]]:
+                      give_up: float | None = None) -> tuple[list[Cause], dict[str, float]]:
         """The candidate fitted from its screened start, and from the effect's next best ones
         (EffectSpec.fit_starts): the fit of the least training chi2 with its uncertainties; ([], {})
-        when no start can get below the chi2 of ``causes`` alone on the records the fits iterate on
-        (levenberg_marquardt's give_up: such a fit removes nothing and would fail the acceptance),
-        nor below ``race`` (a training chi2 on every training record, scaled to those records)."""
+        when no start can get below ``give_up``, a chi2 on the records the fits iterate on
+        (levenberg_marquardt's give_up; step passes that of ``causes`` alone, where such a fit
+        removes nothing and would fail the acceptance, or less: RACE_BEHIND)."""
         coarse = self.coarse_idx(causes)
-        coarse_blocks = [b for b in self.p.train_blocks if b.rec in coarse]
-        base = whitened_vector(self.p.residuals(causes, coarse), coarse_blocks)
-        give_up = math.inf if base is None else float(base @ base)
-        if race is not None:
-            share = sum(b.bins.size for b in coarse_blocks) / max(sum(b.bins.size for b in self.p.train_blocks), 1)
-            give_up = min(give_up, race * share)
         best: tuple[float, list[Cause], dict[str, float]] | None = None
         for start in [cand] + self.alternates.get(cand.name, []):
             fitted, chi, unc = levenberg_marquardt(self.p, causes, [start], self.p.train_idx, self.p.train_blocks,
                                                    max_iter=cand.spec.fit_iterations, coarse_idx=coarse,
-                                                   give_up=give_up if math.isfinite(give_up) else None)
-            if math.isfinite(chi) and (best is None or chi < best[0]):
+                                                   give_up=give_up)
+            if give_up is not None and not math.isfinite(chi):
+                continue   # gave up
+            if best is None or chi < best[0]:
                 best = (chi, fitted, unc)
         return (best[1], best[2]) if best is not None else ([], {})
 
