@@ -155,8 +155,8 @@ class EffectSpec:
     #: (parameters, fraction of the mesh frequency): after the full fit those parameters are fitted
     #: again on the lines below that fraction of each record's mesh frequency, where the effect's
     #: form does not show (a fault window's shape), so that what it changes there (the loss area) is
-    #: read right whatever the truth's form
-    low_band: tuple[tuple[str, ...], float] | None = None
+    #: read right whatever the truth's form; the fraction may be a function of the fitted parameters
+    low_band: tuple[tuple[str, ...], float | Callable[[Mapping[str, Any]], float]] | None = None
     #: other coordinates to fit in (see FitSpace); the spec's parameters are what is reported
     fit_space: FitSpace | None = None
     #: Levenberg–Marquardt iterations of its fit from a screened start (a fit stops early once no

@@ -279,8 +279,10 @@ class _Run:
 
     def low_band_refit(self, fixed: Sequence[Cause], c: Cause) -> tuple[Cause, dict[str, float]]:
         """``c``'s low-band parameters fitted again on the lines below its fraction of the mesh
-        frequency (EffectSpec.low_band), the others held."""
+        frequency (EffectSpec.low_band; a fraction that depends on the fitted parameters, e.g. a
+        window's width, is read at them), the others held."""
         names, fraction = c.spec.low_band  # type: ignore[misc]
+        fraction = float(fraction(c.params)) if callable(fraction) else float(fraction)
         z = int(self.p.model["gear.teeth"][0 if c.params.get("shaft", "pinion") == "pinion" else 1])
         if fraction * z < LOW_BAND_ORDERS:
             return c, {}   # too few of the shaft's orders below that band to read anything from
@@ -501,20 +503,38 @@ def remaining_lines(problem: Problem, res: dict[int, np.ndarray | None]) -> list
     return out
 
 
+LEAK_MARGIN = 10.0   # an off-mesh bin counts as a line where its power exceeds the mesh lines' leakage this many times
+
+
 def strongest_line_off_mesh(residuals: dict[int, np.ndarray | None], blocks: Sequence, recs: Sequence,
                             z1: int) -> dict[str, Any] | None:
     """compare.strongest_line among the bins off the mesh harmonics (farther than 1 % of z1 and
-    1.5 of the block's bins from every one): the strongest line a sideband or a line of its own
-    makes where a mesh-periodic mismatch is stronger. None where no block has such a bin."""
+    1.5 of the block's bins from every one) whose power is more than LEAK_MARGIN times what the
+    mesh lines leak there: the strongest line a sideband, or a line of its own, makes where a
+    mesh-periodic mismatch is stronger. The leakage of the block's taper (a Tukey, rectangular but
+    for its ends) falls as 1 / (pi k)^2 at k bins from a line: a mismatch of 1e8 over the noise at
+    a mesh line puts 2e6 two bins away. None where no block has such a bin."""
     masked = []
     for b in blocks:
-        r = recs[b.rec]
-        order = b.freqs / (r.rpm / 60.0)
-        block_revs = (b.stop - b.start) / r.fs * r.rpm / 60.0
+        r = residuals.get(b.rec)
+        if r is None or not b.bins.size:
+            continue
+        rec = recs[b.rec]
+        order = b.freqs / (rec.rpm / 60.0)
+        block_revs = (b.stop - b.start) / rec.fs * rec.rpm / 60.0
         h = np.round(order / z1)
-        off = (h < 1) | (np.abs(order - h * z1) > max(0.01 * z1, 1.5 / block_revs))
-        if off.any():
-            masked.append(_MaskedBlock(b, off))
+        on = (h >= 1) & (np.abs(order - h * z1) <= max(0.01 * z1, 1.5 / block_revs))
+        if not (~on).any():
+            continue
+        p = np.abs(b.whitened(r)) ** 2
+        leak = np.zeros(p.size)
+        for j in np.flatnonzero(on):   # every mesh-line bin leaks into the others
+            k = np.abs(np.arange(p.size) - j).astype(float)
+            k[k == 0] = np.inf
+            leak += p[j] / (np.pi * k) ** 2
+        keep = ~on & (p > LEAK_MARGIN * leak)
+        if keep.any():
+            masked.append(_MaskedBlock(b, keep))
     return strongest_line(residuals, masked, recs, z1) if masked else None
 
 

@@ -1,0 +1,67 @@
+"""The tooth fault's loss area read where the window's shape does not show: the depth is refitted
+on the lines below min(1/4 of the mesh frequency, 0.4 cycles across the fitted window)
+(effects/tooth_fault._low_band_fraction). Fixed at a quarter of the mesh frequency, a rectangular
+loss 2.985 mesh periods wide fitted by the sin^2 window (capped at 3) came out 22.7 % low in area
+(suite case #19). The truths here are of other shapes than the fitted sin^2."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from diagnosis_cases import make_set
+from gearcore.diagnosis import diagnose
+from gearcore.diagnosis.effects import tooth_fault
+from support.hidden_effects import _loss_moments, window_shape
+
+U = (np.arange(4000) + 0.5) / 4000
+
+
+def _spectrum(window: str, width: float, nu: np.ndarray, peak_fraction: float = 0.2) -> np.ndarray:
+    """Fourier transform of a unit-depth loss of that window over [0, width) mesh periods at nu
+    cycles a mesh period."""
+    w = window_shape(window, U, peak_fraction)
+    s = U * width
+    return (w[None, :] * np.exp(-2j * np.pi * nu[:, None] * s[None, :])).sum(axis=1) * width / U.size
+
+
+@pytest.mark.parametrize("window", ["rectangular", "triangular", "asymmetric"])
+@pytest.mark.parametrize("width", [0.3, 1.0, 2.0, 2.985])
+def test_low_band_holds_the_area_whatever_the_shape(window, width):
+    """A sin^2 window of the truth's width and centroid, its depth fitted by least squares on the
+    low band of its own width, has the truth's area within 10 % (the tolerance of the judge)."""
+    fit_width = min(width, 3.0)
+    nu = np.linspace(1.0 / 61, tooth_fault._low_band_fraction({"width": fit_width}), 24)   # the preset's 61 teeth
+    area0, centre0 = _loss_moments(1.0, width, 0.0, window, 0.2)
+    truth = _spectrum(window, width, nu) * np.exp(2j * np.pi * nu * centre0)   # both centred at 0
+    model = _spectrum("sin2", fit_width, nu) * np.exp(2j * np.pi * nu * fit_width / 2)
+    depth = float(np.real(np.vdot(model, truth)) / np.real(np.vdot(model, model)))
+    assert depth * fit_width * 0.5 == pytest.approx(area0, rel=0.10)
+
+
+def test_quarter_band_was_too_wide_for_a_wide_flat_loss():
+    """The same least squares on the old fixed band (a quarter of the mesh frequency) misses the
+    rectangle 2.985 wide by about the 23 % the suite saw: the width-dependent band is what fixes it."""
+    nu = np.linspace(1.0 / 61, 0.25, 24)
+    truth = _spectrum("rectangular", 2.985, nu) * np.exp(1j * np.pi * nu * 2.985)
+    model = _spectrum("sin2", 3.0, nu) * np.exp(1j * np.pi * nu * 3.0)
+    depth = float(np.real(np.vdot(model, truth)) / np.real(np.vdot(model, model)))
+    assert depth * 1.5 / 2.985 < 0.85
+    assert tooth_fault._low_band_fraction({"width": 1.0}) == 0.25      # narrow windows: as before
+    assert tooth_fault._low_band_fraction({"width": 3.0}) * 61 >= 8    # still 8 orders of the preset's pinion
+
+
+@pytest.mark.slow
+def test_wide_rectangular_window_area_and_centroid(tmp_path):
+    """A rectangular loss 2.8 mesh periods wide (the fit's window is sin^2, at most 3 wide),
+    through the rig chain (speed error, drift, coloured noise): tooth exact, the loss area within
+    10 % and its centroid within 0.1 mesh period."""
+    truth = {"tooth": 20, "depth": 0.08, "width": 2.8, "offset": 0.1}
+    path = make_set(tmp_path / "s", [("tooth_fault", truth)], {"effects.tooth_fault.window": "rectangular"},
+                    speeds=(900.0, 1700.0, 2500.0))
+    d = diagnose(path, effects=["tooth_fault"], workers=2)
+    assert d.verdict == "tooth_fault", d.explain()
+    p = d.causes[0]["parameters"]
+    area, centre = _loss_moments(p["depth"], p["width"], p.get("offset", 0.0), "sin2", 0.2)
+    area0, centre0 = _loss_moments(0.08, 2.8, 0.1, "rectangular", 0.2)
+    assert p["tooth"] + centre == pytest.approx(20 + centre0, abs=0.1)
+    assert area == pytest.approx(area0, rel=0.10)
