@@ -72,6 +72,10 @@ class _Run:
         #: residuals (every record) with the first k causes, as they stood when the (k+1)-th was
         #: sought: the report's stages, kept so that it simulates nothing again
         self.stage_residuals: dict[int, dict[int, np.ndarray | None]] = {}
+        #: per harmonic effect, the (parameter, value) of its starts at the remaining line (line_starts)
+        self.line_values: dict[str, list[tuple[str, float]]] = {}
+        #: every screened start of the current step, (chi2 left, start), best first (screen)
+        self.scored: list[tuple[float, Cause]] = []
         #: screened starts' effects on the screening records: start key -> (its linear value, residual change)
         self.effects: dict[tuple, tuple[float, dict[int, np.ndarray]]] = {}
 
@@ -117,6 +121,7 @@ class _Run:
                 found += self._score_starts(causes, subset, base_res, blocks, r0, extra, nominal)
             scored += [(chi, c) for chi, c, _ in found]
         scored.sort(key=lambda t: t[0])
+        self.scored = scored
         self.alternates = {s.name: [c for _, c in scored if c.name == s.name][1:s.fit_starts] for s in self.specs}
         best: dict[str, tuple[float, Cause]] = {}
         for chi, c in scored:
@@ -155,6 +160,7 @@ class _Run:
     def line_starts(self, s: EffectSpec, own: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
         """Starts of a harmonic effect at the remaining line(s) (remaining_lines) that its own
         starts do not already hold: its first start moved to that frequency or order."""
+        self.line_values[s.name] = []
         if not s.harmonic or not own or not self.remaining:
             return []
         names = {q.name for q in s.parameters}
@@ -173,7 +179,25 @@ class _Run:
                     and o.get("shaft") == st.get("shaft")]
             if not near:
                 out.append(st)
+            self.line_values[s.name].append((key, v))
         return out
+
+    def line_candidate(self, chosen: Sequence[Cause]) -> tuple[float, Cause] | None:
+        """The best screened start of any harmonic effect at the remaining line (line_starts), to be
+        fitted beside the step's candidates (``chosen``) when it is not among them and removes at
+        least MIN_SCREEN_GAIN of the screening chi2. That line is off the mesh harmonics, where no
+        calibration acts: candidates that screen better on the mesh-periodic mismatch (a contact
+        exponent fitted back to its nominal, a shaft mode at its range's end) are often refused, and
+        the start that reads the line (a ripple above the band, from its sidebands) must not wait
+        behind them, nor behind its own effect's best start elsewhere."""
+        for chi, c in self.scored:   # best first
+            if not any(k in c.params and abs(float(c.params[k]) - v) <= 1e-9 * max(abs(v), 1.0)
+                       for k, v in self.line_values.get(c.name, [])):
+                continue
+            if self.screen_chi0 - chi < MIN_SCREEN_GAIN * self.screen_chi0 or any(c is x for x in chosen):
+                return None
+            return chi, c
+        return None
 
     def _effect(self, c: Cause, blocks: Sequence) -> np.ndarray:
         """Whitened change of the residual that start ``c`` makes (its stored effect, scaled to its
@@ -196,12 +220,18 @@ class _Run:
         train_before = self.p.score(causes, heldout=False)
         fits = []
         chi_now = ranked[0][0] if ranked else 0.0
+        todo: list[Cause] = []
         for chi_screen, cand in ranked[:FIT_CANDIDATES]:
             removed = self.screen_chi0 - chi_screen
             if removed < MIN_SCREEN_GAIN * self.screen_chi0:
                 break  # predicted to remove too little to ever pass the held-out test: no fit
-            if fits and cand.spec.side == "model" and removed < FIT_FRACTION * (self.screen_chi0 - chi_now):
+            if todo and cand.spec.side == "model" and removed < FIT_FRACTION * (self.screen_chi0 - chi_now):
                 continue  # removes much less than the best candidate: not worth a fit
+            todo.append(cand)
+        line = self.line_candidate(todo)
+        if line is not None:
+            todo.append(line[1])
+        for cand in todo:
             self.stage(f"fitting {cand.name}")
             fitted, unc = self.fit_candidate(causes, cand)
             c = fitted[0]
@@ -230,7 +260,7 @@ class _Run:
         else:
             return None
         for h, _, other in fits[n + 1:]:
-            if h.chi2 - held.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2):
+            if other.name != best.name and h.chi2 - held.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2):
                 self.indistinguishable.append([best.name, other.name])
                 self.separating[f"{best.name}/{other.name}"] = best.spec.lookalikes.get(
                     other.name, other.spec.lookalikes.get(best.name, "another operating point (speed or load)"))
