@@ -1,5 +1,5 @@
 """The tooth fault's loss area read where the window's shape does not show: the depth is refitted
-on the lines below min(1/4 of the mesh frequency, 0.4 cycles across the fitted window)
+on the lines below min(1/4 of the mesh frequency, 0.3 cycles across the fitted window)
 (effects/tooth_fault._low_band_fraction). Fixed at a quarter of the mesh frequency, a rectangular
 loss 2.985 mesh periods wide fitted by the sin^2 window (capped at 3) came out 22.7 % low in area
 (suite case #19). The truths here are of other shapes than the fitted sin^2."""
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from diagnosis_cases import make_set
-from gearcore.diagnosis import diagnose
+from gearcore.diagnosis import diagnose, select
 from gearcore.diagnosis.effects import tooth_fault
 from support.hidden_effects import _loss_moments, window_shape
 
@@ -47,7 +47,7 @@ def test_quarter_band_was_too_wide_for_a_wide_flat_loss():
     depth = float(np.real(np.vdot(model, truth)) / np.real(np.vdot(model, model)))
     assert depth * 1.5 / 2.985 < 0.85
     assert tooth_fault._low_band_fraction({"width": 1.0}) == 0.25      # narrow windows: as before
-    assert tooth_fault._low_band_fraction({"width": 3.0}) * 61 >= 8    # still 8 orders of the preset's pinion
+    assert tooth_fault._low_band_fraction({"width": 3.0}) * 61 >= select.LOW_BAND_ORDERS   # the preset's pinion: still refitted
 
 
 @pytest.mark.slow

@@ -10,7 +10,7 @@ from ._common import shaft_parameter
 _K = "effects.tooth_fault."
 OFFSET_RANGE = 1.5   # mesh periods the fitted window's start may move from its start's tooth
 LOW_BAND_FRACTION = 0.25   # the depth is refitted on the lines below this fraction of the mesh frequency ...
-LOW_BAND_CYCLES = 0.4      # ... and below this many cycles across the fitted window
+LOW_BAND_CYCLES = 0.3      # ... and below this many cycles across the fitted window
 
 
 def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
@@ -60,7 +60,7 @@ def _low_band_fraction(p: Mapping[str, Any]) -> float:
     centroid) whatever its shape. Relative to its area, a loss of width w and variance s^2 (in mesh
     periods) has 1 - 2 pi^2 nu^2 s^2 at nu cycles a mesh period: a rectangle 3 wide (s^2 = 0.75)
     and the sin^2 of the same width (0.29) differ by 9 nu^2, 19 % on average over nu < 0.25 (the
-    area fitted 23 % low), 5 % below 0.4 / 3."""
+    area fitted 23 % low), 3 % below 0.3 / 3 (fitted 0.4 / 3: 10 % low, beside a pitch error)."""
     width = float(p.get("width", 1.0))
     return min(LOW_BAND_FRACTION, LOW_BAND_CYCLES / max(width, 1e-6))
 
