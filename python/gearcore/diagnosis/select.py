@@ -496,7 +496,7 @@ def remaining_lines(problem: Problem, res: dict[int, np.ndarray | None]) -> list
     another speed they do not (the sidebands of a ripple fixed in Hz keep their distance in Hz from
     harmonics that move), so each is scored by the noise-weighted power over the noise at every
     line it predicts on every training record at once (refine_line), and the REMAINING_HZ_STARTS best
-    are kept, refined. As an order o, every o + k z1 predicts the same lines at every speed (the
+    are kept, refined, with the distance from the nearest harmonic. As an order o, every o + k z1 predicts the same lines at every speed (the
     sidebands move with the harmonics): the line itself and, beside a mesh harmonic, its distance
     from the nearest one (the smallest order that makes it) are kept. When the strongest line sits
     on a mesh harmonic (the calibrations' and the effects' own starts are there), the strongest one
@@ -526,9 +526,15 @@ def remaining_lines(problem: Problem, res: dict[int, np.ndarray | None]) -> list
         if all(abs(value - v) > bin_hz for _, v in out):
             out.append(("hz", value))
     k = round(f / fm)
-    out.append(("order", refine_line(problem, spectra, f / f1, "order", (0,), 1.0 / rec.revolutions)[0]))
     d = abs(f - k * fm)
-    if k >= 1 and d / f1 > 0.5:
+    near = k >= 1 and d / f1 > 0.5
+    if near:   # the distance from the nearest harmonic too: a ripple so low that its sidebands sit
+        # within the Hann lobe of the mesh lines at most speeds scores nothing, and is kept as read
+        value = refine_line(problem, spectra, d, "hz", None, bin_hz)[0]
+        if all(abs(value - v) > bin_hz for _, v in out):
+            out.append(("hz", value))
+    out.append(("order", refine_line(problem, spectra, f / f1, "order", (0,), 1.0 / rec.revolutions)[0]))
+    if near:
         out.append(("order", refine_line(problem, spectra, d / f1, "order", None, 1.0 / rec.revolutions)[0]))
     return out
 
