@@ -49,7 +49,7 @@ def test_sideband_hypotheses_hold_the_ripple_above_the_band(tmp_path):
     finally:
         problem.ev.close()
     hz = [v for u, v in hyps if u == "hz"]
-    assert len(hz) <= select.REMAINING_HZ_STARTS
+    assert len(hz) <= select.REMAINING_HZ_STARTS + 1   # the best scored, and the distance from the nearest harmonic
     # the best-scored reading is the ripple itself, to a fraction of a bin (1 / 2 revolutions)
     assert hz[0] == pytest.approx(RIPPLE_HZ, abs=2.0), hyps
 
