@@ -16,8 +16,9 @@ def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
     if "phase" in p:
         out[_K + "phase_rad"] = p["phase"]
     out.update({_K + "frequency_hz": p["frequency_hz"]} if "frequency_hz" in p else {_K + "order": p["order"]})
-    if p.get("location", "pinion") != "pinion":
-        out[_K + "location"] = p["location"]
+    # always written: the model's own default is the motor once a shaft is in the model, so a ripple
+    # found before a shaft_compliance (on the pinion) would move behind the shaft when one is added
+    out[_K + "location"] = p.get("location", "pinion")
     return out
 
 
@@ -34,7 +35,8 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
         if abs(order[0] - round(order[0])) < 0.02 and round(order[0]) >= 1:
             cands.append((order[1] * 0.999, {"order": float(round(order[0])), "amplitude": 0.02, "phase": 0.0}))
     cands.sort(key=lambda c: -c[0])
-    return [c for _, c in cands]
+    # on the pinion, said: the report must not read as the model's default (the motor, with a shaft)
+    return [{**c, "location": "pinion"} for _, c in cands]
 
 
 SPEC = EffectSpec(
