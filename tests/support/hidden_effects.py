@@ -331,6 +331,20 @@ def _may_be_unidentifiable(cause: Cause, key: str, case: Case) -> bool:
     if cause.effect == "torque_ripple" and key == "frequency_hz":
         longest_s = case.revolutions * 60.0 / min(case.speeds_rpm)
         return float(cause.params[key]) * longest_s < 1.0  # less than one period in the longest record
+    if cause.effect == "shaft_compliance" and key in ("frequency_hz", "inertia_ratio"):
+        # the truth's upper coupled mode (linearised at each of the case's loads) above the band the
+        # diagnosis compares (below BAND_FRACTION fs, where a rig's anti-alias filter is flat): the
+        # band shows only the lower mode, which a stiffer shaft with a larger motor inertia and a mesh
+        # law within 1 % give as well (8630 Hz / ratio 6.14 and a rigid shaft / ratio 8.43 make the
+        # same lower modes at 500 and 5000 N m), so neither number can be measured; elsewhere the
+        # numbers are judged whatever the diagnosis says
+        from gearcore.analysis import linear_modes_hz
+        from gearcore.diagnosis.compare import BAND_FRACTION
+
+        truth = load_model("chen2014").with_overrides({f"effects.shaft_compliance.{k}": float(v)
+                                                       for k, v in cause.params.items()})
+        upper = min(linear_modes_hz(truth, float(t))[-1] for t in case.torques_Nm)
+        return upper > BAND_FRACTION * case.sensor.fs_hz
     return False
 
 

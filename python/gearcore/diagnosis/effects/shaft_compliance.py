@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -20,6 +20,10 @@ LOW_LOWEST_HZ = 20.0      # the issue's lowest shaft mode
 LOW_STEP = 2.0            # low starts a factor 2 apart (20 Hz ... the lowest mesh frequency), ...
 LOW_RATIO = 2.0           # ... at one inertia ratio (the geometric middle of a rig's 0.3 ... 10) ...
 LOW_DAMPING = 0.05        # ... and a middling damping (the fit frees both)
+#: a fitted damping ratio from which the upper coupled mode makes no resonance the band can show
+#: (half-power width 2 zeta f at least half its frequency; a rig's shaft or coupling is damped at
+#: 0.01-0.15): its frequency is then set by a broad change of the response, not by a peak
+UNRESOLVED_DAMPING = 0.25
 
 
 def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
@@ -172,6 +176,37 @@ def _lower_mode_hz(model: Any, f_open_hz: float, ratio: float) -> float:
     """The lower coupled mode (Hz) of motor, pinion and gear on the shaft and the mean mesh
     stiffness: the mode a record shows, where the open frequency and the ratio trade off."""
     return _modes_hz(model, f_open_hz, ratio)[0]
+
+
+def undetermined(model: Any, p: Mapping[str, Any], band_limit_hz: float, torques_Nm: Sequence[float]) -> dict[str, str]:
+    """The fitted shaft's parameters the data cannot determine, with why: {} when its upper coupled
+    mode makes a resonance in the band; else ``frequency_hz`` and ``inertia_ratio``.
+
+    With the upper mode above the band (``band_limit_hz``, at every load of ``torques_Nm``, N m) the
+    band shows only the lower mode, and the open frequency enters it only as a small quasi-static
+    correction that varies with the load as a change of the mesh law does: the chen2014 pinion with
+    a shaft of 8630 Hz and ratio 6.14 has lower modes 1084 / 1580 Hz at 500 / 5000 N m, and so does
+    every open frequency from 6000 Hz (ratio 4.68, exponent 1.515) to a rigid shaft (ratio 8.43,
+    exponent 1.486) -- the ratio 4.7 ... 8.4, the exponent within 1 % of its nominal. A fitted damping
+    of UNRESOLVED_DAMPING or more leaves no resonance either (the frequency and the damping then set
+    one broad roll-off, which another form -- a mesh-stiffness wave outside the catalogue -- makes as
+    well: suite case #63 fitted 2821 Hz at damping 0.36 for a truth at 8630 Hz)."""
+    f, ratio = float(p["frequency_hz"]), float(p["inertia_ratio"])
+    zeta = float(p.get("damping_ratio", GRID_DAMPING))
+    lower, upper = zip(*(_modes_hz(model, f, ratio, _loaded_stiffness(model, t)) for t in torques_Nm))
+    lows = " / ".join(f"{x:.5g}" for x in lower)
+    loads = " / ".join(f"{t:g}" for t in torques_Nm)
+    if min(upper) > band_limit_hz:
+        why = (f"its upper coupled mode ({min(upper):.0f} Hz) is above the {band_limit_hz:.0f} Hz band: the data show "
+               f"only the lower coupled mode ({lows} Hz at {loads} N m), which a stiffer shaft with a larger motor "
+               f"inertia gives as well (with a mesh law within 1 %)")
+    elif zeta >= UNRESOLVED_DAMPING:
+        why = (f"fitted at damping {zeta:.3g}, its upper coupled mode ({min(upper):.0f} Hz) makes no resonance in "
+               f"the band: the frequency is that of a broad change of the response (another form, outside the "
+               f"catalogue, can make it); the lower coupled mode is {lows} Hz at {loads} N m")
+    else:
+        return {}
+    return {"frequency_hz": why, "inertia_ratio": why}
 
 
 def _to_fit(model: Any, p: Mapping[str, Any]) -> dict[str, float]:
