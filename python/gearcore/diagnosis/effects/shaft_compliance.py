@@ -67,7 +67,12 @@ def _low_hz(sig: Any) -> list[float]:
     the low shaft orders, so it is sought on a grid, screened once (the start's effect is kept for
     the later steps)."""
     z1 = int(sig.model["gear.teeth"][0])
-    top = min(min(r.rpm / 60.0 * z1 for r in sig.recs), sig.band_limit_hz)
+    return _low_hz_for(min(r.rpm / 60.0 * z1 for r in sig.recs), sig.band_limit_hz)
+
+
+def _low_hz_for(lowest_mesh_hz: float, band_limit_hz: float) -> list[float]:
+    """_low_hz's open frequencies (Hz) for a lowest mesh frequency and a band limit (Hz)."""
+    top = min(lowest_mesh_hz, band_limit_hz)
     cells = int(math.floor(math.log(top / LOW_LOWEST_HZ) / math.log(LOW_STEP))) if top > LOW_LOWEST_HZ else 0
     return [float(LOW_LOWEST_HZ * LOW_STEP ** (k + 0.5)) for k in range(cells)]
 
