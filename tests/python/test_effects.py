@@ -246,9 +246,11 @@ def test_effect_overrides_parameter_names(preset):
     assert effect_overrides(preset, "runout", {"order": 3, "amplitude_rad": 2e-6, "phase_rad": 0.1}) == {
         "effects.runout.order": 3, "effects.runout.amplitude_rad": 2e-6, "effects.runout.phase_rad": 0.1}
     assert effect_overrides(preset, "torque_ripple", {"frequency_hz": 50, "amplitude": 0.02}) == {
-        "effects.torque_ripple.frequency_hz": 50.0, "effects.torque_ripple.amplitude": 0.02}
+        "effects.torque_ripple.frequency_hz": 50.0, "effects.torque_ripple.amplitude": 0.02,
+        "effects.torque_ripple.location": "pinion"}   # written: the model's default is the motor once a shaft is added
     assert effect_overrides(preset, "torque_ripple", {"order": 3, "amplitude": 0.02}) == {
-        "effects.torque_ripple.order": 3.0, "effects.torque_ripple.amplitude": 0.02}
+        "effects.torque_ripple.order": 3.0, "effects.torque_ripple.amplitude": 0.02,
+        "effects.torque_ripple.location": "pinion"}
     assert effect_overrides(preset, "shaft_compliance", {"frequency_hz": 900, "inertia_ratio": 2}) == {
         "effects.shaft_compliance.frequency_hz": 900.0, "effects.shaft_compliance.inertia_ratio": 2.0}
     assert effect_overrides(preset, "mesh_stiffness", {"scale": 1.1}) == {
