@@ -51,6 +51,7 @@ RACE_BEHIND = 2.0
 LINE_LEFT_MAX = 0.15       # a harmonic cause leaving more of its own line than this (fitted) cannot make it ...
 LINE_FLOOR = 10.0          # ... when what it leaves there is above this many times the noise per bin
 NOMINAL_RESOLUTION = 0.01  # a calibration fitted closer than 1 % to its nominal is not a cause
+UNDETERMINED_REL = 0.5     # a parameter of EffectSpec.determined with a larger relative 1-sigma: not named
 
 Progress = Callable[[str, int, int], None]   # (stage, simulations done, simulations expected)
 
@@ -262,6 +263,8 @@ class _Run:
             if c.spec.canonical:
                 c.params = c.spec.canonical(self.p.model, c.params)
             c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items()}
+            if not _determined(c):
+                continue  # its fit cannot bound what makes it this effect: a stand-in (EffectSpec.determined)
             c.heldout_gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
             c.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
             fits.append((held, train, c))
@@ -707,6 +710,21 @@ def _accepted(held_before: Fitness, train_before: Fitness, held: Fitness, train:
     """passes_acceptance for cause ``c`` (its fitted parameters, tooth and order counted)."""
     k = len(c.spec.fitted_names(c.params)) + len([n for n in c.params if n in ("tooth", "order")])
     return passes_acceptance(held_before, train_before, held, train, c.heldout_gain or 0, k)
+
+
+def _determined(c: Cause) -> bool:
+    """Whether every parameter of ``c.spec.determined`` is inside its range (not within 1 % of a
+    bound: the data push it beyond what the effect can be) and has a relative 1-sigma of at most
+    UNDETERMINED_REL (a missing uncertainty counts as determined; NaN or infinite does not)."""
+    for name in c.spec.determined:
+        if name not in c.params:
+            continue
+        v, par = float(c.params[name]), c.spec.parameter(name)
+        if not (par.low * 1.01 < v < par.high / 1.01 if par.low > 0 else par.low < v < par.high):
+            return False
+        if name in c.uncertainty and not abs(float(c.uncertainty[name])) <= UNDETERMINED_REL * abs(v):
+            return False
+    return True
 
 
 def _linear_value(c: Cause) -> float:

@@ -270,6 +270,10 @@ SPEC = EffectSpec(
     # valley of (open frequency, ratio) the line leaves, which takes more than 8 steps (suite case #61,
     # shaft 4773 Hz / 0.84 from a start at 5142 Hz / 1.5: 4836 Hz after 8 iterations, 4771 Hz after 16)
     fit_iterations=16,
+    # the inertia ratio sets how strongly the mode couples to the pinion: a fit that cannot bound it
+    # is no shaft (a start at 57 Hz beside a 16.67 Hz ripple and an exponent change ended at 91.7 Hz,
+    # ratio 0.065 +- 0.069, and passed the held-out test as a third cause)
+    determined=("inertia_ratio",),
     # the best two screened starts fitted: the screening's best is often a start at the right
     # frequency and the wrong ratio (suite case #16, shaft 775 Hz / 2.28: from 936 Hz / 0.7 the fit
     # ends at 730 Hz / 0.87, training chi2 1.4e8; from 936 Hz / 3.0 at 776 Hz / 2.32, chi2 6.1e7)
