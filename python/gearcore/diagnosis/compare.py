@@ -20,7 +20,7 @@ from scipy.signal.windows import tukey
 
 from ..model import Model
 from ..signal.angle import pair_revolutions
-from ..signal.noise import NoiseFloor
+from ..signal.noise import NoiseFloor, _difference_ratio
 from ..signal.orders import fractional_shift
 from scipy.optimize import minimize_scalar
 from scipy.special import gammaincc, gammaln, logsumexp
@@ -212,19 +212,22 @@ def angle_tracked(p: Any) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
     return grid, CubicSpline(tp, y)(grid), (float(speed.min()), float(speed.max()))
 
 
-def make_blocks(recs: Sequence[Record], warn: Callable[[str], None]) -> list[Block]:
+def make_blocks(recs: Sequence[Record], warn: Callable[[str], None], idx: Sequence[int] | None = None) -> list[Block]:
     """Training and held-out blocks: whole records at every third distinct speed when there are at
     least three speeds, else alternate whole revolutions of each record (halves when a record holds
-    fewer than two)."""
-    speeds = sorted({round(r.rpm_nominal, 6) for r in recs})
+    fewer than two). ``idx``: only these records (by default all)."""
+    idx = list(range(len(recs))) if idx is None else list(idx)
+    speeds = sorted({round(recs[i].rpm_nominal, 6) for i in idx})
     blocks: list[Block] = []
     if len(speeds) >= 3:
         held_speeds = set(speeds[1::3])
-        for i, r in enumerate(recs):
+        for i in idx:
+            r = recs[i]
             blocks.append(_block(recs, i, 0, r.t.size, round(r.rpm_nominal, 6) in held_speeds))
         return blocks
     warn(f"{len(speeds)} distinct speed(s): held-out scoring on revolutions of the records that the fit did not see")
-    for i, r in enumerate(recs):
+    for i in idx:
+        r = recs[i]
         spr = r.fs * 60.0 / r.rpm
         nrev = int(math.floor(r.t.size / spr + 1e-3))
         if nrev >= 2:
@@ -391,6 +394,10 @@ class Evaluator:
         self.cache_size = cache_size
         self.lock = threading.Lock()
         self.stop = threading.Event()
+        #: records whose measured response is not revolution-periodic (compared statistically): their
+        #: simulations are not re-recorded while waiting for a periodicity that does not come (the
+        #: core's default, up to 8 more records, costs up to 9 simulations' time)
+        self.aperiodic: set[int] = set()
 
     def _one(self, model: Model, i: int) -> tuple[np.ndarray | None, Any]:
         if self.stop.is_set():
@@ -406,8 +413,9 @@ class Evaluator:
             revs = pair * math.ceil(revs / pair)
         t0 = time.perf_counter()
         try:
+            extra = {"max_extra_revolutions": 0} if i in self.aperiodic else {}
             res = simulate(model, r.rpm, r.torque, revolutions=revs, sample_interval_s=1.0 / (OVERSAMPLE * r.fs),
-                           rtol=self.rtol, atol=self.rtol * 1e-2)
+                           rtol=self.rtol, atol=self.rtol * 1e-2, **extra)
         except SolverError:
             return None, None
         finally:
@@ -426,6 +434,10 @@ class Evaluator:
         spline = CubicSpline(np.append(res.t, period), np.append(xb, xb[0]), bc_type="periodic")
         s = spline(t_read)
         return s - s.mean(), {"contact_class": res.contact_class, "angle_rad": 2 * np.pi * f1 * res.t,
+                              # the core's flag: the state at the record's end repeats its start (a model
+                              # that is not revolution-periodic, a ripple in Hz, has NaN and is not flagged)
+                              "aperiodic": (not bool(res.periodic)) and math.isfinite(float(res.periodicity_residual)),
+                              "periodicity_residual": float(res.periodicity_residual),
                               "band_limited": xb, "speed_sensitivity": spline.derivative()(t_read) * t_read / r.rpm}
 
     def simulate(self, model: Model, idx: Sequence[int]) -> dict[int, np.ndarray | None]:
@@ -558,3 +570,96 @@ def align_zero(recs: Sequence[Record], model: Model, ev: "Evaluator", warn: Call
              f"mesh-order response lines up with the record at {offset:.4g} rad from the encoder's zero (to within "
              f"a tooth pitch, {2 * np.pi / z1:.4g} rad), taken as the marker (shaft-order phases are relative to it)")
     ev.cache.clear()
+
+
+# ------------------------------------------------------------------------------------------------
+# records whose response is not periodic: compared by their spectra, not sample by sample
+# ------------------------------------------------------------------------------------------------
+
+#: a stretch of STAT_BAND_BINS bins of a record's revolution-to-revolution difference whose median
+#: whitened power is above this is not noise: at the floor that median is ~0.5 (ln 2 of an
+#: exponential's mean), and above 5 only if 8 of its 16 bins are (p ~ 1e-20); the lines of
+#: something non-synchronous (a ripple in Hz, its sidebands, a speed drift's mesh lines) hold a
+#: few bins of a stretch and do not move its median, a broadband (chaotic) difference does
+NONPERIODIC_MEDIAN = 5.0
+#: a record is not revolution-periodic when this share of its band's stretches (at least two of
+#: them) are above NONPERIODIC_MEDIAN
+NONPERIODIC_SHARE = 0.1
+STAT_BAND_BINS = 16        #: bins per band of the statistical comparison (as whiteness's groups)
+
+
+def nonperiodicity(rec: Record) -> float | None:
+    """How much of a measured record fails to repeat from one revolution to the next: the share
+    of its band (in stretches of STAT_BAND_BINS bins) where the median power of its revolution
+    difference is above NONPERIODIC_MEDIAN times the noise floor. 0 for a periodic record whatever
+    its synchronous content or its few non-synchronous lines (and 0 when only one stretch is above);
+    a chaotic response fills much of the band. None when the record is too short for a revolution difference or its floor is unknown."""
+    if rec.noise is None:
+        return None
+    d = _difference_ratio(rec.y, rec.fs, 60.0 / rec.rpm)
+    if d is None:
+        return None
+    f, level = d
+    band = (f > rec.band_hz[0]) & (f <= rec.band_hz[1])
+    m = int(band.sum()) // STAT_BAND_BINS
+    if m < 2:
+        return None
+    q = (level[band] / rec.noise.at(f[band]))[: m * STAT_BAND_BINS].reshape(m, STAT_BAND_BINS)
+    above = int(np.sum(np.median(q, axis=1) > NONPERIODIC_MEDIAN))
+    return above / m if above >= 2 else 0.0   # one stretch alone is no broadband difference
+
+
+@dataclass
+class SpectralCheck:
+    """A record compared by its spectrum: the measured and the simulated (plus noise) power in bands
+    of STAT_BAND_BINS bins, ``chi2`` = sum over bands of (ln P_measured - ln(P_simulated + noise))^2
+    / var, var the log-power variance of a band of that many tapered bins on both sides;
+    ``minus_ln_p`` is -ln of its chi2 tail (bands dof); ``power_ratio`` the in-band power measured
+    over simulated plus noise."""
+
+    chi2: float
+    bands: int
+    minus_ln_p: float
+    power_ratio: float
+
+    def agrees(self, limit: float) -> bool:
+        return self.minus_ln_p < limit
+
+
+def spectral_check(rec: Record, measured: np.ndarray, simulated: np.ndarray,
+                   band_bins: int = STAT_BAND_BINS) -> SpectralCheck | None:
+    """The statistical comparison of a record whose response is not periodic (a chaotic response
+    depends on the transient's details: no simulation matches it sample by sample, but one on the
+    same attractor has the same spectrum). Both spectra over the whole record (Tukey-tapered),
+    whitened by the record's floor, summed in bands; the measured band power is compared with the
+    simulated one plus the noise's expected share. The variance of a band's log power is that of a
+    random signal (a conservative bound for a band holding a steady line), c/m on each side (m bins,
+    c the taper's variance factor), the simulated side's weighted by its share of the sum, plus the
+    floor's own log-variance weighted by the noise's share. None without a floor or bands."""
+    if rec.noise is None:
+        return None
+    n = measured.size
+    w = tukey(n, TAPER)
+    f = np.fft.rfftfreq(n, 1.0 / rec.fs)
+    bins = np.flatnonzero((f > rec.band_hz[0]) & (f <= rec.band_hz[1]))
+    m = bins.size // band_bins
+    if m < 1:
+        return None
+    bins = bins[: m * band_bins]
+    level = rec.noise.at(f[bins]) * np.sum(w ** 2)
+    Y = (np.abs(np.fft.rfft((measured - measured.mean()) * w)[bins]) ** 2 / level).reshape(m, band_bins).sum(axis=1)
+    S = (np.abs(np.fft.rfft((simulated - simulated.mean()) * w)[bins]) ** 2 / level).reshape(m, band_bins).sum(axis=1)
+    c = n * float(np.sum(w ** 4)) / float(np.sum(w ** 2)) ** 2
+    expected = S + band_bins
+    share_sim, share_noise = S / expected, band_bins / expected
+    ln_var = rec.noise.ln_var_at(f[bins]).reshape(m, band_bins).mean(axis=1)
+    var = c / band_bins * (1.0 + share_sim ** 2) + share_noise ** 2 * ln_var
+    z2 = (np.log(np.maximum(Y, 1e-300)) - np.log(expected)) ** 2 / var
+    chi2 = float(np.sum(z2))
+    q = float(gammaincc(0.5 * m, 0.5 * chi2))
+    if q > 1e-280:
+        minus_ln_p = -math.log(q)
+    else:  # far tail: Q(a, x) ~ x^(a-1) e^-x / Gamma(a)
+        a, x = 0.5 * m, 0.5 * chi2
+        minus_ln_p = x - (a - 1.0) * math.log(x) + float(gammaln(a))
+    return SpectralCheck(chi2, m, minus_ln_p, float(np.sum(Y) / np.sum(expected)))

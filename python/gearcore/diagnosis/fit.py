@@ -7,12 +7,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from ..model import Model
-from .compare import Block, Evaluator, Fitness, Record, fitness
+from .compare import NONPERIODIC_MEDIAN, NONPERIODIC_SHARE, Block, Evaluator, Fitness, Record, fitness, make_blocks, nonperiodicity
 from .registry import EffectSpec
 
 
@@ -49,6 +49,64 @@ class Problem:
         #: sensitivities left by fits, per (cause, its discrete parameters, slot, record): time
         #: series d(residual)/d(parameter), reused by the next joint refit
         self.memory: dict[tuple, np.ndarray] = {}
+        #: records compared only statistically (their response is not periodic), record -> why:
+        #: {"nonperiodicity": measured (compare.nonperiodicity) or None, "nominal_aperiodic": bool}
+        self.statistical: dict[int, dict[str, Any]] = {}
+
+    def find_aperiodic(self, warn: Callable[[str], None]) -> bool:
+        """Records whose response is not periodic are taken out of every sample-wise comparison
+        (chi2, held-out gains, acceptance, level and whiteness) and compared by their spectra
+        (compare.spectral_check, in the verdict). Decided once, from the data and the nominal
+        simulation, before any candidate is seen, so that every candidate is scored on the same
+        records: a record is statistical when the measurement itself does not repeat from one
+        revolution to the next (compare.nonperiodicity: its revolution difference above the noise
+        over at least NONPERIODIC_SHARE of the band, which no periodic explanation can remove) or, where the record is
+        too short to tell, when the nominal simulation there is not periodic. A nominal response
+        that is aperiodic where the measurement repeats stays sample-wise (the nominal model is then
+        wrong there: evidence, said in a warning). Returns whether any record was taken out."""
+        taken: dict[int, dict[str, Any]] = {}
+        for i, r in enumerate(self.recs):
+            info = self.ev.info(self.model, i) or {}
+            nominal_aperiodic = bool(info.get("aperiodic", False))
+            measured = nonperiodicity(r)
+            if (measured is not None and measured >= NONPERIODIC_SHARE) or (measured is None and nominal_aperiodic):
+                taken[i] = {"nonperiodicity": measured, "nominal_aperiodic": nominal_aperiodic}
+            elif nominal_aperiodic:
+                warn(f"{r.file}: the nominal model's response is not periodic there (the state does not repeat over "
+                     f"the record) while the measurement repeats every revolution: compared sample by sample, the "
+                     f"nominal model is wrong there")
+        if not taken:
+            return False
+        if len(taken) == len(self.recs):
+            warn("no record repeats every revolution: nothing can be compared sample by sample; every record is "
+                 "compared sample by sample nevertheless, and no verdict can be complete")
+            self.statistical = {}
+            return False
+        self.statistical = taken
+        for i, why in taken.items():
+            r = self.recs[i]
+            self.ev.aperiodic.add(i)
+            measured = why["nonperiodicity"]
+            reason = (f"the record does not repeat from one revolution to the next (its revolution difference is "
+                      f"above {NONPERIODIC_MEDIAN:g} x the noise floor over {100 * measured:.0f} % of the band, where a "
+                      f"periodic record's is at the floor)"
+                      if measured is not None else "the nominal simulation there is not periodic and the record is too "
+                      "short to test its own periodicity")
+            warn(f"{r.file}: compared only statistically (band powers of its spectrum), not sample by sample: {reason}; "
+                 f"a response that is not periodic (chaotic) depends on the transient's details and cannot be matched "
+                 f"sample by sample; it is left out of the chi2, the held-out gains and the acceptance")
+        self.set_blocks([b for b in self.blocks if b.rec not in taken])
+        if not self.train_blocks or not self.held_blocks:   # the split is made again on the records left
+            self.set_blocks(make_blocks(self.recs, warn, [i for i in range(len(self.recs)) if i not in taken]))
+        return True
+
+    def set_blocks(self, blocks: Sequence[Block]) -> None:
+        """The sample-wise blocks (training and held-out), and the records they hold."""
+        self.blocks = list(blocks)
+        self.train_blocks = [b for b in self.blocks if not b.heldout]
+        self.held_blocks = [b for b in self.blocks if b.heldout]
+        self.train_idx = sorted({b.rec for b in self.train_blocks})
+        self.held_idx = sorted({b.rec for b in self.held_blocks})
 
     def model_of(self, causes: Sequence[Cause]) -> Model | None:
         ov: dict[str, Any] = {}

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
-from .compare import fitness, strongest_line, whiteness
+from .compare import fitness, spectral_check, strongest_line, whiteness
 
 if TYPE_CHECKING:
     from .fit import Cause, Problem
@@ -72,6 +72,10 @@ class Diagnosis:
     #: catalogue forms tried on a line and found unable to make it (select.line_check): each
     #: {"effect", "parameters", "line_left", "worst_file", "worst_frequency_hz", "why"}
     cannot_belong: list[dict[str, Any]] = field(default_factory=list)
+    #: records compared only statistically (their response is not periodic: Problem.find_aperiodic),
+    #: each {"file", "why", "nonperiodicity", "simulated_aperiodic": {"nominal", "causes"},
+    #: "nominal": check, "causes": check, "agrees"}, a check {"chi2", "bands", "minus_ln_p", "power_ratio"}
+    statistical_records: list[dict[str, Any]] = field(default_factory=list)
     #: arrays for the figures (not written): records, residuals before and after each cause
     data: dict[str, Any] = field(default_factory=dict, repr=False)
 
@@ -106,6 +110,7 @@ class Diagnosis:
                         "simulations": self.simulations, "simulations_per_point": self.passes,
                         "simulation_cpu_s": self.simulation_cpu_s, "wall_s": self.wall_s,
                         "remaining_line": self.remaining_line, "cannot_belong": self.cannot_belong,
+                        "statistical_records": self.statistical_records,
                         "residual_heldout": {"nominal": self.residual.get("nominal_heldout"),
                                              "extended": self.residual.get("extended_heldout")}},
         }
@@ -140,6 +145,8 @@ class Diagnosis:
                        "(complete: false)."))
         if self.remaining_line and not self.complete:
             text += " " + _remaining_text(self.remaining_line)
+        if self.statistical_records:
+            text += " " + _statistical_text(self.statistical_records)
         for c in self.cannot_belong:
             text += f" {c['why']}."
         for pair in self.indistinguishable:
@@ -183,6 +190,18 @@ class Diagnosis:
         floor_band = math.sqrt(float(np.mean([problem.recs[b.rec].noise.band_rms(b.freqs, b.stop - b.start) ** 2
                                               for b in problem.blocks])))
         complete = fit_all[-1].level < level_limit and white[-1] < white_limit
+        statistical = _statistical_records(problem, causes, res, white_limit)
+        warnings = list(run.warnings)
+        for s in statistical:
+            c = s["causes"]
+            if c is None:
+                warnings.append(f"{s['file']}: compared statistically: the causes' simulation there failed; the "
+                                f"explanation cannot be complete")
+            elif not s["agrees"]:
+                warnings.append(f"{s['file']}: compared statistically, its spectrum disagrees with the causes' (band "
+                                f"chi2 {c['chi2']:.4g} over {c['bands']} bands, -ln p = {c['minus_ln_p']:.3g}, power "
+                                f"measured / predicted {c['power_ratio']:.3g}): the explanation is not complete")
+        complete = complete and all(s["agrees"] for s in statistical)
         line = None
         if white[-1] >= white_limit:
             line = strongest_line(res[-1], problem.blocks, problem.recs, int(problem.model["gear.teeth"][0]))
@@ -197,7 +216,7 @@ class Diagnosis:
                      "heldout_gain": c.heldout_gain, "fit_gain": c.fit_gain} for c in causes],
             complete=bool(complete), indistinguishable=run.indistinguishable, separating=run.separating,
             speed={r.file: _speed(r) for r in problem.recs},
-            warnings=list(run.warnings), not_identifiable=dict(run.not_identifiable),
+            warnings=warnings, not_identifiable=dict(run.not_identifiable),
             residual={"nominal": fit_all[0].rms, "extended": fit_all[-1].rms, "noise_floor": floor_band,
                       "nominal_heldout": fit_held[0].rms, "extended_heldout": fit_held[-1].rms},
             level={"nominal": fit_all[0].level, "extended": fit_all[-1].level},
@@ -209,6 +228,7 @@ class Diagnosis:
             simulation_cpu_s=problem.ev.cpu_s, model_name=problem.model.name,
             remaining_line=line,
             cannot_belong=[_cannot_belong(c) for c in getattr(run, "cannot_belong", [])],
+            statistical_records=statistical,
             data={"records": problem.recs, "blocks": problem.blocks, "residuals": res, "model": problem.model,
                   "causes": list(causes)},
         )
@@ -238,6 +258,46 @@ def _stage_residuals(problem: "Problem", causes: Sequence["Cause"], kept: dict[i
     made = problem.residuals_many([list(causes[:k]) for k in missing], problem.all_idx) if missing else []
     got = dict(zip(missing, made))
     return [kept[k] if k in kept else got[k] for k in range(len(causes) + 1)]
+
+
+def _statistical_records(problem: "Problem", causes: Sequence["Cause"], res: list[Any],
+                         white_limit: float) -> list[dict[str, Any]]:
+    """The records compared only statistically (Problem.statistical), each with its spectrum
+    compared (compare.spectral_check) with the nominal model's and with the causes'; it agrees when
+    the causes' check is below ``white_limit`` in -ln p, Bonferroni over these records."""
+    out = []
+    n = len(problem.statistical)
+    models = {"nominal": problem.model, "causes": problem.model_of(causes)}
+    for i, why in sorted(problem.statistical.items()):
+        r = problem.recs[i]
+        checks: dict[str, Any] = {}
+        for k, stage in (("nominal", res[0]), ("causes", res[-1])):
+            left = stage.get(i)
+            c = None if left is None else spectral_check(r, r.y, r.y - left)
+            checks[k] = None if c is None else {"chi2": c.chi2, "bands": c.bands, "minus_ln_p": c.minus_ln_p,
+                                                 "power_ratio": c.power_ratio}
+        flags = {}
+        for k, m in models.items():
+            info = problem.ev.info(m, i) if m is not None else None
+            flags[k] = None if info is None else bool(info.get("aperiodic"))
+        c = checks["causes"]
+        agrees = c is not None and c["minus_ln_p"] - math.log(max(n, 1)) < white_limit
+        reason = ("the measurement does not repeat from one revolution to the next" if why["nonperiodicity"] is not None
+                  else "the nominal simulation is not periodic (the record is too short to test)")
+        out.append({"file": r.file, "why": reason, "nonperiodicity": why["nonperiodicity"],
+                    "simulated_aperiodic": flags, "nominal": checks["nominal"], "causes": c, "agrees": bool(agrees)})
+    return out
+
+
+def _statistical_text(records: list[dict[str, Any]]) -> str:
+    """The records compared by their spectra, in words."""
+    files = ", ".join(s["file"] for s in records)
+    agree = [s["file"] for s in records if s["agrees"]]
+    text = (f"{files}: not periodic (the response there depends on the transient's details), compared by the band "
+            f"powers of their spectra, not sample by sample, and left out of the held-out scoring")
+    if len(agree) == len(records):
+        return text + "; their spectra agree with the causes'."
+    return text + f"; {'the spectra of ' + ', '.join(agree) + ' agree' if agree else 'no spectrum agrees'} with the causes'."
 
 
 def _speed(r: Any) -> dict[str, Any]:

@@ -319,6 +319,8 @@ class _Run:
             _reblock(self.p)
 
     def select(self) -> list[Cause]:
+        if self.p.find_aperiodic(self.warnings.append):   # compared by their spectra from here on (Problem.find_aperiodic)
+            _noise_floors(self.p, self.warnings.append)
         sig = self.signature([])
         for s in self.specs:  # said whatever the verdict: what these data cannot show
             why = s.identifiable(sig) if s.identifiable else None
@@ -616,16 +618,19 @@ def _noise_floors(problem: Problem, warn: Callable[[str], None], causes: Sequenc
     """Per record and frequency, from the record itself: a revolution later everything synchronous
     (the model's response included) repeats, the noise does not. With ``causes``, from what they
     leave (a non-synchronous cause, a ripple in Hz, no longer counts as noise once found)."""
-    res = problem.residuals(causes, problem.all_idx) if causes else {i: r.y for i, r in enumerate(problem.recs)}
+    # records compared statistically (not revolution-periodic) are left out: their revolution
+    # difference is no noise; they take the floor of their sensor chain
+    own = [i for i in problem.all_idx if i not in problem.statistical]
+    res = problem.residuals(causes, own) if causes else {i: problem.recs[i].y for i in own}
     groups: dict[float, list[int]] = {}
-    for i, r in enumerate(problem.recs):  # one sensor chain per sample rate: pooled
+    for i in own:  # one sensor chain per sample rate: pooled
         if res[i] is not None:
-            groups.setdefault(r.fs, []).append(i)
+            groups.setdefault(problem.recs[i].fs, []).append(i)
     for fs, idx in groups.items():
         recs = [problem.recs[i] for i in idx]
         floor = pooled_noise_floor([(res[i], fs, 60.0 / problem.recs[i].rpm) for i in idx],
                                    max(r.band_hz[1] for r in recs), min(r.band_hz[0] for r in recs))
-        for r in recs:
+        for r in recs + [problem.recs[i] for i in problem.statistical if problem.recs[i].fs == fs]:
             r.noise = floor
         if floor.method != "revolution_difference" and not causes:
             warn(f"{', '.join(r.file for r in recs)}: too short for a revolution-to-revolution noise estimate; the "
