@@ -83,18 +83,18 @@ def test_spectral_check_agrees_on_the_same_process_and_not_on_another_level():
 
 
 def test_a_chaotic_record_is_compared_statistically_and_the_cause_found(tmp_path):
-    # damping xi 0.005 (nominal 0.07): at 600 rpm and 500 N m the mesh's response is aperiodic
-    # (chaotic: the truth at rtol 1e-10 and the diagnosis at 1e-6 end on different trajectories), at
-    # 1300 and 2000 rpm it is periodic. The truth comes through the rig chain (speed error and drift,
-    # coloured noise); the diagnosis must name damping from the periodic records and say that the
-    # 600 rpm record was compared by its spectrum only.
-    path = make_set(tmp_path / "set", causes=[("damping", {"xi": 0.005})], speeds=(600.0, 1300.0, 2000.0),
+    # damping xi 0.008 (nominal 0.07): at 440 rpm and 500 N m the mesh's response is aperiodic
+    # (chaotic over 400-475 rpm: the truth at rtol 1e-10 and the diagnosis at 1e-6 end on different
+    # trajectories), at 1000-2000 rpm it is periodic. The truth comes through the rig chain (speed
+    # error and drift, coloured noise); the diagnosis must name damping from the periodic records and
+    # say that the 440 rpm record was compared by its spectrum only.
+    path = make_set(tmp_path / "set", causes=[("damping", {"xi": 0.008})], speeds=(440.0, 1000.0, 1300.0, 2000.0),
                     torques=(500.0,))
     d = diagnose(path, workers=2)
     doc = json.loads(d.to_json())
     named = {c["effect"]: c["parameters"] for c in doc["causes"]}
     assert set(named) == {"damping"}, named
-    assert named["damping"]["xi"] == pytest.approx(0.005, rel=0.05)
+    assert named["damping"]["xi"] == pytest.approx(0.008, rel=0.05)
     stat = doc["details"]["statistical_records"]
     assert [s["file"] for s in stat] == ["p000.csv"], stat
     assert stat[0]["nonperiodicity"] >= NONPERIODIC_SHARE

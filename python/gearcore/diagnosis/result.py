@@ -267,7 +267,7 @@ def _statistical_records(problem: "Problem", causes: Sequence["Cause"], res: lis
     the causes' check is below ``white_limit`` in -ln p, Bonferroni over these records."""
     out = []
     n = len(problem.statistical)
-    models = {"nominal": problem.model, "causes": problem.model_of(causes)}
+    models = {"causes": problem.model_of(causes)}
     for i, why in sorted(problem.statistical.items()):
         r = problem.recs[i]
         checks: dict[str, Any] = {}
@@ -276,10 +276,9 @@ def _statistical_records(problem: "Problem", causes: Sequence["Cause"], res: lis
             c = None if left is None else spectral_check(r, r.y, r.y - left)
             checks[k] = None if c is None else {"chi2": c.chi2, "bands": c.bands, "minus_ln_p": c.minus_ln_p,
                                                  "power_ratio": c.power_ratio}
-        flags = {}
-        for k, m in models.items():
-            info = problem.ev.info(m, i) if m is not None else None
-            flags[k] = None if info is None else bool(info.get("aperiodic"))
+        flags: dict[str, bool | None] = {"nominal": bool(why["nominal_aperiodic"])}   # as found before any fit
+        info = problem.ev.info(models["causes"], i) if models["causes"] is not None else None
+        flags["causes"] = None if info is None else bool(info.get("aperiodic"))
         c = checks["causes"]
         agrees = c is not None and c["minus_ln_p"] - math.log(max(n, 1)) < white_limit
         reason = ("the measurement does not repeat from one revolution to the next" if why["nonperiodicity"] is not None
