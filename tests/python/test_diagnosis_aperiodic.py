@@ -82,6 +82,45 @@ def test_spectral_check_agrees_on_the_same_process_and_not_on_another_level():
     assert per is not None and per.minus_ln_p > 100.0, per
 
 
+class _NoSimulations:
+    """An evaluator stand-in: the nominal simulation's flags per record, nothing simulated."""
+
+    def __init__(self, aperiodic: set[int]):
+        self.flags, self.aperiodic = aperiodic, set()
+
+    def info(self, model, i):
+        return {"aperiodic": i in self.flags}
+
+
+def test_a_held_out_record_taken_out_makes_the_split_again():
+    # three speeds: the middle one is held out; when it does not repeat, the held-out blocks are
+    # made again from the records left (alternate revolutions), none of the random one's
+    from gearcore.diagnosis.compare import make_blocks
+    from gearcore.diagnosis.fit import Problem
+
+    rng = np.random.default_rng(5)
+    sigma = 2e-7
+    n = int(2 * 60.0 / RPM * FS)
+    recs = [_record(_periodic(rng, n, 2.0, sigma), sigma), _record(_broadband(rng, n, 30.0, sigma), sigma),
+            _record(_periodic(rng, n, 2.0, sigma), sigma)]
+    for r, rpm in zip(recs, (600.0, 601.0, 602.0)):
+        r.rpm_nominal = rpm
+    warnings: list[str] = []
+    ev = _NoSimulations(set())
+    p = Problem(gearcore.load_model("chen2014"), recs, make_blocks(recs, warnings.append), ev)
+    assert p.held_idx == [1]
+    assert p.find_aperiodic(warnings.append)
+    assert set(p.statistical) == {1} and ev.aperiodic == {1}
+    assert p.train_idx == [0, 2] and p.held_idx == [0, 2]
+    assert all(b.rec != 1 for b in p.blocks)
+    assert any("compared only statistically" in w and "p.csv" in w for w in warnings)
+    # a nominal simulation that is not periodic where the record repeats: evidence, kept sample-wise
+    warnings.clear()
+    p = Problem(gearcore.load_model("chen2014"), recs[::2], make_blocks(recs[::2], warnings.append), _NoSimulations({0}))
+    assert not p.find_aperiodic(warnings.append) and not p.statistical
+    assert any("nominal model's response is not periodic" in w for w in warnings)
+
+
 def test_a_chaotic_record_is_compared_statistically_and_the_cause_found(tmp_path):
     # damping xi 0.008 (nominal 0.07): at 440 rpm and 500 N m the mesh's response is aperiodic
     # (chaotic over 400-475 rpm: the truth at rtol 1e-10 and the diagnosis at 1e-6 end on different
@@ -105,4 +144,5 @@ def test_a_chaotic_record_is_compared_statistically_and_the_cause_found(tmp_path
     assert "compared by the band powers" in d.explain()
     # complete only when the spectrum agrees as well
     assert not doc["complete"] or stat[0]["agrees"]
-    assert doc["details"]["simulations_per_point"] < 60
+    # the chaotic record enters no fit: 365 simulations on this set (4 points, the full catalogue)
+    assert doc["details"]["simulations"] < 500
