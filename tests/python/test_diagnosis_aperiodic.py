@@ -114,6 +114,8 @@ def test_a_held_out_record_taken_out_makes_the_split_again():
     assert p.train_idx == [0, 2] and p.held_idx == [0, 2]
     assert all(b.rec != 1 for b in p.blocks)
     assert any("compared only statistically" in w and "p.csv" in w for w in warnings)
+    said = len(warnings)
+    assert not p.find_aperiodic(warnings.append) and len(warnings) == said   # nothing new, nothing said again
     # a nominal simulation that is not periodic where the record repeats: evidence, kept sample-wise
     warnings.clear()
     p = Problem(gearcore.load_model("chen2014"), recs[::2], make_blocks(recs[::2], warnings.append), _NoSimulations({0}))

@@ -16,11 +16,11 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 from scipy.interpolate import CubicSpline
-from scipy.signal.windows import tukey
+from scipy.signal.windows import blackmanharris, tukey
 
 from ..model import Model
 from ..signal.angle import pair_revolutions
-from ..signal.noise import NoiseFloor, _difference_ratio
+from ..signal.noise import NoiseFloor
 from ..signal.orders import fractional_shift
 from scipy.optimize import minimize_scalar
 from scipy.special import gammaincc, gammaln, logsumexp
@@ -576,36 +576,55 @@ def align_zero(recs: Sequence[Record], model: Model, ev: "Evaluator", warn: Call
 # records whose response is not periodic: compared by their spectra, not sample by sample
 # ------------------------------------------------------------------------------------------------
 
-#: a stretch of STAT_BAND_BINS bins of a record's revolution-to-revolution difference whose median
-#: whitened power is above this is not noise: at the floor that median is ~0.5 (ln 2 of an
-#: exponential's mean), and above 5 only if 8 of its 16 bins are (p ~ 1e-20); the lines of
-#: something non-synchronous (a ripple in Hz, its sidebands, a speed drift's mesh lines) hold a
-#: few bins of a stretch and do not move its median, a broadband (chaotic) difference does
-NONPERIODIC_MEDIAN = 5.0
+#: a stretch of STAT_BAND_BINS bins of a record's revolution-to-revolution difference is above the
+#: noise when its lower quartile of whitened power is above this: at the floor a bin exceeds 5 with
+#: p = e^-5, a quartile (12 of 16 bins, ~6 independent under the window) with p ~ 1e-12; a line of
+#: something deterministic but not revolution-periodic (a ripple in Hz or at a fractional order, its
+#: sidebands) holds a few bins of a stretch under the window's steep leakage (Blackman-Harris, -92 dB
+#: sidelobes) and does not move its lower quartile, a broadband (chaotic) difference does
+NONPERIODIC_LEVEL = 5.0
 #: a record is not revolution-periodic when this share of its band's stretches (at least two of
-#: them) are above NONPERIODIC_MEDIAN
+#: them) are above NONPERIODIC_LEVEL
 NONPERIODIC_SHARE = 0.1
 STAT_BAND_BINS = 16        #: bins per band of the statistical comparison (as whiteness's groups)
 
 
+def _revolution_difference(rec: Record) -> tuple[np.ndarray, np.ndarray] | None:
+    """(frequencies Hz, the revolution difference's power over what noise at the floor gives) of a
+    record: d(t) = y(t + T) - y(t), Blackman-Harris windowed (so a strong line's leakage stays
+    within a few bins), its periodogram divided by the floor times 2(1 - cos 2 pi f T) (bins where
+    that factor is below 0.5, near the orders, dropped: there everything synchronous cancels). None
+    when the record holds less than a revolution and 256 samples more."""
+    n, m = rec.y.size, int(math.ceil(rec.fs * 60.0 / rec.rpm))
+    if rec.noise is None or n - m - 32 < 256:
+        return None
+    shifted, valid = fractional_shift(rec.y, rec.fs * 60.0 / rec.rpm)
+    d = (shifted - rec.y)[valid][16:-16]
+    d = d - d.mean()
+    w = blackmanharris(d.size)
+    f = np.fft.rfftfreq(d.size, 1.0 / rec.fs)
+    factor = 2.0 * (1.0 - np.cos(2.0 * np.pi * f * 60.0 / rec.rpm))
+    keep = (factor > 0.5) & (f > rec.band_hz[0]) & (f <= rec.band_hz[1])
+    P = np.abs(np.fft.rfft(d * w)[keep]) ** 2 / np.sum(w ** 2)
+    return f[keep], P / (factor[keep] * rec.noise.at(f[keep]))
+
+
 def nonperiodicity(rec: Record) -> float | None:
     """How much of a measured record fails to repeat from one revolution to the next: the share
-    of its band (in stretches of STAT_BAND_BINS bins) where the median power of its revolution
-    difference is above NONPERIODIC_MEDIAN times the noise floor. 0 for a periodic record whatever
-    its synchronous content or its few non-synchronous lines (and 0 when only one stretch is above);
-    a chaotic response fills much of the band. None when the record is too short for a revolution difference or its floor is unknown."""
-    if rec.noise is None:
-        return None
-    d = _difference_ratio(rec.y, rec.fs, 60.0 / rec.rpm)
+    of its band (in stretches of STAT_BAND_BINS bins of its revolution difference) whose lower
+    quartile of power is above NONPERIODIC_LEVEL times what the noise floor gives. 0 for a
+    periodic record whatever its synchronous content, and for a deterministic line that is not
+    synchronous (and 0 when only one stretch is above); a chaotic response fills much of the band.
+    None when the record is too short for a revolution difference or its floor is unknown."""
+    d = _revolution_difference(rec)
     if d is None:
         return None
-    f, level = d
-    band = (f > rec.band_hz[0]) & (f <= rec.band_hz[1])
-    m = int(band.sum()) // STAT_BAND_BINS
+    q = d[1]
+    m = q.size // STAT_BAND_BINS
     if m < 2:
         return None
-    q = (level[band] / rec.noise.at(f[band]))[: m * STAT_BAND_BINS].reshape(m, STAT_BAND_BINS)
-    above = int(np.sum(np.median(q, axis=1) > NONPERIODIC_MEDIAN))
+    quartile = np.percentile(q[: m * STAT_BAND_BINS].reshape(m, STAT_BAND_BINS), 25, axis=1)
+    above = int(np.sum(quartile > NONPERIODIC_LEVEL))
     return above / m if above >= 2 else 0.0   # one stretch alone is no broadband difference
 
 

@@ -12,7 +12,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ..model import Model
-from .compare import NONPERIODIC_MEDIAN, NONPERIODIC_SHARE, Block, Evaluator, Fitness, Record, fitness, make_blocks, nonperiodicity
+from .compare import NONPERIODIC_LEVEL, NONPERIODIC_SHARE, Block, Evaluator, Fitness, Record, fitness, make_blocks, nonperiodicity
 from .registry import EffectSpec
 
 
@@ -52,52 +52,58 @@ class Problem:
         #: records compared only statistically (their response is not periodic), record -> why:
         #: {"nonperiodicity": measured (compare.nonperiodicity) or None, "nominal_aperiodic": bool}
         self.statistical: dict[int, dict[str, Any]] = {}
+        self.periodicity_tested = False   #: find_aperiodic has run (its warnings are said once)
 
     def find_aperiodic(self, warn: Callable[[str], None]) -> bool:
         """Records whose response is not periodic are taken out of every sample-wise comparison
         (chi2, held-out gains, acceptance, level and whiteness) and compared by their spectra
-        (compare.spectral_check, in the verdict). Decided once, from the data and the nominal
-        simulation, before any candidate is seen, so that every candidate is scored on the same
-        records: a record is statistical when the measurement itself does not repeat from one
-        revolution to the next (compare.nonperiodicity: its revolution difference above the noise
-        over at least NONPERIODIC_SHARE of the band, which no periodic explanation can remove) or, where the record is
-        too short to tell, when the nominal simulation there is not periodic. A nominal response
-        that is aperiodic where the measurement repeats stays sample-wise (the nominal model is then
-        wrong there: evidence, said in a warning). Returns whether any record was taken out."""
+        (compare.spectral_check, in the verdict). Decided from the data and the nominal simulation,
+        before any candidate is seen, so that every candidate is scored on the same records: a
+        record is statistical when the measurement itself does not repeat from one revolution to
+        the next (compare.nonperiodicity: its revolution difference above the noise over at least
+        NONPERIODIC_SHARE of the band, which no periodic explanation can remove) or, where the
+        record is too short to tell, when the nominal simulation there is not periodic. A nominal
+        response that is aperiodic where the measurement repeats stays sample-wise (the nominal
+        model is then wrong there: evidence, said in a warning). Called again once the floor is
+        estimated without the records taken out (a floor raised by them hides others), it adds
+        only new ones. Returns whether any record was added."""
         taken: dict[int, dict[str, Any]] = {}
+        first, self.periodicity_tested = not self.periodicity_tested, True
         for i, r in enumerate(self.recs):
+            if i in self.statistical:
+                continue
             info = self.ev.info(self.model, i) or {}
             nominal_aperiodic = bool(info.get("aperiodic", False))
             measured = nonperiodicity(r)
             if (measured is not None and measured >= NONPERIODIC_SHARE) or (measured is None and nominal_aperiodic):
                 taken[i] = {"nonperiodicity": measured, "nominal_aperiodic": nominal_aperiodic}
-            elif nominal_aperiodic:
+            elif nominal_aperiodic and first:
                 warn(f"{r.file}: the nominal model's response is not periodic there (the state does not repeat over "
                      f"the record) while the measurement repeats every revolution: compared sample by sample, the "
                      f"nominal model is wrong there")
         if not taken:
             return False
-        if len(taken) == len(self.recs):
-            warn("no record repeats every revolution: nothing can be compared sample by sample; every record is "
-                 "compared sample by sample nevertheless, and no verdict can be complete")
-            self.statistical = {}
+        if len(taken) + len(self.statistical) == len(self.recs):
+            warn("no record left that repeats every revolution: " + ", ".join(self.recs[i].file for i in taken)
+                 + " compared sample by sample nevertheless (a response that is not periodic cannot match sample by "
+                 "sample: no verdict on them can be complete)")
             return False
-        self.statistical = taken
         for i, why in taken.items():
             r = self.recs[i]
             self.ev.aperiodic.add(i)
             measured = why["nonperiodicity"]
             reason = (f"the record does not repeat from one revolution to the next (its revolution difference is "
-                      f"above {NONPERIODIC_MEDIAN:g} x the noise floor over {100 * measured:.0f} % of the band, where a "
-                      f"periodic record's is at the floor)"
+                      f"above {NONPERIODIC_LEVEL:g} x the noise floor, in the lower quartile of 16-bin stretches, over "
+                      f"{100 * measured:.0f} % of the band, where a periodic record's is at the floor)"
                       if measured is not None else "the nominal simulation there is not periodic and the record is too "
                       "short to test its own periodicity")
             warn(f"{r.file}: compared only statistically (band powers of its spectrum), not sample by sample: {reason}; "
                  f"a response that is not periodic (chaotic) depends on the transient's details and cannot be matched "
                  f"sample by sample; it is left out of the chi2, the held-out gains and the acceptance")
-        self.set_blocks([b for b in self.blocks if b.rec not in taken])
+        self.statistical.update(taken)
+        self.set_blocks([b for b in self.blocks if b.rec not in self.statistical])
         if not self.train_blocks or not self.held_blocks:   # the split is made again on the records left
-            self.set_blocks(make_blocks(self.recs, warn, [i for i in range(len(self.recs)) if i not in taken]))
+            self.set_blocks(make_blocks(self.recs, warn, [i for i in range(len(self.recs)) if i not in self.statistical]))
         return True
 
     def set_blocks(self, blocks: Sequence[Block]) -> None:

@@ -319,7 +319,9 @@ class _Run:
             _reblock(self.p)
 
     def select(self) -> list[Cause]:
-        if self.p.find_aperiodic(self.warnings.append):   # compared by their spectra from here on (Problem.find_aperiodic)
+        for _ in range(3):   # records compared by their spectra from here on (Problem.find_aperiodic), the floor without them
+            if not self.p.find_aperiodic(self.warnings.append):
+                break
             _noise_floors(self.p, self.warnings.append)
         sig = self.signature([])
         for s in self.specs:  # said whatever the verdict: what these data cannot show
