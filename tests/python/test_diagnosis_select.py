@@ -121,3 +121,28 @@ def test_calibration_at_its_nominal_is_not_named():
     ripple = Cause(spec("torque_ripple"), {"frequency_hz": 80.0, "amplitude": 1e-4, "phase": 0.0})
     assert not run.off_nominal(sig, near) and "within 1 % of its nominal" in run.warnings[0]
     assert run.off_nominal(sig, far) and run.off_nominal(sig, ripple)
+
+
+def test_a_shaft_fit_at_its_ratio_bound_or_unbounded_is_not_determined():
+    # EffectSpec.determined: the shaft's inertia ratio must end inside its range with a relative
+    # 1-sigma of at most 50 % (the fit of a low start beside a ripple and an exponent change ended at
+    # the range's 0.05 and, refitted jointly, at 0.065 +- 0.069: no shaft)
+    from gearcore.diagnosis.select import UNDETERMINED_REL, _determined
+
+    s = spec("shaft_compliance")
+    low = s.parameter("inertia_ratio").low
+
+    def shaft(ratio: float, sigma: float) -> Cause:
+        c = Cause(s, {"frequency_hz": 900.0, "inertia_ratio": ratio, "damping_ratio": 0.05})
+        c.uncertainty = {"frequency_hz": 2.0, "inertia_ratio": sigma}
+        return c
+    assert _determined(shaft(2.0, 0.1))
+    assert not _determined(shaft(low, 0.1 * low))                         # at the bound
+    assert not _determined(shaft(0.065, 0.069))                           # unbounded
+    assert not _determined(shaft(2.0, (UNDETERMINED_REL + 0.01) * 2.0))
+    assert not _determined(shaft(2.0, float("nan")))
+    assert _determined(Cause(s, {"frequency_hz": 900.0, "inertia_ratio": 2.0}))   # no uncertainty yet
+    # effects that name no such parameter are never refused by it
+    c = Cause(spec("damping"), {"xi": 0.2})
+    c.uncertainty = {"xi": 1.0}
+    assert _determined(c)
