@@ -168,11 +168,6 @@ class EffectSpec:
     #: parameters a fit must determine (relative 1-sigma at most select.UNDETERMINED_REL) for the
     #: cause to be named: a fit that cannot bound them explains something else (a stand-in)
     determined: tuple[str, ...] = ()
-    #: (signature, start's parameters) -> the family of hypotheses a start belongs to (a shaft mode
-    #: below every mesh frequency, or among them): the fitted alternates of EffectSpec.fit_starts are
-    #: the next best of the best start's family and the best of each other family, so that one
-    #: family's many near-equal starts cannot crowd out another's
-    start_family: Callable[["Signature", Mapping[str, Any]], str] | None = None
 
     @property
     def side(self) -> str:

@@ -130,7 +130,7 @@ class _Run:
             scored += [(chi, c) for chi, c, _ in found]
         scored.sort(key=lambda t: t[0])
         self.scored = scored
-        self.alternates = {s.name: _alternates(s, sig, [c for _, c in scored if c.name == s.name]) for s in self.specs}
+        self.alternates = {s.name: [c for _, c in scored if c.name == s.name][1:s.fit_starts] for s in self.specs}
         best: dict[str, tuple[float, Cause]] = {}
         for chi, c in scored:
             if c.name not in best or chi < best[c.name][0]:
@@ -714,23 +714,6 @@ def _accepted(held_before: Fitness, train_before: Fitness, held: Fitness, train:
     """passes_acceptance for cause ``c`` (its fitted parameters, tooth and order counted)."""
     k = len(c.spec.fitted_names(c.params)) + len([n for n in c.params if n in ("tooth", "order")])
     return passes_acceptance(held_before, train_before, held, train, c.heldout_gain or 0, k)
-
-
-def _alternates(s: EffectSpec, sig: Signature, ranked: Sequence[Cause]) -> list[Cause]:
-    """The starts of effect ``s`` fitted beside its best screened one (``ranked``, best first):
-    the next EffectSpec.fit_starts - 1 of the best one's family and the best of every other family
-    (EffectSpec.start_family), or simply the next ones when the effect has no families."""
-    if not ranked:
-        return []
-    if s.start_family is None:
-        return list(ranked[1:s.fit_starts])
-    family = [s.start_family(sig, c.params) for c in ranked]
-    same = [c for c, f in zip(ranked[1:], family[1:]) if f == family[0]][:s.fit_starts - 1]
-    others: dict[str, Cause] = {}
-    for c, f in zip(ranked[1:], family[1:]):
-        if f != family[0]:
-            others.setdefault(f, c)
-    return same + list(others.values())
 
 
 def _determined(c: Cause) -> bool:

@@ -54,15 +54,8 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
     grid = sorted(grid, key=lambda f: abs(math.log(f / peak)))[:GRID_FREQUENCIES]
     out = [{"frequency_hz": float(f), "inertia_ratio": float(r), "damping_ratio": START_DAMPING}
            for f, r in _unique(from_lines)[:LINE_STARTS] if 20.0 <= f <= 4.0 * hi]
-    out += [{"frequency_hz": float(f), "inertia_ratio": r, "damping_ratio": GRID_DAMPING} for f in grid for r in (0.7, 3.0)]
-    # last, so that however many there are they never push the grid's starts past max_starts
-    return out + [{"frequency_hz": f, "inertia_ratio": LOW_RATIO, "damping_ratio": LOW_DAMPING} for f in _low_hz(sig)]
-
-
-def _family(sig: Any, p: Any) -> str:
-    """A start's family: a mode below every mesh frequency of the records ("low"), else "mesh"."""
-    z1 = int(sig.model["gear.teeth"][0])
-    return "low" if float(p["frequency_hz"]) < min(r.rpm / 60.0 * z1 for r in sig.recs) else "mesh"
+    out += [{"frequency_hz": f, "inertia_ratio": LOW_RATIO, "damping_ratio": LOW_DAMPING} for f in _low_hz(sig)]
+    return out + [{"frequency_hz": float(f), "inertia_ratio": r, "damping_ratio": GRID_DAMPING} for f in grid for r in (0.7, 3.0)]
 
 
 def _low_hz(sig: Any) -> list[float]:
@@ -271,7 +264,7 @@ SPEC = EffectSpec(
     overrides=_overrides,
     starts=_starts,
     rank=40,
-    max_starts=LINE_STARTS + 2 * GRID_FREQUENCIES + 9,   # the low starts: at most 9 (20 Hz ... 6400 Hz a factor 2 apart)
+    max_starts=14,
     fit_space=_SPACE,
     # a start read from one amplified line has a guessed inertia ratio (1.5): the fit then walks the
     # valley of (open frequency, ratio) the line leaves, which takes more than 8 steps (suite case #61,
@@ -281,10 +274,6 @@ SPEC = EffectSpec(
     # is no shaft (a start at 57 Hz beside a 16.67 Hz ripple and an exponent change ended at 91.7 Hz,
     # ratio 0.065 +- 0.069, and passed the held-out test as a third cause)
     determined=("inertia_ratio",),
-    # the low starts screen nearly alike (a low mode acts like damping at the mesh resonance) and
-    # had crowded the amplified-line and grid starts out of the second fit (900 Hz fitted from
-    # 1513 Hz / 0.7 to 1445 Hz / 0.17, the second start a low one): one of each family is fitted
-    start_family=_family,
     # the best two screened starts fitted: the screening's best is often a start at the right
     # frequency and the wrong ratio (suite case #16, shaft 775 Hz / 2.28: from 936 Hz / 0.7 the fit
     # ends at 730 Hz / 0.87, training chi2 1.4e8; from 936 Hz / 3.0 at 776 Hz / 2.32, chi2 6.1e7)
