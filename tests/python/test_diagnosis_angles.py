@@ -75,7 +75,9 @@ def test_two_speeds_tooth_fault_and_gear_runout(tmp_path):
     truth = rig_model({"effects.tooth_fault.tooth": 4, "effects.tooth_fault.depth": 0.5})
     s = encoder_rig_set(tmp_path / "two", corrected=True, rpm=[300.0, 450.0], model=truth, nominal_model=rig_model(),
                         torque=250.0, latch_hz=50_000.0)
-    doc = _strict(diagnose(s.path))
+    # the candidates that could make these lines (the whole catalogue's competition runs in the
+    # rig-chain tests; at 300 rpm each simulation is slow, and CI's time is bounded)
+    doc = _strict(diagnose(s.path, effects=["tooth_fault", "runout", "encoder_eccentricity", "mesh_stiffness"]))
     found = {c["effect"]: c["parameters"] for c in doc["causes"]}
     gear_side = found.get("runout") if found.get("runout", {}).get("shaft") == "gear" else None
     if gear_side is None:

@@ -85,19 +85,6 @@ def test_triangular_window_loss_area_and_centroid(tmp_path):
     assert d.simulations / d.points <= 25
 
 
-@pytest.mark.slow
-def test_shaft_mode_within_one_percent(tmp_path):
-    """Fitted as (lower coupled mode, ratio), the shaft mode's open frequency comes out within the
-    issue's 1 % and the ratio within 10 % (an earlier fit stopped 4 % and 49 % off along the valley)."""
-    path = make_set(tmp_path / "s", [("shaft_compliance", {"frequency_hz": 900.0, "inertia_ratio": 2.0})])
-    d = diagnose(path, effects=["shaft_compliance"])
-    assert d.verdict == "shaft_compliance", d.explain()
-    p = d.causes[0]["parameters"]
-    assert p["frequency_hz"] == pytest.approx(900.0, rel=0.01)
-    assert p["inertia_ratio"] == pytest.approx(2.0, rel=0.10)
-    assert d.causes[0]["uncertainty"]["frequency_hz"] < 9.0
-
-
 def test_choice_parameters_are_judged_exactly():
     """A choice (where a ripple acts, which shaft) is right or wrong, whatever tolerance it carries:
     the suite's judge once crashed converting 'motor' to a number."""

@@ -16,10 +16,6 @@ LINE_STARTS = 4           # starts read from amplified lines (the grid follows)
 START_DAMPING = 0.1       # theirs: broad, the fit narrows it (a line is a few % off the mode it marks)
 GRID_FREQUENCIES = 3      # the grid's open frequencies nearest the residual's energy peak, at 2 ratios
 GRID_DAMPING = 0.02       # the grid's: the model's default (docs/model.md §11.4)
-LOW_LOWEST_HZ = 20.0      # the issue's lowest shaft mode
-LOW_STEP = 2.0            # low starts a factor 2 apart (20 Hz ... the lowest mesh frequency), ...
-LOW_RATIO = 2.0           # ... at one inertia ratio (the geometric middle of a rig's 0.3 ... 10) ...
-LOW_DAMPING = 0.05        # ... and a middling damping (the fit frees both)
 #: a fitted damping ratio from which the upper coupled mode makes no resonance the band can show
 #: (half-power width 2 zeta f at least half its frequency; a rig's shaft or coupling is damped at
 #: 0.01-0.15): its frequency is then set by a broad change of the response, not by a peak
@@ -54,27 +50,7 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
     grid = sorted(grid, key=lambda f: abs(math.log(f / peak)))[:GRID_FREQUENCIES]
     out = [{"frequency_hz": float(f), "inertia_ratio": float(r), "damping_ratio": START_DAMPING}
            for f, r in _unique(from_lines)[:LINE_STARTS] if 20.0 <= f <= 4.0 * hi]
-    out += [{"frequency_hz": f, "inertia_ratio": LOW_RATIO, "damping_ratio": LOW_DAMPING} for f in _low_hz(sig)]
     return out + [{"frequency_hz": float(f), "inertia_ratio": r, "damping_ratio": GRID_DAMPING} for f in grid for r in (0.7, 3.0)]
-
-
-def _low_hz(sig: Any) -> list[float]:
-    """Open frequencies (Hz) LOW_STEP apart, one per cell from LOW_LOWEST_HZ up to the lowest mesh
-    frequency of the records (each at its cell's geometric middle). A mode below every mesh
-    frequency amplifies no line the prediction has (the amplified-line starts never reach it) and
-    its energy is not where the residual's peaks (another cause's are): it shows only through what
-    the motor's coupling does at the mesh resonance (its damper and inertia, damping-like) and at
-    the low shaft orders, so it is sought on a grid, screened once (the start's effect is kept for
-    the later steps)."""
-    z1 = int(sig.model["gear.teeth"][0])
-    return _low_hz_for(min(r.rpm / 60.0 * z1 for r in sig.recs), sig.band_limit_hz)
-
-
-def _low_hz_for(lowest_mesh_hz: float, band_limit_hz: float) -> list[float]:
-    """_low_hz's open frequencies (Hz) for a lowest mesh frequency and a band limit (Hz)."""
-    top = min(lowest_mesh_hz, band_limit_hz)
-    cells = int(math.floor(math.log(top / LOW_LOWEST_HZ) / math.log(LOW_STEP))) if top > LOW_LOWEST_HZ else 0
-    return [float(LOW_LOWEST_HZ * LOW_STEP ** (k + 0.5)) for k in range(cells)]
 
 
 def _unique(starts: list[tuple[float, float]]) -> list[tuple[float, float]]:
@@ -264,7 +240,7 @@ SPEC = EffectSpec(
     overrides=_overrides,
     starts=_starts,
     rank=40,
-    max_starts=14,
+    max_starts=10,
     fit_space=_SPACE,
     # a start read from one amplified line has a guessed inertia ratio (1.5): the fit then walks the
     # valley of (open frequency, ratio) the line leaves, which takes more than 8 steps (suite case #61,
