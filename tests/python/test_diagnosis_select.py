@@ -125,8 +125,9 @@ def test_calibration_at_its_nominal_is_not_named():
 
 def test_a_shaft_fit_at_its_ratio_bound_or_unbounded_is_not_determined():
     # EffectSpec.determined: the shaft's inertia ratio must end inside its range with a relative
-    # 1-sigma of at most 50 % (the fit of a low start beside a ripple and an exponent change ended at
-    # the range's 0.05 and, refitted jointly, at 0.065 +- 0.069: no shaft)
+    # 1-sigma of at most 50 % (from a 57 Hz start — the low starts, since withdrawn — a shaft beside
+    # a ripple and an exponent change ended at the range's 0.05 and, refitted jointly, at
+    # 0.065 +- 0.069: no shaft)
     from gearcore.diagnosis.select import UNDETERMINED_REL, _determined
 
     s = spec("shaft_compliance")

@@ -247,8 +247,9 @@ SPEC = EffectSpec(
     # shaft 4773 Hz / 0.84 from a start at 5142 Hz / 1.5: 4836 Hz after 8 iterations, 4771 Hz after 16)
     fit_iterations=16,
     # the inertia ratio sets how strongly the mode couples to the pinion: a fit that cannot bound it
-    # is no shaft (a start at 57 Hz beside a 16.67 Hz ripple and an exponent change ended at 91.7 Hz,
-    # ratio 0.065 +- 0.069, and passed the held-out test as a third cause)
+    # is no shaft (from a 57 Hz start — the low starts, since withdrawn — a shaft beside a 16.67 Hz
+    # ripple and an exponent change ended at 91.7 Hz, ratio 0.065 +- 0.069, and passed the held-out
+    # test as a third cause)
     determined=("inertia_ratio",),
     # the best two screened starts fitted: the screening's best is often a start at the right
     # frequency and the wrong ratio (suite case #16, shaft 775 Hz / 2.28: from 936 Hz / 0.7 the fit
