@@ -168,6 +168,9 @@ class EffectSpec:
     #: parameters a fit must determine (relative 1-sigma at most select.UNDETERMINED_REL) for the
     #: cause to be named: a fit that cannot bound them explains something else (a stand-in)
     determined: tuple[str, ...] = ()
+    #: (nominal model, fitted params, band limit Hz, loads N m) -> {parameter: why} of the fitted
+    #: parameters the data cannot determine (said as not identifiable; the values stay)
+    undetermined: Callable[["Model", Mapping[str, Any], float, Sequence[float]], dict[str, str]] | None = None
 
     @property
     def side(self) -> str:

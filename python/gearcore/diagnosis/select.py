@@ -27,7 +27,6 @@ from .fit import Cause, Problem, below_mesh_order, levenberg_marquardt, whitened
 from .registry import EffectSpec, choose_names, spec
 from .result import Diagnosis, StepRecord, params_text
 from .signature import Signature
-from .effects import shaft_compliance
 from ..signal.noise import pooled_noise_floor
 
 LEVEL_AT_FLOOR = 1.2       # RMS / noise floor below this (and white): what remains is noise
@@ -433,15 +432,15 @@ class _Run:
 
     def say_undetermined(self, causes: Sequence[Cause]) -> None:
         """A found cause's parameters the data cannot determine (a shaft whose upper coupled mode
-        makes no resonance in the band: shaft_compliance.undetermined) are said, in the cause's
+        makes no resonance in the band: EffectSpec.undetermined) are said, in the cause's
         ``not_identifiable``, the document's ``not_identifiable`` ("effect.parameter") and the
         warnings; the fitted values stay (the model they make is what the residuals show)."""
         band = min(r.band_hz[1] for r in self.p.recs)
         torques = sorted({float(r.torque) for r in self.p.recs})
         for c in causes:
-            if c.name != shaft_compliance.SPEC.name:
+            if c.spec.undetermined is None:
                 continue
-            for name, why in shaft_compliance.undetermined(self.p.model, c.params, band, torques).items():
+            for name, why in c.spec.undetermined(self.p.model, c.params, band, torques).items():
                 c.not_identifiable.append(name)
                 self.not_identifiable[f"{c.name}.{name}"] = why
                 self.warnings.append(f"{c.name}: {name} = {c.params[name]:.5g} is not identifiable: {why}")

@@ -251,6 +251,7 @@ SPEC = EffectSpec(
     # ripple and an exponent change ended at 91.7 Hz, ratio 0.065 +- 0.069, and passed the held-out
     # test as a third cause)
     determined=("inertia_ratio",),
+    undetermined=undetermined,
     # the best two screened starts fitted: the screening's best is often a start at the right
     # frequency and the wrong ratio (suite case #16, shaft 775 Hz / 2.28: from 936 Hz / 0.7 the fit
     # ends at 730 Hz / 0.87, training chi2 1.4e8; from 936 Hz / 3.0 at 776 Hz / 2.32, chi2 6.1e7)
