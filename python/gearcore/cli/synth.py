@@ -47,7 +47,7 @@ def _run(args: argparse.Namespace) -> int:
     sensor = _sensor(args)
     points, truth = synth(model, parse_range(args.rpm), parse_range(args.torque), sensor=sensor,
                           revolutions=args.revolutions, seed=args.seed, workers=args.workers, causes=causes,
-                          truth_keys=overrides(args.truth_keys))
+                          truth_keys=overrides(args.truth_keys), history=args.history)
     out = write_synth(Path(args.out), model, points, description=args.description, overwrite=args.overwrite)
     if args.truth:
         first = causes[0] if causes else None
@@ -92,6 +92,9 @@ def register(sub: Any) -> None:
                    help="anti-alias filter (default zero_phase)")
     p.add_argument("--fs", type=number, default=25600.0, help="sample rate, Hz")
     p.add_argument("--revolutions", type=positive_int, default=2)
+    p.add_argument("--history", default="rest", choices=("rest", "run-up", "run-down"),
+                   help="how the rig reaches each point: from rest (default), or at each torque running up / down "
+                        "through the speeds, each point started from the state the last one ended in")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--workers", type=positive_int, default=None)
     p.add_argument("--description", default="synthetic rig data (gearcore synth)")

@@ -398,10 +398,57 @@ class Evaluator:
         #: simulations are not re-recorded while waiting for a periodicity that does not come (the
         #: core's default, up to 8 more records, costs up to 9 simulations' time)
         self.aperiodic: set[int] = set()
+        #: record -> the record whose end state its simulation starts from (responses.choose_responses:
+        #: where the model has several periodic responses, the one the rig's history reached), else from rest
+        self.start_from: dict[int, int] = {}
+        #: (model key, record) -> the state the simulation ended in (at a revolution marker)
+        self.end_states: dict[tuple, np.ndarray] = {}
 
-    def _one(self, model: Model, i: int) -> tuple[np.ndarray | None, Any]:
+    def leads_to(self, j: int, i: int) -> bool:
+        """Whether record j's simulations start, through the chain of starts, from record i's end."""
+        seen = set()
+        while j in self.start_from and j not in seen:
+            seen.add(j)
+            j = self.start_from[j]
+            if j == i:
+                return True
+        return False
+
+    def set_start(self, i: int, source: int | None) -> None:
+        """Start record ``i``'s simulations from the end state of record ``source`` (None: from rest;
+        the source may itself start from another record's end, a run-up or run-down chain); the
+        cached responses of i and of every record started from it are dropped."""
+        if source is not None and (source == i or self.leads_to(source, i)):
+            raise ValueError(f"set_start: record {source} starts from record {i}'s end: a cycle")
+        if source is None:
+            self.start_from.pop(i, None)
+        else:
+            self.start_from[i] = source
+        hit = {i} | {j for j in self.start_from if self.leads_to(j, i)}
+        for key in [k for k in self.cache if k[1] in hit]:
+            del self.cache[key]
+        for key in [k for k in self.end_states if k[1] in hit]:
+            del self.end_states[key]
+
+    def _start_state(self, model: Model, key: tuple, i: int) -> list[float] | None:
+        j = self.start_from.get(i)
+        if j is None:
+            return None
+        with self.lock:
+            end = self.end_states.get((key, j))
+        if end is None:   # the source's response under this model: simulated here (counted), not cached
+            self._one(model, j, key)
+            with self.lock:
+                end = self.end_states.get((key, j))
+        return None if end is None else [float(v) for v in end]
+
+    def _one(self, model: Model, i: int, key: tuple | None = None) -> tuple[np.ndarray | None, Any]:
         if self.stop.is_set():
             raise KeyboardInterrupt
+        key = _model_key(model) if key is None else key
+        start = self._start_state(model, key, i)
+        if i in self.start_from and start is None:   # the source failed: so does this start
+            return None, None
         r = self.recs[i]
         f1 = r.rpm / 60.0
         t_read = r.sim_t
@@ -413,7 +460,9 @@ class Evaluator:
             revs = pair * math.ceil(revs / pair)
         t0 = time.perf_counter()
         try:
-            extra = {"max_extra_revolutions": 0} if i in self.aperiodic else {}
+            extra: dict[str, Any] = {"max_extra_revolutions": 0} if i in self.aperiodic else {}
+            if start is not None:
+                extra["initial_state"] = start
             res = simulate(model, r.rpm, r.torque, revolutions=revs, sample_interval_s=1.0 / (OVERSAMPLE * r.fs),
                            rtol=self.rtol, atol=self.rtol * 1e-2, **extra)
         except SolverError:
@@ -424,6 +473,10 @@ class Evaluator:
                 self.cpu_s += time.perf_counter() - t0
             if self.progress:
                 self.progress(1)
+        with self.lock:
+            self.end_states[(key, i)] = np.array(res.final_state)
+            while len(self.end_states) > 4 * self.cache_size:
+                self.end_states.pop(next(iter(self.end_states)))
         x = res.dte - res.dte.mean()
         X = np.fft.rfft(x)
         # limited to the record's Nyquist frequency (whole revolutions: periodic), not to the compared
@@ -449,7 +502,7 @@ class Evaluator:
         keys = [None if m is None else _model_key(m) for m in models]
         todo = list({(k, i): (m, i) for m, k in zip(models, keys) if m is not None for i in idx
                      if (k, i) not in self.cache}.items())
-        for ((k, i), _), out in zip(todo, self.pool.map(lambda kv: self._one(*kv[1]), todo)):
+        for ((k, i), _), out in zip(todo, self.pool.map(lambda kv: self._one(kv[1][0], kv[1][1], kv[0][0]), todo)):
             self.cache[(k, i)] = out
         for k in keys:  # least recently used first out: the nominal and the current fit stay
             for i in idx:

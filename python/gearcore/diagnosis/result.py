@@ -76,6 +76,11 @@ class Diagnosis:
     #: each {"file", "why", "nonperiodicity", "simulated_aperiodic": {"nominal", "causes"},
     #: "nominal": check, "causes": check, "agrees"}, a check {"chi2", "bands", "minus_ln_p", "power_ratio"}
     statistical_records: list[dict[str, Any]] = field(default_factory=list)
+    #: records far off the others, simulated again from the states the set's other records of the
+    #: same load end in (responses.choose_responses), with the nominal model and with the causes: each
+    #: {"file", "rpm", "torque_Nm", "level_before", "started_from", "started_from_rpm", "history",
+    #: "changed", "level", "stage"}
+    responses: list[dict[str, Any]] = field(default_factory=list)
     #: arrays for the figures (not written): records, residuals before and after each cause
     data: dict[str, Any] = field(default_factory=dict, repr=False)
 
@@ -111,6 +116,7 @@ class Diagnosis:
                         "simulation_cpu_s": self.simulation_cpu_s, "wall_s": self.wall_s,
                         "remaining_line": self.remaining_line, "cannot_belong": self.cannot_belong,
                         "statistical_records": self.statistical_records,
+                        "coexisting_responses": self.responses,
                         "residual_heldout": {"nominal": self.residual.get("nominal_heldout"),
                                              "extended": self.residual.get("extended_heldout")}},
         }
@@ -229,6 +235,7 @@ class Diagnosis:
             remaining_line=line,
             cannot_belong=[_cannot_belong(c) for c in getattr(run, "cannot_belong", [])],
             statistical_records=statistical,
+            responses=list(getattr(run, "responses", [])),
             data={"records": problem.recs, "blocks": problem.blocks, "residuals": res, "model": problem.model,
                   "causes": list(causes)},
         )

@@ -25,6 +25,7 @@ from .compare import (Evaluator, Fitness, align_zero, fitness, make_blocks, meas
                       strongest_line, whiteness)
 from .fit import Cause, Problem, below_mesh_order, levenberg_marquardt, whitened_vector
 from .registry import EffectSpec, choose_names, spec
+from .responses import choose_responses, refit_after_restart
 from .result import Diagnosis, StepRecord, params_text
 from .signature import Signature
 from ..signal.noise import pooled_noise_floor
@@ -885,12 +886,23 @@ def diagnose(measurement: MeasurementSet | str | Path, model: Model | str | None
         bad = [recs[i].file for i in problem.all_idx if nominal[i] is None]
         if bad:
             raise SolverError(f"the nominal model fails to simulate at {', '.join(bad)}")
+        # a record on another periodic response of the model than the one reached from rest (the rig's
+        # history chose it): its simulations start where the rig came from, before anything is fitted
+        responses = [dict(e, stage="nominal") for e in choose_responses(problem, [], warnings.append, say_unchanged=False)]
         for i, r in enumerate(recs):  # an encoder-measured speed is no nuisance to fit
             r.speed_sensitivity = None if r.angle_tracked else ev.info(model, i)["speed_sensitivity"]
         _reblock(problem)
         run = _Run(problem, [spec(n) for n in names], progress)
         run.warnings = warnings
         causes = run.select()
+        # a record on another periodic response than the one reached from rest: started where the rig came from
+        before = dict(problem.ev.start_from)
+        run.responses = responses + [dict(e, stage="causes") for e in
+                                     (choose_responses(problem, causes, run.warnings.append) if causes else [])]
+        if problem.ev.start_from != before:
+            moved = [i for i in problem.all_idx if problem.ev.start_from.get(i) != before.get(i)]
+            causes = refit_after_restart(problem, causes, moved)
+            run.stage_residuals = {}   # every stage again, with those starts
         return Diagnosis.build(problem, causes, run, time.perf_counter() - t_start, LEVEL_AT_FLOOR, WHITE_LIMIT)
     finally:
         ev.close()

@@ -44,6 +44,10 @@ class SynthPoint:
     contact_class: str = ""    #: the truth's contact class ("no_loss", "drive_separation", "double_sided")
 
 
+#: how the rig reaches each operating point (synth's ``history``)
+HISTORIES = ("rest", "run-up", "run-down")
+
+
 def _check_operating_points(rpm: Sequence[float], torque: Sequence[float]) -> list[tuple[float, float]]:
     ops = [(float(r), float(t)) for t in torque for r in rpm]
     for r, t in ops:  # checked before any work starts
@@ -59,15 +63,20 @@ def _check_operating_points(rpm: Sequence[float], torque: Sequence[float]) -> li
 def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: str | None = None,
           params: Mapping[str, Any] | None = None, sensor: SensorChain = SensorChain(), revolutions: int = 2,
           seed: int = 1, workers: int | None = None, truth_rtol: float = 1e-10, causes: Sequence[Cause] = (),
-          truth_keys: Mapping[str, Any] | None = None) -> tuple[list[SynthPoint], Model]:
+          truth_keys: Mapping[str, Any] | None = None, history: str = "rest") -> tuple[list[SynthPoint], Model]:
     """Rig-like records of ``model`` with hidden causes, at every (rpm, torque): ``effect`` with
     ``params`` (one catalogue effect) and/or ``causes`` (catalogue or outside causes, each with its
     form variants), plus ``truth_keys`` (model keys of the truth only). ``revolutions`` whole pinion
-    revolutions at the true speed are recorded. Returns the points and the true model.
-    Deterministic for a seed."""
+    revolutions at the true speed are recorded. ``history`` is how the rig reached each point:
+    ``"rest"`` (from the static equilibrium), ``"run-up"`` / ``"run-down"`` (at each torque, the
+    speeds in rising / falling order, each started from the state the previous one ended in): where
+    the model has several periodic responses the history chooses the one recorded. Returns the
+    points and the true model. Deterministic for a seed."""
     sensor.validate()
     if revolutions < 1:
         raise ValueError(f"revolutions: expected an integer >= 1, got {revolutions!r}")
+    if history not in HISTORIES:
+        raise ValueError(f"history: expected one of {', '.join(HISTORIES)}, got {history!r}")
     all_causes = as_causes(effect, params, causes)
     truth = truth_model(model, all_causes, truth_keys)
     encoder_error = measurement_terms(model, all_causes)
@@ -75,7 +84,7 @@ def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: s
     z1, z2 = truth["gear.teeth"]
     seeds = np.random.SeedSequence(seed).spawn(len(ops))
 
-    def one(i: int) -> SynthPoint:
+    def one(i: int, start: Sequence[float] | None = None) -> tuple[SynthPoint, Any]:
         r_nom, tq = ops[i]
         r_true = r_nom * (1.0 + sensor.speed_error)
         t_rev = 60.0 / r_true
@@ -84,15 +93,29 @@ def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: s
         # starts late or the speed drifts)
         n_sim = max(revolutions, math.ceil(sensor.time_needed_s(duration) / t_rev - 1e-9))
         spm = max(64, int(math.ceil(4.0 * sensor.fs_hz / (z1 * r_true / 60.0))))
+        extra = {} if start is None else {"initial_state": [float(v) for v in start]}
         res = simulate(truth_at(truth, all_causes, r_true, tq), r_true, tq, revolutions=n_sim, samples_per_mesh=spm, rtol=truth_rtol,
-                       atol=truth_rtol * 1e-2)
+                       atol=truth_rtol * 1e-2, **extra)
         t, y, clean = sense(res.t, res.dte, res.periodic, sensor, duration, np.random.default_rng(seeds[i]),
                             rpm=r_true, gear_ratio=z2 / z1, measurement=encoder_error)
-        return SynthPoint(f"p{i:03d}.csv", r_nom, tq, t, y, clean, r_true, res.contact_class)
+        return SynthPoint(f"p{i:03d}.csv", r_nom, tq, t, y, clean, r_true, res.contact_class), res.final_state
 
+    def chain(order: Sequence[int]) -> list[tuple[int, SynthPoint]]:
+        out, state = [], None
+        for i in order:   # the rig goes on from where the last point left it
+            point, end = one(i, state)
+            out.append((i, point))
+            state = end if history != "rest" else None
+        return out
+
+    if history == "rest":
+        chains = [[i] for i in range(len(ops))]
+    else:
+        chains = [sorted((i for i, op in enumerate(ops) if op[1] == tq), key=lambda i: ops[i][0],
+                         reverse=history == "run-down") for tq in dict.fromkeys(op[1] for op in ops)]
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        points = list(pool.map(one, range(len(ops))))
-    return points, truth
+        made = dict(kv for c in pool.map(chain, chains) for kv in c)
+    return [made[i] for i in range(len(ops))], truth
 
 
 def write_synth(out: Path, model: Model, points: Sequence[SynthPoint], description: str = "",

@@ -1,0 +1,125 @@
+"""Which periodic response a record shows, where the model has more than one.
+
+Near the mesh resonance a gear pair with backlash has coexisting stable periodic responses (the
+jumps of a run-up and a run-down, docs/model.md and ``gearcore frc``). A simulation started from rest
+lands on one of them; the rig lands on the one its history led to. A record far worse than every
+other record of the set, under the causes found, is simulated again from the state each other record
+of the same load ends in (as the rig reaches that point coming from that speed). Where one of those
+starts reproduces the record, that start is kept for every later simulation of the record, and the
+diagnosis says so. This is a discrete choice read from the data, not a fitted parameter: no start
+is kept unless it divides the record's residual level by ``ADOPT_FACTOR``.
+"""
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any, Sequence
+
+import numpy as np
+
+from .compare import fitness
+
+if TYPE_CHECKING:
+    from .fit import Cause, Problem
+
+#: a record is examined when the model misses at least this fraction of its band-limited RMS ...
+MISS_FRACTION = 0.3
+#: ... and its residual is at least this many times the noise
+MIN_LEVEL = 10.0
+#: a start from another record's state is kept when it divides the record's level by at least this
+ADOPT_FACTOR = 3.0
+
+
+def record_levels(problem: "Problem", res: dict[int, np.ndarray | None]) -> dict[int, tuple[float, float]]:
+    """Each sample-by-sample compared record's residual level over its noise (1 at the floor) and the
+    fraction of the record's band-limited RMS that the residual is."""
+    out: dict[int, tuple[float, float]] = {}
+    for i in problem.all_idx:
+        if i in problem.statistical:
+            continue
+        blocks = [b for b in problem.blocks if b.rec == i]
+        if blocks:
+            f = fitness({i: res.get(i)}, blocks)
+            y = math.sqrt(float(np.mean([b.band_power(problem.recs[i].y) for b in blocks])))
+            out[i] = (f.level, f.rms / y if y > 0 else math.inf)
+    return out
+
+
+def _sources(problem: "Problem", i: int) -> list[int]:
+    """The starts tried for record i: the records of its load just below and above it in speed, and
+    the slowest and the fastest (where a run-up and a run-down begin)."""
+    r = problem.recs[i]
+    same = sorted((j for j in problem.all_idx if j != i and j not in problem.statistical
+                   and math.isclose(problem.recs[j].torque, r.torque, rel_tol=1e-9, abs_tol=1e-9)),
+                  key=lambda j: problem.recs[j].rpm)
+    below = [j for j in same if problem.recs[j].rpm < r.rpm]
+    above = [j for j in same if problem.recs[j].rpm >= r.rpm]
+    picks = below[-1:] + above[:1] + same[:1] + same[-1:]
+    return list(dict.fromkeys(picks))
+
+
+def choose_responses(problem: "Problem", causes: Sequence["Cause"], warn: Any,
+                     say_unchanged: bool = True) -> list[dict[str, Any]]:
+    """Find records whose measured response is another periodic response of the model than the one
+    reached from rest, and start their simulations where the rig came from. Returns one entry per
+    examined record: {"file", "rpm", "torque_Nm", "level_before", "started_from", "started_from_rpm",
+    "history", "changed", "level"} (``started_from`` None: from rest; ``history`` "rest", "run-up" or
+    "run-down"; ``level``: the record's residual over the noise with the start kept)."""
+    ev = problem.ev
+    levels = record_levels(problem, problem.residuals(causes, problem.all_idx))
+    out: list[dict[str, Any]] = []
+    for i in sorted(levels, key=lambda k: -levels[k][0]):
+        level, missed = levels[i]
+        if not (level > MIN_LEVEL and missed > MISS_FRACTION):
+            continue
+        r = problem.recs[i]
+        current = ev.start_from.get(i)
+        sources: list[int | None] = [j for j in _sources(problem, i) if j != current and not ev.leads_to(j, i)]
+        if current is not None:   # started elsewhere by an earlier choice: rest is a start to try again
+            sources = [None] + sources
+        blocks = [b for b in problem.blocks if b.rec == i]
+        best: tuple[float, int | None] = (level, current)
+        for j in sources:
+            ev.set_start(i, j)
+            lv = fitness(problem.residuals(causes, [i]), blocks).level
+            if lv < best[0]:
+                best = (lv, j)
+        kept = best[1] if best[0] * ADOPT_FACTOR <= level else current
+        ev.set_start(i, kept)
+        problem.residuals(causes, [i])   # the trials dropped the kept start's cached response: simulated again
+        entry = {"file": r.file, "rpm": r.rpm, "torque_Nm": r.torque, "level_before": level,
+                 "started_from": None if kept is None else problem.recs[kept].file,
+                 "started_from_rpm": None if kept is None else problem.recs[kept].rpm,
+                 "history": "rest" if kept is None else ("run-up" if problem.recs[kept].rpm < r.rpm else "run-down"),
+                 "changed": kept != current, "level": best[0] if kept != current else level}
+        out.append(entry)
+        if kept != current and kept is not None:
+            warn(f"{r.file}: the model has more than one periodic response at {r.rpm:.6g} rpm / {r.torque:.6g} N m; "
+                 f"the record shows the one reached from the state {entry['started_from']} "
+                 f"({entry['started_from_rpm']:.6g} rpm) ends in, as in a {entry['history']}: residual "
+                 f"{entry['level']:.3g} x the noise, against {level:.3g} before. Its simulations start there")
+        elif kept != current:
+            warn(f"{r.file}: the response reached from rest fits the record better ({entry['level']:.3g} x the noise "
+                 f"against {level:.3g}); its simulations start from rest again")
+        elif say_unchanged:
+            warn(f"{r.file}: the model misses {missed:.0%} of the record ({level:.3g} x the noise), and no start "
+                 f"from another record's state at this load reproduces it better")
+    return out
+
+
+def refit_after_restart(problem: "Problem", causes: Sequence["Cause"], moved: Sequence[int]) -> list["Cause"]:
+    """The causes refitted jointly on the training records once the start of a training record of
+    ``moved`` changed (the selection fitted them against the other response there); kept only if
+    the training chi2 goes down. Held-out gains stay those of the selection."""
+    from .fit import levenberg_marquardt
+
+    if not causes or not set(moved) & set(problem.train_idx):
+        return list(causes)
+    before = problem.score(causes, heldout=False).chi2
+    fitted, _, unc = levenberg_marquardt(problem, [], list(causes), problem.train_idx, problem.train_blocks,
+                                         max_iter=4)
+    if not problem.score(fitted, heldout=False).chi2 < before:
+        return list(causes)
+    for c, old in zip(fitted, causes):
+        c.heldout_gain, c.fit_gain = old.heldout_gain, old.fit_gain
+        c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items() if k.startswith(c.name + ".")}
+    return fitted
