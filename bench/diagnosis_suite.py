@@ -130,6 +130,9 @@ def main(argv=None) -> int:
     ap.add_argument("--only", default=None, help="run only these case indices, e.g. 0-9,20")
     ap.add_argument("--hysteretic-shaft", action="store_true",
                     help="drawn shaft modes damped by a loss factor (per-record viscous equivalent), not viscously")
+    ap.add_argument("--history", default="rest", choices=("rest", "run-up", "run-down"),
+                    help="how the rig reaches each point: from rest (default), or running up / down through the "
+                         "speeds at each torque (synth's history; the same draws otherwise)")
     ap.add_argument("--quick", action="store_true", help="small sets (3 speeds at 5000 N m) instead of 18 points")
     ap.add_argument("--diagnosis", default=None, help="module whose diagnose(path) to run (default: this branch's)")
     ap.add_argument("--out", default="bench/diagnosis_results.md")
@@ -150,6 +153,7 @@ def main(argv=None) -> int:
     cases: list[tuple[str, Case]] = [("hard", f()) for f in HARD_CASES.values()] if args.hard else []
     for i, (kind, names) in enumerate(plan(args.cases, args.seed)):
         c = draw_case(args.seed * 1000 + i, names, hysteretic_shaft=args.hysteretic_shaft)
+        c.history = args.history
         cases.append((kind, quick(c) if args.quick else c))
     selected = _parse_only(args.only, len(cases))
     if not args.append:
@@ -200,7 +204,8 @@ def summarize(rows: list[dict[str, Any]], wall: float, args: argparse.Namespace)
     lines = [
         "# Hidden-cause suite of gearcore diagnose", "",
         f"Seed {args.seed}; {len(rows)} cases run ({'small sets' if args.quick else 'full sets'}"
-        f"{'; shaft modes damped hysteretically' if getattr(args, 'hysteretic_shaft', False) else ''}); "
+        f"{'; shaft modes damped hysteretically' if getattr(args, 'hysteretic_shaft', False) else ''}"
+        f"{'; the rig ' + args.history.replace('-', 's ') + ' through the speeds' if getattr(args, 'history', 'rest') != 'rest' else ''}); "
         f"{sum(r['ok'] for r in rows)} pass every criterion, {sum(r['set_ok'] for r in rows)} have the right set of "
         f"causes. Criteria (tests/support/hidden_effects.py `judge`): the set of causes; tooth and orders exact, "
         f"frequencies 1 %, scale, xi, n 5 %, amplitudes 10 %, phases and the rest as the registry's tolerances; a "

@@ -54,6 +54,7 @@ class Case:
     speeds_rpm: tuple[float, ...] = SPEEDS_RPM
     torques_Nm: tuple[float, ...] = TORQUES_NM
     revolutions: int = 2
+    history: str = "rest"   #: how the rig reaches each point (synth's history: rest, run-up, run-down)
     contact_classes: list[str] = field(default_factory=list)  #: filled by make_set: the truth's, per point
 
     def __post_init__(self) -> None:
@@ -89,6 +90,8 @@ class Case:
             rig.append(f"{s.counts_per_rev[0]} counts")
         if any(c.point_keys is not None for c in self.causes):
             rig.append("hysteretic shaft")
+        if self.history != "rest":
+            rig.append(self.history)
         causes = " + ".join(c.describe() for c in self.causes) or "none"
         return f"{self.label + ': ' if self.label else ''}{causes} [{', '.join(rig)}] seed={self.seed}"
 
@@ -213,7 +216,7 @@ def make_set(case: Case, out: Path, model: Model | None = None, workers: int | N
     contact class per point in ``case.contact_classes``."""
     model = model or load_model("chen2014")
     pts, _ = synth(model, case.speeds_rpm, case.torques_Nm, sensor=case.sensor, revolutions=case.revolutions,
-                   seed=case.seed, workers=workers, causes=case.causes)
+                   seed=case.seed, workers=workers, causes=case.causes, history=case.history)
     case.contact_classes = [p.contact_class for p in pts]
     return write_synth(out, model, pts, description="hidden-cause case", overwrite=True)
 
