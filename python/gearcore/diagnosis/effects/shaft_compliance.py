@@ -30,6 +30,12 @@ LOW_BAND_MESH_FRACTION = 0.8
 #: a shaft mode below every mesh line is named only if it removes this much chi2 in the low band
 #: (the acceptance's number; scaled by the band's chi2 per degree of freedom when above 1)
 LOW_BAND_MIN_CHI2 = 25.0
+#: nor if its inertia ratio is below this: a drive motor is not much lighter than its pinion (a rig's
+#: 0.3 ... 10); an inertia a fifth of the pinion's or less on a soft shaft below the mesh lines is a
+#: tuned absorber, whose narrow resonance takes up whatever another cause leaves near it (the
+#: withdrawn low starts named 95 Hz / 0.05 beside an exponent and a ripple, 297 Hz / 0.14 for a
+#: half-backlash change, both with their frequency bounded and the hard case's low band explained)
+LOW_MODE_MIN_RATIO = 0.2
 #: nor if its open frequency's 1-sigma is above this fraction of it (EffectSpec.determined holds
 #: the ratio to the same; a mode below the mesh lines has a frequency only the low band can set)
 LOW_MODE_MAX_REL_SIGMA = 0.5
@@ -126,7 +132,8 @@ def low_band_gain(problem: Any, causes: Sequence[Any], c: Any, heldout: bool = F
 def shows_low_mode(problem: Any, causes: Sequence[Any], c: Any) -> bool:
     """Whether a fitted shaft ``c`` (a fit.Cause, beside ``causes``) shows itself where only a shaft
     can: always for a mode that mesh lines pass through; for a mode below every mesh line (its lower
-    coupled mode below the records' lowest mesh frequency) only if its open frequency is bounded
+    coupled mode below the records' lowest mesh frequency) only if its inertia ratio is a drive
+    motor's (LOW_MODE_MIN_RATIO or more), its open frequency is bounded
     (1-sigma at most LOW_MODE_MAX_REL_SIGMA of it) and it explains part of the low band
     (below LOW_BAND_MESH_FRACTION of each record's mesh frequency, on the training blocks it was
     fitted on; the held-out acceptance judges the whole cause): LOW_BAND_MIN_CHI2 of its chi2, times
@@ -143,6 +150,8 @@ def shows_low_mode(problem: Any, causes: Sequence[Any], c: Any) -> bool:
     lowest_mesh_hz = min(r.rpm for r in problem.recs) / 60.0 * z1
     if not is_low_mode(problem.model, c.params, lowest_mesh_hz):
         return True
+    if float(c.params["inertia_ratio"]) < LOW_MODE_MIN_RATIO:
+        return False   # a small inertia tuned below the mesh lines: an absorber, not a drive motor on a shaft
     sigma = (getattr(c, "uncertainty", None) or {}).get("frequency_hz")
     if sigma is not None and not abs(float(sigma)) <= LOW_MODE_MAX_REL_SIGMA * float(c.params["frequency_hz"]):
         return False   # its frequency not bounded: the fit explains a change the mode's place does not set
