@@ -1,8 +1,9 @@
-"""A shaft mode below every mesh line is named only where it shows itself: in the low band (the
-bins below 0.8 of each record's mesh frequency, where shaft orders and other lines pass near the
-mode), on held-out data (effects/shaft_compliance.shows_low_mode). At the mesh lines such a mode
-acts only through the motor's coupling, a damper and a soft spring on the pinion, which a mesh
-damping change makes as well. Each set is fitted from a low start (one Levenberg-Marquardt fit,
+"""A shaft mode below every mesh line is named only where it shows itself
+(effects/shaft_compliance.shows_low_mode): a drive motor's inertia (not an absorber's), a bounded
+frequency, and a gain in the low band (the bins below 0.8 of each record's mesh frequency, where
+shaft orders and other lines pass near the mode). At the mesh lines such a mode acts only through
+the motor's coupling, a damper and a soft spring on the pinion, which a mesh damping change makes
+as well. Each set is fitted from a low start (one Levenberg-Marquardt fit,
 no selection) through the rig's sensor chain; the truths differ in form from the fitted model (a
 hysteretic shaft; no shaft at all)."""
 from __future__ import annotations
@@ -72,3 +73,19 @@ def test_damping_change_is_no_low_shaft(tmp_path, monkeypatch):
     assert not abs(c.uncertainty["frequency_hz"]) <= sc.LOW_MODE_MAX_REL_SIGMA * c.params["frequency_hz"]
     assert not got["shows"]                                # ... but not as a shaft
     assert got["sims"] < 120
+
+
+def test_light_motor_below_the_mesh_lines_is_an_absorber_not_a_shaft():
+    # no simulation: a mode below every mesh line with an inertia ratio under LOW_MODE_MIN_RATIO is
+    # refused before its residuals are looked at (the withdrawn low starts named 297 Hz / 0.14 for a
+    # half-backlash change); a mode the mesh lines pass through is not this test's to refuse
+    from types import SimpleNamespace
+
+    model = gearcore.load_model("chen2014")
+    problem = SimpleNamespace(model=model, recs=[SimpleNamespace(rpm=s) for s in SPEEDS])   # no residuals
+    absorber = FitCause(spec("shaft_compliance"), {"frequency_hz": 297.0, "inertia_ratio": 0.14, "damping_ratio": 0.12})
+    assert sc.is_low_mode(model, absorber.params, min(SPEEDS) / 60.0 * 61)
+    assert not sc.shows_low_mode(problem, [], absorber)
+    in_band = FitCause(spec("shaft_compliance"), {"frequency_hz": 3000.0, "inertia_ratio": 0.14, "damping_ratio": 0.02})
+    assert not sc.is_low_mode(model, in_band.params, min(SPEEDS) / 60.0 * 61)
+    assert sc.shows_low_mode(problem, [], in_band)

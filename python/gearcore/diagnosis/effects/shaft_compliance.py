@@ -143,9 +143,10 @@ def shows_low_mode(problem: Any, causes: Sequence[Any], c: Any) -> bool:
     and a soft spring on the pinion -- which a mesh damping change, or the form another cause
     leaves there, makes as well; its open frequency and inertia ratio show only where the shaft
     orders and the other lines pass near it, below the mesh lines. (A CI set with an exponent change
-    and a 16.67 Hz ripple: a 95 Hz / ratio 0.05 shaft took 705 of the training chi2, 6 of it in the
-    low band, at the noise; suite case #27's 95 Hz / 2.0 shaft beside a fault window the fit cannot
-    shape 4.1e6, 4800 in a low band at 1.5 x ... x its noise.)"""
+    and a 16.67 Hz ripple: a 95 Hz / ratio 0.05 shaft took 705 of the training chi2, 4 of it in a
+    low band at the noise; suite case #27's 95 Hz / 2.0 shaft beside a fault window the fit cannot
+    shape took 4.1e6, 1.0e4 of it in a low band at 287 x the noise per degree of freedom, 7200
+    needed.)"""
     z1 = int(problem.model["gear.teeth"][0])
     lowest_mesh_hz = min(r.rpm for r in problem.recs) / 60.0 * z1
     if not is_low_mode(problem.model, c.params, lowest_mesh_hz):
