@@ -46,7 +46,7 @@ def _fit_low_shaft(path, known, monkeypatch):
     return out
 
 
-@pytest.mark.slow   # about 8 s on a free machine (24 s at load 9): the damping and absorber tests are CI's
+@pytest.mark.slow   # 24 s at load 9 (CI time): the damping and absorber tests below are CI's
 def test_low_shaft_beside_a_ripple_shows_in_the_low_band(tmp_path, monkeypatch):
     # a 60 Hz shaft damped hysteretically (the fit's is viscous) behind a pinion ripple at a
     # fractional order (below every mesh line): the ripple's line passes the mode's flank

@@ -83,7 +83,7 @@ def _low_hz(sig: Any) -> list[float]:
     the low shaft orders, so it is sought on a grid, screened once (the start's effect is kept for
     the later steps). None while the residual's low band is at the noise (Signature.low_band_excess
     below LOW_BAND_MIN_CHI2 beyond LOW_BAND_NOISE_SIGMAS of the noise's): a mode found then could
-    not be named (shows_low_mode); a CI set's third step had 71 over 285 bins, 1-sigma 34)."""
+    not be named (shows_low_mode); a CI set's third step had 71 over 287 bins, 1-sigma 34)."""
     excess, bins = sig.low_band_excess(LOW_BAND_MESH_FRACTION)
     if excess < LOW_BAND_MIN_CHI2 + LOW_BAND_NOISE_SIGMAS * 2.0 * math.sqrt(bins):
         return []   # the low band at the noise: such a mode could not show itself (shows_low_mode)
