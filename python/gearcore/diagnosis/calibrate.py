@@ -43,6 +43,26 @@ def worth_scanning(s: EffectSpec, sig: Signature) -> bool:
     return scanned(s) and sig.mesh_fraction >= SCAN_MESH_FRACTION and sig.mesh_change >= SCAN_MESH_CHANGE
 
 
+def screen_records(problem: Problem, residuals: dict[int, np.ndarray | None], count: int) -> list[int]:
+    """The ``count`` training records the screen (and the scans) read: the worst-fitted record
+    (mean square of ``residuals``) at each load first, worst loads first, then the worst of the rest.
+
+    A contact exponent changes the load-dependent stiffness n k0 (F/k0)^((n-1)/n), a stiffness scale
+    changes it alike at every load: on records of one load the two are the same change, and a scan
+    on them cannot tell which (an n 0.17 low beside a smoothed stiffness wave: both screening records
+    at 5000 N m, the exponent's scan on top of a compromise k0 stayed at its nominal and was never
+    fitted). One record per load keeps the load dependence in every screen."""
+    ms = {i: float(np.mean(residuals[i] ** 2)) if residuals.get(i) is not None else -math.inf
+          for i in problem.train_idx}
+    ranked = sorted(problem.train_idx, key=lambda i: -ms[i])
+    per_load: dict[float, int] = {}
+    for i in ranked:   # the worst of each load, in the order of their misfit
+        per_load.setdefault(float(problem.recs[i].torque), i)
+    chosen = set(list(per_load.values())[:count])
+    chosen |= set([i for i in ranked if i not in chosen][:count - len(chosen)])
+    return [i for i in ranked if i in chosen]   # worst first, as before
+
+
 def grid(s: EffectSpec) -> np.ndarray:
     """The scan's values of ``s``'s parameter over its range (both ends included)."""
     q = s.parameters[0]
@@ -107,7 +127,64 @@ def joint_pair(run, causes: Sequence[Cause]) -> list[Cause] | None:
     fit compensates the other's error and does not generalise to the held-out blocks."""
     if not run.steps or not run.screen_subset:
         return None
-    return _pair(run, causes, _firsts(run, None), list(causes))
+    return _pair(run, causes, _firsts(run, None), list(causes)) or completion(run, causes)
+
+
+def completion(run, causes: Sequence[Cause]) -> list[Cause] | None:
+    """The calibrations found so far refitted jointly with one more, or None.
+
+    Calibrations all move the same resonances, so one that is missing biases those found: beside a
+    stiffness wave smoothed (outside the catalogue: its harmonics lower, which looks like more
+    damping) the stiffness and the exponent fitted without the damping settled at k0 +14 %, n 0.10
+    high, and the damping, scanned with them held, stayed at its nominal and was never fitted; all
+    three fitted together come to n within 0.1 % of the truth and less than half the held-out chi2.
+    When a step finds nothing and calibrations are among ``causes``, every other calibration (from
+    its scan with ``causes`` held) is fitted jointly with the found ones (the other causes held);
+    the best is accepted by the step's rules against ``causes`` (held-out chi2 and gain, BIC for one
+    parameter) when the new calibration is off its nominal. Returned: the found calibrations at
+    their new values and the new one last (they replace their namesakes in ``causes``)."""
+    from .fit import levenberg_marquardt
+    from . import select as sel   # (imported here: select imports this module)
+
+    found = [c for c in causes if scanned(c.spec)]
+    if not found or not run.screen_subset:
+        return None
+    p = run.p
+    sig = run.signature(causes)
+    taken = {c.name for c in causes}
+    others = [c for c in causes if not scanned(c.spec)]
+    blocks = [b for b in p.train_blocks if b.rec in run.screen_subset]
+    held_base, train_base = p.score(causes, heldout=True), p.score(causes, heldout=False)
+    best: tuple[float, list[Cause], dict[str, float], object, object] | None = None
+    for s in run.specs:
+        if s.name in taken or s.name in run.not_identifiable or not worth_scanning(s, sig) or not s.starts(sig):
+            continue
+        start = scan_start(p, causes, s, run.screen_subset, blocks)
+        if start is None:
+            continue
+        run.stage(f"fitting {s.name} jointly with {', '.join(c.name for c in found)}")
+        fitted, _, unc = levenberg_marquardt(p, others, [c.copy() for c in found] + [start[1]], p.train_idx,
+                                             p.train_blocks, coarse_idx=run.coarse_idx(causes))
+        held, train = p.score(others + fitted, heldout=True), p.score(others + fitted, heldout=False)
+        if best is None or held.chi2 < best[0]:
+            best = (held.chi2, fitted, unc, held, train)
+    if best is None:
+        return None
+    _, fitted, unc, held, train = best
+    new = fitted[-1]
+    gain = 1.0 - held.rms / held_base.rms if held_base.rms > 0 else 0.0
+    if not sel.passes_acceptance(held_base, train_base, held, train, gain, 1):
+        return None
+    nominal = sel._calibration_nominal(new.spec, new.spec.starts(sig))
+    if nominal and abs(float(new.params[new.spec.parameters[0].name]) / nominal - 1.0) < sel.NOMINAL_RESOLUTION:
+        return None   # the new one at its nominal: the gain is the found ones' refit, not a cause
+    for c, old in zip(fitted[:-1], found):
+        c.heldout_gain, c.fit_gain = old.heldout_gain, old.fit_gain
+    new.heldout_gain = gain
+    new.fit_gain = 1.0 - train.rms / train_base.rms if train_base.rms > 0 else 0.0
+    for c in fitted:
+        c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items() if k.startswith(c.name + ".")}
+    return fitted
 
 
 def rival_pair(run, causes: Sequence[Cause], winner: Cause) -> list[Cause] | None:

@@ -104,7 +104,7 @@ class _Run:
         base_res = self.p.residuals(causes, self.p.train_idx)
         self.remaining = remaining_lines(self.p, base_res)
         if not self.screen_subset:
-            self.screen_subset = sorted(self.p.train_idx, key=lambda i: -float(np.mean(base_res[i] ** 2)))[:SCREEN_RECORDS]
+            self.screen_subset = calibrate.screen_records(self.p, base_res, SCREEN_RECORDS)   # one a load first
         subset = self.screen_subset
         blocks = [b for b in self.p.train_blocks if b.rec in subset]
         r0 = whitened_vector(base_res, blocks)
@@ -407,7 +407,8 @@ class _Run:
             if not added:
                 break
             before = causes
-            causes = causes + added
+            # (calibrate.completion returns the found calibrations refitted: they replace their namesakes)
+            causes = [c for c in causes if c.name not in {a.name for a in added}] + added
             self.refine_speeds(causes)
             _noise_floors(self.p, self.warnings.append, causes)
             if len(causes) > 1:
