@@ -112,8 +112,11 @@ def scan_start(problem: Problem, causes: Sequence[Cause], s: EffectSpec, idx: Se
 PAIR_MIN_FIT_GAIN = 0.05
 PAIR_FIRSTS = 2   # this many such calibrations are tried as the first of a pair
 #: a rival pair is fitted only when its scan leaves less than this share of the winner's chi2 on the
-#: screening records (a single calibration's truth: the other's scan stays at its nominal, ~1)
-PAIR_SCAN_LEFT = 0.5
+#: screening records (a single calibration's truth: the other's scan stays at its nominal, ~1). The
+#: scan holds the winner at its compromise, which soaks up most of what the second would remove
+#: (k0 7 % high and n 0.27 low: n fitted alone at 1.17, the stiffness's scan over it left 0.69 of
+#: the winner's chi2; the pair fitted jointly comes to both truths): a gain of a fifth is enough
+PAIR_SCAN_LEFT = 0.8
 
 
 def joint_pair(run, causes: Sequence[Cause]) -> list[Cause] | None:
