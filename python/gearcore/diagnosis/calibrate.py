@@ -48,10 +48,10 @@ def screen_records(problem: Problem, residuals: dict[int, np.ndarray | None], co
     (mean square of ``residuals``) at each load first, worst loads first, then the worst of the rest.
 
     A contact exponent changes the load-dependent stiffness n k0 (F/k0)^((n-1)/n), a stiffness scale
-    changes it alike at every load: on records of one load the two are the same change, and a scan
-    on them cannot tell which (an n 0.17 low beside a smoothed stiffness wave: both screening records
-    at 5000 N m, the exponent's scan on top of a compromise k0 stayed at its nominal and was never
-    fitted). One record per load keeps the load dependence in every screen."""
+    changes it alike at every load: at one load the two changes are much alike, across loads they
+    are not (an n 0.17 low beside a smoothed stiffness wave: both screening records at 5000 N m, the
+    exponent's scan on top of a compromise k0 stayed at its nominal and it was never fitted). One
+    record per load keeps the load dependence in every screen."""
     ms = {i: float(np.mean(residuals[i] ** 2)) if residuals.get(i) is not None else -math.inf
           for i in problem.train_idx}
     ranked = sorted(problem.train_idx, key=lambda i: -ms[i])
@@ -162,11 +162,15 @@ def completion(run, causes: Sequence[Cause]) -> list[Cause] | None:
     for s in run.specs:
         if s.name in taken or s.name in run.not_identifiable or not worth_scanning(s, sig) or not s.starts(sig):
             continue
-        start = scan_start(p, causes, s, run.screen_subset, blocks)
+        # the failed step screened it with ``causes`` held (its scan): that start, else a scan
+        start = next((c for _, c in run.scored if c.name == s.name), None)
         if start is None:
-            continue
+            scan = scan_start(p, causes, s, run.screen_subset, blocks)
+            if scan is None:
+                continue
+            start = scan[1]
         run.stage(f"fitting {s.name} jointly with {', '.join(c.name for c in found)}")
-        fitted, _, unc = levenberg_marquardt(p, others, [c.copy() for c in found] + [start[1]], p.train_idx,
+        fitted, _, unc = levenberg_marquardt(p, others, [c.copy() for c in found] + [start.copy()], p.train_idx,
                                              p.train_blocks, coarse_idx=run.coarse_idx(causes))
         held, train = p.score(others + fitted, heldout=True), p.score(others + fitted, heldout=False)
         if best is None or held.chi2 < best[0]:
