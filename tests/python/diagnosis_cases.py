@@ -45,3 +45,27 @@ def make_set(out: Path, causes=(), keys=None, speeds=SPEEDS, torques=(5000.0,), 
             k = int(np.ceil(start_s * sensor.fs_hz))
             p.t, p.dte = p.t[k:], p.dte[k:]
     return write_measurement(out, pts, model="chen2014", unit="rad", description="diagnosis test", overwrite=True)
+
+
+def diagnosis_problem(path: Path, with_nominal: bool = True) -> Any:
+    """The diagnosis's Problem of a set, built as diagnose() builds it: speeds measured, blocks and
+    noise floors; ``with_nominal``: also the nominal responses, the speed sensitivities and the
+    re-blocking that follow them."""
+    from gearcore.data.measurement import read_measurement
+    from gearcore.diagnosis import select
+    from gearcore.diagnosis.compare import Evaluator, make_blocks, measure_speeds, prepare
+    from gearcore.diagnosis.fit import Problem
+
+    ms = read_measurement(path, ratio="report")
+    model = ms.load_model()
+    recs = prepare(ms, model)
+    ev = Evaluator(recs, 2)
+    measure_speeds(recs, model, ev)
+    problem = Problem(model, recs, make_blocks(recs, lambda s: None), ev)
+    select._noise_floors(problem, lambda s: None)
+    if with_nominal:
+        problem.residuals([], problem.all_idx)
+        for i, r in enumerate(recs):
+            r.speed_sensitivity = ev.info(model, i)["speed_sensitivity"]
+        select._reblock(problem)
+    return problem

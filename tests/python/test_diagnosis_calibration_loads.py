@@ -17,7 +17,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from diagnosis_cases import make_set
+from diagnosis_cases import diagnosis_problem, make_set
 from gearcore.diagnosis import calibrate, select
 from gearcore.diagnosis.registry import spec
 
@@ -40,21 +40,6 @@ def test_screen_records_hold_one_record_a_load_first():
     assert calibrate.screen_records(problem, res, 2) == [2, 0]
 
 
-def _problem(path):
-    from gearcore.data.measurement import read_measurement
-    from gearcore.diagnosis.compare import Evaluator, make_blocks, measure_speeds, prepare
-    from gearcore.diagnosis.fit import Problem
-
-    ms = read_measurement(path, ratio="report")
-    model = ms.load_model()
-    recs = prepare(ms, model)
-    ev = Evaluator(recs, 2)
-    measure_speeds(recs, model, ev)
-    problem = Problem(model, recs, make_blocks(recs, lambda s: None), ev)
-    select._noise_floors(problem, lambda s: None)
-    return problem
-
-
 @pytest.mark.parametrize("smoothed", [False, True], ids=["rig", "smoothed_wave"])
 def test_exponent_scans_across_the_loads(tmp_path, smoothed):
     """n = 1.33 (preset 1.5) through the rig chain, at 1900 rpm and both loads: the exponent's scan
@@ -64,7 +49,7 @@ def test_exponent_scans_across_the_loads(tmp_path, smoothed):
     the stiffness and the damping refitted beside it (calibrate.completion; suite case #71)."""
     path = make_set(tmp_path / "s", causes=[("contact_exponent", {"n": 1.33})], keys=SMOOTHED if smoothed else {},
                     speeds=(1900.0,), torques=(500.0, 5000.0))
-    p = _problem(path)
+    p = diagnosis_problem(path, with_nominal=False)
     try:
         res = p.residuals([], p.all_idx)
         idx = calibrate.screen_records(p, res, 2) if len(p.train_idx) > 1 else list(p.all_idx)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import gearcore
-from diagnosis_cases import make_set
+from diagnosis_cases import diagnosis_problem, make_set
 from gearcore.diagnosis import diagnose
 from gearcore.diagnosis.compare import _model_key
 from gearcore.diagnosis.effects import shaft_compliance
@@ -95,27 +95,6 @@ def test_choice_parameters_are_judged_exactly():
     assert AMPLITUDE.accepts("motor", "motor") and not AMPLITUDE.accepts("motor", "pinion")
 
 
-def _problem(path):
-    """The diagnosis's Problem of a set, built as diagnose() builds it (speeds, blocks, noise floor)."""
-    from gearcore.data.measurement import read_measurement
-    from gearcore.diagnosis import select
-    from gearcore.diagnosis.compare import Evaluator, make_blocks, measure_speeds, prepare
-    from gearcore.diagnosis.fit import Problem
-
-    ms = read_measurement(path, ratio="report")
-    model = ms.load_model()
-    recs = prepare(ms, model)
-    ev = Evaluator(recs, 2)
-    measure_speeds(recs, model, ev)
-    problem = Problem(model, recs, make_blocks(recs, lambda s: None), ev)
-    select._noise_floors(problem, lambda s: None)
-    problem.residuals([], problem.all_idx)
-    for i, r in enumerate(recs):
-        r.speed_sensitivity = ev.info(model, i)["speed_sensitivity"]
-    select._reblock(problem)
-    return problem
-
-
 @pytest.mark.slow
 def test_a_fit_that_cannot_beat_the_set_without_it_gives_up(tmp_path):
     """levenberg_marquardt's give_up: a shaft mode started at 1500 Hz on a set with none (a tooth
@@ -127,7 +106,7 @@ def test_a_fit_that_cannot_beat_the_set_without_it_gives_up(tmp_path):
     from gearcore.diagnosis.registry import spec
 
     path = make_set(tmp_path / "s", [("tooth_fault", {"tooth": 12, "depth": 0.15})], speeds=(700.0, 1300.0, 1900.0))
-    p = _problem(path)
+    p = diagnosis_problem(path)
     start = Cause(spec("shaft_compliance"), {"frequency_hz": 1500.0, "inertia_ratio": 2.0, "damping_ratio": 0.02})
     base = whitened_vector(p.residuals([], p.train_idx), p.train_blocks)
     give_up = float(base @ base)
