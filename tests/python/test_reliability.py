@@ -7,13 +7,13 @@ A summary of the grazing outcomes and runtimes is printed at the end of the run.
 from __future__ import annotations
 
 import _thread
-import gc
 import json
 import math
 import os
 import queue
 import random
 import re
+import signal
 import stat
 import subprocess
 import sys
@@ -172,11 +172,9 @@ def test_ctrl_c_raises_sweep_interrupted_with_finished_points(preset):
     rpms = [2500.0, 2600.0, 2700.0, 2800.0, 2900.0, 3000.0]
     ex = _InterruptingExecutor(after=2)
     caught = None
-    # a finalizer that the garbage collector runs in the main thread when the simulated Ctrl-C lands
-    # swallows it (an exception in __del__ is only printed): earlier tests' garbage is collected first
-    # and the collector held off while the interrupt is in flight
-    gc.collect()
-    gc.disable()
+    # interrupt_main does nothing where SIGINT is ignored, as it is for a process started in the
+    # background by a non-interactive shell (`make test &`): Python's own handler, for this test
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         sweep(preset, rpms, 5000.0, executor=ex, progress=False)
     except SweepInterrupted as e:
@@ -184,8 +182,8 @@ def test_ctrl_c_raises_sweep_interrupted_with_finished_points(preset):
     except KeyboardInterrupt:
         pytest.fail("Ctrl-C during a sweep escaped as a bare KeyboardInterrupt, not SweepInterrupted")
     finally:
-        gc.enable()
         ex.shutdown()
+        signal.signal(signal.SIGINT, previous)
     assert ex.interrupts == 1
     assert caught is not None, "the sweep finished without noticing the interrupt"
     ds = caught.dataset
