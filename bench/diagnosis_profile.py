@@ -115,9 +115,9 @@ def _wrap(prof: Profile, owner, attr: str, name) -> None:
 def instrument(prof: Profile) -> None:
     one = compare.Evaluator._one
 
-    def counted(self, model, i):
+    def counted(self, model, i, key=None):
         prof.count((compare._model_key(model), i, self.recs[i].rpm))
-        return one(self, model, i)
+        return one(self, model, i, key)
     compare.Evaluator._one = counted
     _wrap(prof, select, "measure_speeds", "speed measurement")
     _wrap(prof, select, "align_zero", "speed measurement")

@@ -16,7 +16,8 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
-from .compare import fitness
+from .compare import Block, fitness
+from .fit import levenberg_marquardt
 
 if TYPE_CHECKING:
     from .fit import Cause, Problem
@@ -29,15 +30,24 @@ MIN_LEVEL = 10.0
 ADOPT_FACTOR = 3.0
 
 
-def record_levels(problem: "Problem", res: dict[int, np.ndarray | None]) -> dict[int, tuple[float, float]]:
+def _blocks_by_record(problem: "Problem") -> dict[int, list[Block]]:
+    """The blocks of each sample-by-sample compared record (records without blocks left out)."""
+    out: dict[int, list[Block]] = {}
+    for b in problem.blocks:
+        if b.rec not in problem.statistical:
+            out.setdefault(b.rec, []).append(b)
+    return out
+
+
+def record_levels(problem: "Problem", res: dict[int, np.ndarray | None],
+                  blocks_of: dict[int, list[Block]] | None = None) -> dict[int, tuple[float, float]]:
     """Each sample-by-sample compared record's residual level over its noise (1 at the floor) and the
     fraction of the record's band-limited RMS that the residual is."""
+    blocks_of = _blocks_by_record(problem) if blocks_of is None else blocks_of
     out: dict[int, tuple[float, float]] = {}
     for i in problem.all_idx:
-        if i in problem.statistical:
-            continue
-        blocks = [b for b in problem.blocks if b.rec == i]
-        if blocks:
+        blocks = blocks_of.get(i)
+        if blocks and i not in problem.statistical:
             f = fitness({i: res.get(i)}, blocks)
             y = math.sqrt(float(np.mean([b.band_power(problem.recs[i].y) for b in blocks])))
             out[i] = (f.level, f.rms / y if y > 0 else math.inf)
@@ -65,7 +75,8 @@ def choose_responses(problem: "Problem", causes: Sequence["Cause"], warn: Any,
     "history", "changed", "level"} (``started_from`` None: from rest; ``history`` "rest", "run-up" or
     "run-down"; ``level``: the record's residual over the noise with the start kept)."""
     ev = problem.ev
-    levels = record_levels(problem, problem.residuals(causes, problem.all_idx))
+    blocks_of = _blocks_by_record(problem)
+    levels = record_levels(problem, problem.residuals(causes, problem.all_idx), blocks_of)
     out: list[dict[str, Any]] = []
     for i in sorted(levels, key=lambda k: -levels[k][0]):
         level, missed = levels[i]
@@ -76,16 +87,19 @@ def choose_responses(problem: "Problem", causes: Sequence["Cause"], warn: Any,
         sources: list[int | None] = [j for j in _sources(problem, i) if j != current and not ev.leads_to(j, i)]
         if current is not None:   # started elsewhere by an earlier choice: rest is a start to try again
             sources = [None] + sources
-        blocks = [b for b in problem.blocks if b.rec == i]
+        blocks = blocks_of[i]
         best: tuple[float, int | None] = (level, current)
+        last = current   # the start whose response the evaluator holds
         for j in sources:
             ev.set_start(i, j)
             lv = fitness(problem.residuals(causes, [i]), blocks).level
+            last = j
             if lv < best[0]:
                 best = (lv, j)
         kept = best[1] if best[0] * ADOPT_FACTOR <= level else current
-        ev.set_start(i, kept)
-        problem.residuals(causes, [i])   # the trials dropped the kept start's cached response: simulated again
+        if kept != last:   # a later trial dropped the kept start's response: simulated again
+            ev.set_start(i, kept)
+            problem.residuals(causes, [i])
         entry = {"file": r.file, "rpm": r.rpm, "torque_Nm": r.torque, "level_before": level,
                  "started_from": None if kept is None else problem.recs[kept].file,
                  "started_from_rpm": None if kept is None else problem.recs[kept].rpm,
@@ -110,8 +124,6 @@ def refit_after_restart(problem: "Problem", causes: Sequence["Cause"], moved: Se
     """The causes refitted jointly on the training records once the start of a training record of
     ``moved`` changed (the selection fitted them against the other response there); kept only if
     the training chi2 goes down. Held-out gains stay those of the selection."""
-    from .fit import levenberg_marquardt
-
     if not causes or not set(moved) & set(problem.train_idx):
         return list(causes)
     before = problem.score(causes, heldout=False).chi2
