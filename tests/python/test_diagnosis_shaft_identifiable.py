@@ -1,4 +1,5 @@
-"""What the data can determine of a shaft mode (no simulation): the statement that a shaft whose upper coupled mode makes no resonance
+"""What the data can determine of a shaft mode (no simulation): the low starts that reach a mode
+below every mesh frequency, the statement that a shaft whose upper coupled mode makes no resonance
 in the band has no measurable open frequency or inertia ratio, and the judge that accepts that
 statement only where the truth's mode is really above the band."""
 from __future__ import annotations
@@ -6,6 +7,7 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 from scipy.optimize import fsolve
@@ -20,6 +22,28 @@ from support.hidden_effects import Case, judge  # noqa: E402
 
 MODEL = gearcore.load_model("chen2014")
 TORQUES = (500.0, 5000.0)
+
+
+def _sig(speeds_rpm, band_hz=6400.0, low_band=(1e4, 300)):
+    recs = [SimpleNamespace(rpm=s, torque=5000.0) for s in speeds_rpm]
+    return SimpleNamespace(recs=recs, model=MODEL, band_limit_hz=band_hz, low_band_excess=lambda fraction: low_band)
+
+
+def test_low_starts_cover_20_hz_to_the_lowest_mesh_frequency():
+    """A factor 2 apart, one in each cell from 20 Hz to the lowest record's mesh frequency (400 rpm x
+    61 teeth = 407 Hz), at the middle ratio and damping: the suite's low modes (55 Hz, 98 Hz) are
+    within 1.2x of one."""
+    low = sc._low_hz(_sig((400.0, 1000.0, 2800.0)))
+    assert low == pytest.approx([28.28, 56.57, 113.14, 226.27], rel=1e-3)
+    assert all(20.0 <= f < 400.0 * 61 / 60 for f in low)
+    for truth in (54.96, 97.92):
+        assert min(abs(math.log(f / truth)) for f in low) < math.log(1.2)
+    # faster records: the cells end lower than their lowest mesh line
+    assert max(sc._low_hz(_sig((1500.0, 2500.0)))) < 1500.0 * 61 / 60
+    assert sc._low_hz(_sig((10.0,))) == []   # mesh line below 20 Hz: no cell
+    # the low band at the noise (300 bins: 1-sigma 35, the excess below 25 + 3 sigma): no low start
+    assert sc._low_hz(_sig((400.0, 1000.0), low_band=(120.0, 300))) == []
+    assert len(sc._low_hz(_sig((400.0, 1000.0), low_band=(140.0, 300)))) == 4
 
 
 def test_undetermined_where_the_upper_mode_makes_no_resonance_in_the_band():

@@ -55,7 +55,8 @@ def test_starts_sit_where_a_predicted_line_is_amplified():
     rec = SimpleNamespace(y=y, fs=fs, band_hz=(10.0, 6400.0), torque=5000.0, rpm=1000.0,
                           noise=NoiseFloor(np.array([1.0, 1e4]), np.array([1e-14, 1e-14]), "revolution_difference"))
     sig = SimpleNamespace(recs=[rec], residuals=[y - pred], model=MODEL, band_limit_hz=6400.0,
-                          resonance_hz=lambda lo, hi: 900.0)
+                          resonance_hz=lambda lo, hi: 900.0,
+                          low_band_excess=lambda fraction: (0.0, 1))   # the low band at the noise: no low start
     lines = sc._amplified_lines(sig)
     assert len(lines) == 1 and lines[0][0] == pytest.approx(1600.0, rel=2e-3)
     starts = sc.SPEC.starts(sig)

@@ -171,6 +171,9 @@ class EffectSpec:
     #: (nominal model, fitted params, band limit Hz, loads N m) -> {parameter: why} of the fitted
     #: parameters the data cannot determine (said as not identifiable; the values stay)
     undetermined: Callable[["Model", Mapping[str, Any], float, Sequence[float]], dict[str, str]] | None = None
+    #: (fit.Problem, the causes before it, the fitted cause) -> whether the data show it where only
+    #: this effect can act; a fit that does not is a stand-in and is not named (None: always)
+    shows: Callable[[Any, Sequence[Any], Any], bool] | None = None
 
     @property
     def side(self) -> str:

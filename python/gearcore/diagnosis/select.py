@@ -265,6 +265,8 @@ class _Run:
             c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items()}
             if not _determined(c):
                 continue  # its fit cannot bound what makes it this effect: a stand-in (EffectSpec.determined)
+            if c.spec.shows is not None and not c.spec.shows(self.p, causes, c):
+                continue  # nor where only it can act (EffectSpec.shows): a stand-in
             c.heldout_gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
             c.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
             fits.append((held, train, c))

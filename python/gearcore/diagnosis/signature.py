@@ -174,6 +174,25 @@ class Signature:
         shift = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
         return float(axis[k] + shift * step), float(b)
 
+    def low_band_excess(self, mesh_fraction: float, f_lo: float = 20.0) -> tuple[float, int]:
+        """(chi2 over what the noise would give, bins) of the training residuals on their bins from
+        ``f_lo`` Hz to ``mesh_fraction`` of each record's mesh frequency (Hann periodograms over the
+        noise floor, 2 a bin from noise, whose sum's 1-sigma is 2 sqrt(bins)): how much there is
+        below the mesh lines for a cause to explain."""
+        z1 = self.teeth("pinion")
+        excess, bins = 0.0, 0
+        for r, res in zip(self.recs, self.residuals):
+            if r.noise is None:
+                continue
+            w = np.hanning(res.size)
+            f = np.fft.rfftfreq(res.size, 1.0 / r.fs)
+            ok = (f >= max(f_lo, r.band_hz[0])) & (f < min(mesh_fraction * z1 * r.rpm / 60.0, r.band_hz[1]))
+            if ok.any():
+                X = np.fft.rfft((res - res.mean()) * w)[ok]
+                excess += float(np.sum(2.0 * (np.abs(X) ** 2 / (r.noise.at(f[ok]) * np.sum(w * w)) - 1.0)))
+                bins += int(ok.sum())
+        return excess, bins
+
     def resonance_hz(self, f_lo: float, f_hi: float) -> float | None:
         """Where in frequency (Hz, 1/6-octave bins) the training residuals hold most energy over the
         noise: the frequency of a resonance the model lacks."""
