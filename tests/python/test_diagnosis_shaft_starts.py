@@ -101,3 +101,39 @@ def test_the_best_two_screened_starts_are_fitted_and_the_better_fit_kept(monkeyp
     run.alternates = {sc.SPEC.name: []}
     run.fit_candidate([], screened)
     assert len(calls) == 1
+
+
+def test_a_low_start_in_a_fitted_slot_brings_the_best_in_band_start_too(monkeypatch):
+    """A start below every mesh line that screens among the fitted ones (EffectSpec.gated_start)
+    takes a slot an in-band mode needs: the best in-band start after them is fitted as well (the
+    CI's hysteretic 900 Hz shaft is fitted from 936 Hz / 3.0); without one, the slots are as
+    before. The fits come back least training chi2 first, so that a low fit the gate refuses gives
+    way to the next (select._Run.step). No simulation."""
+    from gearcore.diagnosis import select
+    from gearcore.diagnosis.fit import Cause
+
+    model = gearcore.load_model("chen2014")
+    problem = SimpleNamespace(model=model, recs=[SimpleNamespace(rpm=r) for r in (700.0, 1300.0, 1900.0)],
+                              train_idx=[0, 1], train_blocks=[])
+    low = Cause(sc.SPEC, {"frequency_hz": 113.1, "inertia_ratio": 2.0, "damping_ratio": 0.05})
+    a = Cause(sc.SPEC, {"frequency_hz": 1513.2, "inertia_ratio": 0.7, "damping_ratio": 0.02})
+    b = Cause(sc.SPEC, {"frequency_hz": 935.7, "inertia_ratio": 3.0, "damping_ratio": 0.02})
+    c = Cause(sc.SPEC, {"frequency_hz": 2421.1, "inertia_ratio": 0.7, "damping_ratio": 0.02})
+    assert sc.SPEC.gated_start is sc.low_start
+    assert sc.low_start(problem, low.params) and not any(sc.low_start(problem, s.params) for s in (a, b, c))
+    run = select._Run(problem, [sc.SPEC], None)
+    assert run._alternates(sc.SPEC, [a, low, b, c]) == [low, b]
+    assert run._alternates(sc.SPEC, [low, a, b, c]) == [a, b]
+    assert run._alternates(sc.SPEC, [a, b, low, c]) == [b]   # no low start fitted: as before
+    assert run._alternates(sc.SPEC, [a, low]) == [low]        # no in-band start left to add
+
+    chis = {113.1: 1e6, 1513.2: 3e6, 935.7: 2e6}
+
+    def fake_fit(problem, fixed, free, idx, blocks, max_iter=8, coarse_idx=None, **_):
+        return [free[0]], chis[free[0].params["frequency_hz"]], {}
+
+    monkeypatch.setattr(select, "levenberg_marquardt", fake_fit)
+    run.alternates = {sc.SPEC.name: run._alternates(sc.SPEC, [a, low, b])}
+    fits = run.fit_candidate_all([], a)
+    assert [f[0].params["frequency_hz"] for f, _ in fits] == [113.1, 935.7, 1513.2]
+    assert run.fit_candidate([], a)[0][0].params["frequency_hz"] == 113.1

@@ -174,6 +174,10 @@ class EffectSpec:
     #: (fit.Problem, the causes before it, the fitted cause) -> whether the data show it where only
     #: this effect can act; a fit that does not is a stand-in and is not named (None: always)
     shows: Callable[[Any, Sequence[Any], Any], bool] | None = None
+    #: (fit.Problem, start params) -> whether a start's fit is one ``shows`` may refuse; where such a
+    #: start takes one of the ``fit_starts`` slots, the best screened start that is not one is fitted
+    #: as well, and a refused fit gives way to the next best fit (None: no such starts)
+    gated_start: Callable[[Any, Mapping[str, Any]], bool] | None = None
 
     @property
     def side(self) -> str:

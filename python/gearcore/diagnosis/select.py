@@ -130,12 +130,23 @@ class _Run:
             scored += [(chi, c) for chi, c, _ in found]
         scored.sort(key=lambda t: t[0])
         self.scored = scored
-        self.alternates = {s.name: [c for _, c in scored if c.name == s.name][1:s.fit_starts] for s in self.specs}
+        self.alternates = {s.name: self._alternates(s, [c for _, c in scored if c.name == s.name]) for s in self.specs}
         best: dict[str, tuple[float, Cause]] = {}
         for chi, c in scored:
             if c.name not in best or chi < best[c.name][0]:
                 best[c.name] = (chi, c)
         return sorted(best.values(), key=lambda t: t[0])
+
+    def _alternates(self, s: EffectSpec, starts: Sequence[Cause]) -> list[Cause]:
+        """The screened starts fitted after the best (``starts``: the effect's, best first): the
+        next ``fit_starts - 1``, and where one of those fitted may be refused by the effect's gate
+        (EffectSpec.gated_start), the best that cannot be as well."""
+        alts = list(starts[1:s.fit_starts])
+        if s.gated_start is not None and any(s.gated_start(self.p, c.params) for c in starts[:s.fit_starts]):
+            extra = next((c for c in starts[s.fit_starts:] if not s.gated_start(self.p, c.params)), None)
+            if extra is not None:
+                alts.append(extra)
+        return alts
 
     def _score_starts(self, causes: Sequence[Cause], subset: Sequence[int], base_res: dict, blocks: Sequence,
                       r0: np.ndarray, starts: Sequence[Cause], nominal: float | None) -> list[tuple[float, Cause, float]]:
@@ -250,23 +261,30 @@ class _Run:
         for cand in todo:
             self.stage(f"fitting {cand.name}")
             reach = give_up if _is_calibration(cand.spec) else min(give_up, race * share)  # (a pair may need a calibration's fit)
-            fitted, unc = self.fit_candidate(causes, cand, reach if math.isfinite(reach) else None)
-            if not fitted:
-                continue  # no start got below the chi2 without it: it would fail the acceptance
-            c = fitted[0]
-            if c.spec.low_band:
-                c, unc_low = self.low_band_refit(causes, c)
-                unc.update(unc_low)
-            # (a cause's model is built from its canonical form: scored before or after, one response)
-            held = self.p.score(causes + [c], heldout=True)
-            train = self.p.score(causes + [c], heldout=False)
-            if c.spec.canonical:
-                c.params = c.spec.canonical(self.p.model, c.params)
-            c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items()}
-            if not _determined(c):
-                continue  # its fit cannot bound what makes it this effect: a stand-in (EffectSpec.determined)
-            if c.spec.shows is not None and not c.spec.shows(self.p, causes, c):
-                continue  # nor where only it can act (EffectSpec.shows): a stand-in
+            c = None
+            # (none when no start got below the chi2 without it: it would fail the acceptance)
+            for fitted, unc in self.fit_candidate_all(causes, cand, reach if math.isfinite(reach) else None):
+                f = fitted[0]
+                if f.spec.low_band:
+                    f, unc_low = self.low_band_refit(causes, f)
+                    unc.update(unc_low)
+                # (a cause's model is built from its canonical form: scored before or after, one response)
+                held = self.p.score(causes + [f], heldout=True)
+                train = self.p.score(causes + [f], heldout=False)
+                if f.spec.canonical:
+                    f.params = f.spec.canonical(self.p.model, f.params)
+                f.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items()}
+                # a stand-in: its fit cannot bound what makes it this effect (EffectSpec.determined),
+                # or it does not show where only it can act (EffectSpec.shows)
+                if _determined(f) and (f.spec.shows is None or f.spec.shows(self.p, causes, f)):
+                    c = f
+                    break
+                if f.spec.gated_start is None or not f.spec.gated_start(self.p, f.params):
+                    break
+                # a refused fit of the kind the gate judges (a shaft mode below every mesh line) gives
+                # way to the effect's next best fit, from another start
+            if c is None:
+                continue
             c.heldout_gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
             c.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
             fits.append((held, train, c))
@@ -298,17 +316,23 @@ class _Run:
         when no start can get below ``give_up``, a chi2 on the records the fits iterate on
         (levenberg_marquardt's give_up; step passes that of ``causes`` alone, where such a fit
         removes nothing and would fail the acceptance, or less: RACE_BEHIND)."""
+        fits = self.fit_candidate_all(causes, cand, give_up)
+        return fits[0] if fits else ([], {})
+
+    def fit_candidate_all(self, causes: Sequence[Cause], cand: Cause,
+                          give_up: float | None = None) -> list[tuple[list[Cause], dict[str, float]]]:
+        """fit_candidate's fits from every start that did not give up, least training chi2 first."""
         coarse = self.coarse_idx(causes)
-        best: tuple[float, list[Cause], dict[str, float]] | None = None
-        for start in [cand] + self.alternates.get(cand.name, []):
+        out: list[tuple[float, int, list[Cause], dict[str, float]]] = []
+        for n, start in enumerate([cand] + self.alternates.get(cand.name, [])):
             fitted, chi, unc = levenberg_marquardt(self.p, causes, [start], self.p.train_idx, self.p.train_blocks,
                                                    max_iter=cand.spec.fit_iterations, coarse_idx=coarse,
                                                    give_up=give_up)
             if give_up is not None and not math.isfinite(chi):
                 continue   # gave up
-            if best is None or chi < best[0]:
-                best = (chi, fitted, unc)
-        return (best[1], best[2]) if best is not None else ([], {})
+            out.append((chi, n, fitted, unc))
+        out.sort(key=lambda t: (t[0] if t[0] == t[0] else math.inf, t[1]))   # (ties: the earlier start, as before)
+        return [(fitted, unc) for _, _, fitted, unc in out]
 
     def off_nominal(self, sig: Signature, c: Cause) -> bool:
         """Whether a one-parameter calibration moved from its nominal by at least NOMINAL_RESOLUTION

@@ -58,7 +58,7 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
     a few % off the mode, and narrow from there); then a log grid of open frequencies from 20 Hz to
     the band limit (steps of 1.6x) at ratios 0.7 and 3, the GRID_FREQUENCIES nearest where the
     residual's energy concentrates, at the model's default damping (an amplified line may be
-    another cause's)."""
+    another cause's); last, the modes below every mesh line (_low_hz)."""
     hi = sig.band_limit_hz
     lines = _amplified_lines(sig, 8)
     from_lines = [fr for a, b in _pairs(lines) for fr in _open_hz_for_modes(sig.model, a[0], b[0],
@@ -70,8 +70,10 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
     grid = sorted(grid, key=lambda f: abs(math.log(f / peak)))[:GRID_FREQUENCIES]
     out = [{"frequency_hz": float(f), "inertia_ratio": float(r), "damping_ratio": START_DAMPING}
            for f, r in _unique(from_lines)[:LINE_STARTS] if 20.0 <= f <= 4.0 * hi]
-    out += [{"frequency_hz": f, "inertia_ratio": LOW_RATIO, "damping_ratio": LOW_DAMPING} for f in _low_hz(sig)]
-    return out + [{"frequency_hz": float(f), "inertia_ratio": r, "damping_ratio": GRID_DAMPING} for f in grid for r in (0.7, 3.0)]
+    out += [{"frequency_hz": float(f), "inertia_ratio": r, "damping_ratio": GRID_DAMPING} for f in grid for r in (0.7, 3.0)]
+    # the low starts last: before the grid they pushed its starts past max_starts (the CI's
+    # hysteretic 900 Hz shaft lost its 936 Hz / 3.0 start, the one its fit comes from)
+    return out + [{"frequency_hz": f, "inertia_ratio": LOW_RATIO, "damping_ratio": LOW_DAMPING} for f in _low_hz(sig)]
 
 
 def _low_hz(sig: Any) -> list[float]:
@@ -129,6 +131,16 @@ def low_band_gain(problem: Any, causes: Sequence[Any], c: Any, heldout: bool = F
     return before, after, bins
 
 
+def _lowest_mesh_hz(problem: Any) -> float:
+    """The records' lowest mesh frequency (Hz)."""
+    return min(r.rpm for r in problem.recs) / 60.0 * int(problem.model["gear.teeth"][0])
+
+
+def low_start(problem: Any, p: Mapping[str, Any]) -> bool:
+    """Whether a start (params) is a mode below every mesh line, one shows_low_mode may refuse."""
+    return is_low_mode(problem.model, p, _lowest_mesh_hz(problem))
+
+
 def shows_low_mode(problem: Any, causes: Sequence[Any], c: Any) -> bool:
     """Whether a fitted shaft ``c`` (a fit.Cause, beside ``causes``) shows itself where only a shaft
     can: always for a mode that mesh lines pass through; for a mode below every mesh line (its lower
@@ -147,9 +159,7 @@ def shows_low_mode(problem: Any, causes: Sequence[Any], c: Any) -> bool:
     low band at the noise; suite case #27's 95 Hz / 2.0 shaft beside a fault window the fit cannot
     shape took 4.1e6, 1.0e4 of it in a low band at 287 x the noise per degree of freedom, 7200
     needed.)"""
-    z1 = int(problem.model["gear.teeth"][0])
-    lowest_mesh_hz = min(r.rpm for r in problem.recs) / 60.0 * z1
-    if not is_low_mode(problem.model, c.params, lowest_mesh_hz):
+    if not low_start(problem, c.params):
         return True
     if float(c.params["inertia_ratio"]) < LOW_MODE_MIN_RATIO:
         return False   # a small inertia tuned below the mesh lines: an absorber, not a drive motor on a shaft
@@ -362,6 +372,9 @@ SPEC = EffectSpec(
     # test as a third cause)
     determined=("inertia_ratio",),
     shows=shows_low_mode,
+    # a low start that screens among the best two takes a slot a mode in the band needs (the CI's
+    # hysteretic 900 Hz shaft: its low fit refused, the in-band start unfitted, 'unexplained')
+    gated_start=low_start,
     undetermined=undetermined,
     # the best two screened starts fitted: the screening's best is often a start at the right
     # frequency and the wrong ratio (suite case #16, shaft 775 Hz / 2.28: from 936 Hz / 0.7 the fit
