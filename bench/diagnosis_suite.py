@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 import gearcore
+from gearcore.synth import HISTORIES
 from gearcore.io_atomic import write_text_atomic
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
@@ -130,7 +131,7 @@ def main(argv=None) -> int:
     ap.add_argument("--only", default=None, help="run only these case indices, e.g. 0-9,20")
     ap.add_argument("--hysteretic-shaft", action="store_true",
                     help="drawn shaft modes damped by a loss factor (per-record viscous equivalent), not viscously")
-    ap.add_argument("--history", default="rest", choices=("rest", "run-up", "run-down"),
+    ap.add_argument("--history", default="rest", choices=HISTORIES,
                     help="how the rig reaches each point: from rest (default), or running up / down through the "
                          "speeds at each torque (synth's history; the same draws otherwise)")
     ap.add_argument("--quick", action="store_true", help="small sets (3 speeds at 5000 N m) instead of 18 points")

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from diagnosis_cases import diagnosis_problem, make_set
-from gearcore.diagnosis import calibrate, select
+from gearcore.diagnosis import calibrate
 from gearcore.diagnosis.registry import spec
 
 SMOOTHED = {"mesh.stiffness_wave": "smoothed", "mesh.transition_mesh_periods": 0.158}
@@ -43,7 +43,7 @@ def test_screen_records_hold_one_record_a_load_first():
 @pytest.mark.parametrize("smoothed", [False, True], ids=["rig", "smoothed_wave"])
 def test_exponent_scans_across_the_loads(tmp_path, smoothed):
     """n = 1.33 (preset 1.5) through the rig chain, at 1900 rpm and both loads: the exponent's scan
-    over the screen's records finds n within 0.02 and leaves a fiftieth of the stiffness scan's chi2.
+    over both loads' records (what screen_records keeps, above) finds n within 0.02 and leaves a fiftieth of the stiffness scan's chi2.
     Beside a smoothed stiffness wave a k0 scale leaves less than any single n (what suite case #71
     step 0 found): no one calibration is the answer there, and the exponent is found only with
     the stiffness and the damping refitted beside it (calibrate.completion; suite case #71)."""
@@ -51,15 +51,13 @@ def test_exponent_scans_across_the_loads(tmp_path, smoothed):
                     speeds=(1900.0,), torques=(500.0, 5000.0))
     p = diagnosis_problem(path, with_nominal=False)
     try:
-        res = p.residuals([], p.all_idx)
-        idx = calibrate.screen_records(p, res, 2) if len(p.train_idx) > 1 else list(p.all_idx)
-        idx = sorted(set(idx) | set(p.all_idx))      # both records, whatever the held-out split
+        idx = list(p.all_idx)   # one record a load, whatever the held-out split
         blocks = [b for b in p.blocks if b.rec in idx]
         scans = {name: calibrate.scan_start(p, [], spec(name), idx, blocks)
                  for name in ("mesh_stiffness", "contact_exponent")}
     finally:
         p.ev.close()
-    assert {p.recs[i].torque for i in idx} == {500.0, 5000.0}
+    assert sorted(p.recs[i].torque for i in idx) == [500.0, 5000.0]
     k0_left, n_left = scans["mesh_stiffness"][0], scans["contact_exponent"][0]
     if not smoothed:
         assert n_left < k0_left / 50.0

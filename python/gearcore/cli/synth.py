@@ -9,7 +9,7 @@ from typing import Any
 
 from ..io_atomic import write_text_atomic
 from ..model import load_model
-from ..synth import Cause, SensorChain, parse_cause, synth, write_synth
+from ..synth import HISTORIES, Cause, SensorChain, parse_cause, synth, write_synth
 from ._args import CliError, add_model_arguments, number, output_file, output_folder, overrides, parse_range, positive_int
 
 
@@ -92,7 +92,7 @@ def register(sub: Any) -> None:
                    help="anti-alias filter (default zero_phase)")
     p.add_argument("--fs", type=number, default=25600.0, help="sample rate, Hz")
     p.add_argument("--revolutions", type=positive_int, default=2)
-    p.add_argument("--history", default="rest", choices=("rest", "run-up", "run-down"),
+    p.add_argument("--history", default="rest", choices=HISTORIES,
                    help="how the rig reaches each point: from rest (default), or at each torque running up / down "
                         "through the speeds, each point started from the state the last one ended in")
     p.add_argument("--seed", type=int, default=1)

@@ -19,7 +19,7 @@ import numpy as np
 
 from .compare import Block
 from .effects._calibration import SCAN_STEPS
-from .fit import Cause, Problem, whitened_vector
+from .fit import Cause, Problem, levenberg_marquardt, uncertainty_of, whitened_vector
 from .registry import EffectSpec
 from .signature import Signature
 
@@ -146,7 +146,6 @@ def completion(run, causes: Sequence[Cause]) -> list[Cause] | None:
     the best is accepted by the step's rules against ``causes`` (held-out chi2 and gain, BIC for one
     parameter) when the new calibration is off its nominal. Returned: the found calibrations at
     their new values and the new one last (they replace their namesakes in ``causes``)."""
-    from .fit import levenberg_marquardt
     from . import select as sel   # (imported here: select imports this module)
 
     found = [c for c in causes if scanned(c.spec)]
@@ -190,7 +189,7 @@ def completion(run, causes: Sequence[Cause]) -> list[Cause] | None:
     new.heldout_gain = gain
     new.fit_gain = 1.0 - train.rms / train_base.rms if train_base.rms > 0 else 0.0
     for c in fitted:
-        c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items() if k.startswith(c.name + ".")}
+        c.uncertainty = uncertainty_of(c, unc)
     return fitted
 
 
@@ -239,7 +238,6 @@ def _pair(run, causes: Sequence[Cause], firsts: Sequence, baseline: list[Cause],
     chi2 on the screening records, when given), accepted against ``baseline`` by the step's rules
     (held-out chi2 and gain, BIC for the pair's extra parameters); its gains are reported against
     ``causes``."""
-    from .fit import levenberg_marquardt
     from .registry import spec as spec_of
     from . import select as sel   # (imported here: select imports this module)
 
@@ -279,5 +277,5 @@ def _pair(run, causes: Sequence[Cause], firsts: Sequence, baseline: list[Cause],
     for c in pair:
         c.heldout_gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
         c.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
-        c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items() if k.startswith(c.name + ".")}
+        c.uncertainty = uncertainty_of(c, unc)
     return pair

@@ -469,6 +469,11 @@ class _Fit:
         return J
 
 
+def uncertainty_of(c: Cause, unc: dict[str, float]) -> dict[str, float]:
+    """``c``'s own 1-sigma uncertainties from a joint fit's ``unc`` (keys "effect.parameter")."""
+    return {k.split(".", 1)[1]: v for k, v in unc.items() if k.startswith(c.name + ".")}
+
+
 def levenberg_marquardt(problem: Problem, fixed: Sequence[Cause], free: Sequence[Cause], idx: Sequence[int],
                         blocks: Sequence[Block], max_iter: int = 8,
                         coarse_idx: Sequence[int] | None = None,

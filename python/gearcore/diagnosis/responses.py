@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 import numpy as np
 
 from .compare import Block, fitness
-from .fit import levenberg_marquardt
+from .fit import levenberg_marquardt, uncertainty_of
 
 if TYPE_CHECKING:
     from .fit import Cause, Problem
@@ -133,5 +133,5 @@ def refit_after_restart(problem: "Problem", causes: Sequence["Cause"], moved: Se
         return list(causes)
     for c, old in zip(fitted, causes):
         c.heldout_gain, c.fit_gain = old.heldout_gain, old.fit_gain
-        c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items() if k.startswith(c.name + ".")}
+        c.uncertainty = uncertainty_of(c, unc)
     return fitted

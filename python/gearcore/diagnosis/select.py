@@ -23,7 +23,7 @@ from ..simulate import SolverError
 from . import calibrate
 from .compare import (Evaluator, Fitness, align_zero, fitness, make_blocks, measure_speeds, prepare, reweight,
                       strongest_line, whiteness)
-from .fit import Cause, Problem, below_mesh_order, levenberg_marquardt, whitened_vector
+from .fit import Cause, Problem, below_mesh_order, levenberg_marquardt, uncertainty_of, whitened_vector
 from .registry import EffectSpec, choose_names, spec
 from .responses import choose_responses, refit_after_restart
 from .result import Diagnosis, StepRecord, params_text
@@ -449,7 +449,7 @@ class _Run:
                         unc.update(unc_low)
                 for c, g in zip(causes, gains):
                     c.heldout_gain = g
-                    c.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items() if k.startswith(c.name + ".")}
+                    c.uncertainty = uncertainty_of(c, unc)
                 if not self.holds_its_own(causes):
                     causes = before
                     self.stage_residuals = {k: r for k, r in self.stage_residuals.items() if k <= len(causes)}
@@ -922,7 +922,7 @@ def diagnose(measurement: MeasurementSet | str | Path, model: Model | str | None
         run = _Run(problem, [spec(n) for n in names], progress)
         run.warnings = warnings
         causes = run.select()
-        # a record on another periodic response than the one reached from rest: started where the rig came from
+        # again with the causes found; a training record started elsewhere then has its causes refitted
         before = dict(problem.ev.start_from)
         run.responses = responses + [dict(e, stage="causes") for e in
                                      (choose_responses(problem, causes, run.warnings.append) if causes else [])]

@@ -105,7 +105,7 @@ def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: s
         for i in order:   # the rig goes on from where the last point left it
             point, end = one(i, state)
             out.append((i, point))
-            state = end if history != "rest" else None
+            state = end
         return out
 
     if history == "rest":
