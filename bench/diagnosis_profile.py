@@ -270,6 +270,42 @@ def compare_runs(before: Path, after: Path) -> str:
     return "\n".join(out)
 
 
+def sensitivity_bound(base: Path, exact: Path) -> str:
+    """What forward sensitivities could save at most, from two --suite --jsonl runs of the same cases:
+    ``base`` the diagnosis as it is, ``exact`` the same with GC_EXACT_JACOBIAN=1
+    (bench/experiments/session8_exact_jacobian.patch: a fresh finite-difference Jacobian at every
+    accepted LM point, no Broyden update, no reuse). A sensitivity run gives the residuals and their
+    exact Jacobian in one simulation, so the exact run's simulations less its FD Jacobians' are what
+    an LM fit on sensitivities would need; the CPU of each such run grows with its parameters."""
+    rows = {}
+    for tag, path in (("base", base), ("exact", exact)):
+        for line in path.read_text().splitlines():
+            if line.strip():
+                d = json.loads(line)
+                rows.setdefault(d["k"], {})[tag] = d
+    ks = [k for k in rows if len(rows[k]) == 2]
+    fd = lambda d: sum(st["simulations"] for st in d["stages"] if "FD Jacobian" in st["stage"])
+    out = ["| case | kind | found (base / exact) | judge (base / exact) | base sims per point (FD Jacobians) | "
+           "exact-Jacobian run (FD Jacobians) | on sensitivities, at most | change |", "|---|---|---|---|---|---|---|---|"]
+    tot_b = tot_s = 0
+    per_b, per_s = [], []
+    for k in ks:
+        b, e = rows[k]["base"], rows[k]["exact"]
+        n = b["points"]
+        sens = e["simulations"] - fd(e)
+        tot_b, tot_s = tot_b + b["simulations"], tot_s + sens
+        per_b.append(b["simulations"] / n)
+        per_s.append(sens / n)
+        verdict = lambda d: "ok" if d["ok"] else "FAIL"
+        out.append(f"| {k} | {b['kind']} | {b['found']} / {e['found']} | {verdict(b)} / {verdict(e)} | "
+                   f"{b['simulations'] / n:.1f} ({fd(b) / n:.1f}) | {e['simulations'] / n:.1f} ({fd(e) / n:.1f}) | "
+                   f"{sens / n:.1f} | {100 * (sens / b['simulations'] - 1):+.0f} % |")
+    pts = sum(rows[k]["base"]["points"] for k in ks)
+    out.append(f"| **all** | | | | **{tot_b / pts:.2f}** | | **{tot_s / pts:.2f}** | **{100 * (tot_s / tot_b - 1):+.0f} %** |")
+    out.append(f"| median of the cases | | | | {float(np.median(per_b)):.1f} | | {float(np.median(per_s)):.1f} | |")
+    return "\n".join(out)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", type=Path)
@@ -282,7 +318,12 @@ def main() -> None:
     ap.add_argument("--jsonl", type=Path, help="with --suite: append one row per case here")
     ap.add_argument("--compare", nargs=2, type=Path, metavar=("BEFORE", "AFTER"),
                     help="print the tables of two --suite --jsonl runs (no diagnosis)")
+    ap.add_argument("--sensitivity-bound", nargs=2, type=Path, metavar=("BASE", "EXACT"),
+                    help="print what forward sensitivities could save at most (sensitivity_bound; no diagnosis)")
     args = ap.parse_args()
+    if args.sensitivity_bound:
+        print(sensitivity_bound(*args.sensitivity_bound))
+        return
     if args.compare:
         print(compare_runs(*args.compare))
         return
