@@ -11,7 +11,7 @@ import pytest
 from scipy.signal import lfilter
 
 import gearcore
-from gearcore.diagnosis.compare import Record, measure_speed
+from gearcore.diagnosis.compare import Evaluator, Record, measure_speed, measure_speeds, mesh_line_speed
 from gearcore.diagnosis.effects import effect_overrides, parse_effect, with_effect
 from gearcore.diagnosis.registry import catalogue, registry, spec
 from gearcore.diagnosis.result import clean
@@ -71,6 +71,46 @@ def test_speed_measured_from_the_record(error):
     rec = Record("r.csv", RPM, RPM, 1.0, t, y - y.mean(), FS, (10.0, FS / 4))
     rpm = measure_speed(rec, np.zeros(4), np.zeros(4))
     assert rpm / true_rpm - 1 == pytest.approx(0.0, abs=1e-6)
+
+
+def _record(error: float, seed: int = 1) -> tuple[Record, float]:
+    rng = np.random.default_rng(seed)
+    true_rpm = RPM * (1 + error)
+    t = np.arange(int(2.2 * 60 / true_rpm * FS)) / FS
+    th = 2 * np.pi * true_rpm / 60.0 * t
+    pulse = 2e-6 * np.exp(-((np.mod(th, 2 * np.pi) - 2.0) / 0.05) ** 2)
+    y = _lines(t, true_rpm) + pulse + rng.normal(0, 2e-7, t.size)
+    return Record("r.csv", RPM, RPM, 1.0, t, y - y.mean(), FS, (10.0, FS / 4)), true_rpm
+
+
+@pytest.mark.parametrize("error", [2e-2, -4.5e-2, 8e-2, 9e-3])
+def test_speed_far_off_the_manifest_found_from_the_mesh_lines(error):
+    """A speed beyond the periodicity's 1 % (a motor's slip, a set point in the manifest): the mesh
+    lines (61 teeth, 3e-6 rad beside a 1x line of 8e-4) find it to 1.5e-4, the periodicity refines it
+    to 5e-6 (this record's noise allows 0.5-3e-6 at any error, 5e-4 included). Without the teeth, the
+    search stays within 1 % of the manifest and misses it."""
+    rec, true_rpm = _record(error)
+    assert mesh_line_speed(rec, 61) / true_rpm - 1 == pytest.approx(0.0, abs=1.5e-4)
+    assert measure_speed(rec, np.zeros(4), np.zeros(4), teeth=61) / true_rpm - 1 == pytest.approx(0.0, abs=5e-6)
+    if abs(error) > 0.011:
+        assert abs(measure_speed(rec, np.zeros(4), np.zeros(4)) / true_rpm - 1) > 1e-3
+
+
+def test_speed_off_the_manifest_is_said():
+    """measure_speeds names a record whose speed is more than 1 % off its manifest's, and not one
+    0.3 % off (no simulation: both records hold more than 1.2 revolutions)."""
+    model = gearcore.load_model("chen2014")
+    far, _ = _record(3e-2)
+    near, _ = _record(3e-3, seed=2)
+    near.file = "near.csv"
+    warnings: list[str] = []
+    ev = Evaluator([far, near], 1)
+    try:
+        measure_speeds([far, near], model, ev, warnings.append)
+    finally:
+        ev.close()
+    assert ev.calls == 0
+    assert len(warnings) == 1 and warnings[0].startswith("r.csv: the record runs at 1236 rpm, +3.00 % off")
 
 
 def test_registry_is_the_catalogue():

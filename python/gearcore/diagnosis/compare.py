@@ -27,7 +27,9 @@ from scipy.special import gammaincc, gammaln, logsumexp
 from ..simulate import SolverError, simulate
 
 BAND_FRACTION = 0.25      # compare below 0.25 fs, where a rig's anti-alias filter is flat
-SPEED_SEARCH = 0.01       # the measured speed is searched within 1 % of the manifest's
+SPEED_SEARCH = 0.01       # the measured speed is refined within 1 % of a first estimate ...
+SPEED_MESH_SEARCH = 0.1   # ... read from the mesh lines within 10 % of the manifest's (a motor's slip, a set point)
+SPEED_OWN_WINDOW = 0.008  # a first estimate this close to the manifest's leaves the refinement centred there
 OVERSAMPLE = 2            # simulations sampled at 2 fs, then band-limited and interpolated
 TAPER = 0.2               # Tukey taper of each block before its spectrum
 
@@ -142,10 +144,39 @@ def _scan(cost: Callable[[float], float], centre: float, span: float, step: floa
     return float(minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": tol}).x)
 
 
-def measure_speed(rec: "Record", angle_rad: np.ndarray, nominal: np.ndarray) -> float:
-    """The pinion speed (rpm) of a record, within 1 % of the manifest's speed.
+def mesh_line_speed(rec: "Record", teeth: int) -> float | None:
+    """The pinion speed (rpm) within SPEED_MESH_SEARCH of the manifest's at which the record's mesh
+    lines (orders z1, 2 z1, 3 z1 inside the band) carry the most power, read off an 8-fold
+    zero-padded spectrum of the Hann-windowed record; None when no mesh line is in the band.
 
-    With more than 1.2 revolutions: the revolution period T that makes the record most periodic,
+    The revolution's own periodicity (measure_speed) cannot tell the speed from one a mesh period
+    off (1/z1, 1.6 % on 61 teeth): where the mesh lines dominate, the record repeats nearly as well
+    after either. The mesh lines can: they are a gear pair's strongest, and at a wrong speed all of
+    them miss their frequencies at once."""
+    f1 = rec.rpm_nominal
+    hi = rec.band_hz[1] / (1.0 + SPEED_MESH_SEARCH)
+    orders = [k * teeth for k in (1, 2, 3) if k * teeth * f1 / 60.0 <= hi]
+    if not orders:
+        return None
+    y = rec.y - rec.y.mean()
+    n = y.size
+    pad = 8 * (1 << int(math.ceil(math.log2(n))))
+    power = np.abs(np.fft.rfft(y * np.hanning(n), pad)) ** 2
+    df = rec.fs / pad
+    duration = n / rec.fs
+    step = 60.0 / (8.0 * orders[-1] * duration)          # an eighth of the highest line's peak width
+    grid = np.arange(f1 * (1 - SPEED_MESH_SEARCH), f1 * (1 + SPEED_MESH_SEARCH) + step, step)
+    comb = sum(np.interp(o * grid / 60.0 / df, np.arange(power.size), power) for o in orders)
+    return float(grid[int(np.argmax(comb))])
+
+
+def measure_speed(rec: "Record", angle_rad: np.ndarray, nominal: np.ndarray, teeth: int | None = None) -> float:
+    """The pinion speed (rpm) of a record: with ``teeth`` (z1), within SPEED_MESH_SEARCH (10 %) of
+    the manifest's speed, first from the mesh lines (:func:`mesh_line_speed`), then refined within
+    SPEED_SEARCH (1 %) of that (of the manifest's speed where the two are within SPEED_OWN_WINDOW);
+    without, within 1 % of the manifest's.
+
+    The refinement, with more than 1.2 revolutions: the revolution period T that makes the record most periodic,
     min sum (y(t + T) − y(t))^2 — every synchronous component counts, whatever the model says, so
     that an unmodelled synchronous effect (a tooth fault) cannot bias it. Shorter records: the
     speed at which the nominal response, as a function of the pinion angle, best fits the record."""
@@ -167,7 +198,11 @@ def measure_speed(rec: "Record", angle_rad: np.ndarray, nominal: np.ndarray) -> 
             A = np.column_stack([s, np.ones_like(s)])
             coef, *_ = np.linalg.lstsq(A, y, rcond=None)
             return float(np.sum((y - A @ coef) ** 2))
-    return _scan(cost, f1, SPEED_SEARCH * f1, step)
+    centre = f1
+    first = mesh_line_speed(rec, teeth) if teeth else None
+    if first is not None and abs(first / f1 - 1.0) > SPEED_OWN_WINDOW:
+        centre = first
+    return _scan(cost, centre, SPEED_SEARCH * centre, step)
 
 
 def prepare(ms: Any, model: Model, band_fraction: float = BAND_FRACTION,
@@ -535,25 +570,34 @@ def _rounded(v: Any) -> str:
     return repr(v)
 
 
-def measure_speeds(recs: Sequence[Record], model: Model, ev: "Evaluator") -> None:
+def measure_speeds(recs: Sequence[Record], model: Model, ev: "Evaluator",
+                   warn: Callable[[str], None] = lambda s: None) -> None:
     """Set each record's ``rpm`` to its measured speed and its ``drift`` (:func:`measure_drift`):
     from the record's own periodicity when it holds more than 1.2 revolutions (no simulation),
     else from one nominal simulation (no drift); an angles set's records keep the speed their
-    encoder measured."""
+    encoder measured. A speed more than SPEED_SEARCH off the manifest's is said (``warn``)."""
     idx = [i for i, r in enumerate(recs) if not r.angle_tracked]
     # a record of more than 1.2 revolutions is measured by its own periodicity: no simulation
     short = [i for i in idx if recs[i].revolutions <= 1.2]
     if short:
         ev.simulate(model, short)
+    teeth = int(model["gear.teeth"][0])
     for i in idx:
         r = recs[i]
         if i not in short:
-            r.rpm = measure_speed(r, np.zeros(0), np.zeros(0))
+            r.rpm = measure_speed(r, np.zeros(0), np.zeros(0), teeth)
             r.drift = measure_drift(r)
             continue
         info = ev.info(model, i)
         if info is not None:
-            r.rpm = measure_speed(r, info["angle_rad"], info["band_limited"])
+            r.rpm = measure_speed(r, info["angle_rad"], info["band_limited"], teeth)
+    for i in idx:
+        r = recs[i]
+        off = r.rpm / r.rpm_nominal - 1.0
+        if abs(off) > SPEED_SEARCH:
+            warn(f"{r.file}: the record runs at {r.rpm:.6g} rpm, {100 * off:+.2f} % off the manifest's "
+                 f"{r.rpm_nominal:.6g} rpm (its mesh lines say so: a motor's slip, or a set point given as the "
+                 f"speed?); the measured speed is used")
     if short:
         ev.cache.clear()
 

@@ -899,7 +899,7 @@ def diagnose(measurement: MeasurementSet | str | Path, model: Model | str | None
     try:
         if progress:
             progress("measuring each point's speed", 0, 0)
-        measure_speeds(recs, model, ev)
+        measure_speeds(recs, model, ev, warnings.append)
         align_zero(recs, model, ev, warnings.append)
         problem = Problem(model, recs, make_blocks(recs, warnings.append), ev)
         if progress:
