@@ -422,6 +422,7 @@ class _Run:
                 self.not_identifiable[s.name] = why
         causes: list[Cause] = []
         for _ in range(MAX_CAUSES):
+            self.nuisance_from(causes)
             res = self.p.residuals(causes, self.p.all_idx)
             self.stage_residuals[len(causes)] = res
             if _at_floor(fitness(res, self.p.blocks), whiteness(res, self.p.blocks)):
@@ -438,7 +439,11 @@ class _Run:
             causes = [c for c in causes if c.name not in {a.name for a in added}] + added
             self.refine_speeds(causes)
             _noise_floors(self.p, self.warnings.append, causes)
-            if len(causes) > 1:
+            # the speed and drift nuisance from the causes' response, and the causes refitted with it
+            # (a lone calibration too: fitted against the nominal's nuisance, suite case #23's
+            # stiffness stayed 8 sigma off and the verdict not complete)
+            self.nuisance_from(causes)
+            if causes:
                 self.stage("refitting the causes jointly")
                 gains = [c.heldout_gain for c in causes]
                 causes, _, unc = levenberg_marquardt(self.p, [], causes, self.p.train_idx, self.p.train_blocks,
@@ -450,13 +455,33 @@ class _Run:
                 for c, g in zip(causes, gains):
                     c.heldout_gain = g
                     c.uncertainty = uncertainty_of(c, unc)
-                if not self.holds_its_own(causes):
+                if len(causes) > 1 and not self.holds_its_own(causes):
                     causes = before
                     self.stage_residuals = {k: r for k, r in self.stage_residuals.items() if k <= len(causes)}
                     _noise_floors(self.p, self.warnings.append, causes)
                     break
+        self.nuisance_from(causes)
         self.say_undetermined(causes)
         return causes
+
+    def nuisance_from(self, causes: Sequence[Cause]) -> None:
+        """Each record's speed and drift nuisance columns (Block.nuisance) from the response of
+        ``causes``, not the nominal's (none: nothing changes). A speed or drift error moves the
+        response the data hold, which the causes' response is the model's account of. Taken from
+        the nominal's alone, a cause that changes the response much leaves the measured drift's own
+        error standing far above the noise: suite case #23 (mesh stiffness 18 % up, a drift of
+        -0.049 % measured to 5e-7) had chi2/dof 7 at four full-load records with the truth itself,
+        so it was called not complete, with its scale 8 sigma off; from the truth's response, 0.8-0.9
+        at every record. No simulation: the causes' responses are those the step just scored."""
+        if not causes:
+            return
+        model = self.p.model_of(list(causes))
+        self.p.residuals(causes, self.p.all_idx)   # cached: the step scored them on every record
+        for i, r in enumerate(self.p.recs):
+            info = None if r.angle_tracked else self.p.ev.info(model, i)
+            if info is not None:
+                r.speed_sensitivity = info["speed_sensitivity"]
+        _reblock(self.p)
 
     def say_undetermined(self, causes: Sequence[Cause]) -> None:
         """A found cause's parameters the data cannot determine (a shaft whose upper coupled mode
