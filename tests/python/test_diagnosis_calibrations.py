@@ -37,7 +37,14 @@ def test_harmonic_and_fault_effects_are_not_scanned():
 
 
 def test_stiffness_25_percent_high_is_found_not_an_exponent(tmp_path):
+    """Also: the truth is the fitted form, so the verdict is complete and the scale within a few of
+    its own 1-sigma. The rig drifts (2e-4 over the record): with the speed and drift nuisance taken
+    from the nominal's response the scale came out 1.2500776 +- 6.3e-6 (12 sigma off) and the
+    verdict not complete (whiteness 22.8); from the causes' response, 1.2499981 +- 5.7e-6, complete."""
     path = make_set(tmp_path / "s", causes=[("mesh_stiffness", {"scale": 1.25})], speeds=(1000.0, 1900.0))
     d = diagnose(path, effects="mesh_stiffness,contact_exponent")
     assert [c["effect"] for c in d.causes] == ["mesh_stiffness"]
-    assert math.isclose(d.causes[0]["parameters"]["scale"], 1.25, rel_tol=0.01)
+    scale, sigma = d.causes[0]["parameters"]["scale"], d.causes[0]["uncertainty"]["scale"]
+    assert math.isclose(scale, 1.25, rel_tol=0.01)
+    assert abs(scale - 1.25) < 3 * sigma
+    assert d.complete

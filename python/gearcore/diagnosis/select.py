@@ -455,7 +455,7 @@ class _Run:
                 for c, g in zip(causes, gains):
                     c.heldout_gain = g
                     c.uncertainty = uncertainty_of(c, unc)
-                if len(causes) > 1 and not self.holds_its_own(causes):
+                if not self.still_itself(causes) or (len(causes) > 1 and not self.holds_its_own(causes)):
                     causes = before
                     self.stage_residuals = {k: r for k, r in self.stage_residuals.items() if k <= len(causes)}
                     _noise_floors(self.p, self.warnings.append, causes)
@@ -497,6 +497,20 @@ class _Run:
                 c.not_identifiable.append(name)
                 self.not_identifiable[f"{c.name}.{name}"] = why
                 self.warnings.append(f"{c.name}: {name} = {c.params[name]:.5g} is not identifiable: {why}")
+
+    def still_itself(self, causes: list[Cause]) -> bool:
+        """The newest cause, once all are refitted jointly, must still pass the gates its step's fit
+        passed (EffectSpec.determined and .shows): the refit can walk it out of what makes it this
+        effect. (Hard case half_backlash_plus_5: a 233 Hz shaft added beside the stiffness came out
+        of the refit at inertia ratio 0.192, an absorber's, which shows_low_mode refuses.)"""
+        newest, rest = causes[-1], causes[:-1]
+        if _determined(newest) and (newest.spec.shows is None or newest.spec.shows(self.p, rest, newest)):
+            return True
+        self.warnings.append(
+            f"{newest.name} was added ({params_text(newest.params)}) and dropped again: refitted jointly"
+            f"{' with ' + ', '.join(c.name for c in rest) if rest else ''}, its fit no longer bounds what makes it "
+            f"this effect or no longer shows where only it can act")
+        return False
 
     def holds_its_own(self, causes: list[Cause]) -> bool:
         """The newest cause, once all are refitted jointly, must still carry a held-out gain of its
