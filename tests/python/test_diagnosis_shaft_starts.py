@@ -137,3 +137,29 @@ def test_a_low_start_in_a_fitted_slot_brings_the_best_in_band_start_too(monkeypa
     fits = run.fit_candidate_all([], a)
     assert [f[0].params["frequency_hz"] for f, _ in fits] == [113.1, 935.7, 1513.2]
     assert run.fit_candidate([], a)[0][0].params["frequency_hz"] == 113.1
+
+
+def test_a_joint_refit_that_walks_the_newest_out_of_its_gates_drops_it():
+    """select._Run.still_itself (no simulation): after the joint refit the newest cause must pass
+    the gates its step passed. A 233 Hz shaft (below every mesh line of a 400 rpm record) at inertia
+    ratio 0.192 is an absorber's (shows_low_mode refuses it before any simulation) and is dropped
+    with a warning; at 2.0 beside an unbounded inertia ratio (EffectSpec.determined), too; an
+    in-band shaft (lines pass through it) with a bounded ratio stays."""
+    from gearcore.diagnosis import select
+    from gearcore.diagnosis.fit import Cause
+    from gearcore.diagnosis.registry import spec
+
+    problem = SimpleNamespace(model=MODEL, recs=[SimpleNamespace(rpm=400.0, torque=5000.0)])
+    run = SimpleNamespace(p=problem, warnings=[])
+    stiff = Cause(spec("mesh_stiffness"), {"scale": 0.974})
+    absorber = Cause(spec("shaft_compliance"), {"frequency_hz": 233.0, "inertia_ratio": 0.192, "damping_ratio": 0.115})
+    assert not select._Run.still_itself(run, [stiff, absorber])
+    assert len(run.warnings) == 1 and run.warnings[0].startswith("shaft_compliance was added (")
+    assert "refitted jointly with mesh_stiffness" in run.warnings[0]
+    unbounded = Cause(spec("shaft_compliance"), {"frequency_hz": 1500.0, "inertia_ratio": 2.0, "damping_ratio": 0.05},
+                      uncertainty={"inertia_ratio": 5.0})
+    assert not select._Run.still_itself(run, [stiff, unbounded])
+    in_band = Cause(spec("shaft_compliance"), {"frequency_hz": 1500.0, "inertia_ratio": 2.0, "damping_ratio": 0.05},
+                    uncertainty={"inertia_ratio": 0.05, "frequency_hz": 3.0})
+    assert select._Run.still_itself(run, [stiff, in_band])
+    assert len(run.warnings) == 2
