@@ -228,15 +228,20 @@ def _group(stage: str) -> str:
     return stage
 
 
-def compare_runs(before: Path, after: Path) -> str:
-    """Markdown tables of two --suite --jsonl runs: sims per point per stage group, and per case."""
-    rows = {}
-    for tag, path in (("before", before), ("after", after)):
+def _paired_rows(paths: dict[str, Path]) -> tuple[dict[int, dict[str, dict]], list[int]]:
+    """The rows of --suite --jsonl runs by case and tag, and the cases every run has."""
+    rows: dict[int, dict[str, dict]] = {}
+    for tag, path in paths.items():
         for line in path.read_text().splitlines():
             if line.strip():
                 d = json.loads(line)
                 rows.setdefault(d["k"], {})[tag] = d
-    ks = [k for k in rows if len(rows[k]) == 2]
+    return rows, [k for k in rows if len(rows[k]) == len(paths)]
+
+
+def compare_runs(before: Path, after: Path) -> str:
+    """Markdown tables of two --suite --jsonl runs: sims per point per stage group, and per case."""
+    rows, ks = _paired_rows({"before": before, "after": after})
     pts = sum(rows[k]["before"]["points"] for k in ks)
     tot = {"before": {}, "after": {}}
     for k in ks:
@@ -277,13 +282,7 @@ def sensitivity_bound(base: Path, exact: Path) -> str:
     accepted LM point, no Broyden update, no reuse). A sensitivity run gives the residuals and their
     exact Jacobian in one simulation, so the exact run's simulations less its FD Jacobians' are what
     an LM fit on sensitivities would need; the CPU of each such run grows with its parameters."""
-    rows = {}
-    for tag, path in (("base", base), ("exact", exact)):
-        for line in path.read_text().splitlines():
-            if line.strip():
-                d = json.loads(line)
-                rows.setdefault(d["k"], {})[tag] = d
-    ks = [k for k in rows if len(rows[k]) == 2]
+    rows, ks = _paired_rows({"base": base, "exact": exact})
     fd = lambda d: sum(st["simulations"] for st in d["stages"] if "FD Jacobian" in st["stage"])
     out = ["| case | kind | found (base / exact) | judge (base / exact) | base sims per point (FD Jacobians) | "
            "exact-Jacobian run (FD Jacobians) | on sensitivities, at most | change |", "|---|---|---|---|---|---|---|---|"]
