@@ -472,11 +472,12 @@ class _Run:
         error standing far above the noise: suite case #23 (mesh stiffness 18 % up, a drift of
         -0.049 % measured to 5e-7) had chi2/dof 7 at four full-load records with the truth itself,
         so it was called not complete, with its scale 8 sigma off; from the truth's response, 0.8-0.9
-        at every record. No simulation: the causes' responses are those the step just scored."""
+        at every record. The causes' responses are mostly cached (the step scored them on every
+        record); a record whose response is not is simulated."""
         if not causes:
             return
         model = self.p.model_of(list(causes))
-        self.p.residuals(causes, self.p.all_idx)   # cached: the step scored them on every record
+        self.p.residuals(causes, self.p.all_idx)   # the responses whose columns are read below
         for i, r in enumerate(self.p.recs):
             info = None if r.angle_tracked else self.p.ev.info(model, i)
             if info is not None:
