@@ -32,6 +32,7 @@ from ..signal.noise import pooled_noise_floor
 
 LEVEL_AT_FLOOR = 1.2       # RMS / noise floor below this (and white): what remains is noise
 WHITE_LIMIT = 14.0         # whiteness statistic below this: white (compare.whiteness)
+NUISANCE_LEVEL = 2.0       # the causes' response sets the speed and drift nuisance (and the speeds) where they leave at most this
 MIN_HELDOUT_CHI2 = 25.0    # a cause must remove this much chi2 on held-out blocks ...
 MIN_HELDOUT_GAIN = 0.02    # ... and at least 2 % of the held-out residual
 MAX_CAUSES = 3
@@ -383,7 +384,7 @@ class _Run:
         revolution): once the residual is near the noise, the speed error it still shows is
         applied, and the records simulated again where it exceeds 2e-7."""
         res = self.p.residuals(causes, self.p.all_idx)
-        if fitness(res, self.p.blocks).level > 2.0:
+        if fitness(res, self.p.blocks).level > NUISANCE_LEVEL:
             return  # a cause still missing would bias the speeds it is read from
         moved: set[int] = set()
         for i, r in enumerate(self.p.recs):
@@ -441,9 +442,9 @@ class _Run:
             _noise_floors(self.p, self.warnings.append, causes)
             # the speed and drift nuisance from the causes' response, and the causes refitted with it
             # (a lone calibration too: fitted against the nominal's nuisance, suite case #23's
-            # stiffness stayed 8 sigma off and the verdict not complete)
-            self.nuisance_from(causes)
-            if causes:
+            # stiffness stayed 8 sigma off and the verdict not complete); several causes are refitted
+            # jointly in any case
+            if self.nuisance_from(causes) or len(causes) > 1:
                 self.stage("refitting the causes jointly")
                 gains = [c.heldout_gain for c in causes]
                 causes, _, unc = levenberg_marquardt(self.p, [], causes, self.p.train_idx, self.p.train_blocks,
@@ -464,7 +465,7 @@ class _Run:
         self.say_undetermined(causes)
         return causes
 
-    def nuisance_from(self, causes: Sequence[Cause]) -> None:
+    def nuisance_from(self, causes: Sequence[Cause]) -> bool:
         """Each record's speed and drift nuisance columns (Block.nuisance) from the response of
         ``causes``, not the nominal's (none: nothing changes). A speed or drift error moves the
         response the data hold, which the causes' response is the model's account of. Taken from
@@ -472,17 +473,24 @@ class _Run:
         error standing far above the noise: suite case #23 (mesh stiffness 18 % up, a drift of
         -0.049 % measured to 5e-7) had chi2/dof 7 at four full-load records with the truth itself,
         so it was called not complete, with its scale 8 sigma off; from the truth's response, 0.8-0.9
-        at every record. The causes' responses are mostly cached (the step scored them on every
-        record); a record whose response is not is simulated."""
+        at every record. Only where the causes leave the residual near the noise (level at most
+        NUISANCE_LEVEL), as refine_speeds: the columns matter there, and elsewhere the form the causes
+        miss would shape them (the CI's hysteretic 900 Hz shaft, level 24 with its viscous fit: refitted
+        with its own columns it went from 893 to 890 Hz). Returns whether the columns changed. The
+        causes' responses are mostly cached (the step scored them on every record); a record whose
+        response is not is simulated."""
         if not causes:
-            return
+            return False
         model = self.p.model_of(list(causes))
-        self.p.residuals(causes, self.p.all_idx)   # the responses whose columns are read below
+        res = self.p.residuals(causes, self.p.all_idx)   # the responses whose columns are read below
+        if fitness(res, self.p.blocks).level > NUISANCE_LEVEL:
+            return False
         for i, r in enumerate(self.p.recs):
             info = None if r.angle_tracked else self.p.ev.info(model, i)
             if info is not None:
                 r.speed_sensitivity = info["speed_sensitivity"]
         _reblock(self.p)
+        return True
 
     def say_undetermined(self, causes: Sequence[Cause]) -> None:
         """A found cause's parameters the data cannot determine (a shaft whose upper coupled mode
