@@ -476,7 +476,7 @@ class _Run:
         at every record. Only where the causes leave the residual near the noise (level at most
         NUISANCE_LEVEL), as refine_speeds: the columns matter there, and elsewhere the form the causes
         miss would shape them (the CI's hysteretic 900 Hz shaft, level 24 with its viscous fit: refitted
-        with its own columns it went from 893 to 890 Hz). Returns whether the columns changed. The
+        with its own columns it went from 893 to 890 Hz). Returns whether it set them. The
         causes' responses are mostly cached (the step scored them on every record); a record whose
         response is not is simulated."""
         if not causes:
