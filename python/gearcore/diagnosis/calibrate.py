@@ -16,6 +16,7 @@ import math
 from typing import Sequence
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
 from .compare import Block
 from .effects._calibration import SCAN_STEPS
@@ -82,6 +83,13 @@ def _chi2(problem: Problem, sets: Sequence[Sequence[Cause]], idx: Sequence[int],
     return out
 
 
+#: a scan's best grid point whose neighbours both leave at least this many times its chi2 sits in a
+#: valley narrower than the grid (a response that switches near the truth) ...
+NARROW_VALLEY = 3.0
+#: ... searched between those neighbours (bounded Brent) with at most this many more evaluations
+NARROW_EVALUATIONS = 6
+
+
 def scan_start(problem: Problem, causes: Sequence[Cause], s: EffectSpec, idx: Sequence[int],
                blocks: Sequence[Block]) -> tuple[float, Cause] | None:
     """(chi2 left, the cause at its best value) of calibration ``s`` added to ``causes``, scanned
@@ -94,7 +102,25 @@ def scan_start(problem: Problem, causes: Sequence[Cause], s: EffectSpec, idx: Se
     if not math.isfinite(chis[k]):
         return None
     best, chi_best = float(values[k]), chis[k]
-    if 0 < k < values.size - 1 and all(math.isfinite(chis[j]) for j in (k - 1, k + 1)):
+    if 0 < k < values.size - 1 and min(chis[k - 1], chis[k + 1]) >= NARROW_VALLEY * chis[k]:
+        # a valley narrower than the grid: searched between the neighbours, not read off a parabola
+        # (n 1.3 beside a gear runout: chi2 2.8e8, 5.0e7, 1.4e9 at n 1.19, 1.26, 1.34, and 7.3e5 at 1.3;
+        # the parabola's vertex lay at 1.24, the exponent was screened fifth and never fitted)
+        u0, u1 = (np.log(values[k - 1:k + 2:2]) if log else values[k - 1:k + 2:2])
+        seen: list[tuple[float, float]] = []
+
+        def chi_at(u: float) -> float:
+            v = float(np.exp(u) if log else u)
+            chi = _chi2(problem, [list(causes) + [Cause(s, {q.name: v})]], idx, blocks)[0]
+            seen.append((chi, v))
+            return chi
+
+        minimize_scalar(chi_at, bounds=(float(u0), float(u1)), method="bounded",
+                        options={"maxiter": NARROW_EVALUATIONS, "xatol": 1e-3 * float(u1 - u0)})
+        chi_v, v = min(seen)
+        if chi_v < chi_best:
+            best, chi_best = v, chi_v
+    elif 0 < k < values.size - 1 and all(math.isfinite(chis[j]) for j in (k - 1, k + 1)):
         u = np.log(values[k - 1:k + 2]) if log else values[k - 1:k + 2]
         a, b, c = chis[k - 1:k + 2]
         den = a - 2 * b + c

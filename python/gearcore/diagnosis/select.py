@@ -277,7 +277,7 @@ class _Run:
                 f.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items()}
                 # a stand-in: its fit cannot bound what makes it this effect (EffectSpec.determined),
                 # or it does not show where only it can act (EffectSpec.shows)
-                if _determined(f) and (f.spec.shows is None or f.spec.shows(self.p, causes, f)):
+                if _passes_gates(self.p, causes, f):
                     c = f
                     break
                 if f.spec.gated_start is None or not f.spec.gated_start(self.p, f.params):
@@ -445,25 +445,99 @@ class _Run:
             # stiffness stayed 8 sigma off and the verdict not complete); several causes are refitted
             # jointly in any case
             if self.nuisance_from(causes) or len(causes) > 1:
-                self.stage("refitting the causes jointly")
-                gains = [c.heldout_gain for c in causes]
-                causes, _, unc = levenberg_marquardt(self.p, [], causes, self.p.train_idx, self.p.train_blocks,
-                                                     max_iter=4, coarse_idx=self.coarse_idx(causes), reuse=True)
-                for k, c in enumerate(causes):
-                    if c.spec.low_band:
-                        causes[k], unc_low = self.low_band_refit(causes[:k] + causes[k + 1:], c)
-                        unc.update(unc_low)
-                for c, g in zip(causes, gains):
-                    c.heldout_gain = g
-                    c.uncertainty = uncertainty_of(c, unc)
-                if not self.still_itself(causes) or (len(causes) > 1 and not self.holds_its_own(causes)):
+                causes = self.refit_jointly(causes)
+                back = self.nominal_again(causes)
+                if back and back[-1] is not causes[-1]:   # an earlier calibration was the new one's stand-in
+                    causes = self.refit_jointly([c for c in causes if all(c is not b for b in back)])
+                if (back and back[-1] is causes[-1]) or not self.still_itself(causes) \
+                        or (len(causes) > 1 and not self.holds_its_own(causes)):
                     causes = before
                     self.stage_residuals = {k: r for k, r in self.stage_residuals.items() if k <= len(causes)}
                     _noise_floors(self.p, self.warnings.append, causes)
                     break
+        causes = self.lookalikes_again(causes)
         self.nuisance_from(causes)
         self.say_undetermined(causes)
         return causes
+
+    def lookalikes_again(self, causes: list[Cause]) -> list[Cause]:
+        """Where the causes found leave more than the noise, each one named at a step where another
+        effect fitted as well (``indistinguishable``) is tried again as that other, fitted jointly
+        with the rest from its step's fit; the other replaces it when it passes its gates and takes
+        the held-out chi2 down by the margin that made them indistinguishable (said in the warnings).
+        At its step the two may differ only under a larger cause not yet found: a gear's runout and
+        its encoder's eccentricity make the same once-per-revolution line, but only the runout
+        modulates the mesh (sidebands at the mesh orders +- 1), which the mismatch of a contact
+        exponent 0.2 low hid until the exponent was found."""
+        if not causes or not self.indistinguishable:
+            return causes
+        res = self.p.residuals(causes, self.p.all_idx)
+        if _at_floor(fitness(res, self.p.blocks), whiteness(res, self.p.blocks)):
+            return causes
+        held = self.p.score(causes, heldout=True)
+        for pair in list(self.indistinguishable):
+            named, other = pair
+            k = next((j for j, c in enumerate(causes) if c.name == named), None)
+            if k is None or any(c.name == other for c in causes):
+                continue
+            fit = next((cand for step in reversed(self.steps) if any(c[0] == named for c in step.candidates)
+                        for cand in step.candidates if cand[0] == other), None)
+            if fit is None:
+                continue
+            self.stage(f"{other} in place of {named}")
+            alt = causes[:k] + [Cause(spec(other), dict(fit[1]))] + causes[k + 1:]
+            alt[k].heldout_gain, alt[k].fit_gain = fit[2], fit[3]
+            alt = self.refit_jointly(alt)
+            h = self.p.score(alt, heldout=True)
+            if not _passes_gates(self.p, alt[:k] + alt[k + 1:], alt[k]) \
+                    or held.chi2 - h.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2):
+                continue
+            self.warnings.append(
+                f"{other} ({params_text(alt[k].params)}) replaces {named}, indistinguishable from it at its step: "
+                f"with every cause found, it takes the held-out chi2 from {held.chi2:.6g} to {h.chi2:.6g}")
+            self.indistinguishable.remove(pair)
+            self.separating.pop(f"{named}/{other}", None)
+            causes, held = alt, h
+        return causes
+
+    def refit_jointly(self, causes: list[Cause]) -> list[Cause]:
+        """Every cause refitted at once (a few Levenberg–Marquardt iterations from their values, the
+        low-band parameters then on their band); the held-out gains stay those of their steps."""
+        self.stage("refitting the causes jointly")
+        gains = [c.heldout_gain for c in causes]
+        causes, _, unc = levenberg_marquardt(self.p, [], causes, self.p.train_idx, self.p.train_blocks,
+                                             max_iter=4, coarse_idx=self.coarse_idx(causes), reuse=True)
+        for k, c in enumerate(causes):
+            if c.spec.low_band:
+                causes[k], unc_low = self.low_band_refit(causes[:k] + causes[k + 1:], c)
+                unc.update(unc_low)
+        for c, g in zip(causes, gains):
+            c.heldout_gain = g
+            c.uncertainty = uncertainty_of(c, unc)
+        return causes
+
+    def nominal_again(self, causes: list[Cause]) -> list[Cause]:
+        """The calibrations among ``causes`` that their joint refit took back to within
+        NOMINAL_RESOLUTION of their nominal, said in the warnings. One found earlier was the stand-in
+        of a cause found later (a contact exponent 0.2 low beside a gear runout: a mesh stiffness 13 %
+        high won the second step, and refitted with the exponent the third step found it came back
+        to 1.0000017, yet was named and the verdict not complete); it is dropped and the rest
+        refitted. The newest at its nominal adds nothing: the step is undone."""
+        sig = None
+        out = []
+        for c in causes:
+            if not _is_calibration(c.spec):
+                continue
+            sig = sig or self.signature(causes)
+            nominal = _calibration_nominal(c.spec, c.spec.starts(sig))
+            if nominal and abs(float(c.params[c.spec.parameters[0].name]) / nominal - 1.0) < NOMINAL_RESOLUTION:
+                out.append(c)
+                others = [x.name for x in causes if x is not c]
+                self.warnings.append(
+                    f"{c.name} was refitted jointly{' with ' + ', '.join(others) if others else ''} back to "
+                    f"{params_text(c.params)}, within {100 * NOMINAL_RESOLUTION:.0f} % of its nominal {nominal:.4g}: "
+                    f"dropped, what it had fitted was another cause's change")
+        return out
 
     def nuisance_from(self, causes: Sequence[Cause]) -> bool:
         """Each record's speed and drift nuisance columns (Block.nuisance) from the response of
@@ -513,7 +587,7 @@ class _Run:
         effect. (Hard case half_backlash_plus_5: a 233 Hz shaft added beside the stiffness came out
         of the refit at inertia ratio 0.192, an absorber's, which shows_low_mode refuses.)"""
         newest, rest = causes[-1], causes[:-1]
-        if _determined(newest) and (newest.spec.shows is None or newest.spec.shows(self.p, rest, newest)):
+        if _passes_gates(self.p, rest, newest):
             return True
         self.warnings.append(
             f"{newest.name} was added ({params_text(newest.params)}) and dropped again: refitted jointly"
@@ -789,6 +863,12 @@ def _accepted(held_before: Fitness, train_before: Fitness, held: Fitness, train:
     """passes_acceptance for cause ``c`` (its fitted parameters, tooth and order counted)."""
     k = len(c.spec.fitted_names(c.params)) + len([n for n in c.params if n in ("tooth", "order")])
     return passes_acceptance(held_before, train_before, held, train, c.heldout_gain or 0, k)
+
+
+def _passes_gates(problem: Problem, others: Sequence[Cause], c: Cause) -> bool:
+    """Whether cause ``c`` beside ``others`` passes its effect's gates: its fit bounds what makes
+    it this effect (EffectSpec.determined) and it shows where only it can act (EffectSpec.shows)."""
+    return _determined(c) and (c.spec.shows is None or c.spec.shows(problem, others, c))
 
 
 def _determined(c: Cause) -> bool:
