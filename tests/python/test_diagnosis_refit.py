@@ -1,14 +1,17 @@
 """What the selection does once later causes are found (gearcore.diagnosis.select._Run): a
 calibration that the joint refit takes back to its nominal is dropped (``nominal_again``), and a
 cause named in place of a lookalike is replaced by it when, with every cause found, the lookalike
-explains the held-out blocks better (``lookalikes_again``). The truths come through the rig chain
+explains the held-out blocks better (``lookalikes_again``), and an encoder error found first is
+fitted again with every later candidate (``fit_candidate_all``). The truths come through the rig chain
 of diagnosis_cases (speed off the manifest and drifting, coloured noise)."""
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
 from diagnosis_cases import diagnosis_problem, make_set
-from gearcore.diagnosis import select
+from gearcore.diagnosis import diagnose, select
 from gearcore.diagnosis.fit import Cause
 from gearcore.diagnosis.registry import spec
 from gearcore.diagnosis.result import StepRecord
@@ -77,3 +80,42 @@ def test_an_encoder_eccentricity_is_kept_and_a_calibration_back_at_its_nominal_i
     assert run.nominal_again([stiff_back, exponent]) == [stiff_back]
     assert "back to" in run.warnings[-1] and "mesh_stiffness" in run.warnings[-1]
     assert run.nominal_again([stiff_off, exponent]) == []
+
+
+def _ripple_and_encoder_set(tmp_path):
+    """A torque ripple at pinion order 2 (3 % of the torque) and the pinion encoder's error at
+    order 2 (1e-5 rad): one line, whose ripple share grows with the load."""
+    return make_set(tmp_path / "s", [("torque_ripple", {"order": 2.0, "amplitude": 0.03, "phase": 0.4})],
+                    torques=(500.0, 5000.0), measurement_term=lambda th: 1e-5 * np.sin(2 * th - 1.0))
+
+
+def test_a_ripple_and_an_encoder_error_on_one_line_are_fitted_together(tmp_path):
+    """Neither fits the line alone: the ripple fitted alone leaves 70 % of it (cannot belong), the
+    encoder's own start goes to the mesh sideband at order 59, and (before the pair) nothing was
+    named. Fitted together, both come out at the truth and the verdict is complete."""
+    d = diagnose(_ripple_and_encoder_set(tmp_path), effects=["torque_ripple", "encoder_eccentricity", "runout"])
+    found = {c["effect"]: c["parameters"] for c in d.causes}
+    assert set(found) == {"torque_ripple", "encoder_eccentricity"}, d.explain()
+    enc, ripple = found["encoder_eccentricity"], found["torque_ripple"]
+    assert enc["order"] == 2 and enc["amplitude"] == pytest.approx(1e-5, rel=0.03)
+    assert abs(math.remainder(enc["phase"] + 1.0, 2 * math.pi)) < 0.05
+    assert ripple["order"] == pytest.approx(2.0, abs=1e-3) and ripple["amplitude"] == pytest.approx(0.03, rel=0.03)
+    assert abs(math.remainder(ripple["phase"] - 0.4, 2 * math.pi)) < 0.05
+    assert d.complete, d.explain()
+    assert any("share one line" in w for w in d.warnings)
+
+
+def test_an_encoder_error_found_first_is_fitted_again_with_each_later_candidate(tmp_path):
+    """The encoder error as an 18-point probe of this truth found it first, a compromise of both
+    causes (1.19e-5 rad, phase 0.42 rad off): the ripple's fit re-solves it (linear, no
+    simulation), and both come out at the truth."""
+    stages: list[str] = []
+    run = _run(_ripple_and_encoder_set(tmp_path), stages)
+    compromise = Cause(spec("encoder_eccentricity"), {"order": 2, "amplitude": 1.19e-5, "phase": -0.578})
+    start = Cause(spec("torque_ripple"), {"order": 2.0, "amplitude": 0.02, "phase": 0.0, "location": "pinion"})
+    (fitted, unc), *_ = run.fit_candidate_all([compromise], start)
+    ripple, enc = fitted
+    assert enc.name == "encoder_eccentricity" and enc.params["amplitude"] == pytest.approx(1e-5, rel=0.03)
+    assert abs(math.remainder(enc.params["phase"] + 1.0, 2 * math.pi)) < 0.05
+    assert ripple.params["amplitude"] == pytest.approx(0.03, rel=0.03)
+    assert select._with_refits([compromise], fitted[1:]) == [enc]

@@ -36,6 +36,7 @@ NUISANCE_LEVEL = 2.0       # the causes' response sets the speed and drift nuisa
 MIN_HELDOUT_CHI2 = 25.0    # a cause must remove this much chi2 on held-out blocks ...
 MIN_HELDOUT_GAIN = 0.02    # ... and at least 2 % of the held-out residual
 MAX_CAUSES = 3
+ENCODER_ORDER_TOL = 0.01   # a harmonic cause within this of an integer order may share its line with an encoder error
 SCREEN_RECORDS = 2         # starts are screened on this many training records
 FIT_CANDIDATES = 3         # this many candidates are fitted fully per step
 EQUAL_CHI2 = 0.02          # held-out chi2 within 2 % (and 25): indistinguishable
@@ -70,6 +71,9 @@ class _Run:
         self.warnings: list[str] = []
         self.not_identifiable: dict[str, str] = {}
         self.indistinguishable: list[list[str]] = []
+        #: a step's fitted candidate (by id) -> the causes before it, with their encoder errors re-solved
+        #: in its fit (_with_refits)
+        self.companions: dict[int, list[Cause]] = {}
         self.separating: dict[str, str] = {}
         self.screen_subset: list[int] = []
         #: harmonic causes that fitted their line's frequency but not its form (belongs)
@@ -265,20 +269,21 @@ class _Run:
             c = None
             # (none when no start got below the chi2 without it: it would fail the acceptance)
             for fitted, unc in self.fit_candidate_all(causes, cand, reach if math.isfinite(reach) else None):
-                f = fitted[0]
+                f, others = fitted[0], _with_refits(causes, fitted[1:])
                 if f.spec.low_band:
-                    f, unc_low = self.low_band_refit(causes, f)
+                    f, unc_low = self.low_band_refit(others, f)
                     unc.update(unc_low)
                 # (a cause's model is built from its canonical form: scored before or after, one response)
-                held = self.p.score(causes + [f], heldout=True)
-                train = self.p.score(causes + [f], heldout=False)
+                held = self.p.score(others + [f], heldout=True)
+                train = self.p.score(others + [f], heldout=False)
                 if f.spec.canonical:
                     f.params = f.spec.canonical(self.p.model, f.params)
-                f.uncertainty = {k.split(".", 1)[1]: v for k, v in unc.items()}
+                f.uncertainty = uncertainty_of(f, unc)
                 # a stand-in: its fit cannot bound what makes it this effect (EffectSpec.determined),
                 # or it does not show where only it can act (EffectSpec.shows)
-                if _passes_gates(self.p, causes, f):
+                if _passes_gates(self.p, others, f):
                     c = f
+                    self.companions[id(c)] = others
                     break
                 if f.spec.gated_start is None or not f.spec.gated_start(self.p, f.params):
                     break
@@ -299,7 +304,14 @@ class _Run:
         for n, (held, train, best) in enumerate(fits):
             if not _accepted(held_before, train_before, held, train, best):
                 return None   # the best left fails the acceptance: so do the others (larger chi2)
-            if self.belongs(causes, best) and self.off_nominal(sig, best):
+            others = self.companions.get(id(best), causes)
+            if not self.belongs(others, best):
+                paired = self.with_encoder_on_its_line(others, best, held_before, train_before)
+                if paired is None:
+                    continue
+                best, held = paired
+                break
+            if self.off_nominal(sig, best):
                 break
         else:
             return None
@@ -322,11 +334,18 @@ class _Run:
 
     def fit_candidate_all(self, causes: Sequence[Cause], cand: Cause,
                           give_up: float | None = None) -> list[tuple[list[Cause], dict[str, float]]]:
-        """fit_candidate's fits from every start that did not give up, least training chi2 first."""
+        """fit_candidate's fits from every start that did not give up, least training chi2 first.
+        The encoder errors among ``causes`` are fitted again with the candidate, after it in the list
+        (``fitted[1:]``): they are linear in the measurement and cost no simulation, and one found
+        before a cause that makes the same line holds a compromise (an encoder error of order 2
+        found first beside a torque ripple of order 2 took up the ripple's share at full load, and
+        the ripple, fitted against it, could not take its own line down: cannot belong)."""
         coarse = self.coarse_idx(causes)
+        fixed = [c for c in causes if not _linear_measurement(c)]
+        relaxed = [c for c in causes if _linear_measurement(c)]
         out: list[tuple[float, int, list[Cause], dict[str, float]]] = []
         for n, start in enumerate([cand] + self.alternates.get(cand.name, [])):
-            fitted, chi, unc = levenberg_marquardt(self.p, causes, [start], self.p.train_idx, self.p.train_blocks,
+            fitted, chi, unc = levenberg_marquardt(self.p, fixed, [start] + relaxed, self.p.train_idx, self.p.train_blocks,
                                                    max_iter=cand.spec.fit_iterations, coarse_idx=coarse,
                                                    give_up=give_up)
             if give_up is not None and not math.isfinite(chi):
@@ -334,6 +353,56 @@ class _Run:
             out.append((chi, n, fitted, unc))
         out.sort(key=lambda t: (t[0] if t[0] == t[0] else math.inf, t[1]))   # (ties: the earlier start, as before)
         return [(fitted, unc) for _, _, fitted, unc in out]
+
+    def with_encoder_on_its_line(self, causes: Sequence[Cause], c: Cause, held_before: Fitness,
+                                 train_before: Fitness) -> tuple[Cause, Fitness] | None:
+        """A harmonic cause ``c`` that cannot belong alone (belongs), fitted again beside an encoder
+        error of its own order, or None. An encoder adds its angle error to whatever line the gears
+        make at that order: a torque ripple at pinion order 2 with the pinion encoder's error at
+        order 2 make one line whose ripple share grows with the load, which neither fits alone (the
+        ripple fitted alone left 70 % of its line; the encoder's own start went to the mesh
+        sideband). The pair is named when it passes the step's acceptance for both causes'
+        parameters and each then takes its own line down (belongs); returned is ``c`` refitted, with
+        its held-out fitness, the encoder error put before it (companions). Not when an encoder
+        error is among ``causes`` already (fit_candidate_all fits it again with every candidate)."""
+        names = {s.name for s in self.specs}
+        if (c.spec.measurement is not None or not c.spec.harmonic or "order" not in c.params
+                or "encoder_eccentricity" not in names or "encoder_eccentricity" in self.not_identifiable
+                or any(_linear_measurement(x) for x in causes)):
+            return None
+        order = float(c.params["order"])
+        k = int(round(order))
+        if k < 1 or abs(order - k) > ENCODER_ORDER_TOL:
+            return None
+        shaft = c.params.get("shaft", "pinion")
+        enc = Cause(spec("encoder_eccentricity"), {"order": k, "amplitude": 1e-9, "phase": 0.0, "shaft": shaft})
+        self.stage(f"fitting {c.name} with an encoder error of order {k}")
+        fitted, _, unc = levenberg_marquardt(self.p, list(causes), [c.copy(), enc], self.p.train_idx,
+                                             self.p.train_blocks, max_iter=c.spec.fit_iterations,
+                                             coarse_idx=self.coarse_idx(causes))
+        f, e = fitted
+        if e.spec.canonical:
+            e.params = e.spec.canonical(self.p.model, e.params)
+        pair = list(causes) + [e, f]
+        held, train = self.p.score(pair, heldout=True), self.p.score(pair, heldout=False)
+        gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
+        n_params = len(f.spec.fitted_names(f.params)) + len(e.spec.fitted_names(e.params)) + 2
+        if not passes_acceptance(held_before, train_before, held, train, gain, n_params):
+            return None
+        k_e = len(causes)
+        before = len(self.cannot_belong)
+        if not (_passes_gates(self.p, pair[:-1], f) and self.belongs(pair[:k_e + 1], f)
+                and self.belongs(list(causes) + [f], e)):
+            return None
+        # (the single fits' refusals are replaced by the pair)
+        self.cannot_belong = [x for x in self.cannot_belong[:before] if x.effect != c.name]
+        f.heldout_gain = e.heldout_gain = gain
+        f.fit_gain = e.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
+        f.uncertainty, e.uncertainty = uncertainty_of(f, unc), uncertainty_of(e, unc)
+        self.companions[id(f)] = list(causes) + [e]
+        self.warnings.append(f"{c.name} and an encoder error of order {k} share one line: fitted together "
+                             f"({params_text(f.params)}; {params_text(e.params)})")
+        return f, held
 
     def off_nominal(self, sig: Signature, c: Cause) -> bool:
         """Whether a one-parameter calibration moved from its nominal by at least NOMINAL_RESOLUTION
@@ -428,14 +497,15 @@ class _Run:
             self.stage_residuals[len(causes)] = res
             if _at_floor(fitness(res, self.p.blocks), whiteness(res, self.p.blocks)):
                 break
+            before = causes
             new = self.step(causes)
             if new is not None:   # a calibration winning a step may be half of a pair (calibrate.rival_pair)
+                causes = self.companions.get(id(new), causes)   # (its encoder errors re-solved with it)
                 added = calibrate.rival_pair(self, causes, new) or [new]
             else:                 # diag-calib: a pair of calibrations
                 added = calibrate.joint_pair(self, causes)
             if not added:
                 break
-            before = causes
             # (calibrate.completion returns the found calibrations refitted: they replace their namesakes)
             causes = [c for c in causes if c.name not in {a.name for a in added}] + added
             self.refine_speeds(causes)
@@ -863,6 +933,18 @@ def _accepted(held_before: Fitness, train_before: Fitness, held: Fitness, train:
     """passes_acceptance for cause ``c`` (its fitted parameters, tooth and order counted)."""
     k = len(c.spec.fitted_names(c.params)) + len([n for n in c.params if n in ("tooth", "order")])
     return passes_acceptance(held_before, train_before, held, train, c.heldout_gain or 0, k)
+
+
+def _linear_measurement(c: Cause) -> bool:
+    """A measurement-side harmonic (an encoder's angle error): linear in the measured DTE, solved by
+    linear least squares in a fit, never simulated."""
+    return c.spec.measurement is not None and c.spec.harmonic is not None
+
+
+def _with_refits(causes: Sequence[Cause], refits: Sequence[Cause]) -> list[Cause]:
+    """``causes`` with their encoder errors (_linear_measurement, in order) replaced by ``refits``."""
+    it = iter(refits)
+    return [next(it) if _linear_measurement(c) else c for c in causes]
 
 
 def _passes_gates(problem: Problem, others: Sequence[Cause], c: Cause) -> bool:
