@@ -372,9 +372,12 @@ class _Run:
             return None
         order = float(c.params["order"])
         k = int(round(order))
-        if k < 1 or abs(order - k) > ENCODER_ORDER_TOL:
-            return None
         shaft = c.params.get("shaft", "pinion")
+        z = int(self.p.model["gear.teeth"][0 if shaft == "pinion" else 1])
+        # (up to half the shaft's teeth, as the encoder's own starts: at a mesh order an encoder
+        # error of that order and a static TE error outside the catalogue make the same line)
+        if k < 1 or k > z // 2 or abs(order - k) > ENCODER_ORDER_TOL:
+            return None
         enc = Cause(spec("encoder_eccentricity"), {"order": k, "amplitude": 1e-9, "phase": 0.0, "shaft": shaft})
         self.stage(f"fitting {c.name} with an encoder error of order {k}")
         fitted, _, unc = levenberg_marquardt(self.p, list(causes), [c.copy(), enc], self.p.train_idx,
