@@ -102,7 +102,7 @@ def test_a_ripple_and_an_encoder_error_on_one_line_are_fitted_together(tmp_path)
     assert ripple["order"] == pytest.approx(2.0, abs=1e-3) and ripple["amplitude"] == pytest.approx(0.03, rel=0.03)
     assert abs(math.remainder(ripple["phase"] - 0.4, 2 * math.pi)) < 0.05
     assert d.complete, d.explain()
-    assert any("share one line" in w for w in d.warnings)
+    assert any("share one line at order 2" in w for w in d.warnings)
 
 
 def test_an_encoder_error_found_first_is_fitted_again_with_each_later_candidate(tmp_path):

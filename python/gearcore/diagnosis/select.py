@@ -36,7 +36,7 @@ NUISANCE_LEVEL = 2.0       # the causes' response sets the speed and drift nuisa
 MIN_HELDOUT_CHI2 = 25.0    # a cause must remove this much chi2 on held-out blocks ...
 MIN_HELDOUT_GAIN = 0.02    # ... and at least 2 % of the held-out residual
 MAX_CAUSES = 3
-ENCODER_ORDER_TOL = 0.01   # a harmonic cause within this of an integer order may share its line with an encoder error
+PARTNER_ORDER_TOL = 0.05   # a harmonic cause within this share of an integer order may share its line with a partner
 SCREEN_RECORDS = 2         # starts are screened on this many training records
 FIT_CANDIDATES = 3         # this many candidates are fitted fully per step
 EQUAL_CHI2 = 0.02          # held-out chi2 within 2 % (and 25): indistinguishable
@@ -306,7 +306,7 @@ class _Run:
                 return None   # the best left fails the acceptance: so do the others (larger chi2)
             others = self.companions.get(id(best), causes)
             if not self.belongs(others, best):
-                paired = self.with_encoder_on_its_line(others, best, held_before, train_before)
+                paired = self.with_partner_on_its_line(others, best, held_before, train_before)
                 if paired is None:
                     continue
                 best, held = paired
@@ -354,56 +354,76 @@ class _Run:
         out.sort(key=lambda t: (t[0] if t[0] == t[0] else math.inf, t[1]))   # (ties: the earlier start, as before)
         return [(fitted, unc) for _, _, fitted, unc in out]
 
-    def with_encoder_on_its_line(self, causes: Sequence[Cause], c: Cause, held_before: Fitness,
+    def with_partner_on_its_line(self, causes: Sequence[Cause], c: Cause, held_before: Fitness,
                                  train_before: Fitness) -> tuple[Cause, Fitness] | None:
-        """A harmonic cause ``c`` that cannot belong alone (belongs), fitted again beside an encoder
-        error of its own order, or None. An encoder adds its angle error to whatever line the gears
-        make at that order: a torque ripple at pinion order 2 with the pinion encoder's error at
-        order 2 make one line whose ripple share grows with the load, which neither fits alone (the
-        ripple fitted alone left 70 % of its line; the encoder's own start went to the mesh
-        sideband). The pair is named when it passes the step's acceptance for both causes'
-        parameters and each then takes its own line down (belongs); returned is ``c`` refitted, with
-        its held-out fitness, the encoder error put before it (companions). Not when an encoder
-        error is among ``causes`` already (fit_candidate_all fits it again with every candidate)."""
-        names = {s.name for s in self.specs}
-        if (c.spec.measurement is not None or not c.spec.harmonic or "order" not in c.params
-                or "encoder_eccentricity" not in names or "encoder_eccentricity" in self.not_identifiable
-                or any(_linear_measurement(x) for x in causes)):
+        """A harmonic cause ``c`` that cannot belong alone (belongs), fitted again beside a partner of
+        its own integer order that makes the same line by another law, or None: an encoder error (it
+        adds its angle error to whatever line the gears make there) and, for a torque ripple, a
+        runout (a static TE, whose response does not grow with the load as a ripple's does). A
+        ripple at pinion order 2 with the pinion encoder's error at order 2 make one line whose
+        ripple share grows with the load, which neither fits alone (the ripple fitted alone left 70 %
+        of its line; the encoder's own start went to the mesh sideband). A pair is named when it
+        passes the step's acceptance for both causes' parameters and each then takes its own line
+        down (belongs); of two such pairs, the one of the lower held-out chi2, the other listed as
+        indistinguishable when within the margin. Returned: ``c`` refitted with its held-out
+        fitness, its partner put before it (companions). No encoder partner when an encoder error
+        is among ``causes`` already (fit_candidate_all fits it again with every candidate)."""
+        names = {s.name for s in self.specs} - set(self.not_identifiable) - {x.name for x in causes}
+        if c.spec.measurement is not None or not c.spec.harmonic or "order" not in c.params:
             return None
         order = float(c.params["order"])
         k = int(round(order))
         shaft = c.params.get("shaft", "pinion")
         z = int(self.p.model["gear.teeth"][0 if shaft == "pinion" else 1])
-        # (up to half the shaft's teeth, as the encoder's own starts: at a mesh order an encoder
-        # error of that order and a static TE error outside the catalogue make the same line)
-        if k < 1 or k > z // 2 or abs(order - k) > ENCODER_ORDER_TOL:
+        # (up to half the shaft's teeth, as the partners' own starts: at a mesh order an encoder
+        # error or a runout of that order and a static TE error outside the catalogue make one line)
+        if k < 1 or k > z // 2 or abs(order - k) > PARTNER_ORDER_TOL * k:
             return None
-        enc = Cause(spec("encoder_eccentricity"), {"order": k, "amplitude": 1e-9, "phase": 0.0, "shaft": shaft})
-        self.stage(f"fitting {c.name} with an encoder error of order {k}")
-        fitted, _, unc = levenberg_marquardt(self.p, list(causes), [c.copy(), enc], self.p.train_idx,
-                                             self.p.train_blocks, max_iter=c.spec.fit_iterations,
-                                             coarse_idx=self.coarse_idx(causes))
-        f, e = fitted
-        if e.spec.canonical:
-            e.params = e.spec.canonical(self.p.model, e.params)
-        pair = list(causes) + [e, f]
-        held, train = self.p.score(pair, heldout=True), self.p.score(pair, heldout=False)
-        gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
-        n_params = len(f.spec.fitted_names(f.params)) + len(e.spec.fitted_names(e.params)) + 2
-        if not passes_acceptance(held_before, train_before, held, train, gain, n_params):
+        start = c.copy({**c.params, "order": float(k)}) if c.spec.parameter("order").kind != "int" else c.copy()
+        encoder = {"order": k, "amplitude": 1e-9, "phase": 0.0, "shaft": shaft}
+        tried: list[tuple[float, Cause, Cause, Fitness, dict[str, float], float, Fitness]] = []
+        for partner in ("encoder_eccentricity", "runout"):
+            if partner not in names or partner == c.name or (partner == "runout" and c.name != "torque_ripple"):
+                continue
+            if partner == "encoder_eccentricity" and any(_linear_measurement(x) for x in causes):
+                continue
+            self.stage(f"fitting {c.name} with {partner} at order {k}")
+            fitted, _, unc = levenberg_marquardt(self.p, list(causes), [start.copy(), Cause(spec(partner), dict(encoder))],
+                                                 self.p.train_idx, self.p.train_blocks, max_iter=c.spec.fit_iterations,
+                                                 coarse_idx=self.coarse_idx(causes))
+            f, e = fitted
+            if partner == "encoder_eccentricity":   # the runout's start: its quasi-static line is the encoder's
+                encoder.update(amplitude=float(e.params["amplitude"]), phase=float(e.params["phase"]))
+            if e.spec.canonical:
+                e.params = e.spec.canonical(self.p.model, e.params)
+            pair = list(causes) + [e, f]
+            held, train = self.p.score(pair, heldout=True), self.p.score(pair, heldout=False)
+            gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
+            n_params = len(f.spec.fitted_names(f.params)) + len(e.spec.fitted_names(e.params)) + 2
+            if not passes_acceptance(held_before, train_before, held, train, gain, n_params):
+                continue
+            before = len(self.cannot_belong)
+            if not (_passes_gates(self.p, pair[:-1], f) and _passes_gates(self.p, list(causes) + [f], e)
+                    and self.belongs(list(causes) + [e], f) and self.belongs(list(causes) + [f], e)):
+                continue
+            del self.cannot_belong[before:]
+            tried.append((held.chi2, f, e, held, unc, gain, train))
+        if not tried:
             return None
-        k_e = len(causes)
-        before = len(self.cannot_belong)
-        if not (_passes_gates(self.p, pair[:-1], f) and self.belongs(pair[:k_e + 1], f)
-                and self.belongs(list(causes) + [f], e)):
-            return None
+        tried.sort(key=lambda t: t[0])
+        _, f, e, held, unc, gain, train = tried[0]
+        for chi, _, other, *_ in tried[1:]:
+            if chi - held.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2):
+                self.indistinguishable.append([e.name, other.name])
+                self.separating[f"{e.name}/{other.name}"] = e.spec.lookalikes.get(
+                    other.name, other.spec.lookalikes.get(e.name, "another operating point (speed or load)"))
         # (the single fits' refusals are replaced by the pair)
-        self.cannot_belong = [x for x in self.cannot_belong[:before] if x.effect != c.name]
+        self.cannot_belong = [x for x in self.cannot_belong if x.effect != c.name]
         f.heldout_gain = e.heldout_gain = gain
         f.fit_gain = e.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
         f.uncertainty, e.uncertainty = uncertainty_of(f, unc), uncertainty_of(e, unc)
         self.companions[id(f)] = list(causes) + [e]
-        self.warnings.append(f"{c.name} and an encoder error of order {k} share one line: fitted together "
+        self.warnings.append(f"{c.name} and {e.name} share one line at order {k}: fitted together "
                              f"({params_text(f.params)}; {params_text(e.params)})")
         return f, held
 
