@@ -105,17 +105,20 @@ def test_a_ripple_and_an_encoder_error_on_one_line_are_fitted_together(tmp_path)
     assert any("share one line at order 2" in w for w in d.warnings)
 
 
-def test_an_encoder_error_found_first_is_fitted_again_with_each_later_candidate(tmp_path):
+def test_an_encoder_error_found_first_is_refitted_with_the_ripple_on_its_line(tmp_path):
     """The encoder error as an 18-point probe of this truth found it first, a compromise of both
-    causes (1.19e-5 rad, phase 0.42 rad off): the ripple's fit re-solves it (linear, no
-    simulation), and both come out at the truth."""
-    stages: list[str] = []
-    run = _run(_ripple_and_encoder_set(tmp_path), stages)
+    causes (1.19e-5 rad, phase 0.42 rad off), and the ripple fitted against it held fixed cannot
+    take the line down: the rescue refits the encoder error with the ripple (linear, no
+    simulation of its own), and both come out at the truth."""
+    run = _run(_ripple_and_encoder_set(tmp_path))
     compromise = Cause(spec("encoder_eccentricity"), {"order": 2, "amplitude": 1.19e-5, "phase": -0.578})
-    start = Cause(spec("torque_ripple"), {"order": 2.0, "amplitude": 0.02, "phase": 0.0, "location": "pinion"})
-    (fitted, unc), *_ = run.fit_candidate_all([compromise], start)
-    ripple, enc = fitted
+    run.nuisance_from([compromise])
+    ripple = Cause(spec("torque_ripple"), {"order": 2.0, "amplitude": 0.02, "phase": 0.0, "location": "pinion"})
+    held, train = run.p.score([compromise], heldout=True), run.p.score([compromise], heldout=False)
+    assert not run.belongs([compromise], ripple)
+    f, h = run.with_partner_on_its_line([compromise], ripple, held, train)
+    (enc,) = run.companions[id(f)]
     assert enc.name == "encoder_eccentricity" and enc.params["amplitude"] == pytest.approx(1e-5, rel=0.03)
     assert abs(math.remainder(enc.params["phase"] + 1.0, 2 * math.pi)) < 0.05
-    assert ripple.params["amplitude"] == pytest.approx(0.03, rel=0.03)
-    assert select._with_refits([compromise], fitted[1:]) == [enc]
+    assert f.params["amplitude"] == pytest.approx(0.03, rel=0.03) and h.chi2 < held.chi2 - 25
+    assert any("share one line at order 2" in w for w in run.warnings)

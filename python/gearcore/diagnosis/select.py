@@ -71,8 +71,8 @@ class _Run:
         self.warnings: list[str] = []
         self.not_identifiable: dict[str, str] = {}
         self.indistinguishable: list[list[str]] = []
-        #: a step's fitted candidate (by id) -> the causes before it, with their encoder errors re-solved
-        #: in its fit (_with_refits)
+        #: a step's cause fitted with a partner on its line (by id) -> the causes before it, the
+        #: partner among them (with_partner_on_its_line)
         self.companions: dict[int, list[Cause]] = {}
         self.separating: dict[str, str] = {}
         self.screen_subset: list[int] = []
@@ -269,7 +269,7 @@ class _Run:
             c = None
             # (none when no start got below the chi2 without it: it would fail the acceptance)
             for fitted, unc in self.fit_candidate_all(causes, cand, reach if math.isfinite(reach) else None):
-                f, others = fitted[0], _with_refits(causes, fitted[1:])
+                f, others = fitted[0], list(causes)
                 if f.spec.low_band:
                     f, unc_low = self.low_band_refit(others, f)
                     unc.update(unc_low)
@@ -283,7 +283,6 @@ class _Run:
                 # or it does not show where only it can act (EffectSpec.shows)
                 if _passes_gates(self.p, others, f):
                     c = f
-                    self.companions[id(c)] = others
                     break
                 if f.spec.gated_start is None or not f.spec.gated_start(self.p, f.params):
                     break
@@ -334,18 +333,11 @@ class _Run:
 
     def fit_candidate_all(self, causes: Sequence[Cause], cand: Cause,
                           give_up: float | None = None) -> list[tuple[list[Cause], dict[str, float]]]:
-        """fit_candidate's fits from every start that did not give up, least training chi2 first.
-        The encoder errors among ``causes`` are fitted again with the candidate, after it in the list
-        (``fitted[1:]``): they are linear in the measurement and cost no simulation, and one found
-        before a cause that makes the same line holds a compromise (an encoder error of order 2
-        found first beside a torque ripple of order 2 took up the ripple's share at full load, and
-        the ripple, fitted against it, could not take its own line down: cannot belong)."""
+        """fit_candidate's fits from every start that did not give up, least training chi2 first."""
         coarse = self.coarse_idx(causes)
-        fixed = [c for c in causes if not _linear_measurement(c)]
-        relaxed = [c for c in causes if _linear_measurement(c)]
         out: list[tuple[float, int, list[Cause], dict[str, float]]] = []
         for n, start in enumerate([cand] + self.alternates.get(cand.name, [])):
-            fitted, chi, unc = levenberg_marquardt(self.p, fixed, [start] + relaxed, self.p.train_idx, self.p.train_blocks,
+            fitted, chi, unc = levenberg_marquardt(self.p, causes, [start], self.p.train_idx, self.p.train_blocks,
                                                    max_iter=cand.spec.fit_iterations, coarse_idx=coarse,
                                                    give_up=give_up)
             if give_up is not None and not math.isfinite(chi):
@@ -358,16 +350,20 @@ class _Run:
                                  train_before: Fitness) -> tuple[Cause, Fitness] | None:
         """A harmonic cause ``c`` that cannot belong alone (belongs), fitted again beside a partner of
         its own integer order that makes the same line by another law, or None: an encoder error (it
-        adds its angle error to whatever line the gears make there) and, for a torque ripple, a
-        runout (a static TE, whose response does not grow with the load as a ripple's does). A
-        ripple at pinion order 2 with the pinion encoder's error at order 2 make one line whose
-        ripple share grows with the load, which neither fits alone (the ripple fitted alone left 70 %
-        of its line; the encoder's own start went to the mesh sideband). A pair is named when it
-        passes the step's acceptance for both causes' parameters and each then takes its own line
-        down (belongs); of two such pairs, the one of the lower held-out chi2, the other listed as
-        indistinguishable when within the margin. Returned: ``c`` refitted with its held-out
-        fitness, its partner put before it (companions). No encoder partner when an encoder error
-        is among ``causes`` already (fit_candidate_all fits it again with every candidate)."""
+        adds its angle error to whatever line the gears make there; one found already on that line
+        is refitted with ``c``) and, for a torque ripple, a runout (a static TE, whose response does
+        not grow with the load as a ripple's does). A ripple at pinion order 2 with the pinion
+        encoder's error at order 2 make one line whose ripple share grows with the load: on 8 points
+        neither fits it alone (the ripple alone left 70 % of its line; the encoder's own start went
+        to the mesh sideband); on 18 the encoder error was found first, a compromise of both (1.19e-5
+        for 1e-5, 0.42 rad off in phase), and the ripple fitted against it could not take its line
+        down. A pair is named when it passes the step's acceptance for the parameters it adds and
+        each then takes its own line down (belongs); of two such pairs, the one of the lower
+        held-out chi2, the other listed as indistinguishable when within the margin. Returned: ``c``
+        refitted with its held-out fitness; the causes before it, its partner among them, are
+        ``companions[id(c)]``. Only as a rescue: an encoder error freed in every later candidate's
+        fit took up other form mismatches (suite case #36: a 1.3e-6 runout of order 15 named beside
+        the encoder error of 4.46e-5 that is the truth)."""
         names = {s.name for s in self.specs} - set(self.not_identifiable) - {x.name for x in causes}
         if c.spec.measurement is not None or not c.spec.harmonic or "order" not in c.params:
             return None
@@ -380,49 +376,61 @@ class _Run:
         if k < 1 or k > z // 2 or abs(order - k) > PARTNER_ORDER_TOL * k:
             return None
         start = c.copy({**c.params, "order": float(k)}) if c.spec.parameter("order").kind != "int" else c.copy()
+        rpm = self.p.recs[0].rpm
+        f_line = line_hz(start, self.p.model, rpm)
+        found = next((j for j, x in enumerate(causes) if _linear_measurement(x)
+                      and abs((line_hz(x, self.p.model, rpm) or 0.0) - f_line) <= 1e-9 * f_line), None)
         encoder = {"order": k, "amplitude": 1e-9, "phase": 0.0, "shaft": shaft}
-        tried: list[tuple[float, Cause, Cause, Fitness, dict[str, float], float, Fitness]] = []
+        tried: list[tuple[float, Cause, Cause, list[Cause], int, Fitness, dict[str, float], float, Fitness]] = []
         for partner in ("encoder_eccentricity", "runout"):
-            if partner not in names or partner == c.name or (partner == "runout" and c.name != "torque_ripple"):
-                continue
-            if partner == "encoder_eccentricity" and any(_linear_measurement(x) for x in causes):
+            if partner == "encoder_eccentricity" and found is not None:
+                rest, e0, at = [x for j, x in enumerate(causes) if j != found], causes[found].copy(), found
+            elif partner in names and partner != c.name and (partner == "encoder_eccentricity" or c.name == "torque_ripple"):
+                if partner == "encoder_eccentricity" and any(_linear_measurement(x) for x in causes):
+                    continue   # (one encoder error per diagnosis: the one found is on another line)
+                rest, e0, at = list(causes), Cause(spec(partner), dict(encoder)), len(causes)
+            else:
                 continue
             self.stage(f"fitting {c.name} with {partner} at order {k}")
-            fitted, _, unc = levenberg_marquardt(self.p, list(causes), [start.copy(), Cause(spec(partner), dict(encoder))],
-                                                 self.p.train_idx, self.p.train_blocks, max_iter=c.spec.fit_iterations,
-                                                 coarse_idx=self.coarse_idx(causes))
+            fitted, _, unc = levenberg_marquardt(self.p, rest, [start.copy(), e0], self.p.train_idx, self.p.train_blocks,
+                                                 max_iter=c.spec.fit_iterations, coarse_idx=self.coarse_idx(causes))
             f, e = fitted
             if partner == "encoder_eccentricity":   # the runout's start: its quasi-static line is the encoder's
                 encoder.update(amplitude=float(e.params["amplitude"]), phase=float(e.params["phase"]))
             if e.spec.canonical:
                 e.params = e.spec.canonical(self.p.model, e.params)
-            pair = list(causes) + [e, f]
+            before_f = rest[:at] + [e] + rest[at:]
+            pair = before_f + [f]
             held, train = self.p.score(pair, heldout=True), self.p.score(pair, heldout=False)
             gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
-            n_params = len(f.spec.fitted_names(f.params)) + len(e.spec.fitted_names(e.params)) + 2
+            n_params = len(f.spec.fitted_names(f.params)) + 1   # (and its order)
+            if at == len(causes):   # a new partner's too
+                n_params += len(e.spec.fitted_names(e.params)) + 1
             if not passes_acceptance(held_before, train_before, held, train, gain, n_params):
                 continue
-            before = len(self.cannot_belong)
-            if not (_passes_gates(self.p, pair[:-1], f) and _passes_gates(self.p, list(causes) + [f], e)
-                    and self.belongs(list(causes) + [e], f) and self.belongs(list(causes) + [f], e)):
+            n_refused = len(self.cannot_belong)
+            if not (_passes_gates(self.p, before_f, f) and _passes_gates(self.p, rest + [f], e)
+                    and self.belongs(before_f, f) and self.belongs(rest + [f], e)):
                 continue
-            del self.cannot_belong[before:]
-            tried.append((held.chi2, f, e, held, unc, gain, train))
+            del self.cannot_belong[n_refused:]
+            tried.append((held.chi2, f, e, before_f, at, held, unc, gain, train))
         if not tried:
             return None
         tried.sort(key=lambda t: t[0])
-        _, f, e, held, unc, gain, train = tried[0]
+        _, f, e, before_f, at, held, unc, gain, train = tried[0]
         for chi, _, other, *_ in tried[1:]:
-            if chi - held.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2):
+            if chi - held.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2) and other.name != e.name:
                 self.indistinguishable.append([e.name, other.name])
                 self.separating[f"{e.name}/{other.name}"] = e.spec.lookalikes.get(
                     other.name, other.spec.lookalikes.get(e.name, "another operating point (speed or load)"))
         # (the single fits' refusals are replaced by the pair)
         self.cannot_belong = [x for x in self.cannot_belong if x.effect != c.name]
-        f.heldout_gain = e.heldout_gain = gain
-        f.fit_gain = e.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
+        f.heldout_gain = gain
+        f.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
+        if at == len(causes):
+            e.heldout_gain, e.fit_gain = f.heldout_gain, f.fit_gain
         f.uncertainty, e.uncertainty = uncertainty_of(f, unc), uncertainty_of(e, unc)
-        self.companions[id(f)] = list(causes) + [e]
+        self.companions[id(f)] = before_f
         self.warnings.append(f"{c.name} and {e.name} share one line at order {k}: fitted together "
                              f"({params_text(f.params)}; {params_text(e.params)})")
         return f, held
@@ -523,7 +531,7 @@ class _Run:
             before = causes
             new = self.step(causes)
             if new is not None:   # a calibration winning a step may be half of a pair (calibrate.rival_pair)
-                causes = self.companions.get(id(new), causes)   # (its encoder errors re-solved with it)
+                causes = self.companions.get(id(new), causes)   # (its partner on its line with it)
                 added = calibrate.rival_pair(self, causes, new) or [new]
             else:                 # diag-calib: a pair of calibrations
                 added = calibrate.joint_pair(self, causes)
@@ -962,12 +970,6 @@ def _linear_measurement(c: Cause) -> bool:
     """A measurement-side harmonic (an encoder's angle error): linear in the measured DTE, solved by
     linear least squares in a fit, never simulated."""
     return c.spec.measurement is not None and c.spec.harmonic is not None
-
-
-def _with_refits(causes: Sequence[Cause], refits: Sequence[Cause]) -> list[Cause]:
-    """``causes`` with their encoder errors (_linear_measurement, in order) replaced by ``refits``."""
-    it = iter(refits)
-    return [next(it) if _linear_measurement(c) else c for c in causes]
 
 
 def _passes_gates(problem: Problem, others: Sequence[Cause], c: Cause) -> bool:
