@@ -269,19 +269,19 @@ class _Run:
             c = None
             # (none when no start got below the chi2 without it: it would fail the acceptance)
             for fitted, unc in self.fit_candidate_all(causes, cand, reach if math.isfinite(reach) else None):
-                f, others = fitted[0], list(causes)
+                f = fitted[0]
                 if f.spec.low_band:
-                    f, unc_low = self.low_band_refit(others, f)
+                    f, unc_low = self.low_band_refit(causes, f)
                     unc.update(unc_low)
                 # (a cause's model is built from its canonical form: scored before or after, one response)
-                held = self.p.score(others + [f], heldout=True)
-                train = self.p.score(others + [f], heldout=False)
+                held = self.p.score(causes + [f], heldout=True)
+                train = self.p.score(causes + [f], heldout=False)
                 if f.spec.canonical:
                     f.params = f.spec.canonical(self.p.model, f.params)
                 f.uncertainty = uncertainty_of(f, unc)
                 # a stand-in: its fit cannot bound what makes it this effect (EffectSpec.determined),
                 # or it does not show where only it can act (EffectSpec.shows)
-                if _passes_gates(self.p, others, f):
+                if _passes_gates(self.p, causes, f):
                     c = f
                     break
                 if f.spec.gated_start is None or not f.spec.gated_start(self.p, f.params):
@@ -303,9 +303,8 @@ class _Run:
         for n, (held, train, best) in enumerate(fits):
             if not _accepted(held_before, train_before, held, train, best):
                 return None   # the best left fails the acceptance: so do the others (larger chi2)
-            others = self.companions.get(id(best), causes)
-            if not self.belongs(others, best):
-                paired = self.with_partner_on_its_line(others, best, held_before, train_before)
+            if not self.belongs(causes, best):
+                paired = self.with_partner_on_its_line(causes, best, held_before, train_before)
                 if paired is None:
                     continue
                 best, held = paired
@@ -316,10 +315,15 @@ class _Run:
             return None
         for h, _, other in fits[n + 1:]:
             if other.name != best.name and h.chi2 - held.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2):
-                self.indistinguishable.append([best.name, other.name])
-                self.separating[f"{best.name}/{other.name}"] = best.spec.lookalikes.get(
-                    other.name, other.spec.lookalikes.get(best.name, "another operating point (speed or load)"))
+                self.call_indistinguishable(best, other)
         return best
+
+    def call_indistinguishable(self, named: Cause, other: Cause) -> None:
+        """``other`` fits the data as well as ``named``: listed, with the measurement that would
+        separate them (the effects' lookalikes)."""
+        self.indistinguishable.append([named.name, other.name])
+        self.separating[f"{named.name}/{other.name}"] = named.spec.lookalikes.get(
+            other.name, other.spec.lookalikes.get(named.name, "another operating point (speed or load)"))
 
     def fit_candidate(self, causes: Sequence[Cause], cand: Cause,
                       give_up: float | None = None) -> tuple[list[Cause], dict[str, float]]:
@@ -403,9 +407,7 @@ class _Run:
             pair = before_f + [f]
             held, train = self.p.score(pair, heldout=True), self.p.score(pair, heldout=False)
             gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
-            n_params = len(f.spec.fitted_names(f.params)) + 1   # (and its order)
-            if at == len(causes):   # a new partner's too
-                n_params += len(e.spec.fitted_names(e.params)) + 1
+            n_params = _n_params(f) + (_n_params(e) if at == len(causes) else 0)   # (a new partner's too)
             if not passes_acceptance(held_before, train_before, held, train, gain, n_params):
                 continue
             n_refused = len(self.cannot_belong)
@@ -420,9 +422,7 @@ class _Run:
         _, f, e, before_f, at, held, unc, gain, train = tried[0]
         for chi, _, other, *_ in tried[1:]:
             if chi - held.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2) and other.name != e.name:
-                self.indistinguishable.append([e.name, other.name])
-                self.separating[f"{e.name}/{other.name}"] = e.spec.lookalikes.get(
-                    other.name, other.spec.lookalikes.get(e.name, "another operating point (speed or load)"))
+                self.call_indistinguishable(e, other)
         # (the single fits' refusals are replaced by the pair)
         self.cannot_belong = [x for x in self.cannot_belong if x.effect != c.name]
         f.heldout_gain = gain
@@ -962,8 +962,12 @@ def passes_acceptance(held_before: Fitness, train_before: Fitness, held: Fitness
 
 def _accepted(held_before: Fitness, train_before: Fitness, held: Fitness, train: Fitness, c: Cause) -> bool:
     """passes_acceptance for cause ``c`` (its fitted parameters, tooth and order counted)."""
-    k = len(c.spec.fitted_names(c.params)) + len([n for n in c.params if n in ("tooth", "order")])
-    return passes_acceptance(held_before, train_before, held, train, c.heldout_gain or 0, k)
+    return passes_acceptance(held_before, train_before, held, train, c.heldout_gain or 0, _n_params(c))
+
+
+def _n_params(c: Cause) -> int:
+    """The parameters cause ``c`` costs in the acceptance's BIC: its fitted ones, tooth and order counted."""
+    return len(c.spec.fitted_names(c.params)) + len([n for n in c.params if n in ("tooth", "order")])
 
 
 def _linear_measurement(c: Cause) -> bool:
