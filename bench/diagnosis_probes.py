@@ -7,6 +7,12 @@ Each is diagnosed with the whole catalogue, without the truth, and judged as the
     .venv/bin/python bench/diagnosis_probes.py                       # every probe, its default seed
     .venv/bin/python bench/diagnosis_probes.py --only exp_runout --seeds 7,8,9,11
     .venv/bin/python bench/diagnosis_probes.py --jsonl probes.jsonl --out probes.md
+    .venv/bin/python bench/diagnosis_probes.py --only exp_runout --seeds 8 --without narrow_valley
+    .venv/bin/python bench/diagnosis_probes.py --only exp_runout --seeds 9 --scan contact_exponent
+
+``--without narrow_valley`` runs the diagnosis with the scan's narrow-valley search off (the other
+rules then show on the exponent probes); ``--scan NAME`` prints calibration NAME's chi2 over its
+scan grid and at the truth's value on the records the first step screens on, and diagnoses nothing.
 """
 from __future__ import annotations
 
@@ -74,6 +80,34 @@ def run_probe(name: str, seed: int, tmp: Path) -> dict[str, Any]:
             "points": doc["details"]["points"], "s": time.perf_counter() - t0}
 
 
+def scan(name: str, seed: int, effect: str, tmp: Path) -> None:
+    """The chi2 of calibration ``effect`` over its scan grid (and at the truth's value) on the first
+    step's screening records of probe ``name``."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "python"))
+    from diagnosis_cases import diagnosis_problem
+    from gearcore.diagnosis import calibrate, select
+    from gearcore.diagnosis.fit import Cause as FitCause
+    from gearcore.diagnosis.registry import choose_names, spec
+
+    causes = PROBES[name][0]
+    case = Case(seed=seed, causes=causes, sensor=draw_sensor(np.random.default_rng(seed)))
+    problem = diagnosis_problem(make_set(case, tmp / f"{name}_{seed}"))
+    run = select._Run(problem, [spec(n) for n in choose_names(None)], None)
+    run.screen([], run.signature([]))
+    s = spec(effect)
+    q = s.parameters[0]
+    blocks = [b for b in problem.train_blocks if b.rec in run.screen_subset]
+    values = list(calibrate.grid(s)) + [float(c.params[q.name]) for c in causes if c.effect == effect]
+    chis = calibrate._chi2(problem, [[FitCause(s, {q.name: float(v)})] for v in values], run.screen_subset, blocks)
+    recs = ", ".join(f"{problem.recs[i].rpm:.0f} rpm / {problem.recs[i].torque:.0f} N m" for i in run.screen_subset)
+    print(f"{effect} on the screening records of {name} seed {seed} ({recs}); nominal chi2 {run.screen_chi0:.4g}")
+    for v, c in zip(values, chis):
+        print(f"  {q.name} {v:.4f}  chi2 {c:.4g}")
+    start = calibrate.scan_start(problem, [], s, run.screen_subset, blocks)
+    if start is not None:
+        print(f"  scan_start: {q.name} {start[1].params[q.name]:.5g}, chi2 {start[0]:.4g}")
+
+
 def _fmt_causes(causes: list[dict[str, Any]]) -> str:
     return " + ".join(f"{c['effect']}(" + ", ".join(f"{k}={v:.5g}" if isinstance(v, float) else f"{k}={v}"
                                                    for k, v in c["parameters"].items()) + ")" for c in causes) or "none"
@@ -98,12 +132,25 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", help="comma-separated seeds (default: each probe's own)")
     ap.add_argument("--jsonl", help="write one row per probe here")
     ap.add_argument("--out", help="write the table (markdown) here")
+    ap.add_argument("--without", choices=["narrow_valley"], action="append", default=[],
+                    help="switch a rule off: narrow_valley (the scan's search between its neighbours)")
+    ap.add_argument("--scan", metavar="CALIBRATION", help="print this calibration's scan on the screening records")
     a = ap.parse_args(argv)
+    if "narrow_valley" in a.without:
+        from gearcore.diagnosis import calibrate
+
+        calibrate.NARROW_VALLEY = float("inf")
     names = a.only.split(",") if a.only else list(PROBES)
     bad = [n for n in names if n not in PROBES]
     if bad:
         ap.error(f"--only: unknown probe(s) {', '.join(bad)}; expected some of {', '.join(PROBES)}")
     rows = []
+    if a.scan:
+        with tempfile.TemporaryDirectory() as tmp:
+            for n in names:
+                for seed in ([int(x) for x in a.seeds.split(",")] if a.seeds else list(PROBES[n][1])):
+                    scan(n, seed, a.scan, Path(tmp))
+        return 0
     with tempfile.TemporaryDirectory() as tmp:
         for n in names:
             seeds = [int(s) for s in a.seeds.split(",")] if a.seeds else list(PROBES[n][1])
