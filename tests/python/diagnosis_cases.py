@@ -11,6 +11,7 @@ import numpy as np
 import gearcore
 from gearcore.data.measurement import write_measurement
 from gearcore.diagnosis.effects import effect_overrides
+from gearcore.diagnosis.registry import spec
 from gearcore.synth import Cause, SensorChain, synth
 
 SPEEDS = (700.0, 1300.0, 1900.0, 2500.0)
@@ -33,14 +34,17 @@ def make_set(out: Path, causes=(), keys=None, speeds=SPEEDS, torques=(5000.0,), 
              revolutions: int = 2, start_s: float = 0.0, seed: int = 5, measurement_term=None,
              truth_causes: Sequence[Cause] = ()) -> Path:
     """A rig set of the truth; ``start_s`` drops the first samples (the record then starts that
-    long after the marker); ``measurement_term(theta1)`` adds a sensor-side DTE term;
+    long after the marker); ``measurement_term(theta1)`` adds a sensor-side DTE term of the true
+    pinion angle (read at the drifting rig's angle, as synth reads an encoder error);
     ``truth_causes``: synth causes on top (their per-point forms, e.g. a hysteretic shaft damping)."""
+    for name, _ in causes:
+        if spec(name).measurement is not None:   # effect_overrides has no model keys for it: it would vanish
+            raise ValueError(f"make_set: {name} acts on the measurement; give it as truth_causes or measurement_term")
     nominal, truth = truth_model(causes, keys)
     sensor = sensor or RIG
-    pts, _ = synth(truth, speeds, torques, sensor=sensor, revolutions=revolutions, seed=seed, causes=truth_causes)
+    pts, _ = synth(truth, speeds, torques, sensor=sensor, revolutions=revolutions, seed=seed, causes=truth_causes,
+                   measurement_term=measurement_term)
     for p in pts:
-        if measurement_term is not None:
-            p.dte = p.dte + measurement_term(2 * np.pi * p.rpm * (1 + sensor.speed_error) / 60.0 * p.t)
         if start_s > 0:
             k = int(np.ceil(start_s * sensor.fs_hz))
             p.t, p.dte = p.t[k:], p.dte[k:]

@@ -17,6 +17,7 @@ from diagnosis_cases import make_set
 from gearcore.diagnosis import diagnose
 from gearcore.diagnosis.compare import NONPERIODIC_SHARE, Record, nonperiodicity, spectral_check
 from gearcore.signal.noise import NoiseFloor
+from gearcore.synth import Cause, operating_point_law
 
 FS = 25600.0
 RPM = 600.0
@@ -128,14 +129,17 @@ def test_a_chaotic_record_is_compared_statistically_and_the_cause_found(tmp_path
     # (chaotic over 400-475 rpm: the truth at rtol 1e-10 and the diagnosis at 1e-6 end on different
     # trajectories), at 1000-2000 rpm it is periodic. The truth comes through the rig chain (speed
     # error and drift, coloured noise); the diagnosis must name damping from the periodic records and
-    # say that the 440 rpm record was compared by its spectrum only.
-    path = make_set(tmp_path / "set", causes=[("damping", {"xi": 0.008})], speeds=(440.0, 1000.0, 1300.0, 2000.0),
-                    torques=(500.0,))
+    # say that the 440 rpm record was compared by its spectrum only. The truth's damping is not the
+    # fitted form: it grows with the speed (an oil film's, as rpm^0.2: 0.0068 at 440 rpm, 0.0092 at
+    # 2000), the fitted model has one ratio; the one named lies among the periodic records' values.
+    law = operating_point_law("mesh.damping_ratio", speed_exponent=0.2, reference_rpm=1000.0)
+    path = make_set(tmp_path / "set", speeds=(440.0, 1000.0, 1300.0, 2000.0), torques=(500.0,),
+                    truth_causes=[Cause("damping", {"xi": 0.008}, point_keys=law)])
     d = diagnose(path, workers=2)
     doc = json.loads(d.to_json())
     named = {c["effect"]: c["parameters"] for c in doc["causes"]}
     assert set(named) == {"damping"}, named
-    assert named["damping"]["xi"] == pytest.approx(0.008, rel=0.05)
+    assert 0.008 <= named["damping"]["xi"] <= 0.008 * 2.0 ** 0.2
     stat = doc["details"]["statistical_records"]
     assert [s["file"] for s in stat] == ["p000.csv"], stat
     assert stat[0]["nonperiodicity"] >= NONPERIODIC_SHARE

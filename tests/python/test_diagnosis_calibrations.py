@@ -68,14 +68,16 @@ def test_a_valley_the_grid_resolves_keeps_its_parabola(monkeypatch):
 
 
 def test_stiffness_25_percent_high_is_found_not_an_exponent(tmp_path):
-    """Also: the truth is the fitted form, so the verdict is complete and the scale within a few of
-    its own 1-sigma. The rig drifts (2e-4 over the record): with the speed and drift nuisance taken
-    from the nominal's response the scale came out 1.2500776 +- 6.3e-6 (12 sigma off) and the
-    verdict not complete (whiteness 22.8); from the causes' response, 1.2499981 +- 5.7e-6, complete."""
-    path = make_set(tmp_path / "s", causes=[("mesh_stiffness", {"scale": 1.25})], speeds=(1000.0, 1900.0))
+    """A stiffness 25 % high whose wave is not the fitted one: the truth's steps between one and two
+    tooth pairs are ramps of 0.05 mesh period (a real tooth pair's stiffness does not jump), the
+    fitted wave jumps. The stiffness is named, not an exponent, its scale within 2 % (1.262 measured,
+    pulled by the wave's smaller high harmonics), and the verdict says the catalogue does not
+    explain everything. (At ramps of 0.1 mesh period the stiffness and an exponent are named as
+    stand-ins of the wave, 1.47 and 1.75, and the verdict is still not complete: README, "Truths of
+    another form".)"""
+    path = make_set(tmp_path / "s", causes=[("mesh_stiffness", {"scale": 1.25})], speeds=(1000.0, 1900.0),
+                    keys={"mesh.stiffness_wave": "smoothed", "mesh.transition_mesh_periods": 0.05})
     d = diagnose(path, effects="mesh_stiffness,contact_exponent")
-    assert [c["effect"] for c in d.causes] == ["mesh_stiffness"]
-    scale, sigma = d.causes[0]["parameters"]["scale"], d.causes[0]["uncertainty"]["scale"]
-    assert math.isclose(scale, 1.25, rel_tol=0.01)
-    assert abs(scale - 1.25) < 3 * sigma
-    assert d.complete
+    assert [c["effect"] for c in d.causes] == ["mesh_stiffness"], d.explain()
+    assert math.isclose(d.causes[0]["parameters"]["scale"], 1.25, rel_tol=0.02)
+    assert not d.complete and "does not hold" in d.explain()

@@ -16,7 +16,7 @@ import numpy as np
 from diagnosis_cases import SPEEDS, make_set, truth_model
 from support.hidden_effects import window_shape
 from gearcore.diagnosis import diagnose
-from gearcore.synth import Cause, SensorChain, hysteretic_shaft_damping
+from gearcore.synth import Cause, SensorChain, hysteretic_shaft_damping, operating_point_law
 
 pytestmark = pytest.mark.slow
 U = (np.arange(4000) + 0.5) / 4000   # across a fault window, for its mean
@@ -85,43 +85,66 @@ def test_two_causes_tooth_fault_and_stiffness(tmp_path):
 
 
 def test_torque_ripple_off_any_grid(tmp_path):
-    path = make_set(tmp_path / "s", [("torque_ripple", {"frequency_hz": 47.3, "amplitude": 0.04, "phase": 0.3})])
+    """A 47.3 Hz ripple whose amplitude grows with the speed (a drive's PWM ripple, as rpm^0.2: 3.4 %
+    of the torque at 700 rpm, 4.4 % at 2500), where the fitted ripple has one: named at its frequency,
+    its amplitude among the truth's (3.77 % measured) and its phase, and the verdict says that
+    something is left (not complete; 5.2 x the noise, from 51 x)."""
+    law = operating_point_law("effects.torque_ripple.amplitude", speed_exponent=0.2, reference_rpm=1600.0)
+    path = make_set(tmp_path / "s", truth_causes=[
+        Cause("torque_ripple", {"frequency_hz": 47.3, "amplitude": 0.04, "phase": 0.3}, point_keys=law)])
     d = diagnose(path, effects=["torque_ripple", "runout"])
     _strict(d)
     assert d.verdict == "torque_ripple", d.explain()
     p = d.causes[0]["parameters"]
     assert p["frequency_hz"] == pytest.approx(47.3, rel=0.01)
-    assert p["amplitude"] == pytest.approx(0.04, rel=0.1)
+    assert 0.04 * (SPEEDS[0] / 1600.0) ** 0.2 <= p["amplitude"] <= 0.04 * (SPEEDS[-1] / 1600.0) ** 0.2
     assert abs(math.remainder(p["phase"] - 0.3, 2 * math.pi)) < 0.2
-    assert d.complete and d.level["extended"] < 1.2
+    assert not d.complete and d.level["extended"] < 0.2 * d.level["nominal"]
 
 
 def test_runout_told_from_an_encoder_error(tmp_path):
     """A runout of order 3 against an encoder's angle error of the same order: the mesh dynamics
     filter the runout a little (these speeds reach a tenth of the mesh resonance), and the
-    held-out records tell them apart. The truth's runout is on the gear: with z1 = z2 it is the
-    pinion's, which the fit reports."""
+    held-out records tell them apart. The truth's runout is not one sinusoid: the gear's static TE
+    has a fifth of it again at order 6 (its table te.gear_orders_rad; with z1 = z2 a gear order is
+    the pinion's). The model holds one runout: the order-6 part is named as its lookalike, an encoder
+    error (4.0e-6), and the verdict is not complete, for the line that only a runout makes: the
+    order-6 sideband of the second mesh harmonic (order 116)."""
+    h, ph = [0.0] * 6, [0.0] * 6
+    h[5], ph[5] = 4e-6, -0.5
     path = make_set(tmp_path / "s", [("runout", {"order": 3, "amplitude": 2e-5, "phase": 0.7})],
-                    {"effects.runout.shaft": "gear"}, speeds=(700.0, 1000.0, 1300.0))
+                    {"te.gear_orders_rad": h, "te.gear_phases_rad": ph}, speeds=(700.0, 1000.0, 1300.0))
     d = diagnose(path, effects=["runout", "encoder_eccentricity"])
     doc = _strict(d)
     assert d.verdict == "runout", d.explain()
+    second = d.causes[1]["parameters"]
+    assert second["order"] == 6 and second["amplitude"] == pytest.approx(4e-6, rel=0.1)
+    assert not d.complete and doc["details"]["remaining_line"]["pinion_order"] == pytest.approx(2 * 61 - 6, abs=0.6)
     p = d.causes[0]["parameters"]
     assert p["order"] == 3 and p.get("shaft", "pinion") == "pinion"
     assert p["amplitude"] == pytest.approx(2e-5, rel=0.1)
     assert abs(math.remainder(p["phase"] - 0.7, 2 * math.pi)) < 0.2
     ranks = {r["effect"]: r["heldout_gain"] for r in doc["ranking"]}
-    assert ranks["encoder_eccentricity"] > 0.9  # it nearly fits too ...
-    assert not d.indistinguishable              # ... but not as well on held-out records
+    assert ranks["encoder_eccentricity"] > 0.95 * ranks["runout"]  # it nearly fits too (beside the order-6 part) ...
+    assert not d.indistinguishable    # ... but not as well on held-out records once that part is named
+    assert any("told apart" in w for w in d.warnings)
 
 
 def test_calibration_damping(tmp_path):
-    """Through the rig chain (speed off and drifting, coloured noise), at speeds near the resonance."""
-    path = make_set(tmp_path / "s", [("damping", {"xi": 0.09})], speeds=(1900.0, 2200.0, 2500.0, 2800.0))
+    """Through the rig chain (speed off and drifting, coloured noise), at speeds near the resonance.
+    The truth's mesh damping grows with the speed (an oil film's, as rpm^0.3 about 2350 rpm: 0.0845
+    at 1900 rpm, 0.0949 at 2800), the fitted one is one ratio: it is named among the truth's values
+    (0.0845 measured: the record nearest the resonance weighs most) and the verdict is not complete."""
+    law = operating_point_law("mesh.damping_ratio", speed_exponent=0.3, reference_rpm=2350.0)
+    speeds = (1900.0, 2200.0, 2500.0, 2800.0)
+    path = make_set(tmp_path / "s", speeds=speeds, truth_causes=[Cause("damping", {"xi": 0.09}, point_keys=law)])
     d = diagnose(path, effects=["damping", "contact_exponent"])
     _strict(d)
     assert d.verdict == "damping", d.explain()
-    assert d.causes[0]["parameters"]["xi"] == pytest.approx(0.09, rel=0.05)
+    assert [c["effect"] for c in d.causes] == ["damping"]
+    xi = d.causes[0]["parameters"]["xi"]
+    assert 0.09 * (speeds[0] / 2350.0) ** 0.3 * 0.99 <= xi <= 0.09 * (speeds[-1] / 2350.0) ** 0.3
+    assert not d.complete
 
 
 def test_shaft_compliance(tmp_path):
@@ -172,10 +195,14 @@ def test_cause_outside_the_catalogue_is_not_complete(tmp_path):
 
 
 def test_one_operating_point_held_out_on_revolutions(tmp_path):
-    path = make_set(tmp_path / "s", [("tooth_fault", {"tooth": 12, "depth": 0.15})], speeds=(1300.0,), revolutions=4)
+    """One speed, held out on its revolutions; the fault window is triangular where the fitted one
+    is sin^2: the tooth is named, and the verdict is not complete."""
+    path = make_set(tmp_path / "s", [("tooth_fault", {"tooth": 12, "depth": 0.15})],
+                    {"effects.tooth_fault.window": "triangular"}, speeds=(1300.0,), revolutions=4)
     d = diagnose(path, effects=["tooth_fault", "mesh_stiffness"])
     _strict(d)
     assert d.verdict == "tooth_fault" and d.causes[0]["parameters"]["tooth"] == 12, d.explain()
+    assert not d.complete
     assert any("revolutions" in w for w in d.warnings)
     assert d.causes[0]["heldout_gain"] > 0.8
     # points sharing one speed do not crash

@@ -55,15 +55,18 @@ def test_offset_fitted_beyond_half_a_mesh_period():
 
 @pytest.mark.slow
 def test_narrow_shifted_sin2_window(tmp_path):
-    """A narrow sin^2 window (0.68 mesh period, starting 0.14 before the tooth's entry, depth 0.24;
-    suite case #26 had it with a damping): its depth, width and centroid come out, not a wide
-    shallow window stopped at the offset's bound."""
+    """A narrow window (0.68 mesh period, starting 0.14 before the tooth's entry, depth 0.24; suite
+    case #26 had it with a damping), not of the fitted sin^2 shape: asymmetric, its peak at 35 % of
+    its width (a spall entered early). Its depth and width come out (0.2407, 0.703 measured), not a
+    wide shallow window stopped at the offset's bound, and the verdict says the shape is not the
+    catalogue's (not complete)."""
     truth = {"tooth": 12, "depth": 0.24, "width": 0.68, "offset": -0.14}
-    path = make_set(tmp_path / "s", [("tooth_fault", truth)])
+    path = make_set(tmp_path / "s", [("tooth_fault", truth)],
+                    {"effects.tooth_fault.window": "asymmetric", "effects.tooth_fault.peak_fraction": 0.35})
     d = diagnose(path, effects=["tooth_fault", "mesh_stiffness"])
     assert d.verdict == "tooth_fault", d.explain()
     p = d.causes[0]["parameters"]
     assert p["tooth"] == 12
     assert p["width"] == pytest.approx(0.68, rel=0.15)
     assert p["depth"] == pytest.approx(0.24, rel=0.10)
-    assert p["tooth"] + p.get("offset", 0.0) + p["width"] / 2 == pytest.approx(12 - 0.14 + 0.34, abs=0.1)
+    assert not d.complete

@@ -51,19 +51,25 @@ def test_evaluator_key_ignores_round_off():
 @pytest.mark.slow
 def test_encoder_error_costs_no_simulation(tmp_path):
     """An encoder's angle error enters the measured DTE linearly: screened and fitted by linear
-    least squares on the nominal's responses, it costs no simulation beyond those (one per point and speed estimate),
-    and its amplitude and phase come out to 1 %."""
+    least squares on the nominal's responses, it costs no simulation beyond those (one per point and
+    speed estimate). The truth's error is not one sinusoid but a disc's: order 5 and a fifth of it at
+    order 10, read at the drifting rig's angle. Both orders are named (the catalogue's encoder error
+    is one order; its terms add), order 5 to 1 % in amplitude and 0.01 rad in phase, order 10 to 5 %,
+    and the verdict is complete.
+    (Before an effect measured in the sensor could be named twice: order 5 alone, complete false.)"""
     def term(theta1):
-        return 3e-6 * np.sin(5 * theta1 + 0.4)
+        return 3e-6 * np.sin(5 * theta1 + 0.4) + 6e-7 * np.sin(10 * theta1 - 1.1)
     path = make_set(tmp_path / "s", speeds=(700.0, 1300.0, 1900.0), measurement_term=term, seed=3)
     d = diagnose(path, effects=["encoder_eccentricity"])
     assert d.verdict == "encoder_eccentricity", d.explain()
-    p = d.causes[0]["parameters"]
-    assert p["order"] == 5 and p.get("shaft", "pinion") == "pinion"
-    assert p["amplitude"] == pytest.approx(3e-6, rel=0.01)
-    assert abs(math.remainder(p["phase"] - 0.4, 2 * math.pi)) < 0.01
+    found = sorted((c["parameters"] for c in d.causes), key=lambda p: p["order"])
+    assert [p["order"] for p in found] == [5, 10] and all(p.get("shaft", "pinion") == "pinion" for p in found)
+    # (the order-10 term is 3.7 x the noise per line: 1.3 % and 0.017 rad off measured)
+    for p, (a, ph, tol) in zip(found, [(3e-6, 0.4, 0.01), (6e-7, -1.1, 0.05)]):
+        assert p["amplitude"] == pytest.approx(a, rel=tol)
+        assert abs(math.remainder(p["phase"] - ph, 2 * math.pi)) < tol
     # the nominal at each point (once more when the residual refines the measured speeds: the
-    # rig's speed drifts), nothing else
+    # rig's speed drifts; once per cause), nothing else
     assert d.simulations <= 2 * d.points
     assert d.complete
 

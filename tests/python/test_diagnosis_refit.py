@@ -84,19 +84,24 @@ def test_an_encoder_eccentricity_is_kept_and_a_calibration_back_at_its_nominal_i
 
 def _ripple_and_encoder_set(tmp_path):
     """A torque ripple at pinion order 2 (3 % of the torque) and the pinion encoder's error at
-    order 2 (1e-5 rad): one line, whose ripple share grows with the load."""
+    order 2 (1e-5 rad): one line, whose ripple share grows with the load. The encoder's error is a
+    real disc's, not one sinusoid: off centre too (4e-6 rad at order 1)."""
     return make_set(tmp_path / "s", [("torque_ripple", {"order": 2.0, "amplitude": 0.03, "phase": 0.4})],
-                    torques=(500.0, 5000.0), measurement_term=lambda th: 1e-5 * np.sin(2 * th - 1.0))
+                    torques=(500.0, 5000.0),
+                    measurement_term=lambda th: 1e-5 * np.sin(2 * th - 1.0) + 4e-6 * np.sin(th + 0.5))
 
 
 def test_a_ripple_and_an_encoder_error_on_one_line_are_fitted_together(tmp_path):
     """Neither fits the line alone: the ripple fitted alone leaves 70 % of it (cannot belong), the
     encoder's own start goes to the mesh sideband at order 59, and (before the pair) nothing was
-    named. Fitted together, both come out at the truth and the verdict is complete."""
+    named. Fitted together, both come out at the truth; the encoder's order-1 error is named as a
+    second encoder error, and the verdict is complete."""
     d = diagnose(_ripple_and_encoder_set(tmp_path), effects=["torque_ripple", "encoder_eccentricity", "runout"])
-    found = {c["effect"]: c["parameters"] for c in d.causes}
-    assert set(found) == {"torque_ripple", "encoder_eccentricity"}, d.explain()
-    enc, ripple = found["encoder_eccentricity"], found["torque_ripple"]
+    found = {(c["effect"], c["parameters"].get("order") if c["effect"] == "encoder_eccentricity" else None): c["parameters"]
+             for c in d.causes}
+    assert set(found) == {("torque_ripple", None), ("encoder_eccentricity", 2), ("encoder_eccentricity", 1)}, d.explain()
+    enc, ripple, once = found[("encoder_eccentricity", 2)], found[("torque_ripple", None)], found[("encoder_eccentricity", 1)]
+    assert once["amplitude"] == pytest.approx(4e-6, rel=0.03) and abs(math.remainder(once["phase"] - 0.5, 2 * math.pi)) < 0.05
     assert enc["order"] == 2 and enc["amplitude"] == pytest.approx(1e-5, rel=0.03)
     assert abs(math.remainder(enc["phase"] + 1.0, 2 * math.pi)) < 0.05
     assert ripple["order"] == pytest.approx(2.0, abs=1e-3) and ripple["amplitude"] == pytest.approx(0.03, rel=0.03)

@@ -1,7 +1,8 @@
 """The forward selection's verdicts (gearcore.diagnosis.select): a line the catalogue cannot make
 is not named as a catalogue cause, and a second cause seen only through the line it leaves is
 found. The truths come through the rig chain of diagnosis_cases (speed error, drift, coloured
-noise) and differ in form from what the diagnosis fits."""
+noise) and differ in form from what the diagnosis fits: a static-TE error, which no effect makes,
+and a ripple whose amplitude follows the speed, where the fitted one has one amplitude."""
 from __future__ import annotations
 
 import json
@@ -59,8 +60,14 @@ def test_mesh_te_error_outside_the_catalogue_is_not_named(tmp_path):
 
 def test_second_cause_found_from_the_remaining_line(tmp_path, monkeypatch):
     # a ripple at 16.67 Hz, at or below the band's lowest line (records of two revolutions): seen
-    # through the sidebands it puts beside the mesh harmonics, which the contact exponent leaves
+    # through the sidebands it puts beside the mesh harmonics, which the contact exponent leaves.
+    # Its amplitude grows with the speed (as rpm^0.15: 3.5 % of the torque at 1000 rpm, 4.2 % at
+    # 2800), the fitted ripple's does not: named at 3.76 %, its frequency 1.1 % high (the records
+    # hold a third to two thirds of its period, so a frequency error trades for an amplitude
+    # change), the verdict not complete. At rpm^0.3 the ripple's fit (17.06 Hz) leaves 15 % of its
+    # line and is refused as a form that cannot make it (cannot_belong): README, "Truths of another form".
     from gearcore.diagnosis import select
+    from gearcore.synth import Cause as TrueCause, operating_point_law
 
     seen = []
     lines = select.remaining_lines
@@ -71,15 +78,18 @@ def test_second_cause_found_from_the_remaining_line(tmp_path, monkeypatch):
         return out
     monkeypatch.setattr(select, "remaining_lines", recording)
     path = make_set(tmp_path / "set", speeds=(1000.0, 1600.0, 2200.0, 2800.0),
-                    causes=[("contact_exponent", {"n": 1.372}),
-                            ("torque_ripple", {"frequency_hz": 16.67, "amplitude": 0.038, "phase": 1.6})])
+                    causes=[("contact_exponent", {"n": 1.372})],
+                    truth_causes=[TrueCause("torque_ripple", {"frequency_hz": 16.67, "amplitude": 0.038, "phase": 1.6},
+                                            point_keys=operating_point_law("effects.torque_ripple.amplitude",
+                                                                           speed_exponent=0.15, reference_rpm=1800.0))])
     d = diagnose(path, workers=2)
     found = {c["effect"]: c["parameters"] for c in d.causes}
     assert list(found) == ["contact_exponent", "torque_ripple"], found
-    assert found["torque_ripple"]["frequency_hz"] == pytest.approx(16.67, rel=0.01)
-    assert found["torque_ripple"]["amplitude"] == pytest.approx(0.038, rel=0.1)
+    assert found["torque_ripple"]["frequency_hz"] == pytest.approx(16.67, rel=0.02)
+    per_point = [0.038 * (rpm / 1800.0) ** 0.15 for rpm in (1000.0, 2800.0)]
+    assert per_point[0] <= found["torque_ripple"]["amplitude"] <= per_point[1]
     assert found["contact_exponent"]["n"] == pytest.approx(1.372, rel=0.05)
-    assert d.cannot_belong == []
+    assert d.cannot_belong == [] and not d.complete
     # the second step's start came from the line beside the second mesh harmonic: 16.67 Hz from it
     hz = [v for u, v in seen[1] if u == "hz"]
     assert any(abs(v / 16.67 - 1.0) < 0.1 for v in hz), seen[1]

@@ -16,6 +16,7 @@ from gearcore.data.measurement import read_measurement
 from gearcore.diagnosis import diagnose, select
 from gearcore.diagnosis.compare import Evaluator, make_blocks, measure_speeds, prepare
 from gearcore.diagnosis.fit import Problem
+from gearcore.synth import Cause, operating_point_law
 
 RIPPLE_HZ = 8090.0                       # above the band: 0.25 x 25.6 kHz = 6400 Hz
 SPEEDS = (900.0, 1500.0, 2100.0)
@@ -93,11 +94,16 @@ def test_every_reading_of_a_sideband_is_scored_over_the_speeds():
 
 @pytest.mark.slow
 def test_ripple_above_the_band_is_found(tmp_path):
-    path = make_set(tmp_path / "s", [("torque_ripple", {"frequency_hz": RIPPLE_HZ, "amplitude": 0.05, "phase": 0.4})],
-                    speeds=SPEEDS)
+    """The truth's ripple grows with the speed (rpm^0.2: 4.5 % of the torque at 900 rpm, 5.4 % at
+    2100), the fitted one has one amplitude; seen only through its sidebands, it is named at its
+    frequency with an amplitude among the truth's (4.74 % measured), and the mismatch of its law
+    stays below the noise of those sidebands (complete)."""
+    truth = Cause("torque_ripple", {"frequency_hz": RIPPLE_HZ, "amplitude": 0.05, "phase": 0.4},
+                  point_keys=operating_point_law("effects.torque_ripple.amplitude", speed_exponent=0.2, reference_rpm=1500.0))
+    path = make_set(tmp_path / "s", speeds=SPEEDS, truth_causes=[truth])
     d = diagnose(path, effects=["torque_ripple", "runout"], workers=2)
     found = {c["effect"]: c["parameters"] for c in d.causes}
     assert list(found) == ["torque_ripple"], d.explain()
     p = found["torque_ripple"]
     assert p["frequency_hz"] == pytest.approx(RIPPLE_HZ, rel=0.01)
-    assert p["amplitude"] == pytest.approx(0.05, rel=0.10)
+    assert 0.05 * (SPEEDS[0] / 1500.0) ** 0.2 <= p["amplitude"] <= 0.05 * (SPEEDS[-1] / 1500.0) ** 0.2

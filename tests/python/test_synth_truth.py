@@ -438,3 +438,48 @@ def test_hysteretic_shaft_damping_is_the_viscous_equivalent_at_each_mesh_frequen
     r, _ = _one(nominal, 1200.0, 500.0, causes=[other])
     assert np.max(np.abs(p.dte - q.dte)) < 1e-12
     assert np.max(np.abs(p.dte - r.dte)) > 1e-9   # the damping the point has matters at all
+
+
+# ------------------------------------------------------------------------------------------------
+# a number that follows the operating point (a cogging ripple constant in N m, an oil film's damping)
+# ------------------------------------------------------------------------------------------------
+
+
+def test_operating_point_law_scales_the_truths_number_per_point():
+    """value(rpm, T) = value (rpm / rpm_ref)^a (T / T_ref)^b: a ripple fraction of exponent -1 in
+    the torque is a constant ripple in N m; synth's record at a point has that point's value."""
+    from gearcore.synth import operating_point_law, truth_at
+    nominal = gearcore.load_model("chen2014")
+    cogging = Cause("torque_ripple", {"order": 3.0, "amplitude": 0.02, "phase": 0.1},
+                    point_keys=operating_point_law("effects.torque_ripple.amplitude", torque_exponent=-1.0,
+                                                   reference_rpm=1000.0, reference_torque_Nm=5000.0))
+    truth = truth_model(nominal, [cogging])
+    key = "effects.torque_ripple.amplitude"
+    assert truth_at(truth, [cogging], 700.0, 5000.0)[key] == pytest.approx(0.02, rel=1e-12)
+    assert truth_at(truth, [cogging], 700.0, 500.0)[key] * 500.0 == pytest.approx(0.02 * 5000.0, rel=1e-12)
+    film = operating_point_law("mesh.damping_ratio", speed_exponent=0.3, reference_rpm=2000.0)
+    assert film(nominal, 4000.0, 123.0)["mesh.damping_ratio"] == pytest.approx(
+        float(nominal["mesh.damping_ratio"]) * 2.0 ** 0.3, rel=1e-12)
+    for bad in ({"reference_rpm": 0.0}, {"reference_rpm": 1e3, "reference_torque_Nm": -1.0},
+                {"reference_rpm": 1e3, "speed_exponent": float("nan")}):
+        with pytest.raises(ValueError, match="operating_point_law"):
+            operating_point_law("mesh.damping_ratio", **bad)
+    p, _ = _one(nominal, 1200.0, 500.0, causes=[cogging])
+    fixed = Cause("torque_ripple", {"order": 3.0, "amplitude": 0.2, "phase": 0.1})
+    q, _ = _one(nominal, 1200.0, 500.0, causes=[fixed])
+    assert np.max(np.abs(p.dte - q.dte)) < 1e-12
+
+
+def test_a_measurement_term_of_any_form_is_read_at_the_drifting_rigs_angle():
+    """synth's measurement_term (an encoder's calibration curve, here of two orders) is added as the
+    catalogue's encoder terms are: through the same time warp of a drifting speed."""
+    from gearcore.synth import SensorChain, synth
+    nominal = gearcore.load_model("chen2014")
+    chain = SensorChain(noise_rad=0.0, speed_error=3e-4, speed_drift=2e-3)
+    enc = Cause("encoder_eccentricity", {"order": 2, "amplitude": 1e-5, "phase": -1.0})
+    (a,), _ = synth(nominal, [900.0], [5000.0], sensor=chain, causes=[enc], seed=2)
+    (b,), _ = synth(nominal, [900.0], [5000.0], sensor=chain, seed=2,
+                    measurement_term=lambda th: 1e-5 * np.sin(2 * th - 1.0))
+    (c,), _ = synth(nominal, [900.0], [5000.0], sensor=chain, seed=2)
+    assert np.max(np.abs(a.dte - c.dte)) > 5e-6
+    assert np.max(np.abs(a.dte - b.dte)) < 1e-12

@@ -116,15 +116,19 @@ class _Run:
         r0 = whitened_vector(base_res, blocks)
         self.screen_chi0 = float(r0 @ r0)
         scored = []
+        taken = {_slot(self.p.model, c) for c in causes}
         for s in self.specs:
-            if s.name in {c.name for c in causes} or s.name in self.not_identifiable:
+            if (s.name in {c.name for c in causes} and s.measurement is None) or s.name in self.not_identifiable:
                 continue
             if calibrate.worth_scanning(s, sig):   # a calibration scanned over its range, not linearised (calibrate.py)
                 scanned = calibrate.scan_start(self.p, causes, s, subset, blocks) if s.starts(sig) else None
                 scored += [scanned] if scanned else []
                 continue
             own = s.starts(sig)
+            if s.name in {c.name for c in causes}:   # (an encoder's error at another order: the terms add)
+                own = [st for st in own if _slot(self.p.model, Cause(s, s.normalise(st))) not in taken]
             starts = [_perturbed(Cause(s, s.normalise(st))) for st in own[:s.max_starts] + self.line_starts(s, own)]
+            starts = [c for c in starts if _slot(self.p.model, c) not in taken]
             nominal = _calibration_nominal(s, own)
             found = self._score_starts(causes, subset, base_res, blocks, r0, starts, nominal)
             if nominal is not None and any(abs(alpha) >= CALIBRATION_NONLINEAR for _, _, alpha in found):
@@ -390,8 +394,6 @@ class _Run:
             if partner == "encoder_eccentricity" and found is not None:
                 rest, e0, at = [x for j, x in enumerate(causes) if j != found], causes[found].copy(), found
             elif partner in names and partner != c.name and (partner == "encoder_eccentricity" or c.name == "torque_ripple"):
-                if partner == "encoder_eccentricity" and any(_linear_measurement(x) for x in causes):
-                    continue   # (one encoder error per diagnosis: the one found is on another line)
                 rest, e0, at = list(causes), Cause(spec(partner), dict(encoder)), len(causes)
             else:
                 continue
@@ -538,7 +540,7 @@ class _Run:
             if not added:
                 break
             # (calibrate.completion returns the found calibrations refitted: they replace their namesakes)
-            causes = [c for c in causes if c.name not in {a.name for a in added}] + added
+            causes = [c for c in causes if _slot(self.p.model, c) not in {_slot(self.p.model, a) for a in added}] + added
             self.refine_speeds(causes)
             _noise_floors(self.p, self.warnings.append, causes)
             # the speed and drift nuisance from the causes' response, and the causes refitted with it
@@ -578,20 +580,31 @@ class _Run:
         held = self.p.score(causes, heldout=True)
         for pair in list(self.indistinguishable):
             named, other = pair
-            k = next((j for j, c in enumerate(causes) if c.name == named), None)
-            if k is None or any(c.name == other for c in causes):
+            step = next((st for st in reversed(self.steps) if any(c[0] == named for c in st.candidates)
+                         and any(c[0] == other for c in st.candidates)), None)
+            if step is None:
                 continue
-            fit = next((cand for step in reversed(self.steps) if any(c[0] == named for c in step.candidates)
-                        for cand in step.candidates if cand[0] == other), None)
-            if fit is None:
+            fit = next(cand for cand in step.candidates if cand[0] == other)
+            was = _slot(self.p.model, Cause(spec(named), dict(next(c[1] for c in step.candidates if c[0] == named))))
+            k = next((j for j, c in enumerate(causes) if _slot(self.p.model, c) == was), None)
+            if k is None or _slot(self.p.model, Cause(spec(other), dict(fit[1]))) in {_slot(self.p.model, c) for c in causes}:
                 continue
             self.stage(f"{other} in place of {named}")
             alt = causes[:k] + [Cause(spec(other), dict(fit[1]))] + causes[k + 1:]
             alt[k].heldout_gain, alt[k].fit_gain = fit[2], fit[3]
             alt = self.refit_jointly(alt)
             h = self.p.score(alt, heldout=True)
-            if not _passes_gates(self.p, alt[:k] + alt[k + 1:], alt[k]) \
-                    or held.chi2 - h.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2):
+            margin = max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2)
+            if h.chi2 - held.chi2 > margin:
+                # told apart once every cause is found: a runout of order 3 and its encoder lookalike
+                # fitted as well beside the unexplained order-6 part of a runout not of one sinusoid
+                self.warnings.append(
+                    f"{named} and {other}, indistinguishable at {named}'s step, are told apart with every cause "
+                    f"found: {other} in its place leaves a held-out chi2 of {h.chi2:.6g}, {named} {held.chi2:.6g}")
+                self.indistinguishable.remove(pair)
+                self.separating.pop(f"{named}/{other}", None)
+                continue
+            if not _passes_gates(self.p, alt[:k] + alt[k + 1:], alt[k]) or held.chi2 - h.chi2 <= margin:
                 continue
             self.warnings.append(
                 f"{other} ({params_text(alt[k].params)}) replaces {named}, indistinguishable from it at its step: "
@@ -1000,6 +1013,16 @@ def _determined(c: Cause) -> bool:
 def _linear_value(c: Cause) -> float:
     name = c.spec.linear_scale
     return float(c.params[name]) if name and name in c.params else 1.0
+
+
+def _slot(model: Model, c: Cause) -> tuple:
+    """What a cause takes up in a model: its effect, which the model holds once (a second runout
+    would replace the first), and for a measurement-side effect its line too: encoder errors add,
+    and a real encoder has several (a disc mounted off centre and out of round: orders 1 and 2)."""
+    if c.spec.measurement is None:
+        return (c.name,)
+    p = c.spec.canonical(model, c.params) if c.spec.canonical else c.params
+    return (c.name, int(p["order"]), p.get("shaft", "pinion"))
 
 
 def _effect_key(c: Cause) -> tuple:

@@ -14,7 +14,7 @@ import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -23,11 +23,11 @@ from ..model import PRESETS, Model, load_model
 from ..simulate import simulate
 from .noise import NOISE_KINDS, coloured_noise
 from .sensor import SensorChain, sense
-from .truth import (OUTSIDE, Cause, as_causes, hysteretic_shaft_damping, measurement_terms, parse_cause, truth_at,
-                    truth_model)
+from .truth import (OUTSIDE, Cause, as_causes, hysteretic_shaft_damping, measurement_terms, operating_point_law,
+                    parse_cause, truth_at, truth_model)
 
 __all__ = ["Cause", "NOISE_KINDS", "OUTSIDE", "SensorChain", "SynthPoint", "coloured_noise", "hysteretic_shaft_damping",
-           "parse_cause", "sense", "synth", "truth_at", "truth_model", "write_synth"]
+           "operating_point_law", "parse_cause", "sense", "synth", "truth_at", "truth_model", "write_synth"]
 
 
 @dataclass
@@ -63,15 +63,19 @@ def _check_operating_points(rpm: Sequence[float], torque: Sequence[float]) -> li
 def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: str | None = None,
           params: Mapping[str, Any] | None = None, sensor: SensorChain = SensorChain(), revolutions: int = 2,
           seed: int = 1, workers: int | None = None, truth_rtol: float = 1e-10, causes: Sequence[Cause] = (),
-          truth_keys: Mapping[str, Any] | None = None, history: str = "rest") -> tuple[list[SynthPoint], Model]:
+          truth_keys: Mapping[str, Any] | None = None, history: str = "rest",
+          measurement_term: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[list[SynthPoint], Model]:
     """Rig-like records of ``model`` with hidden causes, at every (rpm, torque): ``effect`` with
     ``params`` (one catalogue effect) and/or ``causes`` (catalogue or outside causes, each with its
     form variants), plus ``truth_keys`` (model keys of the truth only). ``revolutions`` whole pinion
     revolutions at the true speed are recorded. ``history`` is how the rig reached each point:
     ``"rest"`` (from the static equilibrium), ``"run-up"`` / ``"run-down"`` (at each torque, the
     speeds in rising / falling order, each started from the state the previous one ended in): where
-    the model has several periodic responses the history chooses the one recorded. Returns the
-    points and the true model. Deterministic for a seed."""
+    the model has several periodic responses the history chooses the one recorded.
+    ``measurement_term(theta1)``: a sensor-side DTE term (rad) of the true pinion angle (rad), of any
+    form (an encoder's calibration curve), added to the catalogue causes' terms and read, as they
+    are, at the angle the drifting rig stands at. Returns the points and the true model.
+    Deterministic for a seed."""
     sensor.validate()
     if revolutions < 1:
         raise ValueError(f"revolutions: expected an integer >= 1, got {revolutions!r}")
@@ -80,6 +84,10 @@ def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: s
     all_causes = as_causes(effect, params, causes)
     truth = truth_model(model, all_causes, truth_keys)
     encoder_error = measurement_terms(model, all_causes)
+    if measurement_term is not None:
+        catalogue_terms = encoder_error
+        encoder_error = measurement_term if catalogue_terms is None else (
+            lambda theta1: catalogue_terms(theta1) + measurement_term(theta1))
     ops = _check_operating_points(rpm, torque)
     z1, z2 = truth["gear.teeth"]
     seeds = np.random.SeedSequence(seed).spawn(len(ops))

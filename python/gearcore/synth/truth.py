@@ -202,6 +202,27 @@ def hysteretic_shaft_damping(loss_factor: float) -> Callable[[Model, float, floa
     return keys
 
 
+def operating_point_law(key: str, *, speed_exponent: float = 0.0, torque_exponent: float = 0.0,
+                        reference_rpm: float, reference_torque_Nm: float = 5000.0,
+                        ) -> Callable[[Model, float, float], dict[str, Any]]:
+    """Per-point keys of a cause whose number ``key`` follows the operating point, as real ones do
+    and the fitted model (one value for every point) cannot: the truth model's value times
+    (rpm / ``reference_rpm``)^``speed_exponent`` (``torque_Nm`` / ``reference_torque_Nm``)^``torque_exponent``.
+    Examples: a motor's cogging torque, constant in N m, is a ripple fraction of torque_exponent -1;
+    an oil film's mesh damping ratio grows with speed (speed_exponent ~ 0.3); a PWM ripple with it."""
+    for name, v in (("reference_rpm", reference_rpm), ("reference_torque_Nm", reference_torque_Nm)):
+        if not (v > 0 and math.isfinite(v)):
+            raise ValueError(f"operating_point_law: {name} expected a finite number > 0, got {v!r}")
+    for name, v in (("speed_exponent", speed_exponent), ("torque_exponent", torque_exponent)):
+        if not math.isfinite(v):
+            raise ValueError(f"operating_point_law: {name} expected a finite number, got {v!r}")
+
+    def keys(model: Model, rpm: float, torque: float) -> dict[str, Any]:
+        base = float(model[key])
+        return {key: base * (rpm / reference_rpm) ** speed_exponent * (torque / reference_torque_Nm) ** torque_exponent}
+    return keys
+
+
 def parse_cause(text: str) -> Cause:
     """``name:key=value,...`` (a catalogue effect, as ``--effect``, or an outside cause; string
     values such as ``law=flores`` are kept as text)."""
