@@ -131,6 +131,10 @@ def main(argv=None) -> int:
     ap.add_argument("--only", default=None, help="run only these case indices, e.g. 0-9,20")
     ap.add_argument("--hysteretic-shaft", action="store_true",
                     help="drawn shaft modes damped by a loss factor (per-record viscous equivalent), not viscously")
+    ap.add_argument("--forms", action="store_true",
+                    help="every drawn catalogue cause in a form the fitted one does not have (hidden_effects._other_form: "
+                         "fault windows not sin^2, runout and encoder errors with a second harmonic, ripple amplitude and "
+                         "mesh damping following the speed, stiffness steps as ramps, hysteretic shafts; the same draws otherwise)")
     ap.add_argument("--history", default="rest", choices=HISTORIES,
                     help="how the rig reaches each point: from rest (default), or running up / down through the "
                          "speeds at each torque (synth's history; the same draws otherwise)")
@@ -153,7 +157,7 @@ def main(argv=None) -> int:
         return 0
     cases: list[tuple[str, Case]] = [("hard", f()) for f in HARD_CASES.values()] if args.hard else []
     for i, (kind, names) in enumerate(plan(args.cases, args.seed)):
-        c = draw_case(args.seed * 1000 + i, names, hysteretic_shaft=args.hysteretic_shaft)
+        c = draw_case(args.seed * 1000 + i, names, hysteretic_shaft=args.hysteretic_shaft, forms=args.forms)
         c.history = args.history
         cases.append((kind, quick(c) if args.quick else c))
     selected = _parse_only(args.only, len(cases))
@@ -206,6 +210,7 @@ def summarize(rows: list[dict[str, Any]], wall: float, args: argparse.Namespace)
         "# Hidden-cause suite of gearcore diagnose", "",
         f"Seed {args.seed}; {len(rows)} cases run ({'small sets' if args.quick else 'full sets'}"
         f"{'; shaft modes damped hysteretically' if getattr(args, 'hysteretic_shaft', False) else ''}"
+        f"{'; every catalogue cause in another form than the fitted one' if getattr(args, 'forms', False) else ''}"
         f"{'; the rig ' + args.history.replace('-', 's ') + ' through the speeds' if getattr(args, 'history', 'rest') != 'rest' else ''}); "
         f"{sum(r['ok'] for r in rows)} pass every criterion, {sum(r['set_ok'] for r in rows)} have the right set of "
         f"causes. Criteria (tests/support/hidden_effects.py `judge`): the set of causes; tooth and orders exact, "

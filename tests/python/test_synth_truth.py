@@ -344,6 +344,31 @@ def test_synth_cli_causes_truth_keys_and_rig_variants(tmp_path):
     assert not (tmp_path / "x").exists()
 
 
+def test_synth_cli_point_law(tmp_path):
+    """--point-law: the truth's damping as rpm^0.3; the record at the reference speed is the one of
+    the plain damping, the other differs; the law is in the truth file; bad laws are one-line errors."""
+    import json
+
+    from gearcore.data.measurement import read_measurement
+
+    base = ["--rpm", "1200,2400", "--torque", "5000", "--effect", "damping:xi=0.05", "--noise", "0"]
+    law = ["--point-law", "mesh.damping_ratio:reference_rpm=1200,speed_exponent=0.3"]
+    assert _synth_cli(base + law + ["--truth", str(tmp_path / "t.json"), "--out", str(tmp_path / "a")]) == 0
+    assert _synth_cli(base + ["--out", str(tmp_path / "b")]) == 0
+    a, b = read_measurement(tmp_path / "a"), read_measurement(tmp_path / "b")
+    assert np.max(np.abs(a[0].dte - b[0].dte)) < 1e-12 < np.max(np.abs(a[1].dte - b[1].dte))
+    doc = json.loads((tmp_path / "t.json").read_text())
+    assert doc["point_laws"] == [{"key": "mesh.damping_ratio", "reference_rpm": 1200.0, "speed_exponent": 0.3,
+                                  "torque_exponent": 0.0, "reference_torque_Nm": 5000.0}]
+    for bad, match in ((["--point-law", "mesh.nothing:reference_rpm=1"], "mesh.nothing"),
+                       (["--point-law", "mesh.damping_ratio:speed_exponent=1"], "reference_rpm is required"),
+                       (["--point-law", "mesh.damping_ratio:reference_rpm=0"], "reference_rpm expected a finite number > 0"),
+                       (["--point-law", "mesh.damping_ratio:reference_rpm=9,slope=2"], "name=value")):
+        with pytest.raises(ValueError, match=match):
+            _synth_cli(base + bad + ["--out", str(tmp_path / "x")])
+    assert not (tmp_path / "x").exists()
+
+
 # ------------------------------------------------------------------------------------------------
 # the acquisition: two encoders' quantisation, a causal anti-alias filter
 # ------------------------------------------------------------------------------------------------
@@ -483,3 +508,36 @@ def test_a_measurement_term_of_any_form_is_read_at_the_drifting_rigs_angle():
     (c,), _ = synth(nominal, [900.0], [5000.0], sensor=chain, seed=2)
     assert np.max(np.abs(a.dte - c.dte)) > 5e-6
     assert np.max(np.abs(a.dte - b.dte)) < 1e-12
+
+
+# ------------------------------------------------------------------------------------------------
+# the suite's cases of other forms (draw_case(forms=True), bench/diagnosis_suite.py --forms)
+# ------------------------------------------------------------------------------------------------
+
+
+def test_forms_change_only_the_causes_form_and_a_law_is_judged_by_its_range():
+    from gearcore.synth import OperatingPointLaw
+    plain = draw_case(77, ("torque_ripple", "encoder_eccentricity"))
+    other = draw_case(77, ("torque_ripple", "encoder_eccentricity"), forms=True)
+    assert other.sensor == plain.sensor
+    assert [dict(c.params) for c in other.causes] == [dict(c.params) for c in plain.causes]
+    ripple, enc = other.causes
+    assert isinstance(ripple.point_keys, OperatingPointLaw) and plain.causes[0].point_keys is None
+    (part,) = other.form_parts   # the encoder's second harmonic, synthesized, not judged on its own
+    assert part.params["order"] == 2 * enc.params["order"] and part.params["amplitude"] < 0.3 * enc.params["amplitude"]
+    law = ripple.point_keys
+    values = [ripple.params["amplitude"] * law.factor(r, t) for r in other.speeds_rpm for t in other.torques_Nm]
+    found = {"effect": "torque_ripple", "parameters": dict(ripple.params)}
+    enc_found = [{"effect": "encoder_eccentricity", "parameters": dict(part.params)},   # both orders named
+                 {"effect": "encoder_eccentricity", "parameters": dict(enc.params)}]
+    inside = {**found, "parameters": {**found["parameters"], "amplitude": max(values)}}
+    outside = {**found, "parameters": {**found["parameters"], "amplitude": 1.2 * max(values)}}
+    assert judge(other, _doc([inside] + enc_found)).ok
+    bad = judge(other, _doc([outside] + enc_found))
+    assert not bad.ok and any("over the points" in f for f in bad.failures)
+    # a sin^2 window is drawn anew as another shape; a runout gets its second harmonic in the gear's table
+    fault = draw_case(3, ("tooth_fault",), forms=True).causes[0]
+    assert fault.keys["effects.tooth_fault.window"] != "sin2"
+    runout = draw_case(5, ("runout",), forms=True).causes[0]
+    h = runout.keys["te.gear_orders_rad"]
+    assert len(h) == 2 * runout.params["order"] and 0.1 * runout.params["amplitude"] <= h[-1] <= 0.3 * runout.params["amplitude"]

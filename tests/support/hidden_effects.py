@@ -22,7 +22,7 @@ import numpy as np
 
 from gearcore.diagnosis.registry import Tolerance, spec
 from gearcore.model import Model, load_model
-from gearcore.synth import OUTSIDE, Cause, SensorChain, hysteretic_shaft_damping, synth, write_synth
+from gearcore.synth import OUTSIDE, Cause, OperatingPointLaw, SensorChain, hysteretic_shaft_damping, synth, write_synth
 
 # `backlash` is not drawn: the gap is seen only where the back flank is reached, which the preset never
 # does at the suite's loads (nor down to 2 N m up to 4000 rpm: drive-side separation only)
@@ -38,6 +38,8 @@ WINDOWS = ("sin2", "rectangular", "triangular", "asymmetric")
 REL_TOL = {"frequency_hz": 0.01, "order": 0.01, "scale": 0.05, "xi": 0.05, "n": 0.05, "amplitude": 0.10,
            "inertia_ratio": 0.10, "width": 0.10}
 AREA_TOL = 0.10
+#: the parameter a law of the operating point (synth.OperatingPointLaw) acts on, by the law's model key
+LAW_PARAMETERS = {"effects.torque_ripple.amplitude": ("torque_ripple", "amplitude"), "mesh.damping_ratio": ("damping", "xi")}
 
 
 @dataclass
@@ -55,6 +57,9 @@ class Case:
     torques_Nm: tuple[float, ...] = TORQUES_NM
     revolutions: int = 2
     history: str = "rest"   #: how the rig reaches each point (synth's history: rest, run-up, run-down)
+    #: the rest of a cause of another form, in the data but not judged as a cause of its own (an
+    #: encoder error's second harmonic): what the diagnosis may name for it is FORM_LOOKALIKES'
+    form_parts: tuple[Cause, ...] = ()
     contact_classes: list[str] = field(default_factory=list)  #: filled by make_set: the truth's, per point
 
     def __post_init__(self) -> None:
@@ -88,8 +93,13 @@ class Case:
             rig.append(f"{s.coloured_noise_kind} noise {s.coloured_noise_rad:.2g}")
         if s.counts_per_rev:
             rig.append(f"{s.counts_per_rev[0]} counts")
-        if any(c.point_keys is not None for c in self.causes):
-            rig.append("hysteretic shaft")
+        for c in self.causes:
+            if isinstance(c.point_keys, OperatingPointLaw):
+                law = c.point_keys
+                rig.append(f"{law.key.rsplit('.', 1)[-1]} as rpm^{law.speed_exponent:.2f}")
+            elif c.point_keys is not None:
+                rig.append("hysteretic shaft")
+        rig += [f"encoder harmonic {c.params['order']} of {c.params['amplitude']:.2g}" for c in self.form_parts]
         if self.history != "rest":
             rig.append(self.history)
         causes = " + ".join(c.describe() for c in self.causes) or "none"
@@ -191,12 +201,58 @@ def draw_cause(rng: np.random.Generator, effect: str, model: Model, sensor: Sens
     raise ValueError(f"effect {effect!r}: expected one of {', '.join(EFFECTS_AND_NONE + OUTSIDE_DRAWN)}")
 
 
+#: in a case of other forms, what a cause's other part may be named as besides the cause itself
+#: (a runout's second harmonic: the model holds one runout, so it is its lookalike, an encoder error)
+FORM_LOOKALIKES = {"runout": ("encoder_eccentricity",)}
+
+
+def _other_form(rng: np.random.Generator, cause: Cause, model: Model, speeds: Sequence[float],
+                taken: set[str]) -> tuple[Cause, tuple[Cause, ...]]:
+    """``cause`` in a form the fitted effect does not have, from physical ranges, and its other
+    parts (causes synthesized with it, not judged on their own). ``taken``: model keys set already.
+    - tooth fault: a window other than the fitted sin² (drawn anew when it was sin²);
+    - runout: a second harmonic of 10-30 % at twice its order (an eccentric and oval wheel);
+    - encoder error: the same (a disc off centre and out of round);
+    - torque ripple: its amplitude as rpm^a, |a| 0.1-0.25, about the case's middle speed (a drive's PWM ripple);
+    - mesh damping: as rpm^a, a 0.1-0.3 (an oil film's);
+    - mesh stiffness, contact exponent: the stiffness steps as ramps of 0.02-0.06 mesh period;
+    - shaft mode: damped by a loss factor (hysteretic) instead of viscously."""
+    e, p, keys = cause.effect, dict(cause.params), dict(cause.keys)
+    middle = float(math.sqrt(min(speeds) * max(speeds)))
+    if e == "tooth_fault" and keys.get("effects.tooth_fault.window", "sin2") == "sin2":
+        window = str(rng.choice([w for w in WINDOWS if w != "sin2"]))
+        keys["effects.tooth_fault.window"] = window
+        if window == "asymmetric":
+            keys["effects.tooth_fault.peak_fraction"] = float(rng.uniform(0.1, 0.4))
+    elif e == "runout" and 2 * int(p["order"]) <= 64 and "te.gear_orders_rad" not in taken:
+        k = 2 * int(p["order"])
+        h, ph = [0.0] * k, [0.0] * k
+        h[k - 1], ph[k - 1] = float(rng.uniform(0.1, 0.3)) * float(p["amplitude"]), float(rng.uniform(-math.pi, math.pi))
+        keys.update({"te.gear_orders_rad": h, "te.gear_phases_rad": ph})
+    elif e == "encoder_eccentricity":
+        part = Cause(e, {"order": 2 * int(p["order"]), "amplitude": float(rng.uniform(0.1, 0.3)) * float(p["amplitude"]),
+                         "phase": float(rng.uniform(-math.pi, math.pi)), "shaft": p.get("shaft", "pinion")})
+        return cause, (part,)
+    elif e == "torque_ripple":
+        a = float(rng.uniform(0.1, 0.25)) * float(rng.choice((-1.0, 1.0)))
+        return Cause(e, p, keys, point_keys=OperatingPointLaw("effects.torque_ripple.amplitude", middle, a)), ()
+    elif e == "damping":
+        return Cause(e, p, keys, point_keys=OperatingPointLaw("mesh.damping_ratio", middle, float(rng.uniform(0.1, 0.3)))), ()
+    elif e in ("mesh_stiffness", "contact_exponent") and "mesh.stiffness_wave" not in taken:
+        keys.update({"mesh.stiffness_wave": "smoothed", "mesh.transition_mesh_periods": float(rng.uniform(0.02, 0.06))})
+    elif e == "shaft_compliance" and cause.point_keys is None:
+        return Cause(e, p, keys, point_keys=hysteretic_shaft_damping(2.0 * p["damping_ratio"])), ()
+    return Cause(e, p, keys, point_keys=cause.point_keys), ()
+
+
 def draw_case(seed: int, effect: str | Sequence[str] | None = None, model: Model | None = None,
-              variants: bool = True, hysteretic_shaft: bool = False) -> Case:
+              variants: bool = True, hysteretic_shaft: bool = False, forms: bool = False) -> Case:
     """A random case from physical ranges. ``effect``: one name, a sequence of names (several
     causes at once; names of ``OUTSIDE`` too), or None (drawn: none or one catalogue effect).
     ``variants``: the sensor chain is drawn too (else the default white-noise chain).
-    ``hysteretic_shaft``: a drawn shaft mode is damped hysteretically (the same draws otherwise)."""
+    ``hysteretic_shaft``: a drawn shaft mode is damped hysteretically (the same draws otherwise).
+    ``forms``: every catalogue cause in a form the fitted one does not have (_other_form; drawn from
+    a generator of their own, so the rest of the case is the same draws)."""
     rng = np.random.default_rng(seed)
     model = model or load_model("chen2014")
     if effect is None:
@@ -208,7 +264,20 @@ def draw_case(seed: int, effect: str | Sequence[str] | None = None, model: Model
     sensor = draw_sensor(rng) if variants else SensorChain()
     causes = tuple(draw_cause(rng, n, model, sensor, with_shaft="shaft_compliance" in names,
                               hysteretic_shaft=hysteretic_shaft) for n in names)
-    return Case(seed=seed, causes=causes, sensor=sensor, effect=causes[0].effect if causes else "none")
+    parts: tuple[Cause, ...] = ()
+    if forms:
+        form_rng, out = np.random.default_rng([seed, 2]), []
+        taken = {k for c in causes if c.effect in OUTSIDE for k in c.overrides(model)}
+        for c in causes:
+            if c.effect in OUTSIDE:
+                out.append(c)
+                continue
+            c, more = _other_form(form_rng, c, model, SPEEDS_RPM, taken)
+            taken |= set(c.keys)
+            out.append(c)
+            parts += more
+        causes = tuple(out)
+    return Case(seed=seed, causes=causes, sensor=sensor, effect=causes[0].effect if causes else "none", form_parts=parts)
 
 
 def make_set(case: Case, out: Path, model: Model | None = None, workers: int | None = None) -> Path:
@@ -216,7 +285,7 @@ def make_set(case: Case, out: Path, model: Model | None = None, workers: int | N
     contact class per point in ``case.contact_classes``."""
     model = model or load_model("chen2014")
     pts, _ = synth(model, case.speeds_rpm, case.torques_Nm, sensor=case.sensor, revolutions=case.revolutions,
-                   seed=case.seed, workers=workers, causes=case.causes, history=case.history)
+                   seed=case.seed, workers=workers, causes=case.causes + case.form_parts, history=case.history)
     case.contact_classes = [p.contact_class for p in pts]
     return write_synth(out, model, pts, description="hidden-cause case", overwrite=True)
 
@@ -379,6 +448,24 @@ def _check_parameters(cause: Cause, got: dict[str, Any], case: Case, model: Mode
     if e == "torque_ripple" and not _ripple_at_fitted_location(cause, got, case):
         truth.pop("amplitude", None)  # the ripple's transfer differs: its size elsewhere is not the truth's
         truth.pop("phase", None)
+    law = cause.point_keys if isinstance(cause.point_keys, OperatingPointLaw) else None
+    law_param = LAW_PARAMETERS.get(law.key) if law is not None else None
+    if law_param is not None and law_param[0] == e and law_param[1] in truth:
+        # one fitted value for a number that follows the operating point: judged against the range of
+        # the truth's values over the case's points, widened by the parameter's tolerance
+        name = law_param[1]
+        base = float(truth.pop(name))
+        values = [base * law.factor(r, t) for r in case.speeds_rpm for t in case.torques_Nm]
+        got_v, tol = got.get(name), _tolerance(e, name)
+        lo, hi = min(values) * (1.0 - tol.value), max(values) * (1.0 + tol.value)
+        if got_v is None:
+            j.failures.append(f"{e}: {name} missing")
+        else:
+            err = max(lo - got_v, got_v - hi, 0.0) / (0.5 * (min(values) + max(values)))
+            j.parameter_errors[f"{e}.{name}"] = err
+            if err > 0:
+                j.failures.append(f"{e}: {name} = {_fmt(got_v)}, outside the truth's {_fmt(min(values))}..{_fmt(max(values))} "
+                                  f"over the points (+- {tol.value:g})")
     for k, v in truth.items():
         if k == "damping_ratio":
             continue  # the shaft mode's damping: drawn, not judged
@@ -439,15 +526,21 @@ def judge(case: Case, doc: dict[str, Any], model: Model | None = None) -> Judgem
     j = Judgement(ok=True, verdict_ok=True, found="+".join(sorted(found)) or doc["verdict"],
                   complete=doc.get("complete"))
     truth = {c.effect: c for c in case.catalogue_causes}
-    allowed = set(truth)
+    allowed = set(truth) | {c.effect for c in case.form_parts}
     for c in case.outside_causes:
         allowed |= set(OUTSIDE[c.effect].may_appear_as)
+    for c in case.catalogue_causes:
+        if c.keys.get("te.gear_orders_rad"):
+            allowed |= set(FORM_LOOKALIKES.get(c.effect, ()))
     for name, cause in truth.items():
         match = name if name in found else next((f for f in found if _same_group(name, f, doc)), None)
         if match is None:
             j.failures.append(f"{name} not found (found {j.found})")
         elif match == name:
-            _check_parameters(cause, found[name], case, model, j, _not_identifiable(doc))
+            # an effect named more than once (an encoder's error at two orders): the one of the truth's order
+            same = [dict(c.get("parameters") or {}) for c in doc["causes"] if c["effect"] == name]
+            got = next((g for g in same if "order" in cause.params and g.get("order") == cause.params["order"]), same[0])
+            _check_parameters(cause, got, case, model, j, _not_identifiable(doc))
     for name in found:
         if name not in allowed and not any(_same_group(name, t, doc) for t in truth):
             j.failures.append(f"{name} named, not in the truth ({case.truth_label()})")

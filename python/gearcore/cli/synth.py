@@ -9,7 +9,7 @@ from typing import Any
 
 from ..io_atomic import write_text_atomic
 from ..model import load_model
-from ..synth import HISTORIES, Cause, SensorChain, parse_cause, synth, write_synth
+from ..synth import HISTORIES, Cause, SensorChain, parse_cause, parse_point_law, synth, write_synth
 from ._args import CliError, add_model_arguments, number, output_file, output_folder, overrides, parse_range, positive_int
 
 
@@ -45,16 +45,18 @@ def _run(args: argparse.Namespace) -> int:
     causes = [_cause("--effect", t, catalogue_only=True) for t in args.effect or []]
     causes += [_cause("--cause", t) for t in args.cause or []]
     sensor = _sensor(args)
+    laws = [parse_point_law(text) for text in args.point_laws or []]   # (a ValueError: one line, exit 2)
     points, truth = synth(model, parse_range(args.rpm), parse_range(args.torque), sensor=sensor,
                           revolutions=args.revolutions, seed=args.seed, workers=args.workers, causes=causes,
-                          truth_keys=overrides(args.truth_keys), history=args.history)
+                          truth_keys=overrides(args.truth_keys), history=args.history, point_laws=laws)
     out = write_synth(Path(args.out), model, points, description=args.description, overwrite=args.overwrite)
     if args.truth:
         first = causes[0] if causes else None
         doc = {"effect": first.effect if first else "none", "parameters": dict(first.params) if first else {},
                "causes": [{"effect": c.effect, "parameters": dict(c.params), "keys": dict(c.keys),
                            "in_catalogue": c.in_catalogue} for c in causes],
-               "truth_keys": overrides(args.truth_keys), "sensor": asdict(sensor), "seed": args.seed,
+               "truth_keys": overrides(args.truth_keys), "point_laws": [asdict(law) for law in laws],
+               "sensor": asdict(sensor), "seed": args.seed,
                "true_rpm": {p.file: p.true_rpm for p in points},
                "contact": {p.file: p.contact_class for p in points}}
         write_text_atomic(Path(args.truth), json.dumps(doc, indent=2) + "\n")
@@ -76,6 +78,11 @@ def register(sub: Any) -> None:
                         "contact_law:law=flores (repeatable)")
     p.add_argument("--truth-key", action="append", default=None, metavar="KEY=VALUE", dest="truth_keys",
                    help="a model key of the truth only, e.g. effects.tooth_fault.window=rectangular (repeatable)")
+    p.add_argument("--point-law", action="append", default=None, dest="point_laws",
+                   metavar="KEY:reference_rpm=R,speed_exponent=A,...",
+                   help="a number of the truth that follows the operating point: KEY's value times "
+                        "(rpm/R)^speed_exponent (torque/reference_torque)^torque_exponent, e.g. "
+                        "mesh.damping_ratio:reference_rpm=1500,speed_exponent=0.3 (repeatable)")
     p.add_argument("--noise", type=number, default=2e-7, help="white noise, rad (default 2e-7)")
     p.add_argument("--coloured-noise", type=number, default=0.0, help="coloured noise RMS, rad")
     p.add_argument("--coloured-kind", default="lowpass", choices=("lowpass", "pink", "band"),

@@ -23,11 +23,11 @@ from ..model import PRESETS, Model, load_model
 from ..simulate import simulate
 from .noise import NOISE_KINDS, coloured_noise
 from .sensor import SensorChain, sense
-from .truth import (OUTSIDE, Cause, as_causes, hysteretic_shaft_damping, measurement_terms, operating_point_law,
-                    parse_cause, truth_at, truth_model)
+from .truth import (OUTSIDE, Cause, OperatingPointLaw, as_causes, hysteretic_shaft_damping, measurement_terms,
+                    operating_point_law, parse_cause, parse_point_law, truth_at, truth_model)
 
-__all__ = ["Cause", "NOISE_KINDS", "OUTSIDE", "SensorChain", "SynthPoint", "coloured_noise", "hysteretic_shaft_damping",
-           "operating_point_law", "parse_cause", "sense", "synth", "truth_at", "truth_model", "write_synth"]
+__all__ = ["Cause", "NOISE_KINDS", "OUTSIDE", "OperatingPointLaw", "SensorChain", "SynthPoint", "coloured_noise",
+           "hysteretic_shaft_damping", "operating_point_law", "parse_cause", "parse_point_law", "sense", "synth", "truth_at", "truth_model", "write_synth"]
 
 
 @dataclass
@@ -64,7 +64,8 @@ def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: s
           params: Mapping[str, Any] | None = None, sensor: SensorChain = SensorChain(), revolutions: int = 2,
           seed: int = 1, workers: int | None = None, truth_rtol: float = 1e-10, causes: Sequence[Cause] = (),
           truth_keys: Mapping[str, Any] | None = None, history: str = "rest",
-          measurement_term: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[list[SynthPoint], Model]:
+          measurement_term: Callable[[np.ndarray], np.ndarray] | None = None,
+          point_laws: Sequence[OperatingPointLaw] = ()) -> tuple[list[SynthPoint], Model]:
     """Rig-like records of ``model`` with hidden causes, at every (rpm, torque): ``effect`` with
     ``params`` (one catalogue effect) and/or ``causes`` (catalogue or outside causes, each with its
     form variants), plus ``truth_keys`` (model keys of the truth only). ``revolutions`` whole pinion
@@ -74,7 +75,9 @@ def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: s
     the model has several periodic responses the history chooses the one recorded.
     ``measurement_term(theta1)``: a sensor-side DTE term (rad) of the true pinion angle (rad), of any
     form (an encoder's calibration curve), added to the catalogue causes' terms and read, as they
-    are, at the angle the drifting rig stands at. Returns the points and the true model.
+    are, at the angle the drifting rig stands at. ``point_laws``: numbers of the truth that follow
+    the operating point (OperatingPointLaw: an oil film's damping, a drive's ripple amplitude as
+    rpm^a), which the fitted model, one value for every point, cannot have. Returns the points and the true model.
     Deterministic for a seed."""
     sensor.validate()
     if revolutions < 1:
@@ -89,6 +92,8 @@ def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: s
         encoder_error = measurement_term if catalogue_terms is None else (
             lambda theta1: catalogue_terms(theta1) + measurement_term(theta1))
     ops = _check_operating_points(rpm, torque)
+    for r_nom, tq in ops:   # an unknown or non-numeric key: an error before anything is simulated
+        truth_at(truth, all_causes, r_nom, tq, point_laws)
     z1, z2 = truth["gear.teeth"]
     seeds = np.random.SeedSequence(seed).spawn(len(ops))
 
@@ -102,7 +107,7 @@ def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: s
         n_sim = max(revolutions, math.ceil(sensor.time_needed_s(duration) / t_rev - 1e-9))
         spm = max(64, int(math.ceil(4.0 * sensor.fs_hz / (z1 * r_true / 60.0))))
         extra = {} if start is None else {"initial_state": [float(v) for v in start]}
-        res = simulate(truth_at(truth, all_causes, r_true, tq), r_true, tq, revolutions=n_sim, samples_per_mesh=spm, rtol=truth_rtol,
+        res = simulate(truth_at(truth, all_causes, r_true, tq, point_laws), r_true, tq, revolutions=n_sim, samples_per_mesh=spm, rtol=truth_rtol,
                        atol=truth_rtol * 1e-2, **extra)
         t, y, clean = sense(res.t, res.dte, res.periodic, sensor, duration, np.random.default_rng(seeds[i]),
                             rpm=r_true, gear_ratio=z2 / z1, measurement=encoder_error)

@@ -158,7 +158,14 @@ class Cause:
 
     def describe(self) -> str:
         items = list(self.params.items()) + [(k.rsplit(".", 1)[-1], v) for k, v in self.keys.items()]
-        p = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in items)
+
+        def text(v: Any) -> str:
+            if isinstance(v, float):
+                return f"{v:.4g}"
+            if isinstance(v, (list, tuple)):   # a table of orders: its nonzero entries, order: value
+                return "{" + ", ".join(f"{i + 1}: {x:.3g}" for i, x in enumerate(v) if x) + "}"
+            return str(v)
+        p = ", ".join(f"{k}={text(v)}" for k, v in items)
         return f"{self.effect}({p})"
 
 
@@ -176,12 +183,21 @@ def truth_model(model: Model, causes: Sequence[Cause], keys: Mapping[str, Any] |
     return model.with_overrides(merged) if merged else model
 
 
-def truth_at(truth: Model, causes: Sequence[Cause], rpm: float, torque: float) -> Model:
-    """The true model at one operating point: ``truth`` with the causes' per-point keys."""
+def truth_at(truth: Model, causes: Sequence[Cause], rpm: float, torque: float,
+             laws: Sequence[OperatingPointLaw] = ()) -> Model:
+    """The true model at one operating point: ``truth`` with the causes' per-point keys, and those of
+    ``laws`` (numbers of the truth that follow the operating point, whatever cause set them)."""
     keys: dict[str, Any] = {}
     for c in causes:
         if c.point_keys is not None:
             keys.update(c.point_keys(truth, rpm, torque))
+    for law in laws:
+        if law.key in keys:
+            raise ValueError(f"point law on {law.key}: a cause's per-point keys set it already")
+        try:
+            keys.update(law(truth, rpm, torque))
+        except (KeyError, TypeError, ValueError) as e:
+            raise ValueError(f"point law on {law.key}: expected a numeric model key ({e})") from None
     return truth.with_overrides(keys) if keys else truth
 
 
@@ -202,25 +218,69 @@ def hysteretic_shaft_damping(loss_factor: float) -> Callable[[Model, float, floa
     return keys
 
 
-def operating_point_law(key: str, *, speed_exponent: float = 0.0, torque_exponent: float = 0.0,
-                        reference_rpm: float, reference_torque_Nm: float = 5000.0,
-                        ) -> Callable[[Model, float, float], dict[str, Any]]:
-    """Per-point keys of a cause whose number ``key`` follows the operating point, as real ones do
-    and the fitted model (one value for every point) cannot: the truth model's value times
-    (rpm / ``reference_rpm``)^``speed_exponent`` (``torque_Nm`` / ``reference_torque_Nm``)^``torque_exponent``.
-    Examples: a motor's cogging torque, constant in N m, is a ripple fraction of torque_exponent -1;
-    an oil film's mesh damping ratio grows with speed (speed_exponent ~ 0.3); a PWM ripple with it."""
-    for name, v in (("reference_rpm", reference_rpm), ("reference_torque_Nm", reference_torque_Nm)):
-        if not (v > 0 and math.isfinite(v)):
-            raise ValueError(f"operating_point_law: {name} expected a finite number > 0, got {v!r}")
-    for name, v in (("speed_exponent", speed_exponent), ("torque_exponent", torque_exponent)):
-        if not math.isfinite(v):
-            raise ValueError(f"operating_point_law: {name} expected a finite number, got {v!r}")
+@dataclass(frozen=True)
+class OperatingPointLaw:
+    """Per-point keys (a Cause's ``point_keys``) of a cause whose number ``key`` follows the
+    operating point, as real ones do and the fitted model (one value for every point) cannot: the
+    truth model's value times (rpm / ``reference_rpm``)^``speed_exponent`` (torque /
+    ``reference_torque_Nm``)^``torque_exponent``. Examples: a motor's cogging torque, constant in
+    N m, is a ripple fraction of torque_exponent -1; an oil film's mesh damping ratio grows with the
+    speed (speed_exponent ~ 0.3); a drive's PWM ripple with it too."""
 
-    def keys(model: Model, rpm: float, torque: float) -> dict[str, Any]:
-        base = float(model[key])
-        return {key: base * (rpm / reference_rpm) ** speed_exponent * (torque / reference_torque_Nm) ** torque_exponent}
-    return keys
+    key: str
+    reference_rpm: float
+    speed_exponent: float = 0.0
+    torque_exponent: float = 0.0
+    reference_torque_Nm: float = 5000.0
+
+    def __post_init__(self) -> None:
+        for name in ("reference_rpm", "reference_torque_Nm"):
+            v = getattr(self, name)
+            if not (v > 0 and math.isfinite(v)):
+                raise ValueError(f"operating_point_law: {name} expected a finite number > 0, got {v!r}")
+        for name in ("speed_exponent", "torque_exponent"):
+            v = getattr(self, name)
+            if not math.isfinite(v):
+                raise ValueError(f"operating_point_law: {name} expected a finite number, got {v!r}")
+
+    def factor(self, rpm: float, torque_Nm: float) -> float:
+        """The law's factor on the truth's value at one operating point."""
+        return (rpm / self.reference_rpm) ** self.speed_exponent * (torque_Nm / self.reference_torque_Nm) ** self.torque_exponent
+
+    def __call__(self, model: Model, rpm: float, torque: float) -> dict[str, Any]:
+        return {self.key: float(model[self.key]) * self.factor(rpm, torque)}
+
+
+def operating_point_law(key: str, *, speed_exponent: float = 0.0, torque_exponent: float = 0.0,
+                        reference_rpm: float, reference_torque_Nm: float = 5000.0) -> OperatingPointLaw:
+    """The OperatingPointLaw of ``key`` (keyword arguments as its fields)."""
+    return OperatingPointLaw(key, reference_rpm, speed_exponent, torque_exponent, reference_torque_Nm)
+
+
+def parse_point_law(text: str) -> OperatingPointLaw:
+    """``KEY:reference_rpm=R[,speed_exponent=A][,torque_exponent=B][,reference_torque=T]`` (the
+    ``--point-law`` of ``gearcore synth``), e.g. ``mesh.damping_ratio:reference_rpm=1500,speed_exponent=0.3``."""
+    key, sep, rest = text.partition(":")
+    names = {"reference_rpm": "reference_rpm", "speed_exponent": "speed_exponent",
+             "torque_exponent": "torque_exponent", "reference_torque": "reference_torque_Nm"}
+    if not key.strip() or not sep:
+        raise ValueError(f"--point-law {text!r}: expected KEY:reference_rpm=R,speed_exponent=A,... "
+                         f"(fields {', '.join(names)})")
+    fields: dict[str, float] = {}
+    for item in filter(None, (s.strip() for s in rest.split(","))):
+        k, eq, v = item.partition("=")
+        if not eq or k.strip() not in names:
+            raise ValueError(f"--point-law {text!r}: expected name=value with a name among {', '.join(names)}, got {item!r}")
+        try:
+            fields[names[k.strip()]] = float(v)
+        except ValueError:
+            raise ValueError(f"--point-law {text!r}: {k.strip()} expected a number, got {v.strip()!r}") from None
+    if "reference_rpm" not in fields:
+        raise ValueError(f"--point-law {text!r}: reference_rpm is required")
+    try:
+        return OperatingPointLaw(key.strip(), **fields)
+    except ValueError as e:
+        raise ValueError(f"--point-law {text!r}: {e}") from None
 
 
 def parse_cause(text: str) -> Cause:
