@@ -1,6 +1,10 @@
-"""Small measurement sets for the diagnosis tests, made by the synthetic rig from a truth that the
-fitted model does not have (other fault windows, a speed off the manifest, coloured noise, a
-record that starts after the marker, ripple off any grid), and the shared way to run them."""
+"""Small measurement sets for the diagnosis tests, made by the synthetic rig, and the shared way to
+run them. The rig chain (a speed off the manifest and drifting, coloured noise, a record that
+starts after the marker) is not what the fitted model has, but it is no form difference of the
+cause: a test's truth should also be in a form the fit lacks (``keys``: another fault window or a
+runout's second harmonic; ``truth_causes`` with ``point_keys``: a number that follows the operating
+point, synth.OperatingPointLaw, or a hysteretic shaft; ``measurement_term``: an encoder error of
+another shape). README, "Truths of another form"."""
 from __future__ import annotations
 
 from pathlib import Path

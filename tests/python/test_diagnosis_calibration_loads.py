@@ -7,9 +7,9 @@ changes both alike). The screen's records (calibrate.screen_records) therefore h
 each load first (suite case #71: both screening records at 5000 N m, the exponent's scan on top of
 a k0 compromise stayed at its nominal n and the exponent was never fitted).
 
-The truths differ in form from the fitted model: through the rig chain of diagnosis_cases.RIG
-(speed error, drift, coloured noise), and beside a stiffness wave smoothed into ramps (outside the
-catalogue)."""
+Both truths go through the rig chain of diagnosis_cases.RIG (speed error, drift, coloured noise).
+The `[rig]` one is the fitted form itself, the control; the `[smoothed_wave]` one differs in form
+from the fitted model: its stiffness wave is smoothed into ramps (outside the catalogue)."""
 from __future__ import annotations
 
 from types import SimpleNamespace

@@ -99,8 +99,12 @@ def test_report_stages_are_not_simulated_again(tmp_path, monkeypatch):
     # the residual after each cause comes from the selection: building the verdict simulates nothing
     from gearcore.diagnosis import result
 
-    path = make_set(tmp_path / "set", causes=[("torque_ripple", {"frequency_hz": 83.0, "amplitude": 0.03,
-                                                                 "phase": 0.4})], speeds=(900.0, 1500.0, 2100.0))
+    from gearcore.synth import Cause as TrueCause, operating_point_law
+
+    # (the truth's ripple amplitude falls with the speed, as rpm^-0.2)
+    law = operating_point_law("effects.torque_ripple.amplitude", speed_exponent=-0.2, reference_rpm=1500.0)
+    path = make_set(tmp_path / "set", speeds=(900.0, 1500.0, 2100.0), truth_causes=[
+        TrueCause("torque_ripple", {"frequency_hz": 83.0, "amplitude": 0.03, "phase": 0.4}, point_keys=law)])
     calls = {}
     build = result.Diagnosis.build.__func__
 

@@ -35,8 +35,10 @@ def _nominal_problem(path) -> Problem:
 
 
 def test_sideband_hypotheses_hold_the_ripple_above_the_band(tmp_path):
-    path = make_set(tmp_path / "s", [("torque_ripple", {"frequency_hz": RIPPLE_HZ, "amplitude": 0.05, "phase": 0.4})],
-                    speeds=SPEEDS)
+    # (the truth's ripple grows with the speed, as below)
+    truth = Cause("torque_ripple", {"frequency_hz": RIPPLE_HZ, "amplitude": 0.05, "phase": 0.4},
+                  point_keys=operating_point_law("effects.torque_ripple.amplitude", speed_exponent=0.2, reference_rpm=1500.0))
+    path = make_set(tmp_path / "s", speeds=SPEEDS, truth_causes=[truth])
     problem = _nominal_problem(path)
     try:
         res = problem.residuals([], problem.all_idx)
