@@ -27,7 +27,8 @@ from .truth import (OUTSIDE, Cause, OperatingPointLaw, as_causes, hysteretic_sha
                     operating_point_law, parse_cause, parse_point_law, truth_at, truth_model)
 
 __all__ = ["Cause", "NOISE_KINDS", "OUTSIDE", "OperatingPointLaw", "SensorChain", "SynthPoint", "coloured_noise",
-           "hysteretic_shaft_damping", "operating_point_law", "parse_cause", "parse_point_law", "sense", "synth", "truth_at", "truth_model", "write_synth"]
+           "hysteretic_shaft_damping", "operating_point_law", "parse_cause", "parse_point_law", "sense", "synth",
+           "truth_at", "truth_model", "write_synth"]
 
 
 @dataclass
@@ -77,8 +78,8 @@ def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: s
     form (an encoder's calibration curve), added to the catalogue causes' terms and read, as they
     are, at the angle the drifting rig stands at. ``point_laws``: numbers of the truth that follow
     the operating point (OperatingPointLaw: an oil film's damping, a drive's ripple amplitude as
-    rpm^a), which the fitted model, one value for every point, cannot have. Returns the points and the true model.
-    Deterministic for a seed."""
+    rpm^a), which the fitted model, one value for every point, cannot have. Returns the points and
+    the true model. Deterministic for a seed."""
     sensor.validate()
     if revolutions < 1:
         raise ValueError(f"revolutions: expected an integer >= 1, got {revolutions!r}")
@@ -107,8 +108,8 @@ def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: s
         n_sim = max(revolutions, math.ceil(sensor.time_needed_s(duration) / t_rev - 1e-9))
         spm = max(64, int(math.ceil(4.0 * sensor.fs_hz / (z1 * r_true / 60.0))))
         extra = {} if start is None else {"initial_state": [float(v) for v in start]}
-        res = simulate(truth_at(truth, all_causes, r_true, tq, point_laws), r_true, tq, revolutions=n_sim, samples_per_mesh=spm, rtol=truth_rtol,
-                       atol=truth_rtol * 1e-2, **extra)
+        res = simulate(truth_at(truth, all_causes, r_true, tq, point_laws), r_true, tq, revolutions=n_sim,
+                       samples_per_mesh=spm, rtol=truth_rtol, atol=truth_rtol * 1e-2, **extra)
         t, y, clean = sense(res.t, res.dte, res.periodic, sensor, duration, np.random.default_rng(seeds[i]),
                             rpm=r_true, gear_ratio=z2 / z1, measurement=encoder_error)
         return SynthPoint(f"p{i:03d}.csv", r_nom, tq, t, y, clean, r_true, res.contact_class), res.final_state

@@ -195,9 +195,10 @@ def truth_at(truth: Model, causes: Sequence[Cause], rpm: float, torque: float,
         if law.key in keys:
             raise ValueError(f"point law on {law.key}: a cause's per-point keys set it already")
         try:
-            keys.update(law(truth, rpm, torque))
+            value = float(truth[law.key])
         except (KeyError, TypeError, ValueError) as e:
             raise ValueError(f"point law on {law.key}: expected a numeric model key ({e})") from None
+        keys[law.key] = value * law.factor(rpm, torque)
     return truth.with_overrides(keys) if keys else truth
 
 
@@ -245,7 +246,11 @@ class OperatingPointLaw:
 
     def factor(self, rpm: float, torque_Nm: float) -> float:
         """The law's factor on the truth's value at one operating point."""
-        return (rpm / self.reference_rpm) ** self.speed_exponent * (torque_Nm / self.reference_torque_Nm) ** self.torque_exponent
+        if (rpm <= 0 and self.speed_exponent < 0) or (torque_Nm <= 0 and self.torque_exponent < 0):
+            raise ValueError(f"point law on {self.key}: a negative exponent at {rpm:g} rpm / {torque_Nm:g} N m "
+                             f"(the law has no value at zero)")
+        speed = (rpm / self.reference_rpm) ** self.speed_exponent
+        return speed * (torque_Nm / self.reference_torque_Nm) ** self.torque_exponent
 
     def __call__(self, model: Model, rpm: float, torque: float) -> dict[str, Any]:
         return {self.key: float(model[self.key]) * self.factor(rpm, torque)}
