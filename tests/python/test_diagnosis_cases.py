@@ -109,7 +109,8 @@ def test_runout_told_from_an_encoder_error(tmp_path):
     has a fifth of it again at order 6 (its table te.gear_orders_rad; with z1 = z2 a gear order is
     the pinion's). The model holds one runout: the order-6 part is named as its lookalike, an encoder
     error (4.0e-6), and the verdict is not complete, for the line that only a runout makes: the
-    order-6 sideband of the second mesh harmonic (order 116)."""
+    order-6 sideband of the second mesh harmonic (order 116). Under that unexplained part the
+    order-3 runout and an encoder error fit equally well, and the verdict says so."""
     h, ph = [0.0] * 6, [0.0] * 6
     h[5], ph[5] = 4e-6, -0.5
     path = make_set(tmp_path / "s", [("runout", {"order": 3, "amplitude": 2e-5, "phase": 0.7})],
@@ -125,9 +126,10 @@ def test_runout_told_from_an_encoder_error(tmp_path):
     assert p["amplitude"] == pytest.approx(2e-5, rel=0.1)
     assert abs(math.remainder(p["phase"] - 0.7, 2 * math.pi)) < 0.2
     ranks = {r["effect"]: r["heldout_gain"] for r in doc["ranking"]}
-    assert ranks["encoder_eccentricity"] > 0.95 * ranks["runout"]  # it nearly fits too (beside the order-6 part) ...
-    assert not d.indistinguishable    # ... but not as well on held-out records once that part is named
-    assert any("told apart" in w for w in d.warnings)
+    # beside the order-6 part the encoder error fits the order-3 line as well (without it, at the
+    # fitted form, they were told apart by the held-out records): the pair is said, not decided
+    assert ranks["encoder_eccentricity"] > 0.95 * ranks["runout"]
+    assert ["runout", "encoder_eccentricity"] in d.indistinguishable
 
 
 def test_calibration_damping(tmp_path):

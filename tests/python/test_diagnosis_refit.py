@@ -59,6 +59,22 @@ def test_a_gear_runout_named_as_its_encoder_is_replaced_once_the_exponent_is_fou
     assert after[1].params["n"] == pytest.approx(1.3, rel=1e-3)
 
 
+def test_lookalikes_are_not_told_apart_under_a_form_the_causes_lack(tmp_path):
+    """The same truth with the stiffness steps as ramps of 0.03 mesh period (a form no cause has):
+    the runout, refitted in place of its encoder lookalike, fits worse (held-out chi2 72,793 against
+    25,112), though it is the truth. A worse fit under a form the causes lack does not tell the two
+    apart: the encoder error stays named, and the pair stays listed as indistinguishable."""
+    keys = {"effects.runout.shaft": "gear", "mesh.stiffness_wave": "smoothed", "mesh.transition_mesh_periods": 0.03}
+    path = make_set(tmp_path / "s", [("contact_exponent", {"n": 1.3}), ("runout", ONCE)], keys, torques=(500.0, 5000.0))
+    run = _run(path)
+    causes = _as_encoder_first(run)
+    after = run.lookalikes_again(causes)
+    assert [c.name for c in after] == ["encoder_eccentricity", "contact_exponent"]
+    assert run.indistinguishable == [["encoder_eccentricity", "runout"]]
+    alt = run.refit_jointly([Cause(spec("runout"), dict(ONCE, shaft="gear")), causes[1]])
+    assert run.p.score(alt, heldout=True).chi2 > 2 * run.p.score(causes, heldout=True).chi2
+
+
 def test_an_encoder_eccentricity_is_kept_and_a_calibration_back_at_its_nominal_is_dropped(tmp_path):
     """The same verdict where the truth is the pinion encoder's error, of two orders (an
     eccentricity and a tilt of 1e-5 at order 2, which the verdict lacks: not at the noise, so the

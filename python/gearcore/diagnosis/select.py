@@ -594,17 +594,11 @@ class _Run:
             alt[k].heldout_gain, alt[k].fit_gain = fit[2], fit[3]
             alt = self.refit_jointly(alt)
             h = self.p.score(alt, heldout=True)
-            margin = max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2)
-            if h.chi2 - held.chi2 > margin:
-                # told apart once every cause is found: a runout of order 3 and its encoder lookalike
-                # fitted as well beside the unexplained order-6 part of a runout not of one sinusoid
-                self.warnings.append(
-                    f"{named} and {other}, indistinguishable at {named}'s step, are told apart with every cause "
-                    f"found: {other} in its place leaves a held-out chi2 of {h.chi2:.6g}, {named} {held.chi2:.6g}")
-                self.indistinguishable.remove(pair)
-                self.separating.pop(f"{named}/{other}", None)
-                continue
-            if not _passes_gates(self.p, alt[:k] + alt[k + 1:], alt[k]) or held.chi2 - h.chi2 <= margin:
+            # (the other fitting worse here does not tell them apart: the causes leave more than the
+            # noise, and a form they lack can favour either; a gear runout beside an exponent change
+            # whose stiffness steps are ramps fitted 3x worse than its encoder lookalike)
+            if not _passes_gates(self.p, alt[:k] + alt[k + 1:], alt[k]) \
+                    or held.chi2 - h.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2):
                 continue
             self.warnings.append(
                 f"{other} ({params_text(alt[k].params)}) replaces {named}, indistinguishable from it at its step: "
