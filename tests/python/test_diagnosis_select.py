@@ -40,6 +40,26 @@ def test_line_hz_of_harmonic_causes():
     assert line_hz(damping, m, 1200.0) is None
 
 
+def test_a_ripple_locked_to_a_mesh_harmonic_is_not_named(tmp_path):
+    """Stiffness steps as ramps (0.03 mesh period) under a stiffness 25 % high: the stiffness found,
+    what the ramps leave at the second mesh harmonic is the mesh's own line. A ripple there takes
+    some of it, but is not named (suite --forms #60 named a 0.2 % ripple at order 122); one at a
+    pinion order off the mesh harmonics is judged by the line check as before."""
+    from diagnosis_cases import diagnosis_problem
+    from gearcore.diagnosis import select
+
+    path = make_set(tmp_path / "s", causes=[("mesh_stiffness", {"scale": 1.25})], speeds=(1000.0, 1900.0),
+                    keys={"mesh.stiffness_wave": "smoothed", "mesh.transition_mesh_periods": 0.03})
+    run = select._Run(diagnosis_problem(path), [spec("mesh_stiffness"), spec("torque_ripple")], None)
+    stiffness = Cause(spec("mesh_stiffness"), {"scale": 1.25})
+    ripple = Cause(spec("torque_ripple"), {"order": 122.01, "amplitude": 0.002, "phase": 0.0, "location": "pinion"})
+    assert select._mesh_harmonic_of(run.p.model, ripple) == 2
+    assert select._mesh_harmonic_of(run.p.model, ripple.copy({**ripple.params, "order": 121.9})) is None
+    assert not run.belongs([stiffness], ripple)
+    (check,) = run.cannot_belong
+    assert check.mesh_harmonic == 2
+
+
 def test_mesh_te_error_outside_the_catalogue_is_not_named(tmp_path):
     # at two loads: a torque ripple at the mesh order can follow the TE's line at one load only
     path = make_set(tmp_path / "set", keys=_mesh_te_keys(1.6, 0.3), speeds=(900.0, 1500.0, 2100.0),
@@ -54,8 +74,9 @@ def test_mesh_te_error_outside_the_catalogue_is_not_named(tmp_path):
     assert line is not None and line["mesh_harmonic"] == 1
     tried = doc["details"]["cannot_belong"]
     assert tried and {c["effect"] for c in tried} == {"torque_ripple"}
-    assert tried[0]["line_left"] > 0.15 and abs(tried[0]["parameters"]["order"] - 61) < 0.1
-    assert "cannot belong" in d.explain()
+    assert abs(tried[0]["parameters"]["order"] - 61) < 0.05 and tried[0]["mesh_harmonic"] == 1
+    assert tried[0]["line_left"] > 0.15   # (nor could it make the line: it leaves 15.6 % of it)
+    assert "mesh harmonic 1, the mesh's own" in d.explain()
 
 
 def test_second_cause_found_from_the_remaining_line(tmp_path, monkeypatch):

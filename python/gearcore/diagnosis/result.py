@@ -320,13 +320,20 @@ def _speed(r: Any) -> dict[str, Any]:
 
 def _cannot_belong(check: Any) -> dict[str, Any]:
     """A select.LineCheck as the JSON's entry, with why the form cannot make the line."""
-    why = (f"{check.effect} ({params_text(check.params)}) was tried on the line it fits and cannot belong: "
-           f"fitted, it still leaves {100 * check.fraction_left:.0f} % of that line's power over the noise "
-           f"({check.left:.3g} x the noise summed over {check.bins} bins; strongest at {_g(check.worst_hz, 5)} Hz in "
-           f"{check.worst_file}), where a cause of its form leaves the noise — the line follows another law over "
-           f"the loads and speeds than {check.effect}'s")
+    k = getattr(check, "mesh_harmonic", None)
+    if k is not None:
+        why = (f"{check.effect} ({params_text(check.params)}) was tried on the line it fits and is not named: that "
+               f"line is mesh harmonic {k}, the mesh's own, where the shapes of the static TE and of the mesh "
+               f"stiffness act (outside the catalogue); a drive ripple locked to it stands in for them (fitted, it "
+               f"leaves {100 * check.fraction_left:.0f} % of the line)")
+    else:
+        why = (f"{check.effect} ({params_text(check.params)}) was tried on the line it fits and cannot belong: "
+               f"fitted, it still leaves {100 * check.fraction_left:.0f} % of that line's power over the noise "
+               f"({check.left:.3g} x the noise summed over {check.bins} bins; strongest at {_g(check.worst_hz, 5)} Hz "
+               f"in {check.worst_file}), where a cause of its form leaves the noise — the line follows another law "
+               f"over the loads and speeds than {check.effect}'s")
     return {"effect": check.effect, "parameters": dict(check.params), "line_left": check.fraction_left,
-            "worst_file": check.worst_file, "worst_frequency_hz": check.worst_hz, "why": why}
+            "mesh_harmonic": k, "worst_file": check.worst_file, "worst_frequency_hz": check.worst_hz, "why": why}
 
 
 def _remaining_text(line: dict[str, Any]) -> str:

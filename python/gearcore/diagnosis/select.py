@@ -462,6 +462,15 @@ class _Run:
         cannot produce (a static TE error at the mesh order read as a torque ripple there: the TE's
         response does not scale with the load); it is not named (Diagnosis.cannot_belong says why)."""
         check = line_check(self.p, list(causes) + [c], len(causes))
+        k = _mesh_harmonic_of(self.p.model, c)
+        if check is not None and k is not None:
+            # a drive ripple locked to a mesh harmonic: the line is the mesh's own, where the static TE's
+            # and the stiffness's shapes act (outside the catalogue); a ripple there stands in for them,
+            # however much of the line it takes (stiffness steps as ramps: a 0.2 % ripple at order 122
+            # named beside the stiffness, suite --forms #60)
+            check.mesh_harmonic = k
+            self.cannot_belong.append(check)
+            return False
         if check is None or check.fraction_left <= LINE_LEFT_MAX or check.left <= LINE_FLOOR * check.bins:
             return True
         self.cannot_belong.append(check)
@@ -750,6 +759,8 @@ class LineCheck:
     #: the record where the line is left strongest, and the line's frequency there (Hz)
     worst_file: str | None = None
     worst_hz: float | None = None
+    #: set when the cause is refused because its line is this mesh harmonic (_mesh_harmonic_of)
+    mesh_harmonic: int | None = None
 
     @property
     def fraction_left(self) -> float:
@@ -1007,6 +1018,21 @@ def _determined(c: Cause) -> bool:
 def _linear_value(c: Cause) -> float:
     name = c.spec.linear_scale
     return float(c.params[name]) if name and name in c.params else 1.0
+
+
+#: a torque ripple within this many orders of a mesh harmonic is locked to it (the suite's --forms
+#: stand-ins sat 0.0001-0.04 orders from order 122; a ripple drawn in Hz moves off it with the speed)
+MESH_LOCK_ORDERS = 0.05
+
+
+def _mesh_harmonic_of(model: Model, c: Cause) -> int | None:
+    """The mesh harmonic k whose order a torque ripple at a pinion order is locked to, else None."""
+    if c.name != "torque_ripple" or "order" not in c.params:
+        return None
+    z1, z2 = (int(z) for z in model["gear.teeth"])
+    order = float(c.params["order"]) * (z1 / z2 if c.params.get("shaft", "pinion") == "gear" else 1.0)
+    k = round(order / z1)
+    return int(k) if k >= 1 and abs(order - k * z1) <= MESH_LOCK_ORDERS else None
 
 
 def _slot(model: Model, c: Cause) -> tuple:
