@@ -4,10 +4,12 @@ searches — synthesize a rig set, and judge a diagnosis (JSON version 2, or ver
 ``as_v2``) against the truth. Used by ``tests/python/test_diagnose.py`` and
 ``bench/diagnosis_suite.py``; the issue's fixed hard cases are in ``support.hard_cases``.
 
-Every drawn case differs in form from the model the diagnosis fits: the speed is a little off the
-manifest and drifts, the noise is partly coloured, records may start after the marker or be
-quantised by two encoders, fault windows have other shapes, widths and positions, shaft modes have
-their own damping, ripple may act on the pinion behind a shaft. Draws of the calibration effects
+Every drawn case goes through a rig chain the fitted model does not have: the speed is a little
+off the manifest and drifts, the noise is partly coloured, records may start after the marker or
+be quantised by two encoders. That is no form difference of the causes: by default only fault
+windows (other shapes, widths and positions) and a ripple on the pinion behind a shaft differ in
+form from what the diagnosis fits. ``draw_case(forms=True)`` (the suite's ``--forms``) draws every
+catalogue cause in another form (``_other_form``). Draws of the calibration effects
 keep a margin from the nominal model (|scale - 1| >= 0.05, |xi - xi0| >= 0.015, |n - n0| >= 0.1):
 closer than that the data are, within the noise, the nominal model.
 """
