@@ -69,10 +69,13 @@ def test_two_speeds_tooth_fault_and_gear_runout(tmp_path):
     """Issue 12's "done when": an angles set of a two-speed record (300 and 450 rpm, 250 N m,
     counts latched at 50 kHz, three revolutions each) with a pinion tooth fault (tooth 4, depth 0.5)
     and the gear-side once-per-rev of 30 mrad gives both causes (the rig's 1 mrad pinion-encoder
-    eccentricity is found too)."""
+    eccentricity is found too). The fault's window is triangular, where the fitted one is sin²: its
+    loss (depth x width x the window's mean) comes out within 10 %."""
     from gearcore.synth.angles import rig_model
+    from support.hidden_effects import _loss_moments
 
-    truth = rig_model({"effects.tooth_fault.tooth": 4, "effects.tooth_fault.depth": 0.5})
+    truth = rig_model({"effects.tooth_fault.tooth": 4, "effects.tooth_fault.depth": 0.5,
+                       "effects.tooth_fault.window": "triangular"})
     s = encoder_rig_set(tmp_path / "two", corrected=True, rpm=[300.0, 450.0], model=truth, nominal_model=rig_model(),
                         torque=250.0, latch_hz=50_000.0)
     # the candidates that could make these lines (the whole catalogue's competition runs in the
@@ -85,4 +88,6 @@ def test_two_speeds_tooth_fault_and_gear_runout(tmp_path):
     assert gear_side["order"] == 1 and gear_side["amplitude"] == pytest.approx(0.030, rel=0.10)
     fault = found["tooth_fault"]
     assert fault["tooth"] == 4 and fault.get("shaft", "pinion") == "pinion"
-    assert fault["depth"] == pytest.approx(0.5, rel=0.10)
+    eps = float(rig_model().geometry["contact_ratio"])
+    area = _loss_moments(fault["depth"], fault.get("width", eps), fault.get("offset", 0.0), "sin2", 0.2)[0]
+    assert area == pytest.approx(_loss_moments(0.5, eps, 0.0, "triangular", 0.2)[0], rel=0.10)
