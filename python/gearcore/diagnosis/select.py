@@ -460,7 +460,8 @@ class _Run:
         must take that line down to the noise over the records. One that leaves more than
         LINE_LEFT_MAX of it, well above the floor, is only the catalogue's nearest form to a line it
         cannot produce (a static TE error at the mesh order read as a torque ripple there: the TE's
-        response does not scale with the load); it is not named (Diagnosis.cannot_belong says why)."""
+        response does not scale with the load); it is not named (Diagnosis.cannot_belong says why).
+        Nor is a torque ripple locked to a mesh harmonic (_mesh_harmonic_of), whatever it leaves."""
         check = line_check(self.p, list(causes) + [c], len(causes))
         k = _mesh_harmonic_of(self.p.model, c)
         if check is not None and k is not None:
