@@ -54,10 +54,29 @@ def test_a_ripple_locked_to_a_mesh_harmonic_is_not_named(tmp_path):
     stiffness = Cause(spec("mesh_stiffness"), {"scale": 1.25})
     ripple = Cause(spec("torque_ripple"), {"order": 122.01, "amplitude": 0.002, "phase": 0.0, "location": "pinion"})
     assert select._mesh_harmonic_of(run.p.model, ripple) == 2
-    assert select._mesh_harmonic_of(run.p.model, ripple.copy({**ripple.params, "order": 121.9})) is None
+    near = ripple.copy({**ripple.params, "order": 121.8})
+    assert select._mesh_harmonic_of(run.p.model, near) is None
+    assert select._mesh_harmonic_of(run.p.model, near, revolutions=2.0) == 2   # within half a bin of 2 revolutions
+    assert select._mesh_harmonic_of(run.p.model, ripple.copy({**ripple.params, "order": 121.7}), revolutions=2.0) is None
     assert not run.belongs([stiffness], ripple)
     (check,) = run.cannot_belong
     assert check.mesh_harmonic == 2
+    # nor does it come in as a lookalike at the end (lookalikes_again: the --forms probe #66 with
+    # an isolated-line experiment named a 6 % ripple at order 60.88 that way): the encoder error
+    # named at its step stays, though the ripple in its place takes the held-out chi2 down
+    from gearcore.diagnosis.result import StepRecord
+
+    encoder = {"order": 4, "amplitude": 1e-9, "phase": 0.0}
+    run.cannot_belong = []
+    run.steps = [StepRecord(1, [("encoder_eccentricity", dict(encoder), 0.01, 0.01, 1e6),
+                                ("torque_ripple", dict(ripple.params), 0.01, 0.01, 1e6)])]
+    run.indistinguishable = [["encoder_eccentricity", "torque_ripple"]]
+    causes = [stiffness, Cause(spec("encoder_eccentricity"), dict(encoder))]
+    assert [c.name for c in run.lookalikes_again(causes)] == ["mesh_stiffness", "encoder_eccentricity"]
+    assert run.indistinguishable == [["encoder_eccentricity", "torque_ripple"]] and run.cannot_belong == []
+    alt = run.refit_jointly([stiffness, ripple.copy()])
+    held = run.p.score(causes, heldout=True).chi2
+    assert run.p.score(alt, heldout=True).chi2 < held - max(25.0, 0.02 * held)   # (what the lock refuses)
 
 
 def test_mesh_te_error_outside_the_catalogue_is_not_named(tmp_path):

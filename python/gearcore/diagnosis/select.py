@@ -463,7 +463,7 @@ class _Run:
         response does not scale with the load); it is not named (Diagnosis.cannot_belong says why).
         Nor is a torque ripple locked to a mesh harmonic (_mesh_harmonic_of), whatever it leaves."""
         check = line_check(self.p, list(causes) + [c], len(causes))
-        k = _mesh_harmonic_of(self.p.model, c)
+        k = _mesh_harmonic_of(self.p.model, c, max(r.revolutions for r in self.p.recs))
         if check is not None and k is not None:
             # a drive ripple locked to a mesh harmonic: the line is the mesh's own, where the static TE's
             # and the stiffness's shapes act (outside the catalogue); a ripple there stands in for them,
@@ -607,8 +607,11 @@ class _Run:
             # (the other fitting worse here does not tell them apart: the causes leave more than the
             # noise, and a form they lack can favour either; a gear runout beside an exponent change
             # whose stiffness steps are ramps fitted 3x worse than its encoder lookalike)
+            n_refused = len(self.cannot_belong)
             if not _passes_gates(self.p, alt[:k] + alt[k + 1:], alt[k]) \
-                    or held.chi2 - h.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2):
+                    or held.chi2 - h.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2) \
+                    or not self.belongs(alt[:k] + alt[k + 1:], alt[k]):
+                del self.cannot_belong[n_refused:]   # (a replacement refused: the named one stays)
                 continue
             self.warnings.append(
                 f"{other} ({params_text(alt[k].params)}) replaces {named}, indistinguishable from it at its step: "
@@ -1021,19 +1024,23 @@ def _linear_value(c: Cause) -> float:
     return float(c.params[name]) if name and name in c.params else 1.0
 
 
-#: a torque ripple within this many orders of a mesh harmonic is locked to it (the suite's --forms
-#: stand-ins sat 0.0001-0.04 orders from order 122; a ripple drawn in Hz moves off it with the speed)
+#: a torque ripple within this many orders of a mesh harmonic is locked to it, or within half an
+#: order bin (1 / revolutions of the longest record) when that is wider: the records cannot tell it
+#: from one locked there (the suite's --forms stand-ins sat 0.0001-0.04 orders from order 122, one
+#: 0.12 from order 61; a ripple drawn in Hz moves off the mesh harmonics with the speed)
 MESH_LOCK_ORDERS = 0.05
 
 
-def _mesh_harmonic_of(model: Model, c: Cause) -> int | None:
-    """The mesh harmonic k whose order a torque ripple at a pinion order is locked to, else None."""
+def _mesh_harmonic_of(model: Model, c: Cause, revolutions: float = 0.0) -> int | None:
+    """The mesh harmonic k whose order a torque ripple at a pinion order is locked to, else None;
+    ``revolutions``: of the longest record."""
     if c.name != "torque_ripple" or "order" not in c.params:
         return None
     z1, z2 = (int(z) for z in model["gear.teeth"])
     order = float(c.params["order"]) * (z1 / z2 if c.params.get("shaft", "pinion") == "gear" else 1.0)
     k = round(order / z1)
-    return int(k) if k >= 1 and abs(order - k * z1) <= MESH_LOCK_ORDERS else None
+    tol = max(MESH_LOCK_ORDERS, 0.5 / revolutions if revolutions > 0 else 0.0)
+    return int(k) if k >= 1 and abs(order - k * z1) <= tol else None
 
 
 def _slot(model: Model, c: Cause) -> tuple:
