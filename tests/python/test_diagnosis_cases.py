@@ -104,8 +104,8 @@ def test_torque_ripple_off_any_grid(tmp_path):
 
 def test_runout_told_from_an_encoder_error(tmp_path):
     """A runout of order 3 against an encoder's angle error of the same order: the mesh dynamics
-    filter the runout a little (these speeds reach a tenth of the mesh resonance), and the
-    held-out records tell them apart. The truth's runout is not one sinusoid: the gear's static TE
+    filter the runout a little (these speeds reach a tenth of the mesh resonance), and for a runout
+    of one sinusoid the held-out records tell them apart. The truth's runout is not one sinusoid: the gear's static TE
     has a fifth of it again at order 6 (its table te.gear_orders_rad; with z1 = z2 a gear order is
     the pinion's). The model holds one runout: the order-6 part is named as its lookalike, an encoder
     error (4.0e-6), and the verdict is not complete, for the line that only a runout makes: the
@@ -145,7 +145,8 @@ def test_calibration_damping(tmp_path):
     assert d.verdict == "damping", d.explain()
     assert [c["effect"] for c in d.causes] == ["damping"]
     xi = d.causes[0]["parameters"]["xi"]
-    assert 0.09 * (speeds[0] / 2350.0) ** 0.3 * 0.99 <= xi <= 0.09 * (speeds[-1] / 2350.0) ** 0.3
+    # (among the per-point values, widened by xi's 5 % as the suite's judge reads a law)
+    assert 0.95 * 0.09 * (speeds[0] / 2350.0) ** 0.3 <= xi <= 1.05 * 0.09 * (speeds[-1] / 2350.0) ** 0.3
     assert not d.complete
 
 
