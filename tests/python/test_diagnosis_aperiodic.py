@@ -17,7 +17,7 @@ from diagnosis_cases import make_set
 from gearcore.diagnosis import diagnose
 from gearcore.diagnosis.compare import NONPERIODIC_SHARE, Record, nonperiodicity, spectral_check
 from gearcore.signal.noise import NoiseFloor
-from gearcore.synth import Cause, operating_point_law
+from gearcore.synth import Cause, OperatingPointLaw
 
 FS = 25600.0
 RPM = 600.0
@@ -132,7 +132,7 @@ def test_a_chaotic_record_is_compared_statistically_and_the_cause_found(tmp_path
     # say that the 440 rpm record was compared by its spectrum only. The truth's damping is not the
     # fitted form: it grows with the speed (an oil film's, as rpm^0.2: 0.0068 at 440 rpm, 0.0092 at
     # 2000), the fitted model has one ratio; the one named lies among the periodic records' values.
-    law = operating_point_law("mesh.damping_ratio", speed_exponent=0.2, reference_rpm=1000.0)
+    law = OperatingPointLaw("mesh.damping_ratio", speed_exponent=0.2, reference_rpm=1000.0)
     path = make_set(tmp_path / "set", speeds=(440.0, 1000.0, 1300.0, 2000.0), torques=(500.0,),
                     truth_causes=[Cause("damping", {"xi": 0.008}, point_keys=law)])
     d = diagnose(path, workers=2)

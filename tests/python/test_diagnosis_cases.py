@@ -16,7 +16,7 @@ import numpy as np
 from diagnosis_cases import SPEEDS, make_set, truth_model
 from support.hidden_effects import window_shape
 from gearcore.diagnosis import diagnose
-from gearcore.synth import Cause, SensorChain, hysteretic_shaft_damping, operating_point_law
+from gearcore.synth import Cause, SensorChain, hysteretic_shaft_damping, OperatingPointLaw
 
 pytestmark = pytest.mark.slow
 U = (np.arange(4000) + 0.5) / 4000   # across a fault window, for its mean
@@ -89,7 +89,7 @@ def test_torque_ripple_off_any_grid(tmp_path):
     of the torque at 700 rpm, 4.4 % at 2500), where the fitted ripple has one: named at its frequency,
     its amplitude among the truth's (3.77 % measured) and its phase, and the verdict says that
     something is left (not complete; 5.2 x the noise, from 51 x)."""
-    law = operating_point_law("effects.torque_ripple.amplitude", speed_exponent=0.2, reference_rpm=1600.0)
+    law = OperatingPointLaw("effects.torque_ripple.amplitude", speed_exponent=0.2, reference_rpm=1600.0)
     path = make_set(tmp_path / "s", truth_causes=[
         Cause("torque_ripple", {"frequency_hz": 47.3, "amplitude": 0.04, "phase": 0.3}, point_keys=law)])
     d = diagnose(path, effects=["torque_ripple", "runout"])
@@ -137,7 +137,7 @@ def test_calibration_damping(tmp_path):
     The truth's mesh damping grows with the speed (an oil film's, as rpm^0.3 about 2350 rpm: 0.0845
     at 1900 rpm, 0.0949 at 2800), the fitted one is one ratio: it is named among the truth's values
     (0.0845 measured: the record nearest the resonance weighs most) and the verdict is not complete."""
-    law = operating_point_law("mesh.damping_ratio", speed_exponent=0.3, reference_rpm=2350.0)
+    law = OperatingPointLaw("mesh.damping_ratio", speed_exponent=0.3, reference_rpm=2350.0)
     speeds = (1900.0, 2200.0, 2500.0, 2800.0)
     path = make_set(tmp_path / "s", speeds=speeds, truth_causes=[Cause("damping", {"xi": 0.09}, point_keys=law)])
     d = diagnose(path, effects=["damping", "contact_exponent"])

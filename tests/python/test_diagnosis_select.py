@@ -107,7 +107,7 @@ def test_second_cause_found_from_the_remaining_line(tmp_path, monkeypatch):
     # change), the verdict not complete. At rpm^0.3 the ripple's fit (17.06 Hz) leaves 15 % of its
     # line and is refused as a form that cannot make it (cannot_belong): README, "Truths of another form".
     from gearcore.diagnosis import select
-    from gearcore.synth import Cause as TrueCause, operating_point_law
+    from gearcore.synth import Cause as TrueCause, OperatingPointLaw
 
     seen = []
     lines = select.remaining_lines
@@ -120,7 +120,7 @@ def test_second_cause_found_from_the_remaining_line(tmp_path, monkeypatch):
     path = make_set(tmp_path / "set", speeds=(1000.0, 1600.0, 2200.0, 2800.0),
                     causes=[("contact_exponent", {"n": 1.372})],
                     truth_causes=[TrueCause("torque_ripple", {"frequency_hz": 16.67, "amplitude": 0.038, "phase": 1.6},
-                                            point_keys=operating_point_law("effects.torque_ripple.amplitude",
+                                            point_keys=OperatingPointLaw("effects.torque_ripple.amplitude",
                                                                            speed_exponent=0.15, reference_rpm=1800.0))])
     d = diagnose(path, workers=2)
     found = {c["effect"]: c["parameters"] for c in d.causes}
@@ -139,10 +139,10 @@ def test_report_stages_are_not_simulated_again(tmp_path, monkeypatch):
     # the residual after each cause comes from the selection: building the verdict simulates nothing
     from gearcore.diagnosis import result
 
-    from gearcore.synth import Cause as TrueCause, operating_point_law
+    from gearcore.synth import Cause as TrueCause, OperatingPointLaw
 
     # (the truth's ripple amplitude falls with the speed, as rpm^-0.2)
-    law = operating_point_law("effects.torque_ripple.amplitude", speed_exponent=-0.2, reference_rpm=1500.0)
+    law = OperatingPointLaw("effects.torque_ripple.amplitude", speed_exponent=-0.2, reference_rpm=1500.0)
     path = make_set(tmp_path / "set", speeds=(900.0, 1500.0, 2100.0), truth_causes=[
         TrueCause("torque_ripple", {"frequency_hz": 83.0, "amplitude": 0.03, "phase": 0.4}, point_keys=law)])
     calls = {}

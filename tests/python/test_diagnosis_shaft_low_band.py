@@ -18,7 +18,7 @@ from gearcore.diagnosis.effects import shaft_compliance as sc
 from gearcore.diagnosis.fit import Cause as FitCause
 from gearcore.diagnosis.fit import levenberg_marquardt
 from gearcore.diagnosis.registry import spec
-from gearcore.synth import Cause, hysteretic_shaft_damping, operating_point_law
+from gearcore.synth import Cause, hysteretic_shaft_damping, OperatingPointLaw
 
 from diagnosis_cases import make_set
 
@@ -68,7 +68,7 @@ def test_damping_change_is_no_low_shaft(tmp_path, monkeypatch):
     # no shaft: the mesh damping 15 % up, and growing with the speed (an oil film's, as rpm^0.2). A
     # low shaft fitted to it takes held-out chi2 (its coupling's damper), and low-band chi2 too (a
     # damping changes how the records' start decays), but nothing there sets its frequency: not named
-    law = operating_point_law("mesh.damping_ratio", speed_exponent=0.2, reference_rpm=float(np.sqrt(SPEEDS[0] * SPEEDS[-1])))
+    law = OperatingPointLaw("mesh.damping_ratio", speed_exponent=0.2, reference_rpm=float(np.sqrt(SPEEDS[0] * SPEEDS[-1])))
     path = make_set(tmp_path / "d", speeds=SPEEDS, truth_causes=[Cause("damping", {"xi": 0.0805}, point_keys=law)])
     got = _fit_low_shaft(path, [], monkeypatch)
     assert got["held_before"] - got["held_after"] > 25.0   # it does stand in for the damping ...

@@ -16,7 +16,7 @@ from gearcore.data.measurement import read_measurement
 from gearcore.diagnosis import diagnose, select
 from gearcore.diagnosis.compare import Evaluator, make_blocks, measure_speeds, prepare
 from gearcore.diagnosis.fit import Problem
-from gearcore.synth import Cause, operating_point_law
+from gearcore.synth import Cause, OperatingPointLaw
 
 RIPPLE_HZ = 8090.0                       # above the band: 0.25 x 25.6 kHz = 6400 Hz
 SPEEDS = (900.0, 1500.0, 2100.0)
@@ -37,7 +37,7 @@ def _nominal_problem(path) -> Problem:
 def test_sideband_hypotheses_hold_the_ripple_above_the_band(tmp_path):
     # (the truth's ripple grows with the speed, as below)
     truth = Cause("torque_ripple", {"frequency_hz": RIPPLE_HZ, "amplitude": 0.05, "phase": 0.4},
-                  point_keys=operating_point_law("effects.torque_ripple.amplitude", speed_exponent=0.2, reference_rpm=1500.0))
+                  point_keys=OperatingPointLaw("effects.torque_ripple.amplitude", speed_exponent=0.2, reference_rpm=1500.0))
     path = make_set(tmp_path / "s", speeds=SPEEDS, truth_causes=[truth])
     problem = _nominal_problem(path)
     try:
@@ -101,7 +101,7 @@ def test_ripple_above_the_band_is_found(tmp_path):
     frequency with an amplitude among the truth's (4.74 % measured), and the mismatch of its law
     stays below the noise of those sidebands (complete)."""
     truth = Cause("torque_ripple", {"frequency_hz": RIPPLE_HZ, "amplitude": 0.05, "phase": 0.4},
-                  point_keys=operating_point_law("effects.torque_ripple.amplitude", speed_exponent=0.2, reference_rpm=1500.0))
+                  point_keys=OperatingPointLaw("effects.torque_ripple.amplitude", speed_exponent=0.2, reference_rpm=1500.0))
     path = make_set(tmp_path / "s", speeds=SPEEDS, truth_causes=[truth])
     d = diagnose(path, effects=["torque_ripple", "runout"], workers=2)
     found = {c["effect"]: c["parameters"] for c in d.causes}

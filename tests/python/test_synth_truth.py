@@ -473,22 +473,22 @@ def test_hysteretic_shaft_damping_is_the_viscous_equivalent_at_each_mesh_frequen
 def test_operating_point_law_scales_the_truths_number_per_point():
     """value(rpm, T) = value (rpm / rpm_ref)^a (T / T_ref)^b: a ripple fraction of exponent -1 in
     the torque is a constant ripple in N m; synth's record at a point has that point's value."""
-    from gearcore.synth import operating_point_law, truth_at
+    from gearcore.synth import OperatingPointLaw, truth_at
     nominal = gearcore.load_model("chen2014")
     cogging = Cause("torque_ripple", {"order": 3.0, "amplitude": 0.02, "phase": 0.1},
-                    point_keys=operating_point_law("effects.torque_ripple.amplitude", torque_exponent=-1.0,
+                    point_keys=OperatingPointLaw("effects.torque_ripple.amplitude", torque_exponent=-1.0,
                                                    reference_rpm=1000.0, reference_torque_Nm=5000.0))
     truth = truth_model(nominal, [cogging])
     key = "effects.torque_ripple.amplitude"
     assert truth_at(truth, [cogging], 700.0, 5000.0)[key] == pytest.approx(0.02, rel=1e-12)
     assert truth_at(truth, [cogging], 700.0, 500.0)[key] * 500.0 == pytest.approx(0.02 * 5000.0, rel=1e-12)
-    film = operating_point_law("mesh.damping_ratio", speed_exponent=0.3, reference_rpm=2000.0)
+    film = OperatingPointLaw("mesh.damping_ratio", speed_exponent=0.3, reference_rpm=2000.0)
     assert film(nominal, 4000.0, 123.0)["mesh.damping_ratio"] == pytest.approx(
         float(nominal["mesh.damping_ratio"]) * 2.0 ** 0.3, rel=1e-12)
     for bad in ({"reference_rpm": 0.0}, {"reference_rpm": 1e3, "reference_torque_Nm": -1.0},
                 {"reference_rpm": 1e3, "speed_exponent": float("nan")}):
-        with pytest.raises(ValueError, match="operating_point_law"):
-            operating_point_law("mesh.damping_ratio", **bad)
+        with pytest.raises(ValueError, match="OperatingPointLaw"):
+            OperatingPointLaw("mesh.damping_ratio", **bad)
     p, _ = _one(nominal, 1200.0, 500.0, causes=[cogging])
     fixed = Cause("torque_ripple", {"order": 3.0, "amplitude": 0.2, "phase": 0.1})
     q, _ = _one(nominal, 1200.0, 500.0, causes=[fixed])

@@ -208,7 +208,7 @@ def draw_cause(rng: np.random.Generator, effect: str, model: Model, sensor: Sens
 FORM_LOOKALIKES = {"runout": ("encoder_eccentricity",)}
 
 
-def _other_form(rng: np.random.Generator, cause: Cause, model: Model, speeds: Sequence[float],
+def _other_form(rng: np.random.Generator, cause: Cause, speeds: Sequence[float],
                 taken: set[str]) -> tuple[Cause, tuple[Cause, ...]]:
     """``cause`` in a form the fitted effect does not have, from physical ranges, and its other
     parts (causes synthesized with it, not judged on their own). ``taken``: model keys set already.
@@ -274,7 +274,7 @@ def draw_case(seed: int, effect: str | Sequence[str] | None = None, model: Model
             if c.effect in OUTSIDE:
                 out.append(c)
                 continue
-            c, more = _other_form(form_rng, c, model, SPEEDS_RPM, taken)
+            c, more = _other_form(form_rng, c, SPEEDS_RPM, taken)
             taken |= set(c.keys)
             out.append(c)
             parts += more

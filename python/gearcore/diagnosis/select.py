@@ -116,17 +116,16 @@ class _Run:
         r0 = whitened_vector(base_res, blocks)
         self.screen_chi0 = float(r0 @ r0)
         scored = []
-        taken = {_slot(self.p.model, c) for c in causes}
+        taken = {_slot(self.p.model, c) for c in causes}   # (an encoder's error at another order: the terms add)
+        named = {c.name for c in causes}
         for s in self.specs:
-            if (s.name in {c.name for c in causes} and s.measurement is None) or s.name in self.not_identifiable:
+            if (s.name in named and s.measurement is None) or s.name in self.not_identifiable:
                 continue
             if calibrate.worth_scanning(s, sig):   # a calibration scanned over its range, not linearised (calibrate.py)
                 scanned = calibrate.scan_start(self.p, causes, s, subset, blocks) if s.starts(sig) else None
                 scored += [scanned] if scanned else []
                 continue
-            own = s.starts(sig)
-            if s.name in {c.name for c in causes}:   # (an encoder's error at another order: the terms add)
-                own = [st for st in own if _slot(self.p.model, Cause(s, s.normalise(st))) not in taken]
+            own = [st for st in s.starts(sig) if _slot(self.p.model, Cause(s, s.normalise(st))) not in taken]
             starts = [_perturbed(Cause(s, s.normalise(st))) for st in own[:s.max_starts] + self.line_starts(s, own)]
             starts = [c for c in starts if _slot(self.p.model, c) not in taken]
             nominal = _calibration_nominal(s, own)
@@ -1036,8 +1035,8 @@ def _mesh_harmonic_of(model: Model, c: Cause, revolutions: float = 0.0) -> int |
     ``revolutions``: of the longest record."""
     if c.name != "torque_ripple" or "order" not in c.params:
         return None
-    z1, z2 = (int(z) for z in model["gear.teeth"])
-    order = float(c.params["order"]) * (z1 / z2 if c.params.get("shaft", "pinion") == "gear" else 1.0)
+    z1 = int(model["gear.teeth"][0])
+    order = float(c.params["order"])   # (a ripple's order is the pinion's)
     k = round(order / z1)
     tol = max(MESH_LOCK_ORDERS, 0.5 / revolutions if revolutions > 0 else 0.0)
     return int(k) if k >= 1 and abs(order - k * z1) <= tol else None

@@ -24,10 +24,10 @@ from ..simulate import simulate
 from .noise import NOISE_KINDS, coloured_noise
 from .sensor import SensorChain, sense
 from .truth import (OUTSIDE, Cause, OperatingPointLaw, as_causes, hysteretic_shaft_damping, measurement_terms,
-                    operating_point_law, parse_cause, parse_point_law, truth_at, truth_model)
+                    parse_cause, parse_point_law, truth_at, truth_model)
 
 __all__ = ["Cause", "NOISE_KINDS", "OUTSIDE", "OperatingPointLaw", "SensorChain", "SynthPoint", "coloured_noise",
-           "hysteretic_shaft_damping", "operating_point_law", "parse_cause", "parse_point_law", "sense", "synth",
+           "hysteretic_shaft_damping", "parse_cause", "parse_point_law", "sense", "synth",
            "truth_at", "truth_model", "write_synth"]
 
 

@@ -238,11 +238,11 @@ class OperatingPointLaw:
         for name in ("reference_rpm", "reference_torque_Nm"):
             v = getattr(self, name)
             if not (v > 0 and math.isfinite(v)):
-                raise ValueError(f"operating_point_law: {name} expected a finite number > 0, got {v!r}")
+                raise ValueError(f"OperatingPointLaw: {name} expected a finite number > 0, got {v!r}")
         for name in ("speed_exponent", "torque_exponent"):
             v = getattr(self, name)
             if not math.isfinite(v):
-                raise ValueError(f"operating_point_law: {name} expected a finite number, got {v!r}")
+                raise ValueError(f"OperatingPointLaw: {name} expected a finite number, got {v!r}")
 
     def factor(self, rpm: float, torque_Nm: float) -> float:
         """The law's factor on the truth's value at one operating point."""
@@ -254,12 +254,6 @@ class OperatingPointLaw:
 
     def __call__(self, model: Model, rpm: float, torque: float) -> dict[str, Any]:
         return {self.key: float(model[self.key]) * self.factor(rpm, torque)}
-
-
-def operating_point_law(key: str, *, speed_exponent: float = 0.0, torque_exponent: float = 0.0,
-                        reference_rpm: float, reference_torque_Nm: float = 5000.0) -> OperatingPointLaw:
-    """The OperatingPointLaw of ``key`` (keyword arguments as its fields)."""
-    return OperatingPointLaw(key, reference_rpm, speed_exponent, torque_exponent, reference_torque_Nm)
 
 
 def parse_point_law(text: str) -> OperatingPointLaw:
