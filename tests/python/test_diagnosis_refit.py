@@ -1,9 +1,11 @@
 """What the selection does once later causes are found (gearcore.diagnosis.select._Run): a
 calibration that the joint refit takes back to its nominal is dropped (``nominal_again``), and a
 cause named in place of a lookalike is replaced by it when, with every cause found, the lookalike
-explains the held-out blocks better (``lookalikes_again``), and an encoder error found first is
-fitted again with every later candidate (``fit_candidate_all``). The truths come through the rig chain
-of diagnosis_cases (speed off the manifest and drifting, coloured noise)."""
+explains the held-out blocks better (``lookalikes_again``), and a harmonic cause that cannot make
+its line alone is fitted again beside a partner on that line, an encoder error found first among
+them (``with_partner_on_its_line``, a rescue only). The truths come through the rig chain of
+diagnosis_cases (speed off the manifest and drifting, coloured noise) and, where they can, in a form
+the fit lacks (an encoder error of two orders, stiffness steps as ramps)."""
 from __future__ import annotations
 
 import math

@@ -204,16 +204,15 @@ def completion(run, causes: Sequence[Cause]) -> list[Cause] | None:
         return None
     _, fitted, unc, held, train = best
     new = fitted[-1]
-    gain = 1.0 - held.rms / held_base.rms if held_base.rms > 0 else 0.0
+    gain = sel.gain_of(held, held_base)
     if not sel.passes_acceptance(held_base, train_base, held, train, gain, 1):
         return None
-    nominal = sel._calibration_nominal(new.spec, new.spec.starts(sig))
-    if nominal and abs(float(new.params[new.spec.parameters[0].name]) / nominal - 1.0) < sel.NOMINAL_RESOLUTION:
+    if sel.near_nominal(new, sig) is not None:
         return None   # the new one at its nominal: the gain is the found ones' refit, not a cause
     for c, old in zip(fitted[:-1], found):
         c.heldout_gain, c.fit_gain = old.heldout_gain, old.fit_gain
     new.heldout_gain = gain
-    new.fit_gain = 1.0 - train.rms / train_base.rms if train_base.rms > 0 else 0.0
+    new.fit_gain = sel.gain_of(train, train_base)
     for c in fitted:
         c.uncertainty = uncertainty_of(c, unc)
     return fitted
@@ -242,9 +241,7 @@ def rival_pair(run, causes: Sequence[Cause], winner: Cause) -> list[Cause] | Non
         return None
     sig = run.signature(causes)
     for c in pair:
-        nominal = sel._calibration_nominal(c.spec, c.spec.starts(sig))
-        value = float(c.params[c.spec.parameters[0].name])
-        if nominal and abs(value / nominal - 1.0) < sel.NOMINAL_RESOLUTION:
+        if sel.near_nominal(c, sig) is not None:
             return None   # one of the two at its nominal: the winner alone is the answer
     return pair
 
@@ -295,13 +292,12 @@ def _pair(run, causes: Sequence[Cause], firsts: Sequence, baseline: list[Cause],
                                        coarse_idx=run.coarse_idx(causes))
     held_base, train_base = p.score(baseline, heldout=True), p.score(baseline, heldout=False)
     held, train = p.score(list(causes) + pair, heldout=True), p.score(list(causes) + pair, heldout=False)
-    gain = 1.0 - held.rms / held_base.rms if held_base.rms > 0 else 0.0
+    gain = sel.gain_of(held, held_base)
     extra = len(pair) - (len(baseline) - len(causes))   # parameters the pair adds over the baseline
     if not sel.passes_acceptance(held_base, train_base, held, train, gain, extra):
         return None
     held_before, train_before = p.score(causes, heldout=True), p.score(causes, heldout=False)
     for c in pair:
-        c.heldout_gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
-        c.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
+        c.heldout_gain, c.fit_gain = sel.gain_of(held, held_before), sel.gain_of(train, train_before)
         c.uncertainty = uncertainty_of(c, unc)
     return pair

@@ -293,8 +293,7 @@ class _Run:
                 # way to the effect's next best fit, from another start
             if c is None:
                 continue
-            c.heldout_gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
-            c.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
+            c.heldout_gain, c.fit_gain = gain_of(held, held_before), gain_of(train, train_before)
             fits.append((held, train, c))
             if train.chi2 <= RACE_AT_NOISE * train.dof:
                 race = min(race, RACE_BEHIND * train.chi2)
@@ -392,7 +391,7 @@ class _Run:
         for partner in ("encoder_eccentricity", "runout"):
             if partner == "encoder_eccentricity" and found is not None:
                 rest, e0, at = [x for j, x in enumerate(causes) if j != found], causes[found].copy(), found
-            elif partner in names and partner != c.name and (partner == "encoder_eccentricity" or c.name == "torque_ripple"):
+            elif partner in names and (partner == "encoder_eccentricity" or c.name == "torque_ripple"):
                 rest, e0, at = list(causes), Cause(spec(partner), dict(encoder)), len(causes)
             else:
                 continue
@@ -407,27 +406,25 @@ class _Run:
             before_f = rest[:at] + [e] + rest[at:]
             pair = before_f + [f]
             held, train = self.p.score(pair, heldout=True), self.p.score(pair, heldout=False)
-            gain = 1.0 - held.rms / held_before.rms if held_before.rms > 0 else 0.0
+            gain = gain_of(held, held_before)
             n_params = _n_params(f) + (_n_params(e) if at == len(causes) else 0)   # (a new partner's too)
             if not passes_acceptance(held_before, train_before, held, train, gain, n_params):
                 continue
-            n_refused = len(self.cannot_belong)
             if not (_passes_gates(self.p, before_f, f) and _passes_gates(self.p, rest + [f], e)
                     and self.belongs(before_f, f) and self.belongs(rest + [f], e)):
                 continue
-            del self.cannot_belong[n_refused:]
             tried.append((held.chi2, f, e, before_f, at, held, unc, gain, train))
         if not tried:
             return None
         tried.sort(key=lambda t: t[0])
         _, f, e, before_f, at, held, unc, gain, train = tried[0]
         for chi, _, other, *_ in tried[1:]:
-            if chi - held.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2) and other.name != e.name:
+            if chi - held.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2):   # (the other partner)
                 self.call_indistinguishable(e, other)
         # (the single fits' refusals are replaced by the pair)
         self.cannot_belong = [x for x in self.cannot_belong if x.effect != c.name]
         f.heldout_gain = gain
-        f.fit_gain = 1.0 - train.rms / train_before.rms if train_before.rms > 0 else 0.0
+        f.fit_gain = gain_of(train, train_before)
         if at == len(causes):
             e.heldout_gain, e.fit_gain = f.heldout_gain, f.fit_gain
         f.uncertainty, e.uncertainty = uncertainty_of(f, unc), uncertainty_of(e, unc)
@@ -443,11 +440,8 @@ class _Run:
         fitted 0.1 % off beside a ripple it lacks), and it is not named (said in the warnings)."""
         if not _is_calibration(c.spec):
             return True
-        nominal = _calibration_nominal(c.spec, c.spec.starts(sig))
-        if nominal is None or nominal == 0.0:
-            return True
-        value = float(c.params[c.spec.parameters[0].name])
-        if abs(value / nominal - 1.0) >= NOMINAL_RESOLUTION:
+        nominal = near_nominal(c, sig)
+        if nominal is None:
             return True
         self.warnings.append(
             f"{c.name} fitted at {params_text(c.params)}, within {100 * NOMINAL_RESOLUTION:.0f} % of its nominal "
@@ -542,7 +536,7 @@ class _Run:
             before = causes
             new = self.step(causes)
             if new is not None:   # a calibration winning a step may be half of a pair (calibrate.rival_pair)
-                causes = self.companions.get(id(new), causes)   # (its partner on its line with it)
+                causes = self.companions.pop(id(new), causes)   # (its partner on its line with it)
                 added = calibrate.rival_pair(self, causes, new) or [new]
             else:                 # diag-calib: a pair of calibrations
                 added = calibrate.joint_pair(self, causes)
@@ -649,8 +643,8 @@ class _Run:
             if not _is_calibration(c.spec):
                 continue
             sig = sig or self.signature(causes)
-            nominal = _calibration_nominal(c.spec, c.spec.starts(sig))
-            if nominal and abs(float(c.params[c.spec.parameters[0].name]) / nominal - 1.0) < NOMINAL_RESOLUTION:
+            nominal = near_nominal(c, sig)
+            if nominal is not None:
                 out.append(c)
                 others = [x.name for x in causes if x is not c]
                 self.warnings.append(
@@ -724,7 +718,7 @@ class _Run:
         newest, rest = causes[-1], causes[:-1]
         full, without = self.p.score(causes, heldout=True), self.p.score(rest, heldout=True)
         cost = without.chi2 - full.chi2
-        own = 1.0 - full.rms / without.rms if without.rms > 0 else 0.0
+        own = gain_of(full, without)
         if cost >= MIN_HELDOUT_CHI2 and own >= MIN_HELDOUT_GAIN:
             return True
         self.warnings.append(
@@ -1040,6 +1034,20 @@ def _mesh_harmonic_of(model: Model, c: Cause, revolutions: float = 0.0) -> int |
     k = round(order / z1)
     tol = max(MESH_LOCK_ORDERS, 0.5 / revolutions if revolutions > 0 else 0.0)
     return int(k) if k >= 1 and abs(order - k * z1) <= tol else None
+
+
+def near_nominal(c: Cause, sig: Signature) -> float | None:
+    """The nominal of one-parameter calibration ``c`` when ``c`` lies within NOMINAL_RESOLUTION
+    (relative) of it, else None (also when it has no nominal, or a zero one)."""
+    nominal = _calibration_nominal(c.spec, c.spec.starts(sig))
+    if not nominal or abs(float(c.params[c.spec.parameters[0].name]) / nominal - 1.0) >= NOMINAL_RESOLUTION:
+        return None
+    return nominal
+
+
+def gain_of(after: Fitness, before: Fitness) -> float:
+    """The share of ``before``'s RMS that ``after`` removes (0 where there was none)."""
+    return 1.0 - after.rms / before.rms if before.rms > 0 else 0.0
 
 
 def _slot(model: Model, c: Cause) -> tuple:
