@@ -4,8 +4,9 @@ from a DTE), with the faults of a real measurement chain.
 From a simulated DTE (:func:`gearcore.simulate` at the mean speed, as a function of the pinion
 angle) and a drifting speed profile, the true shaft angles are θ1(t) = ∫ω dt and
 θ2 = (z1/z2)·(θ1 − DTE), plus a gear-side once-per-rev (a geometric error on the gear, added to
-the DTE at pinion order z1/z2). Each encoder then adds its own angle error (eccentricity: a
-once-per-rev of its shaft, measurement only) and its scale error (its true counts per revolution
+the DTE at pinion order z1/z2) and, if asked, its higher gear orders (an oval wheel). Each encoder
+then adds its own angle error (eccentricity: a once-per-rev of its shaft, and any further orders
+of a disc out of round; measurement only) and its scale error (its true counts per revolution
 differ from the datasheet's that the manifest states), counts are floored to whole counts and
 latched at ``latch_hz``. The result is written as an angles measurement set (docs/data-format.md).
 
@@ -48,6 +49,9 @@ class Encoder:
     scale_error: float = 0.0           #: true counts per revolution = counts_per_rev·(1 + scale_error)
     eccentricity_rad: float = 0.0      #: once-per-rev angle error of the encoder (mounting), rad
     eccentricity_phase_rad: float = 0.0
+    #: further angle errors of the disc, (order of its shaft, amplitude rad, phase rad) each: a disc
+    #: out of round as well as off centre (a real encoder's error is not one sinusoid)
+    harmonics: tuple[tuple[int, float, float], ...] = ()
     sign: int = 1                      #: +1 counts up with the rotation, −1 down
 
     @property
@@ -59,6 +63,9 @@ class Encoder:
 #: eccentric; the gear's right, counting down
 RIG_PINION = Encoder(scale_error=-0.03, eccentricity_rad=1.0e-3, eccentricity_phase_rad=0.4)
 RIG_GEAR = Encoder(sign=-1)
+#: a gear oval as well as eccentric, for ``gear_side_harmonics``: 6 mrad in the DTE at gear order 2
+#: (a fifth of the rig's once-per-rev), phase 1.3 rad
+OVAL_GEAR: tuple[tuple[int, float, float], ...] = ((2, 0.006, 1.3),)
 
 
 @dataclass(eq=False)
@@ -98,9 +105,13 @@ class RigRecord:
 def rig_record(*, model: Model | None = None, rpm: float = 84.0, torque: float = 20.0, revolutions: float = 3.0,
                sample_hz: float = 10_000.0,
                pinion: Encoder | None = None, gear: Encoder | None = None, gear_once_per_rev_rad: float = 0.030,
-               gear_once_per_rev_phase_rad: float = 0.7, drift: float = 0.02, seed: int = 1) -> RigRecord:
+               gear_once_per_rev_phase_rad: float = 0.7,
+               gear_side_harmonics: Sequence[tuple[int, float, float]] = (),
+               drift: float = 0.02, seed: int = 1) -> RigRecord:
     """Counts of both encoders sampled at ``sample_hz`` (see the module docstring and
-    :func:`encoder_rig_set` for the defaults). Deterministic for a seed."""
+    :func:`encoder_rig_set` for the defaults). ``gear_side_harmonics``: further geometric errors of
+    the gear beside its once-per-rev, (gear order, amplitude rad on the pinion, phase rad) each (an
+    oval wheel: order 2), added to the DTE as the once-per-rev is. Deterministic for a seed."""
     m = rig_model() if model is None else model
     pinion = RIG_PINION if pinion is None else pinion
     gear = RIG_GEAR if gear is None else gear
@@ -119,11 +130,15 @@ def rig_record(*, model: Model | None = None, rpm: float = 84.0, torque: float =
     theta1 = start + _pinion_angle(t, t0, rpm, drift, duration, drift_phase)
     dte = (dte_of_angle(np.mod(theta1, period))
            + gear_once_per_rev_rad * np.sin(z1 / z2 * theta1 + gear_once_per_rev_phase_rad))
+    for order, amplitude, phase in gear_side_harmonics:
+        dte = dte + amplitude * np.sin(order * z1 / z2 * theta1 + phase)
     theta2 = (z1 / z2) * (theta1 - dte)
     gear_offset = int(rng.integers(-10**6, 10**6))           # reference "none": the gear's zero is arbitrary
     counts = []
     for enc, th, offset in ((pinion, theta1, 0), (gear, theta2, gear_offset)):
         measured = th + enc.eccentricity_rad * np.sin(th + enc.eccentricity_phase_rad)
+        for order, amplitude, phase in enc.harmonics:
+            measured = measured + amplitude * np.sin(order * th + phase)
         counts.append(enc.sign * np.floor(measured * enc.true_counts_per_rev / (2.0 * np.pi)) + offset)
     return RigRecord(t=t, pinion_counts=counts[0], gear_counts=counts[1], true_dte_rad=dte, model=m)
 
