@@ -107,7 +107,19 @@ TRUTHS: dict[str, tuple[str, Callable[[Path], tuple[Path, dict[str, Any]]]]] = {
         out, [("tooth_fault", {"tooth": 12, "depth": 0.15})], {"effects.tooth_fault.window": "triangular"},
         speeds=(1300.0,), revolutions=4), {"effects": ["tooth_fault", "mesh_stiffness"]})),
     "mesh_te": ("test_diagnosis_select.py::test_mesh_te_error_outside_the_catalogue_is_not_named", _mesh_te),
+    "rig_oval_gear": ("test_diagnosis_angles.py::test_fixed_scale_gives_gear_once_per_rev", lambda out: _rig(out)),
+    "rig_oval_gear_round_disc": ("(the same with the pinion's disc out of round, 0.3 mrad at order 2: README)",
+                                 lambda out: _rig(out, disc=((2, 3e-4, -0.8),))),
 }
+
+
+def _rig(out: Path, disc: tuple = ()) -> tuple[Path, dict[str, Any]]:
+    """The encoder rig's corrected one-point set with the oval gear of test_diagnosis_angles."""
+    from dataclasses import replace
+    from gearcore.synth.angles import OVAL_GEAR, RIG_PINION, encoder_rig_set
+
+    return encoder_rig_set(out, corrected=True, gear_side_harmonics=OVAL_GEAR,
+                           pinion=replace(RIG_PINION, harmonics=disc)).path, {}
 
 
 def _rounded(p: dict[str, Any]) -> dict[str, Any]:
@@ -161,6 +173,26 @@ def lookalike_under_ramps(tmp: Path) -> dict[str, Any]:
             "runout_heldout_chi2": round(run.p.score(alt, heldout=True).chi2)}
 
 
+def lookalike_oval_gear(tmp: Path) -> dict[str, Any]:
+    """test_diagnosis_refit.py::test_a_gear_runout_named_as_its_encoder_is_replaced_…: the swap with
+    the gear oval by 5 % and by 20 % (its second harmonic over its once-per-rev)."""
+    from diagnosis_cases import make_set as mk
+    import test_diagnosis_refit as refit
+
+    out: dict[str, Any] = {"truth": "lookalike_oval_gear"}
+    for share in (0.05, 0.20):
+        path = mk(tmp / f"oval{share}", [("contact_exponent", {"n": 1.3}), ("runout", refit.ONCE)],
+                  refit._oval_gear(share * refit.ONCE["amplitude"]), torques=(500.0, 5000.0))
+        run = refit._run(path)
+        causes = refit._as_encoder_first(run)
+        before = run.p.score(causes, heldout=True).chi2
+        after = run.lookalikes_again(causes)
+        out[f"oval_{share:.2f}"] = {"causes": [(c.name, _rounded(c.params)) for c in after],
+                                     "heldout_chi2": [round(before), round(run.p.score(after, heldout=True).chi2)],
+                                     "indistinguishable": run.indistinguishable}
+    return out
+
+
 def forms_screen(i: int) -> dict[str, Any]:
     """The --forms suite case ``i``: each harmonic start's share of the screen's chi2 at the second step."""
     import diagnosis_suite as ds
@@ -187,23 +219,23 @@ def forms_screen(i: int) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", help=f"comma-separated truths (default all, and the angles and lookalike figures): {', '.join(TRUTHS)}")
+    ap.add_argument("--only", help=f"comma-separated truths (default all, and the angles and lookalike figures): "
+                                   f"{', '.join(TRUTHS)}, angles_two_speeds, lookalike_under_ramps, lookalike_oval_gear")
     ap.add_argument("--forms-screen", type=int, default=None, help="a --forms suite case index (with the hard cases first)")
     a = ap.parse_args(argv)
     if a.forms_screen is not None:
         print(json.dumps(forms_screen(a.forms_screen)))
         return 0
     names = a.only.split(",") if a.only else list(TRUTHS)
-    bad = [n for n in names if n not in TRUTHS and n not in ("angles_two_speeds", "lookalike_under_ramps")]
+    extra = {f.__name__: f for f in (angles_two_speeds, lookalike_under_ramps, lookalike_oval_gear)}
+    bad = [n for n in names if n not in TRUTHS and n not in extra]
     if bad:
         ap.error(f"--only: unknown truth(s) {', '.join(bad)}")
     with tempfile.TemporaryDirectory() as tmp:
         for n in names:
-            print(json.dumps(run_truth(n, Path(tmp)) if n in TRUTHS else
-                             (angles_two_speeds if n == "angles_two_speeds" else lookalike_under_ramps)(Path(tmp)),
-                             default=str), flush=True)
+            print(json.dumps(run_truth(n, Path(tmp)) if n in TRUTHS else extra[n](Path(tmp)), default=str), flush=True)
         if not a.only:
-            for f in (angles_two_speeds, lookalike_under_ramps):
+            for f in extra.values():
                 print(json.dumps(f(Path(tmp)), default=str), flush=True)
     return 0
 

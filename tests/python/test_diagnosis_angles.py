@@ -1,6 +1,8 @@
 """The diagnosis of an angles set (issue 12, item 7): the synthetic encoder rig — z 15/30, two
 4000-count encoders latched at 10 kHz, the pinion's 3 % off in scale and 1 mrad eccentric, a gear
-once-per-rev of 30 mrad, the speed drifting ±2 %, three revolutions at 84 rpm, one point."""
+once-per-rev of 30 mrad, the speed drifting ±2 %, three revolutions at 84 rpm, one point. The gear
+is oval as well as eccentric (6 mrad again at gear order 2, the rig's ``OVAL_GEAR``): no
+cause of the catalogue is a once-per-rev with a second harmonic."""
 from __future__ import annotations
 
 import json
@@ -9,14 +11,14 @@ import pytest
 
 from gearcore.data.measurement import read_measurement
 from gearcore.diagnosis import diagnose
-from gearcore.synth.angles import encoder_rig_set
+from gearcore.synth.angles import OVAL_GEAR as OVAL, encoder_rig_set
 
 
 @pytest.fixture(scope="module")
 def rig_sets(tmp_path_factory):
     root = tmp_path_factory.mktemp("rig")
-    bad = encoder_rig_set(root / "scale_error")
-    good = encoder_rig_set(root / "corrected", corrected=True)
+    bad = encoder_rig_set(root / "scale_error", gear_side_harmonics=OVAL)
+    good = encoder_rig_set(root / "corrected", corrected=True, gear_side_harmonics=OVAL)
     return bad, good
 
 
@@ -41,7 +43,14 @@ def test_scale_error_is_named_not_diagnosed(rig_sets):
 def test_fixed_scale_gives_gear_once_per_rev(rig_sets):
     """The scale fix of the ratio check applied, or the corrected set: the gear-side once-per-rev
     named (runout on the gear or the gear encoder's eccentricity, indistinguishable at 84 rpm),
-    30 mrad within 10 %, with a held-out gain on the revolution the fit did not see."""
+    30 mrad within 10 %, and the oval part's line (pinion order 1, where the pinion encoder's
+    eccentricity adds to it) named second.
+
+    Three pinion revolutions are 1.5 of the gear, and held out on revolutions the fit sees the
+    first and the third: the gear's same half-turn twice, a shape with lines at every pinion order.
+    The once-per-rev, fitted first without the order-1 line, took a share of it (39.5 mrad), and the
+    order-1 line fitted against it left 74 % of itself; they are now fitted jointly
+    (select._Run.jointly_with_those_before): 29.9 mrad and 6.8 mrad."""
     bad, good = rig_sets
     check = read_measurement(bad.path, ratio="report").ratio_checks[0]
     fixed = read_measurement(bad.path, scale=check.scale_fix)
@@ -54,14 +63,22 @@ def test_fixed_scale_gives_gear_once_per_rev(rig_sets):
     assert p["shaft"] == "gear" and p["order"] == 1
     dte_amplitude = p["amplitude"] * (1.0 if first["effect"] == "runout" else 30 / 15)
     assert dte_amplitude == pytest.approx(0.030, rel=0.10)
-    assert first["heldout_gain"] > 0.5
-    assert sorted(doc["indistinguishable"][0]) == ["encoder_eccentricity", "runout"]
+    # the pinion-order-1 line: the oval part (6 mrad) and the pinion encoder's (1 mrad) on one line
+    (second,) = doc["causes"][1:]
+    q = second["parameters"]
+    gear_side = q.get("shaft", "pinion") == "gear"
+    assert q["order"] * (15 / 30 if gear_side else 1) == 1
+    line = q["amplitude"] * (30 / 15 if gear_side and second["effect"] == "encoder_eccentricity" else 1.0)
+    assert 0.006 <= line <= 0.007
+    assert any("could not take its line down beside" in w for w in doc["warnings"])
+    assert doc["gain"]["heldout"] > 0.5
+    assert ["encoder_eccentricity", "runout"] in [sorted(x) for x in doc["indistinguishable"]]
     assert "quasi-static" in next(iter(doc["separating_measurements"].values()))
     sp = doc["speed"]["p000.csv"]
     assert sp["measured_rpm"] == pytest.approx(84.0, rel=1e-3)
     assert sp["drift"] == pytest.approx(0.02, rel=0.15)
-    # the pinion encoder's 1 mrad eccentricity is left in the residual: not complete
-    assert doc["complete"] is False
+    # left: 1.13 x the noise, a line near 1054 Hz (the one-sinusoid truth leaves one at 2111 Hz)
+    assert doc["complete"] is False and doc["details"]["level_over_noise"]["extended"] > 1.0
 
 
 @pytest.mark.slow

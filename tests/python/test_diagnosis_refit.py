@@ -4,8 +4,8 @@ cause named in place of a lookalike is replaced by it when, with every cause fou
 explains the held-out blocks better (``lookalikes_again``), and a harmonic cause that cannot make
 its line alone is fitted again beside a partner on that line, an encoder error found first among
 them (``with_partner_on_its_line``, a rescue only). The truths come through the rig chain of
-diagnosis_cases (speed off the manifest and drifting, coloured noise) and, where they can, in a form
-the fit lacks (an encoder error of two orders, stiffness steps as ramps)."""
+diagnosis_cases (speed off the manifest and drifting, coloured noise) and in a form the fit lacks
+(an encoder error of two orders, stiffness steps as ramps, an oval gear)."""
 from __future__ import annotations
 
 import math
@@ -42,12 +42,23 @@ def _as_encoder_first(run: select._Run) -> list[Cause]:
     return causes
 
 
+def _oval_gear(amplitude: float) -> dict:
+    """The gear's static TE beside its once-per-rev: ``amplitude`` rad again at gear order 2 (an
+    eccentric wheel a little oval, as a real one is: the fitted runout is one sinusoid)."""
+    return {"effects.runout.shaft": "gear", "te.gear_orders_rad": [0.0, amplitude],
+            "te.gear_phases_rad": [0.0, -0.9]}
+
+
 def test_a_gear_runout_named_as_its_encoder_is_replaced_once_the_exponent_is_found(tmp_path):
     """Only a runout modulates the mesh (sidebands at the mesh orders +- 1): with the exponent
     found those sidebands stand out of the noise, and the runout, refitted with the exponent,
-    takes the held-out chi2 down. Its parameters come out at the truth's."""
-    path = make_set(tmp_path / "s", [("contact_exponent", {"n": 1.3}), ("runout", ONCE)],
-                    {"effects.runout.shaft": "gear"}, torques=(500.0, 5000.0))
+    takes the held-out chi2 down. The truth's gear is a little oval (5 % of its runout again at
+    gear order 2, which no cause here has): the swap is still made, and the runout comes out within
+    2 % of the truth's once-per-rev (8.11e-5 for 8e-5). With the oval part at 20 %, what it leaves
+    (held-out chi2 1.15e6) is larger than the runout's sidebands can take down by the margin, and
+    the pair stays undecided: a swap is made only where it is seen past what the causes leave."""
+    path = make_set(tmp_path / "s", [("contact_exponent", {"n": 1.3}), ("runout", ONCE)], _oval_gear(4e-6),
+                    torques=(500.0, 5000.0))
     run = _run(path)
     causes = _as_encoder_first(run)
     before = run.p.score(causes, heldout=True).chi2
@@ -58,7 +69,14 @@ def test_a_gear_runout_named_as_its_encoder_is_replaced_once_the_exponent_is_fou
     assert any("replaces encoder_eccentricity" in w for w in run.warnings)
     runout = after[0].params
     assert runout["order"] == 1 and runout["amplitude"] == pytest.approx(8e-5, rel=0.02)
+    assert abs(math.remainder(runout["phase"] - 0.7, 2 * math.pi)) < 0.05
     assert after[1].params["n"] == pytest.approx(1.3, rel=1e-3)
+
+    oval = _run(make_set(tmp_path / "oval", [("contact_exponent", {"n": 1.3}), ("runout", ONCE)], _oval_gear(1.6e-5),
+                         torques=(500.0, 5000.0)))
+    kept = oval.lookalikes_again(_as_encoder_first(oval))
+    assert [c.name for c in kept] == ["encoder_eccentricity", "contact_exponent"]
+    assert oval.indistinguishable == [["encoder_eccentricity", "runout"]]
 
 
 def test_lookalikes_are_not_told_apart_under_a_form_the_causes_lack(tmp_path):

@@ -306,7 +306,8 @@ class _Run:
             if not _accepted(held_before, train_before, held, train, best):
                 return None   # the best left fails the acceptance: so do the others (larger chi2)
             if not self.belongs(causes, best):
-                paired = self.with_partner_on_its_line(causes, best, held_before, train_before)
+                paired = (self.with_partner_on_its_line(causes, best, held_before, train_before)
+                          or self.jointly_with_those_before(causes, best, held_before, train_before))
                 if paired is None:
                     continue
                 best, held = paired
@@ -431,6 +432,38 @@ class _Run:
         self.companions[id(f)] = before_f
         self.warnings.append(f"{c.name} and {e.name} share one line at order {k}: fitted together "
                              f"({params_text(f.params)}; {params_text(e.params)})")
+        return f, held
+
+    def jointly_with_those_before(self, causes: Sequence[Cause], c: Cause, held_before: Fitness,
+                                  train_before: Fitness) -> tuple[Cause, Fitness] | None:
+        """A harmonic cause ``c`` that cannot belong beside the causes before it at their values,
+        fitted again with them jointly (refit_jointly), or None. On a short record two lines are
+        not orthogonal: the cause found first, fitted without the other's line, took a share of it,
+        and the second, fitted against that, cannot take its own line down (the encoder rig's one
+        point of three revolutions, 1.5 of the gear: a gear once-per-rev with an oval wheel's
+        second harmonic came out 32 % high, and that harmonic, fitted against it, left 74 % of its
+        line). Named when the joint fit passes the step's acceptance for the parameters ``c`` adds,
+        each cause still passes its gates, and ``c`` then takes its line down (belongs). Not for a
+        line locked to a mesh harmonic (there no refit makes a ripple the mesh's own form).
+        Returned: ``c`` refitted with its held-out fitness; the causes before it, refitted, are
+        ``companions[id(c)]``. Only as a rescue."""
+        if not causes or _mesh_harmonic_of(self.p.model, c, max(r.revolutions for r in self.p.recs)) is not None:
+            return None
+        self.stage(f"fitting {c.name} jointly with {', '.join(x.name for x in causes)}")
+        refit = self.refit_jointly([x.copy() for x in causes] + [c.copy()])
+        before_f, f = refit[:-1], refit[-1]
+        held, train = self.p.score(refit, heldout=True), self.p.score(refit, heldout=False)
+        gain = gain_of(held, held_before)
+        if not passes_acceptance(held_before, train_before, held, train, gain, _n_params(f)):
+            return None
+        if not (all(_passes_gates(self.p, [y for y in refit if y is not x], x) for x in refit)
+                and self.belongs(before_f, f)):
+            return None
+        self.cannot_belong = [x for x in self.cannot_belong if x.effect != c.name]
+        f.heldout_gain, f.fit_gain = gain, gain_of(train, train_before)
+        self.companions[id(f)] = before_f
+        self.warnings.append(f"{c.name} could not take its line down beside {', '.join(x.name for x in causes)} at "
+                             f"their values: fitted jointly with them ({params_text(f.params)})")
         return f, held
 
     def off_nominal(self, sig: Signature, c: Cause) -> bool:
