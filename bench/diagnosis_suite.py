@@ -107,7 +107,11 @@ def run_case(i: int, kind: str, case: Case, tmp: Path) -> dict[str, Any]:
         j = judge(case, doc)
         found, failures, perr, complete = j.found, j.failures, j.parameter_errors, j.complete
         causes = [{"effect": c["effect"], "parameters": c.get("parameters")} for c in doc["causes"]]
-        extra = {"indistinguishable": doc.get("indistinguishable"), "warnings": doc.get("warnings")}
+        # (each refused line's share left: what a change of select.LINE_LEFT_MAX could act on)
+        refused = [{"effect": c["effect"], "line_left": c.get("line_left"), "mesh_harmonic": c.get("mesh_harmonic")}
+                   for c in (doc.get("details") or {}).get("cannot_belong", [])]
+        extra = {"indistinguishable": doc.get("indistinguishable"), "warnings": doc.get("warnings"),
+                 "cannot_belong": refused}
         sims = (doc.get("details") or {}).get("simulations", doc.get("simulations"))
     except Exception as e:  # a crash is a failure of the case, reported, not hidden
         found, failures, perr, complete, causes, sims = "error", [f"{type(e).__name__}: {e}"], {}, None, [], None
