@@ -46,8 +46,8 @@ def test_fixed_scale_gives_gear_once_per_rev(rig_sets):
     30 mrad within 10 %, and the oval part's line (pinion order 1, where the pinion encoder's
     eccentricity adds to it) named second.
 
-    Three pinion revolutions are 1.5 of the gear, and held out on revolutions the fit sees the
-    first and the third: the gear's same half-turn twice, a shape with lines at every pinion order.
+    Held out on revolutions, each revolution is compared from its second order up: the gear's
+    once-per-rev and the pinion's order 1 are seen through their leakage, whose shapes overlap.
     The once-per-rev, fitted first without the order-1 line, took a share of it (39.5 mrad), and the
     order-1 line fitted against it left 74 % of itself; they are now fitted jointly
     (select._Run.jointly_with_those_before): 29.9 mrad and 6.8 mrad."""

@@ -437,8 +437,9 @@ class _Run:
     def jointly_with_those_before(self, causes: Sequence[Cause], c: Cause, held_before: Fitness,
                                   train_before: Fitness) -> tuple[Cause, Fitness] | None:
         """A harmonic cause ``c`` that cannot belong beside the causes before it at their values,
-        fitted again with them jointly (refit_jointly), or None. On a short record two lines are
-        not orthogonal: the cause found first, fitted without the other's line, took a share of it,
+        fitted again with them jointly (refit_jointly), or None. On short blocks two lines are
+        not orthogonal (below a block's second order a line is seen through its
+        leakage): the cause found first, fitted without the other's line, took a share of it,
         and the second, fitted against that, cannot take its own line down (the encoder rig's one
         point of three revolutions, 1.5 of the gear: a gear once-per-rev with an oval wheel's
         second harmonic came out 32 % high, and that harmonic, fitted against it, left 74 % of its
