@@ -40,6 +40,19 @@ def test_line_hz_of_harmonic_causes():
     assert line_hz(damping, m, 1200.0) is None
 
 
+def test_a_refusal_is_reported_once():
+    """A refusal made twice by the same line check (the same fit) is listed once (the --forms suite's
+    #13 and #39 listed a ripple's and an encoder's refusal twice each); other fits stay."""
+    from gearcore.diagnosis.result import _cannot_belong, _unique
+    from gearcore.diagnosis.select import LineCheck
+
+    ripple = LineCheck("torque_ripple", {"order": 24.3, "amplitude": 0.06, "phase": 2.0}, 277.0, 1000.0, 3, "p.csv", 10.0)
+    other = LineCheck("torque_ripple", {"order": 24.3, "amplitude": 0.05, "phase": 2.0}, 300.0, 1000.0, 3, "p.csv", 10.0)
+    listed = _unique([_cannot_belong(c) for c in (ripple, ripple, other)])
+    assert [e["parameters"]["amplitude"] for e in listed] == [0.06, 0.05]
+    assert listed[0]["line_left"] == pytest.approx(0.277)
+
+
 def test_a_ripple_locked_to_a_mesh_harmonic_is_not_named(tmp_path):
     """Stiffness steps as ramps (0.03 mesh period) under a stiffness 25 % high: the stiffness found,
     what the ramps leave at the second mesh harmonic is the mesh's own line. A ripple there takes
@@ -101,11 +114,11 @@ def test_mesh_te_error_outside_the_catalogue_is_not_named(tmp_path):
 def test_second_cause_found_from_the_remaining_line(tmp_path, monkeypatch):
     # a ripple at 16.67 Hz, at or below the band's lowest line (records of two revolutions): seen
     # through the sidebands it puts beside the mesh harmonics, which the contact exponent leaves.
-    # Its amplitude grows with the speed (as rpm^0.15: 3.5 % of the torque at 1000 rpm, 4.2 % at
-    # 2800), the fitted ripple's does not: named at 3.76 %, its frequency 1.1 % high (the records
+    # Its amplitude grows with the speed (as rpm^0.3: 3.2 % of the torque at 1000 rpm, 4.3 % at
+    # 2800), the fitted ripple's does not: named at 3.59 %, its frequency 1.5 % high (the records
     # hold a third to two thirds of its period, so a frequency error trades for an amplitude
-    # change), the verdict not complete. At rpm^0.3 the ripple's fit (17.06 Hz) leaves 15 % of its
-    # line and is refused as a form that cannot make it (cannot_belong): README, "Truths of another form".
+    # change), the verdict not complete. Its fit leaves 15 % of its line, which select.LINE_LEFT_MAX
+    # (0.20) allows; at 0.15 it was refused as a form that cannot make the line (README, session 11).
     from gearcore.diagnosis import select
     from gearcore.synth import Cause as TrueCause, OperatingPointLaw
 
@@ -121,12 +134,12 @@ def test_second_cause_found_from_the_remaining_line(tmp_path, monkeypatch):
                     causes=[("contact_exponent", {"n": 1.372})],
                     truth_causes=[TrueCause("torque_ripple", {"frequency_hz": 16.67, "amplitude": 0.038, "phase": 1.6},
                                             point_keys=OperatingPointLaw("effects.torque_ripple.amplitude",
-                                                                           speed_exponent=0.15, reference_rpm=1800.0))])
+                                                                           speed_exponent=0.3, reference_rpm=1800.0))])
     d = diagnose(path, workers=2)
     found = {c["effect"]: c["parameters"] for c in d.causes}
     assert list(found) == ["contact_exponent", "torque_ripple"], found
     assert found["torque_ripple"]["frequency_hz"] == pytest.approx(16.67, rel=0.02)
-    per_point = [0.038 * (rpm / 1800.0) ** 0.15 for rpm in (1000.0, 2800.0)]
+    per_point = [0.038 * (rpm / 1800.0) ** 0.3 for rpm in (1000.0, 2800.0)]
     assert per_point[0] <= found["torque_ripple"]["amplitude"] <= per_point[1]
     assert found["contact_exponent"]["n"] == pytest.approx(1.372, rel=0.05)
     assert d.cannot_belong == [] and not d.complete

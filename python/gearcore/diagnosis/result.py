@@ -233,7 +233,7 @@ class Diagnosis:
             simulations=problem.ev.calls, points=len(problem.recs), wall_s=wall_s,
             simulation_cpu_s=problem.ev.cpu_s, model_name=problem.model.name,
             remaining_line=line,
-            cannot_belong=[_cannot_belong(c) for c in getattr(run, "cannot_belong", [])],
+            cannot_belong=_unique([_cannot_belong(c) for c in getattr(run, "cannot_belong", [])]),
             statistical_records=statistical,
             responses=list(getattr(run, "responses", [])),
             data={"records": problem.recs, "blocks": problem.blocks, "residuals": res, "model": problem.model,
@@ -315,6 +315,15 @@ def _speed(r: Any) -> dict[str, Any]:
         out.update({"min_rpm": lo, "max_rpm": hi, "drift": 0.5 * (hi - lo) / r.rpm, "source": "pinion encoder"})
     elif getattr(r, "drift", 0.0):
         out["speed_drift"] = r.drift  # relative change from the first sample to the last, measured
+    return out
+
+
+def _unique(entries: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The entries without repeats: the same fit, refused by the same check twice, is listed once."""
+    out: list[dict[str, Any]] = []
+    for e in entries:
+        if e not in out:
+            out.append(e)
     return out
 
 
