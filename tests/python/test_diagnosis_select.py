@@ -117,8 +117,9 @@ def test_second_cause_found_from_the_remaining_line(tmp_path, monkeypatch):
     # Its amplitude grows with the speed (as rpm^0.3: 3.2 % of the torque at 1000 rpm, 4.3 % at
     # 2800), the fitted ripple's does not: named at 3.59 %, its frequency 1.5 % high (the records
     # hold a third to two thirds of its period, so a frequency error trades for an amplitude
-    # change), the verdict not complete. Its fit leaves 15 % of its line, which select.LINE_LEFT_MAX
-    # (0.20) allows; at 0.15 it was refused as a form that cannot make the line (README, session 11).
+    # change), the verdict not complete. Fitted beside the exponent at its value, the ripple left 15 %
+    # of its line and was refused (belongs); fitted jointly with it, it takes its line down
+    # (select._Run.jointly_with_those_before; README, session 11).
     from gearcore.diagnosis import select
     from gearcore.synth import Cause as TrueCause, OperatingPointLaw
 

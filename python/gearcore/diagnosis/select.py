@@ -50,7 +50,7 @@ FIT_FRACTION = 0.3         # nor one (model-side) removing < 30 % of what the be
 #: neither win the step nor fit the data as well (indistinguishable: within 2 %)
 RACE_AT_NOISE = 1.5
 RACE_BEHIND = 2.0
-LINE_LEFT_MAX = 0.20       # a harmonic cause leaving more of its own line than this (fitted) cannot make it ...
+LINE_LEFT_MAX = 0.15       # a harmonic cause leaving more of its own line than this (fitted) cannot make it ...
 LINE_FLOOR = 10.0          # ... when what it leaves there is above this many times the noise per bin
 NOMINAL_RESOLUTION = 0.01  # a calibration fitted closer than 1 % to its nominal is not a cause
 UNDETERMINED_REL = 0.5     # a parameter of EffectSpec.determined with a larger relative 1-sigma: not named
