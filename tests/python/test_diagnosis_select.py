@@ -115,7 +115,7 @@ def test_second_cause_found_from_the_remaining_line(tmp_path, monkeypatch):
     # a ripple at 16.67 Hz, at or below the band's lowest line (records of two revolutions): seen
     # through the sidebands it puts beside the mesh harmonics, which the contact exponent leaves.
     # Its amplitude grows with the speed (as rpm^0.3: 3.2 % of the torque at 1000 rpm, 4.3 % at
-    # 2800), the fitted ripple's does not: named at 3.59 %, its frequency 1.5 % high (the records
+    # 2800), the fitted ripple's does not: named at 3.57 %, its frequency 1.5 % high (the records
     # hold a third to two thirds of its period, so a frequency error trades for an amplitude
     # change), the verdict not complete. Fitted beside the exponent at its value, the ripple left 15 %
     # of its line and was refused (belongs); fitted jointly with it, it takes its line down
@@ -144,6 +144,7 @@ def test_second_cause_found_from_the_remaining_line(tmp_path, monkeypatch):
     assert per_point[0] <= found["torque_ripple"]["amplitude"] <= per_point[1]
     assert found["contact_exponent"]["n"] == pytest.approx(1.372, rel=0.05)
     assert d.cannot_belong == [] and not d.complete
+    assert any("torque_ripple could not take its line down beside contact_exponent" in w for w in d.warnings)
     # the second step's start came from the line beside the second mesh harmonic: 16.67 Hz from it
     hz = [v for u, v in seen[1] if u == "hz"]
     assert any(abs(v / 16.67 - 1.0) < 0.1 for v in hz), seen[1]
