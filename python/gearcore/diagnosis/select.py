@@ -448,7 +448,7 @@ class _Run:
         line locked to a mesh harmonic (there no refit makes a ripple the mesh's own form).
         Returned: ``c`` refitted with its held-out fitness; the causes before it, refitted, are
         ``companions[id(c)]``. Only as a rescue."""
-        if not causes or _mesh_harmonic_of(self.p.model, c, max(r.revolutions for r in self.p.recs)) is not None:
+        if not causes or self.mesh_lock(c) is not None:
             return None
         self.stage(f"fitting {c.name} jointly with {', '.join(x.name for x in causes)}")
         refit = self.refit_jointly([x.copy() for x in causes] + [c.copy()])
@@ -482,6 +482,10 @@ class _Run:
             f"{nominal:.4g} (held-out gain {c.heldout_gain:.3g}): not named, what it fits is another form's mismatch")
         return False
 
+    def mesh_lock(self, c: Cause) -> int | None:
+        """The mesh harmonic a torque ripple ``c`` is locked to on these records (_mesh_harmonic_of), else None."""
+        return _mesh_harmonic_of(self.p.model, c, max(r.revolutions for r in self.p.recs))
+
     def belongs(self, causes: Sequence[Cause], c: Cause) -> bool:
         """Whether a harmonic cause's form can be what makes its own line (line_check): fitted, it
         must take that line down to the noise over the records. One that leaves more than
@@ -490,7 +494,7 @@ class _Run:
         response does not scale with the load); it is not named (Diagnosis.cannot_belong says why).
         Nor is a torque ripple locked to a mesh harmonic (_mesh_harmonic_of), whatever it leaves."""
         check = line_check(self.p, list(causes) + [c], len(causes))
-        k = _mesh_harmonic_of(self.p.model, c, max(r.revolutions for r in self.p.recs))
+        k = self.mesh_lock(c)
         if check is not None and k is not None:
             # a drive ripple locked to a mesh harmonic: the line is the mesh's own, where the static TE's
             # and the stiffness's shapes act (outside the catalogue); a ripple there stands in for them,
