@@ -11,7 +11,7 @@ OUT ?= results
 # WERROR=ON (CI: .ci/run) turns compiler warnings into errors in every build below.
 WERROR ?= OFF
 
-.PHONY: all deps venv install test cpp-test py-test reproduce bench sanitize clean
+.PHONY: all deps venv install test cpp-test py-test reproduce bench sanitize docs clean
 
 all: install
 
@@ -60,6 +60,14 @@ bench: install .stamps/deps
 	cmake --build build/bench -j $(JOBS) --target gearcore_bench
 	$(PY) -m pip install -q ".[bench]"
 	$(PY) bench/run_bench.py --bench-binary build/bench/gearcore_bench --out bench/results.md
+
+# The documentation site (Sphinx + MyST, API reference, executed example gallery) into build/docs/html;
+# warnings are errors. Installs the `docs` extra into the .venv when Sphinx is missing.
+DOCS_OUT ?= build/docs
+docs: install
+	@$(PY) -c "import sphinx, myst_parser, sphinx_gallery" 2>/dev/null || $(PY) -m pip install -q ".[docs]"
+	rm -rf docs/auto_examples docs/api/generated docs/sg_execution_times.rst
+	MPLBACKEND=agg $(PY) -m sphinx -b html -W --keep-going -q -d $(DOCS_OUT)/doctrees docs $(DOCS_OUT)/html
 
 clean:
 	rm -rf build .stamps
