@@ -18,17 +18,17 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from ..data.measurement import write_measurement
+from ..data.measurement import AngleRecord, write_angle_set, write_measurement
 from ..model import PRESETS, Model, load_model
 from ..simulate import simulate
 from .noise import NOISE_KINDS, coloured_noise
 from .sensor import SensorChain, sense
 from .truth import (OUTSIDE, Cause, OperatingPointLaw, as_causes, hysteretic_shaft_damping, measurement_terms,
-                    parse_cause, parse_point_law, truth_at, truth_model)
+                    parse_cause, parse_point_law, phase_per_record, truth_at, truth_model)
 
 __all__ = ["Cause", "NOISE_KINDS", "OUTSIDE", "OperatingPointLaw", "SensorChain", "SynthPoint", "coloured_noise",
-           "hysteretic_shaft_damping", "parse_cause", "parse_point_law", "sense", "synth",
-           "truth_at", "truth_model", "write_synth"]
+           "hysteretic_shaft_damping", "parse_cause", "parse_point_law", "phase_per_record", "sense", "synth",
+           "truth_at", "truth_model", "write_synth", "write_synth_angles"]
 
 
 @dataclass
@@ -43,6 +43,8 @@ class SynthPoint:
     truth_dte: np.ndarray = field(repr=False)  #: the noiseless, band-limited DTE at the same instants, rad
     true_rpm: float = 0.0      #: the rig's true speed at the record's middle, rpm
     contact_class: str = ""    #: the truth's contact class ("no_loss", "drive_separation", "double_sided")
+    #: the true pinion angle at the samples, rad from the marker (the drifting rig's; None if not kept)
+    true_pinion_angle_rad: np.ndarray | None = field(default=None, repr=False)
 
 
 #: how the rig reaches each operating point (synth's ``history``)
@@ -112,7 +114,9 @@ def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: s
                        samples_per_mesh=spm, rtol=truth_rtol, atol=truth_rtol * 1e-2, **extra)
         t, y, clean = sense(res.t, res.dte, res.periodic, sensor, duration, np.random.default_rng(seeds[i]),
                             rpm=r_true, gear_ratio=z2 / z1, measurement=encoder_error)
-        return SynthPoint(f"p{i:03d}.csv", r_nom, tq, t, y, clean, r_true, res.contact_class), res.final_state
+        theta1 = 2.0 * math.pi * r_true / 60.0 * sensor.simulation_time(t, duration)
+        return (SynthPoint(f"p{i:03d}.csv", r_nom, tq, t, y, clean, r_true, res.contact_class, theta1),
+                res.final_state)
 
     def chain(order: Sequence[int]) -> list[tuple[int, SynthPoint]]:
         out, state = [], None
@@ -139,3 +143,33 @@ def write_synth(out: Path, model: Model, points: Sequence[SynthPoint], descripti
     preset = model.source in PRESETS and model == load_model(model.source)
     return write_measurement(out, points, model=model.source if preset else model,
                              unit="rad", description=description, overwrite=overwrite)
+
+
+def write_synth_angles(out: Path, model: Model, points: Sequence[SynthPoint], counts_per_rev: tuple[int, int],
+                       reference: str = "index", seed: int = 1, description: str = "", overwrite: bool = False) -> Path:
+    """Write the points as an angles set (docs/data-format.md, ``quantity = "angles"``): what two
+    encoders of ``counts_per_rev`` (pinion, gear; counts per revolution) count, latched at the
+    records' samples. The true pinion angle is the drifting rig's (``SynthPoint.true_pinion_angle_rad``),
+    the gear's follows from the measured DTE (noise included; make the points with a sensor
+    without ``counts_per_rev`` or ``line_count``, and ``dc_offset_rad = 0`` for an index):
+    θ2 = (z1/z2)(θ1 − DTE). A counter truncates. ``reference = "index"``: both counts are 0 at
+    their shaft's angle 0 (the pinion's at the marker); ``"none"``: each encoder starts at an
+    arbitrary count (drawn from ``seed``), as without an index channel."""
+    z1, z2 = (int(z) for z in model["gear.teeth"])
+    q1, q2 = 2.0 * math.pi / counts_per_rev[0], 2.0 * math.pi / counts_per_rev[1]
+    rng = np.random.default_rng(seed)
+    records = []
+    for p in points:
+        if p.true_pinion_angle_rad is None:
+            raise ValueError(f"{p.file}: the point has no true pinion angle (made by synth)")
+        theta1 = np.asarray(p.true_pinion_angle_rad, float)
+        theta2 = (z1 / z2) * (theta1 - np.asarray(p.dte, float))
+        if reference == "none":
+            theta1 = theta1 + rng.uniform(0.0, 2.0 * math.pi)
+            theta2 = theta2 + rng.uniform(0.0, 2.0 * math.pi)
+        records.append(AngleRecord(t=p.t, pinion=np.floor(theta1 / q1), gear=np.floor(theta2 / q2),
+                                   torque=p.torque, rpm=p.rpm))
+    preset = model.source in PRESETS and model == load_model(model.source)
+    return write_angle_set(out, records, model=model.source if preset else model, unit="counts",
+                           counts_per_rev=list(counts_per_rev), reference=reference, description=description,
+                           overwrite=overwrite)

@@ -7,6 +7,10 @@ carry ``keys``: model keys that change the cause's *form* away from what the dia
 fault window of another shape, width or position, the ripple at the motor rather than the pinion,
 the side of a runout. Testing the diagnosis on such truths is what keeps it from the inverse crime
 (fitting data made by the very model, in the very form, that fits them).
+
+A catalogue cause becomes model input through ``synth.catalogue``, the truth side's own reading of
+the documented model keys: nothing here comes from the diagnosis, so a mistake in how the
+diagnosis writes an effect cannot be repeated in the truth it is tested on.
 """
 from __future__ import annotations
 
@@ -16,9 +20,8 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from ..diagnosis.effects import CATALOGUE, effect_overrides, parse_effect
-from ..diagnosis.registry import check_parameter_names, spec
 from ..model import Model
+from .catalogue import CATALOGUE_NAMES, angle_error, check_names, model_keys, parse
 
 
 @dataclass(frozen=True)
@@ -35,7 +38,7 @@ class OutsideCause:
 
     def check(self, params: Mapping[str, Any]) -> None:
         """ValueError naming unknown or missing parameters."""
-        check_parameter_names(f"cause {self.name}", params, self.parameters + self.optional, self.parameters)
+        check_names(f"cause {self.name}", params, self.parameters + self.optional, self.parameters)
 
 
 def _half_backlash(model: Model, p: Mapping[str, Any]) -> dict[str, Any]:
@@ -129,7 +132,7 @@ class Cause:
 
     @property
     def in_catalogue(self) -> bool:
-        return self.effect in CATALOGUE
+        return self.effect in CATALOGUE_NAMES
 
     def overrides(self, model: Model) -> dict[str, Any]:
         """The model keys that put this cause into ``model``."""
@@ -137,10 +140,10 @@ class Cause:
             outside = OUTSIDE[self.effect]
             outside.check(self.params)
             out = outside.overrides(model, self.params)
-        elif self.effect in CATALOGUE:
-            out = effect_overrides(model, self.effect, self.params)
+        elif self.effect in CATALOGUE_NAMES:
+            out = model_keys(model, self.effect, self.params)
         else:
-            raise ValueError(f"cause {self.effect!r}: neither in the catalogue ({', '.join(CATALOGUE)}) nor "
+            raise ValueError(f"cause {self.effect!r}: neither in the catalogue ({', '.join(CATALOGUE_NAMES)}) nor "
                              f"a known outside cause ({', '.join(OUTSIDE)})")
         out.update(self.keys)
         return out
@@ -148,13 +151,9 @@ class Cause:
     def measurement(self, model: Model) -> Callable[[np.ndarray], np.ndarray] | None:
         """For a measurement-side catalogue effect (an encoder error): pinion angle (rad) -> its DTE
         term (rad). None for a cause that acts through the dynamics."""
-        if self.effect not in CATALOGUE:
+        if self.effect not in CATALOGUE_NAMES:
             return None
-        term = spec(self.effect).measurement
-        if term is None:
-            return None
-        params = spec(self.effect).normalise(self.params)
-        return lambda theta1: term(model, theta1, params)
+        return angle_error(model, self.effect, self.params)
 
     def describe(self) -> str:
         items = list(self.params.items()) + [(k.rsplit(".", 1)[-1], v) for k, v in self.keys.items()]
@@ -216,6 +215,18 @@ def hysteretic_shaft_damping(loss_factor: float) -> Callable[[Model, float, floa
         f_s = float(model["effects.shaft_compliance.frequency_hz"])
         f_mesh = int(model["gear.teeth"][0]) * rpm / 60.0
         return {"effects.shaft_compliance.damping_ratio": float(np.clip(0.5 * loss_factor * f_s / f_mesh, 1e-3, 1.0))}
+    return keys
+
+
+def phase_per_record(key: str, seed: int) -> Callable[[Model, float, float], dict[str, Any]]:
+    """Per-point keys of an excitation fixed in Hz that runs on the rig's own clock, not on the
+    record's: its phase (model key ``key``, rad, e.g. ``effects.torque_ripple.phase_rad``) at each
+    record's marker is its own, drawn uniformly in [-pi, pi) from ``seed`` and the operating point
+    (rpm, torque N m): deterministic, different from record to record, as on a real rig."""
+    def keys(model: Model, rpm: float, torque: float) -> dict[str, Any]:
+        words = [int(seed) & 0xFFFFFFFF, int(round(rpm * 1e6)) & 0xFFFFFFFF, int(round(torque * 1e3)) & 0xFFFFFFFF]
+        rng = np.random.default_rng(words)
+        return {key: float(rng.uniform(-math.pi, math.pi))}
     return keys
 
 
@@ -286,11 +297,11 @@ def parse_cause(text: str) -> Cause:
     """``name:key=value,...`` (a catalogue effect, as ``--effect``, or an outside cause; string
     values such as ``law=flores`` are kept as text)."""
     name = text.partition(":")[0].strip()
-    if name in CATALOGUE:
-        return Cause(*parse_effect(text))
+    if name in CATALOGUE_NAMES:
+        return Cause(*parse(text))
     if name not in OUTSIDE:
         raise ValueError(f"--cause {text!r}: unknown cause {name!r}; expected a catalogue effect "
-                         f"({', '.join(CATALOGUE)}) or one of {', '.join(OUTSIDE)}")
+                         f"({', '.join(CATALOGUE_NAMES)}) or one of {', '.join(OUTSIDE)}")
     params: dict[str, Any] = {}
     for item in filter(None, (s.strip() for s in text.partition(":")[2].split(","))):
         k, eq, v = item.partition("=")
