@@ -87,12 +87,20 @@ class _Branch:
 
     def correct(self, u_pred: np.ndarray, normal: np.ndarray, jac: np.ndarray,
                 orient: np.ndarray | None = None) -> BranchPoint:
+        """Chord Newton from ``u_pred`` on the hyperplane normal . (u - u_pred) = 0 (see
+        :meth:`solve`), then the new point's Jacobians; its tangent is oriented along ``orient``
+        (default: the normal)."""
+        y, p, values, it = self.solve(u_pred, normal, jac)
+        orbit = orbit_at(self.fmap, p, Solution(y, values, it, None))
+        return self.point(orbit, it, normal if orient is None else orient)
+
+    def solve(self, u_pred: np.ndarray, normal: np.ndarray, jac: np.ndarray) -> tuple[np.ndarray, float, list[Any], int]:
         """Chord Newton from ``u_pred`` on the hyperplane normal . (u - u_pred) = 0; where it
         stalls, once, a fresh extended Jacobian at the current point and another
         ``max_corrector_iterations``. If it still stalls, the best iterate is taken when its
         residual is within ``NOISE_FACTOR`` tol (the noise floor of segments that expand
-        perturbations by hundreds). The new point's tangent is oriented along ``orient``
-        (default: the normal)."""
+        perturbations by hundreds). Returns the segment states, the parameter, the segments' map
+        values and the iterations."""
         u, jac = np.array(u_pred, float), np.array(jac, float)
         previous: tuple[np.ndarray, np.ndarray] | None = None
         norm, budget, refreshed, it = np.inf, self.max_corrector_iterations, False, 0
@@ -113,8 +121,7 @@ class _Branch:
             last_step = np.inf if previous is None else float(np.max(np.abs(u - previous[0])[: self.n])) * self.w
             # converged, or at the map's noise floor: a residual near tol that steps of tol no longer reduce
             if new_residual <= self.tol or (new_residual <= NOISE_FACTOR * self.tol and last_step <= self.tol):
-                orbit = orbit_at(self.fmap, p, Solution(y, values, it, None))
-                return self.point(orbit, it, normal if orient is None else orient)
+                return y, p, values, it
             stalled = it > 2 and new_residual > 0.5 * norm or it == budget
             if stalled and refreshed or not np.isfinite(new_residual):
                 break  # a shorter step will do better
@@ -125,8 +132,7 @@ class _Branch:
             step = np.linalg.solve(np.vstack([jac, normal]), -np.append(g, normal @ (u - u_pred)))
             u = u + step
         if best is not None and best[0] <= NOISE_FACTOR * self.tol:
-            orbit = orbit_at(self.fmap, best[2], Solution(best[1], best[3], it, None))
-            return self.point(orbit, it, normal if orient is None else orient)
+            return best[1], best[2], best[3], it
         raise ShootingError(f"corrector: no convergence at {self.fmap.param} ~ {self.unscale(u)[1]:g}, "
                             f"residual {norm:.3e}", norm, self.unscale(u)[0][0])
 

@@ -74,3 +74,47 @@ def plot_bifurcation(sections: list[xr.Dataset], path: str | Path, title: str | 
     if title:
         ax.set_title(title, fontsize=10)
     return save_png(fig, path)
+
+
+def plot_fold_map(ds: xr.Dataset, path: str | Path, title: str | None = None) -> Path:
+    """The map of :func:`gearcore.dynamics.fold_map.fold_map`: fold curves (red), grazing curves
+    (green) and period-doubling curves (purple) over speed x torque, the number of stable
+    responses shaded, and the sweeps' jumps at the check loads (up: triangles, down: inverted).
+    Written as PNG at ``path``."""
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+
+    fig, ax = subplots(figsize=(8.5, 5.5))
+    count = ds["stable_responses"].values
+    if np.any(np.isfinite(count)):
+        top = int(np.nanmax(count))
+        levels = np.arange(0.5, max(top, 3) + 1.0)
+        cmap = ListedColormap(["#ffffff", "#dbe9f6", "#9ecae1", "#4292c6", "#2171b5"][1:len(levels)])
+        mesh = ax.pcolormesh(ds["grid_rpm"].values, ds["grid_torque"].values, np.ma.masked_invalid(count),
+                             cmap=cmap, norm=BoundaryNorm(levels, cmap.N), shading="nearest", alpha=0.8)
+        bar = fig.colorbar(mesh, ax=ax, ticks=np.arange(1, len(levels)))
+        bar.set_label("stable periodic responses")
+    colors = {"fold": "tab:red", "grazing": "tab:green", "period_doubling": "tab:purple"}
+    for k in ds["curve_id"].values:
+        sel = ds["curve"].values == k
+        if not np.any(sel):
+            continue
+        kind = str(ds["curve_kind"].values[int(k)])
+        ax.plot(ds["rpm"].values[sel], ds["torque"].values[sel], "-", color=colors.get(kind, "black"), lw=1.8,
+                marker=".", ms=4)
+    for kind, color in colors.items():
+        if kind in ds["curve_kind"].values:
+            ax.plot([], [], "-", color=color, lw=1.8, label=f"{kind.replace('_', ' ')} curve")
+    for d, marker in (("up", "^"), ("down", "v")):
+        sel = ds["jump_direction"].values == d
+        if np.any(sel):
+            ax.plot(ds["jump_rpm"].values[sel], ds["jump_torque"].values[sel], marker, color="black", mfc="none",
+                    ms=7, ls="none", label=f"{d} sweep jump ({ds.attrs.get('check_step_rpm', 0):g} rpm steps)")
+    ax.set_xlim(ds.attrs["rpm_lo"], ds.attrs["rpm_hi"])
+    ax.set_ylim(ds.attrs["torque_lo"], ds.attrs["torque_hi"])
+    ax.set_xlabel("pinion speed, rpm")
+    ax.set_ylabel("pinion torque, N m")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", fontsize=8)
+    if title:
+        ax.set_title(title, fontsize=10)
+    return save_png(fig, path)

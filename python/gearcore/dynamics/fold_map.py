@@ -1,0 +1,265 @@
+"""The map of jumps over speed and torque: fold and grazing curves, the number of stable responses
+between them, and the jumps of up and down sweeps at a few loads as a check.
+
+The frequency response at one seed torque (:func:`frequency_response`) gives the folds and the
+grazings of its branch; each is located afresh (:func:`locate_fold`, :func:`grazing_at_torque`) and
+followed over the torque range (:func:`fold_curve`, :func:`grazing_curve`). The number of stable
+periodic responses changes by one across a fold curve (a saddle-node: a stable orbit and a saddle
+meet there), so it is counted from the branch at the seed torque and carried to the other torques
+by the fold curves: S(rpm, T) = C + sum over folds of [rpm on the side where the fold's pair exists],
+with C fixed by the seed torque's branch. Where a fold curve ends inside the range (a cusp, or lost)
+the count beyond its end is left unknown (NaN); where it leaves through an end of the speed range
+the pair lies wholly inside or outside the range beyond.
+"""
+from __future__ import annotations
+
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from ..io_atomic import atomic_path
+from ..model import Model
+from ..simulate import SolverError
+from .branch import crossings
+from .fold_curves import FoldCurve, FoldSettings, fold_curve, locate_fold
+from .frequency_response import frequency_response, parameter_sweep
+from .grazing import GrazingCurve, GrazingPoint, grazing_at_torque, grazing_curve
+from .periodic_orbit import ShootingError
+
+KINDS = ("fold", "grazing", "period_doubling")
+#: the frequency-response settings of ``gearcore frc`` (its defaults)
+FRC_DEFAULTS: dict[str, Any] = dict(sweep_points=35, max_segments=5, ds_max=0.12, max_points=300, ds_min=2e-3,
+                                    tol=1e-7, rtol=1e-10, atol=1e-12, segments=32)
+
+
+def _pair(name: str, v: Any, lower: float) -> tuple[float, float]:
+    try:
+        lo, hi = (float(x) for x in v)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a range (lo, hi), got {v!r}") from None
+    if not (np.isfinite(lo) and np.isfinite(hi) and lower < lo < hi):
+        raise ValueError(f"{name}: expected finite {lower:g} < lo < hi, got ({lo:g}, {hi:g})")
+    return lo, hi
+
+
+def _clusters(values: np.ndarray, width: float) -> list[list[int]]:
+    """Indices grouped where sorted values lie within ``width`` of their neighbour."""
+    order = np.argsort(values)
+    groups: list[list[int]] = []
+    for i in order:
+        if groups and values[i] - values[groups[-1][-1]] <= width:
+            groups[-1].append(int(i))
+        else:
+            groups.append([int(i)])
+    return groups
+
+
+def fold_seeds(branch: xr.Dataset, width_rpm: float = 3.0) -> list[int]:
+    """Branch points marked "fold", one per cluster (folds within ``width_rpm`` rev/min and 5 % in
+    DF are one fold in a grazing cascade): the one whose tangent is most nearly vertical."""
+    idx = np.flatnonzero(branch["bifurcation"].values == "fold")
+    out = []
+    for group in _clusters(branch["value"].values[idx], width_rpm):
+        members = idx[group]
+        df = branch["df"].values[members]
+        for sub in _clusters(df / np.median(df), 0.05):
+            m = members[sub]
+            out.append(int(m[np.argmin(np.abs(branch["tangent_param"].values[m]))]))
+    return out
+
+
+def grazing_seeds(branch: xr.Dataset, width_rpm: float = 5.0) -> list[tuple[int, int]]:
+    """Pairs of neighbouring branch points (same segment) between which drive-flank separation
+    begins or ends (separations per revolution 0 on one, > 0 on the other), the first point the
+    one without; one pair per cluster within ``width_rpm`` rev/min."""
+    sep = branch["separations"].values
+    seg = branch["segment"].values if "segment" in branch else np.zeros(sep.size, int)
+    pairs = [(i, i + 1) if sep[i] == 0 else (i + 1, i) for i in range(sep.size - 1)
+             if seg[i] == seg[i + 1] and (sep[i] == 0) != (sep[i + 1] == 0)]
+    if not pairs:
+        return []
+    rpm = np.array([branch["value"].values[a] for a, _ in pairs])
+    return [pairs[g[0]] for g in _clusters(rpm, width_rpm)]
+
+
+def sweep_jumps(values: np.ndarray, df: np.ndarray, threshold: float = 0.1) -> list[float]:
+    """Speeds (rev/min, midpoints of the steps) where a sweep's DF changes by more than
+    ``threshold`` (relative) in one step: its jumps."""
+    out = []
+    for i in range(values.size - 1):
+        a, b = df[i], df[i + 1]
+        if np.isfinite(a) and np.isfinite(b) and abs(b - a) > threshold * min(abs(a), abs(b)):
+            out.append(0.5 * (values[i] + values[i + 1]))
+    return out
+
+
+def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None = None,
+             check_torques: Any = None, check_step_rpm: float = 25.0, dtorque: float = 100.0,
+             grid_points: int = 120, workers: int = 2, frc_options: dict[str, Any] | None = None,
+             progress: bool | None = None) -> xr.Dataset:
+    """Fold and grazing curves of ``model`` over ``rpm=(lo, hi)`` (rev/min) and
+    ``torque=(lo, hi)`` (N m), as an ``xarray.Dataset``.
+
+    The frequency response at ``seed_torque`` (N m; default the middle of the torque range) with
+    ``frc_options`` (default: ``gearcore frc``'s) seeds the curves, followed in torque steps of up to
+    ``dtorque`` (N m). Up and down sweeps in steps of ``check_step_rpm`` (rev/min) at
+    ``check_torques`` (N m; default the quarter points of the range) give the jumps to check them by.
+    ``grid_points`` speeds and torques sample the stable-response count. ``workers`` threads.
+
+    Returns a Dataset with, along ``point``: ``curve`` (index), ``kind`` (fold / grazing /
+    period_doubling), ``rpm`` (rev/min), ``torque`` (N m), ``df`` (dimensionless); along ``curve_id``:
+    ``curve_kind``, ``curve_stop_low``, ``curve_stop_high``; ``stable_responses`` over
+    (``grid_torque``, ``grid_rpm``) (NaN where not known); along ``jump``: ``jump_rpm``,
+    ``jump_torque``, ``jump_direction``; attributes: the model, the ranges, the seed torque, the
+    frequency response's stop reasons and failures, and ``wall_s`` (s).
+    """
+    if not isinstance(model, Model):
+        raise ValueError(f"model: expected a gearcore.Model (from load_model), got {type(model).__name__}")
+    lo_r, hi_r = _pair("rpm", rpm, 0.0)
+    lo_t, hi_t = _pair("torque", torque, 0.0)
+    t0 = time.perf_counter()
+    seed_t = 0.5 * (lo_t + hi_t) if seed_torque is None else float(seed_torque)
+    if not lo_t <= seed_t <= hi_t:
+        raise ValueError(f"seed_torque: expected a torque in [{lo_t:g}, {hi_t:g}] N m, got {seed_t:g}")
+    checks = np.linspace(lo_t, hi_t, 5)[1:-1] if check_torques is None else np.atleast_1d(np.asarray(check_torques, float))
+    if checks.size and (not np.all(np.isfinite(checks)) or checks.min() <= 0):
+        raise ValueError(f"check_torques: expected torques > 0 N m, got {checks.tolist()}")
+    if not (isinstance(check_step_rpm, (int, float)) and 0 < check_step_rpm <= hi_r - lo_r):
+        raise ValueError(f"check_step_rpm: expected a step in (0, {hi_r - lo_r:g}] rpm, got {check_step_rpm!r}")
+    opts = dict(FRC_DEFAULTS, **(frc_options or {}))
+    branch, _ = frequency_response(model, (lo_r, hi_r), seed_t, workers=workers, progress=progress, **opts)
+    settings = FoldSettings(rpm_range=(lo_r, hi_r), y_scale=float(branch.attrs["y_scale"]),
+                            segments=int(branch.attrs["shooting_segments"]), tol=opts["tol"], rtol=opts["rtol"],
+                            atol=opts["atol"])
+    orbit_options = dict(segments=settings.segments, tol=opts["tol"], rtol=opts["rtol"], atol=opts["atol"])
+    curves: list[tuple[str, FoldCurve | GrazingCurve]] = []
+    failures: list[str] = []
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        located: list[Any] = []
+        for i in fold_seeds(branch):
+            try:
+                f = locate_fold(model, seed_t, branch["segment_states"].values[i], float(branch["value"].values[i]),
+                                settings, pool)
+            except (ShootingError, SolverError) as e:
+                failures.append(f"fold seed at {float(branch['value'].values[i]):.2f} rpm: {e}")
+                continue
+            if not lo_r <= f.rpm <= hi_r or any(abs(f.rpm - g.rpm) < 0.5 and abs(f.df - g.df) < 0.01 * g.df
+                                                for g in located):
+                continue
+            located.append(f)
+            curves.append(("fold", fold_curve(model, f, (lo_t, hi_t), settings, dtorque=dtorque, executor=pool)))
+        grazes: list[GrazingPoint] = []
+        for a, b in grazing_seeds(branch):
+            try:
+                g = grazing_at_torque(model, seed_t, float(branch["value"].values[a]), float(branch["value"].values[b]),
+                                      branch["segment_states"].values[a], orbit_options=orbit_options, executor=pool)
+            except (ShootingError, SolverError) as e:
+                failures.append(f"grazing seed at {float(branch['value'].values[a]):.2f} rpm: {e}")
+                continue
+            if not lo_r <= g.rpm <= hi_r or any(abs(g.rpm - h.rpm) < 0.5 and abs(g.df - h.df) < 0.01 * h.df
+                                                for h in grazes):
+                continue
+            grazes.append(g)
+            curves.append(("grazing", grazing_curve(model, g, (lo_t, hi_t), rpm_range=(lo_r, hi_r), dtorque=dtorque,
+                                                    orbit_options=orbit_options, executor=pool)))
+        jumps = _check_sweeps(model, lo_r, hi_r, checks, check_step_rpm, pool)
+    grid_rpm = np.linspace(lo_r, hi_r, grid_points)
+    grid_torque = np.linspace(lo_t, hi_t, grid_points)
+    count = stable_count(branch, seed_t, [c for k, c in curves if k == "fold"], grid_rpm, grid_torque, lo_r, hi_r)
+    return _dataset(model, curves, count, grid_rpm, grid_torque, jumps, dict(
+        rpm_lo=lo_r, rpm_hi=hi_r, torque_lo=lo_t, torque_hi=hi_t, seed_torque=seed_t,
+        frc_stop_reason=branch.attrs["stop_reason"], failures=" | ".join(failures),
+        check_step_rpm=float(check_step_rpm), wall_s=time.perf_counter() - t0))
+
+
+def _check_sweeps(model: Model, lo: float, hi: float, torques: np.ndarray, step: float,
+                  pool: ThreadPoolExecutor) -> list[tuple[float, float, str]]:
+    values = np.arange(lo, hi + 0.5 * step, step)
+    jobs = {(float(t), d): pool.submit(parameter_sweep, model, lo, float(t), "rpm", v)
+            for t in torques for d, v in (("up", values), ("down", values[::-1]))}
+    out = []
+    for (t, d), job in jobs.items():
+        s = job.result()
+        out.extend((r, t, d) for r in sweep_jumps(s["value"], s["df"]))
+    return out
+
+
+def _fold_side(curve: FoldCurve, torque: float, rpm: np.ndarray, lo: float, hi: float) -> np.ndarray | None:
+    """1 where the fold's two orbits exist at ``torque`` (below its speed for curvature < 0), 0
+    where not; None where the curve is not known at that torque."""
+    t = np.array([p.torque for p in curve.points])
+    r = np.array([p.rpm for p in curve.points])
+    below = curve.points[0].curvature < 0
+    if t.min() <= torque <= t.max():
+        fold_rpm = float(np.interp(torque, t, r))
+    else:
+        end_rpm, reason = (r[0], curve.stop_low) if torque < t.min() else (r[-1], curve.stop_high)
+        if not reason.startswith("left the speed range"):
+            return None
+        fold_rpm = np.inf if abs(end_rpm - hi) < abs(end_rpm - lo) else -np.inf
+    return (rpm < fold_rpm if below else rpm > fold_rpm).astype(float)
+
+
+def stable_count(branch: xr.Dataset, seed_torque: float, folds: list[FoldCurve], grid_rpm: np.ndarray,
+                 grid_torque: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """The number of stable responses over (grid_torque N m, grid_rpm rev/min) from the seed
+    torque's branch and the fold curves (module notes); NaN where a fold curve is not known."""
+    seed_count = np.array([sum(c["stable"] for c in crossings(branch, float(r))) for r in grid_rpm], float)
+    sides = [_fold_side(c, seed_torque, grid_rpm, lo, hi) for c in folds]
+    terms = np.sum([s for s in sides if s is not None], axis=0) if folds else np.zeros(grid_rpm.size)
+    values, counts = np.unique(seed_count - terms, return_counts=True)
+    base = float(values[np.argmax(counts)])
+    out = np.full((grid_torque.size, grid_rpm.size), np.nan)
+    for i, t in enumerate(grid_torque):
+        sides = [_fold_side(c, float(t), grid_rpm, lo, hi) for c in folds]
+        if all(s is not None for s in sides):
+            out[i] = base + (np.sum(sides, axis=0) if sides else 0.0)
+    return out
+
+
+def _dataset(model: Model, curves: list[tuple[str, Any]], count: np.ndarray, grid_rpm: np.ndarray,
+             grid_torque: np.ndarray, jumps: list[tuple[float, float, str]], attrs: dict[str, Any]) -> xr.Dataset:
+    curve_idx, kind, rpm, torque, df = [], [], [], [], []
+    for k, (name, c) in enumerate(curves):
+        for p in c.points:
+            curve_idx.append(k)
+            kind.append(name)
+            rpm.append(p.rpm)
+            torque.append(p.torque)
+            df.append(p.df)
+    ds = xr.Dataset(
+        {"curve": ("point", np.array(curve_idx, dtype=np.int32)),
+         "kind": ("point", np.array(kind, dtype=str), {"flag_values": " ".join(KINDS)}),
+         "rpm": ("point", np.array(rpm, float), {"units": "rev/min", "long_name": "pinion speed"}),
+         "torque": ("point", np.array(torque, float), {"units": "N m", "long_name": "pinion torque"}),
+         "df": ("point", np.array(df, float), {"long_name": "dynamic factor of the orbit there (eq 37)"}),
+         "curve_kind": ("curve_id", np.array([n for n, _ in curves], dtype=str)),
+         "curve_stop_low": ("curve_id", np.array([c.stop_low for _, c in curves], dtype=str)),
+         "curve_stop_high": ("curve_id", np.array([c.stop_high for _, c in curves], dtype=str)),
+         "stable_responses": (("grid_torque", "grid_rpm"), count,
+                              {"long_name": "number of stable periodic responses (NaN: not known)"}),
+         "jump_rpm": ("jump", np.array([j[0] for j in jumps], float), {"units": "rev/min"}),
+         "jump_torque": ("jump", np.array([j[1] for j in jumps], float), {"units": "N m"}),
+         "jump_direction": ("jump", np.array([j[2] for j in jumps], dtype=str))},
+        coords={"point": np.arange(len(kind)), "curve_id": np.arange(len(curves)),
+                "grid_rpm": ("grid_rpm", grid_rpm, {"units": "rev/min"}),
+                "grid_torque": ("grid_torque", grid_torque, {"units": "N m"}), "jump": np.arange(len(jumps))})
+    ds.attrs.update({"model": model.to_toml(), "model_name": model.name, **attrs})
+    return ds
+
+
+def to_csv(ds: xr.Dataset, path: str | Path) -> None:
+    """folds.csv: one row per curve point, columns ``curve, kind, rpm, torque, df``; whole or not at all."""
+    frame = ds[["curve", "kind", "rpm", "torque", "df"]].to_dataframe()
+    with atomic_path(path) as tmp:
+        frame.to_csv(tmp, index=False, float_format="%.6g")
+
+
+def to_netcdf(ds: xr.Dataset, path: str | Path) -> None:
+    """The whole map as NetCDF-4, whole or not at all."""
+    with atomic_path(path) as tmp:
+        ds.to_netcdf(str(tmp), engine="netcdf4")

@@ -1,0 +1,189 @@
+"""Grazing: where a periodic orbit first touches the drive-flank boundary, as a root of its least
+penetration, and the curve of such points over speed and torque.
+
+The drive flank is in contact while the penetration delta(t) = x(t) - s(t) - b(t) > 0 (x = S/B, b the
+gap and s the shift of the TE, both in backlash units: docs/model.md §4-5; ``gearcore._core.excitation``
+gives b and s, so the contact condition is the core's, not a copy). The orbit's least penetration
+g = min_t delta(t) over its period is positive on an orbit that never loses contact, negative on
+one that separates in some mesh period, and zero where the orbit grazes: drive-flank separation
+begins or ends there in one more mesh period. g is a continuous function of speed and torque along a
+branch, so grazing is located as its root (secant in speed at fixed torque) and continued over
+torque by predicting each point from the last two.
+"""
+from __future__ import annotations
+
+from concurrent.futures import Executor
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .. import _core
+from ..model import Model
+from ..simulate import SolverError
+from .flow_map import DEFAULT_SEGMENTS
+from .periodic_orbit import PeriodicOrbit, ShootingError, initial_states, newton, orbit_at, periodic_orbit
+
+
+#: |least penetration| accepted as a root without a sign change seen (dimensionless)
+ROOT_PENETRATION = 1e-7
+#: a DF change larger than this (relative) between neighbouring root iterates: another branch
+JUMP_DF = 0.1
+
+
+def least_penetration(model: Model, orbit: PeriodicOrbit) -> float:
+    """The orbit's least drive-flank penetration min_t (x - s - b) over its period (dimensionless,
+    backlash units; < 0: the drive flank separates). The sampled minimum is refined by the
+    parabola through it and its two neighbours (the samples are ``samples_per_mesh`` per mesh period)."""
+    fm = float(orbit.segments[0].mesh_frequency_hz)
+    t, x = [], []
+    for start, r in zip(orbit.boundaries[:-1], orbit.segments):
+        t.append(np.asarray(r.t, float) + float(start) / fm)  # each segment's record starts at its own t = 0
+        x.append(np.asarray(r.x, float))
+    t_s, x_all = np.concatenate(t), np.concatenate(x)
+    ex = _core.excitation(model.config, float(orbit.rpm), float(orbit.torque), t_s.tolist())
+    delta = x_all - np.asarray(ex["shift"]) - np.asarray(ex["gap"])
+    k = int(np.argmin(delta))
+    a, b, c = delta[k - 1], delta[k], delta[(k + 1) % delta.size]  # the record is periodic: wrap round
+    curvature = a - 2.0 * b + c
+    if curvature <= 0.0:
+        return float(b)
+    offset = 0.5 * (a - c) / curvature  # vertex of the parabola, in samples from k (|offset| <= 1/2)
+    return float(b - 0.25 * (a - c) * offset)
+
+
+def orbit(model: Model, rpm: float, torque: float, guess: Any, *, forcing_period_map: bool = False,
+          segments: int = DEFAULT_SEGMENTS, tol: float = 1e-8, executor: Executor | None = None,
+          **options: Any) -> PeriodicOrbit:
+    """The periodic orbit at ``rpm`` (rev/min) and ``torque`` (N m) near ``guess``: on the
+    revolution map (:func:`periodic_orbit`), or with ``forcing_period_map`` over one forcing period
+    (a mesh period for a model forced at mesh orders only: z1 times cheaper)."""
+    if not forcing_period_map:
+        return periodic_orbit(model, rpm, torque, guess=guess, segments=segments, tol=tol, executor=executor, **options)
+    from .period_doubling import PeriodMap
+
+    with PeriodMap(model, rpm, torque, "rpm", periods=1, segments=segments, executor=executor, **options) as fmap:
+        sol = newton(fmap, float(rpm), initial_states(fmap, float(rpm), guess), tol, 12)
+        return orbit_at(fmap, float(rpm), sol, with_param=False)
+
+
+@dataclass(frozen=True)
+class GrazingPoint:
+    """A grazing orbit: speed (rev/min), torque (N m), DF and the orbit (least penetration ~ 0)."""
+
+    rpm: float
+    torque: float
+    df: float
+    least_penetration: float   #: dimensionless, backlash units (the root's residual)
+    orbit: PeriodicOrbit = field(repr=False)
+    slope: float = 0.0         #: d(least penetration)/d(rpm) at the root, per rev/min (> 0: contact held above)
+
+
+@dataclass
+class GrazingCurve:
+    """Grazing points over torque (increasing) and why the tracking stopped at each end."""
+
+    points: list[GrazingPoint]
+    stop_low: str = ""
+    stop_high: str = ""
+
+
+def grazing_at_torque(model: Model, torque: float, rpm_a: float, rpm_b: float, guess: Any = None, *,
+                      tol_rpm: float = 0.01, max_iterations: int = 20, orbit_options: dict[str, Any] | None = None,
+                      executor: Executor | None = None) -> GrazingPoint:
+    """The speed (rev/min) near ``rpm_a``..``rpm_b`` where the orbit continued from ``guess`` (at
+    ``torque``, N m) grazes the drive flank: the secant root of :func:`least_penetration` in speed,
+    bracketed (regula falsi, Illinois) once the two signs are seen; ``tol_rpm`` (rev/min) ends it.
+    ``orbit_options`` go to :func:`orbit`. Raises ShootingError where an orbit cannot be held or no
+    root is reached."""
+    opts = dict(orbit_options or {})
+
+    def g(rpm: float, start: Any, near: PeriodicOrbit | None = None) -> tuple[float, PeriodicOrbit]:
+        o = orbit(model, rpm, torque, start, executor=executor, **opts)
+        if near is not None and abs(o.df - near.df) > JUMP_DF * near.df:
+            raise ShootingError(f"grazing at torque {torque:g} N m: at {rpm:g} rpm Newton went to another branch "
+                                f"(DF {o.df:.4g}, {near.df:.4g} at {near.rpm:g} rpm)")
+        return least_penetration(model, o), o
+
+    ga, oa = g(rpm_a, guess)
+    gb, ob = g(rpm_b, oa, oa)
+    bracket = ga * gb < 0
+    for _ in range(max_iterations):
+        if gb == ga:
+            raise ShootingError(f"grazing at torque {torque:g} N m: least penetration flat between {rpm_a:g} and "
+                                f"{rpm_b:g} rpm")
+        rpm_c = rpm_b - gb * (rpm_b - rpm_a) / (gb - ga)
+        if not bracket:  # secant: at most twice the last step (the root lies near)
+            step = 2.0 * abs(rpm_b - rpm_a)
+            rpm_c = float(np.clip(rpm_c, rpm_b - step, rpm_b + step))
+        for _halving in range(6):  # past a fold next to the grazing there is no orbit on this branch: step back
+            near = ob if abs(rpm_c - rpm_b) <= abs(rpm_c - rpm_a) else oa
+            try:
+                if rpm_c <= 0:
+                    raise ShootingError(f"grazing at torque {torque:g} N m: the secant left the speeds > 0")
+                gc, oc = g(rpm_c, near, near)
+                break
+            except (ShootingError, SolverError):
+                if bracket or _halving == 5:
+                    raise
+                rpm_c = 0.5 * (rpm_c + rpm_b)
+        if gc == 0.0 or abs(rpm_c - rpm_b) < tol_rpm and (bracket or gc * gb < 0 or abs(gc) <= ROOT_PENETRATION):
+            return GrazingPoint(rpm_c, float(torque), oc.df, gc, oc, slope=float((gc - gb) / (rpm_c - rpm_b)))
+        if not bracket or gc * gb < 0:  # secant, or the root lies between b and c
+            rpm_a, ga, oa = rpm_b, gb, ob
+        else:  # Illinois: the end kept twice has its value halved so that it moves too
+            ga *= 0.5
+        rpm_b, gb, ob = rpm_c, gc, oc
+        bracket = bracket or ga * gb < 0
+    raise ShootingError(f"grazing at torque {torque:g} N m: no root within {tol_rpm:g} rpm in {max_iterations} "
+                        f"secant steps (last {rpm_b:g} rpm, least penetration {gb:.3e})")
+
+
+def grazing_curve(model: Model, seed: GrazingPoint, torque_range: tuple[float, float], *,
+                  rpm_range: tuple[float, float], dtorque: float = 100.0, min_dtorque: float = 12.5,
+                  max_dtorque: float | None = None, probe_rpm: float = 2.0, tol_rpm: float = 0.01,
+                  orbit_options: dict[str, Any] | None = None, executor: Executor | None = None) -> GrazingCurve:
+    """The grazing curve through ``seed`` over ``torque_range`` (N m), tracked in torque steps
+    ``dtorque`` (N m, halved to ``min_dtorque`` where a step fails, grown back to ``max_dtorque``,
+    default ``dtorque``): each
+    point starts from the prediction of the last two (speed and orbit states linear in torque) and
+    probes ``probe_rpm`` and half that (rev/min) to the side where contact is held. Stops at the ends of ``torque_range`` and where the
+    speed leaves ``rpm_range`` (rev/min), or where no step of ``min_dtorque`` converges; says which."""
+    lo_t, hi_t = torque_range
+    lo_r, hi_r = rpm_range
+    max_dtorque = float(dtorque) if max_dtorque is None else float(max_dtorque)
+    runs: dict[int, tuple[list[GrazingPoint], str]] = {}
+    for direction in (1, -1):
+        pts, h, reason = [seed], float(dtorque), ""
+        while True:
+            last = pts[-1]
+            if (direction > 0 and last.torque >= hi_t) or (direction < 0 and last.torque <= lo_t):
+                reason = f"reached torque {last.torque:g} N m"
+                break
+            torque = float(np.clip(last.torque + direction * h, lo_t, hi_t))
+            if len(pts) >= 2:
+                prev = pts[-2]
+                w = (torque - last.torque) / (last.torque - prev.torque)
+                rpm_guess = last.rpm + w * (last.rpm - prev.rpm)
+                states = last.orbit.segment_states + w * (last.orbit.segment_states - prev.orbit.segment_states)
+            else:
+                rpm_guess, states = last.rpm, last.orbit.segment_states
+            try:
+                # both probes on the side where contact is held (a fold may lie just past the grazing)
+                side = 1.0 if last.slope >= 0 else -1.0
+                p = grazing_at_torque(model, torque, rpm_guess + side * probe_rpm, rpm_guess + 0.5 * side * probe_rpm,
+                                      states, tol_rpm=tol_rpm, orbit_options=orbit_options, executor=executor)
+            except (ShootingError, SolverError) as e:
+                h *= 0.5
+                if h < min_dtorque:
+                    reason = f"lost at torque {torque:g} N m near {rpm_guess:.1f} rpm: {e}"
+                    break
+                continue
+            if not lo_r <= p.rpm <= hi_r:
+                reason = f"left the speed range at torque {torque:g} N m ({p.rpm:.1f} rpm)"
+                break
+            pts.append(p)
+            h = min(1.5 * h, max_dtorque)
+        runs[direction] = (pts, reason)
+    low, high = runs[-1], runs[1]
+    return GrazingCurve(points=low[0][::-1] + high[0][1:], stop_low=low[1], stop_high=high[1])

@@ -1,0 +1,192 @@
+"""Fold, grazing and period-doubling curves (gearcore.dynamics.fold_curves, grazing, period_doubling,
+fold_map) and ``gearcore folds``: small cases with closed forms or independent computations."""
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import gearcore
+from gearcore.dynamics import (FoldSettings, fold_curve, grazing_at_torque, grazing_curve, least_penetration,
+                               locate_fold, period_doubled_branch, period_one_branch)
+from gearcore.dynamics.fold_map import fold_seeds, grazing_seeds, stable_count, sweep_jumps
+from gearcore.dynamics.fold_curves import FoldCurve, FoldPoint
+from gearcore.dynamics.period_doubling import check_by_simulation
+
+XI, SIGMA = 0.01, 0.1
+
+
+def _linear_model():
+    """Constant stiffness, no TE, an elastic contact (e = 1, no damping term): in contact
+    x'' + 2 xi x' + (x - 1) = F0 (1 + sigma sin(Omega tau)), in free flight the same without the
+    spring. With z = (x - 1) / F0 neither depends on F0, so (until the back flank is reached) the
+    grazing and fold speeds do not depend on the torque, and the orbit in contact has the least
+    penetration F0 (1 - sigma |H(Omega)|), |H| = 1 / sqrt((1 - Omega^2)^2 + (2 xi Omega)^2)."""
+    return gearcore.load_model("chen2014", {
+        "mesh.damping_ratio": XI, "mesh.exponent": 1.0, "mesh.stiffness_harmonics": 0,
+        "te.shaft_orders_rad": [0.0] * 4, "te.mesh_orders_rad": [0.0] * 3,
+        "contact.restitution_velocity_coefficient": 0.0, "load.fluctuation": SIGMA})
+
+
+def _grazing_rpm_closed_form(model) -> float:
+    """sigma |H(Omega)| = 1 below resonance: Omega^2 the smaller root of
+    a^2 - (2 - 4 xi^2) a + 1 - sigma^2 = 0; rpm = Omega f_n 60 / z1."""
+    b = 2.0 - 4.0 * XI**2
+    a = 0.5 * (b - np.sqrt(b * b - 4.0 * (1.0 - SIGMA**2)))
+    fn = model.geometry["natural_frequency_rad_s"] / (2 * np.pi)
+    return float(np.sqrt(a) * fn * 60.0 / int(model["gear.teeth"][0]))
+
+
+ORBIT = dict(forcing_period_map=True, segments=1, tol=1e-10, rtol=1e-12, atol=1e-14)
+
+
+@pytest.fixture(scope="module")
+def linear_model():
+    return _linear_model()
+
+
+@pytest.fixture(scope="module")
+def pool():
+    with ThreadPoolExecutor(max_workers=2) as p:
+        yield p
+
+
+def test_least_penetration_is_the_closed_form(linear_model, pool):
+    from gearcore.dynamics.grazing import orbit
+
+    rpm, torque = 2250.0, 500.0
+    o = orbit(linear_model, rpm, torque, None, executor=pool, **ORBIT)
+    F0 = torque / linear_model.geometry["base_radius_m"][0] / (
+        linear_model["mesh.stiffness_N_per_m"] * linear_model["mesh.half_backlash_m"])
+    omega = rpm / 60.0 * int(linear_model["gear.teeth"][0]) / (linear_model.geometry["natural_frequency_rad_s"] / (2 * np.pi))
+    h = 1.0 / np.hypot(1.0 - omega**2, 2 * XI * omega)
+    assert o.separations == 0 and SIGMA * h < 1.0
+    expected = F0 * (1.0 - SIGMA * h)
+    refined = abs(least_penetration(linear_model, o) - expected)
+    sampled = abs(float(np.min(o.segments[0].x)) - 1.0 - expected)  # the least of the 32 samples per mesh period
+    assert refined < 2e-5 * F0 and refined < 0.02 * sampled
+
+
+def test_grazing_root_and_curve_match_the_closed_form(linear_model, pool):
+    from gearcore.dynamics.grazing import orbit
+
+    exact = _grazing_rpm_closed_form(linear_model)
+    below = orbit(linear_model, 2250.0, 500.0, None, executor=pool, **ORBIT)  # in contact throughout
+    assert below.separations == 0
+    p = grazing_at_torque(linear_model, 500.0, exact - 15.0, exact - 10.0, below, orbit_options=ORBIT, executor=pool)
+    assert abs(p.rpm - exact) < 0.02 and abs(p.least_penetration) < 1e-6
+    curve = grazing_curve(linear_model, p, (400.0, 600.0), rpm_range=(2000.0, 2600.0), dtorque=50.0,
+                          orbit_options=ORBIT, executor=pool)
+    torques = [q.torque for q in curve.points]
+    assert torques[0] == 400.0 and torques[-1] == 600.0 and 500.0 in torques, (curve.stop_low, curve.stop_high)
+    assert max(abs(q.rpm - exact) for q in curve.points) < 0.02  # F0 scales out: a vertical line
+    assert curve.stop_low.startswith("reached torque 400") and curve.stop_high.startswith("reached torque 600")
+
+
+@pytest.fixture(scope="module")
+def linear_branch(linear_model, pool):
+    """The branch of the linear model over 2200..2400 rpm at 500 N m (one mesh period map): it
+    grazes and folds back (the free flight softens the oscillator)."""
+    return period_one_branch(linear_model, (2200.0, 2400.0), 500.0, direction="up", ds=0.02, ds_max=0.05,
+                             tol=1e-10, rtol=1e-12, atol=1e-14, executor=pool, progress=False)
+
+
+def test_fold_located_and_followed_in_torque(linear_model, linear_branch, pool):
+    labels = linear_branch["bifurcation"].values
+    (i,) = np.flatnonzero(labels == "fold")
+    fold_rpm = float(linear_branch["value"].values[i])
+    assert fold_rpm > _grazing_rpm_closed_form(linear_model)  # the fold lies just past the grazing
+    settings = FoldSettings(rpm_range=(2200.0, 2400.0), y_scale=float(linear_branch.attrs["y_scale"]), segments=1,
+                            tol=1e-10, rtol=1e-12, atol=1e-14, forcing_period_map=True)
+    j = i - 2  # start two points before the fold: the locator walks there along the null direction
+    f = locate_fold(linear_model, 500.0, linear_branch["segment_states"].values[j],
+                    float(linear_branch["value"].values[j]), settings, pool)
+    assert abs(f.rpm - fold_rpm) < 0.05 and f.curvature < 0  # orbits below the fold's speed only
+    mu = f.orbit.multipliers
+    assert abs(mu[np.argmin(np.abs(mu - 1.0))] - 1.0) < 0.1  # a multiplier at +1 (a saddle-node)
+    curve = fold_curve(linear_model, f, (400.0, 600.0), settings, dtorque=100.0, executor=pool)
+    assert [q.torque for q in curve.points] == [400.0, 500.0, 600.0], (curve.stop_low, curve.stop_high)
+    assert max(abs(q.rpm - f.rpm) for q in curve.points) < 0.05  # torque-independent, as the scaling says
+    states = [q.orbit.state[0] - 1.0 for q in curve.points]  # x - 1 scales with F0, i.e. with the torque
+    np.testing.assert_allclose(np.array(states) / np.array([400.0, 500.0, 600.0]), states[1] / 500.0, rtol=2e-3)
+
+
+#: the mesh-forced period-doubling case of test_dynamics (a mesh-period multiplier through -1 near 4895 rpm)
+PD_CASE = {"mesh.damping_ratio": 0.01, "mesh.exponent": 1.0, "te.shaft_orders_rad": [0.0] * 4}
+
+
+def test_period_doubled_branch_followed_and_equal_to_simulate(pool):
+    model = gearcore.load_model("chen2014", PD_CASE)
+    one = period_one_branch(model, (4880.0, 4920.0), 100.0, direction="down", ds=0.05, ds_max=0.2, executor=pool,
+                            progress=False)
+    (i,) = np.flatnonzero(one["bifurcation"].values == "period_doubling")
+    pd = float(one["value"].values[i])
+    assert 4890.0 < pd < 4900.0
+    two = period_doubled_branch(model, (4830.0, 4920.0), 100.0, pd, one["state"].values[i], executor=pool,
+                                progress=False)
+    rpm = two["value"].values
+    assert rpm.max() - rpm.min() >= 50.0 and two.attrs["stop_reason"].startswith("reached rpm = 4830")
+    seg = two["segment_states"].values  # two forcing periods: the states one period apart differ
+    assert np.all(np.abs(seg[1:, 0, 0] - seg[1:, 1, 0]) > 1e-5)
+    for j in range(two.sizes["point"]):
+        df_diff, state_diff = check_by_simulation(model, two, j)
+        assert df_diff < 1e-6 and state_diff < 1e-7
+    # independent of the shooting: simulate from the unstable period-one orbit, kicked, settles on it
+    k = int(np.argmin(np.abs(rpm - 4850.0)))
+    assert two["stable"].values[k]
+    kicked = list(one["state"].values[i] + np.array([1e-4, 0.0]))
+    r = gearcore.simulate(model, float(rpm[k]), 100.0, initial_state=kicked, rtol=1e-11, atol=1e-13,
+                          min_transient_mesh_periods=2000, max_transient_revolutions=60, transient_time_constants=0.0)
+    assert abs(r.df - float(two["df"].values[k])) < 1e-6 * r.df
+
+
+def _toy_branch(values, stable, df=None):
+    n = len(values)
+    return xr.Dataset({"value": ("point", np.asarray(values, float)), "df": ("point", np.ones(n) if df is None else df),
+                       "stable": ("point", np.asarray(stable, bool)), "state": (("point", "c"), np.zeros((n, 2))),
+                       "segment": ("point", np.zeros(n, int))})
+
+
+def _fold(torques, rpms, curvature, low="reached torque", high="reached torque"):
+    return FoldCurve([FoldPoint(r, t, 1.0, curvature, None, None, None) for t, r in zip(torques, rpms)], low, high)
+
+
+def test_stable_count_carried_by_the_fold_curves():
+    # an S: the branch climbs from 100 to 300 rpm, turns back at 300 to 200, on again to 400;
+    # stable on its outer parts: 1 stable response outside 200..300, 2 inside
+    branch = xr.concat([_toy_branch([100, 300], [True, True]), _toy_branch([300, 200], [False, False]),
+                        _toy_branch([200, 400], [True, True])], dim="point")
+    branch["segment"] = ("point", np.zeros(6, int))
+    right = _fold([0, 10], [300, 320], -1.0, high="left the speed range at torque 12")  # pair below it
+    left = _fold([0, 10], [200, 210], +1.0)  # pair above it; unknown beyond 10
+    rpm = np.array([150.0, 250.0, 315.0, 350.0])
+    count = stable_count(branch, 0.0, [right, left], rpm, np.array([0.0, 10.0, 20.0]), 100.0, 400.0)
+    np.testing.assert_array_equal(count[0], [1, 2, 1, 1])
+    np.testing.assert_array_equal(count[1], [1, 2, 2, 1])  # the right fold moved to 320 rpm
+    assert np.all(np.isnan(count[2]))  # the left fold's curve ends at 10: not known at 20
+
+
+def test_seeds_and_jumps():
+    b = _toy_branch([1, 2, 3, 3.5, 4, 5], [True] * 6, df=np.array([1.0, 1.0, 1.02, 1.0, 2.0, 2.0]))
+    b["bifurcation"] = ("point", np.array(["", "fold", "fold", "", "fold", ""]))
+    b["tangent_param"] = ("point", np.array([1, 0.2, 0.1, 1, 0.01, 1]))
+    b["separations"] = ("point", np.array([0, 0, 3, 3, 0, 0]))
+    assert fold_seeds(b, width_rpm=1.5) == [2, 4]  # one cluster in speed; two folds by DF (1.0 and 2.0)
+    assert grazing_seeds(b, width_rpm=0.1) == [(1, 2), (4, 3)]
+    assert sweep_jumps(np.array([0.0, 5.0, 10.0, 15.0]), np.array([1.0, 1.05, 2.0, 2.01])) == [7.5]
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--rpm", "2500:800", "--torque", "200:2000"], "--rpm"),
+    (["--rpm", "800:2500", "--torque", "200"], "--torque"),
+    (["--rpm", "800:2500", "--torque", "200:2000", "--set", "mesh.nonsense=1"], "mesh.nonsense"),
+    (["--rpm", "800:2500", "--torque", "200:2000", "--seed-torque", "5000"], "--seed-torque"),
+])
+def test_cli_bad_input_one_line_exit_2(argv, match, tmp_path, capsys):
+    from gearcore.cli import main
+
+    assert main(["folds", "chen2014", *argv, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and match in err
