@@ -78,6 +78,8 @@ add_library(gearcore STATIC
   cpp/src/config_entries.cpp
   cpp/src/gear_pair_model.cpp
   cpp/src/simulation.cpp
+  cpp/src/speed_profile.cpp
+  cpp/src/runup.cpp
   cpp/src/small_nvector.cpp
   cpp/src/cvode_integrator.cpp
   cpp/src/quasi_static.cpp
@@ -96,6 +98,7 @@ if(GEARCORE_BUILD_PYTHON)
     bindings/register_options.cpp
     bindings/register_result.cpp
     bindings/register_simulation.cpp
+    bindings/register_runup.cpp
     bindings/register_excitation.cpp
     bindings/register_iso.cpp
   )
@@ -113,6 +116,7 @@ if(GEARCORE_BUILD_TESTS)
     tests/cpp/test_contact_law.cpp
     tests/cpp/test_config.cpp
     tests/cpp/test_simulation.cpp
+    tests/cpp/test_runup.cpp
     tests/cpp/test_seed_checks.cpp
   )
   target_link_libraries(gearcore_tests PRIVATE gearcore gearcore_warnings Eigen3::Eigen GTest::gtest GTest::gtest_main)

@@ -22,6 +22,7 @@ PYBIND11_MODULE(_core, m) {
   gearcore::bindings::register_options(m);
   gearcore::bindings::register_result(m);
   gearcore::bindings::register_simulation(m);
+  gearcore::bindings::register_runup(m);
   gearcore::bindings::register_excitation(m);
   gearcore::bindings::register_iso(m);
 }

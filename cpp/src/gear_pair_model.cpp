@@ -47,6 +47,19 @@ GearPairModel::GearPairModel(const ModelConfig& config, const OperatingPoint& op
   setup_inertia_shares(config);
 }
 
+GearPairModel::GearPairModel(const ModelConfig& config, const OperatingPoint& op, const SpeedProfile& profile)
+    : GearPairModel(config, op) {
+  profile_ = std::make_shared<const SpeedProfile>(profile);
+  // The drive torque of the ramp is the load's plus J alpha, J the train's inertia on the pinion
+  // (motor, pinion, gear referred through the ratio): J alpha / (Rb1 k0 B) = (sum 1/g_i) a with
+  // a = Rb1 alpha / (B wn^2) and the inertia shares g_i of the mesh and twist equations.
+  double share_sum = 1.0 / g1_ + 1.0 / g2_;
+  if (shaft_) share_sum += 1.0 / g0_;
+  inertia_drive_ = share_sum * geom_.base_radius_m[0] / (B_ * wn_ * wn_);
+  // excitations that follow the pinion's angle stay revolution-locked; the profile itself is not periodic
+  revolution_periodic_ = false;
+}
+
 // The static-TE sin/cos tables of the shaft and mesh orders, with a low-order runout folded in.
 void GearPairModel::setup_te_orders(const ModelConfig& config) {
   te0_ = config.te.shaft_orders_rad[0];
@@ -92,6 +105,7 @@ void GearPairModel::setup_torque_ripple(const ModelConfig& config) {
     revolution_periodic_ = false;
   } else {
     ripple_omega_ = *r.order * omega1_;
+    ripple_order_ = *r.order;
     revolution_periodic_ = revolution_periodic_ && std::fabs(*r.order - std::round(*r.order)) < 1e-12;
   }
 }
@@ -215,8 +229,19 @@ double GearPairModel::decay_time_s() const {
 }
 
 Excitation GearPairModel::compute_excitation(double tau) const {
+  if (profile_) {
+    const SpeedProfile::State s = profile_->at(tau / wn_);
+    const double w1 = s.omega_rad_s / wn_, ratio = omega2_ / omega1_;
+    const double ripple_arg = ripple_order_ != 0.0 ? ripple_order_ * s.angle_rad : ripple_omega_ * tau;
+    Excitation ex = excitation_at(s.angle_rad, w1, ratio * s.angle_rad, ratio * w1, ripple_arg);
+    ex.drive_inertia = inertia_drive_ * s.alpha_rad_s2;
+    return ex;
+  }
+  return excitation_at(omega1_ * tau, omega1_, omega2_ * tau, omega2_, ripple_omega_ * tau);
+}
+
+Excitation GearPairModel::excitation_at(double th1, double w1, double th2r, double w2, double ripple_arg) const {
   Excitation ex;
-  const double th1 = omega1_ * tau;
   const double thm = z1_ * th1;
   double cs[6], ss[6];
   harmonic_table(std::cos(th1), std::sin(th1), nshaft_, cs, ss);
@@ -230,20 +255,20 @@ Excitation GearPairModel::compute_excitation(double tau) const {
     e += te_shaft_s_[i] * ss[i] + te_shaft_c_[i] * cs[i];
     de += (i + 1) * (te_shaft_s_[i] * cs[i] - te_shaft_c_[i] * ss[i]);
   }
-  de *= omega1_;
+  de *= w1;
   double dem = 0.0;
   for (int i = 0; i < 3; ++i) {
     e += te_mesh_s_[i] * sm[i] + te_mesh_c_[i] * cm[i];
     dem += (i + 1) * (te_mesh_s_[i] * cm[i] - te_mesh_c_[i] * sm[i]);
   }
-  de += dem * z1_ * omega1_;
+  de += dem * z1_ * w1;
   if (runout_order_ > 0) {
     const double a = runout_order_ * th1;
     const double sa = std::sin(a), ca = std::cos(a);
     e += runout_s_ * sa + runout_c_ * ca;
-    de += runout_order_ * omega1_ * (runout_s_ * ca - runout_c_ * sa);
+    de += runout_order_ * w1 * (runout_s_ * ca - runout_c_ * sa);
   }
-  if (ngear_ > 0 || gear_runout_order_ > 0) add_gear_te(tau, e, de);
+  if (ngear_ > 0 || gear_runout_order_ > 0) add_gear_te(th2r, w2, e, de);
   if (gap_mode_) {
     ex.gap = 1.0 + te_scale_ * e;
     ex.gap_rate = te_scale_ * de;
@@ -265,12 +290,13 @@ Excitation GearPairModel::compute_excitation(double tau) const {
   // sin(theta_m) itself, not sm[0]: the compiler cannot see that the table holds >= 1 entry
   // (-Wmaybe-uninitialized); the value is the same bits.
   ex.load = F0_ * (sigma_ != 0.0 ? 1.0 + sigma_ * sin_thm : 1.0);
-  ex.drive_ripple = ripple_ ? F0_ * ripple_amp_ * std::sin(ripple_omega_ * tau + ripple_phase_) : 0.0;
+  ex.drive_ripple = ripple_ ? F0_ * ripple_amp_ * std::sin(ripple_arg + ripple_phase_) : 0.0;
+  ex.drive_inertia = 0.0;
   return ex;
 }
 
-void GearPairModel::add_gear_te(double tau, double& e, double& de) const {
-  const double th2 = theta2_0_ + omega2_ * tau;
+void GearPairModel::add_gear_te(double th2r, double w2, double& e, double& de) const {
+  const double th2 = theta2_0_ + th2r;
   double cg[64], sg[64];
   harmonic_table(std::cos(th2), std::sin(th2), ngear_, cg, sg);
   double deg = 0.0;
@@ -278,12 +304,12 @@ void GearPairModel::add_gear_te(double tau, double& e, double& de) const {
     e += te_gear_s_[i] * sg[i] + te_gear_c_[i] * cg[i];
     deg += (i + 1) * (te_gear_s_[i] * cg[i] - te_gear_c_[i] * sg[i]);
   }
-  de += deg * omega2_;
+  de += deg * w2;
   if (gear_runout_order_ > 0) {
     const double a = gear_runout_order_ * th2;
     const double sa = std::sin(a), ca = std::cos(a);
     e += gear_runout_s_ * sa + gear_runout_c_ * ca;
-    de += gear_runout_order_ * omega2_ * (gear_runout_s_ * ca - gear_runout_c_ * sa);
+    de += gear_runout_order_ * w2 * (gear_runout_s_ * ca - gear_runout_c_ * sa);
   }
 }
 
@@ -350,18 +376,19 @@ void GearPairModel::rhs(const Excitation& ex, const double* y, double* ydot, con
   double phi = contact_force(ex, y, &f, mem);
   if (viscous_always_ || f != Flank::none) phi += xi2_ * y[1];
   ydot[0] = y[1];
+  // drive_inertia is 0.0 on the steady path: adding it leaves every number as it was
   if (!shaft_) {
-    ydot[1] = ex.load + g1_ * ex.drive_ripple - phi;
+    ydot[1] = ex.load + g1_ * (ex.drive_ripple + ex.drive_inertia) - phi;
   } else {
     const double mu = kappa_ * y[2] + cy_ * y[3];
     ydot[1] = g1_ * mu - phi + g2_ * ex.load;
     ydot[2] = y[3];
     if (!ripple_at_pinion_) {
-      ydot[3] = g0_ * (ex.load + ex.drive_ripple) - (g0_ + g1_) * mu + g1_ * phi;
+      ydot[3] = g0_ * (ex.load + ex.drive_ripple + ex.drive_inertia) - (g0_ + g1_) * mu + g1_ * phi;
     } else {
       // a torque on the pinion accelerates the pinion (x) and unwinds the shaft (y = twist)
       ydot[1] += g1_ * ex.drive_ripple;
-      ydot[3] = g0_ * ex.load - (g0_ + g1_) * mu + g1_ * (phi - ex.drive_ripple);
+      ydot[3] = g0_ * (ex.load + ex.drive_inertia) - (g0_ + g1_) * mu + g1_ * (phi - ex.drive_ripple);
     }
   }
 }

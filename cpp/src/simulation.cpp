@@ -11,6 +11,7 @@
 #include "gearcore/cvode_integrator.hpp"
 #include "gearcore/cvode_owner.hpp"
 #include "gearcore/errors.hpp"
+#include "gearcore/event_tracker.hpp"
 #include "gearcore/quasi_static.hpp"
 
 namespace gearcore {
@@ -75,12 +76,6 @@ double record_length_tau(const GearPairModel& model, const SimulationOptions& op
   const double wn = model.natural_frequency_rad_s();
   return opt.record_mesh_periods > 0 ? opt.record_mesh_periods * wn / model.mesh_frequency_hz()
                                      : opt.revolutions * wn / model.shaft_frequency_hz();
-}
-
-// "(rpm R, torque T N*m)" for error messages
-std::string where(const GearPairModel& m) {
-  return "(rpm " + format_number(m.shaft_frequency_hz() * 60.0) + ", torque " +
-         format_number(m.static_mesh_force_N() * m.base_radius_pinion_m()) + " N*m)";
 }
 
 // Where the integration starts: static equilibrium a transient before the record, or a given
@@ -259,92 +254,6 @@ class RecordSampler {
   std::vector<double> buf_;
 };
 
-// Which flank touches, from CVODE's root returns and a check of the state at every other step
-// end; contact events into the record, the impact memory, and the chatter guard.
-class EventTracker {
- public:
-  EventTracker(const GearPairModel& model, const SimulationOptions& opt, CvodeIntegrator& integ, Flank initial)
-      : model_(model), opt_(opt), integ_(integ), tracked_(initial),
-        tau_mesh_(model.natural_frequency_rad_s() / model.mesh_frequency_hz()) {}
-
-  // Handle a root return at tau; returns true when the integration should restart there.
-  bool on_roots(double tau, double rec_start, SimulationResult* res, SolverStats& stats) {
-    int info[GearPairModel::kRootCount] = {0, 0, 0, 0};
-    integ_.root_info(info, tau);
-    stats.root_returns++;
-    bool restart = false;
-    // exits before entries so a drive exit and back entry at one instant keep order
-    if (info[0] == -1 && tracked_ == Flank::drive) restart |= change(tau, Flank::none, Flank::drive, false);
-    if (info[1] == 1 && tracked_ == Flank::back) restart |= change(tau, Flank::none, Flank::back, false);
-    if (info[0] == 1 && tracked_ != Flank::drive) restart |= change(tau, Flank::drive, Flank::drive, true);
-    if (info[1] == -1 && tracked_ != Flank::back) restart |= change(tau, Flank::back, Flank::back, true);
-    if (integ_.roots() > 2) {
-      if ((info[2] != 0 && tracked_ == Flank::drive) || (info[3] != 0 && tracked_ == Flank::back)) {
-        stats.kink_roots++;
-        restart = true;
-      }
-    }
-    flush(rec_start, res, stats);
-    return restart && opt_.restart_at_events;
-  }
-
-  Flank tracked() const { return tracked_; }
-
-  // Resynchronise the tracked flank with the state at a step end (a pair of crossings inside one
-  // step is invisible to sign-change rootfinding; the right-hand side is state-based regardless).
-  // Returns true when the flank changed: the integration restarts there, as at a root, so that
-  // the kink roots are armed for the new flank.
-  bool resync(double tau, double rec_start, SimulationResult* res, SolverStats& stats) {
-    const Flank actual = model_.flank(integ_.excitation(tau), integ_.y());
-    if (actual == tracked_) return false;
-    stats.resynced_events++;
-    if (tracked_ != Flank::none) change(tau, Flank::none, tracked_, false);
-    if (actual != Flank::none) change(tau, actual, actual, true);
-    flush(rec_start, res, stats);
-    return opt_.restart_at_events;
-  }
-
- private:
-  // Records the event of `flank` (entry or exit) and tracks `next`; always true (a restart point).
-  bool change(double tau, Flank next, Flank flank, bool entry) {
-    const double rate = model_.penetration_rate_m_per_s(integ_.excitation(tau), integ_.y(), flank);
-    guard_chatter(tau);
-    if (model_.impact_mode()) integ_.context().memory.set_impact_velocity(flank, entry ? std::fabs(rate) : 0.0);
-    pending_.push_back({tau, flank, entry, rate});
-    tracked_ = next;
-    return true;
-  }
-
-  void flush(double rec_start, SimulationResult* res, SolverStats& stats) {
-    const double wn = model_.natural_frequency_rad_s();
-    stats.contact_events += static_cast<long>(pending_.size());
-    if (res)
-      for (auto e : pending_) res->events.push_back({(e.time_s - rec_start) / wn, e.flank, e.entry, e.penetration_rate_m_per_s});
-    pending_.clear();
-  }
-
-  // flood guard: too many events within one mesh period is chatter the model cannot resolve
-  void guard_chatter(double tau) {
-    event_times_.push_back(tau);
-    while (static_cast<int>(event_times_.size()) > opt_.max_events_per_mesh_period) event_times_.pop_front();
-    if (static_cast<int>(event_times_.size()) == opt_.max_events_per_mesh_period && tau - event_times_.front() < tau_mesh_) {
-      std::ostringstream os;
-      os << "contact chatter: " << opt_.max_events_per_mesh_period << " contact events within one mesh period at t = "
-         << format_number(tau / model_.natural_frequency_rad_s()) << " s " << where(model_)
-         << "; raise max_events_per_mesh_period or add damping";
-      throw SolverError(os.str(), tau / model_.natural_frequency_rad_s());
-    }
-  }
-
-  const GearPairModel& model_;
-  const SimulationOptions& opt_;
-  CvodeIntegrator& integ_;
-  Flank tracked_;
-  double tau_mesh_;
-  std::deque<double> event_times_;
-  std::vector<ContactEvent> pending_;  // time_s holds tau until flushed
-};
-
 // Largest change of a state over the record relative to its range.
 double periodicity_residual(const std::vector<double>& start, const double* end, const StateRange& states) {
   double r = 0.0;
@@ -421,7 +330,8 @@ class Run {
     const Start start = plan_start(model_, opt_);
     CvodeIntegrator integ(model_, opt_, start.tau0, start.y0);
     RecordSampler rec(model_, opt_, integ);
-    EventTracker events(model_, opt_, integ, model_.flank(integ.excitation(start.tau0), start.y0.data()));
+    EventTracker events(model_, opt_, integ, model_.flank(integ.excitation(start.tau0), start.y0.data()),
+                        [this](double) { return where(model_); });
     tau_ = start.tau0;
     run_transient(integ, events);
     res.transient_s = (tau_ - start.tau0) / wn_;  // re-recorded revolutions are not transient
@@ -513,8 +423,8 @@ class Run {
         throw SolverError("CVode made no progress over 1000 returns at t = " + format_number(tret / wn_) + " s " +
                               where(model_), tret / wn_);
       tau_ = tret;
-      const bool restart = flag == CV_ROOT_RETURN ? events.on_roots(tret, rec_start_, res, stats_)
-                                                  : events.resync(tret, rec_start_, res, stats_);
+      const bool restart = flag == CV_ROOT_RETURN ? events.on_roots(tret, rec_start_, res ? &res->events : nullptr, stats_)
+                                                  : events.resync(tret, rec_start_, res ? &res->events : nullptr, stats_);
       if (restart) {  // at a stop time too: the next stretch starts with the kink roots of the new flank
         integ.restart(tret, events.tracked(), stats_);
         if (flag != CV_TSTOP_RETURN) integ.set_stop_time(tau_end);

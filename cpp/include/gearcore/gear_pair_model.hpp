@@ -5,6 +5,7 @@
 // y = Rb1 (theta_motor - theta_pinion) / B is the shaft twist on the pinion's base circle.
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <vector>
 
 #include "gearcore/contact_law.hpp"
@@ -12,6 +13,7 @@
 #include "gearcore/mesh_stiffness.hpp"
 #include "gearcore/model_config.hpp"
 #include "gearcore/operating_point.hpp"
+#include "gearcore/speed_profile.hpp"
 
 namespace gearcore {
 
@@ -24,6 +26,7 @@ struct Excitation {
   double shift, shift_rate;  // s, ds/dtau (shift combination; 0 for gap)
   double load;          // dimensionless static load on the mesh equation (F0 (1 + sigma sin ...))
   double drive_ripple;  // dimensionless drive-torque fluctuation F0 a sin(...)
+  double drive_inertia; // dimensionless drive torque that accelerates the train along a speed profile (0 steady)
 };
 
 // What one integration carries from call to call, kept by the integrator so that the model
@@ -40,6 +43,10 @@ struct ContactMemory {
 class GearPairModel {
  public:
   GearPairModel(const ModelConfig& config, const OperatingPoint& op);
+  // Along a prescribed pinion speed (runup.hpp): the pinion angle, every rate and the drive torque's
+  // inertia share follow `profile` (tau = wn t, t of the profile); op.rpm sets the constants that
+  // size steps and guards (mesh_frequency_hz() & co.): pass the profile's highest speed.
+  GearPairModel(const ModelConfig& config, const OperatingPoint& op, const SpeedProfile& profile);
 
   int state_size() const { return shaft_ ? 4 : 2; }
   static constexpr int kRootCount = 4;  // x-s-b, x-s+b, drive rate, back rate
@@ -141,7 +148,7 @@ class GearPairModel {
   void setup_tooth_fault(const ModelConfig& config);
   void setup_torque_ripple(const ModelConfig& config);
   void setup_inertia_shares(const ModelConfig& config);
-  void add_gear_te(double tau, double& e, double& de) const;  // gear-side static TE and its rate
+  void add_gear_te(double th2r, double w2, double& e, double& de) const;  // gear-side static TE and its rate
   bool ripple_at_pinion_ = false;       // with shaft compliance: at the pinion, not the motor
   // ripple
   bool ripple_ = false;
@@ -151,6 +158,14 @@ class GearPairModel {
   bool shaft_ = false;
   double g0_ = 0, g1_ = 1, g2_ = 0, kappa_ = 0, cy_ = 0, shaft_omega_ = 0, shaft_zeta_ = 0;
   Excitation compute_excitation(double tau) const;
+  // The excitation at pinion angle th1 (rad from the marker) turning at w1 (rad per unit tau); th2r
+  // and w2 the gear's angle from its marker value and rate; ripple_arg the ripple's sine argument
+  // without its phase. The steady path passes omega1_ tau, omega1_, omega2_ tau, omega2_ (those very
+  // products: its numbers are unchanged by the profile path).
+  Excitation excitation_at(double th1, double w1, double th2r, double w2, double ripple_arg) const;
+  std::shared_ptr<const SpeedProfile> profile_;
+  double ripple_order_ = 0;      // the ripple's shaft order (0: fixed in Hz)
+  double inertia_drive_ = 0;     // dimensionless drive torque per pinion acceleration, per rad/s^2
   int nh_;
 };
 

@@ -15,7 +15,7 @@ from ..simulate import SolverError
 from ._args import CliError, Parser
 
 #: command modules, in the order ``gearcore --help`` lists them
-COMMANDS = ("simulate", "study", "te", "synth", "diagnose", "ingest", "orders", "frc", "bifurcation")
+COMMANDS = ("simulate", "study", "te", "synth", "diagnose", "ingest", "orders", "frc", "bifurcation", "runup")
 
 
 def build_parser() -> argparse.ArgumentParser:
