@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import os
 import re
+import sys
 from pathlib import Path
 
 import gearcore
 
 DOCS = Path(__file__).resolve().parent
 REPO = DOCS.parent
+sys.path.insert(0, str(DOCS))  # _scraper: the gallery's scraper of gearcore's own figures
 
 project = "gearcore"
 author = "the gearcore authors"
@@ -66,7 +68,7 @@ sphinx_gallery_conf = {
     "abort_on_example_error": True,
     "show_memory": False,
     "matplotlib_animations": False,
-    "image_scrapers": ("matplotlib",),
+    "image_scrapers": ("matplotlib", "_scraper.figures"),
     "default_thumb_file": None,
     "reset_modules": ("matplotlib",),
     "min_reported_time": 1,

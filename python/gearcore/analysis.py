@@ -15,14 +15,15 @@ REGION_EDGES = (0.85, 1.15, 1.5)
 
 
 def speed_ratio(model: Model, rpm: ArrayLike) -> np.ndarray:
-    """N = fm / fn with fm = z1 rpm / 60 and fn = sqrt(k0/me) / 2 pi (eq 35)."""
+    """Speed ratio N = fm / fn (dimensionless) at pinion speeds ``rpm`` (rev/min), with fm = z1 rpm / 60
+    and fn = sqrt(k0/me) / 2 pi (eq 35)."""
     z1 = model["gear.teeth"][0]
     return z1 * np.asarray(rpm, dtype=float) / 60.0 / model.geometry["natural_frequency_hz"]
 
 
 def speed_region(N: ArrayLike) -> np.ndarray:
-    """Region index per speed ratio: 0 sub-critical N <= 0.85, 1 resonance <= 1.15,
-    2 transitional <= 1.5, 3 super-critical."""
+    """Region index per speed ratio ``N`` (dimensionless): 0 sub-critical N <= 0.85, 1 resonance
+    <= 1.15, 2 transitional <= 1.5, 3 super-critical."""
     return np.searchsorted(np.asarray(REGION_EDGES), np.asarray(N, dtype=float), side="left")
 
 
@@ -35,8 +36,8 @@ def region_bounds_rpm(model: Model) -> tuple[float, float, float]:
 
 @dataclass(frozen=True)
 class AccuracyClass:
-    C: float          #: eq 31
-    grade: int        #: round(C)
+    C: float          #: the accuracy class of eq 31 (dimensionless)
+    grade: int        #: round(C), the ISO grade (dimensionless)
     valid: bool       #: eq 32 limits and 6 <= C <= 12
 
 
@@ -48,7 +49,8 @@ def accuracy_class(teeth: int, module_mm: float, single_pitch_deviation_um: floa
 
 
 def iso_kv(pitch_line_velocity_m_per_s: ArrayLike, accuracy_class_C: float) -> tuple[np.ndarray, np.ndarray, float]:
-    """(Kv, valid mask, v_max in m/s) of eqs 29-30 at pitch-line velocities in m/s."""
+    """(Kv, valid mask, v_max in m/s) of eqs 29-30 at pitch-line velocities in m/s, for the accuracy
+    class ``accuracy_class_C`` (dimensionless, eq 31)."""
     v = np.atleast_1d(np.asarray(pitch_line_velocity_m_per_s, dtype=float))
     out = [_core.iso_dynamic_factor(float(x), float(accuracy_class_C)) for x in v]
     kv = np.array([o[0] for o in out])
@@ -58,13 +60,16 @@ def iso_kv(pitch_line_velocity_m_per_s: ArrayLike, accuracy_class_C: float) -> t
 
 
 def pitch_line_velocity(model: Model, rpm: ArrayLike) -> np.ndarray:
-    """Pitch-line velocity of the pinion, m/s."""
+    """Pitch-line velocity of the pinion (m/s) at pinion speeds ``rpm`` (rev/min)."""
     r = model.geometry["pitch_radius_m"][0]
     return 2.0 * np.pi * np.asarray(rpm, dtype=float) / 60.0 * r
 
 
 def harmonic_ratio(amplitude_high_load: ArrayLike, amplitude_low_load: ArrayLike) -> np.ndarray:
-    """Ratio of order amplitudes between two loads (Figs 10, 15): high / low."""
+    """Ratio of order amplitudes between two loads (Figs 10, 15): high / low, dimensionless.
+
+    ``amplitude_high_load`` and ``amplitude_low_load``: the order amplitudes at the two loads, in
+    one unit (rad for a DTE)."""
     a, b = np.asarray(amplitude_high_load, float), np.asarray(amplitude_low_load, float)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(b > 0, a / b, np.nan)
@@ -73,5 +78,7 @@ def harmonic_ratio(amplitude_high_load: ArrayLike, amplitude_low_load: ArrayLike
 def linear_modes_hz(model: Model, torque: float, rpm: float = 1000.0) -> list[float]:
     """Natural frequencies (Hz) of the model linearised about static equilibrium at ``torque`` (N m):
     the mesh mode, or with shaft compliance the two modes of the coupled motor-pinion-gear system
-    (the true modes, not the shaft's frequency_hz with the mesh open)."""
+    (the true modes, not the shaft's frequency_hz with the mesh open). ``rpm`` (rev/min) is the
+    operating point's speed, which the linearisation does not depend on unless the model's excitation
+    does."""
     return list(_core.linear_modes_hz(model.config, float(rpm), float(torque)))

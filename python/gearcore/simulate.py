@@ -71,14 +71,19 @@ class Response:
         return _order_amplitudes(self.dte, self.revolutions, orders)
 
     def order_spectrum(self, max_order: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """(shaft orders, DTE amplitudes in rad) on the FFT grid."""
+        """(shaft orders, DTE amplitudes in rad) on the FFT grid, up to ``max_order`` (pinion orders;
+        default: the Nyquist order)."""
         return _order_spectrum(self.dte, self.revolutions, max_order)
 
 
 def make_options(revolutions: int = 1, samples_per_mesh: int = 32, rtol: float = 1e-8, atol: float = 1e-10,
                  **solver: Any) -> _core.SimulationOptions:
     """Validated solver options for the core; an unknown name or a wrong type raises ValueError
-    naming the option."""
+    naming the option.
+
+    ``revolutions``: the number of pinion revolutions recorded; ``samples_per_mesh``: the number of
+    output samples per mesh period; ``rtol`` and ``atol`` (dimensionless): CVODE's relative and
+    absolute tolerances on the dimensionless state. ``solver``: the options of ``SOLVER_OPTIONS``."""
     return _core.SimulationOptions(revolutions=revolutions, samples_per_mesh=samples_per_mesh, rtol=rtol, atol=atol,
                                    **solver)
 
@@ -88,8 +93,8 @@ def simulate(model: Model, rpm: float, torque: float, revolutions: int = 1, samp
     """Simulate ``model`` at pinion speed ``rpm`` (rev/min) and pinion torque ``torque`` (N m, > 0).
 
     Integrates through the transient, then records ``revolutions`` pinion revolutions at
-    ``samples_per_mesh`` samples per mesh period. ``rtol``/``atol`` are CVODE's tolerances on the
-    dimensionless state. Further solver settings: see ``SOLVER_OPTIONS``. The GIL is released while
+    ``samples_per_mesh`` samples per mesh period. ``rtol`` and ``atol`` (dimensionless) are CVODE's
+    relative and absolute tolerances on the dimensionless state. Further solver settings: see ``SOLVER_OPTIONS``. The GIL is released while
     the core integrates. Raises ValueError for bad input (a speed or torque that is not a number or
     out of range, zero load included) and ``SolverError`` if CVODE fails.
     """

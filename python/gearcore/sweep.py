@@ -61,7 +61,12 @@ def _summarise(r, orders: Sequence[float], spectrum_orders: np.ndarray) -> dict[
 def run_point(model: Model, rpm: float, torque: float, overrides: Mapping[str, Any], sim: Mapping[str, Any],
               orders: Sequence[float], spectrum_orders: np.ndarray,
               initial_state: Sequence[float] | None = None) -> dict[str, Any]:
-    """One sweep point, summarised; a solver failure is returned, not raised (picklable for executors)."""
+    """One sweep point, summarised; a solver failure is returned, not raised (picklable for executors).
+
+    ``rpm`` (rev/min) and ``torque`` (N m) as for :func:`gearcore.simulate`; ``orders`` (pinion
+    shaft orders) whose DTE amplitudes are kept, ``spectrum_orders`` (integer pinion orders) of the
+    kept spectrum; ``initial_state`` (the core's state: dimensionless x and x') to start from
+    instead of static equilibrium."""
     try:
         m = model.with_overrides(dict(overrides)) if overrides else model
         kw = dict(sim)
@@ -75,7 +80,8 @@ def run_point(model: Model, rpm: float, torque: float, overrides: Mapping[str, A
 def run_chain(model: Model, rpms: Sequence[float], torque: float, overrides: Mapping[str, Any],
               sim: Mapping[str, Any], orders: Sequence[float], spectrum_orders: np.ndarray) -> list[dict[str, Any]]:
     """A continuation sweep: each speed starts from the last state of the previous one (a failed
-    point restarts the chain from static equilibrium)."""
+    point restarts the chain from static equilibrium). ``rpms`` (rev/min) in the order run,
+    ``torque`` (N m); ``orders`` and ``spectrum_orders`` (pinion orders) as for :func:`run_point`."""
     out, state = [], None
     for rpm in rpms:
         res = run_point(model, rpm, torque, overrides, sim, orders, spectrum_orders, state)
@@ -104,6 +110,12 @@ def sweep(model: Model, rpm: Sequence[float] | float, torque: Sequence[float] | 
     (default: all cores) unless ``executor`` is given. A point whose solver fails is marked
     ``status = 1`` with its ``error``; the others are kept. Ctrl-C raises :class:`SweepInterrupted`
     carrying the finished points.
+
+    ``revolutions`` (the number of revolutions recorded), ``samples_per_mesh`` (the number of
+    samples per mesh period), ``rtol`` and ``atol`` (dimensionless) and ``solver`` as for
+    :func:`gearcore.simulate`. ``orders``: the pinion orders whose DTE amplitudes are kept (default
+    shaft orders 1-3 and mesh orders 1-3); ``max_spectrum_order``: the highest integer pinion order of
+    the kept spectrum (default 3 z1 + 10).
     """
     rpms, torques, grid = _validated_grid(model, rpm, torque, overrides_grid, mode, workers)
     orders = list(orders) if orders is not None else default_orders(model)

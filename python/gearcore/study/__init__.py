@@ -23,6 +23,9 @@ from .paper import (EXP, HYSTERESIS_XI, PAPER_FPT_UM, STUDY_RTOL, Comparison, co
                     compare_with_paper)
 
 def figures_for_sweep(ds: xr.Dataset, model: Model, out: Path, accuracy_C: float | None) -> list[Path]:
+    """The study's figures of a sweep dataset (DF against speed per torque, order amplitudes as lines
+    and colour maps, harmonic ratios between the loads) written into ``out``; ``accuracy_C`` is the
+    ISO accuracy class (dimensionless, eq 31) whose Kv curve the DF figures draw, or None."""
     made: list[Path] = []
     exps = ds[EXP].values if EXP in ds.dims else [None]
     for t in ds["torque"].values:
@@ -40,7 +43,10 @@ def figures_for_sweep(ds: xr.Dataset, model: Model, out: Path, accuracy_C: float
 def reproduce(out: Path, points: int = 300, workers: int | None = None, progress: bool | None = None,
               hysteresis_points: int = 31) -> dict[str, Any]:
     """The seed's sections 4.1-4.3 on the chen2014 preset: n = 1.5 and 1.0, 5000 and 500 N m,
-    50-3000 rpm; writes figures, study.nc, study.csv and report.md into ``out``."""
+    50-3000 rpm; writes figures, study.nc, study.csv and report.md into ``out``.
+
+    ``points``: the number of speeds, evenly spaced over 50-3000 rpm; ``hysteresis_points``: the
+    number of speeds of the up and down continuation sweeps (2000-2600 rpm)."""
     t_start = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     model = load_model("chen2014")

@@ -201,7 +201,8 @@ def write_readings(out: Path, results: Sequence[ReadingResult]) -> list[Path]:
 def readings(out: Path, points: int = 120, workers: int | None = None, progress: bool | None = None,
              which: Sequence[Reading] | None = None) -> dict[str, Any]:
     """Run every reading (default: :func:`default_readings`) and write readings.csv, readings.md and
-    readings_df.png into ``out``; returns a summary."""
+    readings_df.png into ``out``; returns a summary. ``points``: the number of speeds of each
+    reading's study, evenly spaced over 50-3000 rpm."""
     t0 = time.perf_counter()
     results = run_readings(which, points=points, workers=workers, progress=progress)
     write_readings(out, results)
