@@ -150,7 +150,8 @@ def write_results(out: Path, title: str, rows: list[dict[str, Any]], meta: dict[
     s = summary(rows)
     lines = [f"# {title}", "",
              f"`{command}` — {meta['date_utc']}, {meta['host']} ({meta['cpu']}, {meta['cores']} cores, "
-             f"1-min load {meta['load_1min']:.1f} at the start: the machine is shared), commit {meta['commit']}.",
+             f"1-min load {meta['load_1min']:.1f} at the start, {meta.get('load_1min_end', float('nan')):.1f} at the end: "
+             f"the machine is shared, the seconds are not a quiet machine's), commit {meta['commit']}.",
              "", "Judged by `gearcore.synth.judge` (the rig-cases README's rules; docs/validation-sets.md).", "",
              f"**{s['right']} / {s['cases']} right**; null sets `none`: {s['nulls_none']}; `complete` where expected "
              f"(truth all in the catalogue, found right): {s['complete_where_expected']}; outside the catalogue "
@@ -168,7 +169,7 @@ def write_results(out: Path, title: str, rows: list[dict[str, Any]], meta: dict[
                      f"{'right' if r['right'] else 'wrong'} | {why.replace('|', '/')} | {r['seconds']:.1f} | "
                      f"{r.get('simulations') if r.get('simulations') is not None else '—'} |")
     write_text_atomic(out.with_suffix(".md"), "\n".join(lines) + "\n")
-    jsonl = [json.dumps({**r, "machine": meta}, allow_nan=False) for r in rows]
+    jsonl = [json.dumps({"machine": meta, **r}, allow_nan=False) for r in rows]
     write_text_atomic(out.with_suffix(".jsonl"), "\n".join(jsonl) + "\n")
 
 
@@ -275,6 +276,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=None, help="--workers of each diagnosis (default: the CLI's)")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "validation_rig_cases",
                     help="result file stem (.md and .jsonl)")
+    ap.add_argument("--update", action="store_true",
+                    help="keep the rows of the cases not run from the existing result file (each row keeps its machine)")
     ap.add_argument("--title", default="`gearcore diagnose` on the rig cases (another code's rig)")
     ap.add_argument("--real", action="store_true", help="diagnose the real record instead (bench/validation_real_record)")
     ap.add_argument("--real-dir", type=Path, default=REAL)
@@ -317,6 +320,15 @@ def main(argv: list[str] | None = None) -> int:
 
         with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
             rows = list(pool.map(one, names))
+    meta["load_1min_end"] = machine()["load_1min"]
+    for r in rows:
+        r["machine"] = meta
+    old = args.out.with_suffix(".jsonl")
+    if args.update and old.exists():
+        kept = {r["case"]: r for r in map(json.loads, old.read_text().splitlines()) if r["case"] not in names}
+        by_name = {**kept, **{r["case"]: r for r in rows}}
+        rows = [by_name[n] for n in truth["cases"] if n in by_name]
+        command += "  (rows of other cases kept from the previous run: see each row's machine in the .jsonl)"
     write_results(args.out, args.title, rows, meta, command)
     print(json.dumps(summary(rows)))
     return 0

@@ -227,3 +227,17 @@ def test_orders_command_marks_gear_orders(tmp_path, capsys):
     out = capsys.readouterr().out
     line = next(x for x in out.splitlines() if "gear order 1" in x)
     assert float(line.split()[0]) == 0.5 and float(line.split()[1]) == pytest.approx(0.02, rel=0.02)
+
+
+def test_a_fine_encoder_is_taken_count_by_count():
+    """2^24 counts a revolution at 1400 rpm: some 15 000 counts each 25.6 kHz sample. The angle is
+    the middle of each truncated count (within half a count of the truth), without spreading tens of
+    millions of edges over the record."""
+    cpr, rpm, fs = 2 ** 24, 1400.0, 25600.0
+    t = np.arange(2 * 1097) / fs
+    true = 2 * np.pi * rpm / 60 * t + 1e-4 * np.sin(61 * 2 * np.pi * rpm / 60 * t)
+    q = 2 * np.pi / cpr
+    got = enc.angle_from_counts(t, np.floor(true / q), cpr)
+    assert got.error_bound_rad == pytest.approx(q / 2)
+    assert np.max(np.abs(got.angle_rad - true)) <= q / 2 * (1 + 1e-9)
+    assert got.edges == int(np.floor(true[-1] / q))

@@ -448,3 +448,104 @@ def test_a_repeated_operating_point_is_read_with_a_warning(tmp_path):
     s = read_measurement(write_measurement(tmp_path / "rep", [a, b]))
     assert len(s.points) == 2
     assert any("the same operating point as p000.csv (600 rpm" in w for w in s.warnings), s.warnings
+
+
+# --------------------------------------------------------------------------------------------
+# what real rigs write: rounded time stamps, records that start anywhere, quantised values
+# --------------------------------------------------------------------------------------------
+
+from gearcore.data.records import printed_resolution, uniform_time  # noqa: E402
+
+
+def _write_angles(folder: Path, t_text: list[str], pinion: np.ndarray, gear: np.ndarray, cpr: str = "[16777216, 16777216]",
+                  reference: str = "index") -> Path:
+    folder.mkdir()
+    rows = "\n".join(f"{a},{int(b)},{int(c)}" for a, b, c in zip(t_text, pinion, gear))
+    (folder / "run.csv").write_text("t,pinion,gear\n" + rows + "\n")
+    (folder / "measurement.toml").write_text(
+        'format = "gearcore-measurement/1"\nmodel = "chen2014"\n\n[signal]\nquantity = "angles"\nunit = "counts"\n'
+        f'counts_per_rev = {cpr}\nreference = "{reference}"\n\n[[point]]\nfile = "run.csv"\ntorque = 500.0\n')
+    return folder
+
+
+def _counts(t: np.ndarray, rpm: float, cpr: int = 2 ** 24) -> tuple[np.ndarray, np.ndarray]:
+    theta = 2 * np.pi * rpm / 60.0 * t
+    return np.floor(theta / (2 * np.pi / cpr)), np.floor(theta / (2 * np.pi / cpr))
+
+
+def test_angles_at_25k6_with_nine_decimals_are_read_as_uniform(tmp_path):
+    """The issue's file: 25.6 kHz time stamps printed with 9 decimals differ from a uniform step by
+    up to 1e-9 s (2.56e-5 of a step); that is the file's rounding, not non-uniform sampling."""
+    fs, n, t0 = 25600.0, 2 * 1097, 0.0123      # two revolutions at 1400 rpm, starting 12.3 ms in
+    t = t0 + np.arange(n) / fs
+    text = [f"{v:.9f}" for v in t]
+    p, g = _counts(t, 1400.0)
+    s = read_measurement(_write_angles(tmp_path / "a", text, p, g))
+    pt = s[0]
+    assert pt.time_resolution_s == pytest.approx(1e-9)
+    # the fitted grid is the true one to far better than the printed 1e-9 s
+    assert np.max(np.abs(pt.t - t)) < 2e-10
+    assert pt.step_s == pytest.approx(1 / fs, rel=1e-8)
+    assert pt.t[0] == pytest.approx(t0, abs=1e-9)             # the record starts where it says
+    assert pt.angle_resolution_rad == pytest.approx((2 * np.pi / 2 ** 24,) * 2, rel=1e-12)
+    # z1 = z2: the DTE's quantisation is that of two encoders of 2^24 counts
+    assert pt.quantisation_noise_rad == pytest.approx(math.hypot(1, 1) * 2 * np.pi / 2 ** 24 / math.sqrt(12), rel=1e-12)
+
+
+def test_a_jitter_beyond_the_printed_resolution_is_still_refused(tmp_path):
+    fs, n = 25600.0, 2 * 1097
+    t = np.arange(n) / fs
+    text = [f"{v:.9f}" for v in t]
+    text[300] = f"{t[300] + 3e-9:.9f}"                     # 3 of the file's 1e-9 s
+    p, g = _counts(t, 1400.0)
+    with pytest.raises(ValueError, match=r"run\.csv, line 302: time step .*within the rounding of the time stamps "
+                                         r"as printed \(resolution 1e-09 s"):
+        read_measurement(_write_angles(tmp_path / "a", text, p, g))
+
+
+def test_a_wandering_clock_is_refused_though_each_step_is_within_rounding():
+    n = 5120
+    t = np.arange(n) / 25600.0 + np.cumsum(np.random.default_rng(1).uniform(-4e-10, 4e-10, n))
+    text = [f"{v:.9f}" for v in t]
+    vals = np.array([float(x) for x in text])
+    with pytest.raises(ValueError, match="uniform grid fitted to the record"):
+        uniform_time(vals, printed_resolution(text, vals), "rec")
+
+
+def test_dte_set_rounded_and_starting_late(tmp_path):
+    """A DTE record starting 4.3 ms after the marker, t with 7 decimals and dte with "%.4e": read,
+    its start kept, the printed resolution of each column exposed."""
+    folder = tmp_path / "s"
+    folder.mkdir()
+    rpm, fs = 1000.0, 25600.0
+    t = 0.0043 + np.arange(int(1.2 * fs * 60 / rpm)) / fs
+    dte = 4.4e-3 + 2e-6 * np.sin(2 * np.pi * rpm / 60 * 61 * t)
+    (folder / "p000.csv").write_text("t,dte\n" + "\n".join(f"{a:.7f},{b:.4e}" for a, b in zip(t, dte)) + "\n")
+    (folder / "measurement.toml").write_text(MANIFEST.split("[[point]]")[0]
+                                             + '[[point]]\nfile = "p000.csv"\nrpm = 1000.0\ntorque = 500.0\n')
+    pt = read_measurement(folder)[0]
+    assert pt.t[0] == pytest.approx(0.0043, abs=1e-7)
+    assert pt.time_resolution_s == pytest.approx(1e-7)
+    assert np.max(np.abs(pt.t - t)) < 1e-7
+    assert pt.dte_resolution_rad == pytest.approx(1e-7)     # 4.4000e-03: the last digit is 1e-7 rad
+    assert pt.quantisation_noise_rad == pytest.approx(1e-7 / math.sqrt(12))
+
+
+def test_printed_resolution_of_the_common_formats():
+    v = np.array([0.0, 3.90625e-05, 0.5, 12.25])
+    assert printed_resolution([f"{x:.9f}" for x in v], v) == pytest.approx([1e-9] * 4)
+    # "%.10e": relative, 11 significant digits
+    assert printed_resolution([f"{x:.10e}" for x in v], v) == pytest.approx([1e-15, 1e-15, 1e-11, 1e-9])
+    # "%.9g" drops trailing zeros: "0.05" is as precise as the column's 9 significant digits
+    t = np.arange(2000) / 25600.0
+    g = printed_resolution([f"{x:.9g}" for x in t], t)
+    assert f"{t[1280]:.9g}" == "0.05" and g[1280] == pytest.approx(1e-10)
+    # 0.078 with 9 digits; 0.0039 (exact in 6) no finer than the finest last place the column shows
+    assert g[-1] == pytest.approx(1e-10) and g[100] == pytest.approx(1e-10)
+    # whole counts
+    c = np.array([-528.0, 280.0, 16777216.0])
+    assert printed_resolution(["-528", "280", "16777216"], c) == pytest.approx([1, 1, 1])
+
+
+def test_points_made_in_memory_have_no_resolution():
+    assert make_point().quantisation_noise_rad is None

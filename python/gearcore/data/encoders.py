@@ -207,14 +207,30 @@ def edges_from_counts(t: ArrayLike, counts: ArrayLike) -> tuple[np.ndarray, np.n
     return times, levels.astype(float)
 
 
+#: above this many counts per latch period (median) the counts are taken as they are, at the middle
+#: of each count, instead of interpolating between edges (dimensionless)
+MAX_INTERPOLATED_COUNTS_PER_SAMPLE = 4.0
+
+
 def angle_from_counts(t: ArrayLike, counts: ArrayLike, counts_per_rev: float, monotone: bool = False) -> EdgeAngle:
     """Angle (rad) at the times ``t`` of a counter latched at those times (or of decoded A/B
     samples): the count changes give the edges (:func:`edges_from_counts`), the elapsed-time
     method interpolates between them (:func:`edges_to_angle`, time error half a latch period for
     isolated edges). Much closer to the true angle than the staircase counts·q when the shaft
-    moves less than a few counts per sample; within about one count otherwise."""
+    moves less than a few counts per sample; above MAX_INTERPOLATED_COUNTS_PER_SAMPLE counts per
+    sample the angle is the middle of each count, (count + 1/2)·q (q = 2π/``counts_per_rev``), within
+    half a count of the truncated angle."""
     tt = np.asarray(t, dtype=float)
-    times, levels = edges_from_counts(tt, counts)
+    c = np.asarray(counts, dtype=float)
+    moved = np.abs(np.diff(c))
+    if moved.size and float(np.median(moved)) > MAX_INTERPOLATED_COUNTS_PER_SAMPLE:
+        # many edges in every latch period: spreading them over it is a linear interpolation that
+        # knows no more than the count (within one count either way), and a fine encoder has
+        # millions of them a revolution (2^24 counts); the truncated count's middle is as good
+        q = 2.0 * np.pi / float(counts_per_rev)
+        level = np.maximum.accumulate(c) if monotone else c
+        return EdgeAngle(angle_rad=(level + 0.5) * q, error_bound_rad=0.5 * q, edges=int(moved.sum()))
+    times, levels = edges_from_counts(tt, c)
     step = float(np.median(np.diff(tt))) if tt.size > 1 else 0.0
     return edges_to_angle(times, tt, counts_per_rev, levels=levels, time_error_s=0.5 * step, monotone=monotone)
 

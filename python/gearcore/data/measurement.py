@@ -32,7 +32,7 @@ from ..model import PRESETS, Model, load_model
 from .angle_set import (RatioCheck, ShaftAngles, check_ratio, dte_from_angles, mean_speed_rpm, shaft_angles,
                         speed_profile_rpm)
 from .records import (UNIFORM_RTOL, check_revolution, check_time, csv_line, csv_text, is_number, read_columns_csv,
-                      read_record_csv, validate_record)
+                      read_columns_resolved, read_record_csv, read_record_resolved, uniform_time, validate_record)
 
 FORMAT = "gearcore-measurement/1"
 MANIFEST = "measurement.toml"
@@ -83,6 +83,28 @@ class MeasurementPoint:
     pinion_angle_rad: np.ndarray | None = field(default=None, repr=False)      #: measured, rad
     gear_shaft_angle_rad: np.ndarray | None = field(default=None, repr=False)  #: measured, rad
     ratio: RatioCheck | None = None            #: ratio check (angles sets)
+    #: what the record can resolve, as read (None: not known, e.g. a point made in memory):
+    #: the time stamps' printed resolution, s (median over the record)
+    time_resolution_s: float | None = None
+    #: the DTE column's printed resolution, rad on the pinion (DTE sets; median over the record)
+    dte_resolution_rad: float | None = None
+    #: the step of each encoder's angle, rad of its own shaft, (pinion, gear) (angles sets):
+    #: 2π / counts_per_rev in counts (one count, or the printed resolution where coarser), the printed
+    #: resolution in rad
+    angle_resolution_rad: tuple[float, float] | None = None
+
+    @property
+    def quantisation_noise_rad(self) -> float | None:
+        """The RMS the record's quantisation adds to the DTE, rad on the pinion: a step q rounds or
+        truncates by a uniform error of RMS q/√12, so q_dte/√12 for a DTE record and
+        √(q1² + (z2/z1·q2)²)/√12 for the DTE θ1 − (z2/z1)θ2 of two encoders. A noise floor cannot be
+        below it. None where the resolution is not known."""
+        if self.angle_resolution_rad is not None and self.ratio is not None:
+            q1, q2 = self.angle_resolution_rad
+            return math.hypot(q1, float(self.ratio.expected_ratio) * q2) / math.sqrt(12.0)
+        if self.dte_resolution_rad is not None:
+            return self.dte_resolution_rad / math.sqrt(12.0)
+        return None
 
     @property
     def step_s(self) -> float:
@@ -431,18 +453,30 @@ def _check_point(q: Mapping[str, Any], i: int, quantity: str, seen: set[str], lo
 
 def _read_dte_point(folder: Path, spec: _PointSpec, unit: str, rb1: float) -> MeasurementPoint:
     assert spec.rpm is not None
-    t, v = read_record_csv(folder / spec.file, "dte", spec.rpm)
+    path = folder / spec.file
+    _, data, res = read_columns_resolved(path, [("t", "dte")])
+    t, v = validate_record(data[:, 0], data[:, 1], None, str(path), csv_line, uniform=False)
+    t, step = uniform_time(t, res[:, 0], str(path), csv_line)
+    check_revolution(float(t[-1] - t[0]) + step, spec.rpm, str(path), t.size, step)
     return MeasurementPoint(file=spec.file, rpm=spec.rpm, torque=spec.torque, t=t, dte=to_rad(v, unit, rb1),
-                            gear_angle_rad=spec.gear_angle_rad, nominal_rpm=spec.rpm)
+                            gear_angle_rad=spec.gear_angle_rad, nominal_rpm=spec.rpm,
+                            time_resolution_s=float(np.median(res[:, 0])),
+                            dte_resolution_rad=float(to_rad(np.median(res[:, 1]), unit, rb1)))
 
 
 def _read_angle_point(folder: Path, spec: _PointSpec, unit: str, reference: str,
                       cpr: tuple[float, float] | None, teeth: tuple[int, int],
                       scale: tuple[float, float]) -> MeasurementPoint:
     path = folder / spec.file
-    _, data = read_columns_csv(path, [("t", "pinion", "gear")])
-    t, step = check_time(data[:, 0], str(path), csv_line)
+    _, data, res = read_columns_resolved(path, [("t", "pinion", "gear")])
+    t, step = uniform_time(data[:, 0], res[:, 0], str(path), csv_line)
     angles = shaft_angles(t, data[:, 1], data[:, 2], unit, cpr, str(path))
+    printed = (float(np.median(res[:, 1])), float(np.median(res[:, 2])))
+    if unit == "counts":
+        assert cpr is not None
+        steps = tuple(2.0 * math.pi / float(c) * max(1.0, r) * f for c, r, f in zip(cpr, printed, scale))
+    else:
+        steps = tuple(r * f for r, f in zip(printed, scale))
     if scale != (1.0, 1.0):
         angles = ShaftAngles(pinion_rad=angles.pinion_rad * scale[0], gear_rad=angles.gear_rad * scale[1],
                              tracking_rad=angles.tracking_rad * scale[0], pinion_sign=angles.pinion_sign,
@@ -459,7 +493,9 @@ def _read_angle_point(folder: Path, spec: _PointSpec, unit: str, reference: str,
     return MeasurementPoint(file=spec.file, rpm=rpm, torque=spec.torque, t=t,
                             dte=dte_from_angles(angles.pinion_rad, angles.gear_rad, teeth), gear_angle_rad=gear0,
                             nominal_rpm=spec.rpm, pinion_angle_rad=angles.tracking_rad,
-                            gear_shaft_angle_rad=angles.gear_rad, ratio=ratio)
+                            gear_shaft_angle_rad=angles.gear_rad, ratio=ratio,
+                            time_resolution_s=float(np.median(res[:, 0])),
+                            angle_resolution_rad=(float(steps[0]), float(steps[1])))
 
 
 def read_measurement(path: str | Path, ratio: str = "error",
