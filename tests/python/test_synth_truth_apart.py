@@ -143,3 +143,12 @@ def test_the_diagnosis_writes_the_same_keys_where_it_has_the_older_interface():
                 assert va == pytest.approx(vb, rel=1e-14), (name, k)
             else:
                 assert va == vb, (name, k)
+
+
+def test_the_judges_import_nothing_from_the_diagnosis():
+    """The hidden-case drawing and judging (tests/support) and the validation judge judge the
+    diagnosis by their own numbers."""
+    support = Path(__file__).resolve().parents[1] / "support"
+    for f in sorted(support.glob("*.py")) + [SYNTH_DIR / "judge.py"]:
+        bad = [m for m in _imports(f) if "diagnosis" in m]
+        assert not bad, f"{f.name} imports {bad}"

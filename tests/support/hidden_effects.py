@@ -22,7 +22,6 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from gearcore.diagnosis.registry import Tolerance, spec
 from gearcore.model import Model, load_model
 from gearcore.synth import OUTSIDE, Cause, OperatingPointLaw, SensorChain, hysteretic_shaft_damping, synth, write_synth
 
@@ -36,10 +35,12 @@ SPEEDS_RPM = tuple(np.linspace(400.0, 2800.0, 9))
 TORQUES_NM = (500.0, 5000.0)
 WINDOWS = ("sin2", "rectangular", "triangular", "asymmetric")
 # acceptance: relative tolerances per parameter (docs/data-format.md §7 names); phases in rad
-# acceptance: the registry's tolerance of each parameter (gearcore.diagnosis.registry); these where it has none
 REL_TOL = {"frequency_hz": 0.01, "order": 0.01, "scale": 0.05, "xi": 0.05, "n": 0.05, "amplitude": 0.10,
            "inertia_ratio": 0.10, "width": 0.10}
 AREA_TOL = 0.10
+#: the band a diagnosis compares, as a fraction of fs (below a rig's anti-alias corner, where its
+#: filter is flat): a truth that shows only above it cannot be measured
+COMPARED_BAND_FRACTION = 0.25
 #: the parameter a law of the operating point (synth.OperatingPointLaw) acts on, by the law's model key
 LAW_PARAMETERS = {"effects.torque_ripple.amplitude": ("torque_ripple", "amplitude"), "mesh.damping_ratio": ("damping", "xi")}
 
@@ -374,12 +375,60 @@ def _check_tooth_fault(cause: Cause, got: dict[str, Any], model: Model, j: Judge
             _compare("tooth_fault", k, got.get(k, model.geometry["contact_ratio"] if k == "width" else None), v, j)
 
 
+@dataclass(frozen=True)
+class Tolerance:
+    """How close a found value must be to the truth: ``exact`` (integers and choices), ``rel``
+    (|got/truth - 1| <= value), ``abs`` (|got - truth| <= value) or ``angle`` (a phase in rad,
+    modulo 2 pi). The judge's own: the fitting side's numbers are not used to judge it."""
+
+    kind: str
+    value: float = 0.0
+
+    def accepts(self, got: Any, truth: Any) -> bool:
+        if got is None:
+            return False
+        if self.kind == "exact" or isinstance(got, str) or isinstance(truth, str):
+            return got == truth
+        err = self.error(got, truth)
+        return err is not None and err <= self.value
+
+    def error(self, got: Any, truth: Any) -> float | None:
+        """The error in the tolerance's own measure (None when not comparable)."""
+        if got is None:
+            return None
+        if self.kind == "exact" or isinstance(got, str) or isinstance(truth, str):
+            return 0.0 if got == truth else 1.0
+        g, t = float(got), float(truth)
+        if self.kind == "rel":
+            return abs(g / t - 1.0) if t != 0 else abs(g)
+        if self.kind == "angle":
+            return abs(math.remainder(g - t, 2 * math.pi))
+        return abs(g - t)
+
+
+_EXACT, _FREQUENCY, _CALIBRATION, _AMPLITUDE, _PHASE = (Tolerance("exact"), Tolerance("rel", 0.01), Tolerance("rel", 0.05),
+                                                       Tolerance("rel", 0.10), Tolerance("angle", 0.2))
+_HARMONIC_TOL = {"order": _EXACT, "amplitude": _AMPLITUDE, "phase": _PHASE, "shaft": _EXACT}
+#: acceptance of each parameter (docs/data-format.md §7 names): integers and choices exact,
+#: frequencies 1 %, calibrations 5 %, amplitudes 10 %, phases 0.2 rad
+TOLERANCES: dict[str, dict[str, Tolerance]] = {
+    "tooth_fault": {"tooth": _EXACT, "depth": _AMPLITUDE, "width": Tolerance("rel", 0.15), "offset": Tolerance("abs", 0.1),
+                    "shaft": _EXACT},
+    "runout": _HARMONIC_TOL, "encoder_eccentricity": _HARMONIC_TOL,
+    "torque_ripple": {"frequency_hz": _FREQUENCY, "order": _FREQUENCY, "amplitude": _AMPLITUDE, "phase": _PHASE,
+                      "location": _EXACT},
+    "shaft_compliance": {"frequency_hz": _FREQUENCY, "inertia_ratio": Tolerance("rel", 0.1),
+                         "damping_ratio": Tolerance("rel", 0.1)},
+    "mesh_stiffness": {"scale": _CALIBRATION}, "damping": {"xi": _CALIBRATION}, "contact_exponent": {"n": _CALIBRATION},
+    "backlash": {"scale": _CALIBRATION},
+}
+
+
 def _tolerance(effect: str, name: str) -> Any:
-    """The registry's acceptance tolerance of a parameter, else this module's."""
-    try:
-        return spec(effect).parameter(name).tolerance
-    except (KeyError, ValueError):
-        return Tolerance("rel", REL_TOL[name]) if name in REL_TOL else None
+    """The acceptance tolerance of a parameter (TOLERANCES, else REL_TOL by its name)."""
+    if name in TOLERANCES.get(effect, {}):
+        return TOLERANCES[effect][name]
+    return Tolerance("rel", REL_TOL[name]) if name in REL_TOL else None
 
 
 def _compare(effect: str, name: str, got: Any, truth: Any, j: Judgement) -> None:
@@ -421,12 +470,11 @@ def _may_be_unidentifiable(cause: Cause, key: str, case: Case) -> bool:
         # same lower modes at 500 and 5000 N m), so neither number can be measured; elsewhere the
         # numbers are judged whatever the diagnosis says
         from gearcore.analysis import linear_modes_hz
-        from gearcore.diagnosis.compare import BAND_FRACTION
 
         truth = load_model("chen2014").with_overrides({f"effects.shaft_compliance.{k}": float(v)
                                                        for k, v in cause.params.items()})
         upper = min(linear_modes_hz(truth, float(t))[-1] for t in case.torques_Nm)
-        return upper > BAND_FRACTION * case.sensor.fs_hz
+        return upper > COMPARED_BAND_FRACTION * case.sensor.fs_hz
     return False
 
 
@@ -518,8 +566,8 @@ def _check_half_backlash(case: Case, found: dict[str, dict[str, Any]], doc: dict
 
 def judge(case: Case, doc: dict[str, Any], model: Model | None = None) -> Judgement:
     """The acceptance criteria of issue 11: the right set of causes; each parameter within its
-    registry tolerance (tooth and orders exact, frequencies 1 %, scale, xi and n 5 %, amplitudes 10 %,
-    phases as the registry says); a tooth fault's loss area within 10 % and centroid within 0.1 mesh
+    tolerance (TOLERANCES) (tooth and orders exact, frequencies 1 %, scale, xi and n 5 %, amplitudes 10 %,
+    phases 0.2 rad); a tooth fault's loss area within 10 % and centroid within 0.1 mesh
     period; ``complete`` false when a cause outside the catalogue is visible; nothing named on a
     null case."""
     model = model or load_model("chen2014")
