@@ -66,7 +66,7 @@ bench: install .stamps/deps
 DOCS_OUT ?= build/docs
 docs: install
 	@$(PY) -c "import sphinx, myst_parser, sphinx_gallery" 2>/dev/null || $(PY) -m pip install -q ".[docs]"
-	rm -rf docs/auto_examples docs/api/generated docs/sg_execution_times.rst
+	rm -rf docs/auto_examples docs/api/generated docs/sg_execution_times.rst $(DOCS_OUT)
 	MPLBACKEND=agg $(PY) -m sphinx -b html -W --keep-going -q -d $(DOCS_OUT)/doctrees docs $(DOCS_OUT)/html
 
 clean:

@@ -68,7 +68,7 @@ sphinx_gallery_conf = {
     "abort_on_example_error": True,
     "show_memory": False,
     "matplotlib_animations": False,
-    "image_scrapers": ("matplotlib", "_scraper.figures"),
+    "image_scrapers": ("_scraper.figures", "matplotlib"),  # ours first: pyplot figures still have their manager
     "default_thumb_file": None,
     "reset_modules": ("matplotlib",),
     "min_reported_time": 1,
@@ -94,24 +94,26 @@ def _bars_as_text(app, what, name, obj, options, lines):
             lines[i] = "".join(p if j % 2 else p.replace("|", r"\|") for j, p in enumerate(parts))
 
 
-def _complete_toctree(app, docname, source):
-    """The index's toctree names pages that other parts of the project write (decision-rule,
-    validation-sets, folds, runup): a named page that does not exist yet is left out, and a
-    top-level page that the list does not name is appended, so neither warns."""
-    if docname != root_doc:
-        return
-    text = source[0]
+def complete_toctree(text: str, docs: Path) -> str:
+    """The index's toctree with an entry whose page is not in ``docs`` left out (other parts of the
+    project write decision-rule, validation-sets, folds and runup) and every top-level page that
+    it does not name appended, so that neither warns."""
     start = text.index("```{toctree}")
     end = text.index("```", start + 3)
     lines = text[start:end].splitlines()
     head = [line for line in lines if line.startswith(("```", ":")) or not line.strip()]
     entries = [line.strip() for line in lines if line.strip() and line not in head]
-    kept = [e for e in entries if (DOCS / f"{e}.md").is_file() or (DOCS / f"{e}.rst").is_file()
+    kept = [e for e in entries if (docs / f"{e}.md").is_file() or (docs / f"{e}.rst").is_file()
             or e.startswith("auto_examples/")]
-    pages = sorted(p.stem for p in DOCS.glob("*.md")
+    pages = sorted(p.stem for p in docs.glob("*.md")
                    if p.stem not in ("index", "README") and not p.stem.startswith("api-module-"))
     kept += [p for p in pages if p not in kept]
-    source[0] = text[:start] + "\n".join([*head, *kept, ""]) + text[end:]
+    return text[:start] + "\n".join([*head, *kept, ""]) + text[end:]
+
+
+def _complete_toctree(app, docname, source):
+    if docname == root_doc:
+        source[0] = complete_toctree(source[0], DOCS)
 
 
 def setup(app):

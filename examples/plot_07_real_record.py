@@ -41,3 +41,11 @@ else:
     d = diagnose(work, progress=None)
     print(d.explain())
     fig = d.plot_residuals()
+
+# %%
+# How to read it: ``none`` would say the model, as assumed, explains the record to its noise;
+# ``unexplained`` says that no catalogue cause, fitted on some revolutions, takes the mismatch down
+# on the others — with a model whose stiffness, backlash, damping and static TE are guesses (no
+# slow roll of this box exists), that is the expected answer, and the strongest leftover line it
+# names is where to look next. The noise floor is measured from the record itself, so a record
+# with much non-synchronous vibration has a high floor, and only what stands above it can be named.

@@ -16,7 +16,7 @@ from .signal.orders import order_spectrum as _order_spectrum
 CONTACT_NONE, CONTACT_DRIVE, CONTACT_BACK = _core.CONTACT_NONE, _core.CONTACT_DRIVE, _core.CONTACT_BACK
 SolverError = _core.SolverError
 
-#: Solver settings accepted by :func:`simulate` beyond its named arguments (see README, "Solver");
+#: Solver settings accepted by :func:`simulate` beyond its named arguments (docs/model.md §14);
 #: names, types, defaults and meanings: ``gearcore._core.simulation_option_fields()``.
 SOLVER_OPTIONS = tuple(n for n in _core.simulation_option_names()
                        if n not in ("revolutions", "samples_per_mesh", "rtol", "atol"))

@@ -215,3 +215,21 @@ def test_the_checks_can_fail(tmp_path):
     assert "--nope" not in _flags(_subcommands()["diagnose"])
     assert not _exists(REPO, "bench/nothing_*.md") and not _exists(REPO, "bench/nothing.md")
     assert _exists(REPO, "bench/diagnosis_{suite,null}.py") and not _exists(REPO, "bench/diagnosis_{suite,nothing}.py")
+
+
+def test_the_site_lists_pages_that_exist_and_every_page(tmp_path):
+    """docs/conf.py completes the index's toctree: a page named but not written yet is left out, a
+    page written but not named is added (so pages other parts of the project add appear)."""
+    import runpy
+
+    conf = REPO / "docs" / "conf.py"
+    if not conf.is_file():
+        pytest.skip("docs/conf.py is not in this checkout")
+    complete = runpy.run_path(str(conf))["complete_toctree"]
+    for name in ("model", "diagnosis", "folds-later"):
+        (tmp_path / f"{name}.md").write_text(f"# {name}\n", encoding="utf-8")
+    index = "# x\n\n```{toctree}\n:maxdepth: 2\n\nmodel\ndecision-rule\ndiagnosis\n```\n\ntext\n"
+    out = complete(index, tmp_path)
+    entries = out.split("```{toctree}")[1].split("```")[0].split()
+    assert entries == [":maxdepth:", "2", "model", "diagnosis", "folds-later"]
+    assert out.endswith("```\n\ntext\n")
