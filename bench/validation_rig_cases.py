@@ -14,7 +14,7 @@ case, and writes one result file (``--out``: .md table and .jsonl rows):
 
 ``--real`` diagnoses ../shared/real/tobias-degli twice: as the user wrote it (counts_per_rev 4000 /
 4000: the ratio problem must be named) and with consistent counts (3883.08 / 4000 written into a
-temporary copy outside the repository: a gear once-per-rev named, at gear order 1 / pinion order
+temporary copy outside the repository, and the counts the ratio check proposes: a gear once-per-rev named, at gear order 1 / pinion order
 z1/z2, held-out gain >= 0.3, complete false), and writes bench/validation_real_record.md/.jsonl.
 """
 from __future__ import annotations
@@ -197,7 +197,7 @@ def consistent_copy(src: Path, dest: Path, counts: tuple[float, float]) -> Path:
 
 def judge_real(doc: dict[str, Any] | None, consistent: bool, teeth: tuple[int, int]) -> tuple[bool, list[str]]:
     """The issue's done-when for the real record: as written, the ratio problem named; with
-    consistent counts a gear once-per-rev (runout or encoder eccentricity at gear order 1, or
+    consistent counts (3883.08 / 4000, or the ratio check's proposal) a gear once-per-rev (runout or encoder eccentricity at gear order 1, or
     pinion order z1/z2) named, held-out gain >= 0.3, complete false."""
     if doc is None:
         return False, ["diagnose failed"]
@@ -232,8 +232,16 @@ def run_real(src: Path, work: Path, workers: int | None) -> list[dict[str, Any]]
     variants = [("as written (4000 / 4000)", src, False),
                 (f"consistent ({CONSISTENT_COUNTS[0]:g} / {CONSISTENT_COUNTS[1]:g})",
                  consistent_copy(src, work / "real-consistent", CONSISTENT_COUNTS), True)]
-    for label, set_dir, consistent in variants:
-        doc, text, wall = diagnose(set_dir, work / f"real-{int(consistent)}.json", workers)
+    k = 0
+    while k < len(variants):
+        label, set_dir, consistent = variants[k]
+        k += 1
+        doc, text, wall = diagnose(set_dir, work / f"real-{k}.json", workers)
+        fixes = [f.get("counts_per_rev_fix") for f in (doc or {}).get("measurement_chain") or []]
+        if not consistent and fixes and fixes[0]:   # and as the ratio check proposes
+            fix = (float(fixes[0][0]), float(fixes[0][1]))
+            variants.append((f"as the ratio check proposes ({fix[0]:.6g} / {fix[1]:.6g})",
+                             consistent_copy(src, work / "real-proposed", fix), True))
         right, reasons = judge_real(doc, consistent, teeth)  # type: ignore[arg-type]
         details = (doc or {}).get("details") or {}
         named = [{"effect": c["effect"], "parameters": c.get("parameters") or {}} for c in (doc or {}).get("causes") or []]

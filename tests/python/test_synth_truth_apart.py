@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -152,3 +153,14 @@ def test_the_judges_import_nothing_from_the_diagnosis():
     for f in sorted(support.glob("*.py")) + [SYNTH_DIR / "judge.py"]:
         bad = [m for m in _imports(f) if "diagnosis" in m]
         assert not bad, f"{f.name} imports {bad}"
+
+
+def test_the_truth_side_catalogue_is_the_documented_one():
+    """Both sides name the effects of docs/data-format.md §7 (the contract), each from its own code."""
+    page = Path(__file__).resolve().parents[2] / "docs" / "data-format.md"
+    if not page.is_file():
+        pytest.skip("docs/data-format.md is not in this checkout")
+    text = page.read_text(encoding="utf-8")
+    section = text[text.index("## 7."):text.index("## 8.")]
+    documented = set(re.findall(r"^\| `([a-z_]+)` \|", section, flags=re.M))
+    assert documented == set(CATALOGUE_NAMES)
