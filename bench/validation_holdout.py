@@ -6,8 +6,8 @@ sensor chain and time base, nothing from gearcore.diagnosis) with real-rig behav
 fixed in Hz whose phase is the rig clock's in every record, a speed off the manifest and drifting,
 records that start after the marker, coloured noise, a band limit, time stamps rounded to the
 decimals a DAQ prints, and two encoders' counts. The values are drawn from physical ranges by
-``--seed`` (fixed by default), so the sets are other values than ../shared/rig-cases's and than the
-own suite's, and a new seed gives new ones. Each folder gets its set; ``truth.json`` in the
+``--seed`` (fixed by default), each at least 10 % (3 teeth, 1 order) from the rig cases' values of
+its kind, so the sets hold other values than ../shared/rig-cases, and a new seed gives new ones. Each folder gets its set; ``truth.json`` in the
 rig-cases format (gearcore.synth.judge) lists what a diagnosis must say:
 
     .venv/bin/python bench/validation_holdout.py                       # write /work/holdout-sets
@@ -67,8 +67,29 @@ class HoldoutSet:
     note: str = ""
 
 
-def _u(rng: np.random.Generator, lo: float, hi: float, digits: int = 4) -> float:
-    return float(round(rng.uniform(lo, hi), digits))
+#: the rig cases' values (../shared/rig-cases/truth.json): a hold-out value keeps at least
+#: RIG_DISTANCE (relative; teeth and orders: 3 and 1) from each, so that it is another value
+RIG_VALUES = {"tooth": (12, 29), "frequency_hz": (53.3, 44.4, 1480.0, 845.4, 720.0), "scale": (1.1, 1.06),
+              "xi": (0.09, 0.06), "order": (3, 5)}
+RIG_DISTANCE = 0.1
+
+
+def _u(rng: np.random.Generator, lo: float, hi: float, digits: int = 4, avoid: str | None = None) -> float:
+    """A uniform draw in [lo, hi), rounded; with ``avoid``, away from the rig cases' values of it."""
+    for _ in range(1000):
+        v = float(round(rng.uniform(lo, hi), digits))
+        if avoid is None or all(abs(v / w - 1.0) >= RIG_DISTANCE for w in RIG_VALUES[avoid]):
+            return v
+    raise ValueError(f"no value of {avoid} in [{lo}, {hi}) away from the rig cases' {RIG_VALUES[avoid]}")
+
+
+def _i(rng: np.random.Generator, lo: int, hi: int, avoid: str, distance: int) -> int:
+    """An integer draw in [lo, hi) at least ``distance`` from the rig cases' values of ``avoid``."""
+    for _ in range(1000):
+        v = int(rng.integers(lo, hi))
+        if all(abs(v - w) >= distance for w in RIG_VALUES[avoid]):
+            return v
+    raise ValueError(f"no {avoid} in [{lo}, {hi}) away from the rig cases' {RIG_VALUES[avoid]}")
 
 
 def _rig(rng: np.random.Generator, **kw: Any) -> SensorChain:
@@ -85,11 +106,11 @@ def draw(kind: str, rng: np.random.Generator, seed: int, nominal: Model) -> Hold
     xi0 = float(nominal["mesh.damping_ratio"])
     rounded = ("%.9f", "%.6e")
     if kind == "tooth_fault":
-        tooth, depth, width = int(rng.integers(0, z1)), _u(rng, 0.05, 0.12), _u(rng, 0.8, 1.8, 2)
+        tooth, depth, width = _i(rng, 0, z1, "tooth", 3), _u(rng, 0.05, 0.12), _u(rng, 0.8, 1.8, 2)
         return HoldoutSet("", kind, [Cause("tooth_fault", {"tooth": tooth, "depth": depth, "width": width})],
                           _rig(rng), {"tooth": tooth}, "tooth_fault", nominal, formats=rounded)
     if kind in ("ripple_low", "ripple_high"):
-        f = _u(rng, 40.0, 130.0, 1) if kind == "ripple_low" else _u(rng, 1050.0, 1900.0, 0)
+        f = _u(rng, 40.0, 130.0, 1, "frequency_hz") if kind == "ripple_low" else _u(rng, 1050.0, 1900.0, 0, "frequency_hz")
         a = _u(rng, 0.02, 0.04, 3)
         cause = Cause("torque_ripple", {"frequency_hz": f, "amplitude": a},
                       point_keys=phase_per_record("effects.torque_ripple.phase_rad", seed))
@@ -98,11 +119,11 @@ def draw(kind: str, rng: np.random.Generator, seed: int, nominal: Model) -> Hold
         return HoldoutSet("", kind, [cause], sensor, {"frequency_hz": f}, "torque_ripple", nominal,
                           note="the ripple's phase is its own in every record (the rig's clock)")
     if kind == "shaft":
-        f, r = _u(rng, 450.0, 1300.0, 1), _u(rng, 0.8, 3.0, 2)
+        f, r = _u(rng, 450.0, 1300.0, 1, "frequency_hz"), _u(rng, 0.8, 3.0, 2)
         return HoldoutSet("", kind, [Cause("shaft_compliance", {"frequency_hz": f, "inertia_ratio": r})], _rig(rng),
                           {"frequency_hz": f}, "shaft_compliance", nominal, formats=rounded)
     if kind == "stiffness":
-        s = _u(rng, 0.85, 0.94, 3) if rng.uniform() < 0.5 else _u(rng, 1.06, 1.15, 3)
+        s = _u(rng, 0.85, 0.94, 3) if rng.uniform() < 0.5 else _u(rng, 1.12, 1.2, 3, "scale")
         xi = xi0 / math.sqrt(s)   # the rig keeps its viscous coefficient, as the rig cases' k0_scale does
         return HoldoutSet("", kind, [Cause("mesh_stiffness", {"scale": s}), Cause("damping", {"xi": xi})], _rig(rng),
                           {"scale": s, "optional": {"damping": {"xi": xi}}}, "mesh_stiffness", nominal,
@@ -113,7 +134,7 @@ def draw(kind: str, rng: np.random.Generator, seed: int, nominal: Model) -> Hold
                                              start_time_s=_u(rng, 0.0, 0.003, 5)), {}, "none", nominal,
                           formats=rounded)
     if kind == "runout_ripple":
-        order, amp, f = int(rng.integers(2, 8)), _u(rng, 1e-5, 3e-5, 7), _u(rng, 35.0, 160.0, 1)
+        order, amp, f = _i(rng, 2, 9, "order", 1), _u(rng, 1e-5, 3e-5, 7), _u(rng, 35.0, 160.0, 1, "frequency_hz")
         causes = [Cause("runout", {"order": order, "amplitude": amp, "phase": _u(rng, -3, 3, 2)}),
                   Cause("torque_ripple", {"frequency_hz": f, "amplitude": _u(rng, 0.025, 0.04, 3)},
                         point_keys=phase_per_record("effects.torque_ripple.phase_rad", seed + 1))]
@@ -121,11 +142,11 @@ def draw(kind: str, rng: np.random.Generator, seed: int, nominal: Model) -> Hold
                                                                    "torque_ripple": {"frequency_hz": f}}},
                           "runout+torque_ripple", nominal)
     if kind == "damping_late":
-        xi = _u(rng, 0.045, 0.055, 4) if rng.uniform() < 0.5 else _u(rng, 0.085, 0.11, 4)
+        xi = _u(rng, 0.045, 0.053, 4, "xi") if rng.uniform() < 0.5 else _u(rng, 0.1, 0.12, 4, "xi")
         return HoldoutSet("", kind, [Cause("damping", {"xi": xi})], _rig(rng, start_time_s=_u(rng, 0.002, 0.008, 5)),
                           {"xi": xi}, "damping", nominal, formats=rounded)
     if kind in ("counts_index", "counts_no_index"):
-        tooth, depth = int(rng.integers(0, z1)), _u(rng, 0.07, 0.13, 3)
+        tooth, depth = _i(rng, 0, z1, "tooth", 3), _u(rng, 0.07, 0.13, 3)
         if kind == "counts_index":   # a slow rise and an abrupt end: the model's asymmetric window peaking late
             keys = {"effects.tooth_fault.window": "asymmetric", "effects.tooth_fault.peak_fraction": 0.9}
             width, noise, ref = _u(rng, 1.2, 1.8, 2), 1e-7, "index"
@@ -154,7 +175,7 @@ def draw(kind: str, rng: np.random.Generator, seed: int, nominal: Model) -> Hold
                           "runout+tooth_fault", model, revolutions=4,
                           note=f"z {z1b}/{2 * z1b}; gear-shaft runout, a triangular gear-tooth fault; 4 pinion revolutions")
     if kind == "hysteretic_shaft":
-        f, r, eta = _u(rng, 500.0, 1100.0, 1), _u(rng, 1.0, 2.5, 2), _u(rng, 0.2, 0.5, 2)
+        f, r, eta = _u(rng, 500.0, 1100.0, 1, "frequency_hz"), _u(rng, 1.0, 2.5, 2), _u(rng, 0.2, 0.5, 2)
         cause = Cause("shaft_compliance", {"frequency_hz": f, "inertia_ratio": r}, point_keys=hysteretic_shaft_damping(eta))
         return HoldoutSet("", kind, [cause], _rig(rng), {"outside": ["hysteretic_shaft"],
                                                          "may_appear_as": ["shaft_compliance", "damping"]},
