@@ -29,6 +29,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import tomllib
 from concurrent.futures import ThreadPoolExecutor
@@ -169,7 +170,7 @@ def write_results(out: Path, title: str, rows: list[dict[str, Any]], meta: dict[
                      f"{'right' if r['right'] else 'wrong'} | {why.replace('|', '/')} | {r['seconds']:.1f} | "
                      f"{r.get('simulations') if r.get('simulations') is not None else '—'} |")
     write_text_atomic(out.with_suffix(".md"), "\n".join(lines) + "\n")
-    jsonl = [json.dumps({"machine": meta, **r}, allow_nan=False) for r in rows]
+    jsonl = [json.dumps({"machine": meta, **r}, allow_nan=False) for r in rows]   # a kept row keeps its own machine
     write_text_atomic(out.with_suffix(".jsonl"), "\n".join(jsonl) + "\n")
 
 
@@ -318,8 +319,26 @@ def main(argv: list[str] | None = None) -> int:
             print(f"--cases: not in {truth_path} or no set under {args.sets}: {', '.join(missing)}", file=sys.stderr)
             return 2
 
+        old = args.out.with_suffix(".jsonl")
+        kept: dict[str, dict[str, Any]] = {}
+        if args.update and old.exists():
+            kept = {r["case"]: r for r in map(json.loads, old.read_text().splitlines()) if r["case"] not in names}
+            command += "  (rows of other cases kept from the previous run: see each row's machine in the .jsonl)"
+        done: dict[str, dict[str, Any]] = {}
+        lock = threading.Lock()
+
+        def save() -> None:   # after every case: an interrupted run keeps what it measured
+            meta["load_1min_end"] = machine()["load_1min"]
+            for r in done.values():
+                r["machine"] = dict(meta)
+            by_name = {**kept, **done}
+            write_results(args.out, args.title, [by_name[n] for n in truth["cases"] if n in by_name], meta, command)
+
         def one(name: str) -> dict[str, Any]:
             row = run_case(name, truth["cases"][name], args.sets, work, args.workers)
+            with lock:
+                done[name] = row
+                save()
             print(f"{name}: {row['truth']} -> {causes_text(row.get('named') or []) if row.get('named') else row.get('verdict')}"
                   f" gain {row.get('gain_heldout')} complete {row.get('complete')} "
                   f"{'right' if row['right'] else 'wrong'} {row.get('reasons')} {row['seconds']} s "
@@ -328,16 +347,6 @@ def main(argv: list[str] | None = None) -> int:
 
         with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
             rows = list(pool.map(one, names))
-    meta["load_1min_end"] = machine()["load_1min"]
-    for r in rows:
-        r["machine"] = meta
-    old = args.out.with_suffix(".jsonl")
-    if args.update and old.exists():
-        kept = {r["case"]: r for r in map(json.loads, old.read_text().splitlines()) if r["case"] not in names}
-        by_name = {**kept, **{r["case"]: r for r in rows}}
-        rows = [by_name[n] for n in truth["cases"] if n in by_name]
-        command += "  (rows of other cases kept from the previous run: see each row's machine in the .jsonl)"
-    write_results(args.out, args.title, rows, meta, command)
     print(json.dumps(summary(rows)))
     return 0
 
