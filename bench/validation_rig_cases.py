@@ -14,7 +14,7 @@ case, and writes one result file (``--out``: .md table and .jsonl rows):
 
 ``--real`` diagnoses ../shared/real/tobias-degli twice: as the user wrote it (counts_per_rev 4000 /
 4000: the ratio problem must be named) and with consistent counts (3883.08 / 4000 written into a
-temporary copy outside the repository: a gear once-per-rev named, at gear order 1 / pinion order
+temporary copy outside the repository, and the counts the ratio check proposes: a gear once-per-rev named, at gear order 1 / pinion order
 z1/z2, held-out gain >= 0.3, complete false), and writes bench/validation_real_record.md/.jsonl.
 """
 from __future__ import annotations
@@ -29,6 +29,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import tomllib
 from concurrent.futures import ThreadPoolExecutor
@@ -169,7 +170,7 @@ def write_results(out: Path, title: str, rows: list[dict[str, Any]], meta: dict[
                      f"{'right' if r['right'] else 'wrong'} | {why.replace('|', '/')} | {r['seconds']:.1f} | "
                      f"{r.get('simulations') if r.get('simulations') is not None else '—'} |")
     write_text_atomic(out.with_suffix(".md"), "\n".join(lines) + "\n")
-    jsonl = [json.dumps({"machine": meta, **r}, allow_nan=False) for r in rows]
+    jsonl = [json.dumps({"machine": meta, **r}, allow_nan=False) for r in rows]   # a kept row keeps its own machine
     write_text_atomic(out.with_suffix(".jsonl"), "\n".join(jsonl) + "\n")
 
 
@@ -197,7 +198,7 @@ def consistent_copy(src: Path, dest: Path, counts: tuple[float, float]) -> Path:
 
 def judge_real(doc: dict[str, Any] | None, consistent: bool, teeth: tuple[int, int]) -> tuple[bool, list[str]]:
     """The issue's done-when for the real record: as written, the ratio problem named; with
-    consistent counts a gear once-per-rev (runout or encoder eccentricity at gear order 1, or
+    consistent counts (3883.08 / 4000, or the ratio check's proposal) a gear once-per-rev (runout or encoder eccentricity at gear order 1, or
     pinion order z1/z2) named, held-out gain >= 0.3, complete false."""
     if doc is None:
         return False, ["diagnose failed"]
@@ -232,8 +233,16 @@ def run_real(src: Path, work: Path, workers: int | None) -> list[dict[str, Any]]
     variants = [("as written (4000 / 4000)", src, False),
                 (f"consistent ({CONSISTENT_COUNTS[0]:g} / {CONSISTENT_COUNTS[1]:g})",
                  consistent_copy(src, work / "real-consistent", CONSISTENT_COUNTS), True)]
-    for label, set_dir, consistent in variants:
-        doc, text, wall = diagnose(set_dir, work / f"real-{int(consistent)}.json", workers)
+    k = 0
+    while k < len(variants):
+        label, set_dir, consistent = variants[k]
+        k += 1
+        doc, text, wall = diagnose(set_dir, work / f"real-{k}.json", workers)
+        fixes = [f.get("counts_per_rev_fix") for f in (doc or {}).get("measurement_chain") or []]
+        if not consistent and fixes and fixes[0]:   # and as the ratio check proposes
+            fix = (float(fixes[0][0]), float(fixes[0][1]))
+            variants.append((f"as the ratio check proposes ({fix[0]:.6g} / {fix[1]:.6g})",
+                             consistent_copy(src, work / "real-proposed", fix), True))
         right, reasons = judge_real(doc, consistent, teeth)  # type: ignore[arg-type]
         details = (doc or {}).get("details") or {}
         named = [{"effect": c["effect"], "parameters": c.get("parameters") or {}} for c in (doc or {}).get("causes") or []]
@@ -310,8 +319,26 @@ def main(argv: list[str] | None = None) -> int:
             print(f"--cases: not in {truth_path} or no set under {args.sets}: {', '.join(missing)}", file=sys.stderr)
             return 2
 
+        old = args.out.with_suffix(".jsonl")
+        kept: dict[str, dict[str, Any]] = {}
+        if args.update and old.exists():
+            kept = {r["case"]: r for r in map(json.loads, old.read_text().splitlines()) if r["case"] not in names}
+            command += "  (rows of other cases kept from the previous run: see each row's machine in the .jsonl)"
+        done: dict[str, dict[str, Any]] = {}
+        lock = threading.Lock()
+
+        def save() -> None:   # after every case: an interrupted run keeps what it measured
+            meta["load_1min_end"] = machine()["load_1min"]
+            for r in done.values():
+                r["machine"] = dict(meta)
+            by_name = {**kept, **done}
+            write_results(args.out, args.title, [by_name[n] for n in truth["cases"] if n in by_name], meta, command)
+
         def one(name: str) -> dict[str, Any]:
             row = run_case(name, truth["cases"][name], args.sets, work, args.workers)
+            with lock:
+                done[name] = row
+                save()
             print(f"{name}: {row['truth']} -> {causes_text(row.get('named') or []) if row.get('named') else row.get('verdict')}"
                   f" gain {row.get('gain_heldout')} complete {row.get('complete')} "
                   f"{'right' if row['right'] else 'wrong'} {row.get('reasons')} {row['seconds']} s "
@@ -320,16 +347,6 @@ def main(argv: list[str] | None = None) -> int:
 
         with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
             rows = list(pool.map(one, names))
-    meta["load_1min_end"] = machine()["load_1min"]
-    for r in rows:
-        r["machine"] = meta
-    old = args.out.with_suffix(".jsonl")
-    if args.update and old.exists():
-        kept = {r["case"]: r for r in map(json.loads, old.read_text().splitlines()) if r["case"] not in names}
-        by_name = {**kept, **{r["case"]: r for r in rows}}
-        rows = [by_name[n] for n in truth["cases"] if n in by_name]
-        command += "  (rows of other cases kept from the previous run: see each row's machine in the .jsonl)"
-    write_results(args.out, args.title, rows, meta, command)
     print(json.dumps(summary(rows)))
     return 0
 
