@@ -67,100 +67,166 @@ def first_separation_fine(model, torque: float, coarse: dict, step: float = 0.5)
     start = max(0, onset - 2)
     state = coarse["state"][start]
     for rpm in np.arange(v[start] + step, v[onset] + 5.0 + step / 2, step):
-        r = gearcore.simulate(model, float(rpm), torque, initial_state=list(state))
+        r = _simulate(model, float(rpm), torque, state)
         state = r.final_state
         if r.separations > 0:
             return float(rpm), float(v[onset])
     return float("nan"), float(v[onset])
 
 
+def _simulate(model, rpm: float, torque: float, state):
+    """simulate from ``state``; near grazing at high load the contact chatters (tens of entries and
+    exits in a mesh period), so the event limit is raised there."""
+    kw = {} if state is None else dict(initial_state=list(state))
+    try:
+        return gearcore.simulate(model, rpm, torque, **kw)
+    except gearcore.SolverError:
+        return gearcore.simulate(model, rpm, torque, max_events_per_mesh_period=2000, **kw)
+
+
 def sweep_with_separations(model, torque: float, values: np.ndarray) -> dict:
-    sep, df, states = np.zeros(values.size, int), np.full(values.size, np.nan), []
+    """An up sweep (each step from the last one's end state) as far as the first onset of separation
+    after a step without, and one step more."""
+    sep, df, states = [], [], []
     state = None
-    for i, rpm in enumerate(values):
-        r = gearcore.simulate(model, float(rpm), torque, **({} if state is None else dict(initial_state=list(state))))
-        state, sep[i], df[i] = r.final_state, r.separations, r.df
+    for rpm in values:
+        r = _simulate(model, float(rpm), torque, state)
+        state = r.final_state
+        sep.append(int(r.separations))
+        df.append(float(r.df))
         states.append(np.asarray(state))
-    return {"value": values, "df": df, "separations": sep, "state": np.array(states)}
+        if len(sep) >= 3 and sep[-2] > 0 and sep[-3] == 0:
+            break
+    n = len(sep)
+    return {"value": values[:n], "df": np.array(df), "separations": np.array(sep), "state": np.array(states)}
+
+
+def nearest(ds, torque: float, kind: str, rpm: float) -> float | None:
+    cands = [c[2] for c in curve_rpm_at(ds, torque) if c[1] == kind]
+    return min(cands, key=lambda r: abs(r - rpm)) if cands else None
+
+
+#: the folds of `gearcore frc` at 500 N·m as README's frequency-response section lists them (same
+#: code and settings; the command's own output there), used instead of a second run of that command
+README_FOLDS_500 = [865.968, 1070.3, 2113.28, 2208.05, 2208.1, 2208.15, 2369.73]
+
+
+def compute(model, raw_path: Path, frc_torques: tuple[float, ...]) -> dict:
+    """Everything that does not need the map, cheapest first, each result saved as it comes: the
+    period-doubled branch, the first separations, the 5 rpm sweeps at 1000 N m, frc at single torques."""
+    raw: dict = json.loads(raw_path.read_text()) if raw_path.exists() else {}
+
+    def save() -> None:
+        raw_path.write_text(json.dumps(raw, indent=1, default=float))
+
+    if "period_doubling" not in raw:
+        pd_model = gearcore.load_model("chen2014", PD_CASE)
+        t = time.perf_counter()
+        one = period_one_branch(pd_model, (4880.0, 4920.0), 100.0, direction="down", ds=0.05, ds_max=0.2, workers=2,
+                                progress=False)
+        i = int(np.flatnonzero(one["bifurcation"].values == "period_doubling")[0])
+        two = period_doubled_branch(pd_model, (4800.0, 4920.0), 100.0, float(one["value"].values[i]),
+                                    one["state"].values[i], workers=2, progress=False)
+        checks = [check_by_simulation(pd_model, two, j) for j in range(two.sizes["point"])]
+        raw["period_doubling"] = {"pd_rpm": float(one["value"].values[i]), "wall_s": time.perf_counter() - t,
+                                  "rpm_range": [float(two["value"].min()), float(two["value"].max())],
+                                  "points": int(two.sizes["point"]), "stable_points": int(two["stable"].sum()),
+                                  "max_df_rel_diff": max(c[0] for c in checks),
+                                  "max_state_diff": max(c[1] for c in checks), "stop_reason": two.attrs["stop_reason"]}
+        save()
+    values = np.arange(800.0, 2500.0 + 2.5, 5.0)
+    for torque in (300.0, 1000.0, 1800.0):
+        if f"grazing_{torque:g}" not in raw:
+            coarse = sweep_with_separations(model, torque, values)
+            fine, coarse_rpm = first_separation_fine(model, torque, coarse)
+            raw[f"grazing_{torque:g}"] = {"first_separation_rpm": fine, "coarse_onset_rpm": coarse_rpm}
+            save()
+    for d, v in (("up", values), ("down", values[::-1])):
+        if f"jumps_1000_{d}" not in raw:
+            s = parameter_sweep(model, 800.0, 1000.0, "rpm", v)
+            raw[f"jumps_1000_{d}"] = sweep_jumps(s["value"], s["df"])
+            save()
+    if "frc_500" not in raw:
+        raw["frc_500"] = {"wall_s": None, "folds": README_FOLDS_500, "source": "README"}
+    for torque in frc_torques:
+        if f"frc_{torque:g}" not in raw or raw[f"frc_{torque:g}"].get("source") == "README":
+            folds, wall = frc_folds(model, torque)
+            raw[f"frc_{torque:g}"] = {"wall_s": wall, "folds": folds, "source": "run"}
+            save()
+    return raw
+
+
+def compare(raw: dict, ds) -> dict:
+    rows = dict(raw)
+    rows["curves"] = [{"curve": int(k), "kind": str(ds["curve_kind"].values[k]),
+                       "low": str(ds["curve_stop_low"].values[k]), "high": str(ds["curve_stop_high"].values[k])}
+                      for k in ds["curve_id"].values]
+    for torque in (500.0, 1500.0):
+        key = f"frc_{torque:g}"
+        if key not in raw:
+            continue
+        rows[key] = {"wall_s": raw[key]["wall_s"], "source": raw[key].get("source", "run"), "folds": [
+            {"rpm": f, "nearest_fold_curve_rpm": nearest(ds, torque, "fold", f)} for f in raw[key]["folds"]]}
+    for d in ("up", "down"):
+        rows[f"jumps_1000_{d}"] = [{"rpm": j, "nearest_fold_curve_rpm": nearest(ds, 1000.0, "fold", j)}
+                                   for j in raw[f"jumps_1000_{d}"]]
+    for torque in (300.0, 1000.0, 1800.0):
+        g = dict(raw[f"grazing_{torque:g}"])
+        g["nearest_grazing_curve_rpm"] = nearest(ds, torque, "grazing", g["first_separation_rpm"])
+        rows[f"grazing_{torque:g}"] = g
+    return rows
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", default="results/folds_bench")
-    ap.add_argument("--skip-map", action="store_true", help="reuse the map in --out")
-    ap.add_argument("--skip-frc", action="store_true", help="leave out frc at 500 and 1500 N m")
+    ap.add_argument("--frc-torques", default="1500", help="torques (N m) at which frc runs alone, a,b (default 1500; "
+                    "500 is taken from README's listing unless given here)")
+    ap.add_argument("--skip-map", action="store_true",
+                    help="do not run the map: wait for --out/folds.nc and folds.log (its output) from a run of gearcore folds")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     model = gearcore.load_model("chen2014", CASE)
-    load = os.getloadavg()
-    rows: dict = {"load_average_at_start": load}
-
-    # the map
-    if not args.skip_map:
-        rows["map_wall_s"] = timed_cli(["folds", "chen2014", "--rpm", "800:2500", "--torque", "200:2000", *SETS,
-                                        "--out", str(out)], out / "folds.log")
-    from gearcore.dynamics.branch import open_branch  # noqa: F401  (netcdf engine import)
+    frc_torques = tuple(float(t) for t in args.frc_torques.split(",") if t)
+    load_start = os.getloadavg()
+    if args.skip_map:
+        raw = compute(model, out / "raw.json", frc_torques)
+        log = out / "folds.log"
+        while not (log.exists() and "wrote" in log.read_text()):
+            time.sleep(10)
+    else:
+        map_wall = timed_cli(["folds", "chen2014", "--rpm", "800:2500", "--torque", "200:2000", *SETS,
+                              "--out", str(out)], out / "folds.log")
+        raw = compute(model, out / "raw.json", frc_torques)
     import xarray as xr
 
     with xr.open_dataset(out / "folds.nc") as f:
         ds = f.load()
-    rows["curves"] = [{"curve": int(k), "kind": str(ds["curve_kind"].values[k]),
-                       "low": str(ds["curve_stop_low"].values[k]), "high": str(ds["curve_stop_high"].values[k])}
-                      for k in ds["curve_id"].values]
+    rows = compare(raw, ds)
+    rows["load_average_at_start"], rows["load_average_at_end"] = load_start, os.getloadavg()
+    if (out / "folds.log").exists():
+        text = (out / "folds.log").read_text()
+        rows["map_summary"] = text
+        import re
 
-    # folds of frc at single torques against the fold curves
-    if not args.skip_frc:
-        for torque in (500.0, 1500.0):
-            folds, wall = frc_folds(model, torque)
-            curves = [c for c in curve_rpm_at(ds, torque) if c[1] == "fold"]
-            rows[f"frc_{torque:g}"] = {"wall_s": wall, "folds": [
-                {"rpm": f, "nearest_fold_curve_rpm": min((c[2] for c in curves), key=lambda r: abs(r - f), default=None)}
-                for f in folds]}
-
-    # every jump of 5 rpm up and down sweeps at 1000 N m against the fold curves
-    values = np.arange(800.0, 2500.0 + 2.5, 5.0)
-    curves = [c for c in curve_rpm_at(ds, 1000.0) if c[1] == "fold"]
-    sweeps = {}
-    for d, v in (("up", values), ("down", values[::-1])):
-        s = parameter_sweep(model, 800.0, 1000.0, "rpm", v)
-        sweeps[d] = s
-        rows[f"jumps_1000_{d}"] = [{"rpm": j, "nearest_fold_curve_rpm": min((c[2] for c in curves),
-                                                                            key=lambda r: abs(r - j), default=None)}
-                                   for j in sweep_jumps(s["value"], s["df"])]
-
-    # grazing: the first drive-flank separation of an up sweep (0.5 rpm steps near it) against the curves
-    for torque in (300.0, 1000.0, 1800.0):
-        coarse = sweep_with_separations(model, torque, values)
-        fine, coarse_rpm = first_separation_fine(model, torque, coarse)
-        graze = [c for c in curve_rpm_at(ds, torque) if c[1] == "grazing"]
-        rows[f"grazing_{torque:g}"] = {"first_separation_rpm": fine, "coarse_onset_rpm": coarse_rpm,
-                                       "nearest_grazing_curve_rpm": min((c[2] for c in graze),
-                                                                        key=lambda r: abs(r - fine), default=None)}
-
-    # the period-doubled branch of the mesh-forced test case
-    pd_model = gearcore.load_model("chen2014", PD_CASE)
-    t = time.perf_counter()
-    one = period_one_branch(pd_model, (4880.0, 4920.0), 100.0, direction="down", ds=0.05, ds_max=0.2, workers=2,
-                            progress=False)
-    i = int(np.flatnonzero(one["bifurcation"].values == "period_doubling")[0])
-    two = period_doubled_branch(pd_model, (4800.0, 4920.0), 100.0, float(one["value"].values[i]),
-                                one["state"].values[i], workers=2, progress=False)
-    checks = [check_by_simulation(pd_model, two, j) for j in range(two.sizes["point"])]
-    rows["period_doubling"] = {"pd_rpm": float(one["value"].values[i]), "wall_s": time.perf_counter() - t,
-                               "rpm_range": [float(two["value"].min()), float(two["value"].max())],
-                               "points": int(two.sizes["point"]), "stable_points": int(two["stable"].sum()),
-                               "max_df_rel_diff": max(c[0] for c in checks), "max_state_diff": max(c[1] for c in checks),
-                               "stop_reason": two.attrs["stop_reason"]}
-
-    # frc alone at 500 N m (the command of README's frequency-response section)
-    rows["frc_cli_500_wall_s"] = timed_cli(["frc", "chen2014", "--rpm", "800:2500", "--torque", "500", *SETS,
-                                            "--out", str(out / "frc500")], out / "frc500.log")
-    rows["load_average_at_end"] = os.getloadavg()
+        found = re.search(r"in (\d+) s wall, (\d+) s CPU", text)
+        if found:
+            rows["map_wall_s"], rows["map_cpu_s"] = float(found.group(1)), float(found.group(2))
+    if not args.skip_map:
+        rows["map_wall_s"] = map_wall
     (out / "folds_bench.json").write_text(json.dumps(rows, indent=1, default=float))
     write_results(rows, HERE / "folds_results.md")
     print(json.dumps(rows, indent=1, default=float))
     return 0
+
+
+def _fmt(c: float | None) -> str:
+    return "—" if c is None else f"{c:.2f}"
+
+
+def _dist(c: float | None, ref: float) -> str:
+    return "—" if c is None else f"{abs(c - ref):.2f}"
 
 
 def write_results(rows: dict, path: Path) -> None:
@@ -170,39 +236,46 @@ def write_results(rows: dict, path: Path) -> None:
              f"{rows['load_average_at_end'][0]:.1f} at the end (two cores, shared).", ""]
     if "map_wall_s" in rows:
         lines += [f"- `gearcore folds` wall time: {rows['map_wall_s']:.0f} s (target 600 s).", ""]
+    if "map_summary" in rows:
+        lines += ["```", "$ gearcore folds chen2014 --rpm 800:2500 --torque 200:2000 --set mesh.exponent=1.0 "
+                  "--set mesh.damping_ratio=0.03 --out results/folds", rows["map_summary"].strip(), "```", ""]
     lines += ["| curve | kind | low end | high end |", "|---|---|---|---|"]
     lines += [f"| {c['curve']} | {c['kind']} | {c['low']} | {c['high']} |" for c in rows["curves"]]
     for torque in ("500", "1500"):
         key = f"frc_{torque}"
         if key in rows:
-            lines += ["", f"Folds of `frc` at {torque} N·m alone ({rows[key]['wall_s']:.0f} s) and the nearest fold curve:", "",
+            how = (f"run alone here, {rows[key]['wall_s']:.0f} s" if rows[key]["source"] == "run"
+                   else "as README's frequency-response section lists them")
+            lines += ["", f"Folds of `frc` at {torque} N·m alone ({how}) and the nearest fold curve:", "",
                       "| frc fold, rpm | fold curve, rpm | distance, rpm |", "|---|---|---|"]
             for f in rows[key]["folds"]:
                 c = f["nearest_fold_curve_rpm"]
-                lines.append(f"| {f['rpm']:.2f} | {'—' if c is None else f'{c:.2f}'} | "
-                             f"{'—' if c is None else f'{abs(c - f['rpm']):.2f}'} |")
+                lines.append(f"| {f['rpm']:.2f} | {_fmt(c)} | {_dist(c, f['rpm'])} |")
     for d in ("up", "down"):
         lines += ["", f"Jumps of the {d} sweep at 1000 N·m in 5 rpm steps (midpoints) and the nearest fold curve:", "",
                   "| jump, rpm | fold curve, rpm | distance, rpm |", "|---|---|---|"]
         for j in rows[f"jumps_1000_{d}"]:
             c = j["nearest_fold_curve_rpm"]
-            lines.append(f"| {j['rpm']:.1f} | {'—' if c is None else f'{c:.2f}'} | "
-                         f"{'—' if c is None else f'{abs(c - j['rpm']):.2f}'} |")
+            lines.append(f"| {j['rpm']:.1f} | {_fmt(c)} | {_dist(c, j['rpm'])} |")
     lines += ["", "First drive-flank separation of an up sweep (0.5 rpm steps near the onset of a 5 rpm sweep) and the "
               "nearest grazing curve:", "", "| torque, N·m | first separation, rpm | grazing curve, rpm | distance, rpm |",
               "|---|---|---|---|"]
     for torque in ("300", "1000", "1800"):
         g = rows[f"grazing_{torque}"]
         c = g["nearest_grazing_curve_rpm"]
-        lines.append(f"| {torque} | {g['first_separation_rpm']:.1f} | {'—' if c is None else f'{c:.2f}'} | "
-                     f"{'—' if c is None else f'{abs(c - g['first_separation_rpm']):.2f}'} |")
+        lines.append(f"| {torque} | {g['first_separation_rpm']:.1f} | {_fmt(c)} | {_dist(c, g['first_separation_rpm'])} |")
     p = rows["period_doubling"]
     lines += ["", f"Period-doubled branch (mesh-forced case of tests/python/test_dynamics.py, 100 N·m): born at "
               f"{p['pd_rpm']:.3f} rpm, followed over {p['rpm_range'][0]:.1f}–{p['rpm_range'][1]:.1f} rpm "
               f"({p['points']} points, {p['stable_points']} stable; {p['stop_reason']}); `simulate` over two forcing "
               f"periods from each point's state: DF within {p['max_df_rel_diff']:.1e} (relative), state within "
               f"{p['max_state_diff']:.1e}; {p['wall_s']:.0f} s.",
-              "", f"- `gearcore frc` at 500 N·m (README's command): {rows['frc_cli_500_wall_s']:.0f} s wall (target 60 s).", ""]
+              ""]
+    for torque in ("500", "1500"):
+        key = f"frc_{torque}"
+        if key in rows and rows[key]["source"] == "run":
+            lines += [f"- `frc` at {torque} N·m (frequency_response with `gearcore frc`'s defaults): "
+                      f"{rows[key]['wall_s']:.0f} s wall on the shared machine (target at 500 N·m: 60 s on two free cores).", ""]
     path.write_text("\n".join(lines))
 
 

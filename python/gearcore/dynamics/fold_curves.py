@@ -107,7 +107,8 @@ def locate_fold(model: Model, torque: float, segment_states: np.ndarray, rpm: fl
                 h: float | None = None) -> FoldPoint:
     """The fold near (``segment_states``, ``rpm`` rev/min) at ``torque`` (N m): see the module notes.
     ``null``/``jac``: the null direction and extended Jacobian of a fold nearby (default: from the
-    Jacobian at the guess). Raises ShootingError where no fold is found near."""
+    Jacobian at the guess); ``h``: the first half-width of the hyperplanes (scaled units, as the
+    continuation's steps; default ``settings.h``). Raises ShootingError where no fold is found near."""
     y = np.asarray(segment_states, float)
     br = _branch(model, torque, rpm, y.shape[1], settings, executor)
     values = br.fmap.evaluate(y, rpm)

@@ -108,7 +108,8 @@ def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None =
     ``frc_options`` (default: ``gearcore frc``'s) seeds the curves, followed in torque steps of up to
     ``dtorque`` (N m). Up and down sweeps in steps of ``check_step_rpm`` (rev/min) at
     ``check_torques`` (N m; default the quarter points of the range) give the jumps to check them by.
-    ``grid_points`` speeds and torques sample the stable-response count. ``workers`` threads.
+    ``grid_points`` speeds and torques (a count) sample the stable-response count; ``workers``
+    threads (a count).
 
     Returns a Dataset with, along ``point``: ``curve`` (index), ``kind`` (fold / grazing /
     period_doubling), ``rpm`` (rev/min), ``torque`` (N m), ``df`` (dimensionless); along ``curve_id``:

@@ -57,7 +57,9 @@ def orbit(model: Model, rpm: float, torque: float, guess: Any, *, forcing_period
           **options: Any) -> PeriodicOrbit:
     """The periodic orbit at ``rpm`` (rev/min) and ``torque`` (N m) near ``guess``: on the
     revolution map (:func:`periodic_orbit`), or with ``forcing_period_map`` over one forcing period
-    (a mesh period for a model forced at mesh orders only: z1 times cheaper)."""
+    (a mesh period for a model forced at mesh orders only: z1 times cheaper), with ``segments``
+    shooting segments (a count) and Newton tolerance ``tol`` (dimensionless state); ``options`` as
+    for :func:`periodic_orbit`."""
     if not forcing_period_map:
         return periodic_orbit(model, rpm, torque, guess=guess, segments=segments, tol=tol, executor=executor, **options)
     from .period_doubling import PeriodMap
@@ -94,8 +96,8 @@ def grazing_at_torque(model: Model, torque: float, rpm_a: float, rpm_b: float, g
     """The speed (rev/min) near ``rpm_a``..``rpm_b`` where the orbit continued from ``guess`` (at
     ``torque``, N m) grazes the drive flank: the secant root of :func:`least_penetration` in speed,
     bracketed (regula falsi, Illinois) once the two signs are seen; ``tol_rpm`` (rev/min) ends it.
-    ``orbit_options`` go to :func:`orbit`. Raises ShootingError where an orbit cannot be held or no
-    root is reached."""
+    ``orbit_options`` go to :func:`orbit`; at most ``max_iterations`` (a count) secant steps.
+    Raises ShootingError where an orbit cannot be held or no root is reached."""
     opts = dict(orbit_options or {})
 
     def g(rpm: float, start: Any, near: PeriodicOrbit | None = None) -> tuple[float, PeriodicOrbit]:
@@ -147,7 +149,8 @@ def grazing_curve(model: Model, seed: GrazingPoint, torque_range: tuple[float, f
     ``dtorque`` (N m, halved to ``min_dtorque`` where a step fails, grown back to ``max_dtorque``,
     default ``dtorque``): each
     point starts from the prediction of the last two (speed and orbit states linear in torque) and
-    probes ``probe_rpm`` and half that (rev/min) to the side where contact is held. Stops at the ends of ``torque_range`` and where the
+    probes ``probe_rpm`` and half that (rev/min) to the side where contact is held, each root to
+    ``tol_rpm`` (rev/min). Stops at the ends of ``torque_range`` and where the
     speed leaves ``rpm_range`` (rev/min), or where no step of ``min_dtorque`` converges; says which."""
     lo_t, hi_t = torque_range
     lo_r, hi_r = rpm_range

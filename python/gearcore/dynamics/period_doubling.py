@@ -26,8 +26,9 @@ from ..simulate import simulate
 
 
 class PeriodMap(FlowMap):
-    """The flow map over ``periods`` forcing periods, each cut into ``segments`` shooting segments
-    at whole mesh periods (a mesh-forced model: one segment per mesh period, at most)."""
+    """The flow map over ``periods`` forcing periods (a count), each cut into ``segments`` shooting
+    segments (a count) at whole mesh periods (a mesh-forced model: one segment per mesh period, at
+    most); ``rpm`` (rev/min), ``torque`` (N m) and ``options`` as for :class:`FlowMap`."""
 
     def __init__(self, model: Model, rpm: float, torque: float, param: str = "rpm", *, periods: int = 1,
                  segments: int = 1, **options: Any):
@@ -158,9 +159,9 @@ def period_one_branch(model: Model, rpm: Any, torque: Any, *, param: str = "rpm"
 
 def check_by_simulation(model: Model, branch: xr.Dataset, index: int, rtol: float = 1e-11,
                         atol: float = 1e-13) -> tuple[float, float]:
-    """``simulate`` from the branch's state at point ``index`` over its whole period (the forcing
-    periods of ``attrs["forcing_periods"]``): (|DF - branch DF| / DF, max|final state - start state|),
-    dimensionless."""
+    """``simulate`` from the branch's state at point ``index`` (an index) over its whole period (the
+    forcing periods of ``attrs["forcing_periods"]``) with CVODE tolerances ``rtol``/``atol``
+    (dimensionless): (|DF - branch DF| / DF, max|final state - start state|), dimensionless."""
     rpm, torque = float(branch["rpm"].values[index]), float(branch["torque"].values[index])
     mesh_periods = int(branch.attrs["forcing_periods"]) * int(branch.attrs["forcing_mesh_periods"])
     y0 = branch["state"].values[index]
