@@ -63,7 +63,9 @@ class Ramp {
         torque_Nm_(torque_Nm) {
     validate(opt);
     dt_ = opt.sample_interval_s > 0 ? opt.sample_interval_s : 1.0 / (model_.mesh_frequency_hz() * opt.samples_per_mesh);
-    const double n = std::floor(profile.duration_s() / dt_ + 1e-9) + 1.0;
+    // the grid t_k = k dt up to the profile's end, counted in the arithmetic the sampler uses
+    double n = std::floor(profile.duration_s() / dt_ + 1e-9) + 1.0;
+    while (n > 1.0 && (n - 1.0) * dt_ * wn_ > profile.duration_s() * wn_) n -= 1.0;
     if (n > static_cast<double>(opt.max_samples))
       throw ConfigError("the record would hold " + format_number(n) + " samples (" + format_number(profile.duration_s()) +
                         " s at " + format_number(dt_) + " s a sample), more than max_samples = " +

@@ -94,13 +94,16 @@ class Runup:
     def order_tracks(self, orders: ArrayLike | None = None, window_revs: int = 4,
                      samples_per_rev: int = 1024) -> OrderTracks:
         """DTE (rad) order tracks on the computed pinion angle (see :func:`gearcore.signal.order_tracking.track_orders`);
-        ``orders`` in pinion orders (default :meth:`default_orders`)."""
+        ``orders`` in pinion orders (default :meth:`default_orders`), ``window_revs`` pinion
+        revolutions per window, ``samples_per_rev`` angle samples per revolution."""
         k = self.default_orders() if orders is None else orders
         return track_orders(self.t, self.dte, self.pinion_angle, k, window_revs, None, samples_per_rev)
 
     def waterfall(self, window_revs: int = 4, samples_per_rev: int = 1024,
                   max_order: float | None = None) -> Waterfall:
-        """The DTE (rad) order spectrum of each window against speed; ``max_order`` default 3.5 mesh orders."""
+        """The DTE (rad) order spectrum of each window against speed: windows of ``window_revs``
+        pinion revolutions, ``samples_per_rev`` angle samples per revolution, lines up to
+        ``max_order`` (a pinion order; default 3.5 mesh orders)."""
         top = 3.5 * self.teeth[0] if max_order is None else max_order
         return waterfall(self.t, self.dte, self.pinion_angle, window_revs, None, samples_per_rev, top)
 
@@ -128,7 +131,7 @@ def simulate_runup(model: Model, ramp: SpeedRamp, torque: float, **options: Any)
 
 
 def order_label(order: float, z1: int) -> str:
-    """"shaft 2" or "mesh 1" for a pinion order."""
+    """"shaft 2" or "mesh 1" for a pinion ``order`` (dimensionless) of a pinion with ``z1`` teeth."""
     if order > 0 and abs(order / z1 - round(order / z1)) < 1e-9:
         return f"mesh {round(order / z1)}"
     return f"shaft {order:g}"
@@ -175,7 +178,8 @@ def write_netcdf(ds: xr.Dataset, path: str | Path) -> None:
 
 
 def write_tracks_csv(tracks: OrderTracks, z1: int, path: str | Path) -> None:
-    """One row per window: time, speed, and the amplitude (rad) and phase (rad) of every order."""
+    """One row per window: time (s), speed (rpm), and the amplitude (rad) and phase (rad) of every
+    order; ``z1`` (pinion teeth) names the mesh orders."""
     cols = [tracks.time_s, tracks.speed_rpm]
     header = ["time_s", "speed_rpm"]
     for j, o in enumerate(tracks.orders):

@@ -182,3 +182,26 @@ TEST(Runup, ToothFaultFollowsThePinionAngle) {
 }
 
 }  // namespace
+
+namespace {
+
+// The record's grid: t_k = k dt from 0 to the profile's end, strictly increasing, the end included
+// when it falls on the grid, the speed and angle those of the profile.
+TEST(Runup, RecordCoversTheProfileOnItsGrid) {
+  for (double seconds : {0.05, 0.0731}) {
+    RunupOptions o;
+    o.samples_per_mesh = 4;
+    const SpeedProfile p = SpeedProfile::linear(2000.0, 1000.0, seconds);
+    const RunupResult r = simulate_runup(ModelConfig{}, p, 5000.0, o);
+    ASSERT_GE(r.time_s.size(), 2u);
+    EXPECT_EQ(r.time_s.front(), 0.0);
+    for (std::size_t i = 1; i < r.time_s.size(); ++i) ASSERT_GT(r.time_s[i], r.time_s[i - 1]) << i;
+    EXPECT_LE(r.time_s.back(), seconds);
+    EXPECT_GT(r.time_s.back(), seconds - r.sample_interval_s * (1 + 1e-9));
+    const std::size_t k = r.time_s.size() / 2;
+    EXPECT_NEAR(r.speed_rpm[k], 2000.0 - 1000.0 * r.time_s[k] / seconds, 1e-9);
+    EXPECT_NEAR(r.pinion_angle_rad[k], p.at(r.time_s[k]).angle_rad, 1e-12);
+  }
+}
+
+}  // namespace

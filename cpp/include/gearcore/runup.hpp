@@ -19,8 +19,10 @@ namespace gearcore {
 struct RunupOptions {
   double sample_interval_s = 0;   // > 0: the record's sample step; 0: samples_per_mesh at the top speed
   int samples_per_mesh = 16;      // samples per mesh period at the profile's highest speed
-  double rtol = 1e-8;             // CVODE relative tolerance
-  double atol = 1e-10;            // CVODE absolute tolerance on x = S/B (and the shaft twist)
+  // CVODE's tolerances. Looser than the steady defaults (1e-8, 1e-10): on a 3 s run-up of the preset
+  // the order tracks move by <= 1e-4 relative at half the steps (docs/runup.md, "Speed").
+  double rtol = 1e-6;             // CVODE relative tolerance
+  double atol = 1e-8;             // CVODE absolute tolerance on x = S/B (and the shaft twist)
   double velocity_atol_factor = 1.0;  // absolute tolerance on the velocities = atol * this
   IntegratorMethod method = IntegratorMethod::automatic;
   NonlinearSolverKind nonlinear = NonlinearSolverKind::fixed_point;  // with adams or bdf

@@ -12,7 +12,7 @@ from ..model import load_model
 from ..plotting import save_png
 from ..runup import SpeedRamp, order_label, simulate_runup, to_dataset, write_netcdf, write_tracks_csv
 from ..runup_figures import campbell_figure, tracks_figure, waterfall_figure
-from ._args import number, output_folder, overrides, positive_int, positive_number
+from ._args import output_folder, overrides, positive_int, positive_number
 
 
 def rpm_range(text: str) -> tuple[float, float]:
@@ -35,7 +35,8 @@ def _run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     ramp = SpeedRamp.linear(lo, hi, args.seconds)
     t0 = time.perf_counter()
-    run = simulate_runup(model, ramp, args.torque, samples_per_mesh=args.samples_per_mesh, rtol=args.rtol)
+    tolerances = {k: v for k, v in (("rtol", args.rtol), ("atol", args.atol)) if v is not None}
+    run = simulate_runup(model, ramp, args.torque, samples_per_mesh=args.samples_per_mesh, **tolerances)
     elapsed = time.perf_counter() - t0
     z1 = run.teeth[0]
     tracks = run.order_tracks(window_revs=args.window_revs)
@@ -77,7 +78,8 @@ def register(sub: Any) -> None:
     p.add_argument("--out", type=output_folder, required=True, metavar="DIR", help="folder for the files")
     p.add_argument("--window-revs", type=positive_int, default=4, help="pinion revolutions per tracking window (4)")
     p.add_argument("--samples-per-mesh", type=positive_int, default=16, help="samples per mesh period at the top speed")
-    p.add_argument("--rtol", type=number, default=1e-8, help="CVODE relative tolerance")
+    p.add_argument("--rtol", type=positive_number, default=None, help="CVODE relative tolerance (default 1e-6)")
+    p.add_argument("--atol", type=positive_number, default=None, help="CVODE absolute tolerance (default 1e-8)")
     p.set_defaults(func=_run)
 
 

@@ -63,8 +63,8 @@ class RampRecord:
         return "run-up" if self.rpm_end > self.rpm_start else "coast-down"
 
     def speed_table(self, knots: int = 200) -> tuple[np.ndarray, np.ndarray]:
-        """(time from the record's start in s, speed in rev/min) at ``knots`` evenly spaced times:
-        the measured speed as a profile for :class:`gearcore.runup.SpeedRamp`."""
+        """(time from the record's start in s, speed in rev/min) at ``knots`` (a count) evenly spaced
+        times: the measured speed as a profile for :class:`gearcore.runup.SpeedRamp`."""
         tk = np.linspace(self.t[0], self.t[-1], int(knots))
         return tk - self.t[0], np.interp(tk, self.t, self.speed_rpm)
 
@@ -238,7 +238,8 @@ def write_ramp_angle_set(path: str | Path, ramps: Sequence[RampAngles], model: s
                          unit: str = "counts", counts_per_rev: Sequence[int] | None = (4096, 4096),
                          reference: str = "none", description: str = "") -> Path:
     """Write an angles ramp set (manifest and ``r000.csv``, ...) into the folder ``path`` (created;
-    each file whole or not at all), then read it back (every check of :func:`read_ramp_set`)."""
+    each file whole or not at all), then read it back (every check of :func:`read_ramp_set`).
+    ``unit``: "counts" or "rad"; ``counts_per_rev``: (pinion, gear) counts per revolution."""
     if model not in PRESETS:
         raise ValueError(f"model {model!r}: expected a preset name ({', '.join(PRESETS)})")
     folder = Path(path)
@@ -271,7 +272,9 @@ def measured_style_angles(run: Any, counts_per_rev: tuple[int, int] = (4096, 409
     of the mesh vibration (the train's rigid motion follows the drive; the relative motion S splits
     by the inertias: θ1 = θ_profile + I2 Rb1² / (J Rb2²) · DTE, J = I1 + I2 (Rb1/Rb2)²), the gear's
     θ2 = (z1/z2)(θ1 − DTE); each encoder has a random zero and floors to whole counts. The speed
-    drift of a measured ramp is the run's own profile (simulate it on a drifting table)."""
+    drift of a measured ramp is the run's own profile (simulate it on a drifting table).
+    ``counts_per_rev``: (pinion, gear) counts per revolution; ``sample_rate_hz``: the DAQ's rate in
+    Hz (default: the run's own samples); ``seed``: of the encoders' random zeros (dimensionless)."""
     m = run.model
     z1, z2 = (int(v) for v in m["gear.teeth"])
     i1, i2 = (float(v) for v in m["gear.inertia_kgm2"])
