@@ -23,13 +23,22 @@ def _db(amplitude_rad: np.ndarray) -> np.ndarray:
 
 
 def _image(ax: Any, wf: Waterfall, values_db: np.ndarray, norm: Normalize, cmap: str = "viridis") -> Any:
-    order_edges = np.concatenate([wf.orders - 0.5 / wf.window_revolutions, [wf.orders[-1] + 0.5 / wf.window_revolutions]])
+    """The waterfall as an image; with more lines than a figure shows, each column is the largest
+    of one order's lines (a line one bin wide would vanish between the pixels)."""
+    orders, values = wf.orders, np.asarray(values_db)
+    step = 1.0 / wf.window_revolutions
+    if orders.size > 400 and wf.window_revolutions > 1:
+        w = wf.window_revolutions
+        n = (orders.size // w) * w
+        values = np.ma.masked_invalid(values[:, :n]).reshape(values.shape[0], -1, w).max(axis=2)
+        orders, step = orders[:n].reshape(-1, w).mean(axis=1), 1.0
+    order_edges = np.concatenate([orders - 0.5 * step, [orders[-1] + 0.5 * step]])
     idx = np.argsort(wf.speed_rpm)
     s = wf.speed_rpm[idx]
     mid = 0.5 * (s[1:] + s[:-1]) if s.size > 1 else s
     speed_edges = np.concatenate([[s[0] - (mid[0] - s[0]) if s.size > 1 else s[0] - 1], mid,
                                   [s[-1] + (s[-1] - mid[-1]) if s.size > 1 else s[-1] + 1]])
-    return ax.pcolormesh(order_edges, speed_edges, values_db[idx], norm=norm, cmap=cmap, shading="flat",
+    return ax.pcolormesh(order_edges, speed_edges, values[idx], norm=norm, cmap=cmap, shading="flat",
                          rasterized=True)
 
 
@@ -107,21 +116,29 @@ def tracks_figure(tracks: OrderTracks, z1: int, title: str = "") -> Figure:
     return fig
 
 
-def comparison_figure(measured: Waterfall, model: Waterfall, difference_db: np.ndarray, title: str = "") -> Figure:
-    """Measured waterfall | model waterfall (the same colour scale) | their difference in dB
-    (measured − model, on the measured windows)."""
+def comparison_figure(measured: Waterfall, model: Waterfall, measured_tracks: OrderTracks,
+                      model_tracks: OrderTracks, z1: int, title: str = "") -> Figure:
+    """Measured waterfall | the nominal model's (the same colour scale) | the difference of their
+    order tracks in dB (measured − model, the model's track read at the measured windows' speeds)."""
     fig, axes = subplots(1, 3, figsize=(14.0, 4.8), sharey=True)
     norm = _norm(measured.amplitude, model.amplitude)
     im = _image(axes[0], measured, _db(measured.amplitude), norm)
     _image(axes[1], model, _db(model.amplitude), norm)
-    lim = max(3.0, float(np.nanpercentile(np.abs(difference_db), 99)))
-    im2 = _image(axes[2], measured, difference_db, Normalize(-lim, lim), cmap="RdBu_r")
-    for ax, name in zip(axes, ("measured", "nominal model", "measured − model")):
+    idx = np.argsort(model_tracks.speed_rpm)
+    order = np.argsort(measured_tracks.speed_rpm)
+    for j, o in enumerate(measured_tracks.orders):
+        ref = np.interp(measured_tracks.speed_rpm, model_tracks.speed_rpm[idx], model_tracks.amplitude[idx, j])
+        diff = _db(measured_tracks.amplitude[:, j]) - _db(ref)
+        axes[2].plot(diff[order], measured_tracks.speed_rpm[order], lw=0.9, label=order_label(o, z1))
+    axes[2].axvline(0.0, color="0.5", lw=0.8)
+    axes[2].set_xlabel("measured − model (dB)")
+    axes[2].legend(fontsize=7)
+    for ax, name in zip(axes, ("measured", "nominal model", "difference of the order tracks")):
         ax.set_title(name)
+    for ax in axes[:2]:
         ax.set_xlabel("pinion order")
     axes[0].set_ylabel("pinion speed (rpm)")
     fig.colorbar(im, ax=axes[:2].tolist(), label="DTE amplitude (dB re 1 rad)", shrink=0.9)
-    fig.colorbar(im2, ax=axes[2], label="difference (dB)")
     if title:
         fig.suptitle(title)
     return fig

@@ -93,13 +93,9 @@ def run_ramp(args: argparse.Namespace) -> int:
             print(f"  {order_label(o, z1):>8}: {meas_tr.amplitude[i, j]:.4e} at {meas_tr.speed_rpm[i]:6.0f} | "
                   f"{sim_tr.amplitude[k, j]:.4e} at {sim_tr.speed_rpm[k]:6.0f}")
         if args.out:
-            idx = np.argsort(sim_wf.speed_rpm)
-            model_on_meas = np.stack([np.interp(meas_wf.speed_rpm, sim_wf.speed_rpm[idx], sim_wf.amplitude[idx, c])
-                                      for c in range(sim_wf.amplitude.shape[1])], axis=1)
-            n = min(model_on_meas.shape[1], meas_wf.amplitude.shape[1])
-            diff = 20 * np.log10(np.maximum(meas_wf.amplitude[:, :n], 1e-30) / np.maximum(model_on_meas[:, :n], 1e-30))
             out = Path(args.out) / f"{Path(r.file).stem}_waterfall.png"
-            save_png(comparison_figure(meas_wf, sim_wf, diff, f"{r.file}: {r.direction}, {r.torque:g} N m"), out)
+            save_png(comparison_figure(meas_wf, sim_wf, meas_tr, sim_tr, z1, f"{r.file}: {r.direction}, {r.torque:g} N m"),
+                     out)
             print(f"  wrote {out}")
     sys.stdout.flush()
     return 0

@@ -3,7 +3,6 @@ a coast-down) along a linear speed ramp; writes runup.nc, runup.csv and the figu
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
 from typing import Any
 
@@ -34,17 +33,15 @@ def _run(args: argparse.Namespace) -> int:
     lo, hi = args.rpm
     out = Path(args.out)
     ramp = SpeedRamp.linear(lo, hi, args.seconds)
-    t0 = time.perf_counter()
     tolerances = {k: v for k, v in (("rtol", args.rtol), ("atol", args.atol)) if v is not None}
     run = simulate_runup(model, ramp, args.torque, samples_per_mesh=args.samples_per_mesh, **tolerances)
-    elapsed = time.perf_counter() - t0
     z1 = run.teeth[0]
     tracks = run.order_tracks(window_revs=args.window_revs)
     wf = run.waterfall(window_revs=args.window_revs)
     kind = "run-up" if hi > lo else "coast-down"
     print(f"{model.name}: {kind} {lo:g} -> {hi:g} rpm in {args.seconds:g} s at {args.torque:g} N*m")
-    print(f"  {run.t.size} samples every {run.sample_interval_s * 1e6:.4g} us, {run.stats['steps']} steps, "
-          f"{elapsed:.2f} s; {run.separations} drive-flank separations, {run.back_impacts} back-flank impacts")
+    print(f"  {run.t.size} samples every {run.sample_interval_s * 1e6:.4g} us, {run.stats['steps']} CVODE steps; "
+          f"{run.separations} drive-flank separations, {run.back_impacts} back-flank impacts")
     print(f"  largest sampled DMF {run.max_dmf:.6g} N = {run.max_dmf / run.smf:.4f} SMF at "
           f"{float(ramp.rpm_at(run.max_dmf_time_s)):.5g} rpm")
     for j, o in enumerate(tracks.orders):
