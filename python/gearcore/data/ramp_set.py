@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
+import tomli_w
 from scipy.integrate import cumulative_trapezoid
 
 from ..io_atomic import atomic_path
@@ -242,11 +243,17 @@ def write_ramp_angle_set(path: str | Path, ramps: Sequence[RampAngles], model: s
     ``unit``: "counts" or "rad"; ``counts_per_rev``: (pinion, gear) counts per revolution."""
     if model not in PRESETS:
         raise ValueError(f"model {model!r}: expected a preset name ({', '.join(PRESETS)})")
+    if unit not in _SIGNAL["angles"]["unit"] or reference not in _SIGNAL["angles"]["reference"]:
+        raise ValueError(f"unit = {unit!r}, reference = {reference!r}: expected unit 'counts' or 'rad' and "
+                         f"reference 'index' or 'none'")
+    if not ramps:
+        raise ValueError("ramps: expected at least one ramp")
     folder = Path(path)
     folder.mkdir(parents=True, exist_ok=True)
-    lines = [f'format = "{FORMAT}"', f'model = "{model}"']
+    q = lambda v: tomli_w.dumps({"k": v}).split("=", 1)[1].strip()  # noqa: E731  a TOML string
+    lines = [f"format = {q(FORMAT)}", f"model = {q(model)}"]
     if description:
-        lines.append(f"description = {description!r}".replace("'", '"'))
+        lines.append(f"description = {q(description)}")
     lines += ["", "[signal]", 'quantity = "angles"', f'unit = "{unit}"']
     if unit == "counts":
         if counts_per_rev is None or len(counts_per_rev) != 2:
