@@ -3,7 +3,6 @@ a coast-down) along a linear speed ramp; writes runup.nc, runup.csv and the figu
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
 from typing import Any
 
@@ -12,7 +11,7 @@ from ..model import load_model
 from ..plotting import save_png
 from ..runup import SpeedRamp, order_label, simulate_runup, to_dataset, write_netcdf, write_tracks_csv
 from ..runup_figures import campbell_figure, tracks_figure, waterfall_figure
-from ._args import number, output_folder, overrides, positive_int, positive_number
+from ._args import output_folder, overrides, positive_int, positive_number
 
 
 def rpm_range(text: str) -> tuple[float, float]:
@@ -34,16 +33,15 @@ def _run(args: argparse.Namespace) -> int:
     lo, hi = args.rpm
     out = Path(args.out)
     ramp = SpeedRamp.linear(lo, hi, args.seconds)
-    t0 = time.perf_counter()
-    run = simulate_runup(model, ramp, args.torque, samples_per_mesh=args.samples_per_mesh, rtol=args.rtol)
-    elapsed = time.perf_counter() - t0
+    tolerances = {k: v for k, v in (("rtol", args.rtol), ("atol", args.atol)) if v is not None}
+    run = simulate_runup(model, ramp, args.torque, samples_per_mesh=args.samples_per_mesh, **tolerances)
     z1 = run.teeth[0]
     tracks = run.order_tracks(window_revs=args.window_revs)
     wf = run.waterfall(window_revs=args.window_revs)
     kind = "run-up" if hi > lo else "coast-down"
     print(f"{model.name}: {kind} {lo:g} -> {hi:g} rpm in {args.seconds:g} s at {args.torque:g} N*m")
-    print(f"  {run.t.size} samples every {run.sample_interval_s * 1e6:.4g} us, {run.stats['steps']} steps, "
-          f"{elapsed:.2f} s; {run.separations} drive-flank separations, {run.back_impacts} back-flank impacts")
+    print(f"  {run.t.size} samples every {run.sample_interval_s * 1e6:.4g} us, {run.stats['steps']} CVODE steps; "
+          f"{run.separations} drive-flank separations, {run.back_impacts} back-flank impacts")
     print(f"  largest sampled DMF {run.max_dmf:.6g} N = {run.max_dmf / run.smf:.4f} SMF at "
           f"{float(ramp.rpm_at(run.max_dmf_time_s)):.5g} rpm")
     for j, o in enumerate(tracks.orders):
@@ -77,7 +75,8 @@ def register(sub: Any) -> None:
     p.add_argument("--out", type=output_folder, required=True, metavar="DIR", help="folder for the files")
     p.add_argument("--window-revs", type=positive_int, default=4, help="pinion revolutions per tracking window (4)")
     p.add_argument("--samples-per-mesh", type=positive_int, default=16, help="samples per mesh period at the top speed")
-    p.add_argument("--rtol", type=number, default=1e-8, help="CVODE relative tolerance")
+    p.add_argument("--rtol", type=positive_number, default=None, help="CVODE relative tolerance (default 1e-6)")
+    p.add_argument("--atol", type=positive_number, default=None, help="CVODE absolute tolerance (default 1e-8)")
     p.set_defaults(func=_run)
 
 

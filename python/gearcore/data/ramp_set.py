@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
+import tomli_w
 from scipy.integrate import cumulative_trapezoid
 
 from ..io_atomic import atomic_path
@@ -63,8 +64,8 @@ class RampRecord:
         return "run-up" if self.rpm_end > self.rpm_start else "coast-down"
 
     def speed_table(self, knots: int = 200) -> tuple[np.ndarray, np.ndarray]:
-        """(time from the record's start in s, speed in rev/min) at ``knots`` evenly spaced times:
-        the measured speed as a profile for :class:`gearcore.runup.SpeedRamp`."""
+        """(time from the record's start in s, speed in rev/min) at ``knots`` (a count) evenly spaced
+        times: the measured speed as a profile for :class:`gearcore.runup.SpeedRamp`."""
         tk = np.linspace(self.t[0], self.t[-1], int(knots))
         return tk - self.t[0], np.interp(tk, self.t, self.speed_rpm)
 
@@ -238,14 +239,21 @@ def write_ramp_angle_set(path: str | Path, ramps: Sequence[RampAngles], model: s
                          unit: str = "counts", counts_per_rev: Sequence[int] | None = (4096, 4096),
                          reference: str = "none", description: str = "") -> Path:
     """Write an angles ramp set (manifest and ``r000.csv``, ...) into the folder ``path`` (created;
-    each file whole or not at all), then read it back (every check of :func:`read_ramp_set`)."""
+    each file whole or not at all), then read it back (every check of :func:`read_ramp_set`).
+    ``unit``: "counts" or "rad"; ``counts_per_rev``: (pinion, gear) counts per revolution."""
     if model not in PRESETS:
         raise ValueError(f"model {model!r}: expected a preset name ({', '.join(PRESETS)})")
+    if unit not in _SIGNAL["angles"]["unit"] or reference not in _SIGNAL["angles"]["reference"]:
+        raise ValueError(f"unit = {unit!r}, reference = {reference!r}: expected unit 'counts' or 'rad' and "
+                         f"reference 'index' or 'none'")
+    if not ramps:
+        raise ValueError("ramps: expected at least one ramp")
     folder = Path(path)
     folder.mkdir(parents=True, exist_ok=True)
-    lines = [f'format = "{FORMAT}"', f'model = "{model}"']
+    q = lambda v: tomli_w.dumps({"k": v}).split("=", 1)[1].strip()  # noqa: E731  a TOML string
+    lines = [f"format = {q(FORMAT)}", f"model = {q(model)}"]
     if description:
-        lines.append(f"description = {description!r}".replace("'", '"'))
+        lines.append(f"description = {q(description)}")
     lines += ["", "[signal]", 'quantity = "angles"', f'unit = "{unit}"']
     if unit == "counts":
         if counts_per_rev is None or len(counts_per_rev) != 2:
@@ -271,7 +279,9 @@ def measured_style_angles(run: Any, counts_per_rev: tuple[int, int] = (4096, 409
     of the mesh vibration (the train's rigid motion follows the drive; the relative motion S splits
     by the inertias: θ1 = θ_profile + I2 Rb1² / (J Rb2²) · DTE, J = I1 + I2 (Rb1/Rb2)²), the gear's
     θ2 = (z1/z2)(θ1 − DTE); each encoder has a random zero and floors to whole counts. The speed
-    drift of a measured ramp is the run's own profile (simulate it on a drifting table)."""
+    drift of a measured ramp is the run's own profile (simulate it on a drifting table).
+    ``counts_per_rev``: (pinion, gear) counts per revolution; ``sample_rate_hz``: the DAQ's rate in
+    Hz (default: the run's own samples); ``seed``: of the encoders' random zeros (dimensionless)."""
     m = run.model
     z1, z2 = (int(v) for v in m["gear.teeth"])
     i1, i2 = (float(v) for v in m["gear.inertia_kgm2"])
