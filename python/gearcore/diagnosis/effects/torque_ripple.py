@@ -57,6 +57,7 @@ SPEC = EffectSpec(
     starts=_starts,
     harmonic=("amplitude", "phase"),
     linear_scale="amplitude",
+    phase_per_record="frequency_hz",
     rank=30,
     lookalikes={"runout": "another load (a torque ripple scales with the load, a runout does not)"},
 )
