@@ -6,6 +6,7 @@ effect added by a test alone (one spec, nothing else touched)."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ from scipy.stats import chi2
 
 from gearcore.diagnosis import registry as reg
 from gearcore.diagnosis.compare import folded
-from gearcore.diagnosis.fit import _phase_components
+from gearcore.diagnosis.fit import PHASES, _phase_components
 from gearcore.diagnosis.select import FAMILY_ALPHA, threshold, white_limit
 from gearcore.signal.noise import pooled_noise_floor, quantisation_variance
 
@@ -96,12 +97,13 @@ def test_folded_lines_are_the_samples_of_what_lies_above_nyquist():
     assert abs(np.fft.rfftfreq(t.size, 1 / fs)[np.argmax(spec)] - (fs - 730.0)) < 2 * fs / t.size
 
 
-def test_phase_components_reconstruct_a_response_first_order_in_its_phase():
+def test_phase_components_reconstruct_a_response_to_second_order_in_its_phase():
     rng = np.random.default_rng(0)
-    m, c, s = rng.standard_normal((3, 50))
-    at = [m + c * math.cos(p) + s * math.sin(p) for p in (0.0, 2 * math.pi / 3, 4 * math.pi / 3)]
-    got = _phase_components(*at)
-    for g, w in zip(got, (m, c, s)):
+    m, c1, s1, c2, s2 = rng.standard_normal((5, 50))
+    at = [m + c1 * math.cos(p) + s1 * math.sin(p) + c2 * math.cos(2 * p) + s2 * math.sin(2 * p)
+          for p in 2 * math.pi * np.arange(PHASES) / PHASES]
+    got = _phase_components(at)
+    for g, w in zip(got, (m, c1, s1, c2, s2)):
         np.testing.assert_allclose(g, w, atol=1e-12)
 
 
@@ -125,3 +127,38 @@ def test_an_effect_is_one_spec(monkeypatch):
     assert reg.spec("toy_offset").normalise({"order": 3, "amplitude_rad": 2e-6}) == {"order": 3, "amplitude": 2e-6}
     with pytest.raises(ValueError, match="toy_offset: amplitude"):
         reg.spec("toy_offset").normalise({"order": 3, "amplitude": "x"})
+
+
+RIG_NULL = Path("/work/rig-cases/p5")
+
+
+@pytest.mark.skipif(not (RIG_NULL / "measurement.toml").exists(), reason="the rig cases are not unpacked here")
+def test_another_codes_null_record_is_white_once_its_folded_lines_are_a_nuisance():
+    """Another code's rig, no effect, 2800 rpm and 5000 N m, sampled without an anti-alias filter:
+    the mesh harmonics above the Nyquist frequency fold into the band (the 7th onto 5673 Hz, the
+    16th onto 5653 Hz, beside the 2nd mesh harmonic). With the folded content as a nuisance of the
+    block the residual is at the noise (2e-7 rad white): no bin above what Bonferroni allows."""
+    from gearcore.data.measurement import read_measurement
+    from gearcore.diagnosis import compare as C
+    from gearcore.signal.noise import NoiseFloor
+
+    ms = read_measurement(RIG_NULL)
+    model = ms.load_model()
+    recs = [C.prepare(ms, model)[17]]
+    assert (recs[0].rpm_nominal, recs[0].torque) == (2800.0, 5000.0)
+    ev = C.Evaluator(recs, 1)
+    try:
+        C.measure_speeds(recs, model, ev)
+        r = recs[0]
+        sim = ev.simulate(model, [0])[0]
+        info = ev.info(model, 0)
+    finally:
+        ev.close()
+    r.speed_sensitivity = info["speed_sensitivity"]
+    r.noise = NoiseFloor(np.array([1.0, 2e4]), np.array([4e-14, 4e-14]), "white")
+    plain = np.abs(C._block([r], 0, 0, r.t.size, False).whitened(r.y - sim)) ** 2
+    r.alias = C.folded(info["above_nyquist"], r.sim_t, r.fs)
+    folded_out = np.abs(C._block([r], 0, 0, r.t.size, False).whitened(r.y - sim)) ** 2
+    limit = math.log(plain.size / FAMILY_ALPHA)   # Bonferroni over the block's bins
+    assert plain.max() > 10 * limit
+    assert folded_out.max() < limit

@@ -30,7 +30,7 @@ BAND_FRACTION = 0.25      # compare below 0.25 fs, where a rig's anti-alias filt
 SPEED_SEARCH = 0.01       # the measured speed is refined within 1 % of a first estimate ...
 SPEED_MESH_SEARCH = 0.1   # ... read from the mesh lines within 10 % of the manifest's (a motor's slip, a set point)
 SPEED_OWN_WINDOW = 0.008  # a first estimate this close to the manifest's leaves the refinement centred there
-OVERSAMPLE = 2            # simulations sampled at 2 fs, then band-limited and interpolated
+OVERSAMPLE = 4            # simulations sampled at 4 fs: what the record folds from up to 2 fs is then a nuisance (compare.folded)
 TAPER = 0.2               # Tukey taper of each block before its spectrum
 
 

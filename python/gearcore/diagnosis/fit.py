@@ -135,7 +135,7 @@ class Problem:
     def residuals_many(self, sets: Sequence[Sequence[Cause]], idx: Sequence[int]) -> list[dict[int, np.ndarray | None]]:
         """Measured minus predicted DTE for each set of causes, simulated in one batch. A cause
         whose phase is a nuisance of each record (EffectSpec.phase_per_record) is profiled out per
-        record (:meth:`_record_phase_sets`)."""
+        record (:meth:`record_phase`)."""
         expanded, plan = [], []
         for s in sets:
             k = next((j for j, c in enumerate(s) if _per_record(c)), None)
@@ -144,37 +144,38 @@ class Problem:
                 expanded.append(list(s))
                 continue
             plan.append((len(expanded), k))
-            expanded += _three_phases(s, k)
+            expanded += _phases(s, k)
         sims = self.ev.simulate_many([self.model_of(s) for s in expanded], idx)
         out = []
         for s, (at, k) in zip(sets, plan):
             res: dict[int, np.ndarray | None] = {}
             for i in idx:
-                if any(sims[at + j][i] is None for j in range(1 if k is None else 3)):
+                if any(sims[at + j][i] is None for j in range(1 if k is None else PHASES)):
                     res[i] = None
                     continue
                 if k is None:
                     pred = sims[at][i] + self._measurement_terms(s, i)
                 else:
-                    mean, d0, d1 = _phase_components(sims[at][i], sims[at + 1][i], sims[at + 2][i])
+                    mean, *parts = _phase_components([sims[at + j][i] for j in range(PHASES)])
                     pred = mean + self._measurement_terms(s, i)
-                    a, b = self.record_phase(i, self.recs[i].y - (pred - np.mean(pred)), d0, d1)
-                    pred = pred + a * d0 + b * d1
+                    coef = self.record_phase(i, self.recs[i].y - (pred - np.mean(pred)), parts)
+                    pred = pred + sum(c * d for c, d in zip(coef, parts))
                 res[i] = self.recs[i].y - (pred - np.mean(pred))
             out.append(res)
         return out
 
-    def record_phase(self, i: int, r: np.ndarray, d0: np.ndarray, d1: np.ndarray) -> tuple[float, float]:
-        """(a, b) minimising the whitened residual r - a d0 - b d1 over record i's blocks: the
-        nuisance phase (and share) of a cause not locked to the rotation on that record."""
+    def record_phase(self, i: int, r: np.ndarray, parts: Sequence[np.ndarray]) -> list[float]:
+        """The coefficients minimising the whitened residual r - sum(c_j parts_j) over record i's
+        blocks: the nuisance phase (and share) of a cause not locked to the rotation on that record,
+        (a cos phi, a sin phi) and their second harmonics."""
         blocks = [b for b in self.blocks if b.rec == i]
         if not blocks:
-            return 1.0, 0.0
+            return [1.0] + [0.0] * (len(parts) - 1)
         D = np.column_stack([np.concatenate([np.concatenate([z.real, z.imag]) for z in (b.whitened(x) for b in blocks)])
-                             for x in (d0, d1)])
+                             for x in parts])
         y = np.concatenate([np.concatenate([z.real, z.imag]) for z in (b.whitened(r) for b in blocks)])
         coef, *_ = np.linalg.lstsq(D, y, rcond=None)
-        return float(coef[0]), float(coef[1])
+        return [float(c) for c in coef]
 
     def record_shares(self, causes: Sequence[Cause], idx: Sequence[int]) -> dict[int, float]:
         """Per record, |a + i b| of the cause whose phase is profiled per record (1: the cause's own
@@ -182,15 +183,15 @@ class Problem:
         k = next((j for j, c in enumerate(causes) if _per_record(c)), None)
         if k is None:
             return {}
-        sims = self.ev.simulate_many([self.model_of(s) for s in _three_phases(causes, k)], idx)
+        sims = self.ev.simulate_many([self.model_of(s) for s in _phases(causes, k)], idx)
         out = {}
         for i in idx:
             if any(x[i] is None for x in sims):
                 continue
-            mean, d0, d1 = _phase_components(sims[0][i], sims[1][i], sims[2][i])
+            mean, *parts = _phase_components([x[i] for x in sims])
             pred = mean + self._measurement_terms(causes, i)
-            a, b = self.record_phase(i, self.recs[i].y - (pred - np.mean(pred)), d0, d1)
-            out[i] = math.hypot(a, b)
+            coef = self.record_phase(i, self.recs[i].y - (pred - np.mean(pred)), parts)
+            out[i] = math.hypot(coef[0], coef[1])
         return out
 
     def residuals(self, causes: Sequence[Cause], idx: Sequence[int]) -> dict[int, np.ndarray | None]:
@@ -201,20 +202,30 @@ class Problem:
         return fitness(self.residuals(causes, self.held_idx if heldout else self.train_idx), blocks)
 
 
-def _three_phases(causes: Sequence[Cause], k: int) -> list[list[Cause]]:
-    """The causes with cause k at phases 0, 2 pi/3 and 4 pi/3: the response as a function of that
-    phase, m + c cos phi + s sin phi to first order in its amplitude and exactly in the part that
-    does not depend on the phase (the mean m holds the cause's even, second-order effect)."""
+#: phases at which a cause whose phase is a nuisance of each record is simulated: five resolve the
+#: response's mean and its first two harmonics in that phase (the second: the cause's sidebands
+#: of second order, which turn twice as fast as the phase)
+PHASES = 5
+
+
+def _phases(causes: Sequence[Cause], k: int) -> list[list[Cause]]:
+    """The causes with cause k at PHASES equally spaced phases."""
     c = causes[k]
     ph = c.spec.harmonic[1]  # type: ignore[index]
-    return [[x if j != k else c.copy({**c.params, ph: p}) for j, x in enumerate(causes)]
-            for p in (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)]
+    return [[x if j != k else c.copy({**c.params, ph: 2.0 * math.pi * n / PHASES}) for j, x in enumerate(causes)]
+            for n in range(PHASES)]
 
 
-def _phase_components(s0: np.ndarray, s1: np.ndarray, s2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(m, c, s) of the response m + c cos phi + s sin phi from its values at 0, 2 pi/3, 4 pi/3."""
-    m = (s0 + s1 + s2) / 3.0
-    return m, (2.0 / 3.0) * (s0 - 0.5 * (s1 + s2)), (s1 - s2) / math.sqrt(3.0)
+def _phase_components(values: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """[m, c1, s1, c2, s2] of the response m + c1 cos phi + s1 sin phi + c2 cos 2 phi + s2 sin 2 phi
+    from its values at PHASES equally spaced phases (a discrete Fourier series in the phase)."""
+    n = len(values)
+    phi = 2.0 * math.pi * np.arange(n) / n
+    out = [sum(values) / n]
+    for h in (1, 2):
+        out.append(sum(v * math.cos(h * p) for v, p in zip(values, phi)) * 2.0 / n)
+        out.append(sum(v * math.sin(h * p) for v, p in zip(values, phi)) * 2.0 / n)
+    return out
 
 
 def _per_record(c: Cause) -> bool:

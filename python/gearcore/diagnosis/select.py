@@ -43,7 +43,6 @@ NUISANCE_LEVEL = 2.0
 MAX_CAUSES = 3
 SCREEN_RECORDS = 2         # starts are screened on this many training records
 FIT_CANDIDATES = 3         # this many candidates are fitted fully per step
-MIN_SCREEN_GAIN = 0.02     # a candidate whose screening removes < 2 % of the chi2 is not fitted
 LOW_BAND_ORDERS = 6        # a low-band refit needs this many orders of the effect's shaft in its band (a window 3 mesh periods wide: 0.3 cycles across it, 6.1 of 61)
 COARSE_MIN_RECORDS = 8     # fits iterate on every other training record from this many on
 FIT_FRACTION = 0.3         # nor one (model-side) removing < 30 % of what the best candidate removes
@@ -231,7 +230,7 @@ class _Run:
     def line_candidate(self, chosen: Sequence[Cause]) -> tuple[float, Cause] | None:
         """The best screened start of any harmonic effect at the remaining line (line_starts), to be
         fitted beside the step's candidates (``chosen``) when it is not among them and removes at
-        least MIN_SCREEN_GAIN of the screening chi2. That line is off the mesh harmonics, where no
+        more of the screening chi2 than the rule's threshold. That line is off the mesh harmonics, where no
         calibration acts: candidates that screen better on the mesh-periodic mismatch (a contact
         exponent fitted back to its nominal, a shaft mode at its range's end) are often refused, and
         the start that reads the line (a ripple above the band, from its sidebands) must not wait
@@ -240,7 +239,7 @@ class _Run:
             if not any(k in c.params and abs(float(c.params[k]) - v) <= 1e-9 * max(abs(v), 1.0)
                        for k, v in self.line_values.get(c.name, [])):
                 continue
-            if self.screen_chi0 - chi < MIN_SCREEN_GAIN * self.screen_chi0 or any(c is x for x in chosen):
+            if self.screen_chi0 - chi <= threshold(0, self.tried + 1) or any(c is x for x in chosen):
                 return None
             return chi, c
         return None
@@ -277,8 +276,8 @@ class _Run:
         todo: list[Cause] = []
         for chi_screen, cand in ranked[:FIT_CANDIDATES]:
             removed = self.screen_chi0 - chi_screen
-            if removed < MIN_SCREEN_GAIN * self.screen_chi0:
-                break  # predicted to remove too little to ever pass the held-out test: no fit
+            if removed <= threshold(0, self.tried + 1):
+                break  # predicted to remove too little to ever pass the rule: no fit
             if todo and cand.spec.side == "model" and removed < FIT_FRACTION * (self.screen_chi0 - chi_now):
                 continue  # removes much less than the best candidate: not worth a fit
             todo.append(cand)
@@ -338,7 +337,7 @@ class _Run:
     def threshold(self, c: Cause) -> float:
         """The rule's threshold for cause ``c`` (:func:`threshold`): its per-record nuisance
         parameters fitted on the held-out blocks counted, Bonferroni over the candidates tried."""
-        return threshold(2 * len(self.p.held_blocks) if _per_record(c) else 0, self.tried)
+        return threshold(4 * len(self.p.held_blocks) if _per_record(c) else 0, self.tried)
 
     def call_indistinguishable(self, named: Cause, other: Cause) -> None:
         """``other`` fits the data as well as ``named``: listed, with the measurement that would
