@@ -284,7 +284,13 @@ class _Run:
         line = self.line_candidate(todo)
         if line is not None:
             todo.append(line[1])
-        for cand in todo:
+        # the next ranked candidates that could pass the rule: each takes the place of one refused
+        # by its effect's gates (a stand-in gives way, it does not end the step)
+        spare = [cand for chi_screen, cand in ranked[FIT_CANDIDATES:]
+                 if self.screen_chi0 - chi_screen > threshold(0, self.tried + 1) and all(cand is not x for x in todo)]
+        queue = list(todo)
+        while queue:
+            cand = queue.pop(0)
             self.stage(f"fitting {cand.name}")
             reach = give_up if _is_calibration(cand.spec) else min(give_up, race * share)  # (a pair may need a calibration's fit)
             c = None
@@ -311,6 +317,8 @@ class _Run:
                 # a refused fit of the kind the gate judges (a shaft mode below every mesh line) gives
                 # way to the effect's next best fit, from another start
             if c is None:
+                if spare:
+                    queue.append(spare.pop(0))
                 continue
             c.heldout_gain, c.fit_gain = gain_of(held, held_before), gain_of(train, train_before)
             fits.append((held, train, c))
