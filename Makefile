@@ -62,10 +62,13 @@ bench: install .stamps/deps
 	$(PY) bench/run_bench.py --bench-binary build/bench/gearcore_bench --out bench/results.md
 
 # The documentation site (Sphinx + MyST, API reference, executed example gallery) into build/docs/html;
-# warnings are errors. Installs the `docs` extra into the .venv when Sphinx is missing.
+# warnings are errors. Installs the `docs` extra's packages into the .venv when Sphinx is missing
+# (without building the package again).
 DOCS_OUT ?= build/docs
 docs: install
-	@$(PY) -c "import sphinx, myst_parser, sphinx_gallery" 2>/dev/null || $(PY) -m pip install -q ".[docs]"
+	@$(PY) -c "import sphinx, myst_parser, sphinx_gallery" 2>/dev/null || $(PY) -c "import subprocess, sys, tomllib; \
+	  deps = tomllib.load(open('pyproject.toml', 'rb'))['project']['optional-dependencies']['docs']; \
+	  subprocess.check_call([sys.executable, '-m', 'pip', 'install', '-q', *deps])"
 	rm -rf docs/auto_examples docs/api/generated docs/sg_execution_times.rst $(DOCS_OUT)
 	MPLBACKEND=agg $(PY) -m sphinx -b html -W --keep-going -q -d $(DOCS_OUT)/doctrees docs $(DOCS_OUT)/html
 

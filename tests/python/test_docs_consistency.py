@@ -165,6 +165,13 @@ def test_the_suite_figures_quoted_are_the_result_files():
             quoted.append((page.name, "forms", [int(g) for g in m.groups() if g]))
         for m in re.finditer(r"median of ([\d.]+) simulations per point", text):
             assert float(m.group(1)) == default["median_per_point"], (page.name, m.group(0), default)
+        for m in re.finditer(r"a median of\s+([\d.]+) s, at most ([\d.]+) s", text):
+            summary = (REPO / "bench" / "diagnosis_results.md").read_text(encoding="utf-8")
+            assert f"median {m.group(1)}, max {m.group(2)}." in summary, (page.name, m.group(0))
+        for m in re.finditer(r"(\d+) of (\d+) null sets diagnosed `none`", text):
+            null = (REPO / "bench" / "diagnosis_null_results.md").read_text(encoding="utf-8")
+            found = [tuple(map(int, g)) for g in re.findall(r"Verdict `none`: (\d+) of (\d+)", null)]
+            assert (int(m.group(1)), int(m.group(2))) == tuple(map(sum, zip(*found))), (page.name, m.group(0), found)
     assert quoted, "no suite figure found in README.md or docs/ (the patterns above no longer match)"
     for name, which, numbers in quoted:
         figures = default if which == "default" else forms
