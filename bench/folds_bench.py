@@ -206,7 +206,7 @@ def main() -> int:
     rows = compare(raw, ds)
     rows["load_average_at_start"], rows["load_average_at_end"] = load_start, os.getloadavg()
     if (out / "folds.log").exists():
-        text = (out / "folds.log").read_text()
+        text = (out / "folds.log").read_text().split("\tCommand being timed")[0]  # without /usr/bin/time -v's report
         rows["map_summary"] = text
         import re
 

@@ -67,8 +67,8 @@ def _summary(ds: Any, out: Path, wall_s: float, cpu_s: float) -> None:
         sel = ds["jump_direction"].values == d
         if np.any(sel):
             text = ", ".join(f"{r:.1f}" for r in ds["jump_rpm"].values[sel])
-            print(f"  {d} sweep jumps ({ds.attrs['check_step_rpm']:g} rpm steps) at {sorted(set(ds['jump_torque'].values[sel]))} N*m: "
-                  f"{text} rpm")
+            loads = ", ".join(f"{t:g}" for t in sorted(set(ds["jump_torque"].values[sel].tolist())))
+            print(f"  {d} sweep jumps ({ds.attrs['check_step_rpm']:g} rpm steps) at [{loads}] N*m: {text} rpm")
     if ds.attrs["failures"]:
         print(f"  seeds not followed: {ds.attrs['failures']}")
     print(f"  wrote {out / 'folds.csv'}, folds.nc, folds.png in {wall_s:.0f} s wall, {cpu_s:.0f} s CPU")
