@@ -116,7 +116,8 @@ def test_swept_resonance_matches_the_linear_reference(direction):
 
 def test_slow_ramp_reproduces_the_steady_points():
     """A slow ramp of the preset (800 -> 830 rpm in 1.5 s, 5000 N m): its DTE order tracks agree
-    with steady simulate at the window speeds (mesh order 1 and shaft order 1 within 1 %)."""
+    with steady simulate at the window speeds (mesh order 1 and shaft order 1 within 0.1 %; they
+    agree to 1e-4)."""
     model = gearcore.load_model("chen2014")
     run = simulate_runup(model, SpeedRamp.linear(800.0, 830.0, 1.5), 5000.0)
     z1 = run.teeth[0]
@@ -127,7 +128,7 @@ def test_slow_ramp_reproduces_the_steady_points():
         expected = steady.order_amplitudes([1.0, float(z1)])
         rel = np.abs(tracks.amplitude[i] / expected - 1)
         print(f"{rpm:.2f} rpm: ramp {tracks.amplitude[i]}, steady {expected}, rel {rel}")
-        assert np.all(rel < 0.01)
+        assert np.all(rel < 1e-3)
 
 
 def test_order_tracks_of_a_known_chirp():
