@@ -137,6 +137,18 @@ def order_label(order: float, z1: int) -> str:
     return f"shaft {order:g}"
 
 
+def window_df(run: Runup, tracks: OrderTracks) -> np.ndarray:
+    """The dynamic factor of each tracking window: the largest sampled |DMF| over the window's
+    time span, over the static mesh force (dimensionless; from the samples, so at 16 samples a mesh
+    period a few per cent below the continuous force's maximum)."""
+    t = np.asarray(run.t)
+    dmf = np.asarray(run.dmf)
+    half = 0.5 * tracks.window_revolutions * 60.0 / tracks.speed_rpm  # half a window, s
+    lo = np.searchsorted(t, tracks.time_s - half, side="left")
+    hi = np.maximum(np.searchsorted(t, tracks.time_s + half, side="right"), lo + 1)
+    return np.array([dmf[a:b].max() for a, b in zip(lo, hi)]) / float(run.smf)
+
+
 def to_dataset(run: Runup, tracks: OrderTracks, wf: Waterfall) -> xr.Dataset:
     """The run-up as an xarray Dataset: the record on ``time``, the tracks on (``window``,
     ``order``), the waterfall on (``window``, ``line``)."""
@@ -151,6 +163,8 @@ def to_dataset(run: Runup, tracks: OrderTracks, wf: Waterfall) -> xr.Dataset:
             "contact": ("time", np.array(run.contact), {"long_name": "0 no contact, 1 drive flank, 2 back flank"}),
             "track_speed": ("window", tracks.speed_rpm, {"units": "rpm", "long_name": "mean pinion speed of the window"}),
             "track_time": ("window", tracks.time_s, {"units": "s", "long_name": "centre time of the window"}),
+            "track_df": ("window", window_df(run, tracks),
+                         {"long_name": "largest sampled |DMF| of the window over the static mesh force"}),
             "track_amplitude": (("window", "order"), tracks.amplitude, {"units": "rad", "long_name": "DTE order amplitude"}),
             "track_phase": (("window", "order"), tracks.phase_rad,
                             {"units": "rad", "long_name": "phase: DTE ~ A sin(order theta + phase)"}),
@@ -177,11 +191,15 @@ def write_netcdf(ds: xr.Dataset, path: str | Path) -> None:
         ds.to_netcdf(str(tmp), engine="netcdf4", encoding=enc)
 
 
-def write_tracks_csv(tracks: OrderTracks, z1: int, path: str | Path) -> None:
-    """One row per window: time (s), speed (rpm), and the amplitude (rad) and phase (rad) of every
-    order; ``z1`` (pinion teeth) names the mesh orders."""
+def write_tracks_csv(tracks: OrderTracks, z1: int, path: str | Path, df: np.ndarray | None = None) -> None:
+    """One row per window: time (s), speed (rpm), the window's dynamic factor ``df``
+    (dimensionless, when given: :func:`window_df`), and the amplitude (rad) and phase (rad) of
+    every order; ``z1`` (pinion teeth) names the mesh orders."""
     cols = [tracks.time_s, tracks.speed_rpm]
     header = ["time_s", "speed_rpm"]
+    if df is not None:
+        cols.append(np.asarray(df, float))
+        header.append("df")
     for j, o in enumerate(tracks.orders):
         lab = order_label(o, z1).replace(" ", "")
         cols += [tracks.amplitude[:, j], tracks.phase_rad[:, j]]
@@ -191,5 +209,5 @@ def write_tracks_csv(tracks: OrderTracks, z1: int, path: str | Path) -> None:
         np.savetxt(tmp, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
 
 
-__all__ = ["RUNUP_OPTIONS", "Runup", "SpeedRamp", "order_label", "simulate_runup", "to_dataset",
+__all__ = ["RUNUP_OPTIONS", "Runup", "SpeedRamp", "order_label", "simulate_runup", "to_dataset", "window_df",
            "write_netcdf", "write_tracks_csv"]

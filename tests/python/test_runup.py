@@ -209,7 +209,11 @@ def test_runup_cli_writes_the_files(tmp_path, capsys):
     assert {"dte", "dmf", "speed", "contact", "track_amplitude"} <= set(ds.variables)
     assert float(ds["speed"][0]) == pytest.approx(1000.0) and float(ds["speed"][-1]) == pytest.approx(1200.0, rel=1e-3)
     header = (out / "runup.csv").read_text().splitlines()[0]
-    assert header.startswith("time_s,speed_rpm,amp_shaft1_rad")
+    assert header.startswith("time_s,speed_rpm,df,amp_shaft1_rad")
+    # the window's DF is its largest sampled force over SMF: above 1 (the force's ripple), at most the run's
+    df = ds["track_df"].values
+    run_df = float(ds.attrs["max_dmf_N"]) / float(ds.attrs["smf_N"])
+    assert np.all(df > 1.0) and run_df * 0.9 < df.max() <= run_df * (1 + 1e-12)
     ds.close()
 
 

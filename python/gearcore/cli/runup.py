@@ -9,7 +9,7 @@ from typing import Any
 from ..analysis import linear_modes_hz
 from ..model import load_model
 from ..plotting import save_png
-from ..runup import SpeedRamp, order_label, simulate_runup, to_dataset, write_netcdf, write_tracks_csv
+from ..runup import SpeedRamp, order_label, simulate_runup, to_dataset, window_df, write_netcdf, write_tracks_csv
 from ..runup_figures import campbell_figure, tracks_figure, waterfall_figure
 from ._args import output_folder, overrides, positive_int, positive_number
 
@@ -49,7 +49,7 @@ def _run(args: argparse.Namespace) -> int:
         print(f"  {order_label(o, z1):>8}: peak {tracks.amplitude[i, j]:.4e} rad at {tracks.speed_rpm[i]:.5g} rpm")
     out.mkdir(parents=True, exist_ok=True)
     write_netcdf(to_dataset(run, tracks, wf), out / "runup.nc")
-    write_tracks_csv(tracks, z1, out / "runup.csv")
+    write_tracks_csv(tracks, z1, out / "runup.csv", window_df(run, tracks))
     title = f"{model.name}, {kind} {lo:g}-{hi:g} rpm in {args.seconds:g} s, {args.torque:g} N m"
     save_png(waterfall_figure(wf, z1, "DTE waterfall: " + title), out / "waterfall.png")
     modes = linear_modes_hz(model, args.torque)
