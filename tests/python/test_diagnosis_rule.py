@@ -25,7 +25,7 @@ def test_threshold_is_the_bonferroni_chi2_quantile():
             t = threshold(extra, tried)
             assert chi2.sf(t, 1 + extra) == pytest.approx(FAMILY_ALPHA / tried, rel=1e-9)
     assert threshold(0, 30) > threshold(0, 3)          # more candidates tried: a higher bar
-    assert white_limit() == pytest.approx(-math.log(FAMILY_ALPHA / 2))
+    assert white_limit() == pytest.approx(-math.log(FAMILY_ALPHA / 3))
 
 
 def test_heldout_gain_of_a_cause_that_is_not_there_stays_below_the_threshold_at_the_stated_rate():
@@ -162,3 +162,26 @@ def test_another_codes_null_record_is_white_once_its_folded_lines_are_a_nuisance
     limit = math.log(plain.size / FAMILY_ALPHA)   # Bonferroni over the block's bins
     assert plain.max() > 10 * limit
     assert folded_out.max() < limit
+
+
+def test_noise_alone_is_called_complete_at_the_stated_rate():
+    """Three records of white noise at a known floor (2 revolutions each): whiteness (bins off the
+    shaft orders, groups, shaft orders over every record) exceeds the limit in at most about
+    FAMILY_ALPHA of 300 draws."""
+    from gearcore.diagnosis import compare as C
+    from gearcore.signal.noise import NoiseFloor
+
+    rng = np.random.default_rng(11)
+    fs, sigma = 25600.0, 2e-7
+    floor = NoiseFloor(np.array([1.0, 2e4]), np.array([sigma ** 2, sigma ** 2]), "white")
+    recs = []
+    for rpm in (700.0, 1600.0, 2500.0):
+        n = int(round(2 * 60.0 / rpm * fs))
+        t = np.arange(n) / fs
+        recs.append(C.Record("x.csv", rpm, rpm, 5000.0, t, np.zeros(n), fs, (2 * fs / n, 0.25 * fs), noise=floor))
+    blocks = [C._block(recs, i, 0, r.t.size, False) for i, r in enumerate(recs)]
+    draws, above = 300, 0
+    for _ in range(draws):
+        res = {i: sigma * rng.standard_normal(r.t.size) for i, r in enumerate(recs)}
+        above += C.whiteness(res, blocks, recs, (61, 61)) >= white_limit()
+    assert above <= draws * FAMILY_ALPHA + 3 * math.sqrt(draws * FAMILY_ALPHA)

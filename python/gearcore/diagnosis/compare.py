@@ -381,12 +381,17 @@ def _log_tail(x: np.ndarray, ln_var: np.ndarray, dof: int) -> np.ndarray:
     return logsumexp(log_q + np.log(weights)[None, :], axis=1) - 0.5 * math.log(math.pi)
 
 
-def whiteness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block]) -> float:
+def whiteness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block], recs: Sequence[Record] | None = None,
+              teeth: tuple[int, int] | None = None) -> float:
     """How far the whitened residual is from white noise at the measured floor: -ln of the
-    Bonferroni p-value of its most significant bin (a line) or group of 16 neighbouring bins (broad
-    structure), each tail allowing for the floor's own estimation error. About 0 (or below) for
-    noise; 14 is p = 1e-6 over the whole band."""
-    line, broad, n_bins, n_groups = -math.inf, -math.inf, 0, 0
+    Bonferroni p-value of the most significant of three tests, each tail allowing for the floor's
+    own estimation error: a bin off every shaft order (a line), a group of 16 neighbouring bins
+    (broad structure), and, with ``recs`` and ``teeth``, a shaft order tested jointly over every
+    record (the bins within half a bin of one pinion or gear order, summed over the blocks: a
+    synchronous line is the same line at every point, so its bins are one test, not one test per
+    record). About 0 (or below) for noise."""
+    line, broad, joint, n_bins, n_groups = -math.inf, -math.inf, -math.inf, 0, 0
+    orders: dict[tuple[str, int], list[float]] = {}
     for b in blocks:
         r = residuals.get(b.rec)
         if r is None:
@@ -395,23 +400,39 @@ def whiteness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block]) 
         if not p.size:
             continue
         v = b.floor_ln_var if b.floor_ln_var is not None else np.zeros(p.size)
-        n_bins += p.size
-        line = max(line, float(-np.min(_log_tail(p, v, 1))))
+        single = np.ones(p.size, bool)
+        if recs is not None and teeth is not None:
+            rec = recs[b.rec]
+            f1 = rec.rpm / 60.0
+            half = 0.5 * rec.fs / (b.stop - b.start) / f1   # half a bin, in pinion orders
+            for shaft, per in (("pinion", 1.0), ("gear", teeth[0] / teeth[1])):
+                o = b.freqs / (f1 * per)
+                k = np.round(o)
+                on = (k >= 1) & (np.abs(o - k) <= half / per)
+                for j in np.flatnonzero(on & single):
+                    orders.setdefault((shaft, int(k[j])), []).append(float(p[j]))
+                single &= ~on
+        if single.any():
+            n_bins += int(single.sum())
+            line = max(line, float(-np.min(_log_tail(p[single], v[single], 1))))
         m = p.size // WHITE_GROUP
         if m:
             n_groups += m
             sums = p[: WHITE_GROUP * m].reshape(m, WHITE_GROUP).sum(axis=1)
             vg = v[: WHITE_GROUP * m].reshape(m, WHITE_GROUP).mean(axis=1)
             broad = max(broad, float(-np.min(_log_tail(sums, vg, WHITE_GROUP))))
-    if not n_bins:
+    for powers in orders.values():
+        joint = max(joint, float(-_log_tail(np.array([sum(powers)]), np.zeros(1), len(powers))[0]))
+    if not n_bins and not orders:
         return 0.0
-    line -= math.log(n_bins)
+    line = line - math.log(n_bins) if n_bins else -math.inf
     broad = broad - math.log(n_groups) if n_groups else -math.inf
-    return max(line, broad)
+    joint = joint - math.log(len(orders)) if orders else -math.inf
+    return max(line, broad, joint)
 
 
 def strongest_line(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block], recs: Sequence[Record],
-                   z1: int) -> dict[str, Any] | None:
+                   z1: int, z2: int | None = None) -> dict[str, Any] | None:
     """The most significant whitened bin of a residual (what makes it not white, when it is not):
     its record, frequency, pinion order, the mesh harmonic it sits on (within 1 % of an order, or
     None), its power over the noise floor there, and -ln of its Bonferroni p-value."""
@@ -436,9 +457,14 @@ def strongest_line(residuals: dict[int, np.ndarray | None], blocks: Sequence[Blo
     harmonic = round(order / z1)
     # a bin is 1/(revolutions) orders wide: within one bin of a mesh harmonic counts as on it
     on_mesh = harmonic >= 1 and abs(order - harmonic * z1) <= max(0.01 * z1, 1.0 / recs[i].revolutions)
+    # synchronous with a shaft when within half a bin of one of its orders (z2: the gear's too)
+    half_bin = 0.5 / max((b.stop - b.start) / recs[i].fs * recs[i].rpm / 60.0, 1e-9)
+    gear_order = order * z2 / z1 if z2 else None
+    synchronous = ("pinion" if abs(order - round(order)) <= half_bin else
+                   "gear" if gear_order is not None and abs(gear_order - round(gear_order)) <= half_bin * z2 / z1 else None)
     return {"file": recs[i].file, "frequency_hz": f, "pinion_order": order,
             "mesh_harmonic": int(harmonic) if on_mesh else None, "power_over_noise": power,
-            "minus_ln_p": stat - math.log(max(n_bins, 1))}
+            "minus_ln_p": stat - math.log(max(n_bins, 1)), "synchronous": synchronous}
 
 
 class Evaluator:

@@ -71,8 +71,14 @@ def threshold(extra_dof: int, tried: int) -> float:
 
 def white_limit() -> float:
     """-ln p below which what remains is noise: whiteness is the Bonferroni -ln p of its most
-    significant bin and of its most significant group of bins (two tests)."""
-    return -math.log(FAMILY_ALPHA / 2.0)
+    significant bin off the shaft orders, group of bins and shaft order over every record (three
+    tests)."""
+    return -math.log(FAMILY_ALPHA / 3.0)
+
+
+def _teeth(model: Model) -> tuple[int, int]:
+    z1, z2 = (int(z) for z in model["gear.teeth"])
+    return z1, z2
 
 
 def _at_floor(white: float) -> bool:
@@ -455,7 +461,7 @@ class _Run:
             self.nuisance_from(causes)
             res = self.p.residuals(causes, self.p.all_idx)
             self.stage_residuals[len(causes)] = res
-            if _at_floor(whiteness(res, self.p.blocks)):
+            if _at_floor(whiteness(res, self.p.blocks, self.p.recs, _teeth(self.p.model))):
                 break
             before = causes
             new = self.step(causes)
@@ -496,7 +502,7 @@ class _Run:
         if not causes or not self.indistinguishable:
             return causes
         res = self.p.residuals(causes, self.p.all_idx)
-        if _at_floor(whiteness(res, self.p.blocks)):
+        if _at_floor(whiteness(res, self.p.blocks, self.p.recs, _teeth(self.p.model))):
             return causes
         held = self.p.score(causes, heldout=True)
         for pair in list(self.indistinguishable):
