@@ -64,11 +64,7 @@ UNIT_SUFFIXES = ("_m", "_mm", "_um", "_rad", "_deg", "_hz", "_Hz", "_s", "_ms", 
 # another part of the project, to be documented there (the test fails once one is complete)
 TO_DOCUMENT: dict[str, str] = {
     "gearcore.signal": "owned by python/gearcore/signal/, to be documented",
-    "gearcore.data": "owned by python/gearcore/data/, to be documented",
-    "gearcore.data.encoders": "owned by python/gearcore/data/, to be documented",
-    "gearcore.data.static_te": "owned by python/gearcore/data/, to be documented",
     "gearcore.diagnosis": "owned by python/gearcore/diagnosis/, to be documented",
-    "gearcore.synth": "owned by python/gearcore/synth/, to be documented",
     "gearcore.dynamics": "owned by python/gearcore/dynamics/, to be documented",
     "gearcore.dynamics.frequency_response": "owned by python/gearcore/dynamics/, to be documented",
     "gearcore.dynamics.poincare": "owned by python/gearcore/dynamics/, to be documented",

@@ -90,8 +90,13 @@ def decode_quadrature(a: ArrayLike, b: ArrayLike, threshold: float | None = None
     compared with ``threshold``). Returns counts per sample, starting at 0, forward when A leads
     B, and the illegal transitions (both channels changed between two samples: lost counts).
 
+    ``a``, ``b``: the A and B samples, one per sample instant: logic levels 0/1 (dimensionless)
+    or, with ``threshold``, analog samples in the acquisition's own unit (e.g. volts).
+    ``threshold``: the logic threshold (a sample above it reads 1), in the unit of ``a`` and
+    ``b``: volts for a voltage record, dimensionless for normalised samples; None: they are 0/1.
     Errors name the channel (``names``) and the sample; with ``where`` (a file) they read
-    "<where><location(i)>: <name> = <value>; expected ..."."""
+    "<where><location(i)>: <name> = <value>; expected ...", ``location`` mapping the index i of
+    a sample (0 for the first sample) to that location text."""
     la = _levels(a, names[0], threshold, where, location)
     lb = _levels(b, names[1], threshold, where, location)
     if la.size != lb.size:
@@ -107,7 +112,9 @@ def decode_quadrature(a: ArrayLike, b: ArrayLike, threshold: float | None = None
 
 
 def counts_to_angle(counts: ArrayLike, counts_per_rev: float) -> np.ndarray:
-    """Angle (rad) of counts: 2π·counts/counts_per_rev."""
+    """Angle (rad) of counts: 2π·counts/counts_per_rev.
+
+    ``counts``: encoder counts (counts, x4-decoded, as :func:`decode_quadrature` gives them)."""
     if not (isinstance(counts_per_rev, (int, float, np.integer, np.floating)) and math.isfinite(counts_per_rev)
             and counts_per_rev > 0):
         raise ValueError(f"counts_per_rev = {counts_per_rev!r}: expected a number of counts per revolution > 0")
@@ -130,15 +137,16 @@ class EdgeAngle:
 
     angle_rad: np.ndarray     #: angle at each requested time, rad
     error_bound_rad: float    #: first-order bound of the error due to the edge-time error, rad
-    edges: int                #: edges used
+    edges: int                #: number of edges used
 
 
 def edges_to_angle(edge_times_s: ArrayLike, t: ArrayLike, counts_per_rev: float, levels: ArrayLike | None = None,
                    time_error_s: float = 0.0, monotone: bool = False) -> EdgeAngle:
     """The elapsed-time method: the angle at edge k is levels[k]·q exactly (q = 2π/counts_per_rev;
-    ``levels`` default 1, 2, 3, … for edges of a shaft turning forward), the angle at the times
-    ``t`` is interpolated linearly between the edges (and extrapolated with the speed of the first
-    or last edge interval outside them).
+    ``levels``: the count each edge reaches, in counts, default 1, 2, 3, … for edges of a shaft
+    turning forward), the angle at the times ``t`` (s, the clock of ``edge_times_s``) is
+    interpolated linearly between the edges (and extrapolated with the speed of the first or last
+    edge interval outside them).
 
     ``time_error_s`` is the largest error of an edge time (half the timer resolution with
     :func:`ticks_to_times`, half the sample period for edges found in sampled signals); the
@@ -187,7 +195,8 @@ def edges_to_angle(edge_times_s: ArrayLike, t: ArrayLike, counts_per_rev: float,
 
 
 def edges_from_counts(t: ArrayLike, counts: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-    """Edges of a counter latched at the times ``t``: for every change of the count between two
+    """Edges of a counter latched at the times ``t`` (s) reading ``counts`` (encoder counts, one
+    per latch time; rounded to integers): for every change of the count between two
     samples, the edges it crossed (levels) spread evenly over that interval (one edge: at its
     middle). Returns (edge times s, levels). Each edge time is off by less than the latch period
     (half of it for isolated edges)."""

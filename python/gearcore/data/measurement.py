@@ -137,7 +137,7 @@ class MeasurementPoint:
         return self.sample_rate_hz / self.shaft_frequency_hz
 
     def mesh_frequency_hz(self, teeth: int) -> float:
-        """Mesh frequency z1·rpm/60, Hz."""
+        """Mesh frequency z1·rpm/60, Hz, with ``teeth`` the number of pinion teeth z1."""
         return teeth * self.shaft_frequency_hz
 
     @property
@@ -179,7 +179,7 @@ class MeasurementSet:
     points: list[MeasurementPoint]
     base_radius_m: float = math.nan  #: pinion base radius Rb1 of the model, m
     counts_per_rev: tuple[float, float] | None = None  #: (pinion, gear) of an angles set in counts
-    teeth: tuple[int, int] | None = None               #: (z1, z2) of the model
+    teeth: tuple[int, int] | None = None               #: (z1, z2) of the model: pinion and gear teeth
     warnings: list[str] = field(default_factory=list)  #: what is odd but not an error
 
     def __len__(self) -> int:
@@ -512,7 +512,7 @@ def read_measurement(path: str | Path, ratio: str = "error",
     ``"error"`` (default) raises, naming the measured ratio, the encoder whose scale is off and
     the counts_per_rev that would make the set consistent; ``"report"`` loads the set and leaves
     the finding in :attr:`MeasurementSet.ratio_checks` (``consistent`` is then False).
-    ``scale``: factors on the (pinion, gear) angles of an angles set, e.g. a ratio check's
+    ``scale``: factors (dimensionless) on the (pinion, gear) angles of an angles set, e.g. a ratio check's
     ``scale_fix``: the set as if its counts_per_rev were the check's ``counts_per_rev_fix``
     (``MeasurementSet.counts_per_rev`` then reports those).
     Raises ``ValueError`` naming the file, the line where there is one, and what was expected.

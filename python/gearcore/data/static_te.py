@@ -113,6 +113,10 @@ def eq25_amplitudes(signal: ArrayLike, sample_rate_hz: float, frequencies_hz: Ar
     Hann window, amplitude-normalised by its coherent gain, and divides the band power by the
     window's equivalent noise bandwidth (ENBW = 1.5 bins), without which eq 25 would read
     sqrt(1.5) = 1.2247 × the amplitude.
+
+    ``signal``: the record, uniformly sampled at ``sample_rate_hz``, in any unit (rad for a TE
+    record); the amplitudes are in the same unit. ``bandwidth_bins``: half-width of each band, in
+    bins (spectrum lines of Bw).
     """
     x = np.asarray(signal, dtype=float)
     n = x.size
@@ -239,6 +243,9 @@ def harmonics_from_record(t: ArrayLike, te_rad: ArrayLike, rpm: float, teeth: in
 
     ``method="auto"`` (default): eq 25 where it applies (uniform step, whole revolutions, more than
     ``bandwidth_bins`` of them), else least squares, with the reason in :attr:`TEHarmonics.note`.
+
+    ``rpm``: the pinion speed, rev/min (f1 = rpm/60 Hz); ``teeth``: the number of pinion teeth z1
+    (the mesh orders are z1, 2·z1, 3·z1); ``bandwidth_bins``: eq 25's band half-width, in bins.
     """
     _check_harmonics_arguments(method, window, rpm, teeth, bandwidth_bins)
     teeth = int(teeth)
@@ -371,6 +378,8 @@ def backlash_from_extremes(extremes_rad: ArrayLike, base_radius_m: float,
     The extremes must alternate (flank, other flank, flank, …): B_i = |extreme_{i+1} − extreme_i|
     (the paper's B_i = Angle|t_{i+1} − Angle|t_i), full backlash = mean(B_i) (rad on the pinion;
     the paper's 0.0064 rad), half backlash B = mean(B_i)·Rb1/2 in m (the paper's 0.7337e-3/2 m).
+    ``turning_indices``: where the extremes lie in the record, as sample indices (samples), kept
+    on the result (default: none known).
     """
     e = np.asarray(extremes_rad, dtype=float).ravel()
     if e.size < 2:
@@ -394,12 +403,13 @@ def backlash_from_extremes(extremes_rad: ArrayLike, base_radius_m: float,
 
 
 def turning_points(signal: ArrayLike, hysteresis: float | None = None, drop_partial: bool = True) -> np.ndarray:
-    """Indices of the reversal extremes of a rocking signal (alternating maxima and minima).
+    """Indices (samples) of the reversal extremes of a rocking signal (alternating maxima and minima).
 
-    Samples above mid + hysteresis/2 belong to an upper excursion, below mid − hysteresis/2 to a
-    lower one (mid = midpoint of the 1st and 99th percentiles; ``hysteresis`` default: half of
-    that range), samples in between to the excursion they continue. Each excursion gives its
-    extreme. ``drop_partial`` drops a first/last excursion whose extreme is the record's first/last
+    ``signal``: the record in any unit (rad for the relative angle of a side-to-side test);
+    ``hysteresis`` is in the same unit (rad for that angle). Samples above mid + hysteresis/2
+    belong to an upper excursion, below mid − hysteresis/2 to a lower one (mid = midpoint of the
+    1st and 99th percentiles; default hysteresis: half of that range), samples in between to the
+    excursion they continue. Each excursion gives its extreme. ``drop_partial`` drops a first/last excursion whose extreme is the record's first/last
     sample (the record started or ended mid-swing, before reaching a flank).
     """
     x = np.asarray(signal, dtype=float)

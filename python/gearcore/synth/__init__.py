@@ -81,7 +81,11 @@ def synth(model: Model, rpm: Sequence[float], torque: Sequence[float], effect: s
     are, at the angle the drifting rig stands at. ``point_laws``: numbers of the truth that follow
     the operating point (OperatingPointLaw: an oil film's damping, a drive's ripple amplitude as
     rpm^a), which the fitted model, one value for every point, cannot have. Returns the points and
-    the true model. Deterministic for a seed."""
+    the true model. Deterministic for a seed.
+
+    ``rpm``: the nominal pinion speeds (the manifest's), rev/min; ``torque``: the pinion torques,
+    N m (every speed at every torque); ``truth_rtol``: the relative tolerance of the truth's
+    solve, dimensionless (its absolute tolerance is truth_rtol·1e-2)."""
     sensor.validate()
     if revolutions < 1:
         raise ValueError(f"revolutions: expected an integer >= 1, got {revolutions!r}")

@@ -36,11 +36,11 @@ class SensorChain:
     coloured_band_hz: tuple[float, float] = (100.0, 1000.0)  #: band of the "band" noise, Hz
     line_count: int | None = None        #: DTE channel quantised in steps of 2 pi / line_count rad
     counts_per_rev: tuple[int, int] | None = None  #: pinion and gear encoder counts per revolution
-    speed_error: float = 0.0             #: the rig runs at rpm (1 + speed_error) but reports rpm
-    speed_drift: float = 0.0             #: relative speed change from the record's start to its end
+    speed_error: float = 0.0             #: the rig runs at rpm (1 + speed_error) but reports rpm; dimensionless
+    speed_drift: float = 0.0             #: relative speed change from the record's start to its end, dimensionless
     start_time_s: float = 0.0            #: time of the first sample after the once-per-rev marker, s
     dc_offset_rad: float | None = None   #: None: drawn uniformly in +-1e-3 rad per point
-    anti_alias_fraction: float = 0.4     #: low-pass corner as a fraction of fs
+    anti_alias_fraction: float = 0.4     #: low-pass corner as a fraction of fs, dimensionless
     anti_alias: str = "zero_phase"       #: "zero_phase", "causal" (analog Butterworth) or "none"
     anti_alias_order: int = 8            #: Butterworth order of the anti-alias filter
 
@@ -128,8 +128,10 @@ def sense(t_fine: np.ndarray, dte_fine: np.ndarray, periodic: bool, sensor: Sens
           measurement: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The sensor chain on one fine record of the true DTE (rad, uniformly sampled, starting at
     the marker; ``periodic``: it repeats with its own length). Returns (t column, measured dte,
-    noiseless band-limited dte at the same instants). ``rpm`` (the true pinion speed) and
-    ``gear_ratio`` z2/z1 are needed only for ``counts_per_rev``. ``measurement``: (pinion angle, rad)
+    noiseless band-limited dte at the same instants). ``t_fine``: the fine record's times, s from
+    the marker; ``dte_fine``: its DTE, rad. ``rpm`` (the true pinion speed, rev/min) is needed for
+    ``counts_per_rev`` and ``measurement``; ``gear_ratio`` z2/z1 (dimensionless) only for
+    ``counts_per_rev``. ``measurement``: (pinion angle, rad)
     -> an error of the encoders in rad of DTE (it is in the measurement, and in the noiseless record)."""
     filt = _anti_alias(sensor, t_fine, dte_fine, periodic)
     t = sensor.sample_times(duration_s)

@@ -185,7 +185,8 @@ def truth_model(model: Model, causes: Sequence[Cause], keys: Mapping[str, Any] |
 def truth_at(truth: Model, causes: Sequence[Cause], rpm: float, torque: float,
              laws: Sequence[OperatingPointLaw] = ()) -> Model:
     """The true model at one operating point: ``truth`` with the causes' per-point keys, and those of
-    ``laws`` (numbers of the truth that follow the operating point, whatever cause set them)."""
+    ``laws`` (numbers of the truth that follow the operating point, whatever cause set them).
+    ``rpm``: the pinion speed, rev/min; ``torque``: the pinion torque, N m."""
     keys: dict[str, Any] = {}
     for c in causes:
         if c.point_keys is not None:
@@ -207,7 +208,8 @@ def hysteretic_shaft_damping(loss_factor: float) -> Callable[[Model, float, floa
     viscous equivalent c = η ks / ω depends on the frequency ω of the twist; each record twists the
     shaft mostly at its mesh frequency fm, so the truth takes there the damping ratio
     ζ = (η / 2) f_s / fm (f_s the shaft's open frequency; ζ = η/2 where fm = f_s). The fitted model
-    has one viscous ζ for every point: the mode's width differs from record to record."""
+    has one viscous ζ for every point: the mode's width differs from record to record.
+    ``loss_factor``: η, dimensionless, in (0, 2]."""
     if not (0 < loss_factor <= 2 and math.isfinite(loss_factor)):
         raise ValueError(f"hysteretic_shaft_damping: loss_factor expected in (0, 2], got {loss_factor!r}")
 
@@ -241,8 +243,8 @@ class OperatingPointLaw:
 
     key: str
     reference_rpm: float
-    speed_exponent: float = 0.0
-    torque_exponent: float = 0.0
+    speed_exponent: float = 0.0   #: exponent a of (rpm / reference_rpm), dimensionless
+    torque_exponent: float = 0.0  #: exponent b of (torque / reference_torque_Nm), dimensionless
     reference_torque_Nm: float = 5000.0
 
     def __post_init__(self) -> None:
@@ -256,7 +258,8 @@ class OperatingPointLaw:
                 raise ValueError(f"OperatingPointLaw: {name} expected a finite number, got {v!r}")
 
     def factor(self, rpm: float, torque_Nm: float) -> float:
-        """The law's factor on the truth's value at one operating point."""
+        """The law's factor (dimensionless) on the truth's value at one operating point: ``rpm`` the
+        pinion speed, rev/min, ``torque_Nm`` the pinion torque."""
         if (rpm <= 0 and self.speed_exponent < 0) or (torque_Nm <= 0 and self.torque_exponent < 0):
             raise ValueError(f"point law on {self.key}: a negative exponent at {rpm:g} rpm / {torque_Nm:g} N m "
                              f"(the law has no value at zero)")
