@@ -786,6 +786,7 @@ class _MaskedBlock:
     def __init__(self, block: Any, keep: np.ndarray):
         self.b, self.keep = block, keep
         self.rec, self.freqs, self.bins = block.rec, block.freqs[keep], block.bins[keep]
+        self.start, self.stop = block.start, block.stop
         self.floor_ln_var = block.floor_ln_var[keep] if block.floor_ln_var is not None else None
 
     def whitened(self, r: np.ndarray) -> np.ndarray:
