@@ -277,9 +277,9 @@ def compare_runs(before: Path, after: Path) -> str:
 
 def sensitivity_bound(base: Path, exact: Path) -> str:
     """What forward sensitivities could save at most, from two --suite --jsonl runs of the same cases:
-    ``base`` the diagnosis as it is, ``exact`` the same with GC_EXACT_JACOBIAN=1
-    (bench/experiments/session8_exact_jacobian.patch: a fresh finite-difference Jacobian at every
-    accepted LM point, no Broyden update, no reuse). A sensitivity run gives the residuals and their
+    ``base`` the diagnosis as it is, ``exact`` the same with GC_EXACT_JACOBIAN=1 (an experiment
+    kept in git history, not in the tree: a fresh finite-difference Jacobian at every accepted LM
+    point, no Broyden update, no reuse). A sensitivity run gives the residuals and their
     exact Jacobian in one simulation, so the exact run's simulations less its FD Jacobians' are what
     an LM fit on sensitivities would need; the CPU of each such run grows with its parameters."""
     rows, ks = _paired_rows({"base": base, "exact": exact})

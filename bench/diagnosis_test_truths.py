@@ -1,4 +1,4 @@
-"""The figures of the README's "Session 10 … truths of another form": each CI test's truth of
+"""The diagnosis CI tests' truths of another form: each CI test's truth of
 another form diagnosed as its test does, one row per truth (the verdict, the causes, `complete`, the
 level left, the lines refused, the simulations). The CI tests assert bounds on these; this prints
 the numbers themselves.
@@ -95,7 +95,7 @@ TRUTHS: dict[str, tuple[str, Callable[[Path], tuple[Path, dict[str, Any]]]]] = {
         truth_causes=[Cause("torque_ripple", {"frequency_hz": 8090.0, "amplitude": 0.05, "phase": 0.4},
                             point_keys=_law("effects.torque_ripple.amplitude", 0.2, 1500.0))]),
         {"effects": ["torque_ripple", "runout"], "workers": 2})),
-    "second_015": ("(the same at rpm^0.15, the test's truth in session 10: README)", _second(0.15)),
+    "second_015": ("(the same at rpm^0.15, an earlier truth of that test)", _second(0.15)),
     "second_030": ("test_diagnosis_select.py::test_second_cause_found_from_the_remaining_line", _second(0.3)),
     "stiffness_005": ("test_diagnosis_calibrations.py::test_stiffness_25_percent_high_…", _stiffness(0.05)),
     "stiffness_010": ("(the same at ramps of 0.1: README)", _stiffness(0.1)),
