@@ -63,7 +63,6 @@ UNIT_SUFFIXES = ("_m", "_mm", "_um", "_rad", "_deg", "_hz", "_Hz", "_s", "_ms", 
 # module -> owner: modules whose numeric parameters do not all state a unit yet; each is owned by
 # another part of the project, to be documented there (the test fails once one is complete)
 TO_DOCUMENT: dict[str, str] = {
-    "gearcore.signal": "owned by python/gearcore/signal/, to be documented",
     "gearcore.diagnosis": "owned by python/gearcore/diagnosis/, to be documented",
     "gearcore.dynamics": "owned by python/gearcore/dynamics/, to be documented",
     "gearcore.dynamics.frequency_response": "owned by python/gearcore/dynamics/, to be documented",

@@ -54,6 +54,9 @@ def resample_to_angle(t: ArrayLike, signal: ArrayLike, rpm: float | None, sample
                       revolutions: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Resample a time record onto a uniform pinion-angle grid over the whole revolutions available.
 
+    ``t``: the sample times, s; ``signal``: the samples, in any unit (rad for a DTE; the
+    resampled values keep it); ``rpm``: the constant pinion speed, rev/min; ``samples_per_rev``:
+    the number of grid points per revolution.
     The pinion angle is θ(t) = 2π·(rpm/60)·t (the once-per-rev marker is t = 0), or, with
     ``speed_profile(t)`` returning the pinion speed in rpm, θ(t) = ∫_0^t 2π·speed/60 dt, or the
     measured pinion angle ``angle_rad`` at the samples (rad, zero = the marker, increasing; e.g.
@@ -129,7 +132,8 @@ class SynchronousAverage:
         return 2.0 * self.scatter_rms / math.sqrt(self.revolutions * self.samples_per_rev)
 
     def order_spectrum(self, max_order: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """(integer orders, single-sided amplitudes) of the averaged revolution."""
+        """(integer orders, single-sided amplitudes) of the averaged revolution, up to
+        ``max_order`` (pinion orders; None: all)."""
         return _order_spectrum(self.average, 1, max_order)
 
 
@@ -147,7 +151,10 @@ def synchronous_average(t: ArrayLike, signal: ArrayLike, rpm: float | None, samp
                         speed_profile: Callable[[np.ndarray], ArrayLike] | None = None, *,
                         angle_rad: ArrayLike | None = None) -> SynchronousAverage:
     """Time-synchronous average of a record over its whole revolutions (see :func:`resample_to_angle`;
-    ``angle_rad``: the measured pinion angle to track on).
+    ``angle_rad``: the measured pinion angle to track on). ``t``: the sample times, s;
+    ``signal``: the samples, in any unit (rad for a DTE; the average keeps it); ``rpm``: the
+    constant pinion speed, rev/min; ``speed_profile``: a function of t (s) returning the pinion
+    speed in rpm, instead of ``rpm``.
 
     The averaged revolution starts at the marker (angle 0). With one revolution only, the scatter
     is undefined (NaN).
@@ -172,22 +179,25 @@ class NonsynchronousResidual:
 
     angle_rad: np.ndarray   #: absolute pinion angle of each sample, rad
     residual: np.ndarray    #: in the signal's unit
-    rms: float              #: RMS of the residual
+    rms: float              #: RMS of the residual, in the signal's unit (rad for a DTE)
 
 
 def nonsynchronous_residual(t: ArrayLike, signal: ArrayLike, rpm: float | None, samples_per_rev: int,
                             speed_profile: Callable[[np.ndarray], ArrayLike] | None = None, *,
                             angle_rad: ArrayLike | None = None) -> NonsynchronousResidual:
     """Non-synchronous content: resampled signal minus its synchronous average (over the whole
-    revolutions of :func:`resample_to_angle`). Its RMS equals scatter_rms·sqrt((R−1)/R)."""
+    revolutions of :func:`resample_to_angle`). Its RMS equals scatter_rms·sqrt((R−1)/R).
+    ``t``: the sample times, s; ``rpm``: the constant pinion speed, rev/min; ``speed_profile``: a
+    function of t (s) returning the pinion speed in rpm, instead of ``rpm``."""
     grid, rows, _ = _revolution_matrix(t, signal, rpm, samples_per_rev, speed_profile, angle_rad)
     res = (rows - rows.mean(axis=0)).ravel()
     return NonsynchronousResidual(angle_rad=grid, residual=res, rms=float(np.sqrt(np.mean(res**2))))
 
 
 def default_samples_per_rev(sample_rate_hz: float, rpm: float) -> int:
-    """The record's own sample density per revolution: rounded when it is an integer (to 1e-6),
-    else rounded up; at least 2."""
+    """The record's own sample density per revolution, ``sample_rate_hz`` / (``rpm``/60) with
+    ``rpm`` the pinion speed in rev/min: rounded when it is an integer (to 1e-6), else rounded
+    up; at least 2."""
     s = sample_rate_hz / (rpm / 60.0)
     r = round(s)
     return max(2, int(r) if abs(s - r) <= 1e-6 * s else math.ceil(s))
@@ -195,7 +205,8 @@ def default_samples_per_rev(sample_rate_hz: float, rpm: float) -> int:
 
 def pair_revolutions(teeth: tuple[int, int]) -> int:
     """Pinion revolutions after which the pair is back in the same relative position:
-    z2/gcd(z1, z2). Over a multiple of it every gear order falls on a line of the spectrum."""
+    z2/gcd(z1, z2), for ``teeth`` = (z1, z2), the pinion's and the gear's number of teeth. Over a
+    multiple of it every gear order falls on a line of the spectrum."""
     z1, z2 = (int(z) for z in teeth)
     return z2 // math.gcd(z1, z2)
 
@@ -203,7 +214,8 @@ def pair_revolutions(teeth: tuple[int, int]) -> int:
 def gear_orders(teeth: tuple[int, int], max_order: float) -> np.ndarray:
     """Pinion orders k·z1/z2 (k = 1, 2, …) up to ``max_order`` at which the gear's shaft orders
     fall, without those that are also pinion orders (integers): the lines to mark as the gear's
-    in a spectrum in pinion orders (order 0.5 = the gear's once-per-rev for z 15/30)."""
+    in a spectrum in pinion orders (order 0.5 = the gear's once-per-rev for z 15/30). ``teeth`` =
+    (z1, z2): the pinion's and the gear's number of teeth; ``max_order`` in pinion orders."""
     z1, z2 = (int(z) for z in teeth)
     k = np.arange(1, int(math.floor(max_order * z2 / z1 + 1e-9)) + 1)
     orders = k * z1 / z2
@@ -224,7 +236,8 @@ class OrderSpectrum:
         return float(self.amplitude_rad[int(np.argmin(np.abs(self.orders - order)))])
 
     def table(self, count: int = 8, teeth: tuple[int, int] | None = None) -> str:
-        """The ``count`` largest lines (order 0 excluded) as text, gear orders marked."""
+        """The ``count`` largest lines (order 0 excluded) as text, gear orders marked; ``teeth``
+        = (z1, z2), the pinion's and the gear's number of teeth, names the mesh and gear orders."""
         idx = np.argsort(self.amplitude_rad[1:])[::-1][:count] + 1
         rows = [f"  {'order':>8} {'amplitude_rad':>14}  shaft"]
         for i in sorted(idx, key=lambda j: self.orders[j]):
@@ -241,7 +254,8 @@ class OrderSpectrum:
 def order_spectrum_of(point: Any, max_order: float | None = None, samples_per_rev: int | None = None,
                       speed_profile: Callable[[np.ndarray], ArrayLike] | None = None, *,
                       revolutions: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(shaft orders, single-sided amplitudes in rad) of a point's DTE over its whole revolutions.
+    """(shaft orders, single-sided amplitudes in rad) of a point's DTE over its whole revolutions,
+    up to ``max_order`` (pinion orders; None: all).
 
     ``point`` is a :class:`MeasurementPoint` (or anything with ``t``, ``dte``, ``rpm``). The record
     is resampled to the angle domain (``samples_per_rev`` default: the record's own density, see
@@ -265,7 +279,9 @@ def dte_order_spectrum(point: Any, teeth: tuple[int, int], max_order: float | No
                        samples_per_rev: int | None = None) -> OrderSpectrum:
     """The DTE order spectrum of a point in pinion orders with the gear's orders marked, over the
     largest whole number of pair periods (:func:`pair_revolutions`) the record holds — so that
-    every gear order sits on a line — or over all its whole revolutions when it holds none."""
+    every gear order sits on a line — or over all its whole revolutions when it holds none.
+    ``teeth`` = (z1, z2): the pinion's and the gear's number of teeth; ``max_order``: the highest
+    line kept, in pinion orders (None: all); ``samples_per_rev`` as in :func:`order_spectrum_of`."""
     t = np.asarray(point.t, dtype=float)
     measured = getattr(point, "pinion_angle_rad", None)
     theta = measured if measured is not None else 2 * np.pi * float(point.rpm) / 60.0 * t

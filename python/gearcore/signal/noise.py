@@ -50,7 +50,8 @@ class NoiseFloor:
         return np.interp(np.log(f), np.log(self.freqs_hz), self.ln_var)
 
     def band_rms(self, f_bins_hz: np.ndarray, n_samples: int) -> float:
-        """RMS (rad) of the noise band-limited to the rfft bins ``f_bins_hz`` of an n-sample record."""
+        """RMS (rad) of the noise band-limited to the rfft bins ``f_bins_hz`` of a record of
+        ``n_samples`` samples (the number of samples the rfft was taken over)."""
         return math.sqrt(float(np.sum(self.at(f_bins_hz))) * 2.0 / n_samples)
 
 

@@ -11,7 +11,8 @@ def order_amplitudes(signal: ArrayLike, revolutions: float, orders: ArrayLike) -
 
     ``signal`` is uniformly sampled over exactly ``revolutions`` pinion revolutions (endpoint
     excluded). Each amplitude is the projection on exp(-i 2 pi k theta): exact for integer
-    multiples of 1/revolutions, the DFT bins; order 0 gives the mean.
+    multiples of 1/revolutions, the DFT bins; order 0 gives the mean. ``orders``: the k, in
+    pinion orders (cycles per revolution of the shaft ``revolutions`` counts).
     """
     x = np.asarray(signal, dtype=float)
     k = np.atleast_1d(np.asarray(orders, dtype=float))
@@ -31,7 +32,11 @@ def order_amplitudes(signal: ArrayLike, revolutions: float, orders: ArrayLike) -
 
 
 def order_phases(signal: ArrayLike, revolutions: float, orders: ArrayLike) -> np.ndarray:
-    """Phases (rad) of the sine components: signal ~ A sin(k theta + phase) at each order."""
+    """Phases (rad) of the sine components: signal ~ A sin(k theta + phase) at each order.
+
+    ``signal`` is uniformly sampled over exactly ``revolutions`` pinion revolutions (endpoint
+    excluded); ``orders``: the k, in pinion orders (cycles per revolution).
+    """
     x = np.asarray(signal, dtype=float)
     k = np.atleast_1d(np.asarray(orders, dtype=float))
     n = x.size
@@ -42,7 +47,12 @@ def order_phases(signal: ArrayLike, revolutions: float, orders: ArrayLike) -> np
 
 
 def order_spectrum(signal: ArrayLike, revolutions: int, max_order: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(orders, single-sided amplitudes) on the FFT grid of resolution 1/revolutions orders."""
+    """(orders, single-sided amplitudes) on the FFT grid of resolution 1/revolutions orders.
+
+    ``signal``: samples uniform in angle over exactly ``revolutions`` whole revolutions (endpoint
+    excluded), in any unit (rad for a DTE; the amplitudes come out in it); ``max_order``: the
+    highest line kept, in orders of that shaft (None: all).
+    """
     x = np.asarray(signal, dtype=float)
     n = x.size
     spec = np.fft.rfft(x) / n
@@ -69,7 +79,8 @@ def order_coefficients(signal: ArrayLike, angle_rad: ArrayLike, orders: ArrayLik
 
 def fractional_shift(x: ArrayLike, delay_samples: float, taps: int = 64) -> tuple[np.ndarray, slice]:
     """x(n + delay) by a Kaiser-windowed sinc interpolator (exact to ~1e-6 below 0.4 of the sample
-    rate). Returns the shifted samples and the slice of n where the filter had full support (the
+    rate). ``delay_samples``: the delay, in samples (fractional allowed); ``taps``: the number of
+    filter coefficients. Returns the shifted samples and the slice of n where the filter had full support (the
     other samples are zero)."""
     x = np.asarray(x, dtype=float)
     whole = int(np.floor(delay_samples))

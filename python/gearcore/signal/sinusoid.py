@@ -11,7 +11,8 @@ from scipy.optimize import minimize_scalar
 
 def line_fit(t: np.ndarray, x: np.ndarray, freqs_hz: Sequence[float]) -> tuple[np.ndarray, float]:
     """Least-squares fit of sum_k (a_k cos 2πf_k t + b_k sin 2πf_k t) + c: (complex a_k − i b_k per
-    line, residual sum of squares)."""
+    line, residual sum of squares). ``t``: the sample times, s; ``x``: the samples, in any unit
+    (rad for a DTE; the coefficients come out in it)."""
     cols = [np.ones_like(t)]
     for f in freqs_hz:
         w = 2 * np.pi * f * t
@@ -24,7 +25,8 @@ def line_fit(t: np.ndarray, x: np.ndarray, freqs_hz: Sequence[float]) -> tuple[n
 
 def strongest_frequency(x: np.ndarray, fs: float, f_lo: float, f_hi: float) -> tuple[float, float]:
     """(frequency Hz, amplitude) of the strongest sinusoid between f_lo and f_hi: the zero-padded
-    periodogram's peak refined by least squares on the frequency."""
+    periodogram's peak refined by least squares on the frequency. ``x``: uniformly spaced samples,
+    in any unit (rad for a DTE; the amplitude comes out in it); ``fs``: their sample rate, Hz."""
     n = x.size
     pad = 16 * n
     P = np.abs(np.fft.rfft((x - x.mean()) * np.hanning(n), n=pad))
@@ -43,7 +45,10 @@ def strongest_frequency(x: np.ndarray, fs: float, f_lo: float, f_hi: float) -> t
 
 def fundamental(t: np.ndarray, x: np.ndarray, f0: float, orders: Sequence[float], rel_range: float = 0.02) -> float:
     """The fundamental f (Hz) near f0 whose harmonics ``orders`` · f best fit x by least squares:
-    a coarse scan fine enough for the highest order, then a bounded refinement."""
+    a coarse scan fine enough for the highest order, then a bounded refinement. ``t``: the sample
+    times, s; ``x``: the samples, in any unit; ``f0``: the first guess, Hz; ``orders``: the
+    harmonic numbers (multiples of f, dimensionless); ``rel_range``: the half-width of the scan
+    around ``f0`` as a fraction of it (dimensionless)."""
     duration = float(t[-1] - t[0]) + float(t[1] - t[0])
     df = 1.0 / (8.0 * max(orders) * duration)  # a quarter turn of the highest line's phase over the record
     span = rel_range * f0
