@@ -62,12 +62,7 @@ UNIT_SUFFIXES = ("_m", "_mm", "_um", "_rad", "_deg", "_hz", "_Hz", "_s", "_ms", 
 
 # module -> owner: modules whose numeric parameters do not all state a unit yet; each is owned by
 # another part of the project, to be documented there (the test fails once one is complete)
-TO_DOCUMENT: dict[str, str] = {
-    "gearcore.diagnosis": "owned by python/gearcore/diagnosis/, to be documented",
-    "gearcore.dynamics": "owned by python/gearcore/dynamics/, to be documented",
-    "gearcore.dynamics.frequency_response": "owned by python/gearcore/dynamics/, to be documented",
-    "gearcore.dynamics.poincare": "owned by python/gearcore/dynamics/, to be documented",
-}
+TO_DOCUMENT: dict[str, str] = {}
 
 
 def _api_modules() -> list[str]:

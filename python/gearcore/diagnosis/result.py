@@ -49,17 +49,17 @@ class Diagnosis:
     complete: bool
     indistinguishable: list[list[str]]
     separating: dict[str, str]
-    speed: dict[str, dict[str, float]]
+    speed: dict[str, dict[str, float]]       #: per file its speeds in rev/min (nominal, measured, range); drift dimensionless
     warnings: list[str]
     not_identifiable: dict[str, str]
-    residual: dict[str, float | None]
-    level: dict[str, float | None]
-    whiteness: dict[str, float | None]
+    residual: dict[str, float | None]        #: band-limited RMS of the DTE residual, rad: nominal, extended, noise floor, held-out
+    level: dict[str, float | None]           #: residual RMS over the noise floor (dimensionless, 1 at the floor)
+    whiteness: dict[str, float | None]       #: -ln of the Bonferroni p-value of the whiteness tests (dimensionless)
     ranking: list[dict[str, Any]]
     training: list[str]
     heldout: list[str]
-    simulations: int
-    points: int
+    simulations: int                         #: number of simulations run
+    points: int                              #: number of operating points (records) diagnosed
     wall_s: float
     simulation_cpu_s: float
     model_name: str
@@ -123,7 +123,8 @@ class Diagnosis:
         return clean(doc)
 
     def to_json(self, indent: int | None = 2) -> str:
-        """The gearcore-diagnosis/2 document (strict JSON: allow_nan=False)."""
+        """The gearcore-diagnosis/2 document (strict JSON: allow_nan=False);
+        ``indent``: the number of spaces per nesting level (None: one line)."""
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
 
     def explain(self) -> str:
@@ -189,6 +190,10 @@ class Diagnosis:
     @classmethod
     def build(cls, problem: "Problem", causes: Sequence["Cause"], run: Any, wall_s: float, level_limit: float,
               white_limit: float) -> "Diagnosis":
+        """The diagnosis of ``problem`` with the selected ``causes``: complete when the residual's
+        level is below ``level_limit`` (RMS over the noise floor, dimensionless) and its whiteness
+        below ``white_limit`` (-ln p, dimensionless), and every statistically compared record agrees;
+        ``wall_s``: the diagnosis's wall time."""
         res = _stage_residuals(problem, causes, getattr(run, "stage_residuals", {}))
         fit_all = [fitness(r, problem.blocks) for r in res]
         fit_held = [fitness(r, problem.held_blocks) for r in res]

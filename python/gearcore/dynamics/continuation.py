@@ -281,8 +281,12 @@ def continuation(model: Model, rpm: Any, torque: Any, *, param: str = "rpm", bou
     one of the branches ``join`` computed before (a point whose segment states are within 0.2 F0 of
     a crossing of that branch); ``attrs["stop_reason"]`` says why. Steps ``ds``, ``ds_min``, ``ds_max`` are arclengths in the
     unknowns (segment states / (F0 sqrt(segments)), p / (hi - lo)) with F0 the static mesh deflection in
-    backlash units. ``segments`` (shooting segments per revolution), ``tol``, ``fd_step``, ``rtol``,
-    ``atol``: as in :func:`periodic_orbit`.
+    backlash units (so dimensionless). ``bounds``: (lo, hi) of a model key, in that key's unit (e.g.
+    dimensionless for ``"mesh.damping_ratio"``); ``start``: in the parameter's unit (rev/min for
+    "rpm", N m for "torque"). ``segments`` (shooting segments per revolution), ``tol``, ``fd_step``,
+    ``rtol``, ``atol``: as in :func:`periodic_orbit`; ``tol``: the Newton tolerance on the continuity residual (dimensionless state); ``rtol``: CVODE's relative tolerance (dimensionless); ``atol``: its absolute tolerance on the state (dimensionless); ``samples_per_mesh``: the recorded samples per mesh period; ``fd_step``: the finite-difference step relative to the state range (dimensionless).
+    ``max_corrector_iterations``: the number of corrector iterations per step at most;
+    ``locate_iterations``: the number of iterations that close in on each bifurcation.
 
     Returns an ``xarray.Dataset`` along ``point`` (in branch order): ``rpm``, ``torque``, ``value``
     (the parameter), ``df``, ``dte_ppv``, ``stable``, ``multipliers`` (complex, dimension ``k``),

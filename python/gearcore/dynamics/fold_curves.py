@@ -37,7 +37,9 @@ CUSP_FRACTION = 0.05
 class FoldPoint:
     """A fold of the branch at one torque: speed (rev/min), torque (N m), DF, the orbit there, the
     null direction (unit, scaled segment states) and the curvature d2(rpm)/dc2 of the speed along
-    it (rev/min per unit c squared; < 0: the two orbits exist below the fold's speed)."""
+    it (rev/min per unit c squared; < 0: the two orbits exist below the fold's speed). ``df``: the
+    orbit's dynamic factor (dimensionless); ``jac``: the extended Jacobian of the shooting equations
+    in the scaled unknowns (dimensionless)."""
 
     rpm: float
     torque: float
@@ -65,16 +67,16 @@ class FoldSettings:
 
     rpm_range: tuple[float, float]
     y_scale: float
-    segments: int = DEFAULT_SEGMENTS
-    tol: float = 1e-8
-    rtol: float = 1e-10
-    atol: float = 1e-12
-    samples_per_mesh: int = 32
-    fd_step: float = 1e-4
-    max_corrector_iterations: int = 6
+    segments: int = DEFAULT_SEGMENTS    #: number of shooting segments per revolution
+    tol: float = 1e-8                   #: Newton tolerance on the continuity residual (dimensionless state)
+    rtol: float = 1e-10                 #: CVODE's relative tolerance (dimensionless)
+    atol: float = 1e-12                 #: CVODE's absolute tolerance on the state (dimensionless)
+    samples_per_mesh: int = 32          #: recorded samples per mesh period
+    fd_step: float = 1e-4               #: finite-difference step relative to the state range (dimensionless)
+    max_corrector_iterations: int = 6   #: number of Newton corrector iterations per point at most
     h: float = 0.02
     drop_rpm: float = 0.5
-    max_fits: int = 8
+    max_fits: int = 8                   #: number of three-hyperplane fits at most
     forcing_period_map: bool = False   #: shoot over one forcing period (a mesh period if mesh-forced), not a revolution
 
 
@@ -106,8 +108,9 @@ def locate_fold(model: Model, torque: float, segment_states: np.ndarray, rpm: fl
                 executor: Executor, null: np.ndarray | None = None, jac: np.ndarray | None = None,
                 h: float | None = None) -> FoldPoint:
     """The fold near (``segment_states``, ``rpm`` rev/min) at ``torque`` (N m): see the module notes.
-    ``null``/``jac``: the null direction and extended Jacobian of a fold nearby (default: from the
-    Jacobian at the guess); ``h``: the first half-width of the hyperplanes (scaled units, as the
+    ``null`` (dimensionless) and ``jac`` (dimensionless): the null direction and extended Jacobian,
+    in the scaled unknowns, of a fold nearby (default: from the Jacobian at the guess); ``h``: the first
+    half-width of the hyperplanes (scaled units, as the
     continuation's steps; default ``settings.h``). Raises ShootingError where no fold is found near."""
     y = np.asarray(segment_states, float)
     br = _branch(model, torque, rpm, y.shape[1], settings, executor)

@@ -26,7 +26,8 @@ def parameter_sweep(model: Model, rpm: float, torque: float, param: str, values:
                     **sim: Any) -> dict[str, np.ndarray]:
     """A continuation sweep in ``param`` over ``values`` (in that order): each point starts from the
     last state of the previous one (the first, or one after a failure, from static equilibrium),
-    with ``simulate``'s own transient. Returns values, df, final states and ok flags."""
+    with ``simulate``'s own transient. ``rpm``: the pinion speed (rev/min) and ``torque`` the pinion
+    torque (N m) where ``param`` does not replace them. Returns values, df, final states and ok flags."""
     df, ok = np.full(values.size, np.nan), np.zeros(values.size, bool)
     states: np.ndarray | None = None  # values x n, n from the first result (2, or 4 with shaft compliance)
     state = None
@@ -79,7 +80,8 @@ def frequency_response(model: Model, rpm: Any, torque: Any, *, param: str = "rpm
                        **options: Any) -> tuple[xr.Dataset, dict[str, dict[str, np.ndarray]]]:
     """Branch segments of periodic orbits over the range of ``param`` and the up/down sweeps.
 
-    Arguments as for :func:`continuation`. Up and down sweeps over ``sweep_points`` values run
+    Arguments as for :func:`continuation`. Up and down sweeps over ``sweep_points`` (the number of
+    values, evenly spaced over the range) values run
     first; a segment starts at each end of the range from the sweep's state there, then from every
     sweep point whose DF differs by more than ``seed_tolerance`` (relative) from all stable
     crossings found so far, in both directions, up to ``max_segments`` segments; each stops where it

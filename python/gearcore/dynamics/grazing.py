@@ -71,7 +71,8 @@ def orbit(model: Model, rpm: float, torque: float, guess: Any, *, forcing_period
 
 @dataclass(frozen=True)
 class GrazingPoint:
-    """A grazing orbit: speed (rev/min), torque (N m), DF and the orbit (least penetration ~ 0)."""
+    """A grazing orbit: speed (rev/min), torque (N m), DF and the orbit (least penetration ~ 0);
+    ``df`` is the dynamic factor (dimensionless)."""
 
     rpm: float
     torque: float
@@ -146,8 +147,8 @@ def grazing_curve(model: Model, seed: GrazingPoint, torque_range: tuple[float, f
                   max_dtorque: float | None = None, probe_rpm: float = 2.0, tol_rpm: float = 0.01,
                   orbit_options: dict[str, Any] | None = None, executor: Executor | None = None) -> GrazingCurve:
     """The grazing curve through ``seed`` over ``torque_range`` (N m), tracked in torque steps
-    ``dtorque`` (N m, halved to ``min_dtorque`` where a step fails, grown back to ``max_dtorque``,
-    default ``dtorque``): each
+    ``dtorque`` (N m, halved to ``min_dtorque`` (N m) where a step fails, grown back to
+    ``max_dtorque`` (N m), default ``dtorque``): each
     point starts from the prediction of the last two (speed and orbit states linear in torque) and
     probes ``probe_rpm`` and half that (rev/min) to the side where contact is held, each root to
     ``tol_rpm`` (rev/min). Stops at the ends of ``torque_range`` and where the

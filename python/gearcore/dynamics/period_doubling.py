@@ -71,7 +71,9 @@ def period_doubled_branch(model: Model, rpm: Any, torque: Any, pd_rpm: float, gu
     ``pd_rpm`` on the forcing-period map (``segments`` shooting segments per forcing period), the
     branch switched onto along (e, -e) with the offset ``h`` (scaled units, as the steps) and
     continued away from the period-one orbit (to the side of ``pd_rpm`` where the branch exists).
-    Steps and tolerances as for :func:`continuation`.
+    Steps and tolerances as for :func:`continuation`: ``h``, ``ds``, ``ds_min``, ``ds_max`` are
+    dimensionless arclengths in the scaled unknowns; ``max_points``: the number of points at most;
+    ``tol``: the Newton tolerance on the continuity residual (dimensionless state); ``rtol``: CVODE's relative tolerance (dimensionless); ``atol``: its absolute tolerance on the state (dimensionless); ``samples_per_mesh``: the recorded samples per mesh period; ``fd_step``: the finite-difference step relative to the state range (dimensionless); ``max_corrector_iterations``: the number of corrector iterations per step at most.
 
     Returns the Dataset of :func:`continuation` for the orbits over two forcing periods (its
     ``segment_states`` has both periods' segments; ``state`` is the first), with
@@ -134,7 +136,10 @@ def period_one_branch(model: Model, rpm: Any, torque: Any, *, param: str = "rpm"
                       progress: bool | None = None) -> xr.Dataset:
     """The period-one branch on the forcing-period map (one mesh period for a mesh-forced model)
     with its bifurcations located, as :func:`continuation` gives on the revolution map; arguments
-    as there (``segments`` per forcing period)."""
+    as there (``segments``: the number of shooting segments per forcing period). ``ds``, ``ds_min``,
+    ``ds_max``: dimensionless arclengths in the scaled unknowns; ``max_points``: the number of
+    points at most; ``tol``: the Newton tolerance on the continuity residual (dimensionless state); ``rtol``: CVODE's relative tolerance (dimensionless); ``atol``: its absolute tolerance on the state (dimensionless); ``samples_per_mesh``: the recorded samples per mesh period; ``fd_step``: the finite-difference step relative to the state range (dimensionless); ``locate_iterations``: the number of iterations that close in on
+    each bifurcation."""
     check_parameter(model, param)
     lo, hi, rpm0, torque0 = _parameter_range(param, rpm, torque, bounds)
     p0 = lo if direction == "up" else hi

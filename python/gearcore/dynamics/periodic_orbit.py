@@ -29,7 +29,8 @@ from .flow_map import (DEFAULT_SEGMENTS, FlowMap, MapValue, is_revolution_forced
 
 
 class ShootingError(SolverError):
-    """Newton on the revolution map did not converge; ``residual`` is max|P(y) - y| at the best state."""
+    """Newton on the revolution map did not converge; ``residual`` is max|P(y) - y| at the best
+    state (dimensionless), ``state`` that best state (dimensionless, x = S/B and dx/dtau)."""
 
     def __init__(self, message: str, residual: float = float("nan"), state: np.ndarray | None = None):
         super().__init__(message)
@@ -43,8 +44,8 @@ class PeriodicOrbit:
 
     ``state`` is (x, dx/dtau) at the once-per-revolution marker (dimensionless, x = S/B, tau = wn t;
     four values with shaft compliance); ``segment_states`` the states at the starts of the shooting
-    segments (the first is ``state``); ``monodromy`` is dP/dy at the marker, ``multipliers`` its
-    eigenvalues by decreasing modulus; ``segments`` the simulations of the shooting segments, whose
+    segments (the first is ``state``); ``monodromy`` is dP/dy at the marker (dimensionless);
+    ``multipliers`` its eigenvalues by decreasing modulus (dimensionless); ``segments`` the simulations of the shooting segments, whose
     records together are the orbit over one revolution.
     """
 
@@ -129,6 +130,10 @@ class PeriodicOrbit:
 
 def floquet_multipliers(monodromy_matrix: np.ndarray, segment_jacobians: np.ndarray | None = None) -> np.ndarray:
     """Eigenvalues of the monodromy matrix, complex, by decreasing modulus.
+
+    ``monodromy_matrix``: dP/dy of the map over the period (dimensionless, on the dimensionless
+    state); ``segment_jacobians``: the m x n x n Jacobians dP_i/dy_i of its shooting segments
+    (dimensionless), or None.
 
     With the segment Jacobians of a two-state orbit, a pair of real multipliers is (mu1, det / mu1)
     with det the product of the segments' determinants: the product matrix of a saddle that expands
@@ -219,7 +224,8 @@ def periodic_orbit(model: Model, rpm: float, torque: float, guess: Any = None, *
     ``segments`` shooting segments (m x n), a :class:`PeriodicOrbit`, or None (the state reached by
     ``simulate`` from static equilibrium). ``segments``: shooting segments per revolution, cut at
     whole mesh periods (1: single shooting; more for strongly unstable orbits, at the same cost per
-    Newton iteration). Newton stops when the continuity residual max|P_i(y_i) - y_(i+1)| <= ``tol``
+    Newton iteration). ``max_iterations``: the number of Newton iterations at most;
+    ``samples_per_mesh``: the recorded samples per mesh period. Newton stops when the continuity residual max|P_i(y_i) - y_(i+1)| <= ``tol``
     (dimensionless state) and the last step is below 100 ``tol``; otherwise :class:`ShootingError`
     gives the residual. ``fd_step`` is the central-difference step relative to the orbit's state
     range; ``rtol``/``atol`` are CVODE's tolerances (keep them well below ``tol`` and ``fd_step``).

@@ -37,7 +37,8 @@ def poincare_sweep(model: Model, rpm: Sequence[float], torque: float, *, revolut
     ``transient_revolutions`` pinion revolutions are integrated, then ``revolutions`` are recorded
     and the state (x = S/B, dx/dtau) is sampled once per forcing period: once per revolution at the
     marker when the excitation has shaft orders, else once per mesh period (at most ``max_samples``,
-    the last ones). A speed whose integration fails is left NaN with its ``error``.
+    the number of section points kept, the last ones). ``rtol``: CVODE's relative tolerance
+    (dimensionless); ``atol``: its absolute tolerance on the state (dimensionless). A speed whose integration fails is left NaN with its ``error``.
 
     Returns a Dataset with dims (rpm, sample): ``x``, ``dx_dtau``, ``df`` per speed and ``period``
     (distinct section points up to period 8, 0 when there are more: quasi-periodic or chaotic).
@@ -92,7 +93,11 @@ def poincare_sweep(model: Model, rpm: Sequence[float], torque: float, *, revolut
 
 
 def section_period(x: np.ndarray, v: np.ndarray, max_period: int = 8, rel_tol: float = 1e-4) -> int:
-    """Smallest n <= ``max_period`` with the section repeating every n samples (0: none, -1: no data)."""
+    """Smallest n <= ``max_period`` with the section repeating every n samples (0: none, -1: no data).
+
+    ``x``: the section's x = S/B (dimensionless); ``v``: its dx/dtau (dimensionless); ``rel_tol``:
+    the match tolerance relative to the section's span (dimensionless).
+    """
     ok = np.isfinite(x) & np.isfinite(v)
     x, v = x[ok], v[ok]
     if x.size < 2:
