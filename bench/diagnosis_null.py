@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from gearcore.diagnosis.select import LEVEL_AT_FLOOR, WHITE_LIMIT, diagnose
+from gearcore.diagnosis.select import FAMILY_ALPHA, diagnose, white_limit
 from gearcore.io_atomic import write_text_atomic
 from gearcore.synth import Cause
 
@@ -59,20 +59,20 @@ def _pct(v: list[float], q: float) -> float:
 
 def summarize(rows: list[dict[str, Any]]) -> str:
     lines = ["# Null distribution of the verdict statistics (bench/diagnosis_null.py)", "",
-             f"Thresholds: level over the floor < {LEVEL_AT_FLOOR}, whiteness < {WHITE_LIMIT} (-ln of the "
-             f"Bonferroni p-value). Small sets: {len(SPEEDS_RPM)} speeds ({', '.join(f'{s:g}' for s in SPEEDS_RPM)} "
+             f"The rule (docs/decision-rule.md): familywise {FAMILY_ALPHA:g}; complete when whiteness < "
+             f"{white_limit():.3g} (-ln of the Bonferroni p-value of the largest bin and of the largest group). Small sets: {len(SPEEDS_RPM)} speeds ({', '.join(f'{s:g}' for s in SPEEDS_RPM)} "
              f"rpm) at 5000 N m, 2 revolutions, 25.6 kHz, white noise 2e-7 rad.", ""]
     for group in ("null", "null_drift"):
         g = [r for r in rows if r["label"].startswith(group + ":")]
         if not g:
             continue
         lv, wh = [r["level_nominal"] for r in g], [r["white_nominal"] for r in g]
-        under = sum(a < LEVEL_AT_FLOOR and b < WHITE_LIMIT for a, b in zip(lv, wh))
+        under = sum(b < white_limit() for b in wh)
         lines += [f"## {group} ({len(g)} seeds)", "",
                   "| statistic | median | 95 % | max | threshold |", "|---|---|---|---|---|",
-                  f"| level (nominal) | {_pct(lv, 50):.3f} | {_pct(lv, 95):.3f} | {max(lv):.3f} | {LEVEL_AT_FLOOR} |",
-                  f"| whiteness (nominal) | {_pct(wh, 50):.2f} | {_pct(wh, 95):.2f} | {max(wh):.2f} | {WHITE_LIMIT} |",
-                  "", f"Both under the thresholds: {under} of {len(g)} ({100 * under / len(g):.0f} %). "
+                  f"| level (nominal) | {_pct(lv, 50):.3f} | {_pct(lv, 95):.3f} | {max(lv):.3f} | - |",
+                  f"| whiteness (nominal) | {_pct(wh, 50):.2f} | {_pct(wh, 95):.2f} | {max(wh):.2f} | {white_limit():.3g} |",
+                  "", f"Under the threshold: {under} of {len(g)} ({100 * under / len(g):.0f} %). "
                   f"Verdict `none`: {sum(r['verdict'] == 'none' for r in g)} of {len(g)}; a cause named: "
                   f"{sum(bool(r['causes']) for r in g)}.", ""]
     out = [r for r in rows if r["label"].startswith("outside")]

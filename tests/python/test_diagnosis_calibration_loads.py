@@ -46,7 +46,7 @@ def test_exponent_scans_across_the_loads(tmp_path, smoothed):
     over both loads' records (what screen_records keeps, above) finds n within 0.02 and leaves a fiftieth of the stiffness scan's chi2.
     Beside a smoothed stiffness wave a k0 scale leaves less than any single n (what suite case #71
     step 0 found): no one calibration is the answer there, and the exponent is found only with
-    the stiffness and the damping refitted beside it (calibrate.completion; suite case #71)."""
+    the stiffness and the damping refitted beside it."""
     path = make_set(tmp_path / "s", causes=[("contact_exponent", {"n": 1.33})], keys=SMOOTHED if smoothed else {},
                     speeds=(1900.0,), torques=(500.0, 5000.0))
     p = diagnosis_problem(path, with_nominal=False)

@@ -30,7 +30,7 @@ BAND_FRACTION = 0.25      # compare below 0.25 fs, where a rig's anti-alias filt
 SPEED_SEARCH = 0.01       # the measured speed is refined within 1 % of a first estimate ...
 SPEED_MESH_SEARCH = 0.1   # ... read from the mesh lines within 10 % of the manifest's (a motor's slip, a set point)
 SPEED_OWN_WINDOW = 0.008  # a first estimate this close to the manifest's leaves the refinement centred there
-OVERSAMPLE = 2            # simulations sampled at 2 fs, then band-limited and interpolated
+OVERSAMPLE = 4            # simulations sampled at 4 fs: what the record folds from up to 2 fs is then a nuisance (compare.folded)
 TAPER = 0.2               # Tukey taper of each block before its spectrum
 
 
@@ -50,6 +50,10 @@ class Record:
     #: d(simulated DTE)/d(rpm) at the record's instants, rad/rpm: the residual's component along it
     #: is a speed error, removed as a nuisance parameter of each record
     speed_sensitivity: np.ndarray | None = field(default=None, repr=False)
+    #: the simulated response's content above the record's Nyquist frequency as the record's own
+    #: sampling folds it (rad, at the record's instants): a rig sampled without an anti-alias filter
+    #: holds it, one with a filter does not; its share is a nuisance of each block (0 to 1, linear)
+    alias: np.ndarray | None = field(default=None, repr=False)
     #: an angles set's record, resampled onto the time base t' = (measured pinion angle) / (mean
     #: angular speed): its speed is measured by the encoder, never searched nor a nuisance
     angle_tracked: bool = False
@@ -62,6 +66,17 @@ class Record:
     zero_offset_rad: float = 0.0
     #: relative speed change from the record's first sample to its last, measured (:func:`measure_speeds`)
     drift: float = 0.0
+    #: pinion revolutions after which both shafts are back where they were (z2 / gcd(z1, z2)): a
+    #: gear order is a line at a multiple of 1 / pair_revs pinion orders
+    pair_revs: int = 1
+
+    @property
+    def lowest_bin(self) -> float:
+        """A stretch is compared at its rfft bins above this many bins: from the third (a trend and
+        the taper's leakage fill the first two), from the first where the gear turns slower than
+        the pinion (its once-per-rev, on the first bin of a stretch of whole pair periods, is then
+        below the pinion's second order and must be in the band)."""
+        return 0.5 if self.pair_revs > 1 else 2.0
 
     @property
     def sim_t(self) -> np.ndarray:
@@ -222,10 +237,11 @@ def prepare(ms: Any, model: Model, band_fraction: float = BAND_FRACTION,
             rpm = nominal = float(p.rpm)
             if abs(t[0]) > 0.5 / fs:
                 warn(f"{p.file}: the record starts {t[0]:.6g} s after the marker; its phases are read from there")
-        f_lo = max(2.0 * fs / t.size, 0.5)
+        pair = pair_revolutions(tuple(int(z) for z in model["gear.teeth"]))
+        f_lo = max((0.5 if pair > 1 else 2.0) * fs / t.size, 0.5)
         recs.append(Record(p.file, nominal, rpm, float(p.torque), t, y - y.mean(), fs, (f_lo, band_fraction * fs),
                            angle_tracked=rng is not None, speed_range_rpm=rng,
-                           zero_known=rng is None or getattr(ms, "reference", "") != "none"))
+                           zero_known=rng is None or getattr(ms, "reference", "") != "none", pair_revs=pair))
     return recs
 
 
@@ -265,6 +281,13 @@ def make_blocks(recs: Sequence[Record], warn: Callable[[str], None], idx: Sequen
         r = recs[i]
         spr = r.fs * 60.0 / r.rpm
         nrev = int(math.floor(r.t.size / spr + 1e-3))
+        if r.pair_revs > 1 and nrev > r.pair_revs:
+            # training on whole pair periods (the gear's orders resolved), held out: the revolutions after
+            train = r.pair_revs * ((nrev - 1) // r.pair_revs)
+            edges = [0] + [int(round(k * spr)) for k in range(train, nrev)] + [r.t.size]
+            for b in range(len(edges) - 1):
+                blocks.append(_block(recs, i, edges[b], edges[b + 1], b > 0))
+            continue
         if nrev >= 2:
             edges = [int(round(k * spr)) for k in range(nrev)] + [r.t.size]
         else:
@@ -279,14 +302,19 @@ def _block(recs: Sequence[Record], i: int, start: int, stop: int, heldout: bool)
     r = recs[i]
     n = stop - start
     f = np.fft.rfftfreq(n, 1.0 / r.fs)
-    lo, hi = max(r.band_hz[0], 2.0 * r.fs / n), r.band_hz[1]
+    lo, hi = max(r.band_hz[0], r.lowest_bin * r.fs / n), r.band_hz[1]
     bins = np.flatnonzero((f > lo) & (f <= hi))
     taper = tukey(n, TAPER)
     level = r.noise.at(f[bins]) if r.noise is not None else np.ones(bins.size)
     b = Block(i, start, stop, heldout, f[bins], taper, bins, 1.0 / np.sqrt(level * np.sum(taper ** 2)),
               floor_ln_var=r.noise.ln_var_at(f[bins]) if r.noise is not None else None)
+    cols = []
     if r.speed_sensitivity is not None:
-        b.nuisance = np.column_stack([b.raw_spectrum(r.speed_sensitivity), b.raw_spectrum(drift_sensitivity(r))])
+        cols += [b.raw_spectrum(r.speed_sensitivity), b.raw_spectrum(drift_sensitivity(r))]
+    if r.alias is not None:
+        cols += [b.raw_spectrum(r.alias[:, j]) for j in range(r.alias.shape[1])]
+    if cols:
+        b.nuisance = np.column_stack(cols)
     return b
 
 
@@ -353,12 +381,17 @@ def _log_tail(x: np.ndarray, ln_var: np.ndarray, dof: int) -> np.ndarray:
     return logsumexp(log_q + np.log(weights)[None, :], axis=1) - 0.5 * math.log(math.pi)
 
 
-def whiteness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block]) -> float:
+def whiteness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block], recs: Sequence[Record] | None = None,
+              teeth: tuple[int, int] | None = None) -> float:
     """How far the whitened residual is from white noise at the measured floor: -ln of the
-    Bonferroni p-value of its most significant bin (a line) or group of 16 neighbouring bins (broad
-    structure), each tail allowing for the floor's own estimation error. About 0 (or below) for
-    noise; 14 is p = 1e-6 over the whole band."""
-    line, broad, n_bins, n_groups = -math.inf, -math.inf, 0, 0
+    Bonferroni p-value of the most significant of three tests, each tail allowing for the floor's
+    own estimation error: a bin off every shaft order (a line), a group of 16 neighbouring bins
+    (broad structure), and, with ``recs`` and ``teeth``, a shaft order tested jointly over every
+    record (the bins within half a bin of one pinion or gear order, summed over the blocks: a
+    synchronous line is the same line at every point, so its bins are one test, not one test per
+    record). About 0 (or below) for noise."""
+    line, broad, joint, n_bins, n_groups = -math.inf, -math.inf, -math.inf, 0, 0
+    orders: dict[tuple[str, int], list[float]] = {}
     for b in blocks:
         r = residuals.get(b.rec)
         if r is None:
@@ -367,23 +400,39 @@ def whiteness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block]) 
         if not p.size:
             continue
         v = b.floor_ln_var if b.floor_ln_var is not None else np.zeros(p.size)
-        n_bins += p.size
-        line = max(line, float(-np.min(_log_tail(p, v, 1))))
+        single = np.ones(p.size, bool)
+        if recs is not None and teeth is not None:
+            rec = recs[b.rec]
+            f1 = rec.rpm / 60.0
+            half = 0.5 * rec.fs / (b.stop - b.start) / f1   # half a bin, in pinion orders
+            for shaft, per in (("pinion", 1.0), ("gear", teeth[0] / teeth[1])):
+                o = b.freqs / (f1 * per)
+                k = np.round(o)
+                on = (k >= 1) & (np.abs(o - k) <= half / per)
+                for j in np.flatnonzero(on & single):
+                    orders.setdefault((shaft, int(k[j])), []).append(float(p[j]))
+                single &= ~on
+        if single.any():
+            n_bins += int(single.sum())
+            line = max(line, float(-np.min(_log_tail(p[single], v[single], 1))))
         m = p.size // WHITE_GROUP
         if m:
             n_groups += m
             sums = p[: WHITE_GROUP * m].reshape(m, WHITE_GROUP).sum(axis=1)
             vg = v[: WHITE_GROUP * m].reshape(m, WHITE_GROUP).mean(axis=1)
             broad = max(broad, float(-np.min(_log_tail(sums, vg, WHITE_GROUP))))
-    if not n_bins:
+    for powers in orders.values():
+        joint = max(joint, float(-_log_tail(np.array([sum(powers)]), np.zeros(1), len(powers))[0]))
+    if not n_bins and not orders:
         return 0.0
-    line -= math.log(n_bins)
+    line = line - math.log(n_bins) if n_bins else -math.inf
     broad = broad - math.log(n_groups) if n_groups else -math.inf
-    return max(line, broad)
+    joint = joint - math.log(len(orders)) if orders else -math.inf
+    return max(line, broad, joint)
 
 
 def strongest_line(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block], recs: Sequence[Record],
-                   z1: int) -> dict[str, Any] | None:
+                   z1: int, z2: int | None = None) -> dict[str, Any] | None:
     """The most significant whitened bin of a residual (what makes it not white, when it is not):
     its record, frequency, pinion order, the mesh harmonic it sits on (within 1 % of an order, or
     None), its power over the noise floor there, and -ln of its Bonferroni p-value."""
@@ -408,9 +457,14 @@ def strongest_line(residuals: dict[int, np.ndarray | None], blocks: Sequence[Blo
     harmonic = round(order / z1)
     # a bin is 1/(revolutions) orders wide: within one bin of a mesh harmonic counts as on it
     on_mesh = harmonic >= 1 and abs(order - harmonic * z1) <= max(0.01 * z1, 1.0 / recs[i].revolutions)
+    # synchronous with a shaft when within half a bin of one of its orders (z2: the gear's too)
+    half_bin = 0.5 / max((b.stop - b.start) / recs[i].fs * recs[i].rpm / 60.0, 1e-9)
+    gear_order = order * z2 / z1 if z2 else None
+    synchronous = ("pinion" if abs(order - round(order)) <= half_bin else
+                   "gear" if gear_order is not None and abs(gear_order - round(gear_order)) <= half_bin * z2 / z1 else None)
     return {"file": recs[i].file, "frequency_hz": f, "pinion_order": order,
             "mesh_harmonic": int(harmonic) if on_mesh else None, "power_over_noise": power,
-            "minus_ln_p": stat - math.log(max(n_bins, 1))}
+            "minus_ln_p": stat - math.log(max(n_bins, 1)), "synchronous": synchronous}
 
 
 class Evaluator:
@@ -517,6 +571,8 @@ class Evaluator:
         # limited to the record's Nyquist frequency (whole revolutions: periodic), not to the compared
         # band: a line just above the band would otherwise leak into it from the record alone
         X[np.fft.rfftfreq(x.size, res.t[1] - res.t[0]) >= 0.5 * r.fs] = 0.0
+        high = np.fft.rfftfreq(x.size, res.t[1] - res.t[0]) >= 0.5 * r.fs
+        Xh = np.where(high, np.fft.rfft(x), 0.0)
         xb = np.fft.irfft(X, n=x.size)
         period = revs / f1
         spline = CubicSpline(np.append(res.t, period), np.append(xb, xb[0]), bc_type="periodic")
@@ -526,7 +582,8 @@ class Evaluator:
                               # that is not revolution-periodic, a ripple in Hz, has NaN and is not flagged)
                               "aperiodic": (not bool(res.periodic)) and math.isfinite(float(res.periodicity_residual)),
                               "periodicity_residual": float(res.periodicity_residual),
-                              "band_limited": xb, "speed_sensitivity": spline.derivative()(t_read) * t_read / r.rpm}
+                              "band_limited": xb, "speed_sensitivity": spline.derivative()(t_read) * t_read / r.rpm,
+                              "above_nyquist": _strongest_bins(Xh, x.size, revs / f1)}
 
     def simulate(self, model: Model, idx: Sequence[int]) -> dict[int, np.ndarray | None]:
         """Simulated DTE (band-limited, mean removed, on the record's instants) per record index."""
@@ -554,6 +611,35 @@ class Evaluator:
     def close(self) -> None:
         self.stop.set()
         self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _strongest_bins(X: np.ndarray, n: int, period_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """(frequencies Hz, complex Fourier-series coefficients) of the bins of a periodic signal's rfft
+    ``X`` (n samples over ``period_s``) that hold all but 1e-8 of its power: the lines above the
+    record's Nyquist frequency, kept to fold them later (:func:`folded`)."""
+    p = np.abs(X) ** 2
+    if not p.any():
+        return np.zeros(0), np.zeros(0, complex)
+    order = np.argsort(p)[::-1]
+    keep = order[: int(np.searchsorted(np.cumsum(p[order]), (1.0 - 1e-8) * p.sum())) + 1]
+    return keep / period_s, 2.0 * X[keep] / n
+
+
+def folded(lines: tuple[np.ndarray, np.ndarray], t: np.ndarray, fs: float) -> np.ndarray:
+    """The lines (:func:`_strongest_bins`) read at the instants ``t`` (s), mean removed, as four
+    columns (samples x 6): sampled at the record's rate ``fs`` they fold below its Nyquist frequency
+    as a rig without an anti-alias filter records them; the columns are the lines times 1, i, f/fs,
+    i f/fs, (f/fs)^2 and i (f/fs)^2: a complex response of the sensor chain above the Nyquist
+    frequency that varies smoothly (to second order) with the frequency (a rig's filter, its
+    integrator's phase error at the highest harmonics) as linear nuisance coefficients."""
+    f, c = lines
+    out = np.zeros((t.size, 6))
+    for k in range(0, f.size, 64):
+        e = np.exp(2j * np.pi * np.outer(t, f[k:k + 64]))
+        ck, rel = c[k:k + 64], f[k:k + 64] / fs
+        for j, w in enumerate((1.0, 1j, rel, 1j * rel, rel * rel, 1j * rel * rel)):
+            out[:, j] += np.real(e @ (ck * w))
+    return out - out.mean(axis=0)
 
 
 def _model_key(model: Model) -> tuple:
@@ -686,34 +772,35 @@ NONPERIODIC_SHARE = 0.1
 STAT_BAND_BINS = 16        #: bins per band of the statistical comparison (as whiteness's groups)
 
 
-def _revolution_difference(rec: Record) -> tuple[np.ndarray, np.ndarray] | None:
+def _revolution_difference(rec: Record, revolutions: int = 1) -> tuple[np.ndarray, np.ndarray] | None:
     """(frequencies Hz, the revolution difference's power over what noise at the floor gives) of a
     record: d(t) = y(t + T) - y(t), Blackman-Harris windowed (so a strong line's leakage stays
     within a few bins), its periodogram divided by the floor times 2(1 - cos 2 pi f T) (bins where
     that factor is below 0.5, near the orders, dropped: there everything synchronous cancels). None
     when the record holds less than a revolution and 256 samples more."""
-    n, m = rec.y.size, int(math.ceil(rec.fs * 60.0 / rec.rpm))
+    period_s = revolutions * 60.0 / rec.rpm   # the pair's period: the gear's orders cancel too
+    n, m = rec.y.size, int(math.ceil(rec.fs * period_s))
     if rec.noise is None or n - m - 32 < 256:
         return None
-    shifted, valid = fractional_shift(rec.y, rec.fs * 60.0 / rec.rpm)
+    shifted, valid = fractional_shift(rec.y, rec.fs * period_s)
     d = (shifted - rec.y)[valid][16:-16]
     d = d - d.mean()
     w = blackmanharris(d.size)
     f = np.fft.rfftfreq(d.size, 1.0 / rec.fs)
-    factor = 2.0 * (1.0 - np.cos(2.0 * np.pi * f * 60.0 / rec.rpm))
+    factor = 2.0 * (1.0 - np.cos(2.0 * np.pi * f * period_s))
     keep = (factor > 0.5) & (f > rec.band_hz[0]) & (f <= rec.band_hz[1])
     P = np.abs(np.fft.rfft(d * w)[keep]) ** 2 / np.sum(w ** 2)
     return f[keep], P / (factor[keep] * rec.noise.at(f[keep]))
 
 
-def nonperiodicity(rec: Record) -> float | None:
+def nonperiodicity(rec: Record, revolutions: int = 1) -> float | None:
     """How much of a measured record fails to repeat from one revolution to the next: the share
     of its band (in stretches of STAT_BAND_BINS bins of its revolution difference) whose lower
     quartile of power is above NONPERIODIC_LEVEL times what the noise floor gives. 0 for a
     periodic record whatever its synchronous content, and for a deterministic line that is not
     synchronous (and 0 when only one stretch is above); a chaotic response fills much of the band.
     None when the record is too short for a revolution difference or its floor is unknown."""
-    d = _revolution_difference(rec)
+    d = _revolution_difference(rec, revolutions)
     if d is None:
         return None
     q = d[1]

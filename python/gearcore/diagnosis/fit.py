@@ -13,6 +13,7 @@ import numpy as np
 
 from ..model import Model
 from .compare import NONPERIODIC_LEVEL, NONPERIODIC_SHARE, Block, Evaluator, Fitness, Record, fitness, make_blocks, nonperiodicity
+from ..signal.angle import pair_revolutions
 from .registry import EffectSpec
 
 
@@ -74,7 +75,7 @@ class Problem:
                 continue
             info = self.ev.info(self.model, i) or {}
             nominal_aperiodic = bool(info.get("aperiodic", False))
-            measured = nonperiodicity(r)
+            measured = nonperiodicity(r, pair_revolutions(tuple(int(z) for z in self.model["gear.teeth"])))
             if (measured is not None and measured >= NONPERIODIC_SHARE) or (measured is None and nominal_aperiodic):
                 taken[i] = {"nonperiodicity": measured, "nominal_aperiodic": nominal_aperiodic}
             elif nominal_aperiodic and first:
@@ -132,18 +133,65 @@ class Problem:
         return out
 
     def residuals_many(self, sets: Sequence[Sequence[Cause]], idx: Sequence[int]) -> list[dict[int, np.ndarray | None]]:
-        """Measured minus predicted DTE for each set of causes, simulated in one batch."""
-        sims = self.ev.simulate_many([self.model_of(s) for s in sets], idx)
+        """Measured minus predicted DTE for each set of causes, simulated in one batch. A cause
+        whose phase is a nuisance of each record (EffectSpec.phase_per_record) is profiled out per
+        record (:meth:`record_phase`)."""
+        expanded, plan = [], []
+        for s in sets:
+            k = next((j for j, c in enumerate(s) if _per_record(c)), None)
+            if k is None:
+                plan.append((len(expanded), None))
+                expanded.append(list(s))
+                continue
+            plan.append((len(expanded), k))
+            expanded += _phases(s, k)
+        sims = self.ev.simulate_many([self.model_of(s) for s in expanded], idx)
         out = []
-        for s, sim in zip(sets, sims):
+        for s, (at, k) in zip(sets, plan):
             res: dict[int, np.ndarray | None] = {}
             for i in idx:
-                if sim[i] is None:
+                if any(sims[at + j][i] is None for j in range(1 if k is None else PHASES)):
                     res[i] = None
+                    continue
+                if k is None:
+                    pred = sims[at][i] + self._measurement_terms(s, i)
                 else:
-                    pred = sim[i] + self._measurement_terms(s, i)
-                    res[i] = self.recs[i].y - (pred - np.mean(pred))
+                    mean, *parts = _phase_components([sims[at + j][i] for j in range(PHASES)])
+                    pred = mean + self._measurement_terms(s, i)
+                    coef = self.record_phase(i, self.recs[i].y - (pred - np.mean(pred)), parts)
+                    pred = pred + sum(c * d for c, d in zip(coef, parts))
+                res[i] = self.recs[i].y - (pred - np.mean(pred))
             out.append(res)
+        return out
+
+    def record_phase(self, i: int, r: np.ndarray, parts: Sequence[np.ndarray]) -> list[float]:
+        """The coefficients minimising the whitened residual r - sum(c_j parts_j) over record i's
+        blocks: the nuisance phase (and share) of a cause not locked to the rotation on that record,
+        (a cos phi, a sin phi) and their second harmonics."""
+        blocks = [b for b in self.blocks if b.rec == i]
+        if not blocks:
+            return [1.0] + [0.0] * (len(parts) - 1)
+        D = np.column_stack([np.concatenate([np.concatenate([z.real, z.imag]) for z in (b.whitened(x) for b in blocks)])
+                             for x in parts])
+        y = np.concatenate([np.concatenate([z.real, z.imag]) for z in (b.whitened(r) for b in blocks)])
+        coef, *_ = np.linalg.lstsq(D, y, rcond=None)
+        return [float(c) for c in coef]
+
+    def record_shares(self, causes: Sequence[Cause], idx: Sequence[int]) -> dict[int, float]:
+        """Per record, |a + i b| of the cause whose phase is profiled per record (1: the cause's own
+        amplitude fits there), {} when there is none."""
+        k = next((j for j, c in enumerate(causes) if _per_record(c)), None)
+        if k is None:
+            return {}
+        sims = self.ev.simulate_many([self.model_of(s) for s in _phases(causes, k)], idx)
+        out = {}
+        for i in idx:
+            if any(x[i] is None for x in sims):
+                continue
+            mean, *parts = _phase_components([x[i] for x in sims])
+            pred = mean + self._measurement_terms(causes, i)
+            coef = self.record_phase(i, self.recs[i].y - (pred - np.mean(pred)), parts)
+            out[i] = math.hypot(coef[0], coef[1])
         return out
 
     def residuals(self, causes: Sequence[Cause], idx: Sequence[int]) -> dict[int, np.ndarray | None]:
@@ -152,6 +200,49 @@ class Problem:
     def score(self, causes: Sequence[Cause], heldout: bool) -> Fitness:
         blocks = self.held_blocks if heldout else self.train_blocks
         return fitness(self.residuals(causes, self.held_idx if heldout else self.train_idx), blocks)
+
+
+#: phases at which a cause whose phase is a nuisance of each record is simulated: five resolve the
+#: response's mean and its first two harmonics in that phase (the second: the cause's sidebands
+#: of second order, which turn twice as fast as the phase)
+PHASES = 5
+
+
+def _phases(causes: Sequence[Cause], k: int) -> list[list[Cause]]:
+    """The causes with cause k at PHASES equally spaced phases."""
+    c = causes[k]
+    ph = c.spec.harmonic[1]  # type: ignore[index]
+    return [[x if j != k else c.copy({**c.params, ph: 2.0 * math.pi * n / PHASES}) for j, x in enumerate(causes)]
+            for n in range(PHASES)]
+
+
+def _phase_components(values: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """[m, c1, s1, c2, s2] of the response m + c1 cos phi + s1 sin phi + c2 cos 2 phi + s2 sin 2 phi
+    from its values at PHASES equally spaced phases (a discrete Fourier series in the phase)."""
+    n = len(values)
+    phi = 2.0 * math.pi * np.arange(n) / n
+    out = [sum(values) / n]
+    for h in (1, 2):
+        out.append(sum(v * math.cos(h * p) for v, p in zip(values, phi)) * 2.0 / n)
+        out.append(sum(v * math.sin(h * p) for v, p in zip(values, phi)) * 2.0 / n)
+    return out
+
+
+def _per_record(c: Cause) -> bool:
+    """Whether cause ``c``'s phase is a nuisance of each record (EffectSpec.phase_per_record)."""
+    return c.spec.phase_per_record is not None and c.spec.phase_per_record in c.params and c.spec.harmonic is not None
+
+
+def absorb_record_shares(problem: "Problem", causes: Sequence[Cause]) -> None:
+    """The amplitude of a cause whose phase is profiled per record set to the median over the
+    training records of what their profiles give (its phase reported 0: it has none of its own)."""
+    shares = problem.record_shares(causes, problem.train_idx)
+    for c in causes:
+        if _per_record(c) and shares:
+            a_name, ph = c.spec.harmonic  # type: ignore[misc]
+            c.params[a_name] = float(c.params[a_name]) * float(np.median(list(shares.values())))
+            c.params[ph] = 0.0
+            return
 
 
 def whitened_vector(res: dict[int, np.ndarray | None], blocks: Sequence[Block]) -> np.ndarray | None:
@@ -208,7 +299,9 @@ def _slots(causes: Sequence[Cause], only: Sequence[str] | None = None) -> list[_
             space = c.spec.fit_space
             names = [n for n in names if n not in space.replaces] + [p.name for p in space.parameters]  # type: ignore[union-attr]
         names = [n for n in names if only is None or n in only]
-        if c.spec.harmonic and all(n in c.params for n in c.spec.harmonic) and (only is None or c.spec.harmonic[0] in only):
+        if _per_record(c):   # its amplitude and phase are profiled per record, not fitted
+            names = [n for n in names if n not in c.spec.harmonic]
+        elif c.spec.harmonic and all(n in c.params for n in c.spec.harmonic) and (only is None or c.spec.harmonic[0] in only):
             a_name, ph_name = c.spec.harmonic
             names = [n for n in names if n not in c.spec.harmonic]
             hi = c.spec.parameter(a_name).high

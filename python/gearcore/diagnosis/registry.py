@@ -138,6 +138,11 @@ class EffectSpec:
     measurement: Callable[["Model", np.ndarray, Mapping[str, Any]], np.ndarray] | None = None
     #: the two parameters of a harmonic term, fitted in quadrature (A cos φ, A sin φ)
     harmonic: tuple[str, str] | None = None
+    #: the parameter whose presence makes the effect's phase a nuisance of each record (an excitation
+    #: fixed in Hz is not locked to the rotation: its phase against the marker differs from record to
+    #: record); its response is then profiled per record, linearly in (A cos phi_r, A sin phi_r), from
+    #: two simulations a quarter period apart, and its ``harmonic`` pair is not fitted
+    phase_per_record: str | None = None
     #: catalogue order (the default order of the search)
     rank: int = 100
     #: how many of its starts are screened (each costs one simulation per screened record)

@@ -197,7 +197,8 @@ class Diagnosis:
         res = _stage_residuals(problem, causes, getattr(run, "stage_residuals", {}))
         fit_all = [fitness(r, problem.blocks) for r in res]
         fit_held = [fitness(r, problem.held_blocks) for r in res]
-        white = [whiteness(r, problem.blocks) for r in res]
+        teeth = (int(problem.model["gear.teeth"][0]), int(problem.model["gear.teeth"][1]))
+        white = [whiteness(r, problem.blocks, problem.recs, teeth) for r in res]
         floor_band = math.sqrt(float(np.mean([problem.recs[b.rec].noise.band_rms(b.freqs, b.stop - b.start) ** 2
                                               for b in problem.blocks])))
         complete = fit_all[-1].level < level_limit and white[-1] < white_limit
@@ -215,7 +216,8 @@ class Diagnosis:
         complete = complete and all(s["agrees"] for s in statistical)
         line = None
         if white[-1] >= white_limit:
-            line = strongest_line(res[-1], problem.blocks, problem.recs, int(problem.model["gear.teeth"][0]))
+            line = strongest_line(res[-1], problem.blocks, problem.recs, int(problem.model["gear.teeth"][0]),
+                                  int(problem.model["gear.teeth"][1]))
         verdict = causes[0].name if causes else ("none" if complete else "unexplained")
         ranking = []
         if run.steps:
@@ -354,9 +356,12 @@ def _remaining_text(line: dict[str, Any]) -> str:
     """What makes the remainder not white, in words."""
     where = (f"mesh harmonic {line['mesh_harmonic']}" if line.get("mesh_harmonic") else
              f"pinion order {_g(line['pinion_order'], 4)}")
-    return (f"Its strongest line is at {_g(line['frequency_hz'], 5)} Hz in {line['file']} ({where}), "
-            f"{_g(line['power_over_noise'], 3)} x the noise power there (-ln p = {_g(line['minus_ln_p'], 3)}): "
-            f"the causes named do not account for it.")
+    sync = line.get("synchronous")
+    kind = (f"synchronous with the {sync}" if sync else "not synchronous with either shaft") \
+        if "synchronous" in line else ""
+    return (f"Its strongest line is at {_g(line['frequency_hz'], 5)} Hz in {line['file']} ({where}"
+            f"{'; ' + kind if kind else ''}), {_g(line['power_over_noise'], 3)} x the noise power there "
+            f"(-ln p = {_g(line['minus_ln_p'], 3)}): the causes named do not account for it.")
 
 
 def _g(v: Any, digits: int = 3) -> str:

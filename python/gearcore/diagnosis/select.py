@@ -16,31 +16,33 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import numpy as np
+from scipy.stats import chi2 as chi2_law
 
 from ..data.measurement import MeasurementSet, read_measurement
 from ..model import Model, load_model
 from ..simulate import SolverError
 from . import calibrate
-from .compare import (Evaluator, Fitness, align_zero, fitness, make_blocks, measure_speeds, prepare, reweight,
+from .compare import (Evaluator, Fitness, align_zero, folded, fitness, make_blocks, measure_speeds, prepare, reweight,
                       strongest_line, whiteness)
-from .fit import Cause, Problem, below_mesh_order, levenberg_marquardt, uncertainty_of, whitened_vector
+from .fit import Cause, Problem, _per_record, absorb_record_shares, below_mesh_order, levenberg_marquardt, uncertainty_of, whitened_vector
 from .registry import EffectSpec, choose_names, spec
 from .responses import choose_responses, refit_after_restart
 from .result import Diagnosis, StepRecord, params_text
 from .signature import Signature
-from ..signal.noise import pooled_noise_floor
+from ..signal.angle import pair_revolutions
+from ..signal.noise import pooled_noise_floor, quantisation_variance
 
-LEVEL_AT_FLOOR = 1.2       # RMS / noise floor below this (and white): what remains is noise
-WHITE_LIMIT = 14.0         # whiteness statistic below this: white (compare.whiteness)
-NUISANCE_LEVEL = 2.0       # the causes' response sets the speed and drift nuisance (and the speeds) where they leave at most this
-MIN_HELDOUT_CHI2 = 25.0    # a cause must remove this much chi2 on held-out blocks ...
-MIN_HELDOUT_GAIN = 0.02    # ... and at least 2 % of the held-out residual
+#: the one decision rule's error rate: the probability, on data that are the nominal model plus noise
+#: drawn from the measured noise model, that a diagnosis names any cause or calls an explanation
+#: not complete (familywise, Bonferroni over the candidates tried and the bins tested): see
+#: docs/decision-rule.md
+FAMILY_ALPHA = 0.01
+#: the causes' response sets the speed and drift nuisance (and the speeds) where they leave at most
+#: this RMS over the noise: beyond, a cause still missing would shape the columns
+NUISANCE_LEVEL = 2.0
 MAX_CAUSES = 3
-PARTNER_ORDER_TOL = 0.05   # a harmonic cause within this share of an integer order may share its line with a partner
 SCREEN_RECORDS = 2         # starts are screened on this many training records
 FIT_CANDIDATES = 3         # this many candidates are fitted fully per step
-EQUAL_CHI2 = 0.02          # held-out chi2 within 2 % (and 25): indistinguishable
-MIN_SCREEN_GAIN = 0.02     # a candidate whose screening removes < 2 % of the chi2 is not fitted
 LOW_BAND_ORDERS = 6        # a low-band refit needs this many orders of the effect's shaft in its band (a window 3 mesh periods wide: 0.3 cycles across it, 6.1 of 61)
 COARSE_MIN_RECORDS = 8     # fits iterate on every other training record from this many on
 FIT_FRACTION = 0.3         # nor one (model-side) removing < 30 % of what the best candidate removes
@@ -50,16 +52,37 @@ FIT_FRACTION = 0.3         # nor one (model-side) removing < 30 % of what the be
 #: neither win the step nor fit the data as well (indistinguishable: within 2 %)
 RACE_AT_NOISE = 1.5
 RACE_BEHIND = 2.0
-LINE_LEFT_MAX = 0.15       # a harmonic cause leaving more of its own line than this (fitted) cannot make it ...
-LINE_FLOOR = 10.0          # ... when what it leaves there is above this many times the noise per bin
 NOMINAL_RESOLUTION = 0.01  # a calibration fitted closer than 1 % to its nominal is not a cause
 UNDETERMINED_REL = 0.5     # a parameter of EffectSpec.determined with a larger relative 1-sigma: not named
 
 Progress = Callable[[str, int, int], None]   # (stage, simulations done, simulations expected)
 
 
-def _at_floor(f: Fitness, white: float) -> bool:
-    return f.level < LEVEL_AT_FLOOR and white < WHITE_LIMIT
+def threshold(extra_dof: int, tried: int) -> float:
+    """The held-out chi2 a cause must remove to be named (and by which two explanations must differ
+    to be told apart): the (1 - FAMILY_ALPHA / tried) quantile of chi2 with 1 + ``extra_dof``
+    degrees of freedom. Under the null (the cause absent, Gaussian noise at the measured level),
+    the held-out gain of parameters fitted on other data is at most a chi2(1) tail (linearised:
+    gain = 2 x'g - x'Hx with g independent of x, sup over x of P(gain > T) = P(chi2_1 > T) / 2),
+    and every parameter profiled on the held-out blocks themselves (a phase per record) adds its
+    chi2(1); Bonferroni over the ``tried`` candidates fitted in the diagnosis so far."""
+    return float(chi2_law.isf(FAMILY_ALPHA / max(tried, 1), 1 + extra_dof))
+
+
+def white_limit() -> float:
+    """-ln p below which what remains is noise: whiteness is the Bonferroni -ln p of its most
+    significant bin off the shaft orders, group of bins and shaft order over every record (three
+    tests)."""
+    return -math.log(FAMILY_ALPHA / 3.0)
+
+
+def _teeth(model: Model) -> tuple[int, int]:
+    z1, z2 = (int(z) for z in model["gear.teeth"])
+    return z1, z2
+
+
+def _at_floor(white: float) -> bool:
+    return white < white_limit()
 
 
 class _Run:
@@ -68,12 +91,13 @@ class _Run:
     def __init__(self, problem: Problem, specs: Sequence[EffectSpec], progress: Progress | None):
         self.p, self.specs, self.progress = problem, list(specs), progress
         self.steps: list[StepRecord] = []
+        #: candidates fitted so far (the rule's Bonferroni count)
+        self.tried = 0
         self.warnings: list[str] = []
         self.not_identifiable: dict[str, str] = {}
         self.indistinguishable: list[list[str]] = []
         #: a step's cause fitted with a partner on its line (by id) -> the causes before it, the
         #: partner among them (with_partner_on_its_line)
-        self.companions: dict[int, list[Cause]] = {}
         self.separating: dict[str, str] = {}
         self.screen_subset: list[int] = []
         #: harmonic causes that fitted their line's frequency but not its form (belongs)
@@ -212,7 +236,7 @@ class _Run:
     def line_candidate(self, chosen: Sequence[Cause]) -> tuple[float, Cause] | None:
         """The best screened start of any harmonic effect at the remaining line (line_starts), to be
         fitted beside the step's candidates (``chosen``) when it is not among them and removes at
-        least MIN_SCREEN_GAIN of the screening chi2. That line is off the mesh harmonics, where no
+        more of the screening chi2 than the rule's threshold. That line is off the mesh harmonics, where no
         calibration acts: candidates that screen better on the mesh-periodic mismatch (a contact
         exponent fitted back to its nominal, a shaft mode at its range's end) are often refused, and
         the start that reads the line (a ripple above the band, from its sidebands) must not wait
@@ -221,7 +245,7 @@ class _Run:
             if not any(k in c.params and abs(float(c.params[k]) - v) <= 1e-9 * max(abs(v), 1.0)
                        for k, v in self.line_values.get(c.name, [])):
                 continue
-            if self.screen_chi0 - chi < MIN_SCREEN_GAIN * self.screen_chi0 or any(c is x for x in chosen):
+            if self.screen_chi0 - chi <= threshold(0, self.tried + 1) or any(c is x for x in chosen):
                 return None
             return chi, c
         return None
@@ -258,21 +282,28 @@ class _Run:
         todo: list[Cause] = []
         for chi_screen, cand in ranked[:FIT_CANDIDATES]:
             removed = self.screen_chi0 - chi_screen
-            if removed < MIN_SCREEN_GAIN * self.screen_chi0:
-                break  # predicted to remove too little to ever pass the held-out test: no fit
+            if removed <= threshold(0, self.tried + 1):
+                break  # predicted to remove too little to ever pass the rule: no fit
             if todo and cand.spec.side == "model" and removed < FIT_FRACTION * (self.screen_chi0 - chi_now):
                 continue  # removes much less than the best candidate: not worth a fit
             todo.append(cand)
         line = self.line_candidate(todo)
         if line is not None:
             todo.append(line[1])
-        for cand in todo:
+        # the next ranked candidates that could pass the rule: each takes the place of one refused
+        # by its effect's gates (a stand-in gives way, it does not end the step)
+        spare = [cand for chi_screen, cand in ranked[FIT_CANDIDATES:]
+                 if self.screen_chi0 - chi_screen > threshold(0, self.tried + 1) and all(cand is not x for x in todo)]
+        queue = list(todo)
+        while queue:
+            cand = queue.pop(0)
             self.stage(f"fitting {cand.name}")
             reach = give_up if _is_calibration(cand.spec) else min(give_up, race * share)  # (a pair may need a calibration's fit)
             c = None
             # (none when no start got below the chi2 without it: it would fail the acceptance)
             for fitted, unc in self.fit_candidate_all(causes, cand, reach if math.isfinite(reach) else None):
                 f = fitted[0]
+                absorb_record_shares(self.p, causes + [f])
                 if f.spec.low_band:
                     f, unc_low = self.low_band_refit(causes, f)
                     unc.update(unc_low)
@@ -292,6 +323,8 @@ class _Run:
                 # a refused fit of the kind the gate judges (a shaft mode below every mesh line) gives
                 # way to the effect's next best fit, from another start
             if c is None:
+                if spare:
+                    queue.append(spare.pop(0))
                 continue
             c.heldout_gain, c.fit_gain = gain_of(held, held_before), gain_of(train, train_before)
             fits.append((held, train, c))
@@ -302,24 +335,23 @@ class _Run:
         if not fits:
             return None
         fits.sort(key=lambda f: f[0].chi2)
+        self.tried += len(fits)
         for n, (held, train, best) in enumerate(fits):
-            if not _accepted(held_before, train_before, held, train, best):
-                return None   # the best left fails the acceptance: so do the others (larger chi2)
-            if not self.belongs(causes, best):
-                paired = (self.with_partner_on_its_line(causes, best, held_before, train_before)
-                          or self.jointly_with_those_before(causes, best, held_before, train_before))
-                if paired is None:
-                    continue
-                best, held = paired
-                break
+            if held_before.chi2 - held.chi2 <= self.threshold(best):
+                return None   # the best left fails the rule: so do the others (larger chi2)
             if self.off_nominal(sig, best):
                 break
         else:
             return None
         for h, _, other in fits[n + 1:]:
-            if other.name != best.name and h.chi2 - held.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2):
+            if other.name != best.name and h.chi2 - held.chi2 <= self.threshold(other):
                 self.call_indistinguishable(best, other)
         return best
+
+    def threshold(self, c: Cause) -> float:
+        """The rule's threshold for cause ``c`` (:func:`threshold`): its per-record nuisance
+        parameters fitted on the held-out blocks counted, Bonferroni over the candidates tried."""
+        return threshold(4 * len(self.p.held_blocks) if _per_record(c) else 0, self.tried)
 
     def call_indistinguishable(self, named: Cause, other: Cause) -> None:
         """``other`` fits the data as well as ``named``: listed, with the measurement that would
@@ -353,120 +385,6 @@ class _Run:
         out.sort(key=lambda t: (t[0] if t[0] == t[0] else math.inf, t[1]))   # (ties: the earlier start, as before)
         return [(fitted, unc) for _, _, fitted, unc in out]
 
-    def with_partner_on_its_line(self, causes: Sequence[Cause], c: Cause, held_before: Fitness,
-                                 train_before: Fitness) -> tuple[Cause, Fitness] | None:
-        """A harmonic cause ``c`` that cannot belong alone (belongs), fitted again beside a partner of
-        its own integer order that makes the same line by another law, or None: an encoder error (it
-        adds its angle error to whatever line the gears make there; one found already on that line
-        is refitted with ``c``) and, for a torque ripple, a runout (a static TE, whose response does
-        not grow with the load as a ripple's does). A ripple at pinion order 2 with the pinion
-        encoder's error at order 2 make one line whose ripple share grows with the load: on 8 points
-        neither fits it alone (the ripple alone left 70 % of its line; the encoder's own start went
-        to the mesh sideband); on 18 the encoder error was found first, a compromise of both (1.19e-5
-        for 1e-5, 0.42 rad off in phase), and the ripple fitted against it could not take its line
-        down. A pair is named when it passes the step's acceptance for the parameters it adds and
-        each then takes its own line down (belongs); of two such pairs, the one of the lower
-        held-out chi2, the other listed as indistinguishable when within the margin. Returned: ``c``
-        refitted with its held-out fitness; the causes before it, its partner among them, are
-        ``companions[id(c)]``. Only as a rescue: an encoder error freed in every later candidate's
-        fit took up other form mismatches (suite case #36: a 1.3e-6 runout of order 15 named beside
-        the encoder error of 4.46e-5 that is the truth)."""
-        names = {s.name for s in self.specs} - set(self.not_identifiable) - {x.name for x in causes}
-        if c.spec.measurement is not None or not c.spec.harmonic or "order" not in c.params:
-            return None
-        order = float(c.params["order"])
-        k = int(round(order))
-        shaft = c.params.get("shaft", "pinion")
-        z = int(self.p.model["gear.teeth"][0 if shaft == "pinion" else 1])
-        # (up to half the shaft's teeth, as the partners' own starts: at a mesh order an encoder
-        # error or a runout of that order and a static TE error outside the catalogue make one line)
-        if k < 1 or k > z // 2 or abs(order - k) > PARTNER_ORDER_TOL * k:
-            return None
-        start = c.copy({**c.params, "order": float(k)}) if c.spec.parameter("order").kind != "int" else c.copy()
-        rpm = self.p.recs[0].rpm
-        f_line = line_hz(start, self.p.model, rpm)
-        found = next((j for j, x in enumerate(causes) if _linear_measurement(x)
-                      and abs((line_hz(x, self.p.model, rpm) or 0.0) - f_line) <= 1e-9 * f_line), None)
-        encoder = {"order": k, "amplitude": 1e-9, "phase": 0.0, "shaft": shaft}
-        tried: list[tuple[float, Cause, Cause, list[Cause], int, Fitness, dict[str, float], float, Fitness]] = []
-        for partner in ("encoder_eccentricity", "runout"):
-            if partner == "encoder_eccentricity" and found is not None:
-                rest, e0, at = [x for j, x in enumerate(causes) if j != found], causes[found].copy(), found
-            elif partner in names and (partner == "encoder_eccentricity" or c.name == "torque_ripple"):
-                rest, e0, at = list(causes), Cause(spec(partner), dict(encoder)), len(causes)
-            else:
-                continue
-            self.stage(f"fitting {c.name} with {partner} at order {k}")
-            fitted, _, unc = levenberg_marquardt(self.p, rest, [start.copy(), e0], self.p.train_idx, self.p.train_blocks,
-                                                 max_iter=c.spec.fit_iterations, coarse_idx=self.coarse_idx(causes))
-            f, e = fitted
-            if partner == "encoder_eccentricity":   # the runout's start: its quasi-static line is the encoder's
-                encoder.update(amplitude=float(e.params["amplitude"]), phase=float(e.params["phase"]))
-            if e.spec.canonical:
-                e.params = e.spec.canonical(self.p.model, e.params)
-            before_f = rest[:at] + [e] + rest[at:]
-            pair = before_f + [f]
-            held, train = self.p.score(pair, heldout=True), self.p.score(pair, heldout=False)
-            gain = gain_of(held, held_before)
-            n_params = _n_params(f) + (_n_params(e) if at == len(causes) else 0)   # (a new partner's too)
-            if not passes_acceptance(held_before, train_before, held, train, gain, n_params):
-                continue
-            if not (_passes_gates(self.p, before_f, f) and _passes_gates(self.p, rest + [f], e)
-                    and self.belongs(before_f, f) and self.belongs(rest + [f], e)):
-                continue
-            tried.append((held.chi2, f, e, before_f, at, held, unc, gain, train))
-        if not tried:
-            return None
-        tried.sort(key=lambda t: t[0])
-        _, f, e, before_f, at, held, unc, gain, train = tried[0]
-        for chi, _, other, *_ in tried[1:]:
-            if chi - held.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2):   # (the other partner)
-                self.call_indistinguishable(e, other)
-        # (the single fits' refusals are replaced by the pair)
-        self.cannot_belong = [x for x in self.cannot_belong if x.effect != c.name]
-        f.heldout_gain = gain
-        f.fit_gain = gain_of(train, train_before)
-        if at == len(causes):
-            e.heldout_gain, e.fit_gain = f.heldout_gain, f.fit_gain
-        f.uncertainty, e.uncertainty = uncertainty_of(f, unc), uncertainty_of(e, unc)
-        self.companions[id(f)] = before_f
-        self.warnings.append(f"{c.name} and {e.name} share one line at order {k}: fitted together "
-                             f"({params_text(f.params)}; {params_text(e.params)})")
-        return f, held
-
-    def jointly_with_those_before(self, causes: Sequence[Cause], c: Cause, held_before: Fitness,
-                                  train_before: Fitness) -> tuple[Cause, Fitness] | None:
-        """A harmonic cause ``c`` that cannot belong beside the causes before it at their values,
-        fitted again with them jointly (refit_jointly), or None. On short blocks two lines are
-        not orthogonal (below a block's second order a line is seen through its
-        leakage): the cause found first, fitted without the other's line, took a share of it,
-        and the second, fitted against that, cannot take its own line down (the encoder rig's one
-        point of three revolutions, 1.5 of the gear: a gear once-per-rev with an oval wheel's
-        second harmonic came out 32 % high, and that harmonic, fitted against it, left 74 % of its
-        line). Named when the joint fit passes the step's acceptance for the parameters ``c`` adds,
-        each cause still passes its gates, and ``c`` then takes its line down (belongs). Not for a
-        line locked to a mesh harmonic (there no refit makes a ripple the mesh's own form).
-        Returned: ``c`` refitted with its held-out fitness; the causes before it, refitted, are
-        ``companions[id(c)]``. Only as a rescue."""
-        if not causes or self.mesh_lock(c) is not None:
-            return None
-        self.stage(f"fitting {c.name} jointly with {', '.join(x.name for x in causes)}")
-        refit = self.refit_jointly([x.copy() for x in causes] + [c.copy()])
-        before_f, f = refit[:-1], refit[-1]
-        held, train = self.p.score(refit, heldout=True), self.p.score(refit, heldout=False)
-        gain = gain_of(held, held_before)
-        if not passes_acceptance(held_before, train_before, held, train, gain, _n_params(f)):
-            return None
-        if not (all(_passes_gates(self.p, [y for y in refit if y is not x], x) for x in refit)
-                and self.belongs(before_f, f)):
-            return None
-        self.cannot_belong = [x for x in self.cannot_belong if x.effect != c.name]
-        f.heldout_gain, f.fit_gain = gain, gain_of(train, train_before)
-        self.companions[id(f)] = before_f
-        self.warnings.append(f"{c.name} could not take its line down beside {', '.join(x.name for x in causes)} at "
-                             f"their values: fitted jointly with them ({params_text(f.params)})")
-        return f, held
-
     def off_nominal(self, sig: Signature, c: Cause) -> bool:
         """Whether a one-parameter calibration moved from its nominal by at least NOMINAL_RESOLUTION
         (relative). Closer, the data cannot tell it from the nominal model at the precision it is
@@ -480,32 +398,6 @@ class _Run:
         self.warnings.append(
             f"{c.name} fitted at {params_text(c.params)}, within {100 * NOMINAL_RESOLUTION:.0f} % of its nominal "
             f"{nominal:.4g} (held-out gain {c.heldout_gain:.3g}): not named, what it fits is another form's mismatch")
-        return False
-
-    def mesh_lock(self, c: Cause) -> int | None:
-        """The mesh harmonic a torque ripple ``c`` is locked to on these records (_mesh_harmonic_of), else None."""
-        return _mesh_harmonic_of(self.p.model, c, max(r.revolutions for r in self.p.recs))
-
-    def belongs(self, causes: Sequence[Cause], c: Cause) -> bool:
-        """Whether a harmonic cause's form can be what makes its own line (line_check): fitted, it
-        must take that line down to the noise over the records. One that leaves more than
-        LINE_LEFT_MAX of it, well above the floor, is only the catalogue's nearest form to a line it
-        cannot produce (a static TE error at the mesh order read as a torque ripple there: the TE's
-        response does not scale with the load); it is not named (Diagnosis.cannot_belong says why).
-        Nor is a torque ripple locked to a mesh harmonic (_mesh_harmonic_of), whatever it leaves."""
-        check = line_check(self.p, list(causes) + [c], len(causes))
-        k = self.mesh_lock(c)
-        if check is not None and k is not None:
-            # a drive ripple locked to a mesh harmonic: the line is the mesh's own, where the static TE's
-            # and the stiffness's shapes act (outside the catalogue); a ripple there stands in for them,
-            # however much of the line it takes (stiffness steps as ramps: a 0.2 % ripple at order 122
-            # named beside the stiffness, suite --forms #60)
-            check.mesh_harmonic = k
-            self.cannot_belong.append(check)
-            return False
-        if check is None or check.fraction_left <= LINE_LEFT_MAX or check.left <= LINE_FLOOR * check.bins:
-            return True
-        self.cannot_belong.append(check)
         return False
 
     def low_band_refit(self, fixed: Sequence[Cause], c: Cause) -> tuple[Cause, dict[str, float]]:
@@ -569,19 +461,13 @@ class _Run:
             self.nuisance_from(causes)
             res = self.p.residuals(causes, self.p.all_idx)
             self.stage_residuals[len(causes)] = res
-            if _at_floor(fitness(res, self.p.blocks), whiteness(res, self.p.blocks)):
+            if _at_floor(whiteness(res, self.p.blocks, self.p.recs, _teeth(self.p.model))):
                 break
             before = causes
             new = self.step(causes)
-            if new is not None:   # a calibration winning a step may be half of a pair (calibrate.rival_pair)
-                causes = self.companions.pop(id(new), causes)   # (its partner on its line with it)
-                added = calibrate.rival_pair(self, causes, new) or [new]
-            else:                 # diag-calib: a pair of calibrations
-                added = calibrate.joint_pair(self, causes)
-            if not added:
+            if new is None:
                 break
-            # (calibrate.completion returns the found calibrations refitted: they replace their namesakes)
-            causes = [c for c in causes if _slot(self.p.model, c) not in {_slot(self.p.model, a) for a in added}] + added
+            causes = list(causes) + [new]
             self.refine_speeds(causes)
             _noise_floors(self.p, self.warnings.append, causes)
             # the speed and drift nuisance from the causes' response, and the causes refitted with it
@@ -616,7 +502,7 @@ class _Run:
         if not causes or not self.indistinguishable:
             return causes
         res = self.p.residuals(causes, self.p.all_idx)
-        if _at_floor(fitness(res, self.p.blocks), whiteness(res, self.p.blocks)):
+        if _at_floor(whiteness(res, self.p.blocks, self.p.recs, _teeth(self.p.model))):
             return causes
         held = self.p.score(causes, heldout=True)
         for pair in list(self.indistinguishable):
@@ -638,11 +524,7 @@ class _Run:
             # (the other fitting worse here does not tell them apart: the causes leave more than the
             # noise, and a form they lack can favour either; a gear runout beside an exponent change
             # whose stiffness steps are ramps fitted 3x worse than its encoder lookalike)
-            n_refused = len(self.cannot_belong)
-            if not _passes_gates(self.p, alt[:k] + alt[k + 1:], alt[k]) \
-                    or held.chi2 - h.chi2 <= max(MIN_HELDOUT_CHI2, EQUAL_CHI2 * held.chi2) \
-                    or not self.belongs(alt[:k] + alt[k + 1:], alt[k]):
-                del self.cannot_belong[n_refused:]   # (a replacement refused: the named one stays)
+            if not _passes_gates(self.p, alt[:k] + alt[k + 1:], alt[k]) or held.chi2 - h.chi2 <= self.threshold(alt[k]):
                 continue
             self.warnings.append(
                 f"{other} ({params_text(alt[k].params)}) replaces {named}, indistinguishable from it at its step: "
@@ -659,6 +541,7 @@ class _Run:
         gains = [c.heldout_gain for c in causes]
         causes, _, unc = levenberg_marquardt(self.p, [], causes, self.p.train_idx, self.p.train_blocks,
                                              max_iter=4, coarse_idx=self.coarse_idx(causes), reuse=True)
+        absorb_record_shares(self.p, causes)
         for k, c in enumerate(causes):
             if c.spec.low_band:
                 causes[k], unc_low = self.low_band_refit(causes[:k] + causes[k + 1:], c)
@@ -757,7 +640,7 @@ class _Run:
         full, without = self.p.score(causes, heldout=True), self.p.score(rest, heldout=True)
         cost = without.chi2 - full.chi2
         own = gain_of(full, without)
-        if cost >= MIN_HELDOUT_CHI2 and own >= MIN_HELDOUT_GAIN:
+        if cost > self.threshold(newest):
             return True
         self.warnings.append(
             f"{newest.name} was added ({params_text(newest.params)}) and dropped again: refitted jointly with "
@@ -802,41 +685,6 @@ class LineCheck:
         return self.left / self.without if self.without > 0 else 0.0
 
 
-def line_check(problem: Problem, causes: Sequence[Cause], k: int,
-               res_all: dict[int, np.ndarray | None] | None = None) -> LineCheck | None:
-    """What cause ``k`` of ``causes`` leaves of its own line (LineCheck), or None when it has no
-    line. A cause of the right form, fitted, takes its line down to the noise at every record; one
-    that only resembles what is there (a torque ripple at the mesh order standing in for a static TE
-    error, whose response does not scale with the load as a ripple's does) leaves much of it."""
-    c = causes[k]
-    if line_hz(c, problem.model, problem.recs[0].rpm) is None:
-        return None
-    idx = problem.all_idx
-    if res_all is None:
-        res_all = problem.residuals(causes, idx)
-    res_without = problem.residuals([x for j, x in enumerate(causes) if j != k], idx)
-    left = without = 0.0
-    bins = 0
-    worst: tuple[float, str | None, float | None] = (-math.inf, None, None)
-    for b in problem.blocks:
-        ra, rw = res_all.get(b.rec), res_without.get(b.rec)
-        f = line_hz(c, problem.model, problem.recs[b.rec].rpm)
-        if ra is None or rw is None or f is None or not b.freqs.size:
-            continue
-        df = problem.recs[b.rec].fs / (b.stop - b.start)
-        near = np.abs(b.freqs - f) <= 1.5 * df
-        if not near.any():
-            continue
-        pa = float(np.sum(np.abs(b.whitened(ra)[near]) ** 2)) - near.sum()
-        pw = float(np.sum(np.abs(b.whitened(rw)[near]) ** 2)) - near.sum()
-        left += max(pa, 0.0)
-        without += max(pw, 0.0)
-        bins += int(near.sum())
-        if pa > worst[0]:
-            worst = (pa, problem.recs[b.rec].file, f)
-    return LineCheck(c.name, dict(c.params), left, without, bins, worst[1], worst[2])
-
-
 REMAINING_HZ_STARTS = 2        # the remaining line's best-scored frequency hypotheses (Hz) given as starts
 LINE_SCAN_BINS = 1.5           # a hypothesis is scanned +-this many bins of the record its line was read from ...
 LINE_SCAN_STEPS = 16           # ... this many steps a bin
@@ -863,7 +711,7 @@ def remaining_lines(problem: Problem, res: dict[int, np.ndarray | None]) -> list
     line = strongest_line(res, problem.train_blocks, problem.recs, z1)
     if line is not None and line["mesh_harmonic"] is not None:
         line = strongest_line_off_mesh(res, problem.train_blocks, problem.recs, z1)
-    if line is None or line["minus_ln_p"] < WHITE_LIMIT:
+    if line is None or line["minus_ln_p"] < white_limit():
         return []
     rec = next(r for r in problem.recs if r.file == line["file"])
     f, f1 = float(line["frequency_hz"]), rec.rpm / 60.0
@@ -938,6 +786,7 @@ class _MaskedBlock:
     def __init__(self, block: Any, keep: np.ndarray):
         self.b, self.keep = block, keep
         self.rec, self.freqs, self.bins = block.rec, block.freqs[keep], block.bins[keep]
+        self.start, self.stop = block.start, block.stop
         self.floor_ln_var = block.floor_ln_var[keep] if block.floor_ln_var is not None else None
 
     def whitened(self, r: np.ndarray) -> np.ndarray:
@@ -1004,25 +853,6 @@ def refine_line(problem: Problem, spectra: Sequence[_LineSpectrum], centre: floa
     return float(grid[j]), float(excess[j])
 
 
-def passes_acceptance(held_before: Fitness, train_before: Fitness, held: Fitness, train: Fitness,
-                      heldout_gain: float, n_params: int) -> bool:
-    """The acceptance rule of a step: the held-out chi2 falls by MIN_HELDOUT_CHI2 and the held-out
-    RMS by MIN_HELDOUT_GAIN (``heldout_gain``), and the training chi2 by more than the BIC's price
-    of ``n_params`` parameters."""
-    bic_gain = (train_before.chi2 - train.chi2) - n_params * math.log(max(train.dof, 2))
-    return held_before.chi2 - held.chi2 >= MIN_HELDOUT_CHI2 and heldout_gain >= MIN_HELDOUT_GAIN and bic_gain > 0
-
-
-def _accepted(held_before: Fitness, train_before: Fitness, held: Fitness, train: Fitness, c: Cause) -> bool:
-    """passes_acceptance for cause ``c`` (its fitted parameters, tooth and order counted)."""
-    return passes_acceptance(held_before, train_before, held, train, c.heldout_gain or 0, _n_params(c))
-
-
-def _n_params(c: Cause) -> int:
-    """The parameters cause ``c`` costs in the acceptance's BIC: its fitted ones, tooth and order counted."""
-    return len(c.spec.fitted_names(c.params)) + len([n for n in c.params if n in ("tooth", "order")])
-
-
 def _linear_measurement(c: Cause) -> bool:
     """A measurement-side harmonic (an encoder's angle error): linear in the measured DTE, solved by
     linear least squares in a fit, never simulated."""
@@ -1053,25 +883,6 @@ def _determined(c: Cause) -> bool:
 def _linear_value(c: Cause) -> float:
     name = c.spec.linear_scale
     return float(c.params[name]) if name and name in c.params else 1.0
-
-
-#: a torque ripple within this many orders of a mesh harmonic is locked to it, or within half an
-#: order bin (1 / revolutions of the longest record) when that is wider: the records cannot tell it
-#: from one locked there (the suite's --forms stand-ins sat 0.0001-0.04 orders from order 122, one
-#: 0.12 from order 61; a ripple drawn in Hz moves off the mesh harmonics with the speed)
-MESH_LOCK_ORDERS = 0.05
-
-
-def _mesh_harmonic_of(model: Model, c: Cause, revolutions: float = 0.0) -> int | None:
-    """The mesh harmonic k whose order a torque ripple at a pinion order is locked to, else None;
-    ``revolutions``: of the longest record."""
-    if c.name != "torque_ripple" or "order" not in c.params:
-        return None
-    z1 = int(model["gear.teeth"][0])
-    order = float(c.params["order"])   # (a ripple's order is the pinion's)
-    k = round(order / z1)
-    tol = max(MESH_LOCK_ORDERS, 0.5 / revolutions if revolutions > 0 else 0.0)
-    return int(k) if k >= 1 and abs(order - k * z1) <= tol else None
 
 
 def near_nominal(c: Cause, sig: Signature) -> float | None:
@@ -1182,6 +993,22 @@ def _perturbed(c: Cause) -> Cause:
     return c.copy(p)
 
 
+def quantisation_floor(ms: MeasurementSet, recs: Sequence[Any], teeth: tuple[int, int]) -> float:
+    """The noise level (rad^2 per sample) the encoders' resolution alone gives, where it is white:
+    q^2/12 per encoder (signal.noise.quantisation_variance) when each shaft moves at least one
+    count a sample at every record (successive rounding errors are then nearly independent); 0
+    otherwise (a slower shaft's rounding error is a sawtooth at its count rate, not white) and
+    where the resolution is not known."""
+    cpr = getattr(ms, "counts_per_rev", None)
+    if not cpr:
+        return 0.0
+    for r in recs:
+        f1 = r.rpm / 60.0
+        if min(cpr[0] * f1, cpr[1] * f1 * teeth[0] / teeth[1]) < r.fs:
+            return 0.0
+    return quantisation_variance(cpr, teeth)
+
+
 def _noise_floors(problem: Problem, warn: Callable[[str], None], causes: Sequence[Cause] | None = None) -> None:
     """Per record and frequency, from the record itself: a revolution later everything synchronous
     (the model's response included) repeats, the noise does not. With ``causes``, from what they
@@ -1196,8 +1023,10 @@ def _noise_floors(problem: Problem, warn: Callable[[str], None], causes: Sequenc
             groups.setdefault(problem.recs[i].fs, []).append(i)
     for fs, idx in groups.items():
         recs = [problem.recs[i] for i in idx]
-        floor = pooled_noise_floor([(res[i], fs, 60.0 / problem.recs[i].rpm) for i in idx],
-                                   max(r.band_hz[1] for r in recs), min(r.band_hz[0] for r in recs))
+        pair = pair_revolutions(tuple(int(z) for z in problem.model["gear.teeth"]))
+        floor = pooled_noise_floor([(res[i], fs, pair * 60.0 / problem.recs[i].rpm) for i in idx],
+                                   max(r.band_hz[1] for r in recs), min(r.band_hz[0] for r in recs),
+                                   floor=getattr(problem, "quantisation", 0.0))
         for r in recs + [problem.recs[i] for i in problem.statistical if problem.recs[i].fs == fs]:
             r.noise = floor
         if floor.method != "revolution_difference" and not causes:
@@ -1237,6 +1066,8 @@ def diagnose(measurement: MeasurementSet | str | Path, model: Model | str | None
         measure_speeds(recs, model, ev, warnings.append)
         align_zero(recs, model, ev, warnings.append)
         problem = Problem(model, recs, make_blocks(recs, warnings.append), ev)
+        teeth = tuple(int(z) for z in model["gear.teeth"])
+        problem.quantisation = quantisation_floor(ms, recs, teeth)  # type: ignore[attr-defined]
         if progress:
             progress("comparing with the nominal model", 0, 0)
         _noise_floors(problem, warnings.append)
@@ -1252,7 +1083,11 @@ def diagnose(measurement: MeasurementSet | str | Path, model: Model | str | None
         # history chose it): its simulations start where the rig came from, before anything is fitted
         responses = [dict(e, stage="nominal") for e in choose_responses(problem, [], warnings.append, say_unchanged=False)]
         for i, r in enumerate(recs):  # an encoder-measured speed is no nuisance to fit
-            r.speed_sensitivity = None if r.angle_tracked else ev.info(model, i)["speed_sensitivity"]
+            info = ev.info(model, i)
+            r.speed_sensitivity = None if r.angle_tracked else info["speed_sensitivity"]
+            # what the nominal response holds above the Nyquist frequency, folded by the record's
+            # sampling: a nuisance of unknown share (the record's anti-alias filter is not known)
+            r.alias = None if r.angle_tracked else folded(info["above_nyquist"], r.sim_t, r.fs)
         _reblock(problem)
         run = _Run(problem, [spec(n) for n in names], progress)
         run.warnings = warnings
@@ -1265,6 +1100,6 @@ def diagnose(measurement: MeasurementSet | str | Path, model: Model | str | None
             moved = [i for i in problem.all_idx if problem.ev.start_from.get(i) != before.get(i)]
             causes = refit_after_restart(problem, causes, moved)
             run.stage_residuals = {}   # every stage again, with those starts
-        return Diagnosis.build(problem, causes, run, time.perf_counter() - t_start, LEVEL_AT_FLOOR, WHITE_LIMIT)
+        return Diagnosis.build(problem, causes, run, time.perf_counter() - t_start, math.inf, white_limit())
     finally:
         ev.close()

@@ -110,7 +110,11 @@ def _smoothed(ratio: np.ndarray, f: np.ndarray, ok: np.ndarray, f_lo: float, f_h
         # few bins): a straight line in log-log through the nearest bins, by the exponential
         # likelihood; local, so that a band of noise is followed rather than averaged with white
         near = np.sort(np.argsort(np.abs(np.log(fu) - math.log(g)))[:MIN_LINE_BINS])
-        ln_level, ln_var[i] = _exponential_loglog(np.log(fu[near]), ru[near], math.log(g))
+        # below the lowest usable bin nothing is measured: the level there is held at the lowest
+        # bin's (not extrapolated along a steep slope), its uncertainty a factor f_lowest / f
+        below = max(math.log(fu[0] / g), 0.0)
+        ln_level, ln_var[i] = _exponential_loglog(np.log(fu[near]), ru[near], math.log(max(g, fu[0])))
+        ln_var[i] += below * below
         level[i] = math.exp(ln_level)
     return grid, np.maximum(level, 1e-300), ln_var
 
@@ -149,26 +153,49 @@ def noise_floor(residual: np.ndarray, fs: float, period_s: float, f_hi: float, f
     return pooled_noise_floor([(residual, fs, period_s)], f_hi, f_lo)
 
 
-def pooled_noise_floor(records: list[tuple[np.ndarray, float, float]], f_hi: float, f_lo: float = 0.0) -> NoiseFloor:
+def pooled_noise_floor(records: list[tuple[np.ndarray, float, float]], f_hi: float, f_lo: float = 0.0,
+                       floor: float = 0.0) -> NoiseFloor:
     """One noise level from several records of the same sensor chain, (residual, fs, period) each:
-    their revolution-difference samples pooled on one frequency axis, so that a short record's few
-    low-frequency bins are not on their own."""
+    their difference samples pooled on one frequency axis, so that a short record's few
+    low-frequency bins are not on their own. ``period`` (s) is the one after which both shafts are
+    back where they were (the pair's period: every line of either shaft cancels in the difference,
+    a gear order at a fractional pinion order too). ``floor``: the lowest level the record's own
+    resolution allows (rad^2 per sample, :func:`quantisation_variance`; 0: unknown)."""
     parts = [p for p in (_difference_ratio(np.asarray(r, float), fs, T) for r, fs, T in records) if p is not None]
     if not parts:
-        r, fs, _ = records[0]
-        return _residual_median(np.asarray(r, float), fs, f_lo, f_hi)
+        return _residual_median(records, f_lo, f_hi, floor)
     f = np.concatenate([p[0] for p in parts])
     ratio = np.concatenate([p[1] for p in parts])
     order = np.argsort(f)
     f, ratio = f[order], ratio[order]
     grid, level, ln_var = _smoothed(ratio, f, np.ones(f.size, bool), f_lo, f_hi)
-    return NoiseFloor(grid, level, "revolution_difference", ln_var)
+    return NoiseFloor(grid, np.maximum(level, floor), "revolution_difference", ln_var)
 
 
-def _residual_median(r: np.ndarray, fs: float, f_lo: float, f_hi: float) -> NoiseFloor:
-    n = r.size
-    h = np.hanning(n)
-    P = np.abs(np.fft.rfft((r - r.mean()) * h)) ** 2 / np.sum(h ** 2)
-    f = np.fft.rfftfreq(n, 1.0 / fs)
+def _residual_median(records: list[tuple[np.ndarray, float, float]], f_lo: float, f_hi: float,
+                     floor: float) -> NoiseFloor:
+    """The running median of the records' own periodograms, pooled (an upper bound: where a
+    record is shorter than the pair's period, its lines cannot be told from the noise; the median
+    is robust to the few bins they hold)."""
+    fs_all, ps = [], []
+    for r, fs, _ in records:
+        r = np.asarray(r, float)
+        h = np.hanning(r.size)
+        fs_all.append(np.fft.rfftfreq(r.size, 1.0 / fs))
+        ps.append(np.abs(np.fft.rfft((r - r.mean()) * h)) ** 2 / np.sum(h ** 2))
+    f, P = np.concatenate(fs_all), np.concatenate(ps)
+    order = np.argsort(f)
+    f, P = f[order], P[order]
     grid, level, ln_var = _smoothed(P, f, f > 0, f_lo, f_hi)
-    return NoiseFloor(grid, level, "residual_median", ln_var)
+    return NoiseFloor(grid, np.maximum(level, floor), "residual_median", ln_var)
+
+
+def quantisation_variance(counts_per_rev: tuple[float, float] | None, teeth: tuple[int, int]) -> float:
+    """Variance (rad^2 per sample) the encoders' resolution alone puts on the DTE theta1 - (z2/z1)
+    theta2: a count is 2 pi / counts rad, a rounded angle is off by a uniform error of variance
+    count^2 / 12, the two encoders independently. 0 when the resolution is not known."""
+    if not counts_per_rev:
+        return 0.0
+    q1, q2 = (2.0 * math.pi / float(c) for c in counts_per_rev)
+    ratio = float(teeth[1]) / float(teeth[0])
+    return (q1 * q1 + ratio * ratio * q2 * q2) / 12.0

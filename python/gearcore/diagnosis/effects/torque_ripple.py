@@ -57,6 +57,9 @@ SPEC = EffectSpec(
     starts=_starts,
     harmonic=("amplitude", "phase"),
     linear_scale="amplitude",
+    phase_per_record="frequency_hz",
+    # a ripple whose fit cannot bound its amplitude makes no line of its own: a stand-in
+    determined=("amplitude",),
     rank=30,
     lookalikes={"runout": "another load (a torque ripple scales with the load, a runout does not)"},
 )

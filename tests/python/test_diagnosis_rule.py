@@ -1,0 +1,187 @@
+"""The one decision rule (docs/decision-rule.md) and the noise model it is calibrated on: the
+rule's null law checked by simulation of its own statistic, the noise floor that a line at a
+fractional pinion order (a gear order) cannot raise, the encoders' resolution as a floor, the
+folding of what a record's sampling aliases, the per-record phase of a cause fixed in Hz, and an
+effect added by a test alone (one spec, nothing else touched)."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+from gearcore.diagnosis import registry as reg
+from gearcore.diagnosis.compare import folded
+from gearcore.diagnosis.fit import PHASES, _phase_components
+from gearcore.diagnosis.select import FAMILY_ALPHA, threshold, white_limit
+from gearcore.signal.noise import pooled_noise_floor, quantisation_variance
+
+
+def test_threshold_is_the_bonferroni_chi2_quantile():
+    for tried in (1, 7, 30):
+        for extra in (0, 12):
+            t = threshold(extra, tried)
+            assert chi2.sf(t, 1 + extra) == pytest.approx(FAMILY_ALPHA / tried, rel=1e-9)
+    assert threshold(0, 30) > threshold(0, 3)          # more candidates tried: a higher bar
+    assert white_limit() == pytest.approx(-math.log(FAMILY_ALPHA / 3))
+
+
+def test_heldout_gain_of_a_cause_that_is_not_there_stays_below_the_threshold_at_the_stated_rate():
+    """The rule's null: a linear cause of k parameters fitted on training noise, its chi2 gain
+    measured on independent held-out noise. Over 20 000 draws the rate above threshold(0, m) is at
+    most FAMILY_ALPHA / m (the bound P(chi2_1 > T) / 2), whatever k."""
+    rng = np.random.default_rng(1)
+    n, m, draws = 400, 5, 20000
+    t = threshold(0, m)
+    for k in (1, 4):
+        X = rng.standard_normal((n, k))
+        P = np.linalg.pinv(X)
+        exceed = 0
+        for _ in range(draws // 200):
+            train = rng.standard_normal((n, 200))
+            held = rng.standard_normal((n, 200))
+            # the same cause's response on held-out data (same design: the fit's prediction)
+            theta = P @ train
+            pred = X @ theta
+            gain = np.sum(held ** 2, axis=0) - np.sum((held - pred) ** 2, axis=0)
+            exceed += int(np.sum(gain > t))
+        # bound FAMILY_ALPHA / m = 0.002: 40 expected at most; binomial 3-sigma margin
+        assert exceed <= draws * FAMILY_ALPHA / m + 3 * math.sqrt(draws * FAMILY_ALPHA / m)
+
+
+def test_gear_order_lines_are_not_noise():
+    """A 15/30 pair, three pinion revolutions: the gear's orders are the pinion's half orders (its
+    once-per-rev, pinion order 0.5, and the odd gear orders of an eccentric, out-of-round wheel).
+    The difference over the pair's period (two pinion revolutions) cancels them all; over one
+    pinion revolution it doubles them, and with a line on every other bin they are the noise."""
+    fs, rpm, revs, sigma = 10000.0, 84.0, 3.0, 1e-3
+    n = int(revs * 60.0 / rpm * fs)
+    t = np.arange(n) / fs
+    rng = np.random.default_rng(3)
+    f_gear = 0.5 * rpm / 60.0
+    y = sigma * rng.standard_normal(n)
+    for k in range(1, 200, 2):   # odd gear orders: pinion orders 0.5, 1.5, 2.5, ...
+        y += 20e-3 / k * np.sin(2 * np.pi * k * f_gear * t + 0.3 * k)
+    pair = pooled_noise_floor([(y, fs, 2 * 60.0 / rpm)], 2500.0, 0.5)
+    pinion = pooled_noise_floor([(y, fs, 60.0 / rpm)], 2500.0, 0.5)
+    probe = np.array([3.0, 10.0, 30.0, 100.0, 1000.0])
+    assert np.all(np.abs(np.log(pair.at(probe) / sigma ** 2)) < math.log(2.0))
+    # the pinion-revolution difference holds the gear's lines: its floor is far above the noise
+    assert np.all(pinion.at(probe[:3]) > 10 * pair.at(probe[:3]))
+
+
+def test_quantisation_floor_of_two_encoders():
+    q = 2 * math.pi / 4000
+    assert quantisation_variance((4000, 4000), (15, 30)) == pytest.approx((q * q + 4 * q * q) / 12)
+    assert quantisation_variance(None, (15, 30)) == 0.0
+    # a floor below what the counts allow is raised to it
+    rng = np.random.default_rng(2)
+    quiet = pooled_noise_floor([(1e-9 * rng.standard_normal(20000), 1000.0, 1.0)], 400.0, 1.0, floor=q * q / 12)
+    assert np.all(quiet.level >= q * q / 12)
+
+
+def test_folded_lines_are_the_samples_of_what_lies_above_nyquist():
+    fs = 1000.0
+    t = 0.0123 + np.arange(500) / fs
+    f = np.array([730.0, 1210.0])
+    c = np.array([1e-3 * np.exp(0.4j), 2e-4 * np.exp(-1.1j)])
+    cols = folded((f, c), t, fs)
+    want = np.real(np.exp(2j * np.pi * np.outer(t, f)) @ c)
+    np.testing.assert_allclose(cols[:, 0], want - want.mean(), atol=1e-15)
+    np.testing.assert_allclose(cols[:, 2], (np.real(np.exp(2j * np.pi * np.outer(t, f)) @ (c * f / fs)))
+                               - np.mean(np.real(np.exp(2j * np.pi * np.outer(t, f)) @ (c * f / fs))), atol=1e-15)
+    # the folded content lies below the Nyquist frequency, at fs - f
+    spec = np.abs(np.fft.rfft(cols[:, 0] * np.hanning(t.size)))
+    assert abs(np.fft.rfftfreq(t.size, 1 / fs)[np.argmax(spec)] - (fs - 730.0)) < 2 * fs / t.size
+
+
+def test_phase_components_reconstruct_a_response_to_second_order_in_its_phase():
+    rng = np.random.default_rng(0)
+    m, c1, s1, c2, s2 = rng.standard_normal((5, 50))
+    at = [m + c1 * math.cos(p) + s1 * math.sin(p) + c2 * math.cos(2 * p) + s2 * math.sin(2 * p)
+          for p in 2 * math.pi * np.arange(PHASES) / PHASES]
+    got = _phase_components(at)
+    for g, w in zip(got, (m, c1, s1, c2, s2)):
+        np.testing.assert_allclose(g, w, atol=1e-12)
+
+
+def test_an_effect_is_one_spec(monkeypatch):
+    """A toy effect: one EffectSpec, registered as a file in effects/ would be, is in the catalogue,
+    checked and translated by the generic code; nothing else is touched."""
+    toy = reg.EffectSpec(
+        name="toy_offset", description="a toy measurement-side line",
+        parameters=(reg.Parameter("order", "", 1, 10, "pinion order", kind="int", tolerance=reg.EXACT, fitted=False),
+                    reg.Parameter("amplitude", "rad", 0.0, 1e-3, "amplitude"),
+                    reg.Parameter("phase", "rad", -math.pi, math.pi, "phase", optional=True, relative_step=False)),
+        model_keys=(), overrides=None, starts=lambda sig: [{"order": 2, "amplitude": 1e-6, "phase": 0.0}],
+        measurement=lambda model, theta, p: reg.harmonic(p["amplitude"], p.get("phase", 0.0), p["order"] * theta),
+        harmonic=("amplitude", "phase"))
+    found = dict(reg._discover())
+    found["toy_offset"] = toy
+    monkeypatch.setattr(reg, "_discover", lambda: found)
+    assert "toy_offset" in reg.catalogue()
+    assert reg.choose_names("toy_offset") == ["toy_offset"]
+    assert reg.spec("toy_offset").side == "measurement"
+    assert reg.spec("toy_offset").normalise({"order": 3, "amplitude_rad": 2e-6}) == {"order": 3, "amplitude": 2e-6}
+    with pytest.raises(ValueError, match="toy_offset: amplitude"):
+        reg.spec("toy_offset").normalise({"order": 3, "amplitude": "x"})
+
+
+RIG_NULL = Path("/work/rig-cases/p5")
+
+
+@pytest.mark.skipif(not (RIG_NULL / "measurement.toml").exists(), reason="the rig cases are not unpacked here")
+def test_another_codes_null_record_is_white_once_its_folded_lines_are_a_nuisance():
+    """Another code's rig, no effect, 2800 rpm and 5000 N m, sampled without an anti-alias filter:
+    the mesh harmonics above the Nyquist frequency fold into the band (the 7th onto 5673 Hz, the
+    16th onto 5653 Hz, beside the 2nd mesh harmonic). With the folded content as a nuisance of the
+    block the residual is at the noise (2e-7 rad white): no bin above what Bonferroni allows."""
+    from gearcore.data.measurement import read_measurement
+    from gearcore.diagnosis import compare as C
+    from gearcore.signal.noise import NoiseFloor
+
+    ms = read_measurement(RIG_NULL)
+    model = ms.load_model()
+    recs = [C.prepare(ms, model)[17]]
+    assert (recs[0].rpm_nominal, recs[0].torque) == (2800.0, 5000.0)
+    ev = C.Evaluator(recs, 1)
+    try:
+        C.measure_speeds(recs, model, ev)
+        r = recs[0]
+        sim = ev.simulate(model, [0])[0]
+        info = ev.info(model, 0)
+    finally:
+        ev.close()
+    r.speed_sensitivity = info["speed_sensitivity"]
+    r.noise = NoiseFloor(np.array([1.0, 2e4]), np.array([4e-14, 4e-14]), "white")
+    plain = np.abs(C._block([r], 0, 0, r.t.size, False).whitened(r.y - sim)) ** 2
+    r.alias = C.folded(info["above_nyquist"], r.sim_t, r.fs)
+    folded_out = np.abs(C._block([r], 0, 0, r.t.size, False).whitened(r.y - sim)) ** 2
+    limit = math.log(plain.size / FAMILY_ALPHA)   # Bonferroni over the block's bins
+    assert plain.max() > 10 * limit
+    assert folded_out.max() < limit
+
+
+def test_noise_alone_is_called_complete_at_the_stated_rate():
+    """Three records of white noise at a known floor (2 revolutions each): whiteness (bins off the
+    shaft orders, groups, shaft orders over every record) exceeds the limit in at most about
+    FAMILY_ALPHA of 300 draws."""
+    from gearcore.diagnosis import compare as C
+    from gearcore.signal.noise import NoiseFloor
+
+    rng = np.random.default_rng(11)
+    fs, sigma = 25600.0, 2e-7
+    floor = NoiseFloor(np.array([1.0, 2e4]), np.array([sigma ** 2, sigma ** 2]), "white")
+    recs = []
+    for rpm in (700.0, 1600.0, 2500.0):
+        n = int(round(2 * 60.0 / rpm * fs))
+        t = np.arange(n) / fs
+        recs.append(C.Record("x.csv", rpm, rpm, 5000.0, t, np.zeros(n), fs, (2 * fs / n, 0.25 * fs), noise=floor))
+    blocks = [C._block(recs, i, 0, r.t.size, False) for i, r in enumerate(recs)]
+    draws, above = 300, 0
+    for _ in range(draws):
+        res = {i: sigma * rng.standard_normal(r.t.size) for i, r in enumerate(recs)}
+        above += C.whiteness(res, blocks, recs, (61, 61)) >= white_limit()
+    assert above <= draws * FAMILY_ALPHA + 3 * math.sqrt(draws * FAMILY_ALPHA)
