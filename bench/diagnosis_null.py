@@ -24,7 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from gearcore.diagnosis.select import FAMILY_ALPHA, diagnose, white_limit
+from gearcore.diagnosis import diagnose
+from gearcore.diagnosis.rule import FAMILY_ALPHA, white_limit
 from gearcore.io_atomic import write_text_atomic
 from gearcore.synth import Cause
 

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 import gearcore
-from gearcore.diagnosis import calibrate, compare, fit, result, select
+from gearcore.diagnosis import calibrate, compare, fit, noise, pipeline, propose, result, search
 from gearcore.synth import Cause, SensorChain, synth, write_synth
 
 SPEEDS = (600.0, 1000.0, 1400.0, 1800.0, 2200.0, 2600.0)
@@ -119,21 +119,22 @@ def instrument(prof: Profile) -> None:
         prof.count((compare._model_key(model), i, self.recs[i].rpm))
         return one(self, model, i, key)
     compare.Evaluator._one = counted
-    _wrap(prof, select, "measure_speeds", "speed measurement")
-    _wrap(prof, select, "align_zero", "speed measurement")
-    _wrap(prof, select, "_noise_floors", "noise floor")
-    _wrap(prof, select._Run, "signature", "signature")
-    _wrap(prof, select._Run, "step", "step")
-    _wrap(prof, select._Run, "screen", "screening")
-    _wrap(prof, select._Run, "_score_starts", "screening: starts")
+    _wrap(prof, pipeline, "measure_speeds", "speed measurement")
+    _wrap(prof, pipeline, "align_zero", "speed measurement")
+    _wrap(prof, noise, "estimate_noise", "noise floor")
+    for mod in (search, pipeline):
+        if hasattr(mod, "estimate_noise"):
+            setattr(mod, "estimate_noise", noise.estimate_noise)
+    _wrap(prof, search, "signature", "signature")
+    _wrap(prof, search, "forward_step", "step")
+    _wrap(prof, search, "propose", "screening")
+    _wrap(prof, propose, "_score_starts", "screening: starts")
     _wrap(prof, calibrate, "scan_start", lambda *a, **k: f"{prof.context()}: range scans")
-    _wrap(prof, select, "remaining_lines", "screening: remaining line")
-    _wrap(prof, select._Run, "fit_candidate", "candidate fit")
-    _wrap(prof, select._Run, "low_band_refit", "low-band refit")
-    _wrap(prof, select._Run, "refine_speeds", "speed refinement")
-    _wrap(prof, select._Run, "holds_its_own", "holds its own")
-    _wrap(prof, select, "line_check", "line check")
-    _wrap(prof, calibrate, "_pair", "calibration pair")
+    _wrap(prof, propose, "remaining_lines", "screening: remaining line")
+    _wrap(prof, search, "_fits_from_starts", "candidate fit")
+    _wrap(prof, search, "low_band_refit", "low-band refit")
+    _wrap(prof, search, "refine_speeds", "speed refinement")
+    _wrap(prof, search, "backward", "backward elimination")
     _wrap(prof, result.Diagnosis, "build", "verdict/report")
     _wrap(prof, fit.Problem, "score", lambda *a, **k: f"{prof.context()}: scoring")
     _wrap(prof, fit._Fit, "sensitivities", lambda *a, **k: f"{prof.context()}: LM FD Jacobian")
@@ -145,10 +146,10 @@ def instrument(prof: Profile) -> None:
             ctx = "joint refit" if len(free) > 1 else "candidate fit"
         return f"{ctx}: LM at the solution"
     _wrap(prof, fit, "levenberg_marquardt", lm_label)
-    for mod in (select, calibrate):
+    for mod in (search, calibrate):
         if hasattr(mod, "levenberg_marquardt"):
             setattr(mod, "levenberg_marquardt", fit.levenberg_marquardt)
-    _wrap(prof, select, "diagnose", "other")
+    _wrap(prof, pipeline, "diagnose", "other")
 
 
 def _stage_rows(prof: Profile, n: int) -> list[dict]:
@@ -185,7 +186,7 @@ def suite_cases(args, prof: Profile) -> None:
             prof.reset()
             load = os.getloadavg()[0]
             t0 = time.perf_counter()
-            d = select.diagnose(path, effects=args.effects, workers=args.workers)
+            d = pipeline.diagnose(path, effects=args.effects, workers=args.workers)
             wall = time.perf_counter() - t0
         doc = json.loads(d.to_json())
         j = judge(case, doc)
@@ -336,7 +337,7 @@ def main() -> None:
         prof.reset()
         load = os.getloadavg()[0]
         t0 = time.perf_counter()
-        d = select.diagnose(path, effects=args.effects, workers=args.workers)
+        d = pipeline.diagnose(path, effects=args.effects, workers=args.workers)
         wall = time.perf_counter() - t0
     n = d.points
     print(f"{n} points, {d.simulations} simulations ({d.simulations / n:.1f} per point), {wall:.1f} s wall, "

@@ -73,15 +73,9 @@ def run_diagnosis(path: Path) -> dict[str, Any]:
         import importlib
 
         return as_v2(_as_dict(importlib.import_module(DIAGNOSIS_MODULE).diagnose(path)))
-    try:
-        from gearcore.diagnosis.select import diagnose as diagnose_v2  # the registry's forward selection
-    except ImportError:
-        diagnose_v2 = None
-    if diagnose_v2 is not None:
-        return as_v2(_as_dict(diagnose_v2(path)))
-    from gearcore.diagnosis.diagnose import diagnose as diagnose_v1
+    from gearcore.diagnosis import diagnose
 
-    return as_v2(diagnose_v1(path))
+    return as_v2(_as_dict(diagnose(path)))
 
 
 def _as_dict(result: Any) -> dict[str, Any]:

@@ -60,7 +60,7 @@ def diagnosis_problem(path: Path, with_nominal: bool = True) -> Any:
     noise floors; ``with_nominal``: also the nominal responses, the speed sensitivities and the
     re-blocking that follow them."""
     from gearcore.data.measurement import read_measurement
-    from gearcore.diagnosis import select
+    from gearcore.diagnosis import noise
     from gearcore.diagnosis.compare import Evaluator, make_blocks, measure_speeds, prepare
     from gearcore.diagnosis.fit import Problem
 
@@ -70,10 +70,10 @@ def diagnosis_problem(path: Path, with_nominal: bool = True) -> Any:
     ev = Evaluator(recs, 2)
     measure_speeds(recs, model, ev)
     problem = Problem(model, recs, make_blocks(recs, lambda s: None), ev)
-    select._noise_floors(problem, lambda s: None)
+    noise.estimate_noise(problem, lambda s: None)
     if with_nominal:
         problem.residuals([], problem.all_idx)
         for i, r in enumerate(recs):
             r.speed_sensitivity = ev.info(model, i)["speed_sensitivity"]
-        select._reblock(problem)
+        noise.rewhiten(problem)
     return problem

@@ -16,7 +16,7 @@ from diagnosis_cases import make_set
 from gearcore.diagnosis import calibrate
 from gearcore.diagnosis.effects._calibration import SCAN_STEPS
 from gearcore.diagnosis.registry import spec
-from gearcore.diagnosis.select import diagnose
+from gearcore.diagnosis.pipeline import diagnose
 
 
 @pytest.mark.parametrize("name", sorted(SCAN_STEPS))

@@ -15,7 +15,7 @@ from scipy.stats import chi2
 from gearcore.diagnosis import registry as reg
 from gearcore.diagnosis.compare import folded
 from gearcore.diagnosis.fit import PHASES, _phase_components
-from gearcore.diagnosis.select import FAMILY_ALPHA, threshold, white_limit
+from gearcore.diagnosis.rule import FAMILY_ALPHA, threshold, white_limit
 from gearcore.signal.noise import pooled_noise_floor, quantisation_variance
 
 

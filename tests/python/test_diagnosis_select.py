@@ -1,4 +1,4 @@
-"""The forward selection's verdicts (gearcore.diagnosis.select): a line the catalogue cannot make
+"""The search's verdicts (gearcore.diagnosis.search): a line the catalogue cannot make
 is not named as a catalogue cause, and a second cause seen only through the line it leaves is
 found. The truths come through the rig chain of diagnosis_cases (speed error, drift, coloured
 noise) and differ in form from what the diagnosis fits: a static-TE error, which no effect makes,
@@ -10,7 +10,7 @@ import gearcore
 import pytest
 from diagnosis_cases import make_set
 from gearcore.diagnosis import diagnose
-from gearcore.diagnosis.select import line_hz
+from gearcore.diagnosis.lines import line_hz
 from gearcore.diagnosis.fit import Cause
 from gearcore.diagnosis.registry import spec
 
@@ -37,19 +37,6 @@ def test_line_hz_of_harmonic_causes():
     assert line_hz(ripple_order, m, 1200.0) == pytest.approx(2.5 * 20.0)
     assert line_hz(runout_gear, m, 1200.0) == pytest.approx(3 * 20.0 * z1 / z2)
     assert line_hz(damping, m, 1200.0) is None
-
-
-def test_a_refusal_is_reported_once():
-    """A refusal made twice by the same line check (the same fit) is listed once (the --forms suite's
-    #13 and #39 listed a ripple's and an encoder's refusal twice each); other fits stay."""
-    from gearcore.diagnosis.result import _cannot_belong, _unique
-    from gearcore.diagnosis.select import LineCheck
-
-    ripple = LineCheck("torque_ripple", {"order": 24.3, "amplitude": 0.06, "phase": 2.0}, 277.0, 1000.0, 3, "p.csv", 10.0)
-    other = LineCheck("torque_ripple", {"order": 24.3, "amplitude": 0.05, "phase": 2.0}, 300.0, 1000.0, 3, "p.csv", 10.0)
-    listed = _unique([_cannot_belong(c) for c in (ripple, ripple, other)])
-    assert [e["parameters"]["amplitude"] for e in listed] == [0.06, 0.05]
-    assert listed[0]["line_left"] == pytest.approx(0.277)
 
 
 def test_report_stages_are_not_simulated_again(tmp_path, monkeypatch):
@@ -81,17 +68,17 @@ def test_calibration_at_its_nominal_is_not_named():
     # a damping 0.3 % off the nominal: within the noise of what the data can tell, not a cause
     from types import SimpleNamespace
 
-    from gearcore.diagnosis import select
+    from gearcore.diagnosis import search
 
-    run = select._Run.__new__(select._Run)
-    run.warnings = []
+    run = SimpleNamespace(warnings=[])
+    run.warn = run.warnings.append
     sig = SimpleNamespace(model=gearcore.load_model("chen2014"))
     xi0 = float(sig.model["mesh.damping_ratio"])
     near = Cause(spec("damping"), {"xi": xi0 * 1.003}, heldout_gain=0.05)
     far = Cause(spec("damping"), {"xi": xi0 * 1.2}, heldout_gain=0.05)
     ripple = Cause(spec("torque_ripple"), {"frequency_hz": 80.0, "amplitude": 1e-4, "phase": 0.0})
-    assert not run.off_nominal(sig, near) and "within 1 % of its nominal" in run.warnings[0]
-    assert run.off_nominal(sig, far) and run.off_nominal(sig, ripple)
+    assert not search.off_nominal(run, sig, near) and "within 1 % of its nominal" in run.warnings[0]
+    assert search.off_nominal(run, sig, far) and search.off_nominal(run, sig, ripple)
 
 
 def test_a_shaft_fit_at_its_ratio_bound_or_unbounded_is_not_determined():
@@ -99,7 +86,7 @@ def test_a_shaft_fit_at_its_ratio_bound_or_unbounded_is_not_determined():
     # 1-sigma of at most 50 % (from a 57 Hz start — the low starts, since withdrawn — a shaft beside
     # a ripple and an exponent change ended at the range's 0.05 and, refitted jointly, at
     # 0.065 +- 0.069: no shaft)
-    from gearcore.diagnosis.select import UNDETERMINED_REL, _determined
+    from gearcore.diagnosis.search import UNDETERMINED_REL, determined as _determined
 
     s = spec("shaft_compliance")
     low = s.parameter("inertia_ratio").low

@@ -13,7 +13,7 @@ import pytest
 
 import gearcore
 
-from gearcore.diagnosis import select
+from gearcore.diagnosis import pipeline as diagnose_module
 from gearcore.diagnosis.effects import shaft_compliance as sc
 from gearcore.diagnosis.fit import Cause as FitCause
 from gearcore.diagnosis.fit import levenberg_marquardt
@@ -32,8 +32,7 @@ def _fit_low_shaft(path, known, monkeypatch):
     without and with it, shows_low_mode's verdict, simulations)."""
     out = {}
 
-    def fit_only(run):
-        p = run.p
+    def fit_only(p, specs, ledger, progress=None):
         start = FitCause(spec("shaft_compliance"), dict(LOW_START))
         fitted, _, unc = levenberg_marquardt(p, known, [start], p.train_idx, p.train_blocks, max_iter=6)
         c = fitted[0]
@@ -42,8 +41,8 @@ def _fit_low_shaft(path, known, monkeypatch):
                    held_after=p.score(list(known) + [c], heldout=True).chi2,
                    shows=sc.shows_low_mode(p, known, c), sims=p.ev.calls)
         return []
-    monkeypatch.setattr(select._Run, "select", fit_only)
-    select.diagnose(path, effects=["shaft_compliance", "torque_ripple", "damping"])
+    monkeypatch.setattr(diagnose_module, "run_search", fit_only)
+    diagnose_module.diagnose(path, effects=["shaft_compliance", "torque_ripple", "damping"])
     return out
 
 

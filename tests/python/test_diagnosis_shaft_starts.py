@@ -76,7 +76,7 @@ def test_the_best_two_screened_starts_are_fitted_and_the_better_fit_kept(monkeyp
     """The shaft asks for its best two screened starts to be fitted (a start at the right frequency
     and the wrong inertia ratio ends in another basin, suite case #16): the candidate's fit is the
     one of the least training chi2, each from its own start with the shaft's iteration budget."""
-    from gearcore.diagnosis import select
+    from gearcore.diagnosis import search
     from gearcore.diagnosis.fit import Cause
 
     assert sc.SPEC.fit_starts == 2 and sc.SPEC.fit_iterations > 8
@@ -89,17 +89,17 @@ def test_the_best_two_screened_starts_are_fitted_and_the_better_fit_kept(monkeyp
         chi = 6.1e7 if free[0].params["inertia_ratio"] == 3.0 else 1.4e8
         return [Cause(sc.SPEC, {**free[0].params, "frequency_hz": 776.0})], chi, {"shaft_compliance.frequency_hz": chi}
 
-    monkeypatch.setattr(select, "levenberg_marquardt", fake_fit)
-    run = select._Run(SimpleNamespace(train_idx=[0, 1], train_blocks=[]), [sc.SPEC], None)
-    run.alternates = {sc.SPEC.name: [second]}
-    fitted, unc = run.fit_candidate([], screened)
+    monkeypatch.setattr(search, "levenberg_marquardt", fake_fit)
+    run = search.Search(SimpleNamespace(train_idx=[0, 1], train_blocks=[]), [sc.SPEC], search.Ledger())
+    prop = SimpleNamespace(alternates={sc.SPEC.name: [second]})
+    fitted, unc = search._fits_from_starts(run, [], screened, prop, None)[0]
     assert [c["inertia_ratio"] for c, _ in calls] == [0.7, 3.0]
     assert all(n == sc.SPEC.fit_iterations for _, n in calls)
-    assert fitted[0].params["inertia_ratio"] == 3.0 and unc["shaft_compliance.frequency_hz"] == 6.1e7
+    assert fitted.params["inertia_ratio"] == 3.0 and unc["shaft_compliance.frequency_hz"] == 6.1e7
     # an effect asking for one start is fitted once
     calls.clear()
-    run.alternates = {sc.SPEC.name: []}
-    run.fit_candidate([], screened)
+    prop.alternates = {sc.SPEC.name: []}
+    search._fits_from_starts(run, [], screened, prop, None)
     assert len(calls) == 1
 
 
@@ -108,8 +108,8 @@ def test_a_low_start_in_a_fitted_slot_brings_the_best_in_band_start_too(monkeypa
     takes a slot an in-band mode needs: the best in-band start after them is fitted as well (the
     CI's hysteretic 900 Hz shaft is fitted from 936 Hz / 3.0); without one, the slots are as
     before. The fits come back least training chi2 first, so that a low fit the gate refuses gives
-    way to the next (select._Run.step). No simulation."""
-    from gearcore.diagnosis import select
+    way to the next (search.forward_step). No simulation."""
+    from gearcore.diagnosis import propose, search
     from gearcore.diagnosis.fit import Cause
 
     model = gearcore.load_model("chen2014")
@@ -121,45 +121,45 @@ def test_a_low_start_in_a_fitted_slot_brings_the_best_in_band_start_too(monkeypa
     c = Cause(sc.SPEC, {"frequency_hz": 2421.1, "inertia_ratio": 0.7, "damping_ratio": 0.02})
     assert sc.SPEC.gated_start is sc.low_start
     assert sc.low_start(problem, low.params) and not any(sc.low_start(problem, s.params) for s in (a, b, c))
-    run = select._Run(problem, [sc.SPEC], None)
-    assert run._alternates(sc.SPEC, [a, low, b, c]) == [low, b]
-    assert run._alternates(sc.SPEC, [low, a, b, c]) == [a, b]
-    assert run._alternates(sc.SPEC, [a, b, low, c]) == [b]   # no low start fitted: as before
-    assert run._alternates(sc.SPEC, [a, low]) == [low]        # no in-band start left to add
+    run = search.Search(problem, [sc.SPEC], search.Ledger())
+    assert propose._alternates(problem, sc.SPEC, [a, low, b, c]) == [low, b]
+    assert propose._alternates(problem, sc.SPEC, [low, a, b, c]) == [a, b]
+    assert propose._alternates(problem, sc.SPEC, [a, b, low, c]) == [b]   # no low start fitted: as before
+    assert propose._alternates(problem, sc.SPEC, [a, low]) == [low]        # no in-band start left to add
 
     chis = {113.1: 1e6, 1513.2: 3e6, 935.7: 2e6}
 
     def fake_fit(problem, fixed, free, idx, blocks, max_iter=8, coarse_idx=None, **_):
         return [free[0]], chis[free[0].params["frequency_hz"]], {}
 
-    monkeypatch.setattr(select, "levenberg_marquardt", fake_fit)
-    run.alternates = {sc.SPEC.name: run._alternates(sc.SPEC, [a, low, b])}
-    fits = run.fit_candidate_all([], a)
-    assert [f[0].params["frequency_hz"] for f, _ in fits] == [113.1, 935.7, 1513.2]
-    assert run.fit_candidate([], a)[0][0].params["frequency_hz"] == 113.1
+    monkeypatch.setattr(search, "levenberg_marquardt", fake_fit)
+    prop = SimpleNamespace(alternates={sc.SPEC.name: propose._alternates(problem, sc.SPEC, [a, low, b])})
+    fits = search._fits_from_starts(run, [], a, prop, None)
+    assert [f.params["frequency_hz"] for f, _ in fits] == [113.1, 935.7, 1513.2]
 
 
 def test_a_joint_refit_that_walks_the_newest_out_of_its_gates_drops_it():
-    """select._Run.still_itself (no simulation): after the joint refit the newest cause must pass
+    """search.still_itself (no simulation): after the joint refit the newest cause must pass
     the gates its step passed. A 233 Hz shaft (below every mesh line of a 400 rpm record) at inertia
     ratio 0.192 is an absorber's (shows_low_mode refuses it before any simulation) and is dropped
     with a warning; at 2.0 beside an unbounded inertia ratio (EffectSpec.determined), too; an
     in-band shaft (lines pass through it) with a bounded ratio stays."""
-    from gearcore.diagnosis import select
+    from gearcore.diagnosis import search
     from gearcore.diagnosis.fit import Cause
     from gearcore.diagnosis.registry import spec
 
     problem = SimpleNamespace(model=MODEL, recs=[SimpleNamespace(rpm=400.0, torque=5000.0)])
-    run = SimpleNamespace(p=problem, warnings=[])
+    run = SimpleNamespace(problem=problem, warnings=[])
+    run.warn = run.warnings.append
     stiff = Cause(spec("mesh_stiffness"), {"scale": 0.974})
     absorber = Cause(spec("shaft_compliance"), {"frequency_hz": 233.0, "inertia_ratio": 0.192, "damping_ratio": 0.115})
-    assert not select._Run.still_itself(run, [stiff, absorber])
+    assert not search.still_itself(run, [stiff, absorber])
     assert len(run.warnings) == 1 and run.warnings[0].startswith("shaft_compliance was added (")
     assert "refitted jointly with mesh_stiffness" in run.warnings[0]
     unbounded = Cause(spec("shaft_compliance"), {"frequency_hz": 1500.0, "inertia_ratio": 2.0, "damping_ratio": 0.05},
                       uncertainty={"inertia_ratio": 5.0})
-    assert not select._Run.still_itself(run, [stiff, unbounded])
+    assert not search.still_itself(run, [stiff, unbounded])
     in_band = Cause(spec("shaft_compliance"), {"frequency_hz": 1500.0, "inertia_ratio": 2.0, "damping_ratio": 0.05},
                     uncertainty={"inertia_ratio": 0.05, "frequency_hz": 3.0})
-    assert select._Run.still_itself(run, [stiff, in_band])
+    assert search.still_itself(run, [stiff, in_band])
     assert len(run.warnings) == 2

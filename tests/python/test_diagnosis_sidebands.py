@@ -1,5 +1,5 @@
 """A torque ripple above the compared band (0.25 fs), seen only through the sidebands it modulates
-onto the mesh harmonics: the remaining line's hypotheses (select.remaining_lines) hold the
+onto the mesh harmonics: the remaining line's hypotheses (lines.remaining_lines) hold the
 ripple's own frequency, told from the other readings of the same sideband (a sideband of another
 harmonic, another sign) by the records at other speeds, and the diagnosis finds the ripple. The
 truth comes through the rig chain of diagnosis_cases (speed error, drift, coloured noise): the
@@ -13,7 +13,7 @@ import pytest
 
 from diagnosis_cases import make_set
 from gearcore.data.measurement import read_measurement
-from gearcore.diagnosis import diagnose, select
+from gearcore.diagnosis import diagnose, lines, noise
 from gearcore.diagnosis.compare import Evaluator, make_blocks, measure_speeds, prepare
 from gearcore.diagnosis.fit import Problem
 from gearcore.synth import Cause, OperatingPointLaw
@@ -30,7 +30,7 @@ def _nominal_problem(path) -> Problem:
     ev = Evaluator(recs, 2)
     measure_speeds(recs, model, ev)
     problem = Problem(model, recs, make_blocks(recs, lambda _: None), ev)
-    select._noise_floors(problem, lambda _: None)
+    noise.estimate_noise(problem, lambda _: None)
     return problem
 
 
@@ -46,13 +46,13 @@ def test_sideband_hypotheses_hold_the_ripple_above_the_band(tmp_path):
         # the strongest line off the mesh harmonics is a sideband in the band (the ripple's own
         # line is not in it; what the ripple puts on the mesh harmonics, through the contact's
         # nonlinearity, may be stronger and is no reading of its frequency)
-        line = select.strongest_line_off_mesh(res, problem.train_blocks, problem.recs, z1)
+        line = lines.strongest_line_off_mesh(res, problem.train_blocks, problem.recs, z1)
         assert line["frequency_hz"] < problem.recs[0].band_hz[1] < RIPPLE_HZ
-        hyps = select.remaining_lines(problem, res)
+        hyps = lines.remaining_lines(problem, res)
     finally:
         problem.ev.close()
     hz = [v for u, v in hyps if u == "hz"]
-    assert len(hz) <= select.REMAINING_HZ_STARTS + 1   # the best scored, and the distance from the nearest harmonic
+    assert len(hz) <= lines.REMAINING_HZ_STARTS + 1   # the best scored, and the distance from the nearest harmonic
     # the best-scored reading is the ripple itself, to a fraction of a bin (1 / 2 revolutions)
     assert hz[0] == pytest.approx(RIPPLE_HZ, abs=2.0), hyps
 
@@ -68,7 +68,7 @@ def _synthetic_spectra(ripple_hz: float, rpms, z1: int, fs: float = 25600.0, rev
         for k in range(1, int((0.25 * fs + ripple_hz) / fm) + 2):
             for f in (k * fm + ripple_hz, abs(k * fm - ripple_hz)):
                 power += 50.0 * np.exp(-0.5 * ((axis - f) / (0.4 * bin_hz)) ** 2)
-        out.append(select._LineSpectrum(axis, power, f1, (2 * bin_hz, 0.25 * fs), 2 * bin_hz))
+        out.append(lines._LineSpectrum(axis, power, f1, (2 * bin_hz, 0.25 * fs), 2 * bin_hz))
     return out
 
 
@@ -85,12 +85,12 @@ def test_every_reading_of_a_sideband_is_scored_over_the_speeds():
     assert round(f / fm) == 2                     # ... beside the 2nd: |f - 2 f_mesh| is no reading of it
     bin_hz = SPEEDS[0] / 60.0 / 2.0
     readings = [f] + [f + k * fm for k in range(1, 20)] + [abs(f - k * fm) for k in range(1, 20)]
-    scored = sorted((select.refine_line(problem, spectra, h, "hz", None, bin_hz) for h in readings), key=lambda t: -t[1])
+    scored = sorted((lines.refine_line(problem, spectra, h, "hz", None, bin_hz) for h in readings), key=lambda t: -t[1])
     assert scored[0][0] == pytest.approx(RIPPLE_HZ, abs=0.1 * bin_hz)
     assert scored[1][1] < 0.9 * scored[0][1]     # the others line up at some speeds, not at all
-    assert all(abs(v - abs(f - 2 * fm)) > bin_hz for v, _ in scored[:select.REMAINING_HZ_STARTS])
+    assert all(abs(v - abs(f - 2 * fm)) > bin_hz for v, _ in scored[:lines.REMAINING_HZ_STARTS])
     # one record alone cannot tell them apart: the true reading and its neighbour score alike
-    one = [select.refine_line(problem, spectra[:1], h, "hz", None, bin_hz)[1] for h in (RIPPLE_HZ, RIPPLE_HZ - fm)]
+    one = [lines.refine_line(problem, spectra[:1], h, "hz", None, bin_hz)[1] for h in (RIPPLE_HZ, RIPPLE_HZ - fm)]
     assert one[1] == pytest.approx(one[0], rel=0.2)
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from diagnosis_cases import make_set
-from gearcore.diagnosis import diagnose, select
+from gearcore.diagnosis import diagnose, search
 from gearcore.diagnosis.effects import tooth_fault
 from support.hidden_effects import _loss_moments, window_shape
 
@@ -47,7 +47,7 @@ def test_quarter_band_was_too_wide_for_a_wide_flat_loss():
     depth = float(np.real(np.vdot(model, truth)) / np.real(np.vdot(model, model)))
     assert depth * 1.5 / 2.985 < 0.85
     assert tooth_fault._low_band_fraction({"width": 1.0}) == 0.25      # narrow windows: as before
-    assert tooth_fault._low_band_fraction({"width": 3.0}) * 61 >= select.LOW_BAND_ORDERS   # the preset's pinion: still refitted
+    assert tooth_fault._low_band_fraction({"width": 3.0}) * 61 >= search.LOW_BAND_ORDERS   # the preset's pinion: still refitted
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ from typing import Any
 
 __all__ = ["diagnose", "Diagnosis", "registry", "catalogue", "spec", "effect_overrides", "with_effect"]
 
-_LAZY = {"diagnose": ".select", "Diagnosis": ".result", "registry": ".registry", "catalogue": ".registry",
+_LAZY = {"diagnose": ".pipeline", "Diagnosis": ".result", "registry": ".registry", "catalogue": ".registry",
          "spec": ".registry", "effect_overrides": ".effects", "with_effect": ".effects"}
 
 

@@ -12,6 +12,7 @@ import time
 from collections import OrderedDict
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -143,10 +144,27 @@ class Block:
         """In-band spectrum over the noise: unit-variance complex values where r is noise."""
         return self.spectrum(r) * self.weight
 
+    def group_dof(self, size: int) -> float:
+        """The effective degrees of freedom (dimensionless) of a sum of ``size`` neighbouring
+        whitened bin powers where the record is white noise: the taper correlates neighbouring bins
+        (correlation rho_d of bins d apart from the taper's own spectrum), so the sum has variance
+        sum over pairs of rho^2 rather than ``size``, and is Gamma with shape size^2 / variance."""
+        return _group_dof(self.taper.size, size)
+
     def band_power(self, r: np.ndarray) -> float:
         """Mean square (rad^2) of r band-limited to the block's band."""
         X = self.spectrum(r)
         return float(2.0 * np.sum(np.abs(X) ** 2) / ((self.stop - self.start) * np.sum(self.taper ** 2)))
+
+
+@lru_cache(maxsize=256)
+def _group_dof(n: int, size: int) -> float:
+    """Block.group_dof for a block of ``n`` samples under the TAPER Tukey taper."""
+    w2 = tukey(n, TAPER) ** 2
+    d = np.arange(size)
+    rho = np.abs(np.exp(-2j * np.pi * np.outer(d, np.arange(n)) / n) @ w2) / np.sum(w2)
+    lag = np.abs(d[:, None] - d[None, :])
+    return float(size ** 2 / np.sum(rho[lag] ** 2))
 
 
 def _scan(cost: Callable[[float], float], centre: float, span: float, step: float, xatol: float | None = None) -> float:
@@ -420,7 +438,8 @@ def whiteness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block], 
             n_groups += m
             sums = p[: WHITE_GROUP * m].reshape(m, WHITE_GROUP).sum(axis=1)
             vg = v[: WHITE_GROUP * m].reshape(m, WHITE_GROUP).mean(axis=1)
-            broad = max(broad, float(-np.min(_log_tail(sums, vg, WHITE_GROUP))))
+            nu = b.group_dof(WHITE_GROUP)   # (the taper's correlation of neighbouring bins)
+            broad = max(broad, float(-np.min(_log_tail(sums * nu / WHITE_GROUP, vg, nu))))
     for powers in orders.values():
         joint = max(joint, float(-_log_tail(np.array([sum(powers)]), np.zeros(1), len(powers))[0]))
     if not n_bins and not orders:

@@ -54,6 +54,8 @@ class Problem:
         #: {"nonperiodicity": measured (compare.nonperiodicity) or None, "nominal_aperiodic": bool}
         self.statistical: dict[int, dict[str, Any]] = {}
         self.periodicity_tested = False   #: find_aperiodic has run (its warnings are said once)
+        #: the encoders' white rounding floor, rad^2 per sample (noise.quantisation_floor; 0: none)
+        self.quantisation = 0.0
 
     def find_aperiodic(self, warn: Callable[[str], None]) -> bool:
         """Records whose response is not periodic are taken out of every sample-wise comparison

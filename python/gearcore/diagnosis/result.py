@@ -69,9 +69,6 @@ class Diagnosis:
     measurement_chain: list[dict[str, Any]] = field(default_factory=list)
     #: when what remains is not white: its most significant line (compare.strongest_line)
     remaining_line: dict[str, Any] | None = None
-    #: catalogue forms tried on a line and found unable to make it (select.line_check): each
-    #: {"effect", "parameters", "line_left", "worst_file", "worst_frequency_hz", "why"}
-    cannot_belong: list[dict[str, Any]] = field(default_factory=list)
     #: records compared only statistically (their response is not periodic: Problem.find_aperiodic),
     #: each {"file", "why", "nonperiodicity", "simulated_aperiodic": {"nominal", "causes"},
     #: "nominal": check, "causes": check, "agrees"}, a check {"chi2", "bands", "minus_ln_p", "power_ratio"}
@@ -114,7 +111,7 @@ class Diagnosis:
                         "heldout": self.heldout, "level_over_noise": self.level, "whiteness": self.whiteness,
                         "simulations": self.simulations, "simulations_per_point": self.passes,
                         "simulation_cpu_s": self.simulation_cpu_s, "wall_s": self.wall_s,
-                        "remaining_line": self.remaining_line, "cannot_belong": self.cannot_belong,
+                        "remaining_line": self.remaining_line,
                         "statistical_records": self.statistical_records,
                         "coexisting_responses": self.responses,
                         "residual_heldout": {"nominal": self.residual.get("nominal_heldout"),
@@ -154,8 +151,6 @@ class Diagnosis:
             text += " " + _remaining_text(self.remaining_line)
         if self.statistical_records:
             text += " " + _statistical_text(self.statistical_records)
-        for c in self.cannot_belong:
-            text += f" {c['why']}."
         for pair in self.indistinguishable:
             key = "/".join(pair)
             text += (f" {pair[0]} and {pair[1]} fit these data equally well; to separate them: "
@@ -240,7 +235,6 @@ class Diagnosis:
             simulations=problem.ev.calls, points=len(problem.recs), wall_s=wall_s,
             simulation_cpu_s=problem.ev.cpu_s, model_name=problem.model.name,
             remaining_line=line,
-            cannot_belong=_unique([_cannot_belong(c) for c in getattr(run, "cannot_belong", [])]),
             statistical_records=statistical,
             responses=list(getattr(run, "responses", [])),
             data={"records": problem.recs, "blocks": problem.blocks, "residuals": res, "model": problem.model,
@@ -323,33 +317,6 @@ def _speed(r: Any) -> dict[str, Any]:
     elif getattr(r, "drift", 0.0):
         out["speed_drift"] = r.drift  # relative change from the first sample to the last, measured
     return out
-
-
-def _unique(entries: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The entries without repeats: the same fit, refused by the same check twice, is listed once."""
-    out: list[dict[str, Any]] = []
-    for e in entries:
-        if e not in out:
-            out.append(e)
-    return out
-
-
-def _cannot_belong(check: Any) -> dict[str, Any]:
-    """A select.LineCheck as the JSON's entry, with why the form cannot make the line."""
-    k = getattr(check, "mesh_harmonic", None)
-    if k is not None:
-        why = (f"{check.effect} ({params_text(check.params)}) was tried on the line it fits and is not named: that "
-               f"line is mesh harmonic {k}, the mesh's own, where the shapes of the static TE and of the mesh "
-               f"stiffness act (outside the catalogue); a drive ripple locked to it stands in for them (fitted, it "
-               f"leaves {100 * check.fraction_left:.0f} % of the line)")
-    else:
-        why = (f"{check.effect} ({params_text(check.params)}) was tried on the line it fits and cannot belong: "
-               f"fitted, it still leaves {100 * check.fraction_left:.0f} % of that line's power over the noise "
-               f"({check.left:.3g} x the noise summed over {check.bins} bins; strongest at {_g(check.worst_hz, 5)} Hz "
-               f"in {check.worst_file}), where a cause of its form leaves the noise — the line follows another law "
-               f"over the loads and speeds than {check.effect}'s")
-    return {"effect": check.effect, "parameters": dict(check.params), "line_left": check.fraction_left,
-            "mesh_harmonic": k, "worst_file": check.worst_file, "worst_frequency_hz": check.worst_hz, "why": why}
 
 
 def _remaining_text(line: dict[str, Any]) -> str:
