@@ -107,17 +107,23 @@ def test_phase_components_reconstruct_a_response_to_second_order_in_its_phase():
         np.testing.assert_allclose(g, w, atol=1e-12)
 
 
-def test_an_effect_is_one_spec(monkeypatch):
-    """A toy effect: one EffectSpec, registered as a file in effects/ would be, is in the catalogue,
-    checked and translated by the generic code; nothing else is touched."""
-    toy = reg.EffectSpec(
+def _toy_spec() -> reg.EffectSpec:
+    """A toy effect, written as a file in effects/ would be: a line at pinion order 7 on the
+    measurement (no model key), its starts at that order."""
+    return reg.EffectSpec(
         name="toy_offset", description="a toy measurement-side line",
         parameters=(reg.Parameter("order", "", 1, 10, "pinion order", kind="int", tolerance=reg.EXACT, fitted=False),
                     reg.Parameter("amplitude", "rad", 0.0, 1e-3, "amplitude"),
                     reg.Parameter("phase", "rad", -math.pi, math.pi, "phase", optional=True, relative_step=False)),
-        model_keys=(), overrides=None, starts=lambda sig: [{"order": 2, "amplitude": 1e-6, "phase": 0.0}],
+        model_keys=(), overrides=None, starts=lambda sig: [{"order": 7, "amplitude": 1e-6, "phase": 0.0}],
         measurement=lambda model, theta, p: reg.harmonic(p["amplitude"], p.get("phase", 0.0), p["order"] * theta),
         harmonic=("amplitude", "phase"))
+
+
+def test_an_effect_is_one_spec(monkeypatch):
+    """The toy effect, registered as a file in effects/ would be, is in the catalogue, checked and
+    translated by the generic code; nothing else is touched."""
+    toy = _toy_spec()
     found = dict(reg._discover())
     found["toy_offset"] = toy
     monkeypatch.setattr(reg, "_discover", lambda: found)
@@ -127,6 +133,28 @@ def test_an_effect_is_one_spec(monkeypatch):
     assert reg.spec("toy_offset").normalise({"order": 3, "amplitude_rad": 2e-6}) == {"order": 3, "amplitude": 2e-6}
     with pytest.raises(ValueError, match="toy_offset: amplitude"):
         reg.spec("toy_offset").normalise({"order": 3, "amplitude": "x"})
+
+
+def test_a_toy_effect_is_found_by_the_pipeline_untouched(tmp_path, monkeypatch):
+    """The toy effect alone, on a rig set whose measurement holds its line (3e-6 rad at pinion order
+    7, 15 x the noise): the pipeline, which names no effect, proposes, fits and names it by the
+    rule, amplitude and phase to a few per cent; the same pipeline on the set without the line
+    names nothing."""
+    from diagnosis_cases import make_set
+    from gearcore.diagnosis import diagnose
+
+    found = dict(reg._discover())
+    found["toy_offset"] = _toy_spec()
+    monkeypatch.setattr(reg, "_discover", lambda: found)
+    speeds = (900.0, 1500.0, 2100.0)
+    path = make_set(tmp_path / "toy", speeds=speeds, measurement_term=lambda th: 3e-6 * np.sin(7 * th + 0.4))
+    d = diagnose(path, effects="toy_offset", workers=2)
+    assert [c["effect"] for c in d.causes] == ["toy_offset"]
+    c = d.causes[0]["parameters"]
+    assert c["order"] == 7 and c["amplitude"] == pytest.approx(3e-6, rel=0.05)
+    assert math.remainder(c["phase"] - 0.4, 2 * math.pi) == pytest.approx(0.0, abs=0.05)
+    plain = diagnose(make_set(tmp_path / "plain", speeds=speeds), effects="toy_offset", workers=2)
+    assert plain.causes == []
 
 
 RIG_NULL = Path("/work/rig-cases/p5")

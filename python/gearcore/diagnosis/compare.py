@@ -33,6 +33,9 @@ SPEED_MESH_SEARCH = 0.1   # ... read from the mesh lines within 10 % of the mani
 SPEED_OWN_WINDOW = 0.008  # a first estimate this close to the manifest's leaves the refinement centred there
 OVERSAMPLE = 4            # simulations sampled at 4 fs: what the record folds from up to 2 fs is then a nuisance (compare.folded)
 TAPER = 0.2               # Tukey taper of each block before its spectrum
+#: the simulation's own error (its tolerance, the folded content left out) is kept below this share of
+#: the noise RMS: a tenth, so that it adds at most 1 % to the noise power
+SIMULATION_SHARE = 0.1
 
 
 @dataclass
@@ -644,20 +647,30 @@ def _strongest_bins(X: np.ndarray, n: int, period_s: float) -> tuple[np.ndarray,
     return keep / period_s, 2.0 * X[keep] / n
 
 
-def folded(lines: tuple[np.ndarray, np.ndarray], t: np.ndarray, fs: float) -> np.ndarray:
-    """The lines (:func:`_strongest_bins`) read at the instants ``t`` (s), mean removed, as four
-    columns (samples x 6): sampled at the record's rate ``fs`` they fold below its Nyquist frequency
-    as a rig without an anti-alias filter records them; the columns are the lines times 1, i, f/fs,
-    i f/fs, (f/fs)^2 and i (f/fs)^2: a complex response of the sensor chain above the Nyquist
-    frequency that varies smoothly (to second order) with the frequency (a rig's filter, its
-    integrator's phase error at the highest harmonics) as linear nuisance coefficients."""
+def folded(lines: tuple[np.ndarray, np.ndarray], t: np.ndarray, fs: float, negligible: float = 0.0) -> np.ndarray:
+    """The lines (:func:`_strongest_bins`) read at the instants ``t`` (s), mean removed, as six
+    columns (samples x 6): sampled at the record's rate ``fs`` (Hz) they fold below its Nyquist
+    frequency as a rig without an anti-alias filter records them; the columns are the lines times 1,
+    i, f/fs, i f/fs, (f/fs)^2 and i (f/fs)^2: a complex response of the sensor chain above the
+    Nyquist frequency that varies smoothly (to second order) with the frequency (a rig's filter, its
+    integrator's phase error at the highest harmonics) as linear nuisance coefficients. The weakest
+    lines whose squared amplitudes sum to less than ``negligible`` (rad^2) are left out: together
+    they could not move one bin of the record by a visible share of its noise."""
     f, c = lines
+    if f.size and negligible > 0.0:
+        order = np.argsort(np.abs(c) ** 2)
+        drop = np.cumsum(np.abs(c[order]) ** 2) < negligible
+        keep = np.sort(order[~drop])
+        f, c = f[keep], c[keep]
     out = np.zeros((t.size, 6))
-    for k in range(0, f.size, 64):
-        e = np.exp(2j * np.pi * np.outer(t, f[k:k + 64]))
-        ck, rel = c[k:k + 64], f[k:k + 64] / fs
-        for j, w in enumerate((1.0, 1j, rel, 1j * rel, rel * rel, 1j * rel * rel)):
-            out[:, j] += np.real(e @ (ck * w))
+    if not f.size:
+        return out
+    rel = f / fs
+    C = c[:, None] * np.column_stack([np.ones_like(rel), 1j * np.ones_like(rel), rel, 1j * rel, rel * rel,
+                                      1j * rel * rel])
+    step = max(1, int(2 ** 22 // max(f.size, 1)))   # samples a chunk: a few million exponentials at once
+    for k in range(0, t.size, step):
+        out[k:k + step] = np.real(np.exp(2j * np.pi * np.outer(t[k:k + step], f)) @ C)
     return out - out.mean(axis=0)
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from ..data.measurement import MeasurementSet, read_measurement
 from ..model import Model, load_model
 from ..simulate import SolverError
-from .compare import Evaluator, align_zero, folded, make_blocks, measure_speeds, prepare
+from .compare import SIMULATION_SHARE, Evaluator, align_zero, folded, make_blocks, measure_speeds, prepare
 from .fit import Problem
 from .noise import estimate_noise, quantisation_floor, rewhiten
 from .registry import choose_names, spec
@@ -52,8 +52,8 @@ def compare(ms: MeasurementSet, model: Model, workers: int | None, warn: Callabl
         estimate_noise(problem, warn)
         scale = float(model["mesh.half_backlash_m"]) / float(model.geometry["base_radius_m"][0])
         floor = min(math.sqrt(float(np.min(r.noise.level))) for r in recs)
-        # simulation error a tenth of the noise: DTE error ~ 0.6 (B/Rb1) rtol off resonance
-        ev.rtol = float(np.clip(0.1 * floor / (0.6 * scale), 1e-8, 1e-6))
+        # simulation error a share of the noise: DTE error ~ 0.6 (B/Rb1) rtol off resonance
+        ev.rtol = float(np.clip(SIMULATION_SHARE * floor / (0.6 * scale), 1e-8, 1e-6))
         nominal = problem.residuals([], problem.all_idx)
         bad = [recs[i].file for i in problem.all_idx if nominal[i] is None]
         if bad:
@@ -64,7 +64,10 @@ def compare(ms: MeasurementSet, model: Model, workers: int | None, warn: Callabl
             r.speed_sensitivity = None if r.angle_tracked else info["speed_sensitivity"]
             # what the nominal response holds above the Nyquist frequency, folded by the record's
             # sampling: a nuisance of unknown share (the record's anti-alias filter is not known)
-            r.alias = None if r.angle_tracked else folded(info["above_nyquist"], r.sim_t, r.fs)
+            # (lines that together could not move a bin by SIMULATION_SHARE of the noise RMS are left out:
+            # a line of amplitude a puts a^2 n / 4 over the per-sample noise level into its bin)
+            negligible = SIMULATION_SHARE ** 2 * 4.0 * float(np.min(r.noise.level)) / r.t.size
+            r.alias = None if r.angle_tracked else folded(info["above_nyquist"], r.sim_t, r.fs, negligible)
         rewhiten(problem)
         return problem, responses
     except BaseException:
