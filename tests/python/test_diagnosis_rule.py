@@ -213,3 +213,51 @@ def test_noise_alone_is_called_complete_at_the_stated_rate():
         res = {i: sigma * rng.standard_normal(r.t.size) for i, r in enumerate(recs)}
         above += C.whiteness(res, blocks, recs, (61, 61)) >= white_limit()
     assert above <= draws * FAMILY_ALPHA + 3 * math.sqrt(draws * FAMILY_ALPHA)
+
+
+def test_folded_harmonics_by_fft_equal_the_sum_of_their_lines():
+    """The harmonics of one period folded by the inverse FFT and spline equal the direct sum of
+    their lines to 3e-4 of the largest (a record of 2 periods, drift-warped instants)."""
+    rng = np.random.default_rng(3)
+    period, fs = 0.05, 1000.0
+    k = np.arange(30, 100)   # 600 .. 1980 Hz: above the Nyquist frequency, below 2 fs
+    c = 1e-6 * (rng.standard_normal(k.size) + 1j * rng.standard_normal(k.size))
+    t = 0.003 + np.arange(100) / fs
+    t = t + 1e-4 * (t - t.mean()) ** 2
+    fast = folded((k / period, c, period), t, fs)
+    direct = folded((k / period, c), t, fs)
+    assert np.max(np.abs(fast - direct)) < 3e-4 * np.max(np.abs(c))
+
+
+def _package_constants() -> list[str]:
+    """Every module-level numeric constant of gearcore.diagnosis, as "module.NAME"."""
+    import ast
+
+    import gearcore.diagnosis as pkg
+
+    root = Path(pkg.__file__).parent
+    out = []
+    for f in sorted(root.rglob("*.py")):
+        for node in ast.parse(f.read_text()).body:
+            target, value = None, None
+            if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
+                target, value = node.targets[0].id, node.value
+            elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+                target, value = node.target.id, node.value
+            if (target and target.isupper() and isinstance(value, ast.Constant)
+                    and isinstance(value.value, (int, float)) and not isinstance(value.value, bool)):
+                out.append(f"{f.relative_to(root).with_suffix('').as_posix()}.{target}")
+    return out
+
+
+def test_every_number_of_the_package_is_in_the_docs_table():
+    """docs/decision-rule.md states how many numeric constants the package holds and names each with
+    its kind: the count is the code's, not a hope."""
+    import re
+
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "decision-rule.md").read_text()
+    section = doc[doc.index("## Numbers in the package"):doc.index("## Measured")]
+    consts = _package_constants()
+    listed = re.findall(r"`([a-z_/]+\.[A-Z_0-9]+)`", section)
+    assert sorted(listed) == sorted(consts)
+    assert f"**{len(consts)}**" in section

@@ -118,19 +118,20 @@ class Block:
     nuisance: np.ndarray | None = field(default=None, repr=False)
     #: variance of ln(noise level) per bin: how far the floor these weights come from may be off
     floor_ln_var: np.ndarray | None = field(default=None, repr=False)
+    _pinv: np.ndarray | None = field(default=None, repr=False)
 
     def raw_spectrum(self, r: np.ndarray) -> np.ndarray:
         x = r[self.start:self.stop]
         return np.fft.rfft((x - x.mean()) * self.taper)[self.bins]
 
     def _nuisance_coefficients(self, X: np.ndarray) -> np.ndarray:
-        """The (speed error rpm, speed drift) that best explain a spectrum, by noise-weighted
-        least squares on the nuisance columns."""
-        Q = self.nuisance * self.weight[:, None]
-        A = np.concatenate([Q.real, Q.imag])
+        """The (speed error rpm, speed drift, folded shares) that best explain a spectrum, by
+        noise-weighted least squares on the nuisance columns (their pseudo-inverse, made once)."""
+        if self._pinv is None:
+            Q = self.nuisance * self.weight[:, None]
+            self._pinv = np.linalg.pinv(np.concatenate([Q.real, Q.imag]))
         y = X * self.weight
-        coef, *_ = np.linalg.lstsq(A, np.concatenate([y.real, y.imag]), rcond=None)
-        return coef
+        return self._pinv @ np.concatenate([y.real, y.imag])
 
     def speed_coefficient(self, X: np.ndarray) -> float:
         """The speed error (rpm, at the record's middle) that best explains a spectrum."""
@@ -385,11 +386,14 @@ def fitness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block]) ->
 WHITE_GROUP = 16          # broad structure: sums of this many neighbouring bins
 
 
+_HERMITE = np.polynomial.hermite.hermgauss(12)
+
+
 def _log_tail(x: np.ndarray, ln_var: np.ndarray, dof: int) -> np.ndarray:
     """ln P(S > x) for S, the sum of ``dof`` unit exponential values (one whitened bin: 1; a group:
     its size) scaled by a noise floor whose ln is off by N(0, ln_var): the tail averaged over the
     floor's own error (Gauss-Hermite), so that a floor estimated from few bins is no structure."""
-    nodes, weights = np.polynomial.hermite.hermgauss(12)
+    nodes, weights = _HERMITE
     rho = np.exp(np.sqrt(2.0 * np.asarray(ln_var, float))[:, None] * nodes[None, :])  # (n, 12)
     y = np.asarray(x, float)[:, None] / rho
     if dof == 1:
@@ -641,36 +645,45 @@ def _strongest_bins(X: np.ndarray, n: int, period_s: float) -> tuple[np.ndarray,
     record's Nyquist frequency, kept to fold them later (:func:`folded`)."""
     p = np.abs(X) ** 2
     if not p.any():
-        return np.zeros(0), np.zeros(0, complex)
+        return np.zeros(0), np.zeros(0, complex), period_s
     order = np.argsort(p)[::-1]
     keep = order[: int(np.searchsorted(np.cumsum(p[order]), (1.0 - 1e-8) * p.sum())) + 1]
-    return keep / period_s, 2.0 * X[keep] / n
+    return keep / period_s, 2.0 * X[keep] / n, period_s
 
 
-def folded(lines: tuple[np.ndarray, np.ndarray], t: np.ndarray, fs: float, negligible: float = 0.0) -> np.ndarray:
-    """The lines (:func:`_strongest_bins`) read at the instants ``t`` (s), mean removed, as six
+def folded(lines: tuple, t: np.ndarray, fs: float) -> np.ndarray:
+    """The lines (:func:`_strongest_bins`: frequencies Hz, complex amplitudes rad, and, when they are
+    the harmonics of one period, that period s) read at the instants ``t`` (s), mean removed, as six
     columns (samples x 6): sampled at the record's rate ``fs`` (Hz) they fold below its Nyquist
     frequency as a rig without an anti-alias filter records them; the columns are the lines times 1,
     i, f/fs, i f/fs, (f/fs)^2 and i (f/fs)^2: a complex response of the sensor chain above the
     Nyquist frequency that varies smoothly (to second order) with the frequency (a rig's filter, its
-    integrator's phase error at the highest harmonics) as linear nuisance coefficients. The weakest
-    lines whose squared amplitudes sum to less than ``negligible`` (rad^2) are left out: together
-    they could not move one bin of the record by a visible share of its noise."""
-    f, c = lines
-    if f.size and negligible > 0.0:
-        order = np.argsort(np.abs(c) ** 2)
-        drop = np.cumsum(np.abs(c[order]) ** 2) < negligible
-        keep = np.sort(order[~drop])
-        f, c = f[keep], c[keep]
+    integrator's phase error at the highest harmonics) as linear nuisance coefficients.
+
+    Harmonics of a period are summed by an inverse FFT on a grid of at least 16 points a period of
+    the highest line, read by a periodic cubic spline (error below 3e-4 of each line); other lines
+    one by one."""
+    f, c = lines[0], lines[1]
+    period = lines[2] if len(lines) > 2 else None
     out = np.zeros((t.size, 6))
     if not f.size:
         return out
     rel = f / fs
-    C = c[:, None] * np.column_stack([np.ones_like(rel), 1j * np.ones_like(rel), rel, 1j * rel, rel * rel,
-                                      1j * rel * rel])
-    step = max(1, int(2 ** 22 // max(f.size, 1)))   # samples a chunk: a few million exponentials at once
-    for k in range(0, t.size, step):
-        out[k:k + step] = np.real(np.exp(2j * np.pi * np.outer(t[k:k + step], f)) @ C)
+    weights = (np.ones_like(rel), 1j * np.ones_like(rel), rel, 1j * rel, rel * rel, 1j * rel * rel)
+    if period is not None:
+        k = np.rint(f * period).astype(int)
+        n = int(2 ** math.ceil(math.log2(16 * int(k.max()) + 2)))
+        grid = np.append(np.arange(n) * period / n, period)
+        for j, w in enumerate(weights):
+            Y = np.zeros(n // 2 + 1, complex)
+            Y[k] = 0.5 * n * c * w
+            y = np.fft.irfft(Y, n)
+            out[:, j] = CubicSpline(grid, np.append(y, y[0]), bc_type="periodic")(t)
+    else:
+        C = c[:, None] * np.column_stack(weights)
+        step = max(1, int(2 ** 22 // f.size))   # samples a chunk: a few million exponentials at once
+        for k0 in range(0, t.size, step):
+            out[k0:k0 + step] = np.real(np.exp(2j * np.pi * np.outer(t[k0:k0 + step], f)) @ C)
     return out - out.mean(axis=0)
 
 

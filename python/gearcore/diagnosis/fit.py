@@ -638,7 +638,7 @@ def below_mesh_order(problem: Problem, blocks: Sequence[Block], fraction: float)
         keep = b.freqs < fraction * z1 * problem.recs[b.rec].rpm / 60.0
         if keep.any():
             out.append(replace(b, freqs=b.freqs[keep], bins=b.bins[keep], weight=b.weight[keep],
-                               nuisance=None if b.nuisance is None else b.nuisance[keep]))
+                               nuisance=None if b.nuisance is None else b.nuisance[keep], _pinv=None))
     return out
 
 

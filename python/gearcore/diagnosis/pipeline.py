@@ -64,10 +64,7 @@ def compare(ms: MeasurementSet, model: Model, workers: int | None, warn: Callabl
             r.speed_sensitivity = None if r.angle_tracked else info["speed_sensitivity"]
             # what the nominal response holds above the Nyquist frequency, folded by the record's
             # sampling: a nuisance of unknown share (the record's anti-alias filter is not known)
-            # (lines that together could not move a bin by SIMULATION_SHARE of the noise RMS are left out:
-            # a line of amplitude a puts a^2 n / 4 over the per-sample noise level into its bin)
-            negligible = SIMULATION_SHARE ** 2 * 4.0 * float(np.min(r.noise.level)) / r.t.size
-            r.alias = None if r.angle_tracked else folded(info["above_nyquist"], r.sim_t, r.fs, negligible)
+            r.alias = None if r.angle_tracked else folded(info["above_nyquist"], r.sim_t, r.fs)
         rewhiten(problem)
         return problem, responses
     except BaseException:
