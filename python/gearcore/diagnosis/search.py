@@ -283,6 +283,8 @@ def near_nominal(c: Cause, sig: Signature) -> float | None:
 def call_indistinguishable(S: Search, named: Cause, other: Cause) -> None:
     """``other`` fits the data as well as ``named`` (rule.ties): listed, with the measurement that
     would separate them (the effects' lookalikes)."""
+    if [named.name, other.name] in S.ledger.indistinguishable:
+        return   # (found again at a later step: said once)
     S.ledger.indistinguishable.append([named.name, other.name])
     S.ledger.separating[f"{named.name}/{other.name}"] = named.spec.lookalikes.get(
         other.name, other.spec.lookalikes.get(named.name, "another operating point (speed or load)"))
