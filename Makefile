@@ -7,6 +7,16 @@ PY := $(VENV)/bin/python
 APT_PACKAGES := libsundials-dev libeigen3-dev libgtest-dev
 SOURCES := $(shell find cpp bindings python -type f \( -name '*.cpp' -o -name '*.hpp' -o -name '*.py' -o -name '*.toml' \) 2>/dev/null) CMakeLists.txt pyproject.toml
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
+# pytest worker processes (pytest-xdist; idle workers take tests queued on busy ones); 0 runs the
+# suite in this process
+PYTEST_JOBS ?= $(JOBS)
+# The extension's CMake build, kept between runs (incremental) and shared with the GoogleTest suite,
+# so that the core library is compiled once.
+PYBUILD := build/python
+# No build isolation: the build requirements live in the .venv, so that the include paths (and with
+# them the objects in $(PYBUILD)) stay the same from one install to the next.
+PIP_INSTALL = CMAKE_BUILD_PARALLEL_LEVEL=$(JOBS) GEARCORE_WARNINGS_AS_ERRORS=$(WERROR) \
+  $(PY) -m pip install -q --no-build-isolation -C build-dir=$(PYBUILD)
 OUT ?= results
 # WERROR=ON (CI: .ci/run) turns compiler warnings into errors in every build below.
 WERROR ?= OFF
@@ -26,23 +36,36 @@ deps: .stamps/deps
 	fi
 	@mkdir -p .stamps && touch $@
 
-venv: $(VENV)/bin/python
+venv: .stamps/build-requires
 $(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 
-install: .stamps/install
-.stamps/install: .stamps/deps $(VENV)/bin/python $(SOURCES)
-	GEARCORE_WARNINGS_AS_ERRORS=$(WERROR) $(PY) -m pip install -q ".[test]"
+# pyproject.toml's build requirements, and those the build backend adds (cmake, ninja where missing)
+.stamps/build-requires: pyproject.toml | $(VENV)/bin/python
+	$(PY) -c "import subprocess, sys, tomllib; \
+	  reqs = tomllib.load(open('pyproject.toml', 'rb'))['build-system']['requires']; \
+	  subprocess.check_call([sys.executable, '-m', 'pip', 'install', '-q', *reqs])"
+	$(PY) -c "import subprocess, sys; from scikit_build_core.build import get_requires_for_build_wheel; \
+	  reqs = get_requires_for_build_wheel(); \
+	  reqs and subprocess.check_call([sys.executable, '-m', 'pip', 'install', '-q', *reqs])"
 	@mkdir -p .stamps && touch $@
 
-cpp-test: .stamps/deps
-	cmake -S . -B build/cpp-tests -DGEARCORE_BUILD_TESTS=ON -DGEARCORE_BUILD_PYTHON=OFF -DGEARCORE_WARNINGS_AS_ERRORS=$(WERROR) -DCMAKE_BUILD_TYPE=Release >/dev/null
-	cmake --build build/cpp-tests -j $(JOBS)
-	cd build/cpp-tests && ctest --output-on-failure -j $(JOBS)
+install: .stamps/install
+.stamps/install: .stamps/deps .stamps/build-requires $(SOURCES)
+	$(PIP_INSTALL) ".[test]"
+	@mkdir -p .stamps && touch $@
+
+# The GoogleTest suite, built in the extension's build tree against the core library already there,
+# with the cmake and ctest that pip's build configured that tree with.
+PYBUILD_TOOL = $$(sed -n 's/^CMAKE_$(1):INTERNAL=//p' $(PYBUILD)/CMakeCache.txt)
+cpp-test: install
+	$(call PYBUILD_TOOL,COMMAND) -S . -B $(PYBUILD) -DGEARCORE_BUILD_TESTS=ON -DGEARCORE_WARNINGS_AS_ERRORS=$(WERROR) >/dev/null
+	$(call PYBUILD_TOOL,COMMAND) --build $(PYBUILD) -j $(JOBS) --target gearcore_tests
+	ctest=$(call PYBUILD_TOOL,CTEST_COMMAND); cd $(PYBUILD) && $$ctest --output-on-failure -j $(JOBS)
 
 py-test: install
-	$(PY) -m pytest -q tests/python
+	$(PY) -m pytest -q -n $(PYTEST_JOBS) --dist worksteal tests/python
 
 test: cpp-test py-test
 
@@ -58,7 +81,7 @@ reproduce: install
 bench: install .stamps/deps
 	cmake -S . -B build/bench -DGEARCORE_BUILD_BENCH=ON -DGEARCORE_BUILD_PYTHON=OFF -DGEARCORE_WARNINGS_AS_ERRORS=$(WERROR) -DCMAKE_BUILD_TYPE=Release >/dev/null
 	cmake --build build/bench -j $(JOBS) --target gearcore_bench
-	$(PY) -m pip install -q ".[bench]"
+	$(PIP_INSTALL) ".[bench]"
 	$(PY) bench/run_bench.py --bench-binary build/bench/gearcore_bench --out bench/results.md
 
 # The documentation site (Sphinx + MyST, API reference, executed example gallery) into build/docs/html;
