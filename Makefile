@@ -21,7 +21,7 @@ OUT ?= results
 # WERROR=ON (CI: .ci/run) turns compiler warnings into errors in every build below.
 WERROR ?= OFF
 
-.PHONY: all deps venv install test cpp-test py-test reproduce bench sanitize docs clean
+.PHONY: all deps venv install test test-slow cpp-test py-test reproduce bench sanitize docs clean
 
 all: install
 
@@ -64,8 +64,13 @@ cpp-test: install
 	$(call PYBUILD_TOOL,COMMAND) --build $(PYBUILD) -j $(JOBS) --target gearcore_tests
 	ctest=$(call PYBUILD_TOOL,CTEST_COMMAND); cd $(PYBUILD) && $$ctest --output-on-failure -j $(JOBS)
 
+# `make test` leaves out the tests marked slow (whole diagnoses of many records, studies of a
+# statistic over many draws): `make test-slow` runs them, and CI runs both.
 py-test: install
-	$(PY) -m pytest -q -n $(PYTEST_JOBS) --dist worksteal tests/python
+	$(PY) -m pytest -q -n $(PYTEST_JOBS) --dist worksteal -m "not slow" tests/python
+
+test-slow: install
+	$(PY) -m pytest -q -n $(PYTEST_JOBS) --dist worksteal -m slow tests/python
 
 test: cpp-test py-test
 

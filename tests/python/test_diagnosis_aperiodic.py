@@ -124,6 +124,7 @@ def test_a_held_out_record_taken_out_makes_the_split_again():
     assert any("nominal model's response is not periodic" in w for w in warnings)
 
 
+@pytest.mark.slow
 def test_a_chaotic_record_is_compared_statistically_and_the_cause_found(tmp_path):
     # damping xi 0.008 (nominal 0.07): at 440 rpm and 500 N m the mesh's response is aperiodic
     # (chaotic over 400-475 rpm: the truth at rtol 1e-10 and the diagnosis at 1e-6 end on different

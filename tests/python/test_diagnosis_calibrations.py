@@ -67,6 +67,7 @@ def test_a_valley_the_grid_resolves_keeps_its_parabola(monkeypatch):
     assert cause.params["n"] == pytest.approx(1.3, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_stiffness_25_percent_high_is_found_not_an_exponent(tmp_path):
     """A stiffness 25 % high whose wave is not the fitted one: the truth's steps between one and two
     tooth pairs are ramps of 0.05 mesh period (a real tooth pair's stiffness does not jump), the

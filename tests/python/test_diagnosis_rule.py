@@ -192,6 +192,7 @@ def test_another_codes_null_record_is_white_once_its_folded_lines_are_a_nuisance
     assert folded_out.max() < limit
 
 
+@pytest.mark.slow
 def test_noise_alone_is_called_complete_at_the_stated_rate():
     """Three records of white noise at a known floor (2 revolutions each): whiteness (bins off the
     shaft orders, groups, shaft orders over every record) exceeds the limit in at most about

@@ -39,6 +39,7 @@ def test_line_hz_of_harmonic_causes():
     assert line_hz(damping, m, 1200.0) is None
 
 
+@pytest.mark.slow
 def test_report_stages_are_not_simulated_again(tmp_path, monkeypatch):
     # the residual after each cause comes from the selection: building the verdict simulates nothing
     from gearcore.diagnosis import result

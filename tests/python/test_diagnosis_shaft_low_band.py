@@ -63,6 +63,7 @@ def test_low_shaft_beside_a_ripple_shows_in_the_low_band(tmp_path, monkeypatch):
     assert got["sims"] < 120
 
 
+@pytest.mark.slow
 def test_damping_change_is_no_low_shaft(tmp_path, monkeypatch):
     # no shaft: the mesh damping 15 % up, and growing with the speed (an oil film's, as rpm^0.2). A
     # low shaft fitted to it takes held-out chi2 (its coupling's damper), and low-band chi2 too (a
