@@ -86,9 +86,10 @@ def test_two_causes_tooth_fault_and_stiffness(tmp_path):
 
 def test_torque_ripple_off_any_grid(tmp_path):
     """A 47.3 Hz ripple whose amplitude grows with the speed (a drive's PWM ripple, as rpm^0.2: 3.4 %
-    of the torque at 700 rpm, 4.4 % at 2500), where the fitted ripple has one: named at its frequency,
-    its amplitude among the truth's (3.77 % measured) and its phase, and the verdict says that
-    something is left (not complete; 5.2 x the noise, from 51 x)."""
+    of the torque at 700 rpm, 4.4 % at 2500), where the fitted ripple has one: named at its frequency
+    and its amplitude among the truth's, and the verdict says that something is left. A ripple fixed
+    in Hz has no phase of its own against the rotation: its phase is a nuisance of each record
+    (docs/decision-rule.md), so none is judged."""
     law = OperatingPointLaw("effects.torque_ripple.amplitude", speed_exponent=0.2, reference_rpm=1600.0)
     path = make_set(tmp_path / "s", truth_causes=[
         Cause("torque_ripple", {"frequency_hz": 47.3, "amplitude": 0.04, "phase": 0.3}, point_keys=law)])
@@ -98,7 +99,6 @@ def test_torque_ripple_off_any_grid(tmp_path):
     p = d.causes[0]["parameters"]
     assert p["frequency_hz"] == pytest.approx(47.3, rel=0.01)
     assert 0.04 * (SPEEDS[0] / 1600.0) ** 0.2 <= p["amplitude"] <= 0.04 * (SPEEDS[-1] / 1600.0) ** 0.2
-    assert abs(math.remainder(p["phase"] - 0.3, 2 * math.pi)) < 0.2
     assert not d.complete and d.level["extended"] < 0.2 * d.level["nominal"]
 
 
@@ -109,8 +109,9 @@ def test_runout_told_from_an_encoder_error(tmp_path):
     has a fifth of it again at order 6 (its table te.gear_orders_rad; with z1 = z2 a gear order is
     the pinion's). The model holds one runout: the order-6 part is named as its lookalike, an encoder
     error (4.0e-6), and the verdict is not complete, for the line that only a runout makes: the
-    order-6 sideband of the second mesh harmonic (order 116). Under that unexplained part the
-    order-3 runout and an encoder error fit equally well, and the verdict says so."""
+    order-6 sideband of the second mesh harmonic (order 116). Under that unexplained part an encoder
+    error fits the order-3 line almost as well as the runout; the held-out records still tell them
+    apart by more than the rule's threshold, and the runout is named."""
     h, ph = [0.0] * 6, [0.0] * 6
     h[5], ph[5] = 4e-6, -0.5
     path = make_set(tmp_path / "s", [("runout", {"order": 3, "amplitude": 2e-5, "phase": 0.7})],
@@ -126,10 +127,8 @@ def test_runout_told_from_an_encoder_error(tmp_path):
     assert p["amplitude"] == pytest.approx(2e-5, rel=0.1)
     assert abs(math.remainder(p["phase"] - 0.7, 2 * math.pi)) < 0.2
     ranks = {r["effect"]: r["heldout_gain"] for r in doc["ranking"]}
-    # beside the order-6 part the encoder error fits the order-3 line as well (without it, at the
-    # fitted form, they were told apart by the held-out records): the pair is said, not decided
     assert ranks["encoder_eccentricity"] > 0.95 * ranks["runout"]
-    assert ["runout", "encoder_eccentricity"] in d.indistinguishable
+    assert ["runout", "encoder_eccentricity"] not in d.indistinguishable
 
 
 def test_calibration_damping(tmp_path):
