@@ -4,8 +4,10 @@ is within 5 % of steady ``gearcore.simulate`` at those speeds (exit 1 when it is
 
     .venv/bin/python bench/runup_bench.py --out bench/runup_results.md
 
-The simulation runs ``--repeat`` times; the figure quoted is the fastest wall time (the machine may
-be shared: the load average before and after is written beside it). ``--docs-figures DIR`` also
+The default run is timed ``--repeat`` times and quoted by its CPU time (user + sys of the process,
+which a shared machine changes far less than the wall time; the load average before and after is
+written beside it); the reference run at the steady path's settings (rtol 1e-8, atol 1e-10, kink
+roots) runs once, and the default's order tracks are compared with its. ``--docs-figures DIR`` also
 makes the figures of docs/runup.md there: the run-up's (``gearcore runup``) and a measured-style
 ramp set's waterfall beside the model's (``gearcore orders``)."""
 from __future__ import annotations
@@ -13,6 +15,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import resource
 import shutil
 import sys
 import tempfile
@@ -39,6 +42,12 @@ def _cpu() -> str:
     return platform.processor() or "unknown"
 
 
+def _cpu_s() -> float:
+    """User + sys CPU time of this process, s."""
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=None, help="write the results as Markdown here")
@@ -63,27 +72,29 @@ def main() -> int:
         "",
         "## 30 s run-up, chen2014, 5000 N m, 300 -> 2500 rpm (target <= 10 s)",
         "",
-        "| tolerances | runs | fastest wall (s) | its CPU (s) | all walls (s) | load avg before / after | samples | "
+        "| settings | runs | least CPU (s) | all CPU (s) | all walls (s) | load avg before / after | samples | "
         "CVODE steps | separations | tracking (s) |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    checks, ok, fastest, tracks_of = [], True, {}, {}
-    for name, tol in (("rtol 1e-6, atol 1e-8 (default)", {}), ("rtol 1e-5, atol 1e-7", {"rtol": 1e-5, "atol": 1e-7})):
+    checks, ok, least_cpu, tracks_of = [], True, {}, {}
+    settings = (("default: rtol 1e-6, atol 1e-7, no kink roots", {}, args.repeat),
+                ("reference: rtol 1e-8, atol 1e-10, kink roots", {"rtol": 1e-8, "atol": 1e-10, "kink_roots": True}, 1))
+    for name, tol, repeat in settings:
         load_before = os.getloadavg()
         walls, cpus, run = [], [], None
-        for _ in range(args.repeat):
-            t0, c0 = time.perf_counter(), time.process_time()
+        for _ in range(repeat):
+            t0, c0 = time.perf_counter(), _cpu_s()
             run = simulate_runup(model, ramp, 5000.0, **tol)
             walls.append(time.perf_counter() - t0)
-            cpus.append(time.process_time() - c0)
+            cpus.append(_cpu_s() - c0)
         load_after = os.getloadavg()
         assert run is not None
         t0 = time.perf_counter()
         tracks = run.order_tracks(window_revs=4)
         track_s = time.perf_counter() - t0
         tracks_of[name] = tracks
-        fastest[name] = min(walls)
-        lines.append(f"| {name} | {args.repeat} | {min(walls):.2f} | {cpus[int(np.argmin(walls))]:.2f} | "
+        least_cpu[name] = min(cpus)
+        lines.append(f"| {name} | {repeat} | {min(cpus):.2f} | {', '.join(f'{c:.2f}' for c in cpus)} | "
                      f"{', '.join(f'{w:.2f}' for w in walls)} | {load_before[0]:.2f} / {load_after[0]:.2f} | "
                      f"{run.t.size} | {run.stats['steps']} | {run.separations} | {track_s:.2f} |")
         for rpm in SPEEDS:
@@ -93,13 +104,14 @@ def main() -> int:
             checks.append((name, rpm, a, steady[rpm], rel))
         del run
     (n0, t0_), (n1, t1_) = tracks_of.items()
-    moved = float(np.max(np.abs(t1_.amplitude / t0_.amplitude - 1.0)))
+    moved = np.abs(t0_.amplitude / t1_.amplitude - 1.0)
     lines += [
         "",
-        "The load average is that of the machine's two cores, shared with other jobs when it is above ~1: the wall "
-        "times are then longer than one quiet core's, the CPU times less so.",
-        f"The order tracks (shaft orders 1-3, mesh orders 1-3) at rtol 1e-5 differ from the default's by at most "
-        f"{moved:.1e} relative.",
+        "CPU is user + sys of the process over the simulation. The load average is that of the machine's two cores, "
+        "shared with other jobs when it is above ~1: the wall times are then longer than one quiet core's, the CPU "
+        "times less so.",
+        f"The default's order tracks (shaft orders 1-3, mesh orders 1-3, {moved.size} values) differ from the "
+        f"reference's by {np.percentile(moved, 99):.1e} relative at the 99th percentile and {moved.max():.1e} at most.",
         "",
         f"## Mesh order 1 of the run-up against steady `simulate` (tolerance {TOLERANCE:.0%})",
         "",
@@ -110,7 +122,7 @@ def main() -> int:
         "The track is the 4-revolution window's mesh-order-1 amplitude, interpolated at the speed; the steady value "
         "is the order-61 amplitude of one revolution of `gearcore.simulate` at that speed (rtol 1e-8).",
         "",
-        f"Result: {'PASS' if ok else 'FAIL'} (tracks); fastest default run {fastest[n0]:.2f} s",
+        f"Result: {'PASS' if ok else 'FAIL'} (tracks); default run {least_cpu[n0]:.2f} s of CPU (target 10 s)",
     ]
     text = "\n".join(lines) + "\n"
     print(text)

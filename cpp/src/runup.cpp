@@ -9,6 +9,7 @@
 #include "gearcore/cvode_integrator.hpp"
 #include "gearcore/errors.hpp"
 #include "gearcore/event_tracker.hpp"
+#include "gearcore/step_loop.hpp"
 
 namespace gearcore {
 
@@ -49,6 +50,7 @@ SimulationOptions solver_options(const RunupOptions& o) {
   s.small_vector = o.small_vector;
   s.max_step_mesh_periods = o.max_step_mesh_periods;
   s.max_events_per_mesh_period = o.max_events_per_mesh_period;
+  s.max_steps = o.max_steps;
   return s;
 }
 
@@ -139,35 +141,10 @@ class Ramp {
 
   // To tau_end step by step; with a result, its samples and events.
   void integrate(CvodeIntegrator& integ, EventTracker& events, RunupResult* res, double tau_end) {
-    if (tau_end - tau_ <= 1e-12 * std::max(1.0, std::fabs(tau_))) {
-      tau_ = std::max(tau_, tau_end);
-      return;
-    }
-    integ.set_stop_time(tau_end);
-    long stalled = 0;
-    while (tau_ < tau_end) {
-      double tret = tau_;
-      const int flag = integ.step(tau_end, &tret);
-      if (flag < 0) integ.check(flag, ("CVode " + where(tret)).c_str(), tret);
-      if (res) take_samples(integ, tau_, tret, *res);
-      stalled = (tret - tau_ <= 1e-13 * std::max(1.0, std::fabs(tret))) ? stalled + 1 : 0;
-      if (stalled > 1000)
-        throw SolverError("CVode made no progress over 1000 returns at t = " + format_number(tret / wn_) + " s " + where(tret),
-                          tret / wn_);
-      tau_ = tret;
-      std::vector<ContactEvent>* out = res ? &res->events : nullptr;
-      const bool restart = flag == CV_ROOT_RETURN ? events.on_roots(tret, 0.0, out, stats_) : events.resync(tret, 0.0, out, stats_);
-      if (restart) {
-        integ.restart(tret, events.tracked(), stats_);
-        if (flag != CV_TSTOP_RETURN) integ.set_stop_time(tau_end);
-      }
-      if (stats_.steps + integ.steps_so_far() > opt_.max_steps)
-        throw SolverError("more than max_steps = " + std::to_string(opt_.max_steps) + " internal steps at t = " +
-                              format_number(tret / wn_) + " s " + where(tret),
-                          tret / wn_);
-      if (flag == CV_TSTOP_RETURN) break;
-    }
-    tau_ = tau_end;
+    StepLoop loop(integ, events, sopt_, stats_);
+    loop.run(tau_, tau_end, 0.0, res ? &res->events : nullptr, [&](double ta, double tb) {
+      if (res) take_samples(integ, ta, tb, *res);
+    });
   }
 
   void finish(RunupResult& res, double tau0) const {

@@ -13,6 +13,7 @@
 #include "gearcore/errors.hpp"
 #include "gearcore/event_tracker.hpp"
 #include "gearcore/quasi_static.hpp"
+#include "gearcore/step_loop.hpp"
 
 namespace gearcore {
 
@@ -405,42 +406,11 @@ class Run {
   // range, widens it by every step end.
   void integrate(CvodeIntegrator& integ, EventTracker& events, RecordSampler* rec, SimulationResult* res,
                  StateRange* range, double tau_end) {
-    // a target within rounding of the current time (a marker computed two ways) is reached
-    if (tau_end - tau_ <= 1e-12 * std::max(1.0, std::fabs(tau_))) {
-      tau_ = std::max(tau_, tau_end);
-      return;
-    }
-    integ.set_stop_time(tau_end);
-    long stalled = 0;
-    while (tau_ < tau_end) {
-      double tret = tau_;
-      const int flag = integ.step(tau_end, &tret);
-      if (flag < 0) integ.check(flag, ("CVode " + where(model_)).c_str(), tret);
-      if (rec) rec->cover(tau_, tret, *res);
+    StepLoop loop(integ, events, opt_, stats_);
+    loop.run(tau_, tau_end, rec_start_, res ? &res->events : nullptr, [&](double ta, double tb) {
+      if (rec) rec->cover(ta, tb, *res);
       if (range) range->add(integ.y());
-      stalled = (tret - tau_ <= 1e-13 * std::max(1.0, std::fabs(tret))) ? stalled + 1 : 0;
-      if (stalled > 1000)
-        throw SolverError("CVode made no progress over 1000 returns at t = " + format_number(tret / wn_) + " s " +
-                              where(model_), tret / wn_);
-      tau_ = tret;
-      const bool restart = flag == CV_ROOT_RETURN ? events.on_roots(tret, rec_start_, res ? &res->events : nullptr, stats_)
-                                                  : events.resync(tret, rec_start_, res ? &res->events : nullptr, stats_);
-      if (restart) {  // at a stop time too: the next stretch starts with the kink roots of the new flank
-        integ.restart(tret, events.tracked(), stats_);
-        if (flag != CV_TSTOP_RETURN) integ.set_stop_time(tau_end);
-      }
-      check_step_budget(integ, tret);
-      if (flag == CV_TSTOP_RETURN) break;
-    }
-    tau_ = tau_end;
-  }
-
-  void check_step_budget(const CvodeIntegrator& integ, double tau) const {
-    if (stats_.steps + integ.steps_so_far() <= opt_.max_steps) return;
-    throw SolverError("more than max_steps = " + std::to_string(opt_.max_steps) + " internal steps at t = " +
-                          format_number(tau / wn_) + " s " + where(model_) +
-                          (opt_.method != IntegratorMethod::bdf ? "; a stiff case may want method=\"bdf\"" : ""),
-                      tau / wn_);
+    });
   }
 
   GearPairModel model_;

@@ -55,6 +55,7 @@ class CvodeIntegrator {
   double* y() { return NV_DATA_S(y_.get()); }  // serial layout (see cvode_integrator.cpp)
   const double* y() const { return NV_DATA_S(y_.get()); }
   int roots() const { return roots_; }
+  double natural_frequency_rad_s() const { return wn_; }  // tau = wn t
   RhsContext& context() { return ctx_data_; }
   const Excitation& excitation(double tau) { return ctx_data_.excitation(tau); }
 

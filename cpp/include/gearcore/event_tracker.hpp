@@ -53,6 +53,8 @@ class EventTracker {
   }
 
   Flank tracked() const { return tracked_; }
+  // The operating point at tau, for error messages.
+  std::string where(double tau) const { return where_(tau); }
 
   // Resynchronise the tracked flank with the state at a step end (a pair of crossings inside one
   // step is invisible to sign-change rootfinding; the right-hand side is state-based regardless).

@@ -19,14 +19,16 @@ namespace gearcore {
 struct RunupOptions {
   double sample_interval_s = 0;   // > 0: the record's sample step; 0: samples_per_mesh at the top speed
   int samples_per_mesh = 16;      // samples per mesh period at the profile's highest speed
-  // CVODE's tolerances. Looser than the steady defaults (1e-8, 1e-10): on a 3 s run-up of the preset
-  // the order tracks move by <= 1e-4 relative at half the steps (docs/runup.md, "Speed").
+  // CVODE's tolerances, looser than the steady defaults (1e-8, 1e-10), and no kink roots: on the 30 s
+  // run-up of the preset the order tracks stay within 1.2e-4 (99th percentile; 5.3e-4 at most) of
+  // those at rtol 1e-8 in 40 % of the steps (docs/runup.md, "Speed"). A restart at every sign change
+  // of the penetration rate, twice a vibration cycle, costs more steps than it saves error there.
   double rtol = 1e-6;             // CVODE relative tolerance
-  double atol = 1e-8;             // CVODE absolute tolerance on x = S/B (and the shaft twist)
+  double atol = 1e-7;             // CVODE absolute tolerance on x = S/B (and the shaft twist)
   double velocity_atol_factor = 1.0;  // absolute tolerance on the velocities = atol * this
   IntegratorMethod method = IntegratorMethod::automatic;
   NonlinearSolverKind nonlinear = NonlinearSolverKind::fixed_point;  // with adams or bdf
-  bool kink_roots = true;         // stop and restart where the penetration rate changes sign
+  bool kink_roots = false;        // stop and restart where the penetration rate changes sign
   bool restart_at_events = true;  // CVodeReInit at every contact entry, exit and kink
   bool small_vector = true;       // fixed-size N_Vector
   double max_step_mesh_periods = 0.25;     // hmax as a fraction of the top speed's mesh period (0: none)

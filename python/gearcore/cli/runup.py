@@ -76,7 +76,7 @@ def register(sub: Any) -> None:
     p.add_argument("--window-revs", type=positive_int, default=4, help="pinion revolutions per tracking window (4)")
     p.add_argument("--samples-per-mesh", type=positive_int, default=16, help="samples per mesh period at the top speed")
     p.add_argument("--rtol", type=positive_number, default=None, help="CVODE relative tolerance (default 1e-6)")
-    p.add_argument("--atol", type=positive_number, default=None, help="CVODE absolute tolerance (default 1e-8)")
+    p.add_argument("--atol", type=positive_number, default=None, help="CVODE absolute tolerance (default 1e-7)")
     p.set_defaults(func=_run)
 
 
