@@ -31,6 +31,7 @@ from numpy.typing import ArrayLike
 from ..model import PRESETS, Model, load_model
 from .angle_set import (RatioCheck, ShaftAngles, check_ratio, dte_from_angles, mean_speed_rpm, shaft_angles,
                         speed_profile_rpm)
+from .manifest_keys import check_keys
 from .records import (UNIFORM_RTOL, check_revolution, check_time, csv_line, csv_text, is_number, read_columns_csv,
                       read_columns_resolved, read_record_csv, read_record_resolved, uniform_time, validate_record)
 
@@ -333,12 +334,9 @@ def _open_manifest(path: str | Path) -> tuple[Path, Path, str, dict[str, Any]]:
 
 def _check_top(table: Mapping[str, Any], manifest: Path, loc: Any) -> str:
     """Top-level keys and format; returns the description."""
-    for key in table:
-        if key not in _TOP_KEYS:
-            raise ValueError(f"{loc(None, key)}: unknown key {key!r}; expected only {', '.join(_TOP_KEYS)}")
-    for key in ("format", "model", "signal", "point"):
-        if key not in table:
-            raise ValueError(f"{manifest}: missing key {key!r}; expected {', '.join(_TOP_KEYS)} (description optional)")
+    check_keys(table, _TOP_KEYS, ("format", "model", "signal", "point"),
+               lambda key: loc(None, key) if key else str(manifest),
+               expected_required=f"{', '.join(_TOP_KEYS)} (description optional)")
     fmt = table["format"]
     if fmt != FORMAT:
         raise ValueError(f"{loc(None, 'format')}: format = {fmt!r}; expected {FORMAT!r}")
@@ -384,9 +382,7 @@ def _check_signal(signal: Any, loc: Any) -> tuple[str, str, str, tuple[float, fl
     sec = ("signal", None)
     if not isinstance(signal, dict):
         raise ValueError(f"{loc(None, 'signal')}: signal must be a table [signal]")
-    for key in signal:
-        if key not in _SIGNAL_KEYS:
-            raise ValueError(f"{loc(sec, key)}: unknown key signal.{key}; expected only {', '.join(_SIGNAL_KEYS)}")
+    check_keys(signal, _SIGNAL_KEYS, (), lambda key: loc(sec, key), prefix="signal.")
     quantity = _choice(signal, "quantity", QUANTITIES, "dynamic transmission error on the pinion, or the two "
                        "encoder angles", loc)
     if quantity == "dte":
@@ -423,12 +419,7 @@ class _PointSpec:
 def _check_point(q: Mapping[str, Any], i: int, quantity: str, seen: set[str], loc: Any) -> _PointSpec:
     sec, name = ("point", i), f"point {i + 1}"
     required = ("file", "rpm", "torque") if quantity == "dte" else ("file", "torque")
-    for key in q:
-        if key not in _POINT_KEYS:
-            raise ValueError(f"{loc(sec, key)}: {name}: unknown key {key!r}; expected only {', '.join(_POINT_KEYS)}")
-    for key in required:
-        if key not in q:
-            raise ValueError(f"{loc(sec, '')}: {name}: missing key {key!r}; expected {', '.join(required)}")
+    check_keys(q, _POINT_KEYS, required, lambda key: loc(sec, key), name=name)
     file = q["file"]
     if not isinstance(file, str) or not file:
         raise ValueError(f"{loc(sec, 'file')}: {name}: file = {file!r}; expected a CSV file name")

@@ -29,6 +29,7 @@ from ..io_atomic import atomic_path
 from ..model import PRESETS, Model, load_model
 from ..signal.order_tracking import speed_from_angle
 from .angle_set import RatioCheck, check_ratio, dte_from_angles, shaft_angles
+from .manifest_keys import check_keys
 from .records import check_time, csv_line, csv_text, is_number, read_columns_csv
 
 FORMAT = "gearcore-ramp/1"
@@ -147,12 +148,8 @@ def read_ramp_set(path: str | Path) -> RampSet:
         raise ValueError(f"{manifest}: cannot read the manifest: {e}") from None
     except tomllib.TOMLDecodeError as e:
         raise ValueError(f"{manifest}: not valid TOML: {e}") from None
-    for key in table:
-        if key not in _TOP_KEYS:
-            raise ValueError(f"{manifest}: unknown key {key!r}; expected only {', '.join(_TOP_KEYS)}")
-    for key in ("format", "model", "signal", "ramp"):
-        if key not in table:
-            raise ValueError(f"{manifest}: missing key {key!r}; expected format, model, [signal] and [[ramp]] tables")
+    check_keys(table, _TOP_KEYS, ("format", "model", "signal", "ramp"), lambda key: str(manifest),
+               expected_required="format, model, [signal] and [[ramp]] tables")
     if table["format"] != FORMAT:
         raise ValueError(f"{manifest}: format = {table['format']!r}; expected {FORMAT!r}")
     model_ref = table["model"]
@@ -171,9 +168,7 @@ def read_ramp_set(path: str | Path) -> RampSet:
     if quantity not in _SIGNAL:
         raise ValueError(f"{manifest}: signal.quantity = {quantity!r}; expected 'angles' or 'dte'")
     allowed = {"quantity", "unit", "reference"} | ({"counts_per_rev"} if quantity == "angles" else set())
-    for key in sig:
-        if key not in allowed:
-            raise ValueError(f"{manifest}: unknown key signal.{key}; expected only {', '.join(sorted(allowed))}")
+    check_keys(sig, sorted(allowed), (), lambda key: str(manifest), prefix="signal.")
     for key, choices in _SIGNAL[quantity].items():
         if sig.get(key) not in choices:
             raise ValueError(f"{manifest}: signal.{key} = {sig.get(key)!r}; expected {' or '.join(map(repr, choices))}")
@@ -191,12 +186,7 @@ def read_ramp_set(path: str | Path) -> RampSet:
     ramps, warnings, seen = [], [], set()
     for i, r in enumerate(ramps_raw):
         name = f"{manifest}: ramp {i + 1}"
-        for key in r:
-            if key not in _RAMP_KEYS:
-                raise ValueError(f"{name}: unknown key {key!r}; expected only {', '.join(_RAMP_KEYS)}")
-        for key in _RAMP_KEYS:
-            if key not in r:
-                raise ValueError(f"{name}: missing key {key!r}; expected {', '.join(_RAMP_KEYS)}")
+        check_keys(r, _RAMP_KEYS, _RAMP_KEYS, lambda key: str(manifest), name=f"ramp {i + 1}")
         file = r["file"]
         if not isinstance(file, str) or not file or file in seen:
             raise ValueError(f"{name}: file = {file!r}; expected a CSV file name, each listed once")
