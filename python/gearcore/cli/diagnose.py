@@ -45,7 +45,18 @@ def _run(args: argparse.Namespace) -> int:
     from ..diagnosis.report import write_report
     from ..io_atomic import write_text_atomic
 
-    ms = read_measurement(args.meas_dir, ratio="report")  # a scale error is the diagnosis's to name
+    from ..data.ramp_set import is_ramp_set, read_ramp_set
+    from ..data.ramp_windows import ramp_windows
+
+    if is_ramp_set(args.meas_dir):  # a ramp set: its quasi-steady windows, each a steady record
+        windows = ramp_windows(read_ramp_set(args.meas_dir))
+        ms = windows.measurement
+        print(f"ramp set: {len(ms.points)} quasi-steady windows of {len(windows.windows)} at "
+              f"{', '.join(f'{p.rpm:.5g}' for p in ms.points)} rpm")
+        for w in windows.refused:
+            print(f"refused: {w.ramp} at {w.target_rpm:.5g} rpm: {w.reason}")
+    else:
+        ms = read_measurement(args.meas_dir, ratio="report")  # a scale error is the diagnosis's to name
     progress = _Progress(len(ms.points), sys.stderr.isatty() and not args.quiet)
     t0 = time.perf_counter()
     try:
@@ -85,7 +96,7 @@ def _run(args: argparse.Namespace) -> int:
 def register(sub: Any) -> None:
     """Register ``diagnose``."""
     p = sub.add_parser("diagnose", help="find what the model misses in measured data, name the causes, fit them")
-    p.add_argument("meas_dir", help="measurement set folder (measurement.toml + CSV files)")
+    p.add_argument("meas_dir", help="measurement set folder (measurement.toml + CSV files), or a ramp set (its quasi-steady windows)")
     p.add_argument("--model", default=None, help="nominal model (default: the manifest's)")
     p.add_argument("--effects", default=None, help="comma-separated catalogue effects to consider (default: all)")
     p.add_argument("--workers", type=positive_int, default=None)

@@ -263,12 +263,13 @@ def write_ramp_angle_set(path: str | Path, ramps: Sequence[RampAngles], model: s
 
 
 def measured_style_angles(run: Any, counts_per_rev: tuple[int, int] = (4096, 4096), sample_rate_hz: float | None = None,
-                          seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                          seed: int = 0, random_zero: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t, pinion counts, gear counts) that two incremental encoders would latch on a simulated
     ramp ``run`` (:class:`gearcore.runup.Runup`): the pinion's angle is the profile's plus its share
     of the mesh vibration (the train's rigid motion follows the drive; the relative motion S splits
     by the inertias: θ1 = θ_profile + I2 Rb1² / (J Rb2²) · DTE, J = I1 + I2 (Rb1/Rb2)²), the gear's
-    θ2 = (z1/z2)(θ1 − DTE); each encoder has a random zero and floors to whole counts. The speed
+    θ2 = (z1/z2)(θ1 − DTE); each encoder has a random zero (``random_zero``; else count 0 at each
+    shaft's marker, as read with reference "index") and floors to whole counts. The speed
     drift of a measured ramp is the run's own profile (simulate it on a drifting table).
     ``counts_per_rev``: (pinion, gear) counts per revolution; ``sample_rate_hz``: the DAQ's rate in
     Hz (default: the run's own samples); ``seed``: of the encoders' random zeros (dimensionless)."""
@@ -279,13 +280,15 @@ def measured_style_angles(run: Any, counts_per_rev: tuple[int, int] = (4096, 409
     share = i2 * rb1**2 / ((i1 + i2 * (rb1 / rb2) ** 2) * rb2**2)
     t = np.asarray(run.t, float)
     dte = np.asarray(run.dte, float)
-    th1 = np.asarray(run.pinion_angle, float) + share * dte
+    # the vibration's share only: the constant part of S (the backlash taken up, the static deflection)
+    # is where the profile's angle, the mesh phase's reference, already stands
+    th1 = np.asarray(run.pinion_angle, float) + share * (dte - dte.mean())
     th2 = (z1 / z2) * (th1 - dte)
     if sample_rate_hz is not None:
         tn = np.arange(0.0, t[-1], 1.0 / sample_rate_hz)
         th1, th2, t = np.interp(tn, t, th1), np.interp(tn, t, th2), tn
     rng = np.random.default_rng(seed)
-    p0, g0 = rng.uniform(0, 2 * np.pi, 2)
+    p0, g0 = rng.uniform(0, 2 * np.pi, 2) if random_zero else (0.0, 0.0)
     pc = np.floor((th1 + p0) * counts_per_rev[0] / (2 * np.pi))
     gc = np.floor((th2 + g0) * counts_per_rev[1] / (2 * np.pi))
     return t, pc, gc
