@@ -43,6 +43,7 @@ def main() -> int:
     ap.add_argument("--cases", default=",".join(CASES), help="comma-separated: " + ", ".join(CASES))
     ap.add_argument("--keep", type=Path, default=None, help="keep the sets and diagnoses in this folder")
     ap.add_argument("--seconds", type=float, default=30.0, help="duration of each run-up, s (default 30)")
+    ap.add_argument("--reuse", action="store_true", help="with --keep: read the sets already there instead of making them")
     args = ap.parse_args()
     model = gearcore.load_model("chen2014")
     lines = ["# Diagnosis from run-ups (bench/runup_diagnosis.py)", "",
@@ -56,9 +57,13 @@ def main() -> int:
         work = args.keep or Path(tmp)
         for name in args.cases.split(","):
             effect, params, truth = CASES[name]
-            c0 = time.perf_counter(), _cpu_s()
-            folder, _ = synth_ramp_set(work / name, model, effect, params, seconds=args.seconds)
-            synth_cpu = _cpu_s() - c0[1]
+            c0 = _cpu_s()
+            reused = args.reuse and (work / name / "measurement.toml").is_file()
+            if reused:
+                folder = work / name
+            else:
+                folder, _ = synth_ramp_set(work / name, model, effect, params, seconds=args.seconds)
+            synth_cpu = _cpu_s() - c0
             windows = ramp_windows(read_ramp_set(folder))
             out = io.StringIO()
             c1 = time.perf_counter()
@@ -75,7 +80,8 @@ def main() -> int:
             v = judge(truth, doc)
             ok &= v.right
             lines += [f"## {name}: {params}", "",
-                      f"- synthetic set: {synth_cpu:.1f} s of CPU for the truth's two ramps",
+                      ("- synthetic set: read from --keep" if reused else
+                       f"- synthetic set: {synth_cpu:.1f} s of CPU for the truth's two ramps"),
                       f"- windows: {len(windows.measurement.points)} taken, {len(windows.refused)} refused "
                       f"({', '.join(f'{w.target_rpm:.0f} rpm at {w.ramp}' for w in windows.refused) or 'none'})",
                       f"- diagnosis: {diag_wall:.0f} s wall; verdict {doc.get('verdict')}, held-out gain "

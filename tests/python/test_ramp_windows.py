@@ -131,3 +131,15 @@ def test_the_rig_ramp_carries_its_runout_as_the_steady_solver_does(model, tmp_pa
     nominal = gearcore.simulate(model, p.rpm, 5000.0)
     nominal_3 = 2 * np.mean(nominal.dte * np.exp(-3j * 2 * np.pi * p.rpm / 60 * nominal.t))
     assert abs(2 * np.mean((p.dte - p.dte.mean()) * np.exp(-3j * theta)) - nominal_3) == pytest.approx(2e-5, rel=0.05)
+
+
+def test_a_window_where_the_model_loses_contact_is_refused_unless_kept(model, tmp_path):
+    folder, _ = _analytic_ramp(tmp_path / "loss", 1880.0, 1920.0, 3.0)
+    rs = read_ramp_set(folder)
+    assert gearcore.simulate(model, 1900.0, 5000.0).separations > 0   # the preset separates there
+    with pytest.raises(ValueError, match=r"1900 rpm: the nominal model loses contact at 1900\.\d* rpm and 5000 N\*m"):
+        ramp_windows(rs, speeds_rpm=[1900.0], max_response_change=0.5)
+    kept = ramp_windows(rs, speeds_rpm=[1900.0], max_response_change=0.5, contact_loss="keep")
+    assert len(kept.measurement.points) == 1
+    with pytest.raises(ValueError, match="contact_loss"):
+        ramp_windows(rs, contact_loss="maybe")

@@ -20,7 +20,14 @@ which bounds the residual that reading it as steady leaves at κ/√12 (3 % for 
 the response varies linearly across the window, by ±κ/2 about its middle. The second condition of a
 swept resonance, the sweep rate r_h = 2π h·df_mesh/dt ≤ κ (2π ξ f_n)², follows from the first where
 the window lasts longer than the decay time 1/(2π ξ f_n) (every window of a rig's run-up does, and
-both are checked). Windows that break either are refused, each with its figure, never passed on.
+both are checked).
+
+**Contact.** The criterion is that of the linear modes. Where the nominal model loses contact at
+the window's speed and torque (its steady response separates or hits the back flank), the response
+moves with speed and history faster than any linear mode says (a run-up there is on the branch it
+jumped to), so such a window is refused too (``contact_loss = "refuse"``, one steady simulation a
+window) unless asked to keep it. Windows that break a condition are refused, each with its figure,
+never passed on.
 """
 from __future__ import annotations
 
@@ -32,6 +39,7 @@ import numpy as np
 
 from ..analysis import linear_modes_hz
 from ..model import Model
+from ..simulate import simulate
 from .measurement import MeasurementPoint, MeasurementSet
 from .ramp_set import RampRecord, RampSet
 
@@ -118,14 +126,15 @@ def _window_at(ramp: RampRecord, target_rpm: float, revs: int) -> tuple[int, int
 
 def ramp_windows(ramps: RampSet, speeds_rpm: Sequence[float] | None = None, window_revs: int = WINDOW_REVS,
                  max_response_change: float = MAX_RESPONSE_CHANGE, windows_per_ramp: int = 9,
-                 model: Model | None = None) -> RampWindows:
+                 model: Model | None = None, contact_loss: str = "refuse") -> RampWindows:
     """The steady measurement set of ``ramps``' quasi-steady windows (module docstring).
 
     ``speeds_rpm``: the pinion speeds (rev/min) to take a window at, on every ramp (default:
     ``windows_per_ramp``, a count, evenly spaced over each ramp's measured range, a window's speed
     change inside its ends); ``window_revs``: pinion revolutions per window (a count, >= 1);
     ``max_response_change``: κ of the criterion (dimensionless, > 0); ``model``: the nominal model
-    whose linear modes and damping ratio the criterion uses (default: the set's). A window is a
+    whose linear modes and damping ratio the criterion uses (default: the set's); ``contact_loss``:
+    "refuse" a window where the nominal model's steady response loses contact, or "keep" it. A window is a
     record at its measured mean speed; the set's quantity is the ramp set's, its points carry the
     measured pinion angle from the window's first marker. ValueError when no window passes."""
     if not (isinstance(window_revs, int) and window_revs >= 1):
@@ -138,6 +147,8 @@ def ramp_windows(ramps: RampSet, speeds_rpm: Sequence[float] | None = None, wind
         bad = [s for s in speeds_rpm if not (math.isfinite(float(s)) and float(s) > 0)]
         if bad or not len(speeds_rpm):
             raise ValueError(f"speeds_rpm = {list(speeds_rpm)!r}: expected pinion speeds > 0 rev/min")
+    if contact_loss not in ("refuse", "keep"):
+        raise ValueError(f"contact_loss = {contact_loss!r}: expected 'refuse' or 'keep'")
     nominal = ramps.load_model() if model is None else model
     points: list[MeasurementPoint] = []
     windows: list[RampWindow] = []
@@ -173,6 +184,13 @@ def ramp_windows(ramps: RampSet, speeds_rpm: Sequence[float] | None = None, wind
             reason = "" if ok else (f"not quasi-steady: the speed changes by {rpm_change:+.4g} rpm across the window, "
                                     f"a mesh harmonic's response by {change:.3g} (at most {max_response_change:g}); "
                                     f"sweep rate {sweep:.3g} of (2 pi xi fn)^2")
+            if ok and contact_loss == "refuse":
+                steady = simulate(nominal, rpm, float(ramp.torque))
+                if steady.separations or steady.back_impacts:
+                    ok = False
+                    reason = (f"the nominal model loses contact at {rpm:.5g} rpm and {float(ramp.torque):g} N*m "
+                              f"({steady.separations} separations, {steady.back_impacts} back-flank impacts in its steady "
+                              f"record): the ramp's response there is not a steady one")
             windows.append(RampWindow(ramp.file, name, start, stop, target, rpm, rpm_change, change, sweep, ok, reason))
             if ok:
                 dte = np.asarray(ramp.dte[start:stop], float)
