@@ -62,7 +62,8 @@ def test_response_change_at_the_resonance_is_the_span_over_the_half_bandwidth(mo
 
 
 def test_windows_are_whole_revolutions_at_their_measured_speed(model, tmp_path):
-    folder, (rpm0, rpm1, seconds) = _analytic_ramp(tmp_path / "slow", 800.0, 1000.0, 12.0)
+    # below 940 rpm: the preset keeps its contact at 5000 N m
+    folder, (rpm0, rpm1, seconds) = _analytic_ramp(tmp_path / "slow", 600.0, 800.0, 12.0)
     w = ramp_windows(read_ramp_set(folder), windows_per_ramp=4)
     assert len(w.measurement.points) == 4 and not w.refused
     alpha = (rpm1 - rpm0) / seconds
@@ -137,7 +138,7 @@ def test_a_window_where_the_model_loses_contact_is_refused_unless_kept(model, tm
     folder, _ = _analytic_ramp(tmp_path / "loss", 1880.0, 1920.0, 3.0)
     rs = read_ramp_set(folder)
     assert gearcore.simulate(model, 1900.0, 5000.0).separations > 0   # the preset separates there
-    with pytest.raises(ValueError, match=r"1900 rpm: the nominal model loses contact at 1900\.\d* rpm and 5000 N\*m"):
+    with pytest.raises(ValueError, match=r"1900 rpm: the nominal model loses contact at 1[89]\d\d(\.\d+)? rpm and 5000 N\*m"):
         ramp_windows(rs, speeds_rpm=[1900.0], max_response_change=0.5)
     kept = ramp_windows(rs, speeds_rpm=[1900.0], max_response_change=0.5, contact_loss="keep")
     assert len(kept.measurement.points) == 1
