@@ -29,6 +29,7 @@ from ..io_atomic import atomic_path
 from ..model import PRESETS, Model, load_model
 from ..signal.order_tracking import speed_from_angle
 from .angle_set import RatioCheck, check_ratio, dte_from_angles, shaft_angles
+from .manifest_keys import check_keys
 from .records import check_time, csv_line, csv_text, is_number, read_columns_csv
 
 FORMAT = "gearcore-ramp/1"
@@ -147,12 +148,8 @@ def read_ramp_set(path: str | Path) -> RampSet:
         raise ValueError(f"{manifest}: cannot read the manifest: {e}") from None
     except tomllib.TOMLDecodeError as e:
         raise ValueError(f"{manifest}: not valid TOML: {e}") from None
-    for key in table:
-        if key not in _TOP_KEYS:
-            raise ValueError(f"{manifest}: unknown key {key!r}; expected only {', '.join(_TOP_KEYS)}")
-    for key in ("format", "model", "signal", "ramp"):
-        if key not in table:
-            raise ValueError(f"{manifest}: missing key {key!r}; expected format, model, [signal] and [[ramp]] tables")
+    check_keys(table, _TOP_KEYS, ("format", "model", "signal", "ramp"), lambda key: str(manifest),
+               expected_required="format, model, [signal] and [[ramp]] tables")
     if table["format"] != FORMAT:
         raise ValueError(f"{manifest}: format = {table['format']!r}; expected {FORMAT!r}")
     model_ref = table["model"]
@@ -171,9 +168,7 @@ def read_ramp_set(path: str | Path) -> RampSet:
     if quantity not in _SIGNAL:
         raise ValueError(f"{manifest}: signal.quantity = {quantity!r}; expected 'angles' or 'dte'")
     allowed = {"quantity", "unit", "reference"} | ({"counts_per_rev"} if quantity == "angles" else set())
-    for key in sig:
-        if key not in allowed:
-            raise ValueError(f"{manifest}: unknown key signal.{key}; expected only {', '.join(sorted(allowed))}")
+    check_keys(sig, sorted(allowed), (), lambda key: str(manifest), prefix="signal.")
     for key, choices in _SIGNAL[quantity].items():
         if sig.get(key) not in choices:
             raise ValueError(f"{manifest}: signal.{key} = {sig.get(key)!r}; expected {' or '.join(map(repr, choices))}")
@@ -191,12 +186,7 @@ def read_ramp_set(path: str | Path) -> RampSet:
     ramps, warnings, seen = [], [], set()
     for i, r in enumerate(ramps_raw):
         name = f"{manifest}: ramp {i + 1}"
-        for key in r:
-            if key not in _RAMP_KEYS:
-                raise ValueError(f"{name}: unknown key {key!r}; expected only {', '.join(_RAMP_KEYS)}")
-        for key in _RAMP_KEYS:
-            if key not in r:
-                raise ValueError(f"{name}: missing key {key!r}; expected {', '.join(_RAMP_KEYS)}")
+        check_keys(r, _RAMP_KEYS, _RAMP_KEYS, lambda key: str(manifest), name=f"ramp {i + 1}")
         file = r["file"]
         if not isinstance(file, str) or not file or file in seen:
             raise ValueError(f"{name}: file = {file!r}; expected a CSV file name, each listed once")
@@ -273,12 +263,13 @@ def write_ramp_angle_set(path: str | Path, ramps: Sequence[RampAngles], model: s
 
 
 def measured_style_angles(run: Any, counts_per_rev: tuple[int, int] = (4096, 4096), sample_rate_hz: float | None = None,
-                          seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                          seed: int = 0, random_zero: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t, pinion counts, gear counts) that two incremental encoders would latch on a simulated
     ramp ``run`` (:class:`gearcore.runup.Runup`): the pinion's angle is the profile's plus its share
     of the mesh vibration (the train's rigid motion follows the drive; the relative motion S splits
     by the inertias: θ1 = θ_profile + I2 Rb1² / (J Rb2²) · DTE, J = I1 + I2 (Rb1/Rb2)²), the gear's
-    θ2 = (z1/z2)(θ1 − DTE); each encoder has a random zero and floors to whole counts. The speed
+    θ2 = (z1/z2)(θ1 − DTE); each encoder has a random zero (``random_zero``; else count 0 at each
+    shaft's marker, as read with reference "index") and floors to whole counts. The speed
     drift of a measured ramp is the run's own profile (simulate it on a drifting table).
     ``counts_per_rev``: (pinion, gear) counts per revolution; ``sample_rate_hz``: the DAQ's rate in
     Hz (default: the run's own samples); ``seed``: of the encoders' random zeros (dimensionless)."""
@@ -289,13 +280,15 @@ def measured_style_angles(run: Any, counts_per_rev: tuple[int, int] = (4096, 409
     share = i2 * rb1**2 / ((i1 + i2 * (rb1 / rb2) ** 2) * rb2**2)
     t = np.asarray(run.t, float)
     dte = np.asarray(run.dte, float)
-    th1 = np.asarray(run.pinion_angle, float) + share * dte
+    # the vibration's share only: the constant part of S (the backlash taken up, the static deflection)
+    # is where the profile's angle, the mesh phase's reference, already stands
+    th1 = np.asarray(run.pinion_angle, float) + share * (dte - dte.mean())
     th2 = (z1 / z2) * (th1 - dte)
     if sample_rate_hz is not None:
         tn = np.arange(0.0, t[-1], 1.0 / sample_rate_hz)
         th1, th2, t = np.interp(tn, t, th1), np.interp(tn, t, th2), tn
     rng = np.random.default_rng(seed)
-    p0, g0 = rng.uniform(0, 2 * np.pi, 2)
+    p0, g0 = rng.uniform(0, 2 * np.pi, 2) if random_zero else (0.0, 0.0)
     pc = np.floor((th1 + p0) * counts_per_rev[0] / (2 * np.pi))
     gc = np.floor((th2 + g0) * counts_per_rev[1] / (2 * np.pi))
     return t, pc, gc
