@@ -100,9 +100,9 @@ def test_fold_located_and_followed_in_torque(linear_model, linear_branch, pool):
     assert fold_rpm > _grazing_rpm_closed_form(linear_model)  # the fold lies just past the grazing
     settings = FoldSettings(rpm_range=(2200.0, 2400.0), y_scale=float(linear_branch.attrs["y_scale"]), segments=1,
                             tol=1e-10, rtol=1e-12, atol=1e-14, forcing_period_map=True)
-    j = i - 2  # start two points before the fold: the locator walks there along the null direction
+    j = i - 2  # start two points before the fold: the locator marches there along the branch
     f = locate_fold(linear_model, 500.0, linear_branch["segment_states"].values[j],
-                    float(linear_branch["value"].values[j]), settings, pool)
+                    float(linear_branch["value"].values[j]), settings, pool, direction=1)
     assert abs(f.rpm - fold_rpm) < 0.05 and f.curvature < 0  # orbits below the fold's speed only
     mu = f.orbit.multipliers
     assert abs(mu[np.argmin(np.abs(mu - 1.0))] - 1.0) < 0.1  # a multiplier at +1 (a saddle-node)
@@ -150,7 +150,7 @@ def _toy_branch(values, stable, df=None):
 
 
 def _fold(torques, rpms, curvature, low="reached torque", high="reached torque"):
-    return FoldCurve([FoldPoint(r, t, 1.0, curvature, None, None, None) for t, r in zip(torques, rpms)], low, high)
+    return FoldCurve([FoldPoint(r, t, 1.0, curvature) for t, r in zip(torques, rpms)], low, high)
 
 
 def test_stable_count_carried_by_the_fold_curves():

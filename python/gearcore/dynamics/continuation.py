@@ -331,8 +331,10 @@ def _check_steps(ds: float, ds_min: float, ds_max: float, max_points: int, max_t
 
 
 def _march(branch: _Branch, points: list[BranchPoint], h: float, ds_min: float, ds_max: float, max_points: int,
-           max_turn_deg: float, locate_on: bool, locate_iterations: int, bar: Any) -> str:
-    """Step along the branch until it leaves the range; returns why it stopped."""
+           max_turn_deg: float, locate_on: bool, locate_iterations: int, bar: Any,
+           until: Callable[[list[BranchPoint]], str] | None = None) -> str:
+    """Step along the branch until it leaves the range, or until ``until(points)`` gives a reason;
+    returns why it stopped."""
     e_p = np.append(np.zeros(branch.n), 1.0)
     cos_turn = np.cos(np.radians(max_turn_deg))
     while len(points) < max_points:
@@ -366,7 +368,7 @@ def _march(branch: _Branch, points: list[BranchPoint], h: float, ds_min: float, 
         if names and not b.label:
             b.label = names[0]
         points.append(b)
-        joined = branch.joined(b)
+        joined = branch.joined(b) or (until(points) if until is not None else "")
         if joined:
             return joined
         bar.update(abs(b.orbit.value - a.orbit.value))

@@ -1,53 +1,66 @@
 """Fold curves over speed and torque: each fold of the frequency response followed in torque.
 
-At a fold (saddle-node) of the branch at fixed torque the shooting matrix A = d(residual)/dY is
-singular; its null vector v (in the scaled segment states of :mod:`gearcore.dynamics.continuation`)
-is the direction in which the branch turns. The state coordinate c = v . u is a regular
-parameter of the branch through the fold: the orbit on the hyperplane v . (u - u0) = c exists on
-both sides of the fold and its speed rpm(c) is smooth with an extremum at the fold. So the fold at a
-torque is located without a second derivative of the flow: three corrections of the branch (the
-continuation's bordered chord Newton, one per hyperplane c = -h, 0, +h), the vertex of the parabola
-through their speeds, and a fourth correction there; the fold curve is followed by stepping the
-torque and predicting the fold's states and speed from the last two.
+A fold of the branch at one torque is where the branch turns in speed: the speed component of its
+tangent changes sign, and the fold's speed is the extreme speed of the branch there. A fold curve is
+followed along a ladder of torques: at each, the branch is continued in speed (the continuation's
+own pseudo-arclength march, :mod:`gearcore.dynamics.continuation`) from an orbit a few rev/min
+before the predicted fold, through the turn, and the fold located on it (regula falsi on the
+tangent's speed component, then the extreme speed of all points computed); the next torque starts
+from the orbit before the fold, shifted by the fold's predicted move.
 
-Where the fold is a corner rather than a smooth turn (the branch turns through a cascade of grazings
-within 0.1 rpm: README, frequency response, Limits) the parabola's vertex still lies within the
-corner's width. A cusp (two folds meeting and vanishing) shows as the parabola's curvature
-falling towards zero; the tracking stops there and says so.
+Why not the augmented (Moore-Spence) system, or corrections on hyperplanes across the fold's null
+direction: the folds of this model lie in cascades of grazings (the branch turns within 0.1 rpm
+while one mesh period after another loses contact), where the map is only piecewise smooth, its
+Jacobian jumps across each contact event and the fold is a corner: a Newton system posed at the
+fold (singular Jacobian, null vector) is ill-posed there, and so is a chord Newton across the
+corner (on the issue's case it stalled at residuals ~4e-4 against 1e-7). The march along the
+branch needs only regular points, so it passes corners as ``gearcore frc`` does, and the extreme
+speed it finds is the fold's to within the spacing of its points at the turn.
+
+A fold curve ends where the branch at the next torque passes the predicted fold without turning:
+at a cusp (the fold meets one of the other kind and both vanish), or, where the last fold was a
+corner, at grazing (the fold is made by the contact loss and ends with it).
 """
 from __future__ import annotations
 
 from concurrent.futures import Executor, ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
 from ..model import Model
 from ..simulate import SolverError
-from .continuation import _Branch, static_deflection
+from .continuation import BranchPoint, _Branch, _march, _progress, static_deflection
 from .flow_map import DEFAULT_SEGMENTS, FlowMap
-from .periodic_orbit import PeriodicOrbit, ShootingError
+from .periodic_orbit import NOISE_FACTOR, PeriodicOrbit, ShootingError, newton, orbit_at
+from .torque_march import extrapolation_weight, march_in_torque
 
-#: the curvature of rpm(c) below this fraction of the curve's largest: a cusp (the fold vanishes)
-CUSP_FRACTION = 0.05
+#: a fold whose DF differs from the last one's by more than this (relative): another fold
+JUMP_DF = 0.25
 
 
 @dataclass(frozen=True)
 class FoldPoint:
-    """A fold of the branch at one torque: speed (rev/min), torque (N m), DF, the orbit there, the
-    null direction (unit, scaled segment states) and the curvature d2(rpm)/dc2 of the speed along
-    it (rev/min per unit c squared; < 0: the two orbits exist below the fold's speed). ``df``: the
-    orbit's dynamic factor (dimensionless); ``jac``: the extended Jacobian of the shooting equations
-    in the scaled unknowns (dimensionless)."""
+    """A fold of the branch at one torque: speed (rev/min), torque (N m), DF (dimensionless), and
+    ``curvature``: the change of the tangent's speed component per unit arclength across the turn
+    (scaled unknowns, dimensionless; < 0: the fold is a speed maximum, its two orbits exist below
+    its speed). ``orbit``: the branch orbit of the extreme speed; ``approach``: the orbit before the
+    fold where the next torque's march starts; ``corner``: the contact events change across the
+    turn (the fold lies at grazing)."""
 
     rpm: float
     torque: float
     df: float
     curvature: float
-    orbit: PeriodicOrbit = field(repr=False)
-    null: np.ndarray = field(repr=False)
-    jac: np.ndarray = field(repr=False)
+    orbit: PeriodicOrbit | None = field(default=None, repr=False)
+    approach: PeriodicOrbit | None = field(default=None, repr=False)
+    corner: bool = False
+    #: d(segment states)/d(torque) of the approach orbit on its branch, per N m (dimensionless states)
+    approach_dstates_dtorque: np.ndarray | None = field(default=None, repr=False)
+    #: d(segment states)/d(rpm) of the approach orbit on its branch, per rev/min (dimensionless states)
+    approach_dstates_drpm: np.ndarray | None = field(default=None, repr=False)
+    #: the extended Jacobian of the approach orbit (scaled unknowns, dimensionless)
+    approach_jac: np.ndarray | None = field(default=None, repr=False)
 
 
 @dataclass
@@ -62,8 +75,7 @@ class FoldCurve:
 @dataclass
 class FoldSettings:
     """Numerics of the fold tracking: ``rpm_range`` (rev/min) scales the speed in the unknowns as in
-    :func:`continuation`; ``y_scale`` (dimensionless, F0) the states; ``h`` the half-width of the
-    three hyperplanes (scaled units, adapted so that the speed drops ``drop_rpm`` rev/min there)."""
+    :func:`continuation` and bounds the folds; ``y_scale`` (dimensionless, F0) the states."""
 
     rpm_range: tuple[float, float]
     y_scale: float
@@ -74,152 +86,162 @@ class FoldSettings:
     samples_per_mesh: int = 32          #: recorded samples per mesh period
     fd_step: float = 1e-4               #: finite-difference step relative to the state range (dimensionless)
     max_corrector_iterations: int = 6   #: number of Newton corrector iterations per point at most
-    h: float = 0.02
-    drop_rpm: float = 0.5
-    max_fits: int = 8                   #: number of three-hyperplane fits at most
+    start_iterations: int = 12          #: number of Newton iterations at most for the march's first orbit
+    ds: float = 0.02                    #: first arclength step of the march (scaled unknowns, dimensionless)
+    ds_min: float = 1e-3                #: smallest step (dimensionless)
+    ds_max: float = 0.06                #: largest step (dimensionless)
+    max_turn_deg: float = 20.0          #: largest turn of the tangent per step, degrees
+    max_points: int = 40                #: number of march points per torque at most
+    locate_iterations: int = 5          #: number of regula falsi steps on the turn
+    approach_rpm: float = 4.0           #: how far before the fold the march starts, rev/min
+    window_rpm: float = 30.0            #: how far from its start the march looks for the turn, rev/min
     forcing_period_map: bool = False   #: shoot over one forcing period (a mesh period if mesh-forced), not a revolution
 
 
-def _branch(model: Model, torque: float, rpm: float, size: int, s: FoldSettings, executor: Executor) -> _Branch:
+def _map(model: Model, torque: float, rpm: float, size: int, s: FoldSettings, executor: Executor,
+         param: str = "rpm") -> FlowMap:
     options = dict(samples_per_mesh=s.samples_per_mesh, rtol=s.rtol, atol=s.atol, fd_step=s.fd_step, executor=executor)
     if s.forcing_period_map:
         from .period_doubling import PeriodMap
 
-        fmap: FlowMap = PeriodMap(model, rpm, torque, "rpm", periods=1, segments=s.segments, **options)
+        fmap: FlowMap = PeriodMap(model, rpm, torque, param, periods=1, segments=s.segments, **options)
     else:
-        fmap = FlowMap(model, rpm, torque, "rpm", segments=s.segments, **options)
+        fmap = FlowMap(model, rpm, torque, param, segments=s.segments, **options)
     fmap.size = size
+    return fmap
+
+
+def _branch(model: Model, torque: float, rpm: float, size: int, s: FoldSettings, executor: Executor) -> _Branch:
     lo, hi = s.rpm_range
-    return _Branch(fmap, lo, hi, s.tol, s.max_corrector_iterations, s.y_scale)
+    return _Branch(_map(model, torque, rpm, size, s, executor), lo, hi, s.tol, s.max_corrector_iterations, s.y_scale)
 
 
-def _null_direction(jac: np.ndarray, n: int, previous: np.ndarray | None) -> np.ndarray:
-    """Unit right singular vector of the smallest singular value of the shooting matrix (the state
-    part of the extended Jacobian), as a vector in the unknowns (no parameter part), oriented along
-    ``previous``."""
-    v = np.linalg.svd(jac[:, :n])[2][-1]
-    out = np.append(v / np.linalg.norm(v), 0.0)
-    if previous is not None and out @ previous < 0:
-        out = -out
-    return out
+def _state_sensitivities(model: Model, torque: float, point: BranchPoint, br: _Branch, s: FoldSettings,
+                         executor: Executor) -> tuple[np.ndarray, np.ndarray]:
+    """(dY/dT per N m, dY/drpm per rev/min) of the segment states Y of the orbit of ``point`` on
+    its branch, from the shooting equations A dY + dP/dT dT + dP/drpm drpm = 0 (A the shooting
+    matrix at the point; dP/dT by central differences, 2 revolutions)."""
+    orbit = point.orbit
+    tmap = _map(model, torque, orbit.value, orbit.segment_states.shape[1], s, executor, param="torque")
+    h = 1e-4 * max(abs(torque), 1.0)
+    plus, minus = (np.array([v.image for v in tmap.evaluate(orbit.segment_states, torque + d)]) for d in (h, -h))
+    a = point.jac[:, : br.n]
+    d_torque = -np.linalg.solve(a, ((plus - minus) / (2 * h)).reshape(-1))
+    d_rpm = -np.linalg.solve(a, orbit.segment_dparam.reshape(-1))
+    return d_torque.reshape(orbit.segment_states.shape), d_rpm.reshape(orbit.segment_states.shape)
+
+
+class NoFold(ShootingError):
+    """The branch passed the window without turning: no fold there."""
 
 
 def locate_fold(model: Model, torque: float, segment_states: np.ndarray, rpm: float, settings: FoldSettings,
-                executor: Executor, null: np.ndarray | None = None, jac: np.ndarray | None = None,
-                h: float | None = None) -> FoldPoint:
-    """The fold near (``segment_states``, ``rpm`` rev/min) at ``torque`` (N m): see the module notes.
-    ``null`` (dimensionless) and ``jac`` (dimensionless): the null direction and extended Jacobian,
-    in the scaled unknowns, of a fold nearby (default: from the Jacobian at the guess); ``h``: the first
-    half-width of the hyperplanes (scaled units, as the
-    continuation's steps; default ``settings.h``). Raises ShootingError where no fold is found near."""
+                executor: Executor, *, direction: int, jac: np.ndarray | None = None) -> FoldPoint:
+    """The first fold of the branch at ``torque`` (N m) met from the orbit near ``segment_states``
+    (dimensionless; m x n, or a state at the marker) at ``rpm`` (rev/min), marching up in speed (``direction`` = +1: a fold that is a
+    speed maximum) or down (-1): see the module notes. ``jac``: the extended Jacobian (scaled
+    unknowns, dimensionless) of an orbit near the start, for a chord Newton there (default: Newton
+    with fresh Jacobians). Raises :class:`NoFold` where the branch
+    leaves ``settings.window_rpm`` of the start without turning, ShootingError where the march fails."""
+    if direction not in (1, -1):
+        raise ValueError(f"direction: expected +1 (up in speed) or -1 (down), got {direction!r}")
     y = np.asarray(segment_states, float)
-    br = _branch(model, torque, rpm, y.shape[1], settings, executor)
-    values = br.fmap.evaluate(y, rpm)
-    if jac is None or null is None:
-        jac = br.extended_jacobian(y, rpm, values)
-    null = _null_direction(jac, br.n, null)
-    h = settings.h if h is None else float(h)
-    u0 = np.append(y.reshape(-1) / br.w, rpm / br.p_scale)
-    best: tuple[float, float] | None = None  # (rpm, c) of the most extreme speed seen: the fold is rpm(c)'s extremum
-    for _ in range(settings.max_fits):
-        # the speeds on the three hyperplanes (no Jacobians needed there: only the fold's own)
-        cs = np.array([-h, 0.0, h])
-        r = np.array([br.solve(u0 + c * null, null, jac)[1] for c in cs])
-        c1, c2 = (r[2] - r[0]) / (2 * h), (r[2] - 2 * r[1] + r[0]) / (2 * h * h)
-        if c2 == 0.0:
-            raise ShootingError(f"fold at torque {torque:g} N m: the speed is linear along the null direction "
-                                f"near {r[1]:.2f} rpm (no fold)")
-        sign = -1.0 if c2 < 0 else 1.0  # -1: a maximum of rpm(c)
-        k = int(np.argmin(sign * r))
-        offset = float(null @ (u0 - np.append(y.reshape(-1) / br.w, rpm / br.p_scale)))
-        if best is None or sign * r[k] < sign * best[0]:
-            best = (float(r[k]), offset + float(cs[k]))
-        vertex = -c1 / (2 * c2)
-        if abs(vertex) <= 0.5 * h and abs(c2) * h * h <= 2.0 * settings.drop_rpm:
-            break
-        # move to the vertex (at most 3 h) and narrow the three planes to a drop of about drop_rpm
-        u0 = u0 + float(np.clip(vertex, -3 * h, 3 * h)) * null
-        h = float(np.clip(np.sqrt(settings.drop_rpm / abs(c2)), 0.25 * h, 2.0 * h))
-    else:
-        raise ShootingError(f"fold at torque {torque:g} N m: the parabola's vertex did not settle within "
-                            f"{settings.max_fits} fits (last speeds {r.round(3).tolist()} rpm)")
-    origin = np.append(y.reshape(-1) / br.w, rpm / br.p_scale)
-    vertex_c = offset + vertex
-    fold = br.correct(origin + vertex_c * null, null, jac)
-    if sign * best[0] < sign * fold.orbit.value:  # a corner (grazing) sharper than the parabola: the extreme point
-        fold = br.correct(origin + best[1] * null, null, jac)
-    new_null = _null_direction(fold.jac, br.n, null)
-    return FoldPoint(rpm=fold.orbit.value, torque=float(torque), df=fold.orbit.df, curvature=float(c2), orbit=fold.orbit,
-                     null=new_null, jac=fold.jac)
+    s = settings
+    br = _branch(model, torque, rpm, y.shape[-1], s, executor)
+    if y.ndim == 1:  # a state at the marker: the segment states of the revolution from it
+        y = br.fmap.chain(y, rpm)[0]
+    e_p = np.append(np.zeros(br.n), float(direction))
+    start = None
+    if jac is not None:  # the start at the speed given: chord Newton on the Jacobian of an orbit nearby
+        try:
+            start = br.correct(np.append(y.reshape(-1) / br.w, rpm / br.p_scale), e_p, jac)
+        except (ShootingError, SolverError):
+            start = None
+    if start is None:  # Newton with fresh Jacobians, to the noise floor of these strongly unstable orbits
+        sol = newton(br.fmap, float(rpm), y, NOISE_FACTOR * s.tol, s.start_iterations)
+        start = br.point(orbit_at(br.fmap, float(rpm), sol), sol.iterations, e_p)
+    br.lo, br.hi = max(s.rpm_range[0], rpm - s.window_rpm), min(s.rpm_range[1], rpm + s.window_rpm)
+
+    def turned(points: list[BranchPoint]) -> str:
+        return "turned" if points[-1].tangent[-1] * direction < 0 else ""
+
+    points = [start]
+    bar = _progress(False, "rpm", br.lo, br.hi)
+    reason = _march(br, points, s.ds, s.ds_min, s.ds_max, s.max_points, s.max_turn_deg, True, s.locate_iterations,
+                    bar, until=turned)
+    if reason != "turned":
+        where = f"at torque {torque:g} N m from {rpm:.2f} rpm"
+        if reason.startswith(("reached", "left the range")):
+            raise NoFold(f"no fold {where}: the branch passes {br.lo:.1f}..{br.hi:.1f} rpm without turning")
+        raise ShootingError(f"fold {where}: {reason}")
+    speeds = np.array([p.orbit.value for p in points])
+    k = int(np.argmax(direction * speeds))
+    first_back = next(i for i, p in enumerate(points) if p.tangent[-1] * direction < 0)
+    a, b = points[first_back - 1], points[first_back]
+    curvature = float((b.tangent[-1] - a.tangent[-1]) / max(np.linalg.norm(b.u - a.u), 1e-12))
+    corner = len({p.orbit.contact_events for p in points[max(first_back - 1, 0): first_back + 1] + [points[k]]}) > 1
+    # the start of the next torque's march: the last point at least approach_rpm / 4 before the fold
+    before = [p for p in points[:first_back] if direction * (speeds[k] - p.orbit.value) >= 0.25 * s.approach_rpm]
+    approach = min(before or points[:1], key=lambda p: abs(abs(speeds[k] - p.orbit.value) - s.approach_rpm))
+    fold = points[k].orbit
+    d_torque, d_rpm = _state_sensitivities(model, torque, approach, br, s, executor)
+    return FoldPoint(rpm=float(speeds[k]), torque=float(torque), df=fold.df, curvature=curvature, orbit=fold,
+                     approach=approach.orbit, corner=corner, approach_dstates_dtorque=d_torque,
+                     approach_dstates_drpm=d_rpm, approach_jac=approach.jac)
 
 
 def fold_curve(model: Model, seed: FoldPoint, torque_range: tuple[float, float], settings: FoldSettings, *,
                dtorque: float = 100.0, min_dtorque: float = 12.5, max_dtorque: float | None = None,
                executor: Executor | None = None) -> FoldCurve:
-    """The fold curve through ``seed`` over ``torque_range`` (N m), tracked in torque steps of
-    ``dtorque`` (N m; halved to ``min_dtorque`` where a step fails, grown back to ``max_dtorque``,
-    default ``dtorque``: the curve is drawn straight between its points),
-    each fold located by :func:`locate_fold` from the prediction of the last two. Stops at the ends
-    of ``torque_range``, where the speed leaves ``settings.rpm_range``, at a cusp (the curvature of
-    the speed along the null direction falls below ``CUSP_FRACTION`` of the curve's largest or
-    changes sign), or where no step of ``min_dtorque`` converges; ``stop_low`` / ``stop_high`` say which."""
-    max_dtorque = float(dtorque) if max_dtorque is None else float(max_dtorque)
+    """The fold curve through ``seed`` over ``torque_range`` (N m), along a ladder of torques in
+    steps of ``dtorque`` (N m; halved to ``min_dtorque`` where a step fails, grown back to
+    ``max_dtorque``, default ``dtorque``: the curve is drawn straight between its points). At each
+    torque :func:`locate_fold` marches from the last fold's approach orbit, moved in speed by the
+    fold's move predicted from the last two, toward the fold. Stops at the ends of
+    ``torque_range``, where the speed leaves ``settings.rpm_range``, where the branch no longer turns
+    (a cusp, or grazing where the last fold was a corner: see the module notes), or where no step
+    of ``min_dtorque`` converges; ``stop_low`` / ``stop_high`` say which."""
     own = executor is None
     pool = executor or ThreadPoolExecutor(max_workers=2)
-    lo_t, hi_t = torque_range
-    lo_r, hi_r = settings.rpm_range
-    runs: dict[int, tuple[list[FoldPoint], str]] = {}
+    direction = -1 if seed.curvature > 0 else 1
+
+    def step(torque: float, pts: list[FoldPoint]) -> FoldPoint:
+        last = pts[-1]
+        w = extrapolation_weight(pts, torque)
+        shift = w * (last.rpm - pts[-2].rpm) if w else 0.0  # the fold's move, predicted from the last two
+
+        def start(back_rpm: float) -> tuple[np.ndarray, float]:
+            """The approach orbit, to first order, ``back_rpm`` before the predicted fold."""
+            rpm = last.rpm + shift - direction * back_rpm
+            states = (last.approach.segment_states + last.approach_dstates_dtorque * (torque - last.torque)
+                      + last.approach_dstates_drpm * (rpm - last.approach.value))
+            return states, rpm
+
+        back = settings.approach_rpm + 0.5 * abs(shift)  # the prediction's error grows with the fold's move
+        try:
+            p = locate_fold(model, torque, *start(back), settings, pool, direction=direction, jac=last.approach_jac)
+        except NoFold:
+            raise
+        except (ShootingError, SolverError):  # the start lay past the fold, or too far from the orbit: once more
+            p = locate_fold(model, torque, *start(2 * back), settings, pool, direction=direction, jac=last.approach_jac)
+        if abs(p.df - last.df) > JUMP_DF * last.df:
+            raise ShootingError(f"fold at torque {torque:g} N m: the march reached another fold at {p.rpm:.2f} rpm "
+                                f"(DF {p.df:.4g}, {last.df:.4g} at {last.torque:g} N m)")
+        return p
+
+    def failure(e: Exception, last: FoldPoint, torque: float) -> str:
+        if isinstance(e, NoFold):
+            kind = "grazing (the last fold is a corner)" if last.corner else "a cusp"
+            return f"ends at {kind} between torque {last.torque:g} and {torque:g} N m near {last.rpm:.1f} rpm: {e}"
+        return f"lost at torque {torque:g} N m near {last.rpm:.1f} rpm: {e}"
+
     try:
-        for direction in (1, -1):
-            pts, step, reason = [seed], float(dtorque), ""
-            while True:
-                last = pts[-1]
-                if (direction > 0 and last.torque >= hi_t) or (direction < 0 and last.torque <= lo_t):
-                    reason = f"reached torque {last.torque:g} N m"
-                    break
-                torque = float(np.clip(last.torque + direction * step, lo_t, hi_t))
-                if len(pts) >= 2:
-                    prev = pts[-2]
-                    w = (torque - last.torque) / (last.torque - prev.torque)
-                    rpm = last.rpm + w * (last.rpm - prev.rpm)
-                    states = last.orbit.segment_states + w * (last.orbit.segment_states - prev.orbit.segment_states)
-                else:
-                    rpm, states = last.rpm, last.orbit.segment_states
-                try:
-                    try:  # the last fold's Jacobian as the chord (Broyden-updated); a fresh one if that fails
-                        p = locate_fold(model, torque, states, rpm, settings, pool, null=last.null, jac=last.jac)
-                    except (ShootingError, SolverError):
-                        p = locate_fold(model, torque, states, rpm, settings, pool, null=last.null)
-                    if np.sign(p.curvature) != np.sign(seed.curvature):
-                        raise _Cusp(f"the fold's curvature changed sign at torque {torque:g} N m ({p.rpm:.1f} rpm)")
-                except (ShootingError, SolverError, _Cusp) as e:
-                    step *= 0.5
-                    if step < min_dtorque:
-                        reason = (f"cusp near torque {last.torque:g}..{torque:g} N m, {last.rpm:.1f} rpm: {e}"
-                                  if isinstance(e, _Cusp) else
-                                  f"lost at torque {torque:g} N m near {rpm:.1f} rpm: {e}")
-                        break
-                    continue
-                if not lo_r <= p.rpm <= hi_r:
-                    reason = f"left the speed range at torque {torque:g} N m ({p.rpm:.1f} rpm)"
-                    break
-                pts.append(p)
-                largest = max(abs(q.curvature) for q in pts)
-                if abs(p.curvature) < CUSP_FRACTION * largest:
-                    reason = (f"cusp near torque {torque:g} N m, {p.rpm:.1f} rpm (curvature {p.curvature:.3g} rpm, "
-                              f"{abs(p.curvature) / largest:.2f} of the curve's largest)")
-                    break
-                step = min(1.5 * step, max_dtorque)
-            runs[direction] = (pts, reason)
+        run = march_in_torque(seed, torque_range, settings.rpm_range, step, dtorque=dtorque, min_dtorque=min_dtorque,
+                              max_dtorque=max_dtorque, failure=failure)
     finally:
         if own:
             pool.shutdown(wait=True, cancel_futures=True)
-    low, high = runs[-1], runs[1]
-    return FoldCurve(points=low[0][::-1] + high[0][1:], stop_low=low[1], stop_high=high[1])
-
-
-class _Cusp(Exception):
-    pass
+    return FoldCurve(points=run.points, stop_low=run.stop_low, stop_high=run.stop_high)
 
 
 def y_scale_of(model: Model, orbit: PeriodicOrbit) -> float:

@@ -72,6 +72,31 @@ def fold_seeds(branch: xr.Dataset, width_rpm: float = 3.0) -> list[int]:
     return out
 
 
+def approach_index(branch: xr.Dataset, i: int, approach_rpm: float) -> int:
+    """The branch point nearest ``approach_rpm`` (rev/min) before the fold at point ``i`` on either
+    side of it along its segment (both sides of a fold approach it from the same side in speed), at
+    least a quarter of that away, on the side whose orbit grows perturbations least (the stable
+    one where there is one); ``i - 1`` or ``i + 1`` where none is."""
+    value = branch["value"].values
+    seg = branch["segment"].values if "segment" in branch else np.zeros(value.size, int)
+    growth = branch["max_multiplier_modulus"].values if "max_multiplier_modulus" in branch else np.ones(value.size)
+    sides = []
+    for step in (-1, 1):
+        best, best_gap, j = None, np.inf, i + step
+        while 0 <= j < value.size and seg[j] == seg[i]:
+            d = abs(value[j] - value[i])
+            if d >= 0.25 * approach_rpm and abs(d - approach_rpm) < best_gap:
+                best, best_gap = j, abs(d - approach_rpm)
+            if d > 4 * approach_rpm:
+                break
+            j += step
+        if best is not None:
+            sides.append(best)
+    if not sides:
+        return i - 1 if i > 0 and seg[i - 1] == seg[i] else i + 1
+    return int(min(sides, key=lambda j: growth[j]))  # the less unstable side: its orbit is the easier to hold
+
+
 def grazing_seeds(branch: xr.Dataset, width_rpm: float = 5.0) -> list[tuple[int, int]]:
     """Pairs of neighbouring branch points (same segment) between which drive-flank separation
     begins or ends (separations per revolution 0 on one, > 0 on the other), the first point the
@@ -140,19 +165,37 @@ def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None =
     curves: list[tuple[str, FoldCurve | GrazingCurve]] = []
     failures: list[str] = []
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        located: list[Any] = []
-        for i in fold_seeds(branch):
+        sweeps = _check_sweeps(model, lo_r, hi_r, checks, check_step_rpm, pool)
+        jumps = [(r, t, d) for (t, d), sw in sweeps.items() for r in sweep_jumps(sw["value"], sw["df"])]
+        folds: list[FoldCurve] = []
+
+        def follow(torque: float, states: np.ndarray, start: float, direction: int, where: str) -> None:
             try:
-                f = locate_fold(model, seed_t, branch["segment_states"].values[i], float(branch["value"].values[i]),
-                                settings, pool)
+                f = locate_fold(model, torque, states, start, settings, pool, direction=direction)
             except (ShootingError, SolverError) as e:
-                failures.append(f"fold seed at {float(branch['value'].values[i]):.2f} rpm: {e}")
-                continue
-            if not lo_r <= f.rpm <= hi_r or any(abs(f.rpm - g.rpm) < 0.5 and abs(f.df - g.df) < 0.01 * g.df
-                                                for g in located):
-                continue
-            located.append(f)
-            curves.append(("fold", fold_curve(model, f, (lo_t, hi_t), settings, dtorque=dtorque, executor=pool)))
+                failures.append(f"fold seed {where}: {e}")
+                return
+            if not lo_r <= f.rpm <= hi_r or any(_on_curve(c, f, 1.0) for c in folds):
+                return
+            folds.append(fold_curve(model, f, (lo_t, hi_t), settings, dtorque=dtorque, executor=pool))
+            curves.append(("fold", folds[-1]))
+
+        value = branch["value"].values
+        for i in fold_seeds(branch):
+            j = approach_index(branch, i, settings.approach_rpm)
+            follow(seed_t, branch["segment_states"].values[j], float(value[j]), 1 if value[i] > value[j] else -1,
+                   f"at {float(value[i]):.2f} rpm, {seed_t:g} N m")
+        # the jumps of the check sweeps at folds no curve passes (folds that do not reach the seed torque)
+        for (t, d), sw in sweeps.items():
+            for r in sweep_jumps(sw["value"], sw["df"]):
+                k = int(np.searchsorted(sw["value"], r)) - 1 if d == "up" else int(np.searchsorted(-sw["value"], -r)) - 1
+                if not (0 <= k < sw["value"].size and sw["ok"][k]):
+                    continue
+                near = [c for c in folds if _rpm_at(c, t) is not None and abs(_rpm_at(c, t) - r) <= check_step_rpm]
+                if near:
+                    continue
+                follow(t, sw["state"][k], float(sw["value"][k]), 1 if d == "up" else -1,
+                       f"from the {d} sweep's jump at {r:.1f} rpm, {t:g} N m")
         grazes: list[GrazingPoint] = []
         for a, b in grazing_seeds(branch):
             try:
@@ -167,10 +210,9 @@ def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None =
             grazes.append(g)
             curves.append(("grazing", grazing_curve(model, g, (lo_t, hi_t), rpm_range=(lo_r, hi_r), dtorque=dtorque,
                                                     orbit_options=orbit_options, executor=pool)))
-        jumps = _check_sweeps(model, lo_r, hi_r, checks, check_step_rpm, pool)
     grid_rpm = np.linspace(lo_r, hi_r, grid_points)
     grid_torque = np.linspace(lo_t, hi_t, grid_points)
-    count = stable_count(branch, seed_t, [c for k, c in curves if k == "fold"], grid_rpm, grid_torque, lo_r, hi_r)
+    count = stable_count(branch, seed_t, folds, grid_rpm, grid_torque, lo_r, hi_r)
     return _dataset(model, curves, count, grid_rpm, grid_torque, jumps, dict(
         rpm_lo=lo_r, rpm_hi=hi_r, torque_lo=lo_t, torque_hi=hi_t, seed_torque=seed_t,
         frc_stop_reason=branch.attrs["stop_reason"], failures=" | ".join(failures),
@@ -178,15 +220,29 @@ def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None =
 
 
 def _check_sweeps(model: Model, lo: float, hi: float, torques: np.ndarray, step: float,
-                  pool: ThreadPoolExecutor) -> list[tuple[float, float, str]]:
+                  pool: ThreadPoolExecutor) -> dict[tuple[float, str], dict[str, np.ndarray]]:
+    """Up and down sweeps in ``step`` rev/min over lo..hi rev/min at each of ``torques`` (N m)."""
     values = np.arange(lo, hi + 0.5 * step, step)
     jobs = {(float(t), d): pool.submit(parameter_sweep, model, lo, float(t), "rpm", v)
             for t in torques for d, v in (("up", values), ("down", values[::-1]))}
-    out = []
-    for (t, d), job in jobs.items():
-        s = job.result()
-        out.extend((r, t, d) for r in sweep_jumps(s["value"], s["df"]))
-    return out
+    return {key: job.result() for key, job in jobs.items()}
+
+
+def _rpm_at(curve: FoldCurve, torque: float) -> float | None:
+    """The curve's speed at ``torque`` (N m; linear between its points), None outside its torques."""
+    t = np.array([p.torque for p in curve.points])
+    if not t.min() <= torque <= t.max():
+        return None
+    return float(np.interp(torque, t, [p.rpm for p in curve.points]))
+
+
+def _on_curve(curve: FoldCurve, fold: Any, width_rpm: float) -> bool:
+    """``fold`` lies on ``curve``: within ``width_rpm`` rev/min at its torque, of the same kind, 5 % in DF."""
+    r = _rpm_at(curve, fold.torque)
+    if r is None or abs(r - fold.rpm) > width_rpm or (curve.points[0].curvature < 0) != (fold.curvature < 0):
+        return False
+    k = int(np.argmin([abs(p.torque - fold.torque) for p in curve.points]))
+    return abs(curve.points[k].df - fold.df) < 0.05 * fold.df
 
 
 def _fold_side(curve: FoldCurve, torque: float, rpm: np.ndarray, lo: float, hi: float) -> np.ndarray | None:
@@ -199,9 +255,12 @@ def _fold_side(curve: FoldCurve, torque: float, rpm: np.ndarray, lo: float, hi: 
         fold_rpm = float(np.interp(torque, t, r))
     else:
         end_rpm, reason = (r[0], curve.stop_low) if torque < t.min() else (r[-1], curve.stop_high)
-        if not reason.startswith("left the speed range"):
+        if reason.startswith("ends at"):  # a cusp: the pair vanishes there, and the partner fold's term with this one
+            fold_rpm = end_rpm             # frozen at the cusp's speed sums to one pair's worth everywhere
+        elif reason.startswith("left the speed range"):
+            fold_rpm = np.inf if abs(end_rpm - hi) < abs(end_rpm - lo) else -np.inf
+        else:
             return None
-        fold_rpm = np.inf if abs(end_rpm - hi) < abs(end_rpm - lo) else -np.inf
     return (rpm < fold_rpm if below else rpm > fold_rpm).astype(float)
 
 

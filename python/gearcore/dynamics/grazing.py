@@ -23,6 +23,7 @@ from ..model import Model
 from ..simulate import SolverError
 from .flow_map import DEFAULT_SEGMENTS
 from .periodic_orbit import PeriodicOrbit, ShootingError, initial_states, newton, orbit_at, periodic_orbit
+from .torque_march import extrapolation_weight, march_in_torque
 
 
 #: |least penetration| accepted as a root without a sign change seen (dimensionless)
@@ -153,41 +154,17 @@ def grazing_curve(model: Model, seed: GrazingPoint, torque_range: tuple[float, f
     probes ``probe_rpm`` and half that (rev/min) to the side where contact is held, each root to
     ``tol_rpm`` (rev/min). Stops at the ends of ``torque_range`` and where the
     speed leaves ``rpm_range`` (rev/min), or where no step of ``min_dtorque`` converges; says which."""
-    lo_t, hi_t = torque_range
-    lo_r, hi_r = rpm_range
-    max_dtorque = float(dtorque) if max_dtorque is None else float(max_dtorque)
-    runs: dict[int, tuple[list[GrazingPoint], str]] = {}
-    for direction in (1, -1):
-        pts, h, reason = [seed], float(dtorque), ""
-        while True:
-            last = pts[-1]
-            if (direction > 0 and last.torque >= hi_t) or (direction < 0 and last.torque <= lo_t):
-                reason = f"reached torque {last.torque:g} N m"
-                break
-            torque = float(np.clip(last.torque + direction * h, lo_t, hi_t))
-            if len(pts) >= 2:
-                prev = pts[-2]
-                w = (torque - last.torque) / (last.torque - prev.torque)
-                rpm_guess = last.rpm + w * (last.rpm - prev.rpm)
-                states = last.orbit.segment_states + w * (last.orbit.segment_states - prev.orbit.segment_states)
-            else:
-                rpm_guess, states = last.rpm, last.orbit.segment_states
-            try:
-                # both probes on the side where contact is held (a fold may lie just past the grazing)
-                side = 1.0 if last.slope >= 0 else -1.0
-                p = grazing_at_torque(model, torque, rpm_guess + side * probe_rpm, rpm_guess + 0.5 * side * probe_rpm,
-                                      states, tol_rpm=tol_rpm, orbit_options=orbit_options, executor=executor)
-            except (ShootingError, SolverError) as e:
-                h *= 0.5
-                if h < min_dtorque:
-                    reason = f"lost at torque {torque:g} N m near {rpm_guess:.1f} rpm: {e}"
-                    break
-                continue
-            if not lo_r <= p.rpm <= hi_r:
-                reason = f"left the speed range at torque {torque:g} N m ({p.rpm:.1f} rpm)"
-                break
-            pts.append(p)
-            h = min(1.5 * h, max_dtorque)
-        runs[direction] = (pts, reason)
-    low, high = runs[-1], runs[1]
-    return GrazingCurve(points=low[0][::-1] + high[0][1:], stop_low=low[1], stop_high=high[1])
+    def step(torque: float, pts: list[GrazingPoint]) -> GrazingPoint:
+        last = pts[-1]
+        w = extrapolation_weight(pts, torque)
+        rpm_guess = last.rpm + w * (last.rpm - pts[-2].rpm) if w else last.rpm
+        states = last.orbit.segment_states + w * (last.orbit.segment_states - pts[-2].orbit.segment_states) if w \
+            else last.orbit.segment_states
+        # both probes on the side where contact is held (a fold may lie just past the grazing)
+        side = 1.0 if last.slope >= 0 else -1.0
+        return grazing_at_torque(model, torque, rpm_guess + side * probe_rpm, rpm_guess + 0.5 * side * probe_rpm,
+                                 states, tol_rpm=tol_rpm, orbit_options=orbit_options, executor=executor)
+
+    run = march_in_torque(seed, torque_range, rpm_range, step, dtorque=dtorque, min_dtorque=min_dtorque,
+                          max_dtorque=max_dtorque)
+    return GrazingCurve(points=run.points, stop_low=run.stop_low, stop_high=run.stop_high)
