@@ -51,11 +51,50 @@ def curve_rpm_at(ds, torque: float) -> list[tuple[int, str, float]]:
     return out
 
 
-def frc_folds(model, torque: float) -> tuple[list[float], float]:
-    t = time.perf_counter()
+def frc_folds(model, torque: float, out: Path) -> tuple[list[float], float, float]:
+    """frequency_response with `gearcore frc`'s defaults at ``torque`` alone: its folds (rpm), wall and
+    CPU seconds (all threads of this process); the branch is kept as out/frc_<torque>.nc."""
+    from gearcore.dynamics.branch import to_netcdf
+
+    t, c = time.perf_counter(), time.process_time()
     branch, _ = frequency_response(model, (800.0, 2500.0), torque, workers=2, progress=False, **FRC_DEFAULTS)
+    wall, cpu = time.perf_counter() - t, time.process_time() - c
+    to_netcdf(branch, out / f"frc_{torque:g}.nc")
     folds = sorted(float(v) for v in branch["value"].values[branch["bifurcation"].values == "fold"])
-    return folds, time.perf_counter() - t
+    return folds, wall, cpu
+
+
+def ladder(model, branch_path: Path, torque_range: tuple[float, float], dtorque: float) -> list[dict]:
+    """Every fold of the branch in ``branch_path`` (one per cluster) located afresh and followed over
+    ``torque_range`` (N m) in steps of ``dtorque`` (N m): the calls of `gearcore folds`' fold curves."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from gearcore.dynamics.branch import open_branch
+    from gearcore.dynamics.fold_curves import FoldSettings, fold_curve, locate_fold
+    from gearcore.dynamics.fold_map import approach_index, fold_seeds
+
+    branch = open_branch(branch_path)
+    torque = float(branch["torque"].values[0])
+    s = FoldSettings(rpm_range=(800.0, 2500.0), y_scale=float(branch.attrs["y_scale"]),
+                     segments=int(branch.attrs["shooting_segments"]), tol=FRC_DEFAULTS["tol"])
+    value = branch["value"].values
+    out = []
+    with ThreadPoolExecutor(2) as pool:
+        for i in fold_seeds(branch):
+            j = approach_index(branch, i, s.approach_rpm)
+            t, c = time.perf_counter(), time.process_time()
+            try:
+                f = locate_fold(model, torque, branch["segment_states"].values[j], float(value[j]), s, pool,
+                                direction=1 if value[i] > value[j] else -1)
+            except gearcore.SolverError as e:
+                out.append({"seed_rpm": float(value[i]), "error": str(e)})
+                continue
+            curve = fold_curve(model, f, torque_range, s, dtorque=dtorque, executor=pool)
+            out.append({"seed_rpm": float(value[i]), "points": [[q.torque, q.rpm, q.df, q.curvature, bool(q.corner)]
+                                                                for q in curve.points],
+                        "low": curve.stop_low, "high": curve.stop_high,
+                        "wall_s": time.perf_counter() - t, "cpu_s": time.process_time() - c})
+    return out
 
 
 def first_separation_fine(model, torque: float, coarse: dict, step: float = 0.5) -> tuple[float, float]:
@@ -101,14 +140,16 @@ def sweep_with_separations(model, torque: float, values: np.ndarray) -> dict:
     return {"value": values[:n], "df": np.array(df), "separations": np.array(sep), "state": np.array(states)}
 
 
-def nearest(ds, torque: float, kind: str, rpm: float) -> float | None:
-    cands = [c[2] for c in curve_rpm_at(ds, torque) if c[1] == kind]
+def nearest(ds, torque: float, kind: str, rpm: float, ladder: list[dict] = ()) -> float | None:
+    """The speed of the curve of ``kind`` nearest ``rpm`` at ``torque``: the map's, and for folds
+    also the ladder's fold curves."""
+    cands = [c[2] for c in curve_rpm_at(ds, torque) if c[1] == kind] if ds is not None else []
+    if kind == "fold":
+        for c in ladder:
+            pts = np.array(c.get("points", []), float).reshape(-1, 5)
+            if pts.size and pts[:, 0].min() <= torque <= pts[:, 0].max():
+                cands.append(float(np.interp(torque, pts[:, 0], pts[:, 1])))
     return min(cands, key=lambda r: abs(r - rpm)) if cands else None
-
-
-#: the folds of `gearcore frc` at 500 N·m as README's frequency-response section lists them (same
-#: code and settings; the command's own output there), used instead of a second run of that command
-README_FOLDS_500 = [865.968, 1070.3, 2113.28, 2208.05, 2208.1, 2208.15, 2369.73]
 
 
 def compute(model, raw_path: Path, frc_torques: tuple[float, ...]) -> dict:
@@ -146,18 +187,25 @@ def compute(model, raw_path: Path, frc_torques: tuple[float, ...]) -> dict:
             s = parameter_sweep(model, 800.0, 1000.0, "rpm", v)
             raw[f"jumps_1000_{d}"] = sweep_jumps(s["value"], s["df"])
             save()
-    if "frc_500" not in raw:
-        raw["frc_500"] = {"wall_s": None, "folds": README_FOLDS_500, "source": "README"}
     for torque in frc_torques:
-        if f"frc_{torque:g}" not in raw or raw[f"frc_{torque:g}"].get("source") == "README":
-            folds, wall = frc_folds(model, torque)
-            raw[f"frc_{torque:g}"] = {"wall_s": wall, "folds": folds, "source": "run"}
+        if f"frc_{torque:g}" not in raw:
+            load = os.getloadavg()[0]
+            folds, wall, cpu = frc_folds(model, torque, raw_path.parent)
+            raw[f"frc_{torque:g}"] = {"wall_s": wall, "cpu_s": cpu, "folds": folds, "load_average": load}
             save()
+    if "ladder" not in raw:
+        raw["ladder"] = ladder(model, raw_path.parent / "frc_500.nc", LADDER_TORQUES, LADDER_DTORQUE)
+        save()
     return raw
+
+
+#: the fold curves followed from `frc`'s folds at 500 N m (the first torque of the list) over these torques
+LADDER_TORQUES, LADDER_DTORQUE = (500.0, 1500.0), 250.0
 
 
 def compare(raw: dict, ds) -> dict:
     rows = dict(raw)
+    lad = raw.get("ladder", [])
     rows["curves"] = [{"curve": int(k), "kind": str(ds["curve_kind"].values[k]),
                        "low": str(ds["curve_stop_low"].values[k]), "high": str(ds["curve_stop_high"].values[k])}
                       for k in ds["curve_id"].values]
@@ -165,10 +213,10 @@ def compare(raw: dict, ds) -> dict:
         key = f"frc_{torque:g}"
         if key not in raw:
             continue
-        rows[key] = {"wall_s": raw[key]["wall_s"], "source": raw[key].get("source", "run"), "folds": [
-            {"rpm": f, "nearest_fold_curve_rpm": nearest(ds, torque, "fold", f)} for f in raw[key]["folds"]]}
+        rows[key] = dict(raw[key], folds=[{"rpm": f, "nearest_fold_curve_rpm": nearest(ds, torque, "fold", f, lad)}
+                                          for f in raw[key]["folds"]])
     for d in ("up", "down"):
-        rows[f"jumps_1000_{d}"] = [{"rpm": j, "nearest_fold_curve_rpm": nearest(ds, 1000.0, "fold", j)}
+        rows[f"jumps_1000_{d}"] = [{"rpm": j, "nearest_fold_curve_rpm": nearest(ds, 1000.0, "fold", j, lad)}
                                    for j in raw[f"jumps_1000_{d}"]]
     for torque in (300.0, 1000.0, 1800.0):
         g = dict(raw[f"grazing_{torque:g}"])
@@ -180,8 +228,8 @@ def compare(raw: dict, ds) -> dict:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", default="results/folds_bench")
-    ap.add_argument("--frc-torques", default="1500", help="torques (N m) at which frc runs alone, a,b (default 1500; "
-                    "500 is taken from README's listing unless given here)")
+    ap.add_argument("--frc-torques", default="500,1500", help="torques (N m) at which frc runs alone, a,b "
+                    "(default 500,1500; the fold ladder starts from the first)")
     ap.add_argument("--skip-map", action="store_true",
                     help="do not run the map: wait for --out/folds.nc and folds.log (its output) from a run of gearcore folds")
     args = ap.parse_args()
@@ -216,9 +264,51 @@ def main() -> int:
     if not args.skip_map:
         rows["map_wall_s"] = map_wall
     (out / "folds_bench.json").write_text(json.dumps(rows, indent=1, default=float))
+    figure(raw, ds, HERE.parent / "docs" / "figures" / "folds_chen2014_n1.0.png")
     write_results(rows, HERE / "folds_results.md")
     print(json.dumps(rows, indent=1, default=float))
     return 0
+
+
+def figure(raw: dict, ds, path: Path) -> None:
+    """The docs' figure: the map's grazing curves, the ladder's fold curves (from `frc` at 500 N m)
+    and the jumps of the 5 rpm sweeps at 1000 N m, drawn by gearcore's own plot_fold_map."""
+    import xarray as xr
+
+    from gearcore.dynamics.figures import plot_fold_map
+
+    curve, kind, rpm, torque, df, kinds = [], [], [], [], [], []
+    grazing = [int(k) for k in ds["curve_id"].values if str(ds["curve_kind"].values[k]) == "grazing"]
+    for k in grazing:
+        sel = ds["curve"].values == k
+        curve += [len(kinds)] * int(sel.sum())
+        kind += ["grazing"] * int(sel.sum())
+        rpm += ds["rpm"].values[sel].tolist()
+        torque += ds["torque"].values[sel].tolist()
+        df += ds["df"].values[sel].tolist()
+        kinds.append("grazing")
+    for c in raw.get("ladder", []):
+        for t, r, d, _, _ in c.get("points", []):
+            curve.append(len(kinds))
+            kind.append("fold")
+            rpm.append(r)
+            torque.append(t)
+            df.append(d)
+        if c.get("points"):
+            kinds.append("fold")
+    jumps = [(j, 1000.0, d) for d in ("up", "down") for j in raw[f"jumps_1000_{d}"]]
+    out = xr.Dataset({"curve": ("point", np.array(curve)), "kind": ("point", np.array(kind)),
+                      "rpm": ("point", np.array(rpm)), "torque": ("point", np.array(torque)), "df": ("point", np.array(df)),
+                      "curve_kind": ("curve_id", np.array(kinds)),
+                      "stable_responses": (("grid_torque", "grid_rpm"), np.full((2, 2), np.nan)),
+                      "jump_rpm": ("jump", np.array([j[0] for j in jumps])),
+                      "jump_torque": ("jump", np.array([j[1] for j in jumps])),
+                      "jump_direction": ("jump", np.array([j[2] for j in jumps]))},
+                     coords={"curve_id": np.arange(len(kinds)), "grid_rpm": [800.0, 2500.0],
+                             "grid_torque": [200.0, 2000.0]},
+                     attrs=dict(rpm_lo=800.0, rpm_hi=2500.0, torque_lo=200.0, torque_hi=2000.0, check_step_rpm=5.0))
+    plot_fold_map(out, path, title="chen2014, n = 1.0, xi = 0.03: fold curves from frc at 500 N m, grazing curves "
+                                   "of the map")
 
 
 def _fmt(c: float | None) -> str:
@@ -241,12 +331,21 @@ def write_results(rows: dict, path: Path) -> None:
                   "--set mesh.damping_ratio=0.03 --out results/folds", rows["map_summary"].strip(), "```", ""]
     lines += ["| curve | kind | low end | high end |", "|---|---|---|---|"]
     lines += [f"| {c['curve']} | {c['kind']} | {c['low']} | {c['high']} |" for c in rows["curves"]]
+    if rows.get("ladder"):
+        lines += ["", f"Fold curves followed from `frc`'s folds at 500 N·m over {LADDER_TORQUES[0]:g}–{LADDER_TORQUES[1]:g} "
+                  f"N·m in steps of up to {LADDER_DTORQUE:g} N·m (torque N·m: speed rpm; `*`: a corner, the fold lies at grazing):", "",
+                  "| seed, rpm | fold curve | low end | high end | CPU s |", "|---|---|---|---|---|"]
+        for c in rows["ladder"]:
+            if "error" in c:
+                lines.append(f"| {c['seed_rpm']:.2f} | not located: {c['error']} | | | |")
+                continue
+            pts = " · ".join(f"{t:g}: {r:.2f}{'*' if corner else ''}" for t, r, _, _, corner in c["points"])
+            lines.append(f"| {c['seed_rpm']:.2f} | {pts} | {c['low']} | {c['high']} | {c['cpu_s']:.0f} |")
     for torque in ("500", "1500"):
         key = f"frc_{torque}"
         if key in rows:
-            how = (f"run alone here, {rows[key]['wall_s']:.0f} s" if rows[key]["source"] == "run"
-                   else "as README's frequency-response section lists them")
-            lines += ["", f"Folds of `frc` at {torque} N·m alone ({how}) and the nearest fold curve:", "",
+            lines += ["", f"Folds of `frc` at {torque} N·m alone ({rows[key]['wall_s']:.0f} s wall, {rows[key]['cpu_s']:.0f} s "
+                      f"CPU, load average {rows[key]['load_average']:.1f} at its start) and the nearest fold curve:", "",
                       "| frc fold, rpm | fold curve, rpm | distance, rpm |", "|---|---|---|"]
             for f in rows[key]["folds"]:
                 c = f["nearest_fold_curve_rpm"]
@@ -271,11 +370,11 @@ def write_results(rows: dict, path: Path) -> None:
               f"periods from each point's state: DF within {p['max_df_rel_diff']:.1e} (relative), state within "
               f"{p['max_state_diff']:.1e}; {p['wall_s']:.0f} s.",
               ""]
-    for torque in ("500", "1500"):
-        key = f"frc_{torque}"
-        if key in rows and rows[key]["source"] == "run":
-            lines += [f"- `frc` at {torque} N·m (frequency_response with `gearcore frc`'s defaults): "
-                      f"{rows[key]['wall_s']:.0f} s wall on the shared machine (target at 500 N·m: 60 s on two free cores).", ""]
+    if "frc_500" in rows:
+        f = rows["frc_500"]
+        lines += [f"- `frc` at 500 N·m (frequency_response with `gearcore frc`'s defaults): {f['wall_s']:.0f} s wall, "
+                  f"{f['cpu_s']:.0f} s CPU on the shared machine (target: 60 s wall on two free cores, i.e. at most "
+                  "120 s CPU).", ""]
     path.write_text("\n".join(lines))
 
 

@@ -190,3 +190,35 @@ def test_cli_bad_input_one_line_exit_2(argv, match, tmp_path, capsys):
     assert main(["folds", "chen2014", *argv, "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and match in err
+
+
+def test_torque_march_halves_steps_and_says_why_it_stopped():
+    from dataclasses import dataclass
+
+    from gearcore.dynamics.torque_march import extrapolation_weight, march_in_torque
+
+    @dataclass
+    class Pt:
+        rpm: float
+        torque: float
+
+    calls = []
+
+    def step(torque, pts):  # rpm = 1000 + T / 10; no point above 730 N m; predictions from the last two exact
+        calls.append(torque)
+        if torque > 730.0:
+            raise gearcore.SolverError("no orbit")
+        w = extrapolation_weight(pts, torque)
+        predicted = pts[-1].rpm + w * (pts[-1].rpm - pts[-2].rpm) if len(pts) > 1 else None
+        assert predicted is None or abs(predicted - (1000.0 + torque / 10.0)) < 1e-9
+        return Pt(1000.0 + torque / 10.0, torque)
+
+    run = march_in_torque(Pt(1050.0, 500.0), (200.0, 2000.0), (800.0, 1100.0), step, dtorque=100.0, min_dtorque=12.5,
+                          failure=lambda e, last, t: f"ends after {last.torque:g} N m: {e}")
+    torques = [p.torque for p in run.points]
+    assert torques == sorted(torques) and torques[0] == 200.0 and 500.0 in torques
+    assert 718.75 <= torques[-1] <= 730.0  # halved down to 12.5 N m below the failing 730 N m
+    assert run.stop_low == "reached torque 200 N m"
+    assert run.stop_high.startswith(f"ends after {torques[-1]:g} N m: no orbit")
+    narrow = march_in_torque(Pt(1050.0, 500.0), (200.0, 2000.0), (800.0, 1065.0), step, dtorque=100.0)
+    assert narrow.stop_high.startswith("left the speed range at torque 700")  # 1070 rpm > 1065

@@ -217,7 +217,8 @@ def fold_curve(model: Model, seed: FoldPoint, torque_range: tuple[float, float],
                       + last.approach_dstates_drpm * (rpm - last.approach.value))
             return states, rpm
 
-        back = settings.approach_rpm + 0.5 * abs(shift)  # the prediction's error grows with the fold's move
+        # the prediction's error grows with the fold's move (unknown at the first step)
+        back = settings.approach_rpm * (1.0 if w else 2.0) + 0.5 * abs(shift)
         try:
             p = locate_fold(model, torque, *start(back), settings, pool, direction=direction, jac=last.approach_jac)
         except NoFold:
