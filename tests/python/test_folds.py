@@ -222,3 +222,17 @@ def test_torque_march_halves_steps_and_says_why_it_stopped():
     assert run.stop_high.startswith(f"ends after {torques[-1]:g} N m: no orbit")
     narrow = march_in_torque(Pt(1050.0, 500.0), (200.0, 2000.0), (800.0, 1065.0), step, dtorque=100.0)
     assert narrow.stop_high.startswith("left the speed range at torque 700")  # 1070 rpm > 1065
+
+
+def test_fold_seed_approach_and_cusp_end():
+    from gearcore.dynamics.fold_map import _fold_side, approach_index
+
+    # a fold at point 3 (the branch turns at 10 rpm); the point 4 rpm before it on the stable side
+    b = _toy_branch([2.0, 6.0, 8.0, 10.0, 8.5, 6.0, 3.0], [True, True, True, False, False, False, False])
+    b["max_multiplier_modulus"] = ("point", np.array([0.5, 0.6, 0.8, 1.0, 3.0, 9.0, 20.0]))
+    assert approach_index(b, 3, 4.0) == 1  # 6 rpm on both sides: the less unstable one
+    # beyond a cusp end the fold's speed is frozen at the cusp's; beyond a lost end it is not known
+    cusp = _fold([0, 10], [300, 310], -1.0, high="ends at a cusp between torque 10 and 12 N m near 310 rpm")
+    np.testing.assert_array_equal(_fold_side(cusp, 20.0, np.array([305.0, 315.0]), 100.0, 400.0), [1.0, 0.0])
+    lost = _fold([0, 10], [300, 310], -1.0, high="lost at torque 12 N m")
+    assert _fold_side(lost, 20.0, np.array([305.0]), 100.0, 400.0) is None
