@@ -41,8 +41,8 @@ JUMP_DF = 0.25
 
 @dataclass(frozen=True)
 class FoldPoint:
-    """A fold of the branch at one torque: speed (rev/min), torque (N m), DF (dimensionless), and
-    ``curvature``: the change of the tangent's speed component per unit arclength across the turn
+    """A fold of the branch at one torque: speed (rev/min), torque (N m), ``df``: the orbit's
+    dynamic factor (dimensionless), and ``curvature``: the change of the tangent's speed component per unit arclength across the turn
     (scaled unknowns, dimensionless; < 0: the fold is a speed maximum, its two orbits exist below
     its speed). ``orbit``: the branch orbit of the extreme speed; ``approach``: the orbit before the
     fold where the next torque's march starts; ``corner``: the contact events change across the
@@ -138,11 +138,13 @@ class NoFold(ShootingError):
 def locate_fold(model: Model, torque: float, segment_states: np.ndarray, rpm: float, settings: FoldSettings,
                 executor: Executor, *, direction: int, jac: np.ndarray | None = None) -> FoldPoint:
     """The first fold of the branch at ``torque`` (N m) met from the orbit near ``segment_states``
-    (dimensionless; m x n, or a state at the marker) at ``rpm`` (rev/min), marching up in speed (``direction`` = +1: a fold that is a
-    speed maximum) or down (-1): see the module notes. ``jac``: the extended Jacobian (scaled
-    unknowns, dimensionless) of an orbit near the start, for a chord Newton there (default: Newton
-    with fresh Jacobians). Raises :class:`NoFold` where the branch
-    leaves ``settings.window_rpm`` of the start without turning, ShootingError where the march fails."""
+    (dimensionless; m x n, or a state at the marker) at ``rpm`` (rev/min), marching up in speed
+    (``direction`` (dimensionless) +1: a fold that is a speed maximum) or down (-1): see the module
+    notes.
+    ``jac``: the extended Jacobian (scaled unknowns, dimensionless) of an orbit near the start, for
+    a chord Newton there (default: Newton with fresh Jacobians). Raises :class:`NoFold` where the
+    branch leaves ``settings.window_rpm`` of the start without turning, ShootingError where the
+    march fails."""
     if direction not in (1, -1):
         raise ValueError(f"direction: expected +1 (up in speed) or -1 (down), got {direction!r}")
     y = np.asarray(segment_states, float)

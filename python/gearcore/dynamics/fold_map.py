@@ -188,7 +188,8 @@ def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None =
         # the jumps of the check sweeps at folds no curve passes (folds that do not reach the seed torque)
         for (t, d), sw in sweeps.items():
             for r in sweep_jumps(sw["value"], sw["df"]):
-                k = int(np.searchsorted(sw["value"], r)) - 1 if d == "up" else int(np.searchsorted(-sw["value"], -r)) - 1
+                ascending = sw["value"] if d == "up" else -sw["value"]  # the sweep's point before the jump
+                k = int(np.searchsorted(ascending, r if d == "up" else -r)) - 1
                 if not (0 <= k < sw["value"].size and sw["ok"][k]):
                     continue
                 near = [c for c in folds if _rpm_at(c, t) is not None and abs(_rpm_at(c, t) - r) <= check_step_rpm]
