@@ -100,9 +100,9 @@ def test_fold_located_and_followed_in_torque(linear_model, linear_branch, pool):
     assert fold_rpm > _grazing_rpm_closed_form(linear_model)  # the fold lies just past the grazing
     settings = FoldSettings(rpm_range=(2200.0, 2400.0), y_scale=float(linear_branch.attrs["y_scale"]), segments=1,
                             tol=1e-10, rtol=1e-12, atol=1e-14, forcing_period_map=True)
-    j = i - 2  # start two points before the fold: the locator walks there along the null direction
+    j = i - 2  # start two points before the fold: the locator marches there along the branch
     f = locate_fold(linear_model, 500.0, linear_branch["segment_states"].values[j],
-                    float(linear_branch["value"].values[j]), settings, pool)
+                    float(linear_branch["value"].values[j]), settings, pool, direction=1)
     assert abs(f.rpm - fold_rpm) < 0.05 and f.curvature < 0  # orbits below the fold's speed only
     mu = f.orbit.multipliers
     assert abs(mu[np.argmin(np.abs(mu - 1.0))] - 1.0) < 0.1  # a multiplier at +1 (a saddle-node)
@@ -150,7 +150,7 @@ def _toy_branch(values, stable, df=None):
 
 
 def _fold(torques, rpms, curvature, low="reached torque", high="reached torque"):
-    return FoldCurve([FoldPoint(r, t, 1.0, curvature, None, None, None) for t, r in zip(torques, rpms)], low, high)
+    return FoldCurve([FoldPoint(r, t, 1.0, curvature) for t, r in zip(torques, rpms)], low, high)
 
 
 def test_stable_count_carried_by_the_fold_curves():
@@ -190,3 +190,49 @@ def test_cli_bad_input_one_line_exit_2(argv, match, tmp_path, capsys):
     assert main(["folds", "chen2014", *argv, "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and match in err
+
+
+def test_torque_march_halves_steps_and_says_why_it_stopped():
+    from dataclasses import dataclass
+
+    from gearcore.dynamics.torque_march import extrapolation_weight, march_in_torque
+
+    @dataclass
+    class Pt:
+        rpm: float
+        torque: float
+
+    calls = []
+
+    def step(torque, pts):  # rpm = 1000 + T / 10; no point above 730 N m; predictions from the last two exact
+        calls.append(torque)
+        if torque > 730.0:
+            raise gearcore.SolverError("no orbit")
+        w = extrapolation_weight(pts, torque)
+        predicted = pts[-1].rpm + w * (pts[-1].rpm - pts[-2].rpm) if len(pts) > 1 else None
+        assert predicted is None or abs(predicted - (1000.0 + torque / 10.0)) < 1e-9
+        return Pt(1000.0 + torque / 10.0, torque)
+
+    run = march_in_torque(Pt(1050.0, 500.0), (200.0, 2000.0), (800.0, 1100.0), step, dtorque=100.0, min_dtorque=12.5,
+                          failure=lambda e, last, t: f"ends after {last.torque:g} N m: {e}")
+    torques = [p.torque for p in run.points]
+    assert torques == sorted(torques) and torques[0] == 200.0 and 500.0 in torques
+    assert 718.75 <= torques[-1] <= 730.0  # halved down to 12.5 N m below the failing 730 N m
+    assert run.stop_low == "reached torque 200 N m"
+    assert run.stop_high.startswith(f"ends after {torques[-1]:g} N m: no orbit")
+    narrow = march_in_torque(Pt(1050.0, 500.0), (200.0, 2000.0), (800.0, 1065.0), step, dtorque=100.0)
+    assert narrow.stop_high.startswith("left the speed range at torque 700")  # 1070 rpm > 1065
+
+
+def test_fold_seed_approach_and_cusp_end():
+    from gearcore.dynamics.fold_map import _fold_side, approach_index
+
+    # a fold at point 3 (the branch turns at 10 rpm); the point 4 rpm before it on the stable side
+    b = _toy_branch([2.0, 6.0, 8.0, 10.0, 8.5, 6.0, 3.0], [True, True, True, False, False, False, False])
+    b["max_multiplier_modulus"] = ("point", np.array([0.5, 0.6, 0.8, 1.0, 3.0, 9.0, 20.0]))
+    assert approach_index(b, 3, 4.0) == 1  # 6 rpm on both sides: the less unstable one
+    # beyond a cusp end the fold's speed is frozen at the cusp's; beyond a lost end it is not known
+    cusp = _fold([0, 10], [300, 310], -1.0, high="ends at a cusp between torque 10 and 12 N m near 310 rpm")
+    np.testing.assert_array_equal(_fold_side(cusp, 20.0, np.array([305.0, 315.0]), 100.0, 400.0), [1.0, 0.0])
+    lost = _fold([0, 10], [300, 310], -1.0, high="lost at torque 12 N m")
+    assert _fold_side(lost, 20.0, np.array([305.0]), 100.0, 400.0) is None
