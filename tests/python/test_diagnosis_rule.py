@@ -262,3 +262,32 @@ def test_every_number_of_the_package_is_in_the_docs_table():
     listed = re.findall(r"`([a-z_/]+\.[A-Z_0-9]+)`", section)
     assert sorted(listed) == sorted(consts)
     assert f"**{len(consts)}**" in section
+
+
+def test_the_diagnosis_package_has_no_circular_import():
+    """No module of gearcore.diagnosis imports, directly or through others, a module that imports
+    it (every relative import counted, those inside functions too)."""
+    import ast
+
+    import gearcore.diagnosis as pkg
+
+    root = Path(pkg.__file__).parent
+    deps: dict[str, set[str]] = {}
+    for f in root.rglob("*.py"):
+        parts = list(f.relative_to(root).with_suffix("").parts)
+        here = parts[:-1] if parts[-1] != "__init__" else parts[:-1]
+        name = ".".join(parts if parts[-1] != "__init__" else parts[:-1])
+        out = set()
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level > 0:
+                base = here[:len(here) - (node.level - 1)] if node.level > 1 else here
+                out.add(".".join(base + ([node.module] if node.module else [])))
+        deps[name] = {d for d in out if d != name}
+
+    def reaches(start: str, goal: str, seen: set[str]) -> bool:
+        for d in deps.get(start, ()):
+            if d == goal or (d not in seen and reaches(d, goal, seen | {d})):
+                return True
+        return False
+    circular = [m for m in deps if m and reaches(m, m, {m})]
+    assert not circular, circular
