@@ -63,7 +63,7 @@ PROBES: dict[str, tuple[tuple[Cause, ...], tuple[int, ...], str]] = {
 
 
 def run_probe(name: str, seed: int, tmp: Path) -> dict[str, Any]:
-    from gearcore.diagnosis.select import diagnose
+    from gearcore.diagnosis import diagnose
 
     causes = PROBES[name][0]
     case = Case(seed=seed, causes=causes, sensor=draw_sensor(np.random.default_rng(seed)))
@@ -85,25 +85,25 @@ def scan(name: str, seed: int, effect: str, tmp: Path) -> None:
     step's screening records of probe ``name``."""
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "python"))
     from diagnosis_cases import diagnosis_problem
-    from gearcore.diagnosis import calibrate, select
+    from gearcore.diagnosis import calibrate, propose
     from gearcore.diagnosis.fit import Cause as FitCause
     from gearcore.diagnosis.registry import choose_names, spec
 
     causes = PROBES[name][0]
     case = Case(seed=seed, causes=causes, sensor=draw_sensor(np.random.default_rng(seed)))
     problem = diagnosis_problem(make_set(case, tmp / f"{name}_{seed}"))
-    run = select._Run(problem, [spec(n) for n in choose_names(None)], None)
-    run.screen([], run.signature([]))
+    screen = propose.Screen()
+    prop = propose.propose(problem, [], [spec(n) for n in choose_names(None)], propose.signature(problem, []), screen)
     s = spec(effect)
     q = s.parameters[0]
-    blocks = [b for b in problem.train_blocks if b.rec in run.screen_subset]
+    blocks = [b for b in problem.train_blocks if b.rec in screen.subset]
     values = list(calibrate.grid(s)) + [float(c.params[q.name]) for c in causes if c.effect == effect]
-    chis = calibrate._chi2(problem, [[FitCause(s, {q.name: float(v)})] for v in values], run.screen_subset, blocks)
-    recs = ", ".join(f"{problem.recs[i].rpm:.0f} rpm / {problem.recs[i].torque:.0f} N m" for i in run.screen_subset)
-    print(f"{effect} on the screening records of {name} seed {seed} ({recs}); nominal chi2 {run.screen_chi0:.4g}")
+    chis = calibrate.chi2_of(problem, [[FitCause(s, {q.name: float(v)})] for v in values], screen.subset, blocks)
+    recs = ", ".join(f"{problem.recs[i].rpm:.0f} rpm / {problem.recs[i].torque:.0f} N m" for i in screen.subset)
+    print(f"{effect} on the screening records of {name} seed {seed} ({recs}); nominal chi2 {prop.chi2_before:.4g}")
     for v, c in zip(values, chis):
         print(f"  {q.name} {v:.4f}  chi2 {c:.4g}")
-    start = calibrate.scan_start(problem, [], s, run.screen_subset, blocks)
+    start = calibrate.scan_start(problem, [], s, screen.subset, blocks)
     if start is not None:
         print(f"  scan_start: {q.name} {start[1].params[q.name]:.5g}, chi2 {start[0]:.4g}")
 

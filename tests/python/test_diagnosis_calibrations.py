@@ -37,7 +37,7 @@ def test_harmonic_and_fault_effects_are_not_scanned():
 
 
 def _fake_chi2(law, calls):
-    """calibrate._chi2 stand-in (no simulation): ``law`` of the last cause's value, each call counted."""
+    """calibrate.chi2_of stand-in (no simulation): ``law`` of the last cause's value, each call counted."""
     def chi2(problem, sets, idx, blocks):
         calls.append(len(sets))
         return [law(float(next(iter(c[-1].params.values())))) for c in sets]
@@ -52,7 +52,7 @@ def test_a_valley_narrower_than_the_scan_grid_is_searched_between_its_neighbours
     def law(n):  # narrow valley at 1.3, a jump above 1.32 (another response)
         return 1.4e9 if n > 1.32 else 7.3e5 + 3.8e10 * (n - 1.3) ** 2
     calls: list[int] = []
-    monkeypatch.setattr(calibrate, "_chi2", _fake_chi2(law, calls))
+    monkeypatch.setattr(calibrate, "chi2_of", _fake_chi2(law, calls))
     chi, cause = calibrate.scan_start(None, [], spec("contact_exponent"), [0], [])
     assert cause.params["n"] == pytest.approx(1.3, abs=2e-3) and chi < 5e6
     assert 2 < len(calls) <= 1 + calibrate.NARROW_EVALUATIONS   # (the grid, then the search)
@@ -61,7 +61,7 @@ def test_a_valley_narrower_than_the_scan_grid_is_searched_between_its_neighbours
 def test_a_valley_the_grid_resolves_keeps_its_parabola(monkeypatch):
     """A broad valley (the neighbours within 3x of the best): one parabola step, as before."""
     calls: list[int] = []
-    monkeypatch.setattr(calibrate, "_chi2", _fake_chi2(lambda n: 1e6 + 1e8 * (n - 1.3) ** 2, calls))
+    monkeypatch.setattr(calibrate, "chi2_of", _fake_chi2(lambda n: 1e6 + 1e8 * (n - 1.3) ** 2, calls))
     chi, cause = calibrate.scan_start(None, [], spec("contact_exponent"), [0], [])
     assert calls == [calibrate.grid(spec("contact_exponent")).size, 1]
     assert cause.params["n"] == pytest.approx(1.3, abs=1e-9)

@@ -75,7 +75,9 @@ def grid(s: EffectSpec) -> np.ndarray:
     return np.linspace(q.low, q.high, n)
 
 
-def _chi2(problem: Problem, sets: Sequence[Sequence[Cause]], idx: Sequence[int], blocks: Sequence[Block]) -> list[float]:
+def chi2_of(problem: Problem, sets: Sequence[Sequence[Cause]], idx: Sequence[int], blocks: Sequence[Block]) -> list[float]:
+    """The whitened chi2 (dimensionless) each set of causes leaves on the records ``idx`` (their
+    ``blocks``); inf where a record fails to simulate."""
     out = []
     for res in problem.residuals_many(sets, idx):
         w = whitened_vector(res, blocks)
@@ -97,7 +99,7 @@ def scan_start(problem: Problem, causes: Sequence[Cause], s: EffectSpec, idx: Se
     q = s.parameters[0]
     values = grid(s)
     log = SCAN_STEPS[s.name][0] == "log"
-    chis = _chi2(problem, [list(causes) + [Cause(s, {q.name: float(v)})] for v in values], idx, blocks)
+    chis = chi2_of(problem, [list(causes) + [Cause(s, {q.name: float(v)})] for v in values], idx, blocks)
     k = int(np.argmin(chis))
     if not math.isfinite(chis[k]):
         return None
@@ -111,7 +113,7 @@ def scan_start(problem: Problem, causes: Sequence[Cause], s: EffectSpec, idx: Se
 
         def chi_at(u: float) -> float:
             v = float(np.exp(u) if log else u)
-            chi = _chi2(problem, [list(causes) + [Cause(s, {q.name: v})]], idx, blocks)[0]
+            chi = chi2_of(problem, [list(causes) + [Cause(s, {q.name: v})]], idx, blocks)[0]
             seen.append((chi, v))
             return chi
 
@@ -127,7 +129,7 @@ def scan_start(problem: Problem, causes: Sequence[Cause], s: EffectSpec, idx: Se
         if den > 0:   # the parabola's vertex, within the neighbours' interval
             shift = 0.5 * (a - c) / den * (u[2] - u[0]) / 2
             v = float(np.exp(u[1] + shift) if log else u[1] + shift)
-            chi_v = _chi2(problem, [list(causes) + [Cause(s, {q.name: v})]], idx, blocks)[0]
+            chi_v = chi2_of(problem, [list(causes) + [Cause(s, {q.name: v})]], idx, blocks)[0]
             if chi_v < chi_best:
                 best, chi_best = v, chi_v
     return chi_best, Cause(s, {q.name: best})

@@ -16,9 +16,10 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from .calibrate import chi2_of
 from .compare import Fitness, fitness, whiteness
 from .fit import (Cause, Problem, _per_record, absorb_record_shares, below_mesh_order, levenberg_marquardt,
-                  uncertainty_of, whitened_vector)
+                  uncertainty_of)
 from .noise import estimate_noise, rewhiten
 from .propose import Proposal, Screen, calibration_nominal, is_calibration, propose, signature, slot
 from .registry import EffectSpec, spec
@@ -161,7 +162,7 @@ def forward_step(S: Search, causes: list[Cause]) -> Cause | None:
     train_before = p.score(causes, heldout=False)
     todo = _to_fit(S, prop)
     coarse_blocks = [b for b in p.train_blocks if b.rec in S.coarse_idx()]
-    base = _chi2_on(p, causes, S.coarse_idx(), coarse_blocks)
+    base = chi2_of(p, [causes], S.coarse_idx(), coarse_blocks)[0]
     share = sum(b.bins.size for b in coarse_blocks) / max(sum(b.bins.size for b in p.train_blocks), 1)
     # the next ranked candidates that could pass the rule: each takes the place of one refused by
     # its effect's gates (a stand-in gives way, it does not end the step)
@@ -235,11 +236,6 @@ def _to_fit(S: Search, prop: Proposal) -> list[Cause]:
     if line is not None:
         todo.append(line.cause)
     return todo
-
-
-def _chi2_on(problem: Problem, causes: Sequence[Cause], idx: Sequence[int], blocks: Sequence) -> float:
-    v = whitened_vector(problem.residuals(causes, idx), blocks)
-    return math.inf if v is None else float(v @ v)
 
 
 def _fits_from_starts(S: Search, causes: Sequence[Cause], cand: Cause, prop: Proposal,
