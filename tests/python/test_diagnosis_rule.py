@@ -25,7 +25,7 @@ def test_threshold_is_the_bonferroni_chi2_quantile():
             t = threshold(extra, tried)
             assert chi2.sf(t, 1 + extra) == pytest.approx(FAMILY_ALPHA / tried, rel=1e-9)
     assert threshold(0, 30) > threshold(0, 3)          # more candidates tried: a higher bar
-    assert white_limit() == pytest.approx(-math.log(FAMILY_ALPHA / 3))
+    assert white_limit() == pytest.approx(-math.log(FAMILY_ALPHA))
 
 
 def test_heldout_gain_of_a_cause_that_is_not_there_stays_below_the_threshold_at_the_stated_rate():

@@ -84,10 +84,11 @@ def test_calibration_at_its_nominal_is_not_named():
 
 def test_a_shaft_fit_at_its_ratio_bound_or_unbounded_is_not_determined():
     # EffectSpec.determined: the shaft's inertia ratio must end inside its range with a relative
-    # 1-sigma of at most 50 % (from a 57 Hz start — the low starts, since withdrawn — a shaft beside
+    # 1-sigma that puts it rule.determined_sigmas() (2.58) from zero (from a 57 Hz start — the low starts, since withdrawn — a shaft beside
     # a ripple and an exponent change ended at the range's 0.05 and, refitted jointly, at
     # 0.065 +- 0.069: no shaft)
-    from gearcore.diagnosis.search import UNDETERMINED_REL, determined as _determined
+    from gearcore.diagnosis.rule import determined_sigmas
+    from gearcore.diagnosis.search import determined as _determined
 
     s = spec("shaft_compliance")
     low = s.parameter("inertia_ratio").low
@@ -99,7 +100,8 @@ def test_a_shaft_fit_at_its_ratio_bound_or_unbounded_is_not_determined():
     assert _determined(shaft(2.0, 0.1))
     assert not _determined(shaft(low, 0.1 * low))                         # at the bound
     assert not _determined(shaft(0.065, 0.069))                           # unbounded
-    assert not _determined(shaft(2.0, (UNDETERMINED_REL + 0.01) * 2.0))
+    assert not _determined(shaft(2.0, 1.01 * 2.0 / determined_sigmas()))
+    assert _determined(shaft(2.0, 0.99 * 2.0 / determined_sigmas()))
     assert not _determined(shaft(2.0, float("nan")))
     assert _determined(Cause(s, {"frequency_hz": 900.0, "inertia_ratio": 2.0}))   # no uncertainty yet
     # effects that name no such parameter are never refused by it

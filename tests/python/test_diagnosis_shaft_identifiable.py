@@ -41,9 +41,10 @@ def test_low_starts_cover_20_hz_to_the_lowest_mesh_frequency():
     # faster records: the cells end lower than their lowest mesh line
     assert max(sc._low_hz(_sig((1500.0, 2500.0)))) < 1500.0 * 61 / 60
     assert sc._low_hz(_sig((10.0,))) == []   # mesh line below 20 Hz: no cell
-    # the low band at the noise (300 bins: 1-sigma 35, the excess below 25 + 3 sigma): no low start
-    assert sc._low_hz(_sig((400.0, 1000.0), low_band=(120.0, 300))) == []
-    assert len(sc._low_hz(_sig((400.0, 1000.0), low_band=(140.0, 300)))) == 4
+    # the low band at the noise (300 Hann bins, correlated: 1-sigma 48; the excess within the
+    # Gamma law's 1 % tail, 119): no low start
+    assert sc._low_hz(_sig((400.0, 1000.0), low_band=(110.0, 300))) == []
+    assert len(sc._low_hz(_sig((400.0, 1000.0), low_band=(125.0, 300)))) == 4
 
 
 def test_undetermined_where_the_upper_mode_makes_no_resonance_in_the_band():

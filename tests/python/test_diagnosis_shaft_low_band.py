@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import gearcore
+from gearcore.diagnosis.rule import determined_sigmas
 
 from gearcore.diagnosis import pipeline as diagnose_module
 from gearcore.diagnosis.effects import shaft_compliance as sc
@@ -73,7 +74,7 @@ def test_damping_change_is_no_low_shaft(tmp_path, monkeypatch):
     got = _fit_low_shaft(path, [], monkeypatch)
     assert got["held_before"] - got["held_after"] > 25.0   # it does stand in for the damping ...
     c = got["cause"]
-    assert not abs(c.uncertainty["frequency_hz"]) <= sc.LOW_MODE_MAX_REL_SIGMA * c.params["frequency_hz"]
+    assert not determined_sigmas() * abs(c.uncertainty["frequency_hz"]) <= c.params["frequency_hz"]
     assert not got["shows"]                                # ... but not as a shaft
     assert got["sims"] < 120
 

@@ -358,11 +358,13 @@ def reweight(blocks: Sequence[Block], recs: Sequence[Record]) -> list[Block]:
 
 @dataclass
 class Fitness:
-    """chi2 (sum of squared whitened values), its degrees of freedom, and the band-limited RMS."""
+    """chi2 (sum of squared whitened values), its degrees of freedom, and the band-limited RMS;
+    ``whitened`` holds the whitened complex bins, the blocks' in order (what the rule weighs)."""
 
     chi2: float
     dof: int
     rms: float
+    whitened: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @property
     def level(self) -> float:
@@ -371,19 +373,23 @@ class Fitness:
 
 
 def fitness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block]) -> Fitness:
-    chi2, dof, power = 0.0, 0, []
+    chi2, dof, power, bins = 0.0, 0, [], []
     for b in blocks:
         r = residuals.get(b.rec)
         if r is None:
             return Fitness(math.inf, 1, math.inf)
         z = b.whitened(r)
+        bins.append(z)
         chi2 += 2.0 * float(np.sum(np.abs(z) ** 2))
         dof += 2 * z.size
         power.append(b.band_power(r))
-    return Fitness(chi2, dof, math.sqrt(float(np.mean(power))) if power else math.nan)
+    return Fitness(chi2, dof, math.sqrt(float(np.mean(power))) if power else math.nan,
+                   np.concatenate(bins) if bins else np.zeros(0, complex))
 
 
-WHITE_GROUP = 16          # broad structure: sums of this many neighbouring bins
+#: bins in a group: whiteness's test of broad structure sums this many neighbouring bins, and a
+#: statistically compared record's spectrum is read in bands of as many
+WHITE_GROUP = 16
 
 
 _HERMITE = np.polynomial.hermite.hermgauss(12)
@@ -409,7 +415,7 @@ def _log_tail(x: np.ndarray, ln_var: np.ndarray, dof: int) -> np.ndarray:
 def whiteness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block], recs: Sequence[Record] | None = None,
               teeth: tuple[int, int] | None = None) -> float:
     """How far the whitened residual is from white noise at the measured floor: -ln of the
-    Bonferroni p-value of the most significant of three tests, each tail allowing for the floor's
+    Bonferroni p-value (over the tests and their bins) of the most significant of three tests, each tail allowing for the floor's
     own estimation error: a bin off every shaft order (a line), a group of 16 neighbouring bins
     (broad structure), and, with ``recs`` and ``teeth``, a shaft order tested jointly over every
     record (the bins within half a bin of one pinion or gear order, summed over the blocks: a
@@ -454,7 +460,8 @@ def whiteness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block], 
     line = line - math.log(n_bins) if n_bins else -math.inf
     broad = broad - math.log(n_groups) if n_groups else -math.inf
     joint = joint - math.log(len(orders)) if orders else -math.inf
-    return max(line, broad, joint)
+    tests = [x for x in (line, broad, joint) if x > -math.inf]
+    return max(tests) - math.log(len(tests))   # Bonferroni over the tests run
 
 
 def strongest_line(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block], recs: Sequence[Record],
@@ -804,7 +811,7 @@ def align_zero(recs: Sequence[Record], model: Model, ev: "Evaluator", warn: Call
 # records whose response is not periodic: compared by their spectra, not sample by sample
 # ------------------------------------------------------------------------------------------------
 
-#: a stretch of STAT_BAND_BINS bins of a record's revolution-to-revolution difference is above the
+#: a stretch of WHITE_GROUP bins of a record's revolution-to-revolution difference is above the
 #: noise when its lower quartile of whitened power is above this: at the floor a bin exceeds 5 with
 #: p = e^-5, a quartile (12 of 16 bins, ~6 independent under the window) with p ~ 1e-12; a line of
 #: something deterministic but not revolution-periodic (a ripple in Hz or at a fractional order, its
@@ -814,7 +821,6 @@ NONPERIODIC_LEVEL = 5.0
 #: a record is not revolution-periodic when this share of its band's stretches (at least two of
 #: them) are above NONPERIODIC_LEVEL
 NONPERIODIC_SHARE = 0.1
-STAT_BAND_BINS = 16        #: bins per band of the statistical comparison (as whiteness's groups)
 
 
 def _revolution_difference(rec: Record, revolutions: int = 1) -> tuple[np.ndarray, np.ndarray] | None:
@@ -840,7 +846,7 @@ def _revolution_difference(rec: Record, revolutions: int = 1) -> tuple[np.ndarra
 
 def nonperiodicity(rec: Record, revolutions: int = 1) -> float | None:
     """How much of a measured record fails to repeat from one revolution to the next: the share
-    of its band (in stretches of STAT_BAND_BINS bins of its revolution difference) whose lower
+    of its band (in stretches of WHITE_GROUP bins of its revolution difference) whose lower
     quartile of power is above NONPERIODIC_LEVEL times what the noise floor gives. 0 for a
     periodic record whatever its synchronous content, and for a deterministic line that is not
     synchronous (and 0 when only one stretch is above); a chaotic response fills much of the band.
@@ -849,10 +855,10 @@ def nonperiodicity(rec: Record, revolutions: int = 1) -> float | None:
     if d is None:
         return None
     q = d[1]
-    m = q.size // STAT_BAND_BINS
+    m = q.size // WHITE_GROUP
     if m < 2:
         return None
-    quartile = np.percentile(q[: m * STAT_BAND_BINS].reshape(m, STAT_BAND_BINS), 25, axis=1)
+    quartile = np.percentile(q[: m * WHITE_GROUP].reshape(m, WHITE_GROUP), 25, axis=1)
     above = int(np.sum(quartile > NONPERIODIC_LEVEL))
     return above / m if above >= 2 else 0.0   # one stretch alone is no broadband difference
 
@@ -860,7 +866,7 @@ def nonperiodicity(rec: Record, revolutions: int = 1) -> float | None:
 @dataclass
 class SpectralCheck:
     """A record compared by its spectrum: the measured and the simulated (plus noise) power in bands
-    of STAT_BAND_BINS bins, ``chi2`` = sum over bands of (ln P_measured - ln(P_simulated + noise))^2
+    of WHITE_GROUP bins, ``chi2`` = sum over bands of (ln P_measured - ln(P_simulated + noise))^2
     / var, var the log-power variance of a band of that many tapered bins on both sides;
     ``minus_ln_p`` is -ln of its chi2 tail (bands dof); ``power_ratio`` the in-band power measured
     over simulated plus noise."""
@@ -875,7 +881,7 @@ class SpectralCheck:
 
 
 def spectral_check(rec: Record, measured: np.ndarray, simulated: np.ndarray,
-                   band_bins: int = STAT_BAND_BINS) -> SpectralCheck | None:
+                   band_bins: int = WHITE_GROUP) -> SpectralCheck | None:
     """The statistical comparison of a record whose response is not periodic (a chaotic response
     depends on the transient's details: no simulation matches it sample by sample, but one on the
     same attractor has the same spectrum). Both spectra over the whole record (Tukey-tapered),

@@ -170,7 +170,7 @@ class EffectSpec:
     #: how many of its best screened starts are fitted (the fit of the least training chi2 is kept):
     #: where the screening's best start and the truth lie in different basins of a nonlinear fit
     fit_starts: int = 1
-    #: parameters a fit must determine (relative 1-sigma at most search.UNDETERMINED_REL) for the
+    #: parameters a fit must determine (rule.determined_sigmas() of their 1-sigma from zero) for the
     #: cause to be named: a fit that cannot bound them explains something else (a stand-in)
     determined: tuple[str, ...] = ()
     #: (nominal model, fitted params, band limit Hz, loads N m) -> {parameter: why} of the fitted

@@ -6,8 +6,8 @@ lands on one of them; the rig lands on the one its history led to. A record far 
 other record of the set, under the causes found, is simulated again from the state each other record
 of the same load ends in (as the rig reaches that point coming from that speed). Where one of those
 starts reproduces the record, that start is kept for every later simulation of the record, and the
-diagnosis says so. This is a discrete choice read from the data, not a fitted parameter: no start
-is kept unless it divides the record's residual level by ``ADOPT_FACTOR``.
+diagnosis says so. This is a discrete choice read from the data, not a fitted parameter: a start
+is kept when the rule (rule.passes, Bonferroni over the starts tried) prefers it on that record.
 """
 from __future__ import annotations
 
@@ -16,18 +16,16 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
-from .compare import Block, fitness
+from .compare import Block, fitness, whiteness
 from .fit import levenberg_marquardt, uncertainty_of
+from .rule import is_white, passes, threshold
 
 if TYPE_CHECKING:
     from .fit import Cause, Problem
 
-#: a record is examined when the model misses at least this fraction of its band-limited RMS ...
+#: a record is examined when the model misses at least this fraction of its band-limited RMS (a
+#: response of another branch, not a detail of this one) and what it leaves is not noise
 MISS_FRACTION = 0.3
-#: ... and its residual is at least this many times the noise
-MIN_LEVEL = 10.0
-#: a start from another record's state is kept when it divides the record's level by at least this
-ADOPT_FACTOR = 3.0
 
 
 def _blocks_by_record(problem: "Problem") -> dict[int, list[Block]]:
@@ -76,11 +74,12 @@ def choose_responses(problem: "Problem", causes: Sequence["Cause"], warn: Any,
     "run-down"; ``level``: the record's residual over the noise with the start kept)."""
     ev = problem.ev
     blocks_of = _blocks_by_record(problem)
-    levels = record_levels(problem, problem.residuals(causes, problem.all_idx), blocks_of)
+    res = problem.residuals(causes, problem.all_idx)
+    levels = record_levels(problem, res, blocks_of)
     out: list[dict[str, Any]] = []
     for i in sorted(levels, key=lambda k: -levels[k][0]):
         level, missed = levels[i]
-        if not (level > MIN_LEVEL and missed > MISS_FRACTION):
+        if not missed > MISS_FRACTION or is_white(whiteness({i: res.get(i)}, blocks_of[i])):
             continue
         r = problem.recs[i]
         current = ev.start_from.get(i)
@@ -88,15 +87,16 @@ def choose_responses(problem: "Problem", causes: Sequence["Cause"], warn: Any,
         if current is not None:   # started elsewhere by an earlier choice: rest is a start to try again
             sources = [None] + sources
         blocks = blocks_of[i]
-        best: tuple[float, int | None] = (level, current)
+        now = fitness({i: res.get(i)}, blocks)
+        best = (now, current)
         last = current   # the start whose response the evaluator holds
         for j in sources:
             ev.set_start(i, j)
-            lv = fitness(problem.residuals(causes, [i]), blocks).level
+            f = fitness(problem.residuals(causes, [i]), blocks)
             last = j
-            if lv < best[0]:
-                best = (lv, j)
-        kept = best[1] if best[0] * ADOPT_FACTOR <= level else current
+            if f.chi2 < best[0].chi2:
+                best = (f, j)
+        kept = best[1] if passes(now, best[0], threshold(0, len(sources))) else current
         if kept != last:   # a later trial dropped the kept start's response: simulated again
             ev.set_start(i, kept)
             problem.residuals(causes, [i])
@@ -104,7 +104,7 @@ def choose_responses(problem: "Problem", causes: Sequence["Cause"], warn: Any,
                  "started_from": None if kept is None else problem.recs[kept].file,
                  "started_from_rpm": None if kept is None else problem.recs[kept].rpm,
                  "history": "rest" if kept is None else ("run-up" if problem.recs[kept].rpm < r.rpm else "run-down"),
-                 "changed": kept != current, "level": best[0] if kept != current else level}
+                 "changed": kept != current, "level": best[0].level if kept != current else level}
         out.append(entry)
         if kept != current and kept is not None:
             warn(f"{r.file}: the model has more than one periodic response at {r.rpm:.6g} rpm / {r.torque:.6g} N m; "

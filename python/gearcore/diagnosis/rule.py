@@ -1,7 +1,8 @@
 """The one decision rule (docs/decision-rule.md): every verdict of the diagnosis — a cause named,
 kept after the joint refit, swapped for a lookalike, two called indistinguishable, the explanation
-called complete — is a comparison of a held-out chi2 change, or of a whiteness statistic, with a
-threshold that follows from the noise model and the familywise error rate alone.
+called complete — is a comparison of a held-out chi2 change (over the residual's dispersion where
+the explanations differ), or of a whiteness statistic, with a threshold that follows from the noise
+model and the familywise error rate alone.
 
 The functions here take numbers and return numbers or verdicts: no search, no simulation.
 """
@@ -10,7 +11,9 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
+import numpy as np
 from scipy.stats import chi2 as chi2_law
+from scipy.stats import norm
 
 from .compare import Fitness
 
@@ -18,8 +21,6 @@ from .compare import Fitness
 #: drawn from the measured noise model, that a diagnosis names any cause (Bonferroni over the
 #: candidates fitted) or calls an explanation not complete (Bonferroni over the three whiteness tests)
 FAMILY_ALPHA = 0.01
-#: the number of whiteness tests that `complete` combines (a bin, a group, a shaft order)
-WHITENESS_TESTS = 3
 
 
 def threshold(extra_dof: int, tried: int) -> float:
@@ -37,9 +38,14 @@ def threshold(extra_dof: int, tried: int) -> float:
 
 def white_limit() -> float:
     """-ln p (dimensionless) below which what remains is noise: the whiteness statistic is the
-    Bonferroni -ln p of the most significant of its tests (compare.whiteness), each at
-    FAMILY_ALPHA / WHITENESS_TESTS."""
-    return -math.log(FAMILY_ALPHA / WHITENESS_TESTS)
+    Bonferroni -ln p over its tests (compare.whiteness), tested at FAMILY_ALPHA."""
+    return -math.log(FAMILY_ALPHA)
+
+
+def determined_sigmas() -> float:
+    """How many of its 1-sigma (dimensionless) a fitted parameter must lie from zero to be
+    determined: the two-sided normal quantile at FAMILY_ALPHA (2.58)."""
+    return float(norm.isf(FAMILY_ALPHA / 2.0))
 
 
 def is_white(whiteness: float) -> bool:
@@ -53,19 +59,40 @@ def gain_of(after: Fitness, before: Fitness) -> float:
     return 1.0 - after.rms / before.rms if before.rms > 0 else 0.0
 
 
-def passes(chi2_before: float, chi2_after: float, limit: float) -> bool:
-    """The rule: the held-out chi2 (dimensionless) falls by more than ``limit`` (threshold())."""
-    return chi2_before - chi2_after > limit
+def dispersion(worse: Fitness, better: Fitness) -> float:
+    """The residual's dispersion (dimensionless, at least 1) where two explanations differ: the
+    mean whitened power that ``better`` leaves in the bins, weighted by the power of the difference
+    between the two (|z_worse - z_better|^2). 1 where what ``better`` leaves there is noise; above,
+    where it leaves structure that neither explains (a misspecified residual, in which a chi2 change
+    measured against the noise alone overstates what the difference shows)."""
+    a, b = worse.whitened, better.whitened
+    if a is None or b is None or a.shape != b.shape or not (math.isfinite(worse.chi2) and math.isfinite(better.chi2)):
+        return 1.0
+    d = np.abs(a - b) ** 2
+    total = float(np.sum(d))
+    return max(1.0, float(np.sum(d * np.abs(b) ** 2)) / total) if total > 0.0 else 1.0
 
 
-def ties(chi2_named: float, chi2_other: float, limit: float) -> bool:
-    """Two explanations the data cannot tell apart: held-out chi2 values within ``limit``."""
-    return chi2_other - chi2_named <= limit
+def statistic(worse: Fitness, better: Fitness) -> float:
+    """The rule's statistic (dimensionless): the held-out chi2 that ``better`` removes from
+    ``worse``, over the dispersion of what ``better`` leaves where they differ (quasi-likelihood:
+    on a residual that is noise, the chi2 change itself)."""
+    return (worse.chi2 - better.chi2) / dispersion(worse, better)
+
+
+def passes(before: Fitness, after: Fitness, limit: float) -> bool:
+    """The rule: ``after``'s explanation beats ``before``'s by more than ``limit`` (threshold())."""
+    return statistic(before, after) > limit
+
+
+def ties(named: Fitness, other: Fitness, limit: float) -> bool:
+    """Two explanations the data cannot tell apart: ``named`` does not beat ``other`` by the rule."""
+    return not passes(other, named, limit)
 
 
 def weakest(costs: Sequence[float], limits: Sequence[float]) -> int | None:
-    """Backward elimination: of causes whose removal raises the held-out chi2 by ``costs``
-    (dimensionless, the others at their joint values), the index of the one that carries least
+    """Backward elimination: of causes whose removal costs ``costs`` (statistic(), dimensionless;
+    the others at their joint values), the index of the one that carries least
     over its own ``limits`` when that is not above its limit (it is dropped), else None."""
     margins = [c - t for c, t in zip(costs, limits)]
     if not margins:

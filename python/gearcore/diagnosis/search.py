@@ -24,7 +24,7 @@ from .noise import estimate_noise, rewhiten
 from .propose import Proposal, Screen, calibration_nominal, is_calibration, propose, signature, slot
 from .registry import EffectSpec, spec
 from .result import StepRecord, params_text
-from .rule import gain_of, is_white, passes, threshold, ties, weakest
+from .rule import determined_sigmas, gain_of, is_white, passes, statistic, threshold, ties, weakest
 from .signature import Signature
 
 #: at most this many causes (the catalogue's combinations beyond three are not identifiable in 18 points)
@@ -38,18 +38,9 @@ COARSE_MIN_RECORDS = 8
 #: the causes' response sets the speed and drift nuisance (and the speeds) where they leave at most
 #: this RMS over the noise: beyond, a cause still missing would shape those columns
 NUISANCE_LEVEL = 2.0
-#: once a step's best fit leaves a training chi2 below RACE_AT_NOISE x its degrees of freedom (what
-#: remains is about the noise), a later candidate's fit stops when it cannot come below RACE_BEHIND
-#: x that chi2 (budget: it could not win the step)
-RACE_AT_NOISE = 1.5
-RACE_BEHIND = 2.0
 #: the resolution calibrations are reported at: one fitted closer than 1 % to its nominal is "not
 #: moved" (the rig cases and the own suite judge a calibration to a tenth of its change)
 NOMINAL_RESOLUTION = 0.01
-#: a parameter an effect must determine (EffectSpec.determined) with a larger relative 1-sigma
-#: leaves the fit unable to say what makes it this effect: it is not that effect (the estimate is
-#: not 2 sigma from zero)
-UNDETERMINED_REL = 0.5
 #: a low-band refit needs this many orders of the effect's shaft below its band (a window 3 mesh
 #: periods wide: 0.3 cycles across it, 6.1 of 61)
 LOW_BAND_ORDERS = 6
@@ -198,8 +189,9 @@ def forward_step(S: Search, causes: list[Cause]) -> Cause | None:
             continue
         c.heldout_gain, c.fit_gain = gain_of(held, held_before), gain_of(train, train_before)
         fits.append((held, train, c))
-        if train.chi2 <= RACE_AT_NOISE * train.dof:
-            race = min(race, RACE_BEHIND * train.chi2)
+        # a later candidate's fit stops where it cannot come within the rule's threshold of the best
+        # training chi2 so far: it could neither win the step nor tie with its best (budget)
+        race = min(race, train.chi2 + limit0)
     L.steps.append(StepRecord(len(causes), [(c.name, dict(c.params), c.heldout_gain, c.fit_gain, h.chi2 + t.chi2)
                                             for h, t, c in fits]))
     if not fits:
@@ -207,14 +199,14 @@ def forward_step(S: Search, causes: list[Cause]) -> Cause | None:
     fits.sort(key=lambda f: f[0].chi2)
     L.tried += len(fits)
     for n, (held, _, best) in enumerate(fits):
-        if not passes(held_before.chi2, held.chi2, S.limit(best)):
-            return None   # the best left fails the rule: so do the others (larger chi2)
+        if not passes(held_before, held, S.limit(best)):
+            return None   # the best explanation left fails the rule: the step names nothing
         if off_nominal(S, sig, best):
             break
     else:
         return None
     for h, _, other in fits[n + 1:]:
-        if other.name != best.name and ties(held.chi2, h.chi2, S.limit(other)):
+        if other.name != best.name and ties(held, h, S.limit(other)):
             call_indistinguishable(S, best, other)
     return best
 
@@ -294,14 +286,16 @@ def passes_gates(problem: Problem, others: Sequence[Cause], c: Cause) -> bool:
 
 def determined(c: Cause) -> bool:
     """Whether every parameter of ``c.spec.determined`` is inside its range (not within 1 % of a
-    bound) and has a relative 1-sigma of at most UNDETERMINED_REL."""
+    bound) and lies rule.determined_sigmas() of its 1-sigma from zero (a parameter that makes the
+    effect what it is, which the fit cannot tell from zero, leaves it not that effect)."""
+    sigmas = determined_sigmas()
     for name in c.spec.determined:
         if name not in c.params:
             continue
         v, par = float(c.params[name]), c.spec.parameter(name)
         if not (par.low * 1.01 < v < par.high / 1.01 if par.low > 0 else par.low < v < par.high):
             return False
-        if name in c.uncertainty and not abs(float(c.uncertainty[name])) <= UNDETERMINED_REL * abs(v):
+        if name in c.uncertainty and not sigmas * abs(float(c.uncertainty[name])) <= abs(v):
             return False
     return True
 
@@ -349,7 +343,7 @@ def backward(S: Search, causes: list[Cause], newest: Cause) -> tuple[list[Cause]
     p = S.problem
     while causes:
         full = p.score(causes, heldout=True)
-        costs = [p.score(causes[:k] + causes[k + 1:], heldout=True).chi2 - full.chi2 for k in range(len(causes))]
+        costs = [statistic(p.score(causes[:k] + causes[k + 1:], heldout=True), full) for k in range(len(causes))]
         k = weakest(costs, [S.limit(c) for c in causes])
         if k is None:
             return causes, False
@@ -357,7 +351,7 @@ def backward(S: Search, causes: list[Cause], newest: Cause) -> tuple[list[Cause]
         others = [x.name for x in causes if x is not c]
         S.warn(f"{c.name} ({params_text(c.params)}) dropped: refitted jointly"
                f"{' with ' + ', '.join(others) if others else ''}, it removes only {costs[k]:.3g} of the held-out "
-               f"chi2, not more than the rule's {S.limit(c):.3g}")
+               f"chi2 (over the residual's dispersion where it acts), not more than the rule's {S.limit(c):.3g}")
         causes = causes[:k] + causes[k + 1:]
         if c is newest:
             return causes, True
@@ -407,7 +401,7 @@ def swap_lookalikes(S: Search, causes: list[Cause]) -> list[Cause]:
         alt[k].heldout_gain, alt[k].fit_gain = fit[2], fit[3]
         alt = refit_jointly(S, alt)
         h = p.score(alt, heldout=True)
-        if not passes_gates(p, alt[:k] + alt[k + 1:], alt[k]) or not passes(held.chi2, h.chi2, S.limit(alt[k])):
+        if not passes_gates(p, alt[:k] + alt[k + 1:], alt[k]) or not passes(held, h, S.limit(alt[k])):
             continue
         S.warn(f"{other} ({params_text(alt[k].params)}) replaces {named}, indistinguishable from it at its step: "
                f"with every cause found, it takes the held-out chi2 from {held.chi2:.6g} to {h.chi2:.6g}")

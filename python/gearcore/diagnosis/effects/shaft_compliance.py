@@ -9,15 +9,18 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ...analysis import linear_modes_hz
+from scipy.stats import gamma as gamma_law
+
+from ..compare import Fitness
 from ..registry import FREQUENCY, EffectSpec, FitSpace, Parameter, Tolerance
+from ..rule import FAMILY_ALPHA, determined_sigmas, passes, threshold
 
 _K = "effects.shaft_compliance."
 LINE_STARTS = 4           # starts read from amplified lines (the grid follows)
 START_DAMPING = 0.1       # theirs: broad, the fit narrows it (a line is a few % off the mode it marks)
 GRID_FREQUENCIES = 3      # the grid's open frequencies nearest the residual's energy peak, at 2 ratios
 GRID_DAMPING = 0.02       # the grid's: the model's default (docs/model.md §11.4)
-LOW_LOWEST_HZ = 20.0      # the issue's lowest shaft mode
-LOW_STEP = 2.0            # low starts a factor 2 apart (20 Hz ... the lowest mesh frequency), ...
+LOW_STEP = 2.0            # low starts a factor 2 apart (the range's lowest ... the lowest mesh frequency), ...
 LOW_RATIO = 2.0           # ... at one inertia ratio (the geometric middle of a rig's 0.3 ... 10) ...
 LOW_DAMPING = 0.05        # ... and a middling damping (the fit frees both)
 #: a fitted damping ratio from which the upper coupled mode makes no resonance the band can show
@@ -27,19 +30,12 @@ UNRESOLVED_DAMPING = 0.25
 #: the low band of a record: below this fraction of its mesh frequency (clear of the mesh line's
 #: window lobe and of the sidebands about it)
 LOW_BAND_MESH_FRACTION = 0.8
-#: a shaft mode below every mesh line is named only if it removes this much chi2 in the low band
-#: (the acceptance's number; scaled by the band's chi2 per degree of freedom when above 1)
-LOW_BAND_MIN_CHI2 = 25.0
 #: nor if its inertia ratio is below this: a drive motor is not much lighter than its pinion (a rig's
 #: 0.3 ... 10); an inertia a fifth of the pinion's or less on a soft shaft below the mesh lines is a
 #: tuned absorber, whose narrow resonance takes up whatever another cause leaves near it (the
 #: withdrawn low starts named 95 Hz / 0.05 beside an exponent and a ripple, 297 Hz / 0.14 for a
 #: half-backlash change, both with their frequency bounded and the hard case's low band explained)
 LOW_MODE_MIN_RATIO = 0.2
-#: nor if its open frequency's 1-sigma is above this fraction of it (EffectSpec.determined holds
-#: the ratio to the same; a mode below the mesh lines has a frequency only the low band can set)
-LOW_MODE_MAX_REL_SIGMA = 0.5
-LOW_BAND_NOISE_SIGMAS = 3.0   # the low starts are screened only when the low band holds this much beyond the noise
 
 
 def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
@@ -83,21 +79,32 @@ def _low_hz(sig: Any) -> list[float]:
     its energy is not where the residual's peaks (another cause's are): it shows only through what
     the motor's coupling does at the mesh resonance (its damper and inertia, damping-like) and at
     the low shaft orders, so it is sought on a grid, screened once (the start's effect is kept for
-    the later steps). None while the residual's low band is at the noise (Signature.low_band_excess
-    below LOW_BAND_MIN_CHI2 beyond LOW_BAND_NOISE_SIGMAS of the noise's): a mode found then could
-    not be named (shows_low_mode); a CI set's third step had 71 over 287 bins, 1-sigma 34)."""
+    the later steps). None while the residual's low band is noise at the rule's level
+    (Signature.low_band_excess, its sum of Hann-windowed bins Gamma-distributed with the window's
+    bin correlation): a mode found then could not be named (shows_low_mode)."""
     excess, bins = sig.low_band_excess(LOW_BAND_MESH_FRACTION)
-    if excess < LOW_BAND_MIN_CHI2 + LOW_BAND_NOISE_SIGMAS * 2.0 * math.sqrt(bins):
+    if bins == 0 or not _low_band_above_noise(excess, bins):
         return []   # the low band at the noise: such a mode could not show itself (shows_low_mode)
     z1 = int(sig.model["gear.teeth"][0])
     return _low_hz_for(min(r.rpm / 60.0 * z1 for r in sig.recs), sig.band_limit_hz)
 
 
+def _low_band_above_noise(excess: float, bins: int) -> bool:
+    """Whether a low band's chi2 excess over the noise (Signature.low_band_excess, over ``bins``
+    Hann periodogram bins, 2 a bin from noise) is beyond what noise gives at FAMILY_ALPHA: the sum
+    of correlated bins is Gamma with the variance the window's bin correlation gives."""
+    w2 = np.hanning(64) ** 2
+    rho = np.abs(np.fft.fft(w2)) / np.sum(w2)          # neighbouring bins' correlation under Hann
+    factor = float(np.sum(rho ** 2))                    # the sum's variance over independent bins'
+    return excess + 2.0 * bins > gamma_law.isf(FAMILY_ALPHA, bins / factor, scale=2.0 * factor)
+
+
 def _low_hz_for(lowest_mesh_hz: float, band_limit_hz: float) -> list[float]:
-    """_low_hz's open frequencies (Hz) for a lowest mesh frequency and a band limit (Hz)."""
-    top = min(lowest_mesh_hz, band_limit_hz)
-    cells = int(math.floor(math.log(top / LOW_LOWEST_HZ) / math.log(LOW_STEP))) if top > LOW_LOWEST_HZ else 0
-    return [float(LOW_LOWEST_HZ * LOW_STEP ** (k + 0.5)) for k in range(cells)]
+    """_low_hz's open frequencies (Hz) for a lowest mesh frequency and a band limit (Hz), from
+    the lowest of the shaft's frequency range."""
+    top, lowest = min(lowest_mesh_hz, band_limit_hz), _PARAMS[0].low
+    cells = int(math.floor(math.log(top / lowest) / math.log(LOW_STEP))) if top > lowest else 0
+    return [float(lowest * LOW_STEP ** (k + 0.5)) for k in range(cells)]
 
 
 def is_low_mode(model: Any, p: Mapping[str, Any], lowest_mesh_hz: float) -> bool:
@@ -106,29 +113,29 @@ def is_low_mode(model: Any, p: Mapping[str, Any], lowest_mesh_hz: float) -> bool
     return _lower_mode_hz(model, float(p["frequency_hz"]), float(p["inertia_ratio"])) < lowest_mesh_hz
 
 
-def low_band_chi2(problem: Any, res: Mapping[int, Any], blocks: Sequence[Any]) -> tuple[float, int]:
-    """(chi2, bins) of the residuals ``res`` (per record, rad) on the bins of ``blocks`` below
-    LOW_BAND_MESH_FRACTION of each record's mesh frequency (the low band); chi2 NaN if a record failed."""
+def low_band_fitness(problem: Any, res: Mapping[int, Any], blocks: Sequence[Any]) -> Fitness | None:
+    """The residuals' fitness (rule.Fitness: chi2, degrees of freedom, whitened bins) on the low
+    band of ``blocks`` (below LOW_BAND_MESH_FRACTION of each record's mesh frequency); None if a
+    record failed."""
     z1 = int(problem.model["gear.teeth"][0])
-    total, bins = 0.0, 0
+    parts = []
     for b in blocks:
         r = res.get(b.rec)
         if r is None:
-            return math.nan, 0
+            return None
         keep = b.freqs < LOW_BAND_MESH_FRACTION * problem.recs[b.rec].rpm / 60.0 * z1
-        if keep.any():   # whitened as the chi2 is (the speed error and drift projected out), in its units
-            total += 2.0 * float(np.sum(np.abs(b.whitened(r)[keep]) ** 2))
-            bins += int(keep.sum())
-    return total, bins
+        parts.append(b.whitened(r)[keep])   # whitened as the chi2 is (the speed error and drift projected out)
+    z = np.concatenate(parts) if parts else np.zeros(0, complex)
+    return Fitness(2.0 * float(np.sum(np.abs(z) ** 2)), 2 * z.size, math.nan, z)
 
 
-def low_band_gain(problem: Any, causes: Sequence[Any], c: Any, heldout: bool = False) -> tuple[float, float, int]:
-    """(chi2 of the low band without ``c``, with it, its bins) beside ``causes``, on the training
+def low_band_gain(problem: Any, causes: Sequence[Any], c: Any,
+                  heldout: bool = False) -> tuple[Fitness | None, Fitness | None]:
+    """The low band's fitness without ``c`` and with it, beside ``causes``, on the training
     blocks (or the held-out ones); the responses are those the fit and its scoring simulated."""
     idx, blocks = (problem.held_idx, problem.held_blocks) if heldout else (problem.train_idx, problem.train_blocks)
-    before, bins = low_band_chi2(problem, problem.residuals(causes, idx), blocks)
-    after, _ = low_band_chi2(problem, problem.residuals(list(causes) + [c], idx), blocks)
-    return before, after, bins
+    return (low_band_fitness(problem, problem.residuals(causes, idx), blocks),
+            low_band_fitness(problem, problem.residuals(list(causes) + [c], idx), blocks))
 
 
 def _lowest_mesh_hz(problem: Any) -> float:
@@ -145,13 +152,12 @@ def shows_low_mode(problem: Any, causes: Sequence[Any], c: Any) -> bool:
     """Whether a fitted shaft ``c`` (a fit.Cause, beside ``causes``) shows itself where only a shaft
     can: always for a mode that mesh lines pass through; for a mode below every mesh line (its lower
     coupled mode below the records' lowest mesh frequency) only if its inertia ratio is a drive
-    motor's (LOW_MODE_MIN_RATIO or more), its open frequency is bounded
-    (1-sigma at most LOW_MODE_MAX_REL_SIGMA of it) and it explains part of the low band
-    (below LOW_BAND_MESH_FRACTION of each record's mesh frequency, on the training blocks it was
-    fitted on; the held-out acceptance judges the whole cause): LOW_BAND_MIN_CHI2 of its chi2, times
-    the low band's chi2 per degree of freedom where that is above 1 (a band that another cause's
-    leftover form fills, not noise, has its chi2 changed by anything: the gain must stand out of
-    that scale). At the mesh lines such a mode acts only through the motor's coupling -- a damper
+    motor's (LOW_MODE_MIN_RATIO or more), its open frequency is determined (rule.determined_sigmas
+    of its 1-sigma from zero) and the rule passes it on the low band alone (below
+    LOW_BAND_MESH_FRACTION of each record's mesh frequency, on the training blocks it was fitted on,
+    at one test's threshold; the held-out acceptance judges the whole cause): the statistic divides
+    by the dispersion there, so that a band another cause's leftover form fills, not noise, whose
+    chi2 anything changes, does not pass it. At the mesh lines such a mode acts only through the motor's coupling -- a damper
     and a soft spring on the pinion -- which a mesh damping change, or the form another cause
     leaves there, makes as well; its open frequency and inertia ratio show only where the shaft
     orders and the other lines pass near it, below the mesh lines. (A CI set with an exponent change
@@ -164,13 +170,12 @@ def shows_low_mode(problem: Any, causes: Sequence[Any], c: Any) -> bool:
     if float(c.params["inertia_ratio"]) < LOW_MODE_MIN_RATIO:
         return False   # a small inertia tuned below the mesh lines: an absorber, not a drive motor on a shaft
     sigma = (getattr(c, "uncertainty", None) or {}).get("frequency_hz")
-    if sigma is not None and not abs(float(sigma)) <= LOW_MODE_MAX_REL_SIGMA * float(c.params["frequency_hz"]):
+    if sigma is not None and not determined_sigmas() * abs(float(sigma)) <= float(c.params["frequency_hz"]):
         return False   # its frequency not bounded: the fit explains a change the mode's place does not set
-    before, after, bins = low_band_gain(problem, causes, c)
-    if not (math.isfinite(before) and math.isfinite(after)) or bins == 0:
+    before, after = low_band_gain(problem, causes, c)
+    if before is None or after is None or before.dof == 0:
         return False
-    scale = max(1.0, before / (2.0 * bins))   # chi2 per degree of freedom (2 a bin)
-    return before - after >= LOW_BAND_MIN_CHI2 * scale
+    return passes(before, after, threshold(0, 1))
 
 
 def _unique(starts: list[tuple[float, float]]) -> list[tuple[float, float]]:

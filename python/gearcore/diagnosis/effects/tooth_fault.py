@@ -8,7 +8,6 @@ from ..registry import AMPLITUDE, EXACT, EffectSpec, Parameter, Tolerance
 from ._common import shaft_parameter
 
 _K = "effects.tooth_fault."
-OFFSET_RANGE = 1.5   # mesh periods the fitted window's start may move from its start's tooth
 LOW_BAND_FRACTION = 0.25   # the depth is refitted on the lines below this fraction of the mesh frequency ...
 LOW_BAND_CYCLES = 0.3      # ... and below this many cycles across the fitted window
 
@@ -84,8 +83,8 @@ SPEC = EffectSpec(
         Parameter("depth", "", 0.0, 0.9, "fraction of the mesh stiffness lost at the window's peak", tolerance=AMPLITUDE),
         Parameter("width", "mesh periods", 0.3, 3.0, "width of the stiffness window", tolerance=Tolerance("rel", 0.15),
                   optional=True, step=0.02, relative_step=False),
-        # fitted over +-OFFSET_RANGE so that a start one tooth off walks to the window (reported in [-0.5, 0.5))
-        Parameter("offset", "mesh periods", -OFFSET_RANGE, OFFSET_RANGE, "position of the window after the tooth's entry",
+        # its range: a start one tooth off walks to the window (reported in [-0.5, 0.5))
+        Parameter("offset", "mesh periods", -1.5, 1.5, "position of the window after the tooth's entry",
                   tolerance=Tolerance("abs", 0.1), optional=True, step=0.02, relative_step=False),
         shaft_parameter("whose tooth is faulty"),
     ),
