@@ -34,7 +34,8 @@ SPEED_OWN_WINDOW = 0.008  # a first estimate this close to the manifest's leaves
 OVERSAMPLE = 4            # simulations sampled at 4 fs: what the record folds from up to 2 fs is then a nuisance (compare.folded)
 TAPER = 0.2               # Tukey taper of each block before its spectrum
 #: the simulation's own error (its tolerance, the folded content left out) is kept below this share of
-#: the noise RMS: a tenth, so that it adds at most 1 % to the noise power
+#: the noise in one bin (a line's error shows there): a tenth, so that it adds at most 1 % to the
+#: noise power
 SIMULATION_SHARE = 0.1
 
 

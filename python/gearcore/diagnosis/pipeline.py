@@ -51,9 +51,12 @@ def compare(ms: MeasurementSet, model: Model, workers: int | None, warn: Callabl
             progress("comparing with the nominal model", 0, 0)
         estimate_noise(problem, warn)
         scale = float(model["mesh.half_backlash_m"]) / float(model.geometry["base_radius_m"][0])
-        floor = min(math.sqrt(float(np.min(r.noise.level))) for r in recs)
-        # simulation error a share of the noise: DTE error ~ 0.6 (B/Rb1) rtol off resonance
-        ev.rtol = float(np.clip(SIMULATION_SHARE * floor / (0.6 * scale), 1e-8, 1e-6))
+        # simulation error a share of the noise in one bin, where a line's error shows: a line of
+        # amplitude e over n samples has |rfft| = e n / 2 against the noise's sigma sqrt(n), so the
+        # line-level noise is 2 sigma / sqrt(n) (the longest record's, the finest); a line's DTE error
+        # is ~ 0.6 (B/Rb1) rtol off resonance
+        line_floor = min(2.0 * math.sqrt(float(np.min(r.noise.level)) / r.y.size) for r in recs)
+        ev.rtol = float(np.clip(SIMULATION_SHARE * line_floor / (0.6 * scale), 1e-8, 1e-6))
         nominal = problem.residuals([], problem.all_idx)
         bad = [recs[i].file for i in problem.all_idx if nominal[i] is None]
         if bad:
