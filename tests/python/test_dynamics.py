@@ -148,6 +148,54 @@ def test_up_and_down_sweeps_lie_on_the_stable_branch(issue_model, low_branch):
         np.testing.assert_allclose(df, low_branch["df"].values, rtol=1e-6, err_msg=mode)
 
 
+def test_forward_differences_equal_central_ones_on_a_linear_map():
+    """Forward differences from the segments' own values (the continuation's Jacobian at most
+    points) against central differences: on a linear map both are exact, up to the map's noise."""
+    from gearcore.dynamics.flow_map import FlowMap, state_scale
+
+    model = _linear_model(0.02)
+    F0 = 500.0 / model.geometry["base_radius_m"][0] / (model["mesh.stiffness_N_per_m"] * model["mesh.half_backlash_m"])
+    with FlowMap(model, 1000.0, 500.0, "rpm", segments=4, rtol=1e-12, atol=1e-14, fd_step=1e-2, workers=2) as fm:
+        states, values = fm.chain(np.array([1.0 + F0, 0.0]), 1000.0)  # in contact throughout: a linear map
+        assert all(v.response.contact_class == "no_loss" for v in values)
+        scale = state_scale([v.response for v in values], fm.size)
+        central, central_dp = fm.jacobian(states, 1000.0, scale)
+        forward, forward_dp = fm.jacobian(states, 1000.0, scale, base=values)
+    assert central.shape == forward.shape == (4, 2, 2) and forward_dp.shape == (4, 2)
+    np.testing.assert_allclose(forward, central, atol=1e-4 * np.abs(central).max())  # measured 1.5e-5
+    # the map is not linear in the speed (it sets the forcing frequency): first order in the step, 1e-3
+    np.testing.assert_allclose(forward_dp, central_dp, atol=3e-3 * np.abs(central_dp).max())
+
+
+def test_forward_difference_points_are_the_orbits_of_fresh_newton(issue_model, low_branch):
+    """A branch point whose Jacobian came from forward differences is the orbit that Newton with
+    fresh central-difference Jacobians finds at its speed (DF to 1e-6), with the same stability and
+    its largest multiplier within 5 %."""
+    forward = np.flatnonzero(~low_branch["central_differences"].values)
+    assert forward.size >= 1 and low_branch["central_differences"].values[0]  # the start: central differences
+    k = int(forward[-1])
+    orbit = periodic_orbit(issue_model, float(low_branch["rpm"].values[k]), 500.0,
+                           guess=low_branch["segment_states"].values[k], rtol=1e-10, atol=1e-12, tol=1e-8, workers=2)
+    assert abs(orbit.df - float(low_branch["df"].values[k])) <= 1e-6 * orbit.df
+    assert orbit.stable == bool(low_branch["stable"].values[k])
+    mu = np.abs(low_branch["multipliers"].values[k]).max()
+    assert abs(mu - np.abs(orbit.multipliers).max()) <= 0.05 * np.abs(orbit.multipliers).max()
+
+
+def test_a_sweep_point_on_a_segment_is_explained_by_its_state(low_branch):
+    """frequency_response seeds no segment from a sweep point whose state lies on a stable crossing,
+    even where the crossing's interpolated DF is off by more than the tolerance; one off the branch
+    in state and DF seeds one."""
+    from gearcore.dynamics.frequency_response import _explained
+
+    k = low_branch.sizes["point"] // 2
+    v, df = float(low_branch["value"].values[k]), float(low_branch["df"].values[k])
+    state = low_branch["segment_states"].values[k][0]
+    assert _explained([low_branch], v, df * 1.01, state, 1e-3)
+    assert not _explained([low_branch], v, df * 1.01, state + 0.5 * low_branch.attrs["y_scale"], 1e-3)
+    assert _explained([low_branch], v, df, state + 0.5 * low_branch.attrs["y_scale"], 1e-3)
+
+
 def test_branch_files_round_trip(low_branch, tmp_path):
     to_netcdf(low_branch, tmp_path / "b.nc")
     back = open_branch(tmp_path / "b.nc")

@@ -6,9 +6,12 @@ p_scale the width of its range and w = F0 sqrt(m), F0 the static mesh deflection
 (the marker state moves by a few F0 between coexisting orbits; sqrt(m) makes the state part of a
 step an RMS over the segments). Each step predicts along the branch tangent, then corrects on the
 hyperplane orthogonal to it with a chord Newton (the last point's extended Jacobian,
-Broyden-updated) on the continuity conditions P_i(y_i; p) - y_(i+1) = 0; at every accepted point
-the segment Jacobians and dP_i/dp are evaluated afresh by central differences. The step grows after
-easy corrections and halves after a failed one or a tangent turning by more than ``max_turn_deg``.
+Broyden-updated) on the continuity conditions P_i(y_i; p) - y_(i+1) = 0, its first iterations
+integrated at looser tolerances. At every accepted point the segment Jacobians and dP_i/dp are
+evaluated afresh: by forward differences from the corrector's last evaluation, or by central ones
+(twice the integrations) near a bifurcation, at the start and at the points that locate one. The
+step grows after easy corrections and halves after a failed one or a tangent turning by more than
+``max_turn_deg``.
 
 Bifurcations between consecutive points: a fold where the tangent's parameter component changes
 sign or det(M - I) does (a multiplier through +1; M the monodromy matrix, the product of the segment
@@ -35,6 +38,10 @@ from .flow_map import DEFAULT_SEGMENTS, FlowMap, check_parameter, residual, shoo
 from .periodic_orbit import NOISE_FACTOR, PeriodicOrbit, ShootingError, Solution, initial_states, newton, orbit_at
 
 BIFURCATIONS = ("", "fold", "period_doubling", "neimark_sacker", "grazing")
+#: the corrector integrates at tolerances this many times looser while its residual exceeds
+#: COARSE_RESIDUAL tol (one segment at rtol 1e-8 costs 57 % of one at 1e-10 on the issue's case)
+COARSE_TOLERANCE_FACTOR = 100.0
+COARSE_RESIDUAL = 1e3
 
 
 @dataclass
@@ -45,6 +52,7 @@ class BranchPoint:
     jac: np.ndarray        # [d(residual)/dY, d(residual)/dp * p_scale / w]: the scaled extended Jacobian
     corrector_iterations: int
     label: str = ""
+    central: bool = True   # jac by central differences (False: forward differences, see _Branch.advance)
 
 
 class _Branch:
@@ -80,10 +88,33 @@ class _Branch:
         u = np.append(orbit.segment_states.reshape(-1) / self.w, orbit.value / self.p_scale)
         return BranchPoint(orbit, u, tangent(jac, previous_tangent), jac, iterations)
 
-    def extended_jacobian(self, states: np.ndarray, value: float, values: list[Any]) -> np.ndarray:
-        """[d(residual)/dY, d(residual)/dp * p_scale / w] by central differences at (states, value)."""
-        blocks, dp = self.fmap.jacobian(states, value, state_scale([v.response for v in values], self.fmap.size))
+    def extended_jacobian(self, states: np.ndarray, value: float, values: list[Any],
+                          forward: bool = False) -> np.ndarray:
+        """[d(residual)/dY, d(residual)/dp * p_scale / w] at (states, value) by central differences,
+        or with ``forward`` by forward differences from ``values`` (the segments' values there)."""
+        blocks, dp = self.fmap.jacobian(states, value, state_scale([v.response for v in values], self.fmap.size),
+                                        base=values if forward else None)
         return np.column_stack([shooting_matrix(blocks), dp.reshape(-1) * self.p_scale / self.w])
+
+    def scaled(self, states: np.ndarray, value: float) -> np.ndarray:
+        """The unknowns u of segment states and a parameter value."""
+        return np.append(np.asarray(states, float).reshape(-1) / self.w, value / self.p_scale)
+
+    def advance(self, a: BranchPoint, y: np.ndarray, p: float, values: list[Any], iterations: int) -> BranchPoint:
+        """The point after ``a`` at the corrected (y, p). Its Jacobians by forward differences from
+        the corrector's last evaluation (half the evaluations of central ones), or, where that
+        point is near a bifurcation, by central differences: where a test other than grazing
+        changes between ``a`` and it, a multiplier lies within a factor 2 of the unit circle, or the
+        tangent's parameter component is less than half ``a``'s (a fold ahead)."""
+        scale = state_scale([v.response for v in values], self.fmap.size)
+        blocks, dp = self.fmap.jacobian(y, p, scale, base=values)
+        b = self.point(orbit_at(self.fmap, p, Solution(y, values, iterations, blocks, dp)), iterations, a.tangent)
+        mu = np.abs(b.orbit.multipliers)
+        if (not [n for n in detect(a, b) if n != "grazing"] and not np.any((mu > 0.5) & (mu < 2.0))
+                and abs(b.tangent[-1]) >= 0.5 * abs(a.tangent[-1])):
+            b.central = False
+            return b
+        return self.point(orbit_at(self.fmap, p, Solution(y, values, iterations, None)), iterations, a.tangent)
 
     def correct(self, u_pred: np.ndarray, normal: np.ndarray, jac: np.ndarray,
                 orient: np.ndarray | None = None) -> BranchPoint:
@@ -99,34 +130,40 @@ class _Branch:
         stalls, once, a fresh extended Jacobian at the current point and another
         ``max_corrector_iterations``. If it still stalls, the best iterate is taken when its
         residual is within ``NOISE_FACTOR`` tol (the noise floor of segments that expand
-        perturbations by hundreds). Returns the segment states, the parameter, the segments' map
-        values and the iterations."""
+        perturbations by hundreds). The iterations whose last residual exceeded
+        ``COARSE_RESIDUAL`` tol (the first, at the prediction, always) integrate at CVODE
+        tolerances ``COARSE_TOLERANCE_FACTOR`` times looser: their error (~1e-7) is far below the
+        residual they correct, and only an iterate integrated at the set tolerances converges.
+        Returns the segment states, the parameter, the segments' map values and the iterations."""
         u, jac = np.array(u_pred, float), np.array(jac, float)
         previous: tuple[np.ndarray, np.ndarray] | None = None
-        norm, budget, refreshed, it = np.inf, self.max_corrector_iterations, False, 0
+        norm, budget, refreshed, it, coarse = np.inf, self.max_corrector_iterations, False, 0, True
         best: tuple[float, np.ndarray, float, list[Any]] | None = None
         while it < budget:
             it += 1
             y, p = self.unscale(u)
             if not self.lo - 0.5 * self.p_scale < p < self.hi + 0.5 * self.p_scale or p <= 0 and self.fmap.param == "rpm":
                 raise ShootingError(f"corrector left the parameter range ({self.fmap.param} = {p:g})", norm, y[0])
-            values = self.fmap.evaluate(y, p)
+            values = self.fmap.evaluate(y, p, COARSE_TOLERANCE_FACTOR if coarse else 1.0)
             g = residual(y, values).reshape(-1) / self.w
             if previous is not None:  # Broyden's update of the chord Jacobian
                 du, dg = u - previous[0], g - previous[1]
                 jac = jac + np.outer(dg - jac @ du, du) / float(du @ du)
             new_residual = float(np.max(np.abs(g))) * self.w
-            if best is None or new_residual < best[0]:
+            if not coarse and (best is None or new_residual < best[0]):
                 best = (new_residual, y, p, values)
             last_step = np.inf if previous is None else float(np.max(np.abs(u - previous[0])[: self.n])) * self.w
             # converged, or at the map's noise floor: a residual near tol that steps of tol no longer reduce
-            if new_residual <= self.tol or (new_residual <= NOISE_FACTOR * self.tol and last_step <= self.tol):
+            if not coarse and (new_residual <= self.tol or
+                               (new_residual <= NOISE_FACTOR * self.tol and last_step <= self.tol)):
                 return y, p, values, it
             stalled = it > 2 and new_residual > 0.5 * norm or it == budget
             if stalled and refreshed or not np.isfinite(new_residual):
                 break  # a shorter step will do better
-            if stalled:  # the chord Jacobian is too stale: a fresh one, once
-                jac, refreshed, budget = self.extended_jacobian(y, p, values), True, it + self.max_corrector_iterations
+            if stalled:  # the chord Jacobian is too stale: a fresh one (it only steers), once
+                jac, refreshed = self.extended_jacobian(y, p, values, forward=not coarse), True
+                budget = it + self.max_corrector_iterations
+            coarse = new_residual > COARSE_RESIDUAL * self.tol
             norm = min(norm, new_residual)
             previous = (u.copy(), g)
             step = np.linalg.solve(np.vstack([jac, normal]), -np.append(g, normal @ (u - u_pred)))
@@ -330,6 +367,24 @@ def _check_steps(ds: float, ds_min: float, ds_max: float, max_points: int, max_t
         raise ValueError(f"max_points: expected an integer >= 2, got {max_points!r}")
 
 
+def predict(points: list[BranchPoint], h: float) -> np.ndarray:
+    """The predicted next point, a step ``h`` (arclength) along the last point's tangent, plus the
+    quadratic term of the parabola through the point before it where the branch is smooth there (the
+    tangent turned by less than 10 degrees, the points at least h / 4 apart, the term at most h / 4):
+    a prediction error of third order in h instead of second saves the corrector an iteration."""
+    a = points[-1]
+    u_pred = a.u + h * a.tangent
+    if len(points) < 2:
+        return u_pred
+    d = points[-2].u - a.u
+    s0 = float(np.linalg.norm(d))
+    if s0 < 0.25 * h or points[-2].tangent @ a.tangent < np.cos(np.radians(10.0)):
+        return u_pred
+    curvature = (d + s0 * a.tangent) / s0**2
+    term = h**2 * curvature
+    return u_pred + term if np.linalg.norm(term) <= 0.25 * h else u_pred
+
+
 def _march(branch: _Branch, points: list[BranchPoint], h: float, ds_min: float, ds_max: float, max_points: int,
            max_turn_deg: float, locate_on: bool, locate_iterations: int, bar: Any,
            until: Callable[[list[BranchPoint]], str] | None = None) -> str:
@@ -340,12 +395,14 @@ def _march(branch: _Branch, points: list[BranchPoint], h: float, ds_min: float, 
     while len(points) < max_points:
         a = points[-1]
         try:
-            u_pred = a.u + h * a.tangent
-            b = branch.correct(u_pred, a.tangent, a.jac)
+            u_pred = predict(points, h)
+            y, p, values, iterations = branch.solve(u_pred, a.tangent, a.jac)
+            correction = float(np.linalg.norm(branch.scaled(y, p) - u_pred))
+            if correction > h and h > 2 * ds_min:  # the corrector went to another branch?
+                raise _Rejected(f"correction {correction:.3g} longer than the step {h:.3g}")
+            b = branch.advance(a, y, p, values, iterations)
             if b.tangent @ a.tangent < cos_turn and h > 2 * ds_min:
                 raise _Rejected(f"tangent turned by {np.degrees(np.arccos(min(1.0, b.tangent @ a.tangent))):.0f} deg")
-            if np.linalg.norm(b.u - u_pred) > h and h > 2 * ds_min:  # the corrector went to another branch?
-                raise _Rejected(f"correction {np.linalg.norm(b.u - u_pred):.3g} longer than the step {h:.3g}")
         except (ShootingError, SolverError, _Rejected) as e:
             h *= 0.5
             if h < ds_min:
@@ -441,6 +498,9 @@ def branch_dataset(model: Model, points: list[BranchPoint], param: str, lo: floa
         "residual": ("point", [o.residual for o in orbits],
                      {"long_name": "max|P_i(y_i) - y_(i+1)| over the shooting segments (dimensionless)"}),
         "corrector_iterations": ("point", np.array([p.corrector_iterations for p in points], dtype=np.int32)),
+        "central_differences": ("point", np.array([p.central for p in points], dtype=bool),
+                                {"long_name": "segment Jacobians (multipliers, tangent) by central differences; "
+                                              "else by forward differences"}),
     }
     n = orbits[0].state.size
     names = ["x", "dx_dtau", "y", "dy_dtau"][:n]  # y: the shaft twist (docs/model.md §11.4)

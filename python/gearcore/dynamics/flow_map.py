@@ -12,7 +12,8 @@ monodromy matrix) is the product of the segments' Jacobians.
 Multiple shooting (m > 1) solves P_i(y_i) - y_(i+1) = 0 (y_m = y_0) for all segment states at once:
 a saddle that expands perturbations by 1e10 per revolution expands them by only 1e10^(1/m) per
 segment, so the Newton system stays well conditioned where single shooting (m = 1) cannot hold the
-orbit. The work per Jacobian is the same (2 n evaluations of every segment: 2 n revolutions).
+orbit. The work per Jacobian is the same (2 n evaluations of every segment: 2 n revolutions by
+central differences; n by forward differences from the segments' values at the states).
 """
 from __future__ import annotations
 
@@ -33,6 +34,8 @@ SEGMENT_SETTINGS = ("initial_state", "start_mesh_period", "record_mesh_periods",
 OPERATING_PARAMETERS = ("rpm", "torque")
 #: default number of shooting segments per revolution
 DEFAULT_SEGMENTS = 16
+#: forward differences' steps relative to central differences' (see FlowMap.steps)
+FORWARD_STEP_RATIO = 0.1
 
 
 def check_parameter(model: Model, param: str) -> None:
@@ -154,20 +157,26 @@ class FlowMap:
         self.size = np.asarray(r.final_state).size
         return r
 
-    def evaluate_segment(self, i: int, state: np.ndarray, value: float) -> MapValue:
-        """P_i(state) at parameter ``value``."""
+    def settings(self, tolerance_factor: float = 1.0) -> dict[str, Any]:
+        """The segments' solver settings, CVODE's tolerances times ``tolerance_factor`` (dimensionless)."""
+        return dict(self.sim, rtol=self.sim["rtol"] * tolerance_factor, atol=self.sim["atol"] * tolerance_factor)
+
+    def evaluate_segment(self, i: int, state: np.ndarray, value: float, tolerance_factor: float = 1.0) -> MapValue:
+        """P_i(state) at parameter ``value``, CVODE's tolerances times ``tolerance_factor`` (dimensionless)."""
         model, rpm, torque = self.point(value)
         b = self.boundaries
         r = simulate(model, rpm, torque, initial_state=[float(v) for v in state], start_mesh_period=int(b[i]),
-                     record_mesh_periods=int(b[i + 1] - b[i]), **self.sim)
+                     record_mesh_periods=int(b[i + 1] - b[i]), **self.settings(tolerance_factor))
         if np.isnan(r.periodicity_residual):
             raise ValueError(f"model {self.model.name!r} is not periodic over a pinion revolution (a torque ripple "
                              "fixed in Hz?): it has no periodic orbit to shoot for")
         return MapValue(np.asarray(r.final_state, float).copy(), r)
 
-    def evaluate(self, states: np.ndarray, value: float) -> list[MapValue]:
-        """Every segment from its state (``states``: m x n), in parallel."""
-        jobs = [self.pool.submit(self.evaluate_segment, i, states[i], value) for i in range(self.segments)]
+    def evaluate(self, states: np.ndarray, value: float, tolerance_factor: float = 1.0) -> list[MapValue]:
+        """Every segment from its state (``states``: m x n), in parallel; ``tolerance_factor``
+        (dimensionless): as in :meth:`evaluate_segment`."""
+        jobs = [self.pool.submit(self.evaluate_segment, i, states[i], value, tolerance_factor)
+                for i in range(self.segments)]
         return [j.result() for j in jobs]
 
     def chain(self, state: np.ndarray, value: float) -> tuple[np.ndarray, list[MapValue]]:
@@ -180,33 +189,50 @@ class FlowMap:
         self.size = states[0].size
         return np.array(states[:-1]), values
 
-    def jacobian(self, states: np.ndarray, value: float, scale: np.ndarray,
-                 with_param: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
-        """(dP_i/dy, dP_i/dp) of every segment at its state (m x n x n and m x n) by central
-        differences, the 2 m n (+ 2 m) evaluations in parallel; dP_i/dp is None unless ``with_param``.
-        Steps: ``fd_step`` times the state scale; 1e-4 |p| for the parameter (a parameter step as
-        large as the state's would straddle the steep ends of branches)."""
-        hy, hp = self.fd_step * np.asarray(scale, float), 1e-4 * max(abs(value), 1e-6)
+    def steps(self, value: float, scale: np.ndarray, forward: bool = False) -> tuple[np.ndarray, float]:
+        """The finite-difference steps: ``fd_step`` times the state scale (dimensionless) for the
+        states; 1e-4 |p| for the parameter (a parameter step as large as the state's would straddle
+        the steep ends of branches); a tenth of each for forward differences, whose error is first
+        order in the step (on the issue's saddles: 1.5-5e-2 relative at the central steps, 1.6-6e-3 at
+        a tenth, below which the map's noise takes over)."""
+        f = FORWARD_STEP_RATIO if forward else 1.0
+        return f * self.fd_step * np.asarray(scale, float), f * 1e-4 * max(abs(value), 1e-6)
+
+    def shifted_images(self, states: np.ndarray, value: float, signs: tuple[float, ...], state_steps: np.ndarray,
+                       param_step: float, with_param: bool = True) -> np.ndarray:
+        """P_i with segment i's state moved by each sign times ``state_steps`` in each state in turn
+        (dimensionless), then (``with_param``) with the parameter moved by ``param_step`` (its unit):
+        len(signs) x m x (n [+ 1]) x n images, all the evaluations in parallel."""
         m, n = self.segments, self.size
         jobs = []
-        for i in range(m):
-            for j in range(n):
-                for sign in (1.0, -1.0):
+        for sign in signs:
+            for i in range(m):
+                for j in range(n):
                     y = np.array(states[i], float)
-                    y[j] += sign * hy[j]
+                    y[j] += sign * state_steps[j]
                     jobs.append(self.pool.submit(self.evaluate_segment, i, y, value))
-            if with_param:
-                for sign in (1.0, -1.0):
+                if with_param:
                     jobs.append(self.pool.submit(self.evaluate_segment, i, np.array(states[i], float),
-                                                 value + sign * hp))
-        images = iter([j.result().image for j in jobs])
-        dy, dp = np.zeros((m, n, n)), np.zeros((m, n))
-        for i in range(m):
-            for j in range(n):
-                dy[i, :, j] = (next(images) - next(images)) / (2.0 * hy[j])
-            if with_param:
-                dp[i] = (next(images) - next(images)) / (2.0 * hp)
-        return dy, dp if with_param else None
+                                                 value + sign * param_step))
+        return np.array([j.result().image for j in jobs]).reshape(len(signs), m, n + int(with_param), n)
+
+    def jacobian(self, states: np.ndarray, value: float, scale: np.ndarray, with_param: bool = True,
+                 base: list[MapValue] | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+        """(dP_i/dy, dP_i/dp) of every segment at its state (m x n x n and m x n); dP_i/dp is None
+        unless ``with_param``. By central differences, 2 m n (+ 2 m) evaluations in parallel; with
+        ``base`` (the segments' values at ``states``) by forward differences from it, m n (+ m), with
+        the steps of :meth:`steps`. ``scale``: the state scale (dimensionless)."""
+        forward = base is not None
+        hy, hp = self.steps(value, scale, forward)
+        n = self.size
+        h = np.append(hy, hp)[: n + int(with_param)][None, :, None]
+        images = self.shifted_images(states, value, (1.0,) if forward else (1.0, -1.0), hy, hp, with_param)
+        if forward:
+            diff = (images[0] - np.array([v.image for v in base])[:, None, :]) / h
+        else:
+            diff = (images[0] - images[1]) / (2.0 * h)
+        dy = diff[:, :n, :].transpose(0, 2, 1)  # dy[i, :, j]: the change of the image per unit of y_j
+        return np.ascontiguousarray(dy), (np.ascontiguousarray(diff[:, n, :]) if with_param else None)
 
 
 def residual(states: np.ndarray, values: list[MapValue]) -> np.ndarray:

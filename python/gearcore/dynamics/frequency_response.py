@@ -53,8 +53,13 @@ def parameter_sweep(model: Model, rpm: float, torque: float, param: str, values:
     return {"value": np.asarray(values, float), "df": df, "state": states, "ok": ok}
 
 
-def _explained(segments: list[xr.Dataset], value: float, df: float, tolerance: float) -> bool:
-    return any(c["stable"] and abs(c["df"] - df) <= tolerance * abs(df)
+def _explained(segments: list[xr.Dataset], value: float, df: float, state: np.ndarray, tolerance: float) -> bool:
+    """A sweep point (DF ``df``, dimensionless, and marker ``state``) lies on a stable crossing of a
+    segment: the crossing's DF within ``tolerance`` (relative), or its marker state within 0.2 F0
+    of the sweep's (the test by which a segment joins another: between branch points far apart the
+    interpolated DF errs by more than 1e-3)."""
+    return any(c["stable"] and (abs(c["df"] - df) <= tolerance * abs(df)
+                                or np.max(np.abs(np.atleast_2d(c["state"])[0] - state)) < 0.2 * seg.attrs["y_scale"])
                for seg in segments for c in crossings(seg, value))
 
 
@@ -84,8 +89,8 @@ def frequency_response(model: Model, rpm: Any, torque: Any, *, param: str = "rpm
     values, evenly spaced over the range) values run
     first; a segment starts at each end of the range from the sweep's state there, then from every
     sweep point whose DF differs by more than ``seed_tolerance`` (relative) from all stable
-    crossings found so far, in both directions, up to ``max_segments`` segments; each stops where it
-    runs into a segment found before.
+    crossings found so far and whose marker state lies 0.2 F0 or more from theirs, in both
+    directions, up to ``max_segments`` segments; each stops where it runs into a segment found before.
 
     Returns (branch, sweeps): the Dataset of :func:`continuation` with a ``segment`` variable along
     ``point`` and ``attrs["stop_reason"]`` per segment, and {"up": ..., "down": ...} with each
@@ -117,7 +122,7 @@ def frequency_response(model: Model, rpm: Any, torque: Any, *, param: str = "rpm
         if key in tried:
             continue
         tried.add(key)
-        if segments and _explained(segments, start, _sweep_df_at(sweeps, start, state), seed_tolerance):
+        if segments and _explained(segments, start, _sweep_df_at(sweeps, start, state), state, seed_tolerance):
             continue
         options["join"] = list(segments)  # a segment stops where it runs into one found before
         try:
@@ -151,7 +156,7 @@ def _unexplained(sweeps: dict[str, dict[str, np.ndarray]], segments: list[xr.Dat
     for s in sweeps.values():
         for v, df, st, ok in zip(s["value"], s["df"], s["state"], s["ok"]):
             if (ok and (float(v), *st.tolist()) not in tried
-                    and not _explained(segments, float(v), float(df), tolerance)):
+                    and not _explained(segments, float(v), float(df), st, tolerance)):
                 out.append((float(v), st, True))
                 break
     return out

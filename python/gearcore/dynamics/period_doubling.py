@@ -44,14 +44,15 @@ class PeriodMap(FlowMap):
                                          + [[periods * self.forcing_mesh_periods]]).astype(int)
         self.segments = self.boundaries.size - 1
 
-    def evaluate_segment(self, i: int, state: np.ndarray, value: float) -> MapValue:
+    def evaluate_segment(self, i: int, state: np.ndarray, value: float, tolerance_factor: float = 1.0) -> MapValue:
         """P_i(state) at parameter ``value``: the segment starts at its mesh period within the
-        revolution (the excitation repeats once per revolution)."""
+        revolution (the excitation repeats once per revolution); ``tolerance_factor`` (dimensionless):
+        as in :meth:`FlowMap.evaluate_segment`."""
         model, rpm, torque = self.point(value)
         b = self.boundaries
         z1 = int(self.model["gear.teeth"][0])
         r = simulate(model, rpm, torque, initial_state=[float(v) for v in state], start_mesh_period=int(b[i]) % z1,
-                     record_mesh_periods=int(b[i + 1] - b[i]), **self.sim)
+                     record_mesh_periods=int(b[i + 1] - b[i]), **self.settings(tolerance_factor))
         return MapValue(np.asarray(r.final_state, float).copy(), r)
 
 

@@ -178,12 +178,13 @@ REUSE_JACOBIAN_STEP = 1e-7
 @dataclass
 class Solution:
     """Newton's result: the segment states, their map values, the iterations, and the last
-    segment Jacobians when still valid at the states (else None)."""
+    segment Jacobians (and dP_i/dp) when still valid at the states (else None)."""
 
     states: np.ndarray
     values: list[MapValue]
     iterations: int
     blocks: np.ndarray | None
+    dparam: np.ndarray | None = None
 
 
 def newton(fmap: FlowMap, value: float, states: np.ndarray, tol: float, max_iterations: int) -> Solution:
@@ -246,12 +247,12 @@ def periodic_orbit(model: Model, rpm: float, torque: float, guess: Any = None, *
 
 
 def orbit_at(fmap: FlowMap, value: float, sol: Solution, with_param: bool = True) -> PeriodicOrbit:
-    """The orbit record at converged segment states: the segment Jacobians (unless still valid),
-    dP_i/dp (``with_param``) and the multipliers."""
+    """The orbit record at converged segment states: the segment Jacobians and, with
+    ``with_param``, dP_i/dp (by central differences unless ``sol`` holds them), and the multipliers."""
     responses = [v.response for v in sol.values]
     scale = state_scale(responses, fmap.size)
-    blocks, dp = sol.blocks, None
-    if blocks is None or with_param:
+    blocks, dp = sol.blocks, sol.dparam if with_param else None
+    if blocks is None or with_param and dp is None:
         blocks, dp = fmap.jacobian(sol.states, value, scale, with_param=with_param)
     model, rpm, torque = fmap.point(value)
     mono = monodromy(blocks)
