@@ -368,10 +368,11 @@ def _check_steps(ds: float, ds_min: float, ds_max: float, max_points: int, max_t
 
 
 def predict(points: list[BranchPoint], h: float) -> np.ndarray:
-    """The predicted next point, a step ``h`` (arclength) along the last point's tangent, plus the
-    quadratic term of the parabola through the point before it where the branch is smooth there (the
-    tangent turned by less than 10 degrees, the points at least h / 4 apart, the term at most h / 4):
-    a prediction error of third order in h instead of second saves the corrector an iteration."""
+    """The predicted next point, a step ``h`` (arclength in the scaled unknowns, dimensionless)
+    along the last point's tangent, plus the quadratic term of the parabola through the point
+    before it where the branch is smooth there (the tangent turned by less than 10 degrees, the
+    points at least h / 4 apart, the term at most h / 4): a prediction error of third order in h
+    instead of second saves the corrector iterations."""
     a = points[-1]
     u_pred = a.u + h * a.tangent
     if len(points) < 2:

@@ -190,11 +190,12 @@ class FlowMap:
         return np.array(states[:-1]), values
 
     def steps(self, value: float, scale: np.ndarray, forward: bool = False) -> tuple[np.ndarray, float]:
-        """The finite-difference steps: ``fd_step`` times the state scale (dimensionless) for the
-        states; 1e-4 |p| for the parameter (a parameter step as large as the state's would straddle
-        the steep ends of branches); a tenth of each for forward differences, whose error is first
-        order in the step (on the issue's saddles: 1.5-5e-2 relative at the central steps, 1.6-6e-3 at
-        a tenth, below which the map's noise takes over)."""
+        """The finite-difference steps at parameter ``value`` (its unit): ``fd_step`` times the
+        state scale ``scale`` (dimensionless) for the states; 1e-4 |p| for the parameter (a parameter
+        step as large as the state's would straddle the steep ends of branches); with ``forward`` a
+        tenth of each, for forward differences, whose error is first order in the step (on the
+        issue's saddles: 1.5-5e-2 relative at the central steps, 1.6-6e-3 at a tenth, below which
+        the map's noise takes over)."""
         f = FORWARD_STEP_RATIO if forward else 1.0
         return f * self.fd_step * np.asarray(scale, float), f * 1e-4 * max(abs(value), 1e-6)
 
