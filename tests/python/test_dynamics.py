@@ -182,6 +182,38 @@ def test_forward_difference_points_are_the_orbits_of_fresh_newton(issue_model, l
     assert abs(mu - np.abs(orbit.multipliers).max()) <= 0.05 * np.abs(orbit.multipliers).max()
 
 
+def test_branch_points_are_integrated_at_the_set_tolerances(issue_model, low_branch):
+    """The corrector's first iterations integrate at looser tolerances; the point it returns does
+    not: its residual recomputed at the branch's rtol is the stored one, to the bit."""
+    from gearcore.dynamics.flow_map import FlowMap, residual
+
+    for k in (1, low_branch.sizes["point"] - 2):
+        y = low_branch["segment_states"].values[k]
+        with FlowMap(issue_model, float(low_branch["rpm"].values[k]), 500.0, "rpm", segments=y.shape[0],
+                     rtol=low_branch.attrs["rtol"], atol=low_branch.attrs["atol"], workers=2) as fm:
+            fm.size = y.shape[1]
+            again = float(np.max(np.abs(residual(y, fm.evaluate(y, float(low_branch["rpm"].values[k]))))))
+        assert again == float(low_branch["residual"].values[k]) and again <= 20 * low_branch.attrs["tol"]
+
+
+def test_quadratic_predictor_on_a_circle():
+    """On a circle of radius 1 the tangent step errs by h^2 / 2; the parabola through the point
+    before makes the error third order."""
+    from gearcore.dynamics.continuation import BranchPoint, predict
+
+    def point(theta: float) -> BranchPoint:
+        return BranchPoint(None, np.array([np.cos(theta), np.sin(theta)]), np.array([-np.sin(theta), np.cos(theta)]),
+                           np.zeros((1, 2)), 3)
+
+    h = 0.05
+    points = [point(-h), point(0.0)]
+    exact = np.array([np.cos(h), np.sin(h)])
+    linear = np.linalg.norm(points[-1].u + h * points[-1].tangent - exact)
+    quadratic = np.linalg.norm(predict(points, h) - exact)
+    assert abs(linear - h**2 / 2) < 1e-4 and quadratic < 0.05 * linear
+    assert np.array_equal(predict(points[-1:], h), points[-1].u + h * points[-1].tangent)
+
+
 def test_a_sweep_point_on_a_segment_is_explained_by_its_state(low_branch):
     """frequency_response seeds no segment from a sweep point whose state lies on a stable crossing,
     even where the crossing's interpolated DF is off by more than the tolerance; one off the branch
