@@ -1,8 +1,8 @@
 """`gearcore diagnose` on validation sets with a truth.json, judged (gearcore.synth.judge); and on the
 real two-encoder record (outside `make test`).
 
-Runs the CLI on every set of a folder (default /work/rig-cases: the rig cases of another code,
-unpacked from ../shared/rig-cases/rig-cases.tar.xz), judges each diagnosis against the folder's
+Runs the CLI on every set of a folder (``--sets``; default: the rig cases of another code,
+../shared/rig-cases/rig-cases.tar.xz unpacked in a temporary folder for the run), judges each diagnosis against the folder's
 truth.json by the rig-cases README's rules, records the wall time and the simulation count per
 case, and writes one result file (``--out``: .md table and .jsonl rows):
 
@@ -28,6 +28,7 @@ import shutil
 import statistics
 import subprocess
 import sys
+import tarfile
 import tempfile
 import threading
 import time
@@ -277,7 +278,8 @@ def write_real(out: Path, rows: list[dict[str, Any]], meta: dict[str, Any], comm
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sets", type=Path, default=Path("/work/rig-cases"), help="folder of the sets (default /work/rig-cases)")
+    ap.add_argument("--sets", type=Path, default=None,
+                    help="folder of the sets (default: ../shared/rig-cases/rig-cases.tar.xz unpacked in a temporary folder)")
     ap.add_argument("--truth", type=Path, default=None,
                     help="truth.json (default: SETS/truth.json, else ../shared/rig-cases/truth.json)")
     ap.add_argument("--cases", default=None, help="comma-separated case names (default: all in the truth)")
@@ -306,6 +308,15 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{r['case']}: {r['verdict']} {causes_text(r['named'])} gain {r['gain_heldout']} "
                       f"complete {r['complete']} -> {'right' if r['right'] else 'wrong'} {r['reasons']} {r['seconds']} s")
             return 0
+        if args.sets is None:   # the shared archive, unpacked for this run only
+            archive = ROOT.parent / "shared" / "rig-cases" / "rig-cases.tar.xz"
+            if not archive.exists():
+                print(f"{archive}: not found; give --sets (a folder of unpacked sets)", file=sys.stderr)
+                return 2
+            with tarfile.open(archive) as tar:
+                tar.extractall(work / "sets", filter="data")
+            found = sorted({m.parent for m in (work / "sets").rglob("measurement.toml")})
+            args.sets = found[0].parent if found else work / "sets"
         truth_path = args.truth or (args.sets / "truth.json" if (args.sets / "truth.json").exists()
                                     else ROOT.parent / "shared" / "rig-cases" / "truth.json")
         try:
