@@ -28,6 +28,36 @@ def test_threshold_is_the_bonferroni_chi2_quantile():
     assert white_limit() == pytest.approx(-math.log(FAMILY_ALPHA))
 
 
+def test_the_statistic_is_the_chi2_change_on_noise_and_scaled_back_on_structure():
+    """rule.statistic: where the better explanation leaves noise in the bins where the two differ,
+    the dispersion is about 1 and the statistic the held-out chi2 change; where it takes 5 % out of
+    a line that neither explains, the dispersion is that line's leftover power and the statistic
+    falls below the threshold that the bare chi2 change passes."""
+    from gearcore.diagnosis.compare import Fitness
+    from gearcore.diagnosis.rule import dispersion, passes, statistic
+
+    rng = np.random.default_rng(3)
+    n = 4000
+
+    def fit(z: np.ndarray) -> Fitness:
+        return Fitness(2.0 * float(np.sum(np.abs(z) ** 2)), 2 * z.size, math.nan, z)
+
+    noise = (rng.standard_normal(n) + 1j * rng.standard_normal(n)) / math.sqrt(2.0)
+    line = np.zeros(n, complex)
+    line[100:103] = 40.0                                   # a line 1600 x the noise power in 3 bins
+    whole = fit(noise + line)
+    explained = fit(noise)                                 # a cause that removes the line
+    assert dispersion(whole, explained) == pytest.approx(1.0, abs=0.6)
+    assert statistic(whole, explained) == pytest.approx(whole.chi2 - explained.chi2, rel=0.4)
+    assert passes(whole, explained, threshold(0, 3))
+    sliver = fit(noise + 0.95 * line)                      # one that takes 5 % of its amplitude
+    gain = whole.chi2 - sliver.chi2
+    assert gain > threshold(0, 3) * 10                     # the bare chi2 change passes easily ...
+    assert dispersion(whole, sliver) > 1000.0              # ... the line's leftover is the dispersion ...
+    assert not passes(whole, sliver, threshold(0, 3))      # ... and the rule does not name it
+    assert dispersion(whole, whole) == 1.0                 # no difference: nothing to weigh
+
+
 def test_heldout_gain_of_a_cause_that_is_not_there_stays_below_the_threshold_at_the_stated_rate():
     """The rule's null: a linear cause of k parameters fitted on training noise, its chi2 gain
     measured on independent held-out noise. Over 20 000 draws the rate above threshold(0, m) is at
