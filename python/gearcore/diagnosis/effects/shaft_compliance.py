@@ -7,10 +7,9 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from scipy.optimize import brentq
-
-from ...analysis import linear_modes_hz
 from scipy.stats import gamma as gamma_law
 
+from ...analysis import linear_modes_hz
 from ..compare import Fitness
 from ..registry import FREQUENCY, EffectSpec, FitSpace, Parameter, Tolerance
 from ..rule import FAMILY_ALPHA, determined_sigmas, passes, threshold
@@ -89,14 +88,23 @@ def _low_hz(sig: Any) -> list[float]:
     return _low_hz_for(min(r.rpm / 60.0 * z1 for r in sig.recs), sig.band_limit_hz)
 
 
+def _hann_variance_factor() -> float:
+    """The variance of a sum of Hann periodogram bins over that of as many independent ones
+    (dimensionless): the sum over lags of the squared correlation of neighbouring bins."""
+    w2 = np.hanning(64) ** 2
+    rho = np.abs(np.fft.fft(w2)) / np.sum(w2)
+    return float(np.sum(rho ** 2))
+
+
+_HANN_VARIANCE = _hann_variance_factor()
+
+
 def _low_band_above_noise(excess: float, bins: int) -> bool:
     """Whether a low band's chi2 excess over the noise (Signature.low_band_excess, over ``bins``
     Hann periodogram bins, 2 a bin from noise) is beyond what noise gives at FAMILY_ALPHA: the sum
     of correlated bins is Gamma with the variance the window's bin correlation gives."""
-    w2 = np.hanning(64) ** 2
-    rho = np.abs(np.fft.fft(w2)) / np.sum(w2)          # neighbouring bins' correlation under Hann
-    factor = float(np.sum(rho ** 2))                    # the sum's variance over independent bins'
-    return excess + 2.0 * bins > gamma_law.isf(FAMILY_ALPHA, bins / factor, scale=2.0 * factor)
+    f = _HANN_VARIANCE
+    return excess + 2.0 * bins > gamma_law.isf(FAMILY_ALPHA, bins / f, scale=2.0 * f)
 
 
 def _low_hz_for(lowest_mesh_hz: float, band_limit_hz: float) -> list[float]:
@@ -157,8 +165,8 @@ def shows_low_mode(problem: Any, causes: Sequence[Any], c: Any) -> bool:
     LOW_BAND_MESH_FRACTION of each record's mesh frequency, on the training blocks it was fitted on,
     at one test's threshold; the held-out acceptance judges the whole cause): the statistic divides
     by the dispersion there, so that a band another cause's leftover form fills, not noise, whose
-    chi2 anything changes, does not pass it. At the mesh lines such a mode acts only through the motor's coupling -- a damper
-    and a soft spring on the pinion -- which a mesh damping change, or the form another cause
+    chi2 anything changes, does not pass it. At the mesh lines such a mode acts only through the
+    motor's coupling -- a damper and a soft spring on the pinion -- which a mesh damping change, or the form another cause
     leaves there, makes as well; its open frequency and inertia ratio show only where the shaft
     orders and the other lines pass near it, below the mesh lines. (A CI set with an exponent change
     and a 16.67 Hz ripple: a 95 Hz / ratio 0.05 shaft took 705 of the training chi2, 4 of it in a
