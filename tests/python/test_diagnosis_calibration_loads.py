@@ -30,14 +30,15 @@ def _fake(torques, mean_squares):
     return problem, res
 
 
-def test_screen_records_hold_one_record_a_load_first():
+def test_screen_records_hold_one_record_a_load():
     problem, res = _fake([5000.0, 5000.0, 500.0, 500.0, 5000.0], [9.0, 8.0, 1.0, 2.0, 7.0])
-    assert calibrate.screen_records(problem, res, 2) == [0, 3]      # the worst at 5000, the worst at 500
-    assert calibrate.screen_records(problem, res, 3) == [0, 1, 3]   # then the worst of the rest
-    assert calibrate.screen_records(problem, res, 1) == [0]
-    # one load: the worst records, as before; a record that did not simulate comes last
+    assert calibrate.screen_records(problem, res) == [0, 3]      # the worst at 5000, the worst at 500
+    problem, res = _fake([5000.0, 500.0, 1000.0, 500.0], [9.0, 8.0, 1.0, 2.0])
+    assert calibrate.screen_records(problem, res) == [0, 1, 2]   # three loads: three records
+    # one load: the two worst records (one cannot show a speed dependence); a record that did not
+    # simulate comes last
     problem, res = _fake([5000.0] * 3, [1.0, None, 3.0])
-    assert calibrate.screen_records(problem, res, 2) == [2, 0]
+    assert calibrate.screen_records(problem, res) == [2, 0]
 
 
 @pytest.mark.parametrize("smoothed", [False, True], ids=["rig", "smoothed_wave"])

@@ -48,23 +48,26 @@ def test_a_valley_narrower_than_the_scan_grid_is_searched_between_its_neighbours
     """The exponent's chi2 as measured beside a gear runout (probe, 18 points): 2.8e8, 5.0e7, 1.4e9 at
     n 1.19, 1.26, 1.34 and 7.3e5 at the truth 1.3, a response that switches just above it. The
     parabola through the grid's three points put the start at 1.24; the search between the
-    neighbours finds the truth's valley within the 6 extra evaluations it may take."""
+    neighbours, to the resolution calibrations are reported at (1 %), finds the truth's valley in a
+    few evaluations."""
     def law(n):  # narrow valley at 1.3, a jump above 1.32 (another response)
         return 1.4e9 if n > 1.32 else 7.3e5 + 3.8e10 * (n - 1.3) ** 2
     calls: list[int] = []
     monkeypatch.setattr(calibrate, "chi2_of", _fake_chi2(law, calls))
     chi, cause = calibrate.scan_start(None, [], spec("contact_exponent"), [0], [])
     assert cause.params["n"] == pytest.approx(1.3, abs=2e-3) and chi < 5e6
-    assert 2 < len(calls) <= 1 + calibrate.NARROW_EVALUATIONS   # (the grid, then the search)
+    assert 2 < len(calls) <= 1 + 8   # (the grid, then the search)
 
 
-def test_a_valley_the_grid_resolves_keeps_its_parabola(monkeypatch):
-    """A broad valley (the neighbours within 3x of the best): one parabola step, as before."""
+def test_a_broad_valley_is_searched_alike(monkeypatch):
+    """A broad valley (the neighbours within 3x of the best): the same search, one simulation an
+    evaluation, to the 1 % resolution."""
     calls: list[int] = []
     monkeypatch.setattr(calibrate, "chi2_of", _fake_chi2(lambda n: 1e6 + 1e8 * (n - 1.3) ** 2, calls))
     chi, cause = calibrate.scan_start(None, [], spec("contact_exponent"), [0], [])
-    assert calls == [calibrate.grid(spec("contact_exponent")).size, 1]
-    assert cause.params["n"] == pytest.approx(1.3, abs=1e-9)
+    assert calls[0] == calibrate.grid(spec("contact_exponent")).size and set(calls[1:]) == {1}
+    assert 1 < len(calls) <= 1 + 8
+    assert cause.params["n"] == pytest.approx(1.3, abs=0.01 * 1.3)
 
 
 @pytest.mark.slow

@@ -13,6 +13,7 @@ import pytest
 import gearcore
 from gearcore.analysis import linear_modes_hz
 from gearcore.diagnosis.effects import shaft_compliance as sc
+from gearcore.diagnosis.registry import BREADTH
 from gearcore.signal.noise import NoiseFloor
 
 MODEL = gearcore.load_model("chen2014")
@@ -66,7 +67,7 @@ def test_starts_sit_where_a_predicted_line_is_amplified():
     assert min(abs(math.log(m / 1600.0)) for m in modes) < 1e-3
     assert first["damping_ratio"] == sc.START_DAMPING
     grid = [s for s in starts if s["damping_ratio"] == sc.GRID_DAMPING]
-    assert len(grid) == 2 * sc.GRID_FREQUENCIES and {s["inertia_ratio"] for s in grid} == {0.7, 3.0}
+    assert len(grid) == 2 * BREADTH and {s["inertia_ratio"] for s in grid} == {0.7, 3.0}
     # the grid's frequencies nearest the residual's energy peak (900 Hz), from a grid 20 Hz ... 6400 Hz
     assert min(abs(math.log(s["frequency_hz"] / 900.0)) for s in grid) < math.log(1.6) / 2
     assert len(starts) <= sc.SPEC.max_starts

@@ -15,6 +15,7 @@ from diagnosis_cases import make_set
 from gearcore.data.measurement import read_measurement
 from gearcore.diagnosis import diagnose, lines, noise
 from gearcore.diagnosis.compare import Evaluator, make_blocks, measure_speeds, prepare
+from gearcore.diagnosis.registry import BREADTH
 from gearcore.diagnosis.fit import Problem
 from gearcore.synth import Cause, OperatingPointLaw
 
@@ -52,7 +53,7 @@ def test_sideband_hypotheses_hold_the_ripple_above_the_band(tmp_path):
     finally:
         problem.ev.close()
     hz = [v for u, v in hyps if u == "hz"]
-    assert len(hz) <= lines.REMAINING_HZ_STARTS + 1   # the best scored, and the distance from the nearest harmonic
+    assert len(hz) <= BREADTH + 1   # the best scored, and the distance from the nearest harmonic
     # the best-scored reading is the ripple itself, to a fraction of a bin (1 / 2 revolutions)
     assert hz[0] == pytest.approx(RIPPLE_HZ, abs=2.0), hyps
 
@@ -88,7 +89,7 @@ def test_every_reading_of_a_sideband_is_scored_over_the_speeds():
     scored = sorted((lines.refine_line(problem, spectra, h, "hz", None, bin_hz) for h in readings), key=lambda t: -t[1])
     assert scored[0][0] == pytest.approx(RIPPLE_HZ, abs=0.1 * bin_hz)
     assert scored[1][1] < 0.9 * scored[0][1]     # the others line up at some speeds, not at all
-    assert all(abs(v - abs(f - 2 * fm)) > bin_hz for v, _ in scored[:lines.REMAINING_HZ_STARTS])
+    assert all(abs(v - abs(f - 2 * fm)) > bin_hz for v, _ in scored[:BREADTH])
     # one record alone cannot tell them apart: the true reading and its neighbour score alike
     one = [lines.refine_line(problem, spectra[:1], h, "hz", None, bin_hz)[1] for h in (RIPPLE_HZ, RIPPLE_HZ - fm)]
     assert one[1] == pytest.approx(one[0], rel=0.2)

@@ -69,7 +69,7 @@ def test_speed_measured_from_the_record(error):
     pulse = 2e-6 * np.exp(-((np.mod(th, 2 * np.pi) - 2.0) / 0.05) ** 2)
     y = _lines(t, true_rpm) + pulse + rng.normal(0, 2e-7, t.size)
     rec = Record("r.csv", RPM, RPM, 1.0, t, y - y.mean(), FS, (10.0, FS / 4))
-    rpm = measure_speed(rec, np.zeros(4), np.zeros(4))
+    rpm = measure_speed(rec, np.zeros(4), np.zeros(4), teeth=61)
     assert rpm / true_rpm - 1 == pytest.approx(0.0, abs=1e-6)
 
 
@@ -85,20 +85,28 @@ def _record(error: float, seed: int = 1) -> tuple[Record, float]:
 
 @pytest.mark.parametrize("error", [2e-2, -4.5e-2, 8e-2, 9e-3])
 def test_speed_far_off_the_manifest_found_from_the_mesh_lines(error):
-    """A speed beyond the periodicity's 1 % (a motor's slip, a set point in the manifest): the mesh
-    lines (61 teeth, 3e-6 rad beside a 1x line of 8e-4) find it to 1.5e-4, the periodicity refines it
-    to 5e-6 (this record's noise allows 0.5-3e-6 at any error, 5e-4 included). Without the teeth, the
-    search stays within 1 % of the manifest and misses it."""
+    """A speed beyond the periodicity's reach (half a mesh period, 0.82 % on 61 teeth: a motor's
+    slip, a set point in the manifest): the mesh lines (61 teeth, 3e-6 rad beside a 1x line of 8e-4)
+    find it to 1.5e-4, the periodicity refines it to 5e-6 (this record's noise allows 0.5-3e-6 at
+    any error, 5e-4 included). Refined about the manifest's speed instead, the search misses it."""
     rec, true_rpm = _record(error)
     assert mesh_line_speed(rec, 61) / true_rpm - 1 == pytest.approx(0.0, abs=1.5e-4)
     assert measure_speed(rec, np.zeros(4), np.zeros(4), teeth=61) / true_rpm - 1 == pytest.approx(0.0, abs=5e-6)
     if abs(error) > 0.011:
-        assert abs(measure_speed(rec, np.zeros(4), np.zeros(4)) / true_rpm - 1) > 1e-3
+        from gearcore.diagnosis.compare import _scan, refinement_span
+        from gearcore.signal.orders import fractional_shift
+
+        def cost(rpm: float) -> float:
+            shifted, valid = fractional_shift(rec.y, 60.0 / rpm * rec.fs)
+            return float(np.mean((shifted[valid] - rec.y[valid]) ** 2))
+
+        about_manifest = _scan(cost, RPM, refinement_span(61) * RPM, RPM / 1e4)
+        assert abs(about_manifest / true_rpm - 1) > 1e-3
 
 
 def test_speed_off_the_manifest_is_said():
-    """measure_speeds names a record whose speed is more than 1 % off its manifest's, and not one
-    0.3 % off (no simulation: both records hold more than 1.2 revolutions)."""
+    """measure_speeds names a record whose speed is further off its manifest's than half a mesh
+    period (0.82 % on 61 teeth; here 3 %), and not one 0.3 % off (no simulation: both records hold more than 1.2 revolutions)."""
     model = gearcore.load_model("chen2014")
     far, _ = _record(3e-2)
     near, _ = _record(3e-3, seed=2)

@@ -7,8 +7,8 @@ resonances by 6-13 %, across their half-power width, so the residual's change at
 a side valley; another cause (a partial fit of another calibration, a shaft mode) then wins the
 step and the rest is soaked up by stand-ins. The scan evaluates the chi2 on the screening
 records at a grid finer than the valley around the truth (effects._calibration.SCAN_STEPS), takes
-the best grid point and a parabola through it and its neighbours: one batch of simulations, a
-start inside the truth's valley and the chi2 actually left there (the screen's score).
+the best grid point and searches between its neighbours to the reporting resolution: a start
+inside the truth's valley and the chi2 actually left there (the screen's score).
 """
 from __future__ import annotations
 
@@ -22,7 +22,13 @@ from .compare import Block
 from .effects._calibration import SCAN_STEPS
 from .fit import Cause, Problem, whitened_vector
 from .registry import EffectSpec
-from .signature import Signature
+from .signature import Signature, worst_per_load
+
+
+#: the resolution calibrations are reported at: one fitted closer than 1 % to its nominal is "not
+#: moved" (the rig cases and the own suite judge a calibration to a tenth of its change), and a
+#: scan's valley is searched to it
+NOMINAL_RESOLUTION = 0.01
 
 
 def scanned(s: EffectSpec) -> bool:
@@ -44,9 +50,9 @@ def worth_scanning(s: EffectSpec, sig: Signature) -> bool:
     return scanned(s) and sig.mesh_fraction >= SCAN_MESH_FRACTION and sig.mesh_change >= SCAN_MESH_CHANGE
 
 
-def screen_records(problem: Problem, residuals: dict[int, np.ndarray | None], count: int) -> list[int]:
-    """The ``count`` training records the screen (and the scans) read: the worst-fitted record
-    (mean square of ``residuals``) at each load first, worst loads first, then the worst of the rest.
+def screen_records(problem: Problem, residuals: dict[int, np.ndarray | None]) -> list[int]:
+    """The training records the screen (and the scans) read: the worst-fitted record (mean square
+    of ``residuals``) at each load, worst first.
 
     A contact exponent changes the load-dependent stiffness n k0 (F/k0)^((n-1)/n), a stiffness scale
     changes it alike at every load: at one load the two changes are much alike, across loads they
@@ -56,12 +62,7 @@ def screen_records(problem: Problem, residuals: dict[int, np.ndarray | None], co
     ms = {i: float(np.mean(residuals[i] ** 2)) if residuals.get(i) is not None else -math.inf
           for i in problem.train_idx}
     ranked = sorted(problem.train_idx, key=lambda i: -ms[i])
-    per_load: dict[float, int] = {}
-    for i in ranked:   # the worst of each load, in the order of their misfit
-        per_load.setdefault(float(problem.recs[i].torque), i)
-    chosen = set(list(per_load.values())[:count])
-    chosen |= set([i for i in ranked if i not in chosen][:count - len(chosen)])
-    return [i for i in ranked if i in chosen]   # worst first, as before
+    return worst_per_load(ranked, lambda i: problem.recs[i].torque)
 
 
 def grid(s: EffectSpec) -> np.ndarray:
@@ -85,13 +86,6 @@ def chi2_of(problem: Problem, sets: Sequence[Sequence[Cause]], idx: Sequence[int
     return out
 
 
-#: a scan's best grid point whose neighbours both leave at least this many times its chi2 sits in a
-#: valley narrower than the grid (a response that switches near the truth) ...
-NARROW_VALLEY = 3.0
-#: ... searched between those neighbours (bounded Brent) with at most this many more evaluations
-NARROW_EVALUATIONS = 6
-
-
 def scan_start(problem: Problem, causes: Sequence[Cause], s: EffectSpec, idx: Sequence[int],
                blocks: Sequence[Block]) -> tuple[float, Cause] | None:
     """(chi2 left, the cause at its best value) of calibration ``s`` added to ``causes``, scanned
@@ -104,10 +98,11 @@ def scan_start(problem: Problem, causes: Sequence[Cause], s: EffectSpec, idx: Se
     if not math.isfinite(chis[k]):
         return None
     best, chi_best = float(values[k]), chis[k]
-    if 0 < k < values.size - 1 and min(chis[k - 1], chis[k + 1]) >= NARROW_VALLEY * chis[k]:
-        # a valley narrower than the grid: searched between the neighbours, not read off a parabola
-        # (n 1.3 beside a gear runout: chi2 2.8e8, 5.0e7, 1.4e9 at n 1.19, 1.26, 1.34, and 7.3e5 at 1.3;
-        # the parabola's vertex lay at 1.24, the exponent was screened fifth and never fitted)
+    if 0 < k < values.size - 1:
+        # searched between the grid neighbours (bounded Brent) to the resolution calibrations are
+        # reported at, not read off a parabola: the valley may be narrower than the grid (a response
+        # that switches near the truth: n 1.3 beside a gear runout left chi2 2.8e8, 5.0e7, 1.4e9 at
+        # n 1.19, 1.26, 1.34 and 7.3e5 at 1.3, where the parabola's vertex lay at 1.24)
         u0, u1 = (np.log(values[k - 1:k + 2:2]) if log else values[k - 1:k + 2:2])
         seen: list[tuple[float, float]] = []
 
@@ -117,19 +112,9 @@ def scan_start(problem: Problem, causes: Sequence[Cause], s: EffectSpec, idx: Se
             seen.append((chi, v))
             return chi
 
-        minimize_scalar(chi_at, bounds=(float(u0), float(u1)), method="bounded",
-                        options={"maxiter": NARROW_EVALUATIONS, "xatol": 1e-3 * float(u1 - u0)})
+        resolution = math.log1p(NOMINAL_RESOLUTION) if log else NOMINAL_RESOLUTION * abs(best)
+        minimize_scalar(chi_at, bounds=(float(u0), float(u1)), method="bounded", options={"xatol": resolution})
         chi_v, v = min(seen)
         if chi_v < chi_best:
             best, chi_best = v, chi_v
-    elif 0 < k < values.size - 1 and all(math.isfinite(chis[j]) for j in (k - 1, k + 1)):
-        u = np.log(values[k - 1:k + 2]) if log else values[k - 1:k + 2]
-        a, b, c = chis[k - 1:k + 2]
-        den = a - 2 * b + c
-        if den > 0:   # the parabola's vertex, within the neighbours' interval
-            shift = 0.5 * (a - c) / den * (u[2] - u[0]) / 2
-            v = float(np.exp(u[1] + shift) if log else u[1] + shift)
-            chi_v = chi2_of(problem, [list(causes) + [Cause(s, {q.name: v})]], idx, blocks)[0]
-            if chi_v < chi_best:
-                best, chi_best = v, chi_v
     return chi_best, Cause(s, {q.name: best})

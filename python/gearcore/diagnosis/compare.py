@@ -28,15 +28,37 @@ from scipy.special import gammaincc, gammaln, logsumexp
 from ..simulate import SolverError, simulate
 
 BAND_FRACTION = 0.25      # compare below 0.25 fs, where a rig's anti-alias filter is flat
-SPEED_SEARCH = 0.01       # the measured speed is refined within 1 % of a first estimate ...
-SPEED_MESH_SEARCH = 0.1   # ... read from the mesh lines within 10 % of the manifest's (a motor's slip, a set point)
-SPEED_OWN_WINDOW = 0.008  # a first estimate this close to the manifest's leaves the refinement centred there
 OVERSAMPLE = 4            # simulations sampled at 4 fs: what the record folds from up to 2 fs is then a nuisance (compare.folded)
 TAPER = 0.2               # Tukey taper of each block before its spectrum
 #: the simulation's own error (its tolerance, the folded content left out) is kept below this share of
 #: the noise in one bin (a line's error shows there): a tenth, so that it adds at most 1 % to the
 #: noise power
 SIMULATION_SHARE = 0.1
+
+
+@dataclass(frozen=True)
+class NuisanceRange:
+    """The physical range of a nuisance parameter of every record (relative, dimensionless), as an
+    effect's parameter has its range: what a rig does, not a threshold of any decision."""
+
+    name: str
+    low: float
+    high: float
+    why: str
+
+
+#: a record's speed against its manifest's: a motor's slip, a set point given as the speed
+SPEED_ERROR = NuisanceRange("speed_error", -0.1, 0.1, "a motor's slip (a few %), a set point given as the speed")
+#: a record's linear speed change from its first sample to its last: a controller's wander over seconds
+SPEED_DRIFT = NuisanceRange("speed_drift", -2e-3, 2e-3, "a speed controller's wander over a record")
+
+
+def refinement_span(teeth: int) -> float:
+    """Half-width (relative, dimensionless) of the speed refinement by the record's periodicity:
+    half a mesh period (0.5 / z1). The record repeats nearly as well one mesh period off where the
+    mesh lines dominate (1/z1 of the speed), so the refinement must stay inside half of it; the mesh
+    lines' first estimate (:func:`mesh_line_speed`) resolves the speed far better than that."""
+    return 0.5 / teeth
 
 
 @dataclass
@@ -183,7 +205,7 @@ def _scan(cost: Callable[[float], float], centre: float, span: float, step: floa
 
 
 def mesh_line_speed(rec: "Record", teeth: int) -> float | None:
-    """The pinion speed (rpm) within SPEED_MESH_SEARCH of the manifest's at which the record's mesh
+    """The pinion speed (rpm) within the SPEED_ERROR range of the manifest's at which the record's mesh
     lines (orders z1, 2 z1, 3 z1 inside the band) carry the most power, read off an 8-fold
     zero-padded spectrum of the Hann-windowed record; None when no mesh line is in the band.
 
@@ -192,7 +214,7 @@ def mesh_line_speed(rec: "Record", teeth: int) -> float | None:
     after either. The mesh lines can: they are a gear pair's strongest, and at a wrong speed all of
     them miss their frequencies at once."""
     f1 = rec.rpm_nominal
-    hi = rec.band_hz[1] / (1.0 + SPEED_MESH_SEARCH)
+    hi = rec.band_hz[1] / (1.0 + SPEED_ERROR.high)
     orders = [k * teeth for k in (1, 2, 3) if k * teeth * f1 / 60.0 <= hi]
     if not orders:
         return None
@@ -203,16 +225,16 @@ def mesh_line_speed(rec: "Record", teeth: int) -> float | None:
     df = rec.fs / pad
     duration = n / rec.fs
     step = 60.0 / (8.0 * orders[-1] * duration)          # an eighth of the highest line's peak width
-    grid = np.arange(f1 * (1 - SPEED_MESH_SEARCH), f1 * (1 + SPEED_MESH_SEARCH) + step, step)
+    grid = np.arange(f1 * (1 + SPEED_ERROR.low), f1 * (1 + SPEED_ERROR.high) + step, step)
     comb = sum(np.interp(o * grid / 60.0 / df, np.arange(power.size), power) for o in orders)
     return float(grid[int(np.argmax(comb))])
 
 
-def measure_speed(rec: "Record", angle_rad: np.ndarray, nominal: np.ndarray, teeth: int | None = None) -> float:
-    """The pinion speed (rpm) of a record: with ``teeth`` (z1), within SPEED_MESH_SEARCH (10 %) of
-    the manifest's speed, first from the mesh lines (:func:`mesh_line_speed`), then refined within
-    SPEED_SEARCH (1 %) of that (of the manifest's speed where the two are within SPEED_OWN_WINDOW);
-    without, within 1 % of the manifest's.
+def measure_speed(rec: "Record", angle_rad: np.ndarray, nominal: np.ndarray, teeth: int) -> float:
+    """The pinion speed (rpm) of a record: within the SPEED_ERROR range of the manifest's speed,
+    first from the mesh lines of the pinion's ``teeth`` (:func:`mesh_line_speed`; the manifest's
+    speed where no mesh line is in the band), then refined within :func:`refinement_span` (half a
+    mesh period, 0.82 % on 61 teeth) of that.
 
     The refinement, with more than 1.2 revolutions: the revolution period T that makes the record most periodic,
     min sum (y(t + T) − y(t))^2 — every synchronous component counts, whatever the model says, so
@@ -236,11 +258,9 @@ def measure_speed(rec: "Record", angle_rad: np.ndarray, nominal: np.ndarray, tee
             A = np.column_stack([s, np.ones_like(s)])
             coef, *_ = np.linalg.lstsq(A, y, rcond=None)
             return float(np.sum((y - A @ coef) ** 2))
-    centre = f1
-    first = mesh_line_speed(rec, teeth) if teeth else None
-    if first is not None and abs(first / f1 - 1.0) > SPEED_OWN_WINDOW:
-        centre = first
-    return _scan(cost, centre, SPEED_SEARCH * centre, step)
+    first = mesh_line_speed(rec, teeth)
+    centre = f1 if first is None else first
+    return _scan(cost, centre, refinement_span(teeth) * centre, step)
 
 
 def prepare(ms: Any, model: Model, band_fraction: float = BAND_FRACTION,
@@ -714,7 +734,8 @@ def measure_speeds(recs: Sequence[Record], model: Model, ev: "Evaluator",
     """Set each record's ``rpm`` to its measured speed and its ``drift`` (:func:`measure_drift`):
     from the record's own periodicity when it holds more than 1.2 revolutions (no simulation),
     else from one nominal simulation (no drift); an angles set's records keep the speed their
-    encoder measured. A speed more than SPEED_SEARCH off the manifest's is said (``warn``)."""
+    encoder measured. A speed further off the manifest's than the periodicity alone would reach
+    (:func:`refinement_span`: the mesh lines found it) is said (``warn``)."""
     idx = [i for i, r in enumerate(recs) if not r.angle_tracked]
     # a record of more than 1.2 revolutions is measured by its own periodicity: no simulation
     short = [i for i in idx if recs[i].revolutions <= 1.2]
@@ -733,15 +754,12 @@ def measure_speeds(recs: Sequence[Record], model: Model, ev: "Evaluator",
     for i in idx:
         r = recs[i]
         off = r.rpm / r.rpm_nominal - 1.0
-        if abs(off) > SPEED_SEARCH:
+        if abs(off) > refinement_span(teeth):
             warn(f"{r.file}: the record runs at {r.rpm:.6g} rpm, {100 * off:+.2f} % off the manifest's "
                  f"{r.rpm_nominal:.6g} rpm (its mesh lines say so: a motor's slip, or a set point given as the "
                  f"speed?); the measured speed is used")
     if short:
         ev.cache.clear()
-
-
-DRIFT_SPAN = 2e-3          # a speed drift is searched within +-0.2 % over the record
 
 
 def measure_drift(rec: Record) -> float:
@@ -763,7 +781,8 @@ def measure_drift(rec: Record) -> float:
         ok = later <= t[-1]
         return float(np.mean((shape(later[ok]) - y[ok]) ** 2))
 
-    return _scan(cost, 0.0, DRIFT_SPAN, DRIFT_SPAN / 20, xatol=1e-8)
+    span = SPEED_DRIFT.high
+    return _scan(cost, 0.0, span, span / 20, xatol=1e-8)
 
 
 def align_zero(recs: Sequence[Record], model: Model, ev: "Evaluator", warn: Callable[[str], None]) -> None:

@@ -13,6 +13,7 @@ import numpy as np
 from ..model import Model
 from .compare import strongest_line
 from .fit import Cause, Problem
+from .registry import BREADTH
 from .rule import white_limit
 
 
@@ -30,7 +31,6 @@ def line_hz(c: Cause, model: Model, rpm: float) -> float | None:
     return float(c.params["order"]) * shaft_hz
 
 
-REMAINING_HZ_STARTS = 2        # the remaining line's best-scored frequency hypotheses (Hz) given as starts
 LINE_SCAN_BINS = 1.5           # a hypothesis is scanned +-this many bins of the record its line was read from ...
 LINE_SCAN_STEPS = 16           # ... this many steps a bin
 
@@ -45,7 +45,7 @@ def remaining_lines(problem: Problem, res: dict[int, np.ndarray | None]) -> list
     On the record the line was read from, these hypotheses all put lines at the same places; at
     another speed they do not (the sidebands of a ripple fixed in Hz keep their distance in Hz from
     harmonics that move), so each is scored by the noise-weighted power over the noise at every
-    line it predicts on every training record at once (refine_line), and the REMAINING_HZ_STARTS best
+    line it predicts on every training record at once (refine_line), and the BREADTH best
     are kept, refined, with the distance from the nearest harmonic. As an order o, every o + k z1 predicts the same lines at every speed (the
     sidebands move with the harmonics): the line itself and, beside a mesh harmonic, its distance
     from the nearest one (the smallest order that makes it) are kept. When the strongest line sits
@@ -71,7 +71,7 @@ def remaining_lines(problem: Problem, res: dict[int, np.ndarray | None]) -> list
     scored = sorted((refine_line(problem, spectra, h, "hz", None, bin_hz) for h in hyps), key=lambda t: -t[1])
     out: list[tuple[str, float]] = []
     for value, _ in scored:
-        if len(out) == REMAINING_HZ_STARTS:
+        if len(out) == BREADTH:
             break
         if all(abs(value - v) > bin_hz for _, v in out):
             out.append(("hz", value))

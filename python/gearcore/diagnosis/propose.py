@@ -18,10 +18,6 @@ from .lines import remaining_lines
 from .registry import EffectSpec
 from .signature import Signature
 
-#: starts are screened on this many training records (calibrate.screen_records: one a load first)
-SCREEN_RECORDS = 2
-
-
 @dataclass
 class Candidate:
     """A screened start: the training chi2 (dimensionless) a best multiple of its effect would
@@ -98,7 +94,7 @@ def propose(problem: Problem, causes: Sequence[Cause], specs: Sequence[EffectSpe
     base_res = problem.residuals(causes, problem.train_idx)
     remaining = remaining_lines(problem, base_res)
     if not screen.subset:
-        screen.subset = calibrate.screen_records(problem, base_res, SCREEN_RECORDS)
+        screen.subset = calibrate.screen_records(problem, base_res)
     subset = screen.subset
     blocks = [b for b in problem.train_blocks if b.rec in subset]
     r0 = whitened_vector(base_res, blocks)
@@ -119,10 +115,12 @@ def propose(problem: Problem, causes: Sequence[Cause], specs: Sequence[EffectSpe
         starts = [c for c in starts if slot(problem.model, c) not in taken]
         nominal = calibration_nominal(s, own)
         found = _score_starts(problem, screen, causes, subset, base_res, blocks, r0, starts, nominal)
-        if nominal is not None and any(abs(alpha) >= CALIBRATION_NONLINEAR for _, _, alpha in found):
-            # a 2 % step's best multiple this large: a change beyond its linear range, screened
-            # again from starts of the change's own size
-            extra = [Cause(s, s.normalise(st)) for st in _calibration_starts(s, own)]
+        far = sorted((a for a in found if abs(a[2]) > 1.0), key=lambda a: -abs(a[2])) if nominal is not None else []
+        if far:
+            # the 2 % step's best multiple extrapolates beyond the step: a change that large moves a
+            # resonance, and the linearisation may point the wrong way; screened again from starts
+            # of the predicted change's own size, either side of the nominal
+            extra = [Cause(s, s.normalise(st)) for st in _calibration_starts(s, nominal, far[0][1])]
             found += _score_starts(problem, screen, causes, subset, base_res, blocks, r0, extra, nominal)
         scored += [Candidate(chi, c) for chi, c, _ in found]
     scored.sort(key=lambda t: t.chi2_left)
@@ -240,10 +238,6 @@ def _quadrature(c: Cause) -> Cause:
     return c.copy({**c.params, ph: math.remainder(float(c.params.get(ph, 0.0)) + 0.5 * math.pi, 2 * math.pi)})
 
 
-CALIBRATION_SPAN = 0.15    # a calibration is screened from its nominal too at +-15 % (clipped to its range) ...
-CALIBRATION_NONLINEAR = 5.0  # ... when the best multiple of its 2 % step is at least this (a 10 % change)
-
-
 def is_calibration(s: EffectSpec) -> bool:
     """A model number off by a factor or of another value: one parameter, no line, no depth."""
     return s.overrides is not None and len(s.parameters) == 1 and not s.linear_scale and not s.harmonic
@@ -257,18 +251,18 @@ def calibration_nominal(s: EffectSpec, own: Sequence[dict[str, Any]]) -> float |
     return float(v) if isinstance(v, (int, float)) else None
 
 
-def _calibration_starts(s: EffectSpec, own: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Starts of a one-parameter calibration CALIBRATION_SPAN either side of its nominal: a change
-    of 20-30 % (a mesh stiffness, a contact exponent) moves a resonance, and the response to a 2 %
-    step from the nominal then points the wrong way; a step of the change's own size does not."""
-    nominal = calibration_nominal(s, own)
-    if nominal is None or nominal == 0.0:
-        return []
+def _calibration_starts(s: EffectSpec, nominal: float, predicted: Cause) -> list[dict[str, Any]]:
+    """Starts of a one-parameter calibration either side of its ``nominal`` by the change the
+    linearised screen predicted (``predicted``, its best multiple of the 2 % step), clipped to its
+    range: a change of 20-30 % (a mesh stiffness, a contact exponent) moves a resonance, and the
+    response to a 2 % step from the nominal then points the wrong way; a step of the change's own
+    size does not. None that lies within the 2 % step of the nominal."""
     q = s.parameters[0]
+    change = abs(float(predicted.params[q.name]) - nominal)
     out = []
     for sign in (-1.0, 1.0):
-        v = float(np.clip(nominal * (1.0 + sign * CALIBRATION_SPAN), q.low, q.high))
-        if abs(v - nominal) > 0.5 * CALIBRATION_SPAN * abs(nominal):
+        v = float(np.clip(nominal + sign * change, q.low, q.high))
+        if abs(v - nominal) > 0.02 * abs(nominal):
             out.append({q.name: v})
     return out
 

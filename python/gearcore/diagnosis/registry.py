@@ -59,6 +59,12 @@ class Tolerance:
         return abs(g - t)
 
 
+#: the search's one budget: every ranked list of hypotheses it draws from (the candidates a step
+#: fits, a remaining line's frequencies given as starts, a shaft's starts read from amplified lines
+#: and from the frequency grid) is cut at its best BREADTH. It bounds the work, not a verdict: a
+#: hypothesis left out is never named, one tried is named only by the rule
+BREADTH = 3
+
 EXACT = Tolerance("exact")
 FREQUENCY = Tolerance("rel", 0.01)       # frequencies and fractional orders: 1 %
 CALIBRATION = Tolerance("rel", 0.05)     # scale, xi, n: 5 %

@@ -16,33 +16,30 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .calibrate import chi2_of
+from .calibrate import NOMINAL_RESOLUTION, chi2_of
 from .compare import Fitness, fitness, whiteness
 from .fit import (Cause, Problem, _per_record, absorb_record_shares, below_mesh_order, levenberg_marquardt,
                   uncertainty_of)
 from .noise import estimate_noise, rewhiten
 from .propose import Proposal, Screen, calibration_nominal, is_calibration, propose, signature, slot
-from .registry import EffectSpec, spec
+from .registry import BREADTH, EffectSpec, spec
 from .result import StepRecord, params_text
 from .rule import determined_sigmas, gain_of, is_white, passes, statistic, threshold, ties, weakest
 from .signature import Signature
 
-#: at most this many causes (the catalogue's combinations beyond three are not identifiable in 18 points)
-MAX_CAUSES = 3
-#: this many candidates are fitted fully per step (budget)
-FIT_CANDIDATES = 3
-#: nor one (model-side) predicted to remove < 30 % of what the best candidate removes (budget)
-FIT_FRACTION = 0.3
 #: fits iterate on every other training record from this many on (budget; all are scored)
 COARSE_MIN_RECORDS = 8
+#: at most this many causes (the catalogue's combinations beyond three are not identifiable in 18 points)
+MAX_CAUSES = 3
+#: nor one (model-side) predicted to remove < 30 % of what the best candidate removes (budget)
+FIT_FRACTION = 0.3
 #: the causes' response sets the speed and drift nuisance (and the speeds) where they leave at most
 #: this RMS over the noise: beyond, a cause still missing would shape those columns
 NUISANCE_LEVEL = 2.0
-#: the resolution calibrations are reported at: one fitted closer than 1 % to its nominal is "not
-#: moved" (the rig cases and the own suite judge a calibration to a tenth of its change)
-NOMINAL_RESOLUTION = 0.01
+
 #: a low-band refit needs this many orders of the effect's shaft below its band (a window 3 mesh
-#: periods wide: 0.3 cycles across it, 6.1 of 61)
+#: periods wide: 0.3 cycles across it, 6.1 of 61); with fewer, the lines there are as much another
+#: cause's (a once-per-rev of either shaft) as the loss's area (a 15-tooth pinion: 2.9 orders)
 LOW_BAND_ORDERS = 6
 
 Progress = Callable[[str, int, int], None]   # (stage, simulations done, simulations expected)
@@ -158,7 +155,7 @@ def forward_step(S: Search, causes: list[Cause]) -> Cause | None:
     # the next ranked candidates that could pass the rule: each takes the place of one refused by
     # its effect's gates (a stand-in gives way, it does not end the step)
     limit0 = threshold(0, L.tried + 1)
-    spare = [c.cause for c in prop.ranked[FIT_CANDIDATES:]
+    spare = [c.cause for c in prop.ranked[BREADTH:]
              if prop.removed(c) > limit0 and all(c.cause is not x for x in todo)]
     fits: list[tuple[Fitness, Fitness, Cause]] = []
     race = math.inf
@@ -212,12 +209,12 @@ def forward_step(S: Search, causes: list[Cause]) -> Cause | None:
 
 
 def _to_fit(S: Search, prop: Proposal) -> list[Cause]:
-    """The candidates a step fits: the best FIT_CANDIDATES predicted to be able to pass the rule,
+    """The candidates a step fits: the best BREADTH predicted to be able to pass the rule,
     and the best start at the remaining line."""
     limit = threshold(0, S.ledger.tried + 1)
     best = prop.removed(prop.ranked[0]) if prop.ranked else 0.0
     todo: list[Cause] = []
-    for cand in prop.ranked[:FIT_CANDIDATES]:
+    for cand in prop.ranked[:BREADTH]:
         removed = prop.removed(cand)
         if removed <= limit:
             break  # predicted to remove too little to ever pass the rule: no fit

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -16,8 +16,18 @@ from ..signal.orders import order_coefficients
 from ..signal.sinusoid import strongest_frequency
 from .compare import Record
 
-MESH_FRACTION_HARMONICS = 2   # Signature.mesh_fraction reads the pinion orders up to this many mesh orders ...
-MESH_FRACTION_RECORDS = 3     # ... on this many records (those the nominal misses most)
+MESH_FRACTION_HARMONICS = 2   # Signature.mesh_fraction reads the pinion orders up to this many mesh orders
+
+
+def worst_per_load(ranked: Sequence[int], torque_of: Callable[[int], float]) -> list[int]:
+    """Of records ``ranked`` worst first, the worst of each load (``torque_of``, N m), and at least
+    two (one record cannot show how the response changes with the speed); worst first."""
+    per_load: dict[float, int] = {}
+    for i in ranked:
+        per_load.setdefault(float(torque_of(i)), i)
+    chosen = list(per_load.values())
+    chosen += [i for i in ranked if i not in chosen][:max(0, 2 - len(chosen))]
+    return [i for i in ranked if i in chosen]
 
 
 @dataclass
@@ -68,6 +78,12 @@ class Signature:
         return [(int(ks[i]), float(amp[i])) for i in best if energy[i] > 0]
 
     @cached_property
+    def _loudest(self) -> list[int]:
+        """The records the nominal misses most, the worst of each load (as the screen reads)."""
+        ranked = sorted(range(len(self.recs)), key=lambda i: -float(np.mean(self.residuals[i] ** 2)))
+        return worst_per_load(ranked, lambda i: self.recs[i].torque)
+
+    @cached_property
     def mesh_fraction(self) -> float:
         """The share of the residual's synchronous energy over the noise (pinion orders up to
         ``MESH_FRACTION_HARMONICS`` mesh orders, the loudest records) that sits at the mesh orders (multiples of the
@@ -75,7 +91,7 @@ class Signature:
         near 1 for its residual, about 1/z1 for a fault or a runout (every order alike)."""
         z = self.teeth("pinion")
         total = mesh = 0.0
-        loudest = sorted(range(len(self.recs)), key=lambda i: -float(np.mean(self.residuals[i] ** 2)))[:MESH_FRACTION_RECORDS]
+        loudest = self._loudest
         for r, res in ((self.recs[i], self.residuals[i]) for i in loudest):
             kmax = min(int(r.band_hz[1] / (r.rpm / 60.0)), MESH_FRACTION_HARMONICS * z)
             if kmax < z:
@@ -95,7 +111,7 @@ class Signature:
         Small, a calibration's change is small too and its linearisation at the nominal holds."""
         z = self.teeth("pinion")
         res_e = meas_e = 0.0
-        loudest = sorted(range(len(self.recs)), key=lambda i: -float(np.mean(self.residuals[i] ** 2)))[:MESH_FRACTION_RECORDS]
+        loudest = self._loudest
         for i in loudest:
             r = self.recs[i]
             ks = z * np.arange(1, MESH_FRACTION_HARMONICS + 1)

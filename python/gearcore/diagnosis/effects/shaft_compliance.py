@@ -11,17 +11,14 @@ from scipy.stats import gamma as gamma_law
 
 from ...analysis import linear_modes_hz
 from ..compare import Fitness
-from ..registry import FREQUENCY, EffectSpec, FitSpace, Parameter, Tolerance
+from ..registry import BREADTH, FREQUENCY, EffectSpec, FitSpace, Parameter, Tolerance
 from ..rule import FAMILY_ALPHA, determined_sigmas, passes, threshold
 
 _K = "effects.shaft_compliance."
-LINE_STARTS = 4           # starts read from amplified lines (the grid follows)
 START_DAMPING = 0.1       # theirs: broad, the fit narrows it (a line is a few % off the mode it marks)
-GRID_FREQUENCIES = 3      # the grid's open frequencies nearest the residual's energy peak, at 2 ratios
 GRID_DAMPING = 0.02       # the grid's: the model's default (docs/model.md §11.4)
-LOW_STEP = 2.0            # low starts a factor 2 apart (the range's lowest ... the lowest mesh frequency), ...
-LOW_RATIO = 2.0           # ... at one inertia ratio (the geometric middle of a rig's 0.3 ... 10) ...
-LOW_DAMPING = 0.05        # ... and a middling damping (the fit frees both)
+LOW_STEP = 2.0            # low starts a factor 2 apart (the range's lowest ... the lowest mesh frequency),
+#                           at the geometric middle of the inertia ratio's range, damping START_DAMPING (the fit frees both)
 #: a fitted damping ratio from which the upper coupled mode makes no resonance the band can show
 #: (half-power width 2 zeta f at least half its frequency; a rig's shaft or coupling is damped at
 #: 0.01-0.15): its frequency is then set by a broad change of the response, not by a peak
@@ -48,10 +45,10 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
     """Shaft modes whose loaded coupled modes sit where the measured lines are amplified most over
     the prediction (a resonance the model lacks: a pair of such lines at one load read as the lower
     and the upper coupled mode, or one line as either at inertia ratio 1.5, then 0.5 and 5), at most
-    LINE_STARTS of them, their damping broad (START_DAMPING: a lightly damped mode's basin in
+    BREADTH of them, their damping broad (START_DAMPING: a lightly damped mode's basin in
     frequency is about its damping ratio wide, a broad one's wide enough to slide into from a line
     a few % off the mode, and narrow from there); then a log grid of open frequencies from 20 Hz to
-    the band limit (steps of 1.6x) at ratios 0.7 and 3, the GRID_FREQUENCIES nearest where the
+    the band limit (steps of 1.6x) at ratios 0.7 and 3, the BREADTH nearest where the
     residual's energy concentrates, at the model's default damping (an amplified line may be
     another cause's); last, the modes below every mesh line (_low_hz)."""
     hi = sig.band_limit_hz
@@ -62,13 +59,14 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
                    for f in _open_hz_for_mode(sig.model, f_obs, r, _loaded_stiffness(sig.model, torque))]
     grid = np.geomspace(20.0, hi, max(2, int(math.log(hi / 20.0) / math.log(1.6)) + 1))
     peak = sig.resonance_hz(20.0, hi) or math.sqrt(20.0 * hi)
-    grid = sorted(grid, key=lambda f: abs(math.log(f / peak)))[:GRID_FREQUENCIES]
+    grid = sorted(grid, key=lambda f: abs(math.log(f / peak)))[:BREADTH]
     out = [{"frequency_hz": float(f), "inertia_ratio": float(r), "damping_ratio": START_DAMPING}
-           for f, r in _unique(from_lines)[:LINE_STARTS] if 20.0 <= f <= 4.0 * hi]
+           for f, r in _unique(from_lines)[:BREADTH] if 20.0 <= f <= 4.0 * hi]
     out += [{"frequency_hz": float(f), "inertia_ratio": r, "damping_ratio": GRID_DAMPING} for f in grid for r in (0.7, 3.0)]
     # the low starts last: before the grid they pushed its starts past max_starts (the CI's
     # hysteretic 900 Hz shaft lost its 936 Hz / 3.0 start, the one its fit comes from)
-    return out + [{"frequency_hz": f, "inertia_ratio": LOW_RATIO, "damping_ratio": LOW_DAMPING} for f in _low_hz(sig)]
+    ratio = math.sqrt(_PARAMS[1].low * _PARAMS[1].high)
+    return out + [{"frequency_hz": f, "inertia_ratio": ratio, "damping_ratio": START_DAMPING} for f in _low_hz(sig)]
 
 
 def _low_hz(sig: Any) -> list[float]:
