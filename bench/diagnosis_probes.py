@@ -7,11 +7,9 @@ Each is diagnosed with the whole catalogue, without the truth, and judged as the
     .venv/bin/python bench/diagnosis_probes.py                       # every probe, its default seed
     .venv/bin/python bench/diagnosis_probes.py --only exp_runout --seeds 7,8,9,11
     .venv/bin/python bench/diagnosis_probes.py --jsonl probes.jsonl --out probes.md
-    .venv/bin/python bench/diagnosis_probes.py --only exp_runout --seeds 8 --without narrow_valley
     .venv/bin/python bench/diagnosis_probes.py --only exp_runout --seeds 9 --scan contact_exponent
 
-``--without narrow_valley`` runs the diagnosis with the scan's narrow-valley search off (the other
-rules then show on the exponent probes); ``--scan NAME`` prints calibration NAME's chi2 over its
+``--scan NAME`` prints calibration NAME's chi2 over its
 scan grid and at the truth's value on the records the first step screens on, and diagnoses nothing.
 """
 from __future__ import annotations
@@ -132,14 +130,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", help="comma-separated seeds (default: each probe's own)")
     ap.add_argument("--jsonl", help="write one row per probe here")
     ap.add_argument("--out", help="write the table (markdown) here")
-    ap.add_argument("--without", choices=["narrow_valley"], action="append", default=[],
-                    help="switch a rule off: narrow_valley (the scan's search between its neighbours)")
     ap.add_argument("--scan", metavar="CALIBRATION", help="print this calibration's scan on the screening records")
     a = ap.parse_args(argv)
-    if "narrow_valley" in a.without:
-        from gearcore.diagnosis import calibrate
-
-        calibrate.NARROW_VALLEY = float("inf")
     names = a.only.split(",") if a.only else list(PROBES)
     bad = [n for n in names if n not in PROBES]
     if bad:

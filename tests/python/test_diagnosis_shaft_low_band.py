@@ -80,7 +80,7 @@ def test_damping_change_is_no_low_shaft(tmp_path, monkeypatch):
 
 
 def test_light_motor_below_the_mesh_lines_is_an_absorber_not_a_shaft():
-    # no simulation: a mode below every mesh line with an inertia ratio under LOW_MODE_MIN_RATIO is
+    # no simulation: a mode below every mesh line with an inertia ratio under the low mode's range (0.2) is
     # refused before its residuals are looked at (the withdrawn low starts named 297 Hz / 0.14 for a
     # half-backlash change); a mode the mesh lines pass through is not this test's to refuse
     from types import SimpleNamespace

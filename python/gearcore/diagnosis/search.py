@@ -134,7 +134,14 @@ def run_search(problem: Problem, specs: Sequence[EffectSpec], ledger: Ledger,
                 estimate_noise(problem, S.warn, causes)
                 break
     causes = swap_lookalikes(S, causes)
+    if causes and len(S.coarse_idx()) < len(problem.train_idx):
+        # the final values from every training record: the search's coarse optimum can leave the
+        # record most sensitive to a parameter a line (a damping ratio 5e-5 off its full-data value
+        # left 20 x the noise power at one point near the mesh resonance)
+        causes = refit_jointly(S, causes, coarse=False)
     nuisance_from(S, causes)
+    # the residual with every cause is the final values' (a swap or the last refit moved them)
+    ledger.stage_residuals[len(causes)] = problem.residuals(causes, problem.all_idx)
     say_undetermined(S, causes)
     return causes
 
@@ -297,7 +304,7 @@ def determined(c: Cause) -> bool:
     return True
 
 
-def low_band_refit(S: Search, fixed: Sequence[Cause], c: Cause) -> tuple[Cause, dict[str, float]]:
+def low_band_refit(S: Search, fixed: Sequence[Cause], c: Cause, coarse: bool = True) -> tuple[Cause, dict[str, float]]:
     """``c``'s low-band parameters fitted again on the lines below its fraction of the mesh
     frequency (EffectSpec.low_band), the others held."""
     p = S.problem
@@ -308,22 +315,25 @@ def low_band_refit(S: Search, fixed: Sequence[Cause], c: Cause) -> tuple[Cause, 
         return c, {}
     low = below_mesh_order(p, p.train_blocks, fraction)
     refit, _, unc = levenberg_marquardt(p, list(fixed), [c], p.train_idx, low, only=names,
-                                        coarse_idx=S.coarse_idx(), reuse=True)
+                                        coarse_idx=S.coarse_idx() if coarse else None, reuse=True)
     return refit[0], unc
 
 
-def refit_jointly(S: Search, causes: list[Cause]) -> list[Cause]:
+def refit_jointly(S: Search, causes: list[Cause], coarse: bool = True) -> list[Cause]:
     """Every cause refitted at once (a few Levenberg–Marquardt iterations from their values, the
-    low-band parameters then on their band); the held-out gains stay those of their steps."""
-    S.stage("refitting the causes jointly")
+    low-band parameters then on their band); the held-out gains stay those of their steps.
+    ``coarse``: iterate on every other training record (Search.coarse_idx), as the search does;
+    else on all of them (the final values: a record left out of the iterations may be the one most
+    sensitive to a parameter, and a coarse optimum then leaves it a line)."""
+    S.stage("refitting the causes jointly" + ("" if coarse else " on every training record"))
     p = S.problem
     gains = [c.heldout_gain for c in causes]
     causes, _, unc = levenberg_marquardt(p, [], causes, p.train_idx, p.train_blocks,
-                                         max_iter=4, coarse_idx=S.coarse_idx(), reuse=True)
+                                         max_iter=4, coarse_idx=S.coarse_idx() if coarse else None, reuse=True)
     absorb_record_shares(p, causes)
     for k, c in enumerate(causes):
         if c.spec.low_band:
-            causes[k], unc_low = low_band_refit(S, causes[:k] + causes[k + 1:], c)
+            causes[k], unc_low = low_band_refit(S, causes[:k] + causes[k + 1:], c, coarse)
             unc.update(unc_low)
     for c, g in zip(causes, gains):
         c.heldout_gain = g

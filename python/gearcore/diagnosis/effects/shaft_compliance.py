@@ -26,12 +26,6 @@ UNRESOLVED_DAMPING = 0.25
 #: the low band of a record: below this fraction of its mesh frequency (clear of the mesh line's
 #: window lobe and of the sidebands about it)
 LOW_BAND_MESH_FRACTION = 0.8
-#: nor if its inertia ratio is below this: a drive motor is not much lighter than its pinion (a rig's
-#: 0.3 ... 10); an inertia a fifth of the pinion's or less on a soft shaft below the mesh lines is a
-#: tuned absorber, whose narrow resonance takes up whatever another cause leaves near it (the
-#: withdrawn low starts named 95 Hz / 0.05 beside an exponent and a ripple, 297 Hz / 0.14 for a
-#: half-backlash change, both with their frequency bounded and the hard case's low band explained)
-LOW_MODE_MIN_RATIO = 0.2
 
 
 def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
@@ -158,7 +152,7 @@ def shows_low_mode(problem: Any, causes: Sequence[Any], c: Any) -> bool:
     """Whether a fitted shaft ``c`` (a fit.Cause, beside ``causes``) shows itself where only a shaft
     can: always for a mode that mesh lines pass through; for a mode below every mesh line (its lower
     coupled mode below the records' lowest mesh frequency) only if its inertia ratio is a drive
-    motor's (LOW_MODE_MIN_RATIO or more), its open frequency is determined (rule.determined_sigmas
+    motor's (inside _LOW_MODE_RATIO's physical range), its open frequency is determined (rule.determined_sigmas
     of its 1-sigma from zero) and the rule passes it on the low band alone (below
     LOW_BAND_MESH_FRACTION of each record's mesh frequency, on the training blocks it was fitted on,
     at one test's threshold; the held-out acceptance judges the whole cause): the statistic divides
@@ -173,7 +167,7 @@ def shows_low_mode(problem: Any, causes: Sequence[Any], c: Any) -> bool:
     needed.)"""
     if not low_start(problem, c.params):
         return True
-    if float(c.params["inertia_ratio"]) < LOW_MODE_MIN_RATIO:
+    if float(c.params["inertia_ratio"]) < _LOW_MODE_RATIO.low:
         return False   # a small inertia tuned below the mesh lines: an absorber, not a drive motor on a shaft
     sigma = (getattr(c, "uncertainty", None) or {}).get("frequency_hz")
     if sigma is not None and not determined_sigmas() * abs(float(sigma)) <= float(c.params["frequency_hz"]):
@@ -354,6 +348,13 @@ _PARAMS = (
     Parameter("damping_ratio", "", 0.0, 10.0, "damping ratio of the shaft mode (the model's default when absent)",
               optional=True, step=1e-2),
 )
+
+#: the physical range of the inertia ratio behind a mode below every mesh line: a drive motor is not
+#: much lighter than its pinion (a rig's 0.3 ... 10); an inertia a fifth of the pinion's or less on a
+#: soft shaft below the mesh lines is a tuned absorber, whose narrow resonance takes up whatever
+#: another cause leaves near it (low starts named 95 Hz / 0.05 beside an exponent and a ripple, and
+#: 297 Hz / 0.14 for a half-backlash change, both with their frequency bounded)
+_LOW_MODE_RATIO = Parameter("inertia_ratio", "", 0.2, _PARAMS[1].high, "motor inertia / pinion inertia behind a low mode")
 
 #: fitted as (lower coupled mode, ratio): along the valley of (open frequency, ratio) the lower mode
 #: the data show stays put, so the two coordinates are nearly independent
