@@ -495,6 +495,11 @@ def _check_parameters(cause: Cause, got: dict[str, Any], case: Case, model: Mode
         if e == "encoder_eccentricity" and got.get("shaft", "pinion") != truth["shaft"] and "phase" in truth:
             truth["phase"] = float(truth["phase"]) + math.pi
         truth.pop("shaft")
+    if e == "torque_ripple" and "frequency_hz" in truth:
+        # fixed in Hz, its phase against each record is the record's own (docs/decision-rule.md: a
+        # nuisance of every record, profiled, reported as 0), as on a real rig: not scored, as the
+        # rig cases' rules do not score it
+        truth.pop("phase", None)
     if e == "torque_ripple" and not _ripple_at_fitted_location(cause, got, case):
         truth.pop("amplitude", None)  # the ripple's transfer differs: its size elsewhere is not the truth's
         truth.pop("phase", None)
