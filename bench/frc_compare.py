@@ -38,7 +38,7 @@ def main() -> int:
         print("largest distance to the nearest fold of the other:",
               max(max(min(abs(x - y) for y in fb) for x in fa), max(min(abs(x - y) for y in fa) for x in fb)))
     for name, x, y in (("first on second", first, second), ("second on first", second, first)):
-        worst, unmatched, stability = 0.0, 0, 0
+        diffs, unmatched, stability = [], 0, 0
         for k in np.unique(np.linspace(0, x.sizes["point"] - 1, samples).astype(int)):
             rpm, state, df = float(x["value"].values[k]), x["segment_states"].values[k], float(x["df"].values[k])
             cs = crossings(y, rpm)
@@ -53,12 +53,14 @@ def main() -> int:
                 unmatched += 1
                 print(f"  {name}: {rpm:.4f} rpm: Newton failed, residual {e.residual:.2e}")
                 continue
-            worst = max(worst, d)
-            if d > 1e-5:
+            diffs.append((rpm, d))
+            if d > 1e-6:
                 print(f"  {name}: {rpm:.4f} rpm: DF {df:.6f}, relative difference {d:.2e}")
             stability += bool(x["stable"].values[k]) != c["stable"] and \
                 bool(y["stable"].values[c["index"]]) == bool(y["stable"].values[c["index"] + 1])
-        print(f"{name}: worst relative DF difference {worst:.2e}, unmatched {unmatched}, stability differs {stability}")
+        d = np.array([x[1] for x in diffs])
+        print(f"{name}: worst relative DF difference {d.max():.2e}, median {np.median(d):.1e}, "
+              f"{int(np.sum(d <= 1e-6))} of {d.size} within 1e-6, unmatched {unmatched}, stability differs {stability}")
     return 0
 
 

@@ -243,7 +243,7 @@ def test_fold_at_the_jump_of_a_fine_up_sweep(issue_model):
     2344 rpm, on that branch, jumps there. The branch is followed from 2364 rpm, close enough to stay
     on it (from 2360 rpm the first step lands on the upper branch and no fold is met)."""
     branch = continuation(issue_model, (2364.0, 2376.0), 500.0, ds=0.3, ds_max=0.5, ds_min=5e-3, tol=1e-7,
-                          max_corrector_iterations=4, max_points=10, workers=2, progress=False)  # past the fold
+                          max_corrector_iterations=4, max_points=12, workers=2, progress=False)  # past the fold
     folds = branch["value"].values[branch["bifurcation"].values == "fold"]
     assert folds.size >= 1, branch.attrs["stop_reason"]
     # multiple shooting carries on past the fold onto the unstable side (a multiplier above +1)

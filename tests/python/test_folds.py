@@ -93,14 +93,42 @@ def linear_branch(linear_model, pool):
                              tol=1e-10, rtol=1e-12, atol=1e-14, executor=pool, progress=False)
 
 
+def test_branch_points_are_the_orbits_newton_finds(pool):
+    """The corrector steps by Newton with a Jacobian from one of its iterates and keeps it as the
+    point's where the rest of the correction is small: on a stretch of the issue's branch each
+    point is the orbit that Newton with fresh central differences finds at its speed, with the
+    same largest multiplier."""
+    from gearcore.dynamics import continuation
+    from gearcore.dynamics.flow_map import FlowMap
+    from gearcore.dynamics.periodic_orbit import newton, orbit_at
+
+    model = gearcore.load_model("chen2014", {"mesh.exponent": 1.0, "mesh.damping_ratio": 0.03})
+    options = dict(segments=8, tol=1e-7, rtol=1e-10, atol=1e-12)
+    b = continuation(model, (1300.0, 1400.0), 500.0, ds_max=0.24, max_points=8, executor=pool, progress=False,
+                     **options)
+    forward = np.flatnonzero(~b["central_differences"].values)  # Jacobians not recomputed by central differences
+    assert forward.size >= 3, b.attrs["stop_reason"]
+    with FlowMap(model, 1300.0, 500.0, segments=8, rtol=1e-10, atol=1e-12, executor=pool) as fm:
+        for k in forward[[0, -1]]:
+            rpm, states = float(b["value"].values[k]), b["segment_states"].values[k]
+            fm.size = states.shape[1]
+            o = orbit_at(fm, rpm, newton(fm, rpm, states, 1e-9, 12), with_param=False)
+            assert abs(o.df - float(b["df"].values[k])) < 1e-6 * o.df  # the issue's DF tolerance
+            np.testing.assert_allclose(o.segment_states, states, atol=1e-6)
+            assert abs(np.max(np.abs(o.multipliers)) / float(b["max_multiplier_modulus"].values[k]) - 1.0) < 0.05
+
+
 def test_fold_located_and_followed_in_torque(linear_model, linear_branch, pool):
     labels = linear_branch["bifurcation"].values
     (i,) = np.flatnonzero(labels == "fold")
     fold_rpm = float(linear_branch["value"].values[i])
+    assert fold_rpm == float(linear_branch["value"].values.max())  # the point of the turn, not the bracket's end
     assert fold_rpm > _grazing_rpm_closed_form(linear_model)  # the fold lies just past the grazing
     settings = FoldSettings(rpm_range=(2200.0, 2400.0), y_scale=float(linear_branch.attrs["y_scale"]), segments=1,
                             tol=1e-10, rtol=1e-12, atol=1e-14, forcing_period_map=True)
-    j = i - 2  # start two points before the fold: the locator marches there along the branch
+    speeds = linear_branch["value"].values
+    j = max(k for k in range(i) if fold_rpm - speeds[k] >= 4.0)  # a start 4 rpm or more before the fold: the locator
+    # marches there along the branch (the points just before the fold close in on it within 0.001 rpm)
     f = locate_fold(linear_model, 500.0, linear_branch["segment_states"].values[j],
                     float(linear_branch["value"].values[j]), settings, pool, direction=1)
     assert abs(f.rpm - fold_rpm) < 0.05 and f.curvature < 0  # orbits below the fold's speed only

@@ -110,7 +110,7 @@ def register(sub: Any) -> None:
     p.add_argument("--sweep-points", type=positive_int, default=35,
                    help="points of the up and down sweeps that seed the segments and are drawn (default 35)")
     p.add_argument("--max-segments", type=positive_int, default=5, help="most branch segments (default 5)")
-    p.add_argument("--ds-max", type=positive_number, default=0.12, help="largest continuation step (default 0.12)")
+    p.add_argument("--ds-max", type=positive_number, default=0.24, help="largest continuation step (default 0.24)")
     p.add_argument("--shooting-segments", type=positive_int, default=32,
                    help="multiple-shooting segments per revolution, whole mesh periods each (default 32: the saddle "
                         "of the n = 1 case expands 5e36 per revolution, ~14 per segment; 1: single shooting, which "

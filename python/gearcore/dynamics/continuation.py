@@ -5,13 +5,16 @@ segments (:mod:`gearcore.dynamics.flow_map`), p the parameter (speed, torque or 
 p_scale the width of its range and w = F0 sqrt(m), F0 the static mesh deflection in backlash units
 (the marker state moves by a few F0 between coexisting orbits; sqrt(m) makes the state part of a
 step an RMS over the segments). Each step predicts along the branch tangent, then corrects on the
-hyperplane orthogonal to it with a chord Newton (the last point's extended Jacobian,
-Broyden-updated) on the continuity conditions P_i(y_i; p) - y_(i+1) = 0, its first iterations
-integrated at looser tolerances. At every accepted point the segment Jacobians and dP_i/dp are
-evaluated afresh: by forward differences from the corrector's last evaluation, or by central ones
-(twice the integrations) near a bifurcation, at the start and at the points that locate one. The
-step grows after easy corrections and halves after a failed one or a tangent turning by more than
-``max_turn_deg``.
+hyperplane orthogonal to it on the continuity conditions P_i(y_i; p) - y_(i+1) = 0: a first chord
+step with the last points' extended Jacobian extrapolated along the branch, integrated at looser
+tolerances, then Newton with a Jacobian evaluated by forward differences at the first iterate
+integrated at the set tolerances (Broyden-updated). That Jacobian is kept as the new point's where
+the rest of the correction was small (IterateJacobian.holds_at); otherwise the point's segment
+Jacobians and dP_i/dp are evaluated at it: by forward differences from the corrector's last
+evaluation, or by central ones (twice the integrations) near a bifurcation, at the start and at
+the points that locate one. The step grows after easy corrections, is held to a
+tangent turn of TURN_TARGET ``max_turn_deg``, and halves after a failed correction or a tangent
+turning by more than ``max_turn_deg``.
 
 Bifurcations between consecutive points: a fold where the tangent's parameter component changes
 sign or det(M - I) does (a multiplier through +1; M the monodromy matrix, the product of the segment
@@ -42,6 +45,8 @@ BIFURCATIONS = ("", "fold", "period_doubling", "neimark_sacker", "grazing")
 #: COARSE_RESIDUAL tol (one segment at rtol 1e-8 costs 57 % of one at 1e-10 on the issue's case)
 COARSE_TOLERANCE_FACTOR = 100.0
 COARSE_RESIDUAL = 1e3
+#: the step after an accepted point aims at a tangent turn of this fraction of ``max_turn_deg``
+TURN_TARGET = 0.8
 
 
 @dataclass
@@ -53,6 +58,38 @@ class BranchPoint:
     corrector_iterations: int
     label: str = ""
     central: bool = True   # jac by central differences (False: forward differences, see _Branch.advance)
+
+
+#: the Jacobians at a corrector iterate stand for those at the converged point when the rest of the
+#: correction moved each state by at most START_STATE_REACH of its range and the parameter by at
+#: most START_PARAM_REACH of its range: on the issue's case (n = 1, 1300-1700 rpm) they then differ
+#: from central differences at the point by 2-6e-3 (relative), as forward differences there do;
+#: 5e-3 and 1.5e-3 away by 2-6e-2
+START_STATE_REACH, START_PARAM_REACH = 1e-3, 1e-4
+
+
+@dataclass
+class IterateJacobian:
+    """The segment Jacobians dP_i/dy_i (m x n x n) and dP_i/dp (m x n) that the corrector evaluated
+    at an iterate (segment states ``states``, parameter ``value``), with each segment's contact
+    events there."""
+
+    states: np.ndarray
+    value: float
+    events: list[int]
+    blocks: np.ndarray
+    dparam: np.ndarray
+
+    def holds_at(self, states: np.ndarray, value: float, values: list[Any], scale: np.ndarray,
+                 p_scale: float) -> bool:
+        """They stand for the Jacobians at (``states``, ``value``), whose segments' map values are
+        ``values`` and state range ``scale`` (dimensionless): every segment has the same contact
+        events there, and no state moved by more than START_STATE_REACH of its range nor the
+        parameter by more than START_PARAM_REACH of ``p_scale`` (the parameter's unit)."""
+        if [len(v.response.events) for v in values] != self.events:
+            return False
+        dy = np.max(np.abs(np.asarray(states) - self.states) / np.asarray(scale)[None, :])
+        return bool(dy <= START_STATE_REACH and abs(value - self.value) <= START_PARAM_REACH * p_scale)
 
 
 class _Branch:
@@ -83,8 +120,7 @@ class _Branch:
         return np.array(u[: self.n], float).reshape(self.shape) * self.w, float(u[self.n] * self.p_scale)
 
     def point(self, orbit: PeriodicOrbit, iterations: int, previous_tangent: np.ndarray) -> BranchPoint:
-        jac = np.column_stack([shooting_matrix(orbit.segment_jacobians),
-                               orbit.segment_dparam.reshape(-1) * self.p_scale / self.w])
+        jac = self.extend(orbit.segment_jacobians, orbit.segment_dparam)
         u = np.append(orbit.segment_states.reshape(-1) / self.w, orbit.value / self.p_scale)
         return BranchPoint(orbit, u, tangent(jac, previous_tangent), jac, iterations)
 
@@ -92,22 +128,31 @@ class _Branch:
                           forward: bool = False) -> np.ndarray:
         """[d(residual)/dY, d(residual)/dp * p_scale / w] at (states, value) by central differences,
         or with ``forward`` by forward differences from ``values`` (the segments' values there)."""
-        blocks, dp = self.fmap.jacobian(states, value, state_scale([v.response for v in values], self.fmap.size),
-                                        base=values if forward else None)
-        return np.column_stack([shooting_matrix(blocks), dp.reshape(-1) * self.p_scale / self.w])
+        return self.extend(*self.fmap.jacobian(states, value, state_scale([v.response for v in values], self.fmap.size),
+                                               base=values if forward else None))
+
+    def extend(self, blocks: np.ndarray, dparam: np.ndarray) -> np.ndarray:
+        """The scaled extended Jacobian of segment Jacobians ``blocks`` and dP_i/dp ``dparam``."""
+        return np.column_stack([shooting_matrix(blocks), dparam.reshape(-1) * self.p_scale / self.w])
 
     def scaled(self, states: np.ndarray, value: float) -> np.ndarray:
         """The unknowns u of segment states and a parameter value."""
         return np.append(np.asarray(states, float).reshape(-1) / self.w, value / self.p_scale)
 
-    def advance(self, a: BranchPoint, y: np.ndarray, p: float, values: list[Any], iterations: int) -> BranchPoint:
-        """The point after ``a`` at the corrected (y, p). Its Jacobians by forward differences from
-        the corrector's last evaluation (half the evaluations of central ones), or, where that
-        point is near a bifurcation, by central differences: where a test other than grazing
-        changes between ``a`` and it, a multiplier lies within a factor 2 of the unit circle, or the
-        tangent's parameter component is less than half ``a``'s (a fold ahead)."""
+    def advance(self, a: BranchPoint, y: np.ndarray, p: float, values: list[Any], iterations: int,
+                at_iterate: IterateJacobian | None = None) -> BranchPoint:
+        """The point after ``a`` at the corrected (y, p). Its Jacobians: those the corrector
+        evaluated at an iterate (``at_iterate``) where they stand for the point's (see
+        :meth:`IterateJacobian.holds_at`), else by forward differences from the corrector's last
+        evaluation (half the evaluations of central ones); or, where that point is near a
+        bifurcation, by central differences: where a test other than grazing changes between ``a``
+        and it, a multiplier lies within a factor 2 of the unit circle, or the tangent's parameter
+        component is less than half ``a``'s (a fold ahead)."""
         scale = state_scale([v.response for v in values], self.fmap.size)
-        blocks, dp = self.fmap.jacobian(y, p, scale, base=values)
+        if at_iterate is not None and at_iterate.holds_at(y, p, values, scale, self.p_scale):
+            blocks, dp = at_iterate.blocks, at_iterate.dparam
+        else:
+            blocks, dp = self.fmap.jacobian(y, p, scale, base=values)
         b = self.point(orbit_at(self.fmap, p, Solution(y, values, iterations, blocks, dp)), iterations, a.tangent)
         mu = np.abs(b.orbit.multipliers)
         if (not [n for n in detect(a, b) if n != "grazing"] and not np.any((mu > 0.5) & (mu < 2.0))
@@ -121,11 +166,12 @@ class _Branch:
         """Chord Newton from ``u_pred`` on the hyperplane normal . (u - u_pred) = 0 (see
         :meth:`solve`), then the new point's Jacobians; its tangent is oriented along ``orient``
         (default: the normal)."""
-        y, p, values, it = self.solve(u_pred, normal, jac)
+        y, p, values, it, _ = self.solve(u_pred, normal, jac)
         orbit = orbit_at(self.fmap, p, Solution(y, values, it, None))
         return self.point(orbit, it, normal if orient is None else orient)
 
-    def solve(self, u_pred: np.ndarray, normal: np.ndarray, jac: np.ndarray) -> tuple[np.ndarray, float, list[Any], int]:
+    def solve(self, u_pred: np.ndarray, normal: np.ndarray, jac: np.ndarray, early_jacobian: bool = False
+              ) -> tuple[np.ndarray, float, list[Any], int, IterateJacobian | None]:
         """Chord Newton from ``u_pred`` on the hyperplane normal . (u - u_pred) = 0; where it
         stalls, once, a fresh extended Jacobian at the current point and another
         ``max_corrector_iterations``. If it still stalls, the best iterate is taken when its
@@ -134,11 +180,19 @@ class _Branch:
         ``COARSE_RESIDUAL`` tol (the first, at the prediction, always) integrate at CVODE
         tolerances ``COARSE_TOLERANCE_FACTOR`` times looser: their error (~1e-7) is far below the
         residual they correct, and only an iterate integrated at the set tolerances converges.
-        Returns the segment states, the parameter, the segments' map values and the iterations."""
+        With ``early_jacobian``, the first iterate integrated at the set tolerances that has not converged
+        gets a fresh Jacobian by forward differences (Newton thereafter): the segment Jacobians
+        change by 8-55 % between the points of the issue's case, and even the extrapolated chord
+        contracts the residual by only 0.01-0.4 per iteration at steps up to 0.1 and diverges at
+        steps of 0.15-0.2. That Jacobian (or the last fresh one) is
+        returned as an :class:`IterateJacobian`, which may stand for the point's.
+        Returns the segment states, the parameter, the segments' map values, the iterations and
+        the last fresh Jacobians (or None)."""
         u, jac = np.array(u_pred, float), np.array(jac, float)
         previous: tuple[np.ndarray, np.ndarray] | None = None
         norm, budget, refreshed, it, coarse = np.inf, self.max_corrector_iterations, False, 0, True
         best: tuple[float, np.ndarray, float, list[Any]] | None = None
+        fresh: IterateJacobian | None = None
         while it < budget:
             it += 1
             y, p = self.unscale(u)
@@ -156,20 +210,25 @@ class _Branch:
             # converged, or at the map's noise floor: a residual near tol that steps of tol no longer reduce
             if not coarse and (new_residual <= self.tol or
                                (new_residual <= NOISE_FACTOR * self.tol and last_step <= self.tol)):
-                return y, p, values, it
+                return y, p, values, it, fresh
             stalled = it > 2 and new_residual > 0.5 * norm or it == budget
             if stalled and refreshed or not np.isfinite(new_residual):
                 break  # a shorter step will do better
-            if stalled:  # the chord Jacobian is too stale: a fresh one (it only steers), once
-                jac, refreshed = self.extended_jacobian(y, p, values, forward=not coarse), True
-                budget = it + self.max_corrector_iterations
+            if stalled or early_jacobian and fresh is None and not coarse:
+                # the chord Jacobian is too stale, or asked for early: a fresh one (after a stall only once)
+                blocks, dp = self.fmap.jacobian(y, p, state_scale([v.response for v in values], self.fmap.size),
+                                                base=None if coarse else values)
+                fresh = IterateJacobian(np.array(y), p, [len(v.response.events) for v in values], blocks, dp)
+                jac = self.extend(blocks, dp)
+                if stalled:
+                    refreshed, budget = True, it + self.max_corrector_iterations
             coarse = new_residual > COARSE_RESIDUAL * self.tol
             norm = min(norm, new_residual)
             previous = (u.copy(), g)
             step = np.linalg.solve(np.vstack([jac, normal]), -np.append(g, normal @ (u - u_pred)))
             u = u + step
         if best is not None and best[0] <= NOISE_FACTOR * self.tol:
-            return best[1], best[2], best[3], it
+            return best[1], best[2], best[3], it, fresh
         raise ShootingError(f"corrector: no convergence at {self.fmap.param} ~ {self.unscale(u)[1]:g}, "
                             f"residual {norm:.3e}", norm, self.unscale(u)[0][0])
 
@@ -226,9 +285,14 @@ def detect(a: BranchPoint, b: BranchPoint) -> list[str]:
 
 def locate(branch: _Branch, a: BranchPoint, b: BranchPoint, name: str, iterations: int,
            tol_param: float) -> list[BranchPoint]:
-    """Points between ``a`` and ``b`` closing in on the bifurcation ``name``; the last is the best."""
+    """Points between ``a`` and ``b`` closing in on the bifurcation ``name``; the best is labelled.
+    For a fold where the tangent's parameter component changes sign that is the point of the most
+    extreme parameter (the turn), not the last one past the sign change: the parameter is
+    quadratic in the arclength there, so the bracket's end can lie 0.2 rpm from the turn that a
+    point on the near side has reached within 0.001."""
     f = TESTS[name]
-    if name == "fold" and np.sign(f(a)) == np.sign(f(b)):  # found by det(M - I) alone
+    by_turn = name == "fold" and np.sign(f(a)) != np.sign(f(b))
+    if not by_turn and name == "fold":  # found by det(M - I) alone
         f = lambda p: float(np.real(np.prod(p.orbit.multipliers - 1.0)))  # noqa: E731
     sa, sb = 0.0, float(np.linalg.norm(b.u - a.u))
     fa, fb = f(a), f(b)
@@ -259,6 +323,9 @@ def locate(branch: _Branch, a: BranchPoint, b: BranchPoint, name: str, iteration
         if abs(pb - pa) < tol_param:
             break
     found.sort(key=lambda c: float(np.linalg.norm(c.u - a.u)))
+    if by_turn:
+        turn = 1.0 if a.tangent[-1] > 0 else -1.0  # towards a maximum or a minimum of the parameter
+        best = max([*found, b], key=lambda c: turn * c.orbit.value)
     best.label = name
     return found
 
@@ -386,6 +453,25 @@ def predict(points: list[BranchPoint], h: float) -> np.ndarray:
     return u_pred + term if np.linalg.norm(term) <= 0.25 * h else u_pred
 
 
+def predicted_jacobian(points: list[BranchPoint], h: float) -> np.ndarray:
+    """The chord Jacobian for a step ``h`` (arclength in the scaled unknowns, dimensionless) from
+    the last point: its extended Jacobian extrapolated linearly in arclength from the point before,
+    where the branch is smooth there (the same contact events at both, the tangent turned by less
+    than 10 degrees, a step at most twice the last), else the last point's own. On the issue's
+    case (1300-1500 rpm, steps up to 0.1) the segment Jacobians change by 8-28 % between points
+    (their phases turn with the speed): a chord step from the last point's contracts the residual
+    by 0.08-0.57, from the extrapolated one by 0.01-0.38."""
+    a = points[-1]
+    if len(points) < 2:
+        return a.jac
+    b = points[-2]
+    s0 = float(np.linalg.norm(a.u - b.u))
+    if (b.orbit.contact_events != a.orbit.contact_events or b.tangent @ a.tangent < np.cos(np.radians(10.0))
+            or not 0 < h <= 2.0 * s0):
+        return a.jac
+    return a.jac + (h / s0) * (a.jac - b.jac)
+
+
 def _march(branch: _Branch, points: list[BranchPoint], h: float, ds_min: float, ds_max: float, max_points: int,
            max_turn_deg: float, locate_on: bool, locate_iterations: int, bar: Any,
            until: Callable[[list[BranchPoint]], str] | None = None) -> str:
@@ -397,11 +483,12 @@ def _march(branch: _Branch, points: list[BranchPoint], h: float, ds_min: float, 
         a = points[-1]
         try:
             u_pred = predict(points, h)
-            y, p, values, iterations = branch.solve(u_pred, a.tangent, a.jac)
+            y, p, values, iterations, fresh = branch.solve(u_pred, a.tangent, predicted_jacobian(points, h),
+                                                           early_jacobian=True)
             correction = float(np.linalg.norm(branch.scaled(y, p) - u_pred))
             if correction > h and h > 2 * ds_min:  # the corrector went to another branch?
                 raise _Rejected(f"correction {correction:.3g} longer than the step {h:.3g}")
-            b = branch.advance(a, y, p, values, iterations)
+            b = branch.advance(a, y, p, values, iterations, fresh)
             if b.tangent @ a.tangent < cos_turn and h > 2 * ds_min:
                 raise _Rejected(f"tangent turned by {np.degrees(np.arccos(min(1.0, b.tangent @ a.tangent))):.0f} deg")
         except (ShootingError, SolverError, _Rejected) as e:
@@ -434,7 +521,13 @@ def _march(branch: _Branch, points: list[BranchPoint], h: float, ds_min: float, 
         if finished:
             return f"reached {branch.fmap.param} = {b.orbit.value:g}"
         # corrector iterations (one revolution each) are cheap next to a point's Jacobians (2 n + 2 revolutions)
+        step = h
         h = min(1.3 * h, ds_max) if b.corrector_iterations <= 5 else (0.7 * h if b.corrector_iterations >= 7 else h)
+        # the tangent turns about in proportion to the step: aim the next turn at TURN_TARGET of the largest,
+        # rather than growing into a rejection (each costs a correction and a point's Jacobians)
+        turn = float(np.degrees(np.arccos(np.clip(b.tangent @ a.tangent, -1.0, 1.0))))
+        if turn > 0:
+            h = min(h, step * TURN_TARGET * max_turn_deg / turn)
         h = max(h, ds_min)
     return f"max_points = {max_points} reached"
 

@@ -32,7 +32,7 @@ from .periodic_orbit import ShootingError
 
 KINDS = ("fold", "grazing", "period_doubling")
 #: the frequency-response settings of ``gearcore frc`` (its defaults)
-FRC_DEFAULTS: dict[str, Any] = dict(sweep_points=35, max_segments=5, ds_max=0.12, max_points=300, ds_min=2e-3,
+FRC_DEFAULTS: dict[str, Any] = dict(sweep_points=35, max_segments=5, ds_max=0.24, max_points=300, ds_min=2e-3,
                                     tol=1e-7, rtol=1e-10, atol=1e-12, segments=32)
 
 
