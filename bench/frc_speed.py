@@ -1,5 +1,5 @@
 """Where `gearcore frc`'s time goes on the issue's case: one run of the CLI (chen2014, n = 1.0,
-xi = 0.03, 800-2500 rpm, 500 N m, its defaults), its CPU time (user + sys, all threads) and wall
+xi = 0.03, 800-2500 rpm, 500 N m or --torque, its defaults), its CPU time (user + sys, all threads) and wall
 time, and the revolution-map work by stage, counted in revolutions integrated (every shooting
 segment of the revolution once; a Jacobian by forward differences is n + 1 = 3 of them, by central
 ones 6).
@@ -28,8 +28,7 @@ from gearcore.cli import main as gearcore_main
 from gearcore.dynamics import flow_map
 
 HERE = Path(__file__).resolve().parent
-ARGS = ["chen2014", "--rpm", "800:2500", "--torque", "500", "--set", "mesh.exponent=1.0",
-        "--set", "mesh.damping_ratio=0.03"]
+ARGS = ["chen2014", "--rpm", "800:2500", "--set", "mesh.exponent=1.0", "--set", "mesh.damping_ratio=0.03"]
 #: the callers that name a stage, innermost last
 STAGES = ("newton", "orbit_at", "solve", "advance", "correct", "locate")
 
@@ -80,14 +79,16 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="/tmp/frc_speed", help="folder for the run's frc.nc, frc.csv, frc.png")
     ap.add_argument("--results", default=str(HERE / "frc_speed_results.md"))
+    ap.add_argument("--torque", default="500", help="pinion torque, N m (default 500: the issue's case)")
     args = ap.parse_args()
+    cli = [*ARGS, "--torque", args.torque]
     counts, undo = counted()
     load = os.getloadavg()
     c0, t0 = cpu_s(), time.perf_counter()
     text = io.StringIO()
     try:
         with contextlib.redirect_stdout(text):
-            rc = gearcore_main(["frc", *ARGS, "--out", args.out])
+            rc = gearcore_main(["frc", *cli, "--out", args.out])
     finally:
         undo()
     cpu, wall = cpu_s() - c0, time.perf_counter() - t0
@@ -111,7 +112,7 @@ def main() -> int:
               "`orbit_at` central differences at a point, `locate` closing in on a bifurcation):", "",
               "| work | stage | revolutions |", "|---|---|---|"]
     lines += [f"| {k} | {s} | {v} |" for (k, s), v in counts.most_common()]
-    lines += ["", "```", f"$ gearcore frc {' '.join(ARGS)} --out {args.out}", *summary, "```", ""]
+    lines += ["", "```", f"$ gearcore frc {' '.join(cli)} --out {args.out}", *summary, "```", ""]
     Path(args.results).write_text("\n".join(lines))
     print("\n".join(lines))
     return 0
