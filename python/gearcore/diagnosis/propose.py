@@ -238,6 +238,10 @@ def _quadrature(c: Cause) -> Cause:
     return c.copy({**c.params, ph: math.remainder(float(c.params.get(ph, 0.0)) + 0.5 * math.pi, 2 * math.pi)})
 
 
+#: a calibration's start is its nominal moved by this (relative) so that its screen shows a direction
+CALIBRATION_STEP = 0.02
+
+
 def is_calibration(s: EffectSpec) -> bool:
     """A model number off by a factor or of another value: one parameter, no line, no depth."""
     return s.overrides is not None and len(s.parameters) == 1 and not s.linear_scale and not s.harmonic
@@ -262,7 +266,7 @@ def _calibration_starts(s: EffectSpec, nominal: float, predicted: Cause) -> list
     out = []
     for sign in (-1.0, 1.0):
         v = float(np.clip(nominal + sign * change, q.low, q.high))
-        if abs(v - nominal) > 0.02 * abs(nominal):
+        if abs(v - nominal) > CALIBRATION_STEP * abs(nominal):
             out.append({q.name: v})
     return out
 
@@ -290,7 +294,7 @@ def _scaled(c: Cause, alpha: float, turn: float = 0.0, nominal: float | None = N
     if c.spec.overrides is not None and len(c.spec.parameters) == 1 and c.spec.parameters[0].name in p:
         q = c.spec.parameters[0]
         if nominal is None:
-            nominal = float(p[q.name]) / 1.02   # _perturbed moved the nominal start by 2 %
+            nominal = float(p[q.name]) / (1.0 + CALIBRATION_STEP)   # _perturbed moved the nominal start
         p[q.name] = float(np.clip(nominal + min(max(alpha, -10.0), 10.0) * (float(p[q.name]) - nominal), q.low, q.high))
         return c.copy(p)
     return c
@@ -303,5 +307,5 @@ def _perturbed(c: Cause) -> Cause:
     p = dict(c.params)
     for n in c.spec.fitted_names(p):
         if len(c.spec.parameters) == 1:
-            p[n] = float(p[n]) * 1.02
+            p[n] = float(p[n]) * (1.0 + CALIBRATION_STEP)
     return c.copy(p)
