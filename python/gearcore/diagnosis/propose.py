@@ -115,12 +115,13 @@ def propose(problem: Problem, causes: Sequence[Cause], specs: Sequence[EffectSpe
         starts = [c for c in starts if slot(problem.model, c) not in taken]
         nominal = calibration_nominal(s, own)
         found = _score_starts(problem, screen, causes, subset, base_res, blocks, r0, starts, nominal)
-        far = sorted((a for a in found if abs(a[2]) > 1.0), key=lambda a: -abs(a[2])) if nominal is not None else []
-        if far:
+        # the start whose best multiple of the step is largest, if that multiple is above 1
+        far = max(found, key=lambda a: abs(a[2]), default=None) if nominal is not None else None
+        if far is not None and abs(far[2]) > 1.0:
             # the 2 % step's best multiple extrapolates beyond the step: a change that large moves a
             # resonance, and the linearisation may point the wrong way; screened again from starts
             # of the predicted change's own size, either side of the nominal
-            extra = [Cause(s, s.normalise(st)) for st in _calibration_starts(s, nominal, far[0][1])]
+            extra = [Cause(s, s.normalise(st)) for st in _calibration_starts(s, nominal, far[1])]
             found += _score_starts(problem, screen, causes, subset, base_res, blocks, r0, extra, nominal)
         scored += [Candidate(chi, c) for chi, c, _ in found]
     scored.sort(key=lambda t: t.chi2_left)
@@ -257,10 +258,10 @@ def calibration_nominal(s: EffectSpec, own: Sequence[dict[str, Any]]) -> float |
 
 def _calibration_starts(s: EffectSpec, nominal: float, predicted: Cause) -> list[dict[str, Any]]:
     """Starts of a one-parameter calibration either side of its ``nominal`` by the change the
-    linearised screen predicted (``predicted``, its best multiple of the 2 % step), clipped to its
+    linearised screen predicted (``predicted``, its best multiple of the CALIBRATION_STEP step), clipped to its
     range: a change of 20-30 % (a mesh stiffness, a contact exponent) moves a resonance, and the
     response to a 2 % step from the nominal then points the wrong way; a step of the change's own
-    size does not. None that lies within the 2 % step of the nominal."""
+    size does not. None that lies within CALIBRATION_STEP of the nominal."""
     q = s.parameters[0]
     change = abs(float(predicted.params[q.name]) - nominal)
     out = []
