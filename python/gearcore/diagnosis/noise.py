@@ -12,6 +12,7 @@ from ..signal.angle import pair_revolutions
 from ..signal.noise import NoiseFloor, pooled_noise_floor, quantisation_variance
 from .compare import reweight
 from .fit import Cause, Problem
+from .rule import determined_sigmas
 
 
 def quantisation_floor(ms: MeasurementSet, recs: Sequence[Any], teeth: tuple[int, int]) -> float:
@@ -50,7 +51,7 @@ def estimate_noise(problem: Problem, warn: Callable[[str], None],
         recs = [problem.recs[i] for i in idx]
         floor = pooled_noise_floor([(res[i], fs, pair * 60.0 / problem.recs[i].rpm) for i in idx],
                                    max(r.band_hz[1] for r in recs), min(r.band_hz[0] for r in recs),
-                                   floor=problem.quantisation)
+                                   floor=problem.quantisation, sigmas=determined_sigmas())
         for r in recs + [problem.recs[i] for i in problem.statistical if problem.recs[i].fs == fs]:
             r.noise = floor
         floors[fs] = floor

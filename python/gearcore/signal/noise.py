@@ -3,8 +3,10 @@ difference: everything synchronous with the shaft cancels, the noise does not.
 
 For a residual r and the revolution period T, d(t) = r(t + T) − r(t) has the noise spectrum
 S(f)·2(1 − cos 2πfT). Its Hann-windowed periodogram, divided by that factor averaged over the
-window's main lobe, estimates S(f); a running median over log frequency (robust to a few
-non-synchronous lines) gives the level at each frequency. The level is expressed as the variance a white noise of the same
+window's main lobe, estimates S(f); a running median (robust to a few non-synchronous lines)
+gives the level at each frequency, over the widest window that the narrower ones do not
+contradict (Lepski's rule), so that a flat stretch is averaged widely and the edge of a band of
+noise is followed. The level is expressed as the variance a white noise of the same
 local density would have per sample (a white noise of standard deviation σ has level σ² in every
 band).
 """
@@ -17,12 +19,16 @@ import numpy as np
 
 from .orders import fractional_shift
 
-SMOOTHING = 1.25        # the level at f is the median over f / 1.25 .. 1.25 f ...
-MIN_BINS = 31           # ... when that holds this many bins (a median of 31 is good to ~30 %)
+SMOOTHING = 1.25        # the level at f is a median over at most f / 1.25 .. 1.25 f ...
+MIN_BINS = 31           # ... and at least this many bins (a median of 31 is good to ~30 %)
 MIN_LINE_BINS = 15      # else a local log-log line through the nearest this many bins
 # neighbouring bins of a Hann-windowed periodogram are correlated: n bins hold about n / 1.5
 # independent values (its equivalent noise bandwidth, 1.5 bins)
 HANN_BINS_PER_VALUE = 1.5
+# how far (in standard errors of ln level) a wider smoothing window may move the level before it is
+# taken to reach a level the spectrum does not have here: the two-sided 1 % normal quantile (the
+# diagnosis passes its own, rule.determined_sigmas(), at its familywise rate)
+LEVEL_SIGMAS = 2.576
 
 
 @dataclass(frozen=True)
@@ -89,22 +95,52 @@ def _exponential_loglog(x: np.ndarray, y: np.ndarray, x0: float) -> tuple[float,
     return float(coef[0]), HANN_BINS_PER_VALUE * float(cov[0, 0])
 
 
+def _adaptive_median(ru: np.ndarray, centre: int, lo: int, hi: int, bins_per_value: float,
+                     sigmas: float) -> tuple[float, float]:
+    """(level, variance of ln level) at the bin index ``centre`` from the exponential values
+    ``ru``: the median of the MIN_BINS nearest bins, then of twice, four times as many ... up to
+    the whole of [lo, hi), each wider window taken only while its ln level lies within ``sigmas``
+    standard errors of every narrower window's (Lepski's rule: a wider window averages more,
+    until it reaches a level the spectrum does not have here, as beyond the edge of a band)."""
+    ln2 = math.log(2.0)
+    kept: list[tuple[float, float]] = []
+    n = MIN_BINS
+    while True:
+        n = min(n, hi - lo)
+        a = min(max(centre - n // 2, lo), hi - n)
+        ln_level = math.log(max(float(np.median(ru[a:a + n])) / ln2, 1e-300))
+        var = bins_per_value / (n * ln2 * ln2)
+        if any(abs(ln_level - l0) > sigmas * math.sqrt(v0) for l0, v0 in kept):
+            break
+        kept.append((ln_level, var))
+        if n == hi - lo:
+            break
+        n *= 2
+    ln_level, var = kept[-1]
+    return math.exp(ln_level), var
+
+
 def _smoothed(ratio: np.ndarray, f: np.ndarray, ok: np.ndarray, f_lo: float, f_hi: float,
-              bins_per_value: float = HANN_BINS_PER_VALUE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Running median of ratio over f/SMOOTHING .. f SMOOTHING (at least MIN_BINS usable bins), on
-    a log-spaced grid from f_lo to f_hi; the median of exponential values is ln 2 x their mean.
-    Returns (grid, level, variance of ln level): the median of n independent exponential values
-    has var(ln median) = 1 / (n ln^2 2)."""
+              bins_per_value: float = HANN_BINS_PER_VALUE,
+              sigmas: float = LEVEL_SIGMAS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Running median of ratio over at most f/SMOOTHING .. f SMOOTHING (at least MIN_BINS usable
+    bins, the window chosen by :func:`_adaptive_median` with ``sigmas``, dimensionless), on a grid
+    from f_lo to f_hi: log-spaced, and at every (MIN_BINS // 2)-th usable bin, so that the
+    narrowest windows overlap by half and an edge they follow is not lost between grid points;
+    the median of exponential values is ln 2 x their mean. Returns (grid, level, variance of ln
+    level): the median of n independent exponential values has var(ln median) = 1 / (n ln^2 2)."""
     fu, ru = f[ok], ratio[ok]
     if fu.size < MIN_LINE_BINS:
         raise ValueError("noise floor: too few usable frequency bins in the band")
-    grid = np.geomspace(max(min(f_lo, fu[0]), 1e-3), max(f_hi, fu[0] * 1.01), 48)
+    g_lo, g_hi = max(min(f_lo, fu[0]), 1e-3), max(f_hi, fu[0] * 1.01)
+    inside = fu[(fu > g_lo) & (fu < g_hi)][:: MIN_BINS // 2]
+    grid = np.union1d(np.geomspace(g_lo, g_hi, 48), inside)
     level, ln_var = np.empty(grid.size), np.empty(grid.size)
     for i, g in enumerate(grid):
         lo, hi = np.searchsorted(fu, g / SMOOTHING), np.searchsorted(fu, g * SMOOTHING)
         if hi - lo >= MIN_BINS:
-            level[i] = np.median(ru[lo:hi]) / math.log(2.0)
-            ln_var[i] = bins_per_value / ((hi - lo) * math.log(2.0) ** 2)
+            level[i], ln_var[i] = _adaptive_median(ru, int(np.searchsorted(fu, g)), int(lo), int(hi),
+                                                   bins_per_value, sigmas)
             continue
         # too few bins near g (the low end, where coloured noise is steep and short records hold
         # few bins): a straight line in log-log through the nearest bins, by the exponential
@@ -154,26 +190,27 @@ def noise_floor(residual: np.ndarray, fs: float, period_s: float, f_hi: float, f
 
 
 def pooled_noise_floor(records: list[tuple[np.ndarray, float, float]], f_hi: float, f_lo: float = 0.0,
-                       floor: float = 0.0) -> NoiseFloor:
+                       floor: float = 0.0, sigmas: float = LEVEL_SIGMAS) -> NoiseFloor:
     """One noise level from several records of the same sensor chain, (residual, fs, period) each:
     their difference samples pooled on one frequency axis, so that a short record's few
     low-frequency bins are not on their own. ``period`` (s) is the one after which both shafts are
     back where they were (the pair's period: every line of either shaft cancels in the difference,
     a gear order at a fractional pinion order too). ``floor``: the lowest level the record's own
-    resolution allows (rad^2 per sample, :func:`quantisation_variance`; 0: unknown)."""
+    resolution allows (rad^2 per sample, :func:`quantisation_variance`; 0: unknown). ``sigmas``
+    (dimensionless): how far a wider smoothing window may move the level (:func:`_adaptive_median`)."""
     parts = [p for p in (_difference_ratio(np.asarray(r, float), fs, T) for r, fs, T in records) if p is not None]
     if not parts:
-        return _residual_median(records, f_lo, f_hi, floor)
+        return _residual_median(records, f_lo, f_hi, floor, sigmas)
     f = np.concatenate([p[0] for p in parts])
     ratio = np.concatenate([p[1] for p in parts])
     order = np.argsort(f)
     f, ratio = f[order], ratio[order]
-    grid, level, ln_var = _smoothed(ratio, f, np.ones(f.size, bool), f_lo, f_hi)
+    grid, level, ln_var = _smoothed(ratio, f, np.ones(f.size, bool), f_lo, f_hi, sigmas=sigmas)
     return NoiseFloor(grid, np.maximum(level, floor), "revolution_difference", ln_var)
 
 
 def _residual_median(records: list[tuple[np.ndarray, float, float]], f_lo: float, f_hi: float,
-                     floor: float) -> NoiseFloor:
+                     floor: float, sigmas: float = LEVEL_SIGMAS) -> NoiseFloor:
     """The running median of the records' own periodograms, pooled (an upper bound: where a
     record is shorter than the pair's period, its lines cannot be told from the noise; the median
     is robust to the few bins they hold)."""
@@ -186,7 +223,7 @@ def _residual_median(records: list[tuple[np.ndarray, float, float]], f_lo: float
     f, P = np.concatenate(fs_all), np.concatenate(ps)
     order = np.argsort(f)
     f, P = f[order], P[order]
-    grid, level, ln_var = _smoothed(P, f, f > 0, f_lo, f_hi)
+    grid, level, ln_var = _smoothed(P, f, f > 0, f_lo, f_hi, sigmas=sigmas)
     return NoiseFloor(grid, np.maximum(level, floor), "residual_median", ln_var)
 
 
