@@ -443,7 +443,7 @@ def whiteness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block], 
     synchronous line is the same line at every point, so its bins are one test, not one test per
     record). About 0 (or below) for noise."""
     line, broad, joint, n_bins, n_groups = -math.inf, -math.inf, -math.inf, 0, 0
-    orders: dict[tuple[str, int], list[float]] = {}
+    orders: dict[tuple[str, int], list[tuple[float, float]]] = {}   # (power, floor's ln variance)
     for b in blocks:
         r = residuals.get(b.rec)
         if r is None:
@@ -462,7 +462,7 @@ def whiteness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block], 
                 k = np.round(o)
                 on = (k >= 1) & (np.abs(o - k) <= half / per)
                 for j in np.flatnonzero(on & single):
-                    orders.setdefault((shaft, int(k[j])), []).append(float(p[j]))
+                    orders.setdefault((shaft, int(k[j])), []).append((float(p[j]), float(v[j])))
                 single &= ~on
         if single.any():
             n_bins += int(single.sum())
@@ -474,8 +474,11 @@ def whiteness(residuals: dict[int, np.ndarray | None], blocks: Sequence[Block], 
             vg = v[: WHITE_GROUP * m].reshape(m, WHITE_GROUP).mean(axis=1)
             nu = b.group_dof(WHITE_GROUP)   # (the taper's correlation of neighbouring bins)
             broad = max(broad, float(-np.min(_log_tail(sums * nu / WHITE_GROUP, vg, nu))))
-    for powers in orders.values():
-        joint = max(joint, float(-_log_tail(np.array([sum(powers)]), np.zeros(1), len(powers))[0]))
+    for bins in orders.values():
+        # the floor's error taken as common to the order's bins (one smooth floor: a conservative
+        # bound where its errors at their frequencies are only partly correlated), as for a group
+        power, ln_var = np.array(bins).T
+        joint = max(joint, float(-_log_tail(np.array([power.sum()]), np.array([ln_var.mean()]), len(bins))[0]))
     if not n_bins and not orders:
         return 0.0
     line = line - math.log(n_bins) if n_bins else -math.inf
