@@ -204,32 +204,6 @@ def _noise_records(seed: int, kind: str, line_rad: float = 0.0) -> list:
     return recs, [_block(recs, i, 0, r.t.size, False) for i, r in enumerate(recs)]
 
 
-def _band_noise_set(seed: int) -> tuple[list, list]:
-    """A rig set's 18 records (9 speeds 400-2800 rpm x 2 loads, 2 revolutions) of white noise (2e-7)
-    plus noise of a band with sharp edges (its band drawn as the suite draws it), floor pooled."""
-    from gearcore.diagnosis.compare import _block
-    from gearcore.diagnosis.rule import determined_sigmas
-    from gearcore.signal.noise import pooled_noise_floor
-    from gearcore.synth.noise import coloured_noise
-
-    rng = np.random.default_rng(seed)
-    lo = float(np.exp(rng.uniform(np.log(50.0), np.log(3000.0))))
-    band = (lo, lo * float(np.exp(rng.uniform(np.log(1.5), np.log(5.0)))))
-    rms = float(rng.uniform(0.5e-7, 2e-7))
-    recs = []
-    for torque in (500.0, 5000.0):
-        for rpm in np.linspace(400.0, 2800.0, 9):
-            n = int(2 * 60 / rpm * FS)
-            t = np.arange(n) / FS
-            y = rng.normal(0, 2e-7, n) + coloured_noise(n, FS, rms, "band", rng, 20.0, band)
-            recs.append(Record("x", rpm, rpm, torque, t, y - y.mean(), FS, (2 * FS / n, 0.4 * FS)))
-    floor = pooled_noise_floor([(r.y, FS, 60 / r.rpm) for r in recs], 0.4 * FS, min(r.band_hz[0] for r in recs),
-                               sigmas=determined_sigmas())
-    for r in recs:
-        r.noise = floor
-    return recs, [_block(recs, i, 0, r.t.size, False) for i, r in enumerate(recs)]
-
-
 def test_noise_of_a_sharp_band_alone_is_white_against_its_own_floor_at_the_stated_rate():
     """Noise alone, of a band with sharp edges beside white noise, is called white against the
     floor measured from it at the rule's rate: the floor follows the band's edges (a median over a
@@ -237,11 +211,12 @@ def test_noise_of_a_sharp_band_alone_is_white_against_its_own_floor_at_the_state
     noise alone were called not white)."""
     from gearcore.diagnosis.compare import whiteness
     from gearcore.diagnosis.rule import FAMILY_ALPHA, white_limit
+    from support.noise_sets import noise_set
 
     draws = 12
     above = 0
     for seed in range(draws):
-        recs, blocks = _band_noise_set(500 + seed)
+        recs, blocks = noise_set(500 + seed, "band")
         above += whiteness({i: r.y for i, r in enumerate(recs)}, blocks, recs, (61, 61)) >= white_limit()
     assert above <= draws * FAMILY_ALPHA + 3 * math.sqrt(draws * FAMILY_ALPHA)
 
