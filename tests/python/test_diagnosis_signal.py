@@ -164,6 +164,26 @@ def test_encoder_eccentricity_is_a_measurement_term(preset):
     np.testing.assert_allclose(term, -1e-5 * np.sin(th))
 
 
+def test_the_pinion_angle_of_a_drifting_record_is_the_integral_of_its_speed():
+    """A record whose speed drifts by 0.5 % from its first sample to its last: its pinion angle is
+    the integral of the drifting speed (trapezoids, independent of the closed form), so that an
+    encoder's error of order 15 on it is the one the shaft turns through (within 1e-6 of its
+    amplitude; at the mean speed's angle it would be off by 0.2 of its amplitude)."""
+    from scipy.integrate import cumulative_trapezoid
+
+    rpm, drift, n = 1200.0, 0.005, 2560
+    t = 0.003 + np.arange(n) / FS
+    rec = Record("x", rpm, rpm, 500.0, t, np.zeros(n), FS, (10.0, 0.25 * FS), drift=drift)
+    duration = n / FS
+    speed = 2 * np.pi * rpm / 60.0 * (1.0 + drift * (t - (t[0] + 0.5 * duration)) / duration)
+    theta0 = 2 * np.pi * rpm / 60.0 * float(rec.sim_t[0])
+    truth = theta0 + cumulative_trapezoid(speed, t, initial=0.0)
+    assert np.max(np.abs(rec.theta - truth)) < 1e-9
+    k, a = 15, 1e-5
+    assert np.max(np.abs(a * np.sin(k * rec.theta) - a * np.sin(k * truth))) < 1e-6 * a
+    assert np.max(np.abs(a * np.sin(k * 2 * np.pi * rpm / 60.0 * t) - a * np.sin(k * truth))) > 0.1 * a
+
+
 def test_parse_and_bad_parameters(preset):
     assert parse_effect("tooth_fault:tooth=17,depth=0.1,shaft=gear") == ("tooth_fault", {"tooth": 17, "depth": 0.1,
                                                                                          "shaft": "gear"})

@@ -117,8 +117,10 @@ class Record:
 
     @property
     def theta(self) -> np.ndarray:
-        """Pinion angle of each sample from the marker, rad."""
-        return 2 * np.pi * self.rpm / 60.0 * self.t
+        """Pinion angle of each sample from the marker, rad: the mean speed's angle at the instants
+        warped by the speed drift (:attr:`sim_t`), where the simulated response is read, so that a
+        term of the measurement alone (an encoder's error) turns with the shaft as the response does."""
+        return 2 * np.pi * self.rpm / 60.0 * self.sim_t
 
     @property
     def revolutions(self) -> float:
