@@ -152,9 +152,10 @@ def nearest(ds, torque: float, kind: str, rpm: float, ladder: list[dict] = ()) -
     return min(cands, key=lambda r: abs(r - rpm)) if cands else None
 
 
-def compute(model, raw_path: Path, frc_torques: tuple[float, ...]) -> dict:
+def compute(model, raw_path: Path, frc_torques: tuple[float, ...], with_ladder: bool = False) -> dict:
     """Everything that does not need the map, cheapest first, each result saved as it comes: the
-    period-doubled branch, the first separations, the 5 rpm sweeps at 1000 N m, frc at single torques."""
+    period-doubled branch, the first separations, the 5 rpm sweeps at 1000 N m, frc at single torques
+    and, ``with_ladder``, the fold curves followed from frc's folds at the first of them."""
     raw: dict = json.loads(raw_path.read_text()) if raw_path.exists() else {}
 
     def save() -> None:
@@ -193,7 +194,7 @@ def compute(model, raw_path: Path, frc_torques: tuple[float, ...]) -> dict:
             folds, wall, cpu = frc_folds(model, torque, raw_path.parent)
             raw[f"frc_{torque:g}"] = {"wall_s": wall, "cpu_s": cpu, "folds": folds, "load_average": load}
             save()
-    if "ladder" not in raw:
+    if with_ladder and "ladder" not in raw:
         raw["ladder"] = ladder(model, raw_path.parent / "frc_500.nc", LADDER_TORQUES, LADDER_DTORQUE)
         save()
     return raw
@@ -232,6 +233,9 @@ def main() -> int:
                     "(default 500,1500; the fold ladder starts from the first)")
     ap.add_argument("--skip-map", action="store_true",
                     help="do not run the map: wait for --out/folds.nc and folds.log (its output) from a run of gearcore folds")
+    ap.add_argument("--ladder", action="store_true",
+                    help=f"also follow frc's folds at the first --frc-torques torque over {LADDER_TORQUES[0]:g}-"
+                         f"{LADDER_TORQUES[1]:g} N m in steps of {LADDER_DTORQUE:g} N m, apart from the map")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -239,14 +243,14 @@ def main() -> int:
     frc_torques = tuple(float(t) for t in args.frc_torques.split(",") if t)
     load_start = os.getloadavg()
     if args.skip_map:
-        raw = compute(model, out / "raw.json", frc_torques)
+        raw = compute(model, out / "raw.json", frc_torques, args.ladder)
         log = out / "folds.log"
         while not (log.exists() and "wrote" in log.read_text()):
             time.sleep(10)
     else:
         map_wall = timed_cli(["folds", "chen2014", "--rpm", "800:2500", "--torque", "200:2000", *SETS,
                               "--out", str(out)], out / "folds.log")
-        raw = compute(model, out / "raw.json", frc_torques)
+        raw = compute(model, out / "raw.json", frc_torques, args.ladder)
     import xarray as xr
 
     with xr.open_dataset(out / "folds.nc") as f:
@@ -271,44 +275,19 @@ def main() -> int:
 
 
 def figure(raw: dict, ds, path: Path) -> None:
-    """The docs' figure: the map's grazing curves, the ladder's fold curves (from `frc` at 500 N m)
-    and the jumps of the 5 rpm sweeps at 1000 N m, drawn by gearcore's own plot_fold_map."""
+    """The docs' figure: the map as `gearcore folds` draws it (its curves, the stable-response
+    shading, its check sweeps' jumps) with the jumps of the 5 rpm sweeps at 1000 N m added."""
     import xarray as xr
 
     from gearcore.dynamics.figures import plot_fold_map
 
-    curve, kind, rpm, torque, df, kinds = [], [], [], [], [], []
-    grazing = [int(k) for k in ds["curve_id"].values if str(ds["curve_kind"].values[k]) == "grazing"]
-    for k in grazing:
-        sel = ds["curve"].values == k
-        curve += [len(kinds)] * int(sel.sum())
-        kind += ["grazing"] * int(sel.sum())
-        rpm += ds["rpm"].values[sel].tolist()
-        torque += ds["torque"].values[sel].tolist()
-        df += ds["df"].values[sel].tolist()
-        kinds.append("grazing")
-    for c in raw.get("ladder", []):
-        for t, r, d, _, _ in c.get("points", []):
-            curve.append(len(kinds))
-            kind.append("fold")
-            rpm.append(r)
-            torque.append(t)
-            df.append(d)
-        if c.get("points"):
-            kinds.append("fold")
-    jumps = [(j, 1000.0, d) for d in ("up", "down") for j in raw[f"jumps_1000_{d}"]]
-    out = xr.Dataset({"curve": ("point", np.array(curve)), "kind": ("point", np.array(kind)),
-                      "rpm": ("point", np.array(rpm)), "torque": ("point", np.array(torque)), "df": ("point", np.array(df)),
-                      "curve_kind": ("curve_id", np.array(kinds)),
-                      "stable_responses": (("grid_torque", "grid_rpm"), np.full((2, 2), np.nan)),
-                      "jump_rpm": ("jump", np.array([j[0] for j in jumps])),
-                      "jump_torque": ("jump", np.array([j[1] for j in jumps])),
-                      "jump_direction": ("jump", np.array([j[2] for j in jumps]))},
-                     coords={"curve_id": np.arange(len(kinds)), "grid_rpm": [800.0, 2500.0],
-                             "grid_torque": [200.0, 2000.0]},
-                     attrs=dict(rpm_lo=800.0, rpm_hi=2500.0, torque_lo=200.0, torque_hi=2000.0, check_step_rpm=5.0))
-    plot_fold_map(out, path, title="chen2014, n = 1.0, xi = 0.03: fold curves from frc at 500 N m, grazing curves "
-                                   "of the map")
+    extra = [(j, 1000.0, d) for d in ("up", "down") for j in raw[f"jumps_1000_{d}"]]
+    jumps = xr.Dataset({"jump_rpm": ("jump", np.array([j[0] for j in extra])),
+                        "jump_torque": ("jump", np.array([j[1] for j in extra])),
+                        "jump_direction": ("jump", np.array([j[2] for j in extra]))})
+    both = ds.drop_dims("jump").merge(xr.concat([ds[["jump_rpm", "jump_torque", "jump_direction"]], jumps], dim="jump"))
+    plot_fold_map(both, path, title="chen2014, n = 1.0, xi = 0.03: folds and grazing over speed and torque "
+                                    f"(seeded at {ds.attrs['seed_torque']:g} N m)")
 
 
 def _fmt(c: float | None) -> str:

@@ -38,21 +38,34 @@ def _stage() -> str:
     return "/".join(n for n in reversed(STAGES) if n in names) or "other"
 
 
+#: wall time (s) that callers spent waiting on FlowMap's parallel evaluations and Jacobians
+PARALLEL_WALL = [0.0]
+
+
 def counted() -> tuple[collections.Counter, Any]:
     """Patch FlowMap so that every evaluation and Jacobian adds its revolutions to a counter keyed
-    by (kind, stage); returns the counter and a function that undoes the patch."""
+    by (kind, stage), and its wall time to PARALLEL_WALL; returns the counter and a function that
+    undoes the patch."""
     counts: collections.Counter = collections.Counter()
     evaluate, shifted = flow_map.FlowMap.evaluate, flow_map.FlowMap.shifted_images
 
     def ev(self, states, value, tolerance_factor=1.0):
         kind = "evaluation, CVODE tolerances x100" if tolerance_factor != 1.0 else "evaluation"
         counts[(kind, _stage())] += 1
-        return evaluate(self, states, value, tolerance_factor)
+        t = time.perf_counter()
+        try:
+            return evaluate(self, states, value, tolerance_factor)
+        finally:
+            PARALLEL_WALL[0] += time.perf_counter() - t
 
     def sh(self, states, value, signs, state_steps, param_step, with_param=True):
         kind = "Jacobian, forward differences" if len(signs) == 1 else "Jacobian, central differences"
         counts[(kind, _stage())] += len(signs) * (self.size + int(with_param))
-        return shifted(self, states, value, signs, state_steps, param_step, with_param)
+        t = time.perf_counter()
+        try:
+            return shifted(self, states, value, signs, state_steps, param_step, with_param)
+        finally:
+            PARALLEL_WALL[0] += time.perf_counter() - t
 
     flow_map.FlowMap.evaluate, flow_map.FlowMap.shifted_images = ev, sh
 
@@ -80,8 +93,9 @@ def main() -> int:
     ap.add_argument("--out", default="/tmp/frc_speed", help="folder for the run's frc.nc, frc.csv, frc.png")
     ap.add_argument("--results", default=str(HERE / "frc_speed_results.md"))
     ap.add_argument("--torque", default="500", help="pinion torque, N m (default 500: the issue's case)")
+    ap.add_argument("--rtol", default=None, help="CVODE relative tolerance (default: gearcore frc's)")
     args = ap.parse_args()
-    cli = [*ARGS, "--torque", args.torque]
+    cli = [*ARGS, "--torque", args.torque, *(["--rtol", args.rtol] if args.rtol else [])]
     counts, undo = counted()
     load = os.getloadavg()
     c0, t0 = cpu_s(), time.perf_counter()
@@ -106,6 +120,9 @@ def main() -> int:
              f"- CPU time (user + sys, all threads): **{cpu:.0f} s**; wall time {wall:.0f} s "
              f"(CPU / wall = {cpu / wall:.2f} cores).",
              f"- Revolutions integrated: **{total}** ({cpu / total * 1000:.0f} ms CPU each, the rest of the run included).",
+             f"- Wall time waiting on the map's parallel evaluations and Jacobians: {PARALLEL_WALL[0]:.0f} s; "
+             f"the rest, {wall - PARALLEL_WALL[0]:.0f} s, is the up and down sweeps (two threads) and the serial "
+             "work between evaluations (the corrector's linear algebra, multipliers, bookkeeping, output).",
              "", "| work | revolutions | share |", "|---|---|---|"]
     lines += [f"| {k} | {v} | {100 * v / total:.1f} % |" for k, v in by_kind.most_common()]
     lines += ["", "By stage (the innermost caller last: `solve` is the corrector, `advance` a new point's Jacobians, "
