@@ -259,9 +259,12 @@ def main() -> int:
     rows["load_average_at_start"], rows["load_average_at_end"] = load_start, os.getloadavg()
     if (out / "folds.log").exists():
         text = (out / "folds.log").read_text().split("\tCommand being timed")[0]  # without /usr/bin/time -v's report
-        rows["map_summary"] = text
+        rows["map_summary"] = "\n".join(line for line in text.splitlines() if "load average:" not in line)
         import re
 
+        up = re.findall(r"load average: ([\d.]+), ([\d.]+), ([\d.]+)", text)
+        if up:  # an uptime line after the map's output
+            rows["map_load"] = f"load averages {', '.join(up[-1])} (1, 5, 15 min) as it ended"
         found = re.search(r"in (\d+) s wall, (\d+) s CPU", text)
         if found:
             rows["map_wall_s"], rows["map_cpu_s"] = float(found.group(1)), float(found.group(2))
@@ -282,12 +285,16 @@ def figure(raw: dict, ds, path: Path) -> None:
     from gearcore.dynamics.figures import plot_fold_map
 
     extra = [(j, 1000.0, d) for d in ("up", "down") for j in raw[f"jumps_1000_{d}"]]
-    jumps = xr.Dataset({"jump_rpm": ("jump", np.array([j[0] for j in extra])),
-                        "jump_torque": ("jump", np.array([j[1] for j in extra])),
-                        "jump_direction": ("jump", np.array([j[2] for j in extra]))})
-    both = ds.drop_dims("jump").merge(xr.concat([ds[["jump_rpm", "jump_torque", "jump_direction"]], jumps], dim="jump"))
+    both = ds.drop_dims("jump").assign(
+        jump_rpm=("jump", np.append(ds["jump_rpm"].values, [j[0] for j in extra])),
+        jump_torque=("jump", np.append(ds["jump_torque"].values, [j[1] for j in extra])),
+        jump_direction=("jump", np.append(ds["jump_direction"].values.astype(str), [j[2] for j in extra])))
     plot_fold_map(both, path, title="chen2014, n = 1.0, xi = 0.03: folds and grazing over speed and torque "
                                     f"(seeded at {ds.attrs['seed_torque']:g} N m)")
+
+
+def _load(value: float | None) -> str:
+    return "load average not recorded" if value is None else f"load average {value:.1f} at its start"
 
 
 def _fmt(c: float | None) -> str:
@@ -301,10 +308,13 @@ def _dist(c: float | None, ref: float) -> str:
 def write_results(rows: dict, path: Path) -> None:
     lines = ["# gearcore folds: checks of the fold/grazing map (bench/folds_bench.py)", "",
              "chen2014 with mesh.exponent = 1.0, mesh.damping_ratio = 0.03, 800–2500 rpm, 200–2000 N·m; "
-             f"load average {rows['load_average_at_start'][0]:.1f} at the start, "
-             f"{rows['load_average_at_end'][0]:.1f} at the end (two cores, shared).", ""]
+             f"load average {rows['load_average_at_start'][0]:.1f} at the start of the bench, "
+             f"{rows['load_average_at_end'][0]:.1f} at its end (two cores, shared)"
+             + (f"; the map ran on its own before (`--skip-map`): {rows['map_load']}." if rows.get("map_load") else "."),
+             ""]
     if "map_wall_s" in rows:
-        lines += [f"- `gearcore folds` wall time: {rows['map_wall_s']:.0f} s (target 600 s).", ""]
+        cpu = f", {rows['map_cpu_s']:.0f} s CPU (user + sys, all threads)" if "map_cpu_s" in rows else ""
+        lines += [f"- `gearcore folds` wall time: {rows['map_wall_s']:.0f} s{cpu} (target 600 s wall on two free cores).", ""]
     if "map_summary" in rows:
         lines += ["```", "$ gearcore folds chen2014 --rpm 800:2500 --torque 200:2000 --set mesh.exponent=1.0 "
                   "--set mesh.damping_ratio=0.03 --out results/folds", rows["map_summary"].strip(), "```", ""]
@@ -324,7 +334,7 @@ def write_results(rows: dict, path: Path) -> None:
         key = f"frc_{torque}"
         if key in rows:
             lines += ["", f"Folds of `frc` at {torque} N·m alone ({rows[key]['wall_s']:.0f} s wall, {rows[key]['cpu_s']:.0f} s "
-                      f"CPU, load average {rows[key]['load_average']:.1f} at its start) and the nearest fold curve:", "",
+                      f"CPU, {_load(rows[key].get('load_average'))}) and the nearest fold curve:", "",
                       "| frc fold, rpm | fold curve, rpm | distance, rpm |", "|---|---|---|"]
             for f in rows[key]["folds"]:
                 c = f["nearest_fold_curve_rpm"]
