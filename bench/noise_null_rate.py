@@ -1,7 +1,7 @@
 """How often noise alone is called not white against the floor measured from it (outside `make test`).
 
 Each set is a rig set's 18 records of white plus coloured noise of one kind
-(tests/support/noise_sets.py: a band with sharp edges, a low-pass corner, pink), the floor pooled
+(tests/python/noise_sets.py: a band with sharp edges, a low-pass corner, pink), the floor pooled
 from the set's revolution differences as the diagnosis pools it, and the
 residual (the noise itself) is tested by `compare.whiteness` against `rule.white_limit()`: under
 the rule, at most FAMILY_ALPHA (1 %) of the sets are called not white.
@@ -24,8 +24,8 @@ from gearcore.diagnosis.compare import whiteness
 from gearcore.diagnosis.rule import FAMILY_ALPHA, white_limit
 from gearcore.io_atomic import write_text_atomic
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from support.noise_sets import KINDS, noise_set  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "python"))
+from noise_sets import KINDS, noise_set  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

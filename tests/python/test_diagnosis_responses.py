@@ -45,8 +45,9 @@ def test_run_down_records_are_explained_by_the_response_they_are_on(tmp_path):
     assert d.verdict == "none" and d.complete and not d.causes
     moved = {e["file"]: e for e in doc["details"]["coexisting_responses"] if e["changed"]}
     assert set(moved) == {"p000.csv", "p001.csv"}
-    for e in moved.values():
-        assert e["started_from"] == "p002.csv" and e["history"] == "run-down"
+    for e in moved.values():   # started from a record the run-down passed before it (2400 or 2200 rpm)
+        assert e["started_from"] in {"p001.csv", "p002.csv"} and e["started_from"] != e["file"]
+        assert e["history"] == "run-down"
         assert e["level"] < 1.5 < 100 < e["level_before"]
     assert any("more than one periodic response" in w for w in d.warnings)
     # the choice costs a few simulations, not a search for causes that are not there

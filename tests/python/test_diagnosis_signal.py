@@ -231,7 +231,7 @@ def test_noise_of_a_sharp_band_alone_is_white_against_its_own_floor_at_the_state
     noise alone were called not white)."""
     from gearcore.diagnosis.compare import whiteness
     from gearcore.diagnosis.rule import FAMILY_ALPHA, white_limit
-    from support.noise_sets import noise_set
+    from noise_sets import noise_set
 
     draws = 12
     above = 0

@@ -1,5 +1,6 @@
 """Sets of noise alone, as a rig set's records: the null of the whiteness test
-(tests/python/test_diagnosis_signal.py, bench/noise_null_rate.py)."""
+(tests/python/test_diagnosis_signal.py, bench/noise_null_rate.py). Beside the tests, not in
+tests/support: it builds the diagnosis's own floor and blocks, which the judges there must not import."""
 from __future__ import annotations
 
 import numpy as np
