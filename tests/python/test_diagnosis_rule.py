@@ -15,7 +15,7 @@ from scipy.stats import chi2
 from gearcore.diagnosis import registry as reg
 from gearcore.diagnosis.compare import folded
 from gearcore.diagnosis.fit import PHASES, _phase_components
-from gearcore.diagnosis.rule import FAMILY_ALPHA, threshold, white_limit
+from gearcore.diagnosis.rule import FAMILY_ALPHA, bonferroni_counts, threshold, white_limit
 from gearcore.signal.noise import pooled_noise_floor, quantisation_variance
 
 
@@ -79,6 +79,36 @@ def test_heldout_gain_of_a_cause_that_is_not_there_stays_below_the_threshold_at_
             exceed += int(np.sum(gain > t))
         # bound FAMILY_ALPHA / m = 0.002: 40 expected at most; binomial 3-sigma margin
         assert exceed <= draws * FAMILY_ALPHA / m + 3 * math.sqrt(draws * FAMILY_ALPHA / m)
+
+
+def test_the_step_shares_its_error_rate_by_the_training_gains_and_keeps_it():
+    """Weighted Bonferroni: equal training gains give the plain count, a candidate that removed no
+    training chi2 gets no share of the rate, and on noise alone the step's best held-out candidate
+    passes its own weighted threshold at most at FAMILY_ALPHA (three linear causes of 1, 2 and 4
+    parameters fitted on training noise, their weights from those fits, 20 000 draws)."""
+    assert bonferroni_counts([3.0, 3.0, 3.0], 2) == [5.0, 5.0, 5.0]
+    assert bonferroni_counts([0.0, -1.0], 1) == [3.0, 3.0]
+    c = bonferroni_counts([9.0, 1.0, -2.0], 0)
+    assert c[0] == pytest.approx(10 / 9) and c[1] == pytest.approx(10.0) and c[2] == math.inf
+    assert threshold(0, math.inf) == math.inf
+    rng = np.random.default_rng(4)
+    n, draws = 400, 20000
+    designs = [rng.standard_normal((n, k)) for k in (1, 2, 4)]
+    named = 0
+    for _ in range(draws // 500):
+        train = rng.standard_normal((n, 500))
+        held = rng.standard_normal((n, 500))
+        train_gain, held_gain = [], []
+        for X in designs:
+            pred = X @ (np.linalg.pinv(X) @ train)
+            train_gain.append(np.sum(train ** 2, axis=0) - np.sum((train - pred) ** 2, axis=0))
+            held_gain.append(np.sum(held ** 2, axis=0) - np.sum((held - pred) ** 2, axis=0))
+        for d in range(500):
+            counts = bonferroni_counts([g[d] for g in train_gain], 0)
+            best = max(range(3), key=lambda j: held_gain[j][d])
+            named += int(held_gain[best][d] > threshold(0, counts[best]))
+    # at most FAMILY_ALPHA: 200 expected at most; binomial 3-sigma margin
+    assert named <= draws * FAMILY_ALPHA + 3 * math.sqrt(draws * FAMILY_ALPHA)
 
 
 def test_gear_order_lines_are_not_noise():

@@ -27,6 +27,8 @@ class Cause:
     heldout_gain: float | None = None
     fit_gain: float | None = None
     not_identifiable: list[str] = field(default_factory=list)
+    #: the Bonferroni count (dimensionless) it was named at (rule.bonferroni_counts): kept by it
+    family_count: float | None = None
 
     @property
     def name(self) -> str:
@@ -34,7 +36,7 @@ class Cause:
 
     def copy(self, params: dict[str, Any] | None = None) -> "Cause":
         return Cause(self.spec, dict(self.params if params is None else params), dict(self.uncertainty),
-                     self.heldout_gain, self.fit_gain, list(self.not_identifiable))
+                     self.heldout_gain, self.fit_gain, list(self.not_identifiable), self.family_count)
 
 
 class Problem:

@@ -23,7 +23,7 @@ from .compare import Fitness
 FAMILY_ALPHA = 0.01
 
 
-def threshold(extra_dof: int, tried: int) -> float:
+def threshold(extra_dof: int, tried: float) -> float:
     """The held-out chi2 a cause must remove to be named, kept or swapped in (and by which two
     explanations must differ to be told apart), dimensionless: the (1 - FAMILY_ALPHA / ``tried``)
     quantile of chi2 with 1 + ``extra_dof`` degrees of freedom.
@@ -32,8 +32,26 @@ def threshold(extra_dof: int, tried: int) -> float:
     parameters fitted on other data is at most a chi2(1) tail (linearised: gain = 2 x'g - x'Hx with
     g independent of x; sup over x of P(gain > T) = P(chi2_1 > T) / 2); every parameter profiled on
     the held-out blocks themselves (``extra_dof``: a phase per record) adds its chi2(1); Bonferroni
-    over the ``tried`` candidates fitted so far (a count)."""
+    over the ``tried`` candidates fitted so far (a count; a weighted candidate's count is
+    :func:`bonferroni_counts`'s, infinite for a candidate given no share of the error rate)."""
+    if not math.isfinite(tried):
+        return math.inf
     return float(chi2_law.isf(FAMILY_ALPHA / max(tried, 1), 1 + extra_dof))
+
+
+def bonferroni_counts(training_gains: Sequence[float], before: int) -> list[float]:
+    """The Bonferroni count (dimensionless) at which each of one step's candidates is tested:
+    ``before`` (the candidates of the earlier steps) plus 1 / w_i, the step's error rate shared by
+    weights w_i proportional to the training chi2 each candidate removed (``training_gains``, clipped
+    at 0; equal shares where none removed any). Weighted Bonferroni holds the step's rate at
+    FAMILY_ALPHA for any weights fixed without the held-out blocks, and the training blocks are
+    apart from them: a candidate that explains the training data gets the rate that a candidate that
+    explains none of them would waste (a calibration fitted to its range's end, say)."""
+    g = [max(float(x), 0.0) if math.isfinite(x) else 0.0 for x in training_gains]
+    total = sum(g)
+    if total <= 0.0:
+        return [float(before + len(g))] * len(g)
+    return [before + total / x if x > 0.0 else math.inf for x in g]
 
 
 def white_limit() -> float:

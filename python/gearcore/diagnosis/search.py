@@ -24,7 +24,7 @@ from .noise import estimate_noise, rewhiten
 from .propose import Proposal, Screen, calibration_nominal, is_calibration, propose, signature, slot
 from .registry import BREADTH, EffectSpec, spec
 from .result import StepRecord, params_text
-from .rule import determined_sigmas, gain_of, is_white, passes, statistic, threshold, ties, weakest
+from .rule import bonferroni_counts, determined_sigmas, gain_of, is_white, passes, statistic, threshold, ties, weakest
 from .signature import Signature
 
 #: fits iterate on every other training record from this many on (budget; all are scored)
@@ -78,11 +78,15 @@ class Search:
     def warn(self, text: str) -> None:
         self.ledger.warnings.append(text)
 
-    def limit(self, c: Cause) -> float:
+    def limit(self, c: Cause, tried: float | None = None) -> float:
         """The rule's threshold for cause ``c``: its per-record nuisance parameters fitted on the
-        held-out blocks counted (4 a record), Bonferroni over the candidates tried."""
+        held-out blocks counted (4 a record), Bonferroni over ``tried`` (a weighted count:
+        rule.bonferroni_counts), by default the count ``c`` was named at, or the candidates tried
+        so far for one not named yet."""
         extra = 4 * len(self.problem.held_blocks) if _per_record(c) else 0
-        return threshold(extra, self.ledger.tried)
+        if tried is None:
+            tried = self.ledger.tried if c.family_count is None else c.family_count
+        return threshold(extra, tried)
 
     def coarse_idx(self) -> list[int]:
         train = self.problem.train_idx
@@ -201,14 +205,16 @@ def forward_step(S: Search, causes: list[Cause]) -> Cause | None:
     if not fits:
         return None
     fits.sort(key=lambda f: f[0].chi2)
+    counts = bonferroni_counts([train_before.chi2 - t.chi2 for _, t, _ in fits], L.tried)
     L.tried += len(fits)
     for n, (held, _, best) in enumerate(fits):
-        if not passes(held_before, held, S.limit(best)):
+        if not passes(held_before, held, S.limit(best, counts[n])):
             return None   # the best explanation left fails the rule: the step names nothing
         if off_nominal(S, sig, best):
             break
     else:
         return None
+    best.family_count = counts[n]
     for h, _, other in fits[n + 1:]:
         if other.name != best.name and ties(held, h, S.limit(other)):
             call_indistinguishable(S, best, other)
