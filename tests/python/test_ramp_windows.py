@@ -144,3 +144,30 @@ def test_a_window_where_the_model_loses_contact_is_refused_unless_kept(model, tm
     assert len(kept.measurement.points) == 1
     with pytest.raises(ValueError, match="contact_loss"):
         ramp_windows(rs, contact_loss="maybe")
+
+
+def test_a_pinion_encoder_that_turns_with_its_share_of_the_mesh_motion_is_a_nuisance_of_the_comparison(model, tmp_path):
+    """The rig's pinion encoder turns with the train plus I2 Rb1² / (J Rb2²) of the relative motion
+    (docs/runup.md), so a window tracked on it reads the response at an angle shifted by that share
+    of the DTE: at 5000 N·m and 1300 rpm 47 times the noise, in the sidebands of the mesh harmonics. The
+    comparison takes the share as a nuisance of each block (Record.tracking): with it the nominal
+    window against the nominal model is within twice the noise (1.7: the ramp's 0.5 rpm across the
+    window), without it far above."""
+    from gearcore.diagnosis.compare import fitness
+    from gearcore.diagnosis.noise import rewhiten
+    from gearcore.diagnosis.pipeline import compare
+
+    folder, _ = synth_ramp_set(tmp_path / "rig", model, torques=(5000.0,), rpm_start=1297.0, rpm_end=1303.0,
+                               seconds=1.2, sample_rate_hz=25600.0)
+    ms = ramp_windows(read_ramp_set(folder), speeds_rpm=[1300.0]).measurement
+    problem, _ = compare(ms, model, 1, lambda s: None, None)
+    try:
+        with_share = fitness(problem.residuals([], problem.all_idx), problem.blocks).level
+        for r in problem.recs:
+            r.tracking = None
+        rewhiten(problem)
+        without = fitness(problem.residuals([], problem.all_idx), problem.blocks).level
+    finally:
+        problem.ev.close()
+    assert with_share < 2.0
+    assert without > 10.0

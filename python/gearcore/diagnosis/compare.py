@@ -81,6 +81,13 @@ class Record:
     #: sampling folds it (rad, at the record's instants): a rig sampled without an anti-alias filter
     #: holds it, one with a filter does not; its share is a nuisance of each block (0 to 1, linear)
     alias: np.ndarray | None = field(default=None, repr=False)
+    #: an angles set's record: the simulated response's slope along the pinion angle times the
+    #: response itself, rad (at the record's instants). The pinion's encoder turns with the train
+    #: plus a share of the relative motion (docs/runup.md: I2 Rb1^2 / (J Rb2^2) of the DTE where
+    #: the drive's controller does not hold the pinion, none where it does), so a record tracked on
+    #: that angle reads the response shifted by share x DTE; the share, between those bounds and
+    #: set by a rig's controller, is a nuisance of each block
+    tracking: np.ndarray | None = field(default=None, repr=False)
     #: an angles set's record, resampled onto the time base t' = (measured pinion angle) / (mean
     #: angular speed): its speed is measured by the encoder, never searched nor a nuisance
     angle_tracked: bool = False
@@ -358,6 +365,8 @@ def _block(recs: Sequence[Record], i: int, start: int, stop: int, heldout: bool)
         cols += [b.raw_spectrum(r.speed_sensitivity), b.raw_spectrum(drift_sensitivity(r))]
     if r.alias is not None:
         cols += [b.raw_spectrum(r.alias[:, j]) for j in range(r.alias.shape[1])]
+    if r.tracking is not None:
+        cols.append(b.raw_spectrum(r.tracking))
     if cols:
         b.nuisance = np.column_stack(cols)
     return b
@@ -642,6 +651,9 @@ class Evaluator:
                               "aperiodic": (not bool(res.periodic)) and math.isfinite(float(res.periodicity_residual)),
                               "periodicity_residual": float(res.periodicity_residual),
                               "band_limited": xb, "speed_sensitivity": spline.derivative()(t_read) * t_read / r.rpm,
+                              # dy/dtheta (rad/rad) times y (rad): what reading y at an angle shifted
+                              # by a share of y itself changes (Record.tracking)
+                              "tracking": spline.derivative()(t_read) / (2 * np.pi * f1) * (s - s.mean()),
                               "above_nyquist": _strongest_bins(Xh, x.size, revs / f1)}
 
     def simulate(self, model: Model, idx: Sequence[int]) -> dict[int, np.ndarray | None]:

@@ -68,6 +68,7 @@ def compare(ms: MeasurementSet, model: Model, workers: int | None, warn: Callabl
             # what the nominal response holds above the Nyquist frequency, folded by the record's
             # sampling: a nuisance of unknown share (the record's anti-alias filter is not known)
             r.alias = None if r.angle_tracked else folded(info["above_nyquist"], r.sim_t, r.fs)
+            r.tracking = info["tracking"] if r.angle_tracked else None
         rewhiten(problem)
         return problem, responses
     except BaseException:
