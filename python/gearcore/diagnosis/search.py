@@ -216,7 +216,8 @@ def forward_step(S: Search, causes: list[Cause]) -> Cause | None:
         return None
     best.family_count = counts[n]
     for h, _, other in fits[n + 1:]:
-        if other.name != best.name and ties(held, h, S.limit(other)):
+        # the named cause's advantage is what is tested: at the count it was named at
+        if other.name != best.name and ties(held, h, S.limit(other, best.family_count)):
             call_indistinguishable(S, best, other)
     return best
 
