@@ -2,7 +2,9 @@
 xi = 0.03, 800-2500 rpm, 500 N m or --torque, its defaults), its CPU time (user + sys, all threads) and wall
 time, and the revolution-map work by stage, counted in revolutions integrated (every shooting
 segment of the revolution once; a Jacobian by forward differences is n + 1 = 3 of them, by central
-ones 6).
+ones 6; a variational one is one revolution with the variational equations, unless the
+evaluation at its states had them, and 1 (forward) or 2 (central) for the parameter column).
+``--jacobian differences`` runs the finite-difference Jacobians for comparison.
 
     nice -n 10 .venv/bin/python bench/frc_speed.py --out /tmp/frc_speed   # ~3-4 min on two shared cores
 
@@ -48,13 +50,28 @@ def counted() -> tuple[collections.Counter, Any]:
     undoes the patch."""
     counts: collections.Counter = collections.Counter()
     evaluate, shifted = flow_map.FlowMap.evaluate, flow_map.FlowMap.shifted_images
+    variational = flow_map.FlowMap._variational_jacobian
 
-    def ev(self, states, value, tolerance_factor=1.0):
+    def ev(self, states, value, tolerance_factor=1.0, with_jacobian=False):
         kind = "evaluation, CVODE tolerances x100" if tolerance_factor != 1.0 else "evaluation"
+        if with_jacobian and self.variational:
+            kind += ", with the variational equations"
         counts[(kind, _stage())] += 1
         t = time.perf_counter()
         try:
-            return evaluate(self, states, value, tolerance_factor)
+            return evaluate(self, states, value, tolerance_factor, with_jacobian)
+        finally:
+            PARALLEL_WALL[0] += time.perf_counter() - t
+
+    def var(self, states, value, scale, with_param, base, forward):
+        if base is None or any(v.state_jacobian is None for v in base):
+            counts[("Jacobian, variational equations", _stage())] += 1
+        if with_param:
+            kind = "Jacobian, parameter column, " + ("forward" if forward else "central")
+            counts[(kind, _stage())] += 1 if forward else 2
+        t = time.perf_counter()
+        try:
+            return variational(self, states, value, scale, with_param, base, forward)
         finally:
             PARALLEL_WALL[0] += time.perf_counter() - t
 
@@ -68,9 +85,11 @@ def counted() -> tuple[collections.Counter, Any]:
             PARALLEL_WALL[0] += time.perf_counter() - t
 
     flow_map.FlowMap.evaluate, flow_map.FlowMap.shifted_images = ev, sh
+    flow_map.FlowMap._variational_jacobian = var
 
     def undo() -> None:
         flow_map.FlowMap.evaluate, flow_map.FlowMap.shifted_images = evaluate, shifted
+        flow_map.FlowMap._variational_jacobian = variational
 
     return counts, undo
 
@@ -94,8 +113,10 @@ def main() -> int:
     ap.add_argument("--results", default=str(HERE / "frc_speed_results.md"))
     ap.add_argument("--torque", default="500", help="pinion torque, N m (default 500: the issue's case)")
     ap.add_argument("--rtol", default=None, help="CVODE relative tolerance (default: gearcore frc's)")
+    ap.add_argument("--jacobian", default=None, help="gearcore frc's --jacobian (default: its own)")
     args = ap.parse_args()
-    cli = [*ARGS, "--torque", args.torque, *(["--rtol", args.rtol] if args.rtol else [])]
+    cli = [*ARGS, "--torque", args.torque, *(["--rtol", args.rtol] if args.rtol else []),
+           *(["--jacobian", args.jacobian] if args.jacobian else [])]
     counts, undo = counted()
     load = os.getloadavg()
     c0, t0 = cpu_s(), time.perf_counter()

@@ -56,14 +56,23 @@ double ContactLaw::continuous_product(double rate) const {
 
 double ContactLaw::continuous_product_derivative(double rate) const {
   if (std::fabs(rate) < v_reg_) return h_reg_ / v_reg_;
-  if (kind_ != ContactLawKind::hunt_crossley) return 0.0;  // piecewise constant in the rate
-  const double v = std::max(std::fabs(rate), 1e-9);
+  return dh_dv(std::max(std::fabs(rate), 1e-9));  // d/d rate of h(|rate|) sign(rate) is even: h'(|rate|)
+}
+
+double ContactLaw::dh_dv(double v) const {
+  if (kind_ != ContactLawKind::hunt_crossley) return 0.0;  // constant in v
   const double q = a_ * std::pow(v, p_);  // 1 - e
   const double dq = a_ * p_ * std::pow(v, p_ - 1.0);
   const double s = (1.0 - 2.0 * q);
   const double den = s * s + 3.0;
   const double dh_dq = 6.0 * (den + 4.0 * q * s) / (den * den);
-  return dh_dq * dq;  // d/d rate of h(|rate|) sign(rate) is even: h'(|rate|)
+  return dh_dq * dq;
+}
+
+double ContactLaw::damping_coefficient_derivative(double v) const {
+  v = std::fabs(v);
+  if (v <= min_v_) return 0.0;
+  return (dh_dv(v) * v - h_of_v(v)) / (v * v);  // d(h(v) / v)/dv
 }
 
 }  // namespace gearcore

@@ -20,12 +20,42 @@ namespace {
 // so the callbacks read the data directly instead of through N_VGetArrayPointer's dispatch.
 inline double* data(N_Vector v) { return NV_DATA_S(v); }
 
+// Phi' = J Phi (+ df/dD dD/dy0 in an impact-mode episode): Phi column-major after the state.
+void variational_rhs(RhsContext& c, const Excitation& ex, const double* y, double* ydot) {
+  const int n = c.sens.n;
+  double J[16];
+  c.model->jacobian(ex, y, J, c.memory);
+  const double* phi = y + n;
+  double* dphi = ydot + n;
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      double s = 0.0;
+      for (int k = 0; k < n; ++k) s += J[i + k * n] * phi[k + j * n];
+      dphi[i + j * n] = s;
+    }
+  double col[4];
+  int fi = 0;
+  if (!c.model->impact_damping_column(ex, y, c.memory, col, &fi)) return;
+  const double dD_dv = c.model->contact_law().damping_coefficient_derivative(c.memory.impact_v_m_per_s[fi]);
+  if (dD_dv == 0.0) return;
+  for (int j = 0; j < n; ++j) {
+    const double dD = dD_dv * c.sens.impact_v_sens[fi][j];
+    for (int i = 0; i < n; ++i) dphi[i + j * n] += col[i] * dD;
+  }
+}
+
 int rhs_cb(sunrealtype t, N_Vector y, N_Vector ydot, void* user) {
   auto* c = static_cast<RhsContext*>(user);
   const double* yy = data(y);
   double* yd = data(ydot);
-  c->model->rhs(c->excitation(t), yy, yd, c->memory);
-  for (int i = 0; i < c->model->state_size(); ++i)
+  const Excitation& ex = c->excitation(t);
+  c->model->rhs(ex, yy, yd, c->memory);
+  int length = c->model->state_size();
+  if (c->sens.on) {
+    variational_rhs(*c, ex, yy, yd);
+    length += length * length;
+  }
+  for (int i = 0; i < length; ++i)
     if (!std::isfinite(yd[i])) return 1;  // recoverable: CVODE retries with a smaller step
   return 0;
 }
@@ -37,17 +67,34 @@ int ewt_cb(N_Vector y, N_Vector w, void* user) {
   const auto* c = static_cast<const RhsContext*>(user);
   const double* yy = data(y);
   double* ww = data(w);
-  for (int i = 0; i < c->model->state_size(); ++i) {
+  const int n = c->model->state_size();
+  for (int i = 0; i < n; ++i) {
     const double tol = c->rtol * std::fabs(yy[i]) + c->atol[i];
     if (!(tol > 0.0)) return -1;
-    ww[i] = 1.0 / tol;
+    ww[i] = c->sens.state_weight / tol;
   }
+  if (c->sens.on)  // Phi's entries are O(1): absolute tolerance = relative; weight 0 outside the test
+    for (int i = n; i < n + n * n; ++i)
+      ww[i] = c->sens.rtol > 0 ? c->sens.phi_weight / (c->sens.rtol * (std::fabs(yy[i]) + 1.0)) : 0.0;
   return 0;
 }
 
+// With the variational equations: J on every diagonal block, the state's and each column of
+// Phi's (Newton's matrix without the coupling d(J Phi)/dy, as CVODES' simultaneous corrector).
 int jac_cb(sunrealtype t, N_Vector y, N_Vector, SUNMatrix J, void* user, N_Vector, N_Vector, N_Vector) {
   auto* c = static_cast<RhsContext*>(user);
-  c->model->jacobian(c->excitation(t), data(y), SUNDenseMatrix_Data(J), c->memory);
+  if (!c->sens.on) {
+    c->model->jacobian(c->excitation(t), data(y), SUNDenseMatrix_Data(J), c->memory);
+    return 0;
+  }
+  const int n = c->sens.n, blocks = n + 1, length = n * blocks;
+  double Jn[16];
+  c->model->jacobian(c->excitation(t), data(y), Jn, c->memory);
+  double* a = SUNDenseMatrix_Data(J);
+  std::fill(a, a + length * length, 0.0);
+  for (int b = 0; b < blocks; ++b)
+    for (int col = 0; col < n; ++col)
+      for (int row = 0; row < n; ++row) a[(b * n + row) + (b * n + col) * length] = Jn[row + col * n];
   return 0;
 }
 
@@ -71,10 +118,21 @@ int root_cb_contact_only(sunrealtype t, N_Vector y, sunrealtype* g, void* user) 
 
 CvodeIntegrator::CvodeIntegrator(const GearPairModel& model, const SimulationOptions& opt, double tau0,
                                  const std::vector<double>& y0)
-    : model_(model), small_vector_(opt.small_vector), n_(model.state_size()), rtol_(opt.rtol), wn_(model.natural_frequency_rad_s()) {
+    : model_(model), small_vector_(opt.small_vector), n_(model.state_size()),
+      length_(opt.state_jacobian ? n_ + n_ * n_ : n_), rtol_(opt.rtol), wn_(model.natural_frequency_rad_s()) {
   ctx_data_.model = &model;
   y_.reset(new_vector());
   std::copy(y0.begin(), y0.end(), y());
+  if (opt.state_jacobian) {
+    Sensitivity& s = ctx_data_.sens;
+    s.on = true;
+    s.rtol = opt.state_jacobian_rtol;
+    s.n = n_;
+    s.state_weight = std::sqrt(static_cast<double>(length_) / n_);
+    s.phi_weight = std::sqrt(static_cast<double>(length_) / (n_ * n_));
+    for (int j = 0; j < n_; ++j)
+      for (int i = 0; i < n_; ++i) y()[n_ + i + j * n_] = i == j ? 1.0 : 0.0;  // Phi(t0) = I
+  }
   IntegratorMethod method = opt.method;
   NonlinearSolverKind nonlinear = opt.nonlinear;
   if (method == IntegratorMethod::automatic) {  // measured: Adams/fixed point unless stiff (README)
@@ -106,7 +164,7 @@ CvodeIntegrator::CvodeIntegrator(const GearPairModel& model, const SimulationOpt
 
 void CvodeIntegrator::setup_nonlinear_solver(NonlinearSolverKind nonlinear, double tau0) {
   if (nonlinear == NonlinearSolverKind::newton) {
-    A_.reset(SUNDenseMatrix(n_, n_, ctx_));
+    A_.reset(SUNDenseMatrix(length_, length_, ctx_));
     check_created(A_.get(), "SUNDenseMatrix");
     ls_.reset(SUNLinSol_Dense(y_.get(), A_.get(), ctx_));
     check_created(ls_.get(), "SUNLinSol_Dense");
@@ -123,7 +181,7 @@ void CvodeIntegrator::setup_nonlinear_solver(NonlinearSolverKind nonlinear, doub
 
 // Every other vector CVODE and its solvers need is cloned from these.
 N_Vector CvodeIntegrator::new_vector() {
-  N_Vector v = small_vector_ ? make_small_vector(n_, ctx_) : N_VNew_Serial(n_, ctx_);
+  N_Vector v = small_vector_ ? make_small_vector(length_, ctx_) : N_VNew_Serial(length_, ctx_);
   check_created(v, small_vector_ ? "make_small_vector" : "N_VNew_Serial");
   return v;
 }
@@ -168,6 +226,46 @@ long CvodeIntegrator::steps_so_far() const {
 void CvodeIntegrator::scale_tolerances(double factor) {
   ctx_data_.rtol = factor * rtol_;
   for (int i = 0; i < n_; ++i) ctx_data_.atol[i] = factor * base_atol_[i];
+}
+
+void CvodeIntegrator::set_impact_velocity(double tau, Flank f, double v_m_per_s, bool located) {
+  if (!model_.impact_mode()) return;
+  ContactMemory& mem = ctx_data_.memory;
+  mem.set_impact_velocity(f, v_m_per_s);
+  Sensitivity& s = ctx_data_.sens;
+  if (!s.on) return;
+  double* row = s.impact_v_sens[f == Flank::back ? 1 : 0];
+  for (int j = 0; j < n_; ++j) row[j] = 0.0;
+  if (!(v_m_per_s > 0.0)) return;
+  // v- = |r| rate_scale, r = sigma (x' - s') - b' (dimensionless): dr/dy0 = sigma Phi_1 + r' dtau*/dy0 where
+  // the event g = sigma (x - s) - b = 0 moves by dtau*/dy0 = -sigma Phi_0 / g' (g' = r)
+  const Excitation& ex = excitation(tau);
+  const double* yy = y();
+  const double* phi = yy + n_;
+  const double sigma = f == Flank::back ? -1.0 : 1.0;
+  const double rate = sigma * (yy[1] - ex.shift_rate) - ex.gap_rate;
+  double rate_dot = 0.0;
+  if (located && rate != 0.0) {
+    double yd[4];
+    model_.rhs(ex, yy, yd, mem);  // continuous at the boundary: either side's value
+    const double h = 1e-6 * wn_ / model_.mesh_frequency_hz();  // the excitation's rates by central differences
+    const Excitation ep = model_.excitation(tau + h), em = model_.excitation(tau - h);
+    rate_dot = sigma * (yd[1] - (ep.shift_rate - em.shift_rate) / (2.0 * h)) - (ep.gap_rate - em.gap_rate) / (2.0 * h);
+  }
+  const double scale = (rate >= 0.0 ? 1.0 : -1.0) * model_.half_backlash_m() * wn_;
+  for (int j = 0; j < n_; ++j) {
+    double dr = sigma * phi[1 + j * n_];
+    if (located && rate != 0.0) dr += rate_dot * (-sigma * phi[0 + j * n_] / rate);
+    row[j] = scale * dr;
+  }
+}
+
+std::vector<double> CvodeIntegrator::state_jacobian() const {
+  std::vector<double> out(static_cast<std::size_t>(n_ * n_));
+  const double* phi = y() + n_;
+  for (int i = 0; i < n_; ++i)
+    for (int j = 0; j < n_; ++j) out[i * n_ + j] = phi[i + j * n_];
+  return out;
 }
 
 void CvodeIntegrator::restart(double tau, Flank in_contact, SolverStats& s) {

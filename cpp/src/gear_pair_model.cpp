@@ -446,6 +446,41 @@ void GearPairModel::jacobian(const Excitation& ex, const double* y, double* J, c
   }
 }
 
+std::string GearPairModel::state_jacobian_obstacle() const {
+  if (!viscous_always_)
+    return "mesh.viscous = \"mesh_only\" switches the viscous force on at the backlash boundary (a jump in the "
+           "vector field); use \"always\"";
+  if (!multiplicative_)
+    return "contact.law = \"kelvin_voigt\" starts its dashpot force at the backlash boundary with a jump; use a "
+           "multiplicative law";
+  // measured from rates of 1e-9 m/s up only (the cap of continuous_product_derivative)
+  if (!impact_mode_ && config_.contact.rate_regularization_m_per_s < 1e-9)
+    return "contact.rate_regularization_m_per_s < 1e-9 m/s in damping_velocity = \"continuous\": the damping "
+           "jumps or has an infinite rate derivative at zero penetration rate; set it >= 1e-9 m/s (the preset's 1e-5)";
+  return "";
+}
+
+bool GearPairModel::impact_damping_column(const Excitation& ex, const double* y, const ContactMemory& mem,
+                                          double* df_dD, int* flank_index) const {
+  if (!impact_mode_ || !multiplicative_) return false;
+  Flank f;
+  const double phi = contact_force(ex, y, &f, mem);
+  if (f == Flank::none || phi == 0.0) return false;  // no contact, or the force clamped at 0 (D has no effect)
+  const int fi = f == Flank::back ? 1 : 0;
+  if (!(mem.impact_v_m_per_s[fi] > 0.0)) return false;
+  const double u = y[0] - ex.shift, du = y[1] - ex.shift_rate;
+  const double sign = fi == 0 ? 1.0 : -1.0;
+  const double delta = sign * u - ex.gap, rate = sign * du - ex.gap_rate;
+  const double elastic = ex.stiffness * std::pow(delta, n_);
+  const double dphi_dD = sign * elastic * rate * rate_scale_;  // phi = sign elastic (1 + D rate_m)
+  const int n = state_size();
+  for (int i = 0; i < n; ++i) df_dD[i] = 0.0;
+  df_dD[1] = -dphi_dD;
+  if (shaft_) df_dD[3] = g1_ * dphi_dD;
+  *flank_index = fi;
+  return true;
+}
+
 void GearPairModel::roots(const Excitation& ex, const double* y, double* g, const ContactMemory& mem) const {
   const double u = y[0] - ex.shift, du = y[1] - ex.shift_rate;
   g[0] = u - ex.gap;             // drive boundary

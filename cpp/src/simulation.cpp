@@ -68,6 +68,11 @@ void validate(const SimulationOptions& o) {
     bad("record_mesh_periods", "an integer in 0..10000000 (0: whole revolutions)", o.record_mesh_periods);
   if ((o.start_mesh_period > 0 || o.record_mesh_periods > 0) && !o.record_from_initial_state)
     throw ConfigError("start_mesh_period, record_mesh_periods: need record_from_initial_state (a segment from a given state)");
+  if (o.state_jacobian && !o.record_from_initial_state)
+    throw ConfigError("state_jacobian: needs record_from_initial_state (the derivative of final_state with respect to "
+                      "initial_state, the record's start)");
+  if (!(o.state_jacobian_rtol >= 0 && o.state_jacobian_rtol < 1))
+    bad("state_jacobian_rtol", "a tolerance in [0, 1) (0: outside the error test)", o.state_jacobian_rtol);
 }
 
 namespace {
@@ -317,6 +322,10 @@ class Run {
       throw ConfigError("initial_state: expected " + std::to_string(n) + " values for this model, got " +
                         std::to_string(opt.initial_state.size()));
     }
+    if (opt.state_jacobian) {
+      const std::string obstacle = model_.state_jacobian_obstacle();
+      if (!obstacle.empty()) throw ConfigError("state_jacobian: not available for this model: " + obstacle);
+    }
     const double record_s = record_length_tau(model_, opt) / wn_;
     if (opt.sample_interval_s >= record_s) {
       throw ConfigError("sample_interval_s: expected less than the record's length " + format_number(record_s) +
@@ -357,6 +366,7 @@ class Run {
     res.stats = stats_;
     assemble(model_, opt_, rec, rec_start_, res);
     res.final_state.assign(integ.y(), integ.y() + model_.state_size());
+    if (opt_.state_jacobian) res.final_state_jacobian = integ.state_jacobian();
     return res;
   }
 

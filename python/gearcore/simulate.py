@@ -48,6 +48,14 @@ class Response:
         return sorted({*super().__dir__(), *_core.simulation_result_names()})
 
     @property
+    def final_state_jacobian(self) -> np.ndarray | None:
+        """d final_state / d initial_state (n x n, dimensionless) where simulated with
+        ``state_jacobian=True``, else None."""
+        flat = np.asarray(self.result.final_state_jacobian)
+        n = np.asarray(self.result.final_state).size
+        return flat.reshape(n, n) if flat.size else None
+
+    @property
     def contact_class(self) -> str:
         """"no_loss" (contact never lost), "drive_separation" or "double_sided" (back-flank impacts)."""
         if self.back_impacts > 0:

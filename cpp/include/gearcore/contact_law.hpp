@@ -17,6 +17,8 @@ class ContactLaw {
   double restitution(double v_m_per_s) const;
   // Damping coefficient D(v-) in s/m (eq 7, 14 and the other laws' forms).
   double damping_coefficient(double v_impact_m_per_s) const;
+  // dD/dv- in s^2/m^2, exact (0 below the floor min_impact_velocity, where D is constant).
+  double damping_coefficient_derivative(double v_impact_m_per_s) const;
 
   // D delta_dot with v- = |delta_dot| (mode `continuous`) as a function of the rate in m/s, and
   // its derivative with respect to the rate (infinite at 0 for the seed law; capped for Jacobians).
@@ -29,6 +31,7 @@ class ContactLaw {
 
  private:
   double h_of_v(double v) const;  // D(v) v
+  double dh_dv(double v) const;   // its derivative, v > 0
   ContactLawKind kind_;
   double a_, p_, e_const_, min_v_, kv_zeta_, v_reg_, h_reg_;
 };

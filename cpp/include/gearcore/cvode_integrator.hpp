@@ -12,10 +12,25 @@
 
 namespace gearcore {
 
+// The variational equations (SimulationOptions::state_jacobian): CVODE's vector holds the state y
+// (n) and then Phi = dy/dy0 column by column (n x n); Phi' = J Phi + df/dD dD/dy0, J the exact
+// Jacobian of the right-hand side, D the damping coefficient of an impact-mode contact episode,
+// set from v- at its entry (a state-dependent reset: its sensitivity is kept per flank).
+struct Sensitivity {
+  bool on = false;
+  double rtol = 0;  // of Phi's entries, relative and absolute (0: outside the error test)
+  int n = 0;  // states; the vector has n + n n entries
+  double impact_v_sens[2][4] = {{0, 0, 0, 0}, {0, 0, 0, 0}};  // dv-/dy0 of each flank's episode, m/s
+  // The error weights of the state times sqrt(N / n) (and of Phi times sqrt(N / n^2) where it is
+  // controlled) keep each part's RMS norm what it would be alone: the state takes the same steps.
+  double state_weight = 1, phi_weight = 0;
+};
+
 // The user data of CVODE's callbacks.
 struct RhsContext {
   const GearPairModel* model = nullptr;
   ContactMemory memory;
+  Sensitivity sens;
   // CVODE's error weights are 1 / (rtol |y_i| + atol_i), these scaled by a factor during a
   // transient's start (CvodeIntegrator::scale_tolerances)
   double rtol = 0;
@@ -49,6 +64,12 @@ class CvodeIntegrator {
   void restart(double tau, Flank in_contact, SolverStats& s);
   // rtol and atol times `factor` from the next error weights on (1: the options' tolerances).
   void scale_tolerances(double factor);
+  // The impact memory of flank f set to v- = v_m_per_s (0: the episode ended) at tau; with the
+  // variational equations also its sensitivity, the entry time moving with the state where
+  // `located` (a root: g = 0 there) and fixed at the step end otherwise (a resynced event).
+  void set_impact_velocity(double tau, Flank f, double v_m_per_s, bool located);
+  // Phi = d y / d y0 at the current time, n x n row-major (state_jacobian only).
+  std::vector<double> state_jacobian() const;
   void accumulate_stats(SolverStats& s) const;
   long steps_so_far() const;
 
@@ -66,6 +87,7 @@ class CvodeIntegrator {
   const GearPairModel& model_;
   bool small_vector_;
   int n_;
+  int length_;  // CVODE's vector: n_, or n_ + n_ n_ with the variational equations
   int roots_ = 2;
   double rtol_;
   double wn_;

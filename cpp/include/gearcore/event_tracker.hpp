@@ -38,10 +38,10 @@ class EventTracker {
     stats.root_returns++;
     bool restart = false;
     // exits before entries so a drive exit and back entry at one instant keep order
-    if (info[0] == -1 && tracked_ == Flank::drive) restart |= change(tau, Flank::none, Flank::drive, false);
-    if (info[1] == 1 && tracked_ == Flank::back) restart |= change(tau, Flank::none, Flank::back, false);
-    if (info[0] == 1 && tracked_ != Flank::drive) restart |= change(tau, Flank::drive, Flank::drive, true);
-    if (info[1] == -1 && tracked_ != Flank::back) restart |= change(tau, Flank::back, Flank::back, true);
+    if (info[0] == -1 && tracked_ == Flank::drive) restart |= change(tau, Flank::none, Flank::drive, false, true);
+    if (info[1] == 1 && tracked_ == Flank::back) restart |= change(tau, Flank::none, Flank::back, false, true);
+    if (info[0] == 1 && tracked_ != Flank::drive) restart |= change(tau, Flank::drive, Flank::drive, true, true);
+    if (info[1] == -1 && tracked_ != Flank::back) restart |= change(tau, Flank::back, Flank::back, true, true);
     if (integ_.roots() > 2) {
       if ((info[2] != 0 && tracked_ == Flank::drive) || (info[3] != 0 && tracked_ == Flank::back)) {
         stats.kink_roots++;
@@ -64,18 +64,19 @@ class EventTracker {
     const Flank actual = model_.flank(integ_.excitation(tau), integ_.y());
     if (actual == tracked_) return false;
     stats.resynced_events++;
-    if (tracked_ != Flank::none) change(tau, Flank::none, tracked_, false);
-    if (actual != Flank::none) change(tau, actual, actual, true);
+    if (tracked_ != Flank::none) change(tau, Flank::none, tracked_, false, false);
+    if (actual != Flank::none) change(tau, actual, actual, true, false);
     flush(rec_start, out, stats);
     return opt_.restart_at_events;
   }
 
  private:
   // Records the event of `flank` (entry or exit) and tracks `next`; always true (a restart point).
-  bool change(double tau, Flank next, Flank flank, bool entry) {
+  // `located`: at a root (the boundary itself), not a step end past it.
+  bool change(double tau, Flank next, Flank flank, bool entry, bool located) {
     const double rate = model_.penetration_rate_m_per_s(integ_.excitation(tau), integ_.y(), flank);
     guard_chatter(tau);
-    if (model_.impact_mode()) integ_.context().memory.set_impact_velocity(flank, entry ? std::fabs(rate) : 0.0);
+    integ_.set_impact_velocity(tau, flank, entry ? std::fabs(rate) : 0.0, located);
     pending_.push_back({tau, flank, entry, rate});
     tracked_ = next;
     return true;

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "gearcore/contact_law.hpp"
@@ -72,6 +73,17 @@ class GearPairModel {
 
   // Impact mode: the damping of a contact episode follows its entry velocity (ContactMemory).
   bool impact_mode() const { return impact_mode_; }
+  const ContactLaw& contact_law() const { return law_; }
+
+  // Why the flow of this model has no state Jacobian the variational equations can carry ("" when
+  // it has one): a vector field that jumps at the backlash boundary (its saltation matrix is not
+  // the identity) or at zero penetration rate, or a damping whose rate derivative is infinite.
+  std::string state_jacobian_obstacle() const;
+  // In impact mode, in contact on a flank with a captured v- (index 0 drive, 1 back, into
+  // *flank_index): d(ydot)/dD of the damping coefficient D(v-) in s/m, into df_dD[0..n); false
+  // (nothing written) elsewhere, where D does not enter the equations.
+  bool impact_damping_column(const Excitation& ex, const double* y, const ContactMemory& mem, double* df_dD,
+                             int* flank_index) const;
 
   // The kink roots fire where a penetration rate crosses a small band around 0 (hysteresis), so a
   // rate resting at 0 cannot flood the solver with roots. Re-armed only when CVODE restarts, live

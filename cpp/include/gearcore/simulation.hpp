@@ -51,6 +51,12 @@ struct SimulationOptions {
   // Below this speed ratio N = f_mesh / f_n: the quasi-static path (quasi_static.hpp), where the
   // dynamic one would take ~50 steps per natural period; 0: always dynamic.
   double quasi_static_speed_ratio = 0.0025;
+  // With record_from_initial_state: integrate the variational equations alongside the state and
+  // return final_state_jacobian = d final_state / d initial_state (docs/folds.md). Its entries
+  // enter CVODE's error test at relative and absolute tolerance state_jacobian_rtol (0: outside
+  // it, the state's steps; measured: errors of ~0.4 % then, docs/folds.md).
+  bool state_jacobian = false;
+  double state_jacobian_rtol = 1e-8;
 };
 
 struct ContactEvent {
@@ -82,6 +88,8 @@ struct SimulationResult {
   double periodicity_residual = 0;
   int extra_revolutions = 0;         // revolutions re-recorded while waiting for periodicity
   std::vector<double> final_state;   // state at the end of the record (a marker instant)
+  // d final_state / d initial_state, n x n row-major, dimensionless (empty unless state_jacobian)
+  std::vector<double> final_state_jacobian;
   bool quasi_static = false;         // true: from the quasi-static path (no contact events, no stats)
   SolverStats stats;
 };

@@ -44,6 +44,10 @@ void visit_simulation_option_fields(Visitor&& visit) {
   visit("record_mesh_periods", &O::record_mesh_periods, "> 0 with record_from_initial_state: record this many mesh periods, not revolutions");
   visit("quasi_static_speed_ratio", &O::quasi_static_speed_ratio,
         "below this speed ratio N = f_mesh / f_n: the quasi-static path (0: always dynamic)");
+  visit("state_jacobian", &O::state_jacobian,
+        "with record_from_initial_state: also integrate the variational equations (final_state_jacobian)");
+  visit("state_jacobian_rtol", &O::state_jacobian_rtol,
+        "with state_jacobian: relative and absolute tolerance of its entries in CVODE's error test (0: outside it)");
 }
 
 // (name, value) of every enumerator; to_string/parse_enum below read these and nothing else.

@@ -35,6 +35,8 @@ void visit_simulation_result_fields(Visitor&& visit) {
   visit("extra_revolutions", &R::extra_revolutions, "revolutions re-recorded while waiting for periodicity");
   visit("quasi_static", &R::quasi_static, "true: from the quasi-static path (no contact events, no solver stats)");
   visit("final_state", &R::final_state, "state at the end of the record (a marker instant)");
+  visit("final_state_jacobian", &R::final_state_jacobian,
+        "d final_state / d initial_state, n x n row-major, dimensionless (empty unless state_jacobian)");
   visit("stats", &R::stats, "solver counters");
 }
 

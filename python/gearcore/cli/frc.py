@@ -57,7 +57,7 @@ def _run(args: argparse.Namespace) -> int:
                                         max_segments=args.max_segments, ds_max=args.ds_max,
                                         max_points=args.max_points, ds_min=args.ds_min, tol=args.tol,
                                         rtol=args.rtol, atol=args.rtol * 1e-2, segments=args.shooting_segments,
-                                        workers=args.workers)
+                                        workers=args.workers, jacobian_method=args.jacobian)
     dots = {}
     for name, s in sweeps.items():
         dim = f"sweep_{name}_value"
@@ -123,4 +123,7 @@ def register(sub: Any) -> None:
                    help="Newton tolerance on max|P(y) - y|, dimensionless state (default 1e-7)")
     p.add_argument("--rtol", type=positive_number, default=1e-10, help="CVODE relative tolerance (default 1e-10)")
     p.add_argument("--workers", type=positive_int, default=2, help="threads (default 2)")
+    p.add_argument("--jacobian", choices=("variational", "differences"), default="variational",
+                   help="the segment Jacobians' state columns: from the variational equations (default) or by "
+                        "finite differences")
     p.set_defaults(func=_run)

@@ -198,7 +198,9 @@ class _Branch:
             y, p = self.unscale(u)
             if not self.lo - 0.5 * self.p_scale < p < self.hi + 0.5 * self.p_scale or p <= 0 and self.fmap.param == "rpm":
                 raise ShootingError(f"corrector left the parameter range ({self.fmap.param} = {p:g})", norm, y[0])
-            values = self.fmap.evaluate(y, p, COARSE_TOLERANCE_FACTOR if coarse else 1.0)
+            # the first iterate at the set tolerances gets a Jacobian (here or as the point's): with it
+            values = self.fmap.evaluate(y, p, COARSE_TOLERANCE_FACTOR if coarse else 1.0,
+                                        with_jacobian=early_jacobian and fresh is None and not coarse)
             g = residual(y, values).reshape(-1) / self.w
             if previous is not None:  # Broyden's update of the chord Jacobian
                 du, dg = u - previous[0], g - previous[1]

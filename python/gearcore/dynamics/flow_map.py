@@ -1,5 +1,5 @@
 """The once-per-revolution map of the event-located flow, cut into shooting segments, and the
-finite-difference Jacobians of the segments.
+Jacobians of the segments.
 
 The revolution (z1 mesh periods) is cut at whole mesh periods b_0 = 0 < b_1 < ... < b_m = z1 into
 m shooting segments. Segment i maps the state y_i at mesh period b_i to its state P_i(y_i; p) at
@@ -12,8 +12,13 @@ monodromy matrix) is the product of the segments' Jacobians.
 Multiple shooting (m > 1) solves P_i(y_i) - y_(i+1) = 0 (y_m = y_0) for all segment states at once:
 a saddle that expands perturbations by 1e10 per revolution expands them by only 1e10^(1/m) per
 segment, so the Newton system stays well conditioned where single shooting (m = 1) cannot hold the
-orbit. The work per Jacobian is the same (2 n evaluations of every segment: 2 n revolutions by
-central differences; n by forward differences from the segments' values at the states).
+orbit. The work per Jacobian is the same for every m.
+
+The segment Jacobians dP_i/dy come from the variational equations integrated in the core
+(``simulate``'s ``state_jacobian``: one evaluation of each segment, at 1.2-2.4 times the CPU
+time of a plain one, which is also the segment's value), dP_i/dp by a difference in the parameter;
+or, with ``jacobian_method="differences"``, all columns by finite differences (2 n evaluations of
+every segment by central differences; n by forward differences from the segments' values).
 """
 from __future__ import annotations
 
@@ -36,6 +41,13 @@ OPERATING_PARAMETERS = ("rpm", "torque")
 DEFAULT_SEGMENTS = 16
 #: forward differences' steps relative to central differences' (see FlowMap.steps)
 FORWARD_STEP_RATIO = 0.1
+#: how the segment Jacobians' state columns are evaluated
+JACOBIAN_METHODS = ("variational", "differences")
+#: the variational equations' tolerance (``state_jacobian_rtol``) in units of the segments' rtol:
+#: measured on the issue's case (n = 1, 800-1800 rpm, 4 mesh periods, rtol 1e-10), 100 gives
+#: errors of 1e-5 to 1.2e-4 (relative, against rtol 1e-13) at 1.4-1.5 times a plain segment's CPU
+#: time; 10: 5e-6 to 2e-5 at 1.6-1.7 times; outside the error test 5e-4 to 4e-3 (docs/folds.md)
+VARIATIONAL_RTOL_FACTOR = 100.0
 
 
 def check_parameter(model: Model, param: str) -> None:
@@ -80,11 +92,12 @@ class MapValue:
 
     image: np.ndarray
     response: Response
+    state_jacobian: np.ndarray | None = None  #: dP_i/dy (n x n) where evaluated with it
 
 
 class FlowMap:
-    """The segment maps P_i(y; p) at fixed other settings, with central-difference Jacobians
-    evaluated in parallel.
+    """The segment maps P_i(y; p) at fixed other settings, with their Jacobians, evaluated in
+    parallel.
 
     ``rpm`` (rev/min) and ``torque`` (N m) are the operating point; the value of ``param`` given
     to :meth:`evaluate` replaces the one they (or the model) hold. ``segments`` shooting segments
@@ -94,12 +107,14 @@ class FlowMap:
     1069.8 rpm on the issue's case, n = 1, a step of 6e-4 in x changes the contact events and
     dP/dx by a factor 150; steps of 6e-5 and 6e-6 agree within 4 %), and large against the map's
     noise (~5e-10 at rtol 1e-10: 1e-5 gives errors of 1e-3 per column where dx/dtau spans 0.01).
+    ``jacobian_method``: "variational" (dP_i/dy from the variational equations; ``fd_step`` then
+    only matters for ``jacobian_method="differences"``) or "differences" (finite differences).
     """
 
     def __init__(self, model: Model, rpm: float, torque: float, param: str = "rpm", *,
                  segments: int = DEFAULT_SEGMENTS, samples_per_mesh: int = 32, rtol: float = 1e-10,
                  atol: float = 1e-12, fd_step: float = 1e-4, workers: int | None = None,
-                 executor: Executor | None = None, **solver: Any):
+                 executor: Executor | None = None, jacobian_method: str = "variational", **solver: Any):
         if not isinstance(model, Model):
             raise ValueError(f"model: expected a gearcore.Model (from load_model), got {type(model).__name__}")
         check_parameter(model, param)
@@ -110,6 +125,9 @@ class FlowMap:
                 raise ValueError(f"unknown solver option {name!r}; known: {', '.join(SOLVER_OPTIONS)}")
         if not (isinstance(fd_step, float | int) and 0 < fd_step < 0.1):
             raise ValueError(f"fd_step: expected a relative step in (0, 0.1), got {fd_step!r}")
+        if jacobian_method not in JACOBIAN_METHODS:
+            raise ValueError(f"jacobian_method: expected one of {', '.join(JACOBIAN_METHODS)}, got {jacobian_method!r}")
+        self.jacobian_method = jacobian_method
         self.model, self.rpm, self.torque, self.param = model, float(rpm), float(torque), param
         self.fd_step = float(fd_step)
         self.boundaries = segment_boundaries(int(model["gear.teeth"][0]), segments)
@@ -161,21 +179,36 @@ class FlowMap:
         """The segments' solver settings, CVODE's tolerances times ``tolerance_factor`` (dimensionless)."""
         return dict(self.sim, rtol=self.sim["rtol"] * tolerance_factor, atol=self.sim["atol"] * tolerance_factor)
 
-    def evaluate_segment(self, i: int, state: np.ndarray, value: float, tolerance_factor: float = 1.0) -> MapValue:
-        """P_i(state) at parameter ``value``, CVODE's tolerances times ``tolerance_factor`` (dimensionless)."""
+    @property
+    def variational(self) -> bool:
+        """True when the state columns of the Jacobians come from the variational equations."""
+        return self.jacobian_method == "variational"
+
+    def evaluate_segment(self, i: int, state: np.ndarray, value: float, tolerance_factor: float = 1.0,
+                         with_jacobian: bool = False) -> MapValue:
+        """P_i(state) at parameter ``value``, CVODE's tolerances times ``tolerance_factor`` (dimensionless);
+        ``with_jacobian``: with dP_i/dy from the variational equations."""
         model, rpm, torque = self.point(value)
         b = self.boundaries
+        settings = self.settings(tolerance_factor)
+        if with_jacobian:
+            settings.update(state_jacobian=True, state_jacobian_rtol=VARIATIONAL_RTOL_FACTOR * settings["rtol"])
         r = simulate(model, rpm, torque, initial_state=[float(v) for v in state], start_mesh_period=int(b[i]),
-                     record_mesh_periods=int(b[i + 1] - b[i]), **self.settings(tolerance_factor))
+                     record_mesh_periods=int(b[i + 1] - b[i]), **settings)
         if np.isnan(r.periodicity_residual):
             raise ValueError(f"model {self.model.name!r} is not periodic over a pinion revolution (a torque ripple "
                              "fixed in Hz?): it has no periodic orbit to shoot for")
-        return MapValue(np.asarray(r.final_state, float).copy(), r)
+        image = np.asarray(r.final_state, float).copy()
+        phi = np.array(r.final_state_jacobian, float).reshape(image.size, image.size) if with_jacobian else None
+        return MapValue(image, r, phi)
 
-    def evaluate(self, states: np.ndarray, value: float, tolerance_factor: float = 1.0) -> list[MapValue]:
+    def evaluate(self, states: np.ndarray, value: float, tolerance_factor: float = 1.0,
+                 with_jacobian: bool = False) -> list[MapValue]:
         """Every segment from its state (``states``: m x n), in parallel; ``tolerance_factor``
-        (dimensionless): as in :meth:`evaluate_segment`."""
-        jobs = [self.pool.submit(self.evaluate_segment, i, states[i], value, tolerance_factor)
+        (dimensionless) and ``with_jacobian``: as in :meth:`evaluate_segment` (``with_jacobian``
+        only where the map's Jacobians are variational)."""
+        jac = with_jacobian and self.variational
+        jobs = [self.pool.submit(self.evaluate_segment, i, states[i], value, tolerance_factor, jac)
                 for i in range(self.segments)]
         return [j.result() for j in jobs]
 
@@ -218,12 +251,22 @@ class FlowMap:
         return np.array([j.result().image for j in jobs]).reshape(len(signs), m, n + int(with_param), n)
 
     def jacobian(self, states: np.ndarray, value: float, scale: np.ndarray, with_param: bool = True,
-                 base: list[MapValue] | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+                 base: list[MapValue] | None = None, central: bool | None = None
+                 ) -> tuple[np.ndarray, np.ndarray | None]:
         """(dP_i/dy, dP_i/dp) of every segment at its state (m x n x n and m x n); dP_i/dp is None
-        unless ``with_param``. By central differences, 2 m n (+ 2 m) evaluations in parallel; with
-        ``base`` (the segments' values at ``states``) by forward differences from it, m n (+ m), with
-        the steps of :meth:`steps`. ``scale``: the state scale (dimensionless)."""
-        forward = base is not None
+        unless ``with_param``. ``base``: the segments' values at ``states`` (or None); ``central``
+        (default: without ``base``): differences central, else forward from ``base``, with the
+        steps of :meth:`steps`. ``scale``: the state scale (dimensionless).
+
+        Variational (the map's default): dP_i/dy from ``base`` where it holds them, else from one
+        evaluation of every segment with the variational equations; dP_i/dp by a difference
+        (m evaluations forward, 2 m central). By differences: 2 m n (+ 2 m) evaluations central,
+        m n (+ m) forward. All in parallel."""
+        forward = base is not None if central is None else not central
+        if forward and base is None:
+            raise ValueError("jacobian: forward differences need the segments' values at the states (base)")
+        if self.variational:
+            return self._variational_jacobian(states, value, scale, with_param, base, forward)
         hy, hp = self.steps(value, scale, forward)
         n = self.size
         h = np.append(hy, hp)[: n + int(with_param)][None, :, None]
@@ -234,6 +277,33 @@ class FlowMap:
             diff = (images[0] - images[1]) / (2.0 * h)
         dy = diff[:, :n, :].transpose(0, 2, 1)  # dy[i, :, j]: the change of the image per unit of y_j
         return np.ascontiguousarray(dy), (np.ascontiguousarray(diff[:, n, :]) if with_param else None)
+
+    def _variational_jacobian(self, states: np.ndarray, value: float, scale: np.ndarray, with_param: bool,
+                              base: list[MapValue] | None, forward: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """:meth:`jacobian` with dP_i/dy from the variational equations."""
+        held = base is not None and all(v.state_jacobian is not None for v in base)
+        plus = minus = None
+        _, hp = self.steps(value, scale, forward)
+        jobs = []
+        if not held:
+            jobs.append(("phi", [self.pool.submit(self.evaluate_segment, i, states[i], value, 1.0, True)
+                                 for i in range(self.segments)]))
+        if with_param:
+            for name, sign in (("plus", 1.0),) + ((("minus", -1.0),) if not forward else ()):
+                jobs.append((name, [self.pool.submit(self.evaluate_segment, i, states[i], value + sign * hp)
+                                    for i in range(self.segments)]))
+        done = {name: [j.result() for j in js] for name, js in jobs}
+        with_phi = base if held else done["phi"]
+        n = self.size
+        dy = np.array([v.state_jacobian for v in with_phi]).reshape(self.segments, n, n)
+        if not with_param:
+            return dy, None
+        plus = np.array([v.image for v in done["plus"]])
+        if forward:
+            minus, h = np.array([v.image for v in base]), hp
+        else:
+            minus, h = np.array([v.image for v in done["minus"]]), 2.0 * hp
+        return dy, np.ascontiguousarray((plus - minus) / h)
 
 
 def residual(states: np.ndarray, values: list[MapValue]) -> np.ndarray:

@@ -188,18 +188,20 @@ class Solution:
 
 
 def newton(fmap: FlowMap, value: float, states: np.ndarray, tol: float, max_iterations: int) -> Solution:
-    """Newton on the continuity conditions with fresh central-difference segment Jacobians each
-    iteration and step halving when the residual grows."""
-    current = fmap.evaluate(states, value)
+    """Newton on the continuity conditions with fresh segment Jacobians each iteration (variational
+    from the evaluations themselves, or by central differences) and step halving when the
+    residual grows."""
+    current = fmap.evaluate(states, value, with_jacobian=True)
     r = residual(states, current)
     norm = float(np.max(np.abs(r)))
     m, n = states.shape
     for it in range(1, max_iterations + 1):
-        blocks, _ = fmap.jacobian(states, value, state_scale([v.response for v in current], n), with_param=False)
+        blocks, _ = fmap.jacobian(states, value, state_scale([v.response for v in current], n), with_param=False,
+                                  base=current, central=True)
         step = np.linalg.solve(shooting_matrix(blocks), -r.reshape(-1)).reshape(m, n)
         for halving in range(6):
             trial_states = states + step
-            trial = fmap.evaluate(trial_states, value)
+            trial = fmap.evaluate(trial_states, value, with_jacobian=True)
             trial_r = residual(trial_states, trial)
             trial_norm = float(np.max(np.abs(trial_r)))
             if trial_norm < max(norm, 10 * tol) or halving == 5:
@@ -247,13 +249,14 @@ def periodic_orbit(model: Model, rpm: float, torque: float, guess: Any = None, *
 
 
 def orbit_at(fmap: FlowMap, value: float, sol: Solution, with_param: bool = True) -> PeriodicOrbit:
-    """The orbit record at converged segment states: the segment Jacobians and, with
-    ``with_param``, dP_i/dp (by central differences unless ``sol`` holds them), and the multipliers."""
+    """The orbit record at converged segment states: the segment Jacobians (variational from
+    ``sol``'s values where they hold them) and, with ``with_param``, dP_i/dp (by central
+    differences unless ``sol`` holds them), and the multipliers."""
     responses = [v.response for v in sol.values]
     scale = state_scale(responses, fmap.size)
     blocks, dp = sol.blocks, sol.dparam if with_param else None
     if blocks is None or with_param and dp is None:
-        blocks, dp = fmap.jacobian(sol.states, value, scale, with_param=with_param)
+        blocks, dp = fmap.jacobian(sol.states, value, scale, with_param=with_param, base=sol.values, central=True)
     model, rpm, torque = fmap.point(value)
     mono = monodromy(blocks)
     return PeriodicOrbit(rpm=rpm, torque=torque, param=fmap.param, value=float(value), state=np.array(sol.states[0]),
