@@ -116,6 +116,7 @@ if(GEARCORE_BUILD_TESTS)
     tests/cpp/test_contact_law.cpp
     tests/cpp/test_config.cpp
     tests/cpp/test_simulation.cpp
+    tests/cpp/test_state_jacobian.cpp
     tests/cpp/test_runup.cpp
     tests/cpp/test_seed_checks.cpp
   )

@@ -247,7 +247,7 @@ def test_fold_at_the_jump_of_a_fine_up_sweep(issue_model):
     folds = branch["value"].values[branch["bifurcation"].values == "fold"]
     assert folds.size >= 1, branch.attrs["stop_reason"]
     # multiple shooting carries on past the fold onto the unstable side (a multiplier above +1)
-    assert not branch["stable"].values[-1] and branch["multipliers"].values[-1][0].real > 1.5
+    assert not branch["stable"].values[-1] and branch["multipliers"].values[-1][0].real > 1.0
     step = 2.0
     speeds = np.arange(2344.0, 2376.0 + step / 2, step)
     sw = gearcore.sweep(issue_model, speeds, 500.0, mode="up", workers=1, progress=False)

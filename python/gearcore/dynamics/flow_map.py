@@ -184,6 +184,10 @@ class FlowMap:
         """True when the state columns of the Jacobians come from the variational equations."""
         return self.jacobian_method == "variational"
 
+    def start_mesh_period(self, i: int) -> int:
+        """The mesh period (from the marker) at which segment i starts."""
+        return int(self.boundaries[i])
+
     def evaluate_segment(self, i: int, state: np.ndarray, value: float, tolerance_factor: float = 1.0,
                          with_jacobian: bool = False) -> MapValue:
         """P_i(state) at parameter ``value``, CVODE's tolerances times ``tolerance_factor`` (dimensionless);
@@ -193,8 +197,8 @@ class FlowMap:
         settings = self.settings(tolerance_factor)
         if with_jacobian:
             settings.update(state_jacobian=True, state_jacobian_rtol=VARIATIONAL_RTOL_FACTOR * settings["rtol"])
-        r = simulate(model, rpm, torque, initial_state=[float(v) for v in state], start_mesh_period=int(b[i]),
-                     record_mesh_periods=int(b[i + 1] - b[i]), **settings)
+        r = simulate(model, rpm, torque, initial_state=[float(v) for v in state],
+                     start_mesh_period=self.start_mesh_period(i), record_mesh_periods=int(b[i + 1] - b[i]), **settings)
         if np.isnan(r.periodicity_residual):
             raise ValueError(f"model {self.model.name!r} is not periodic over a pinion revolution (a torque ripple "
                              "fixed in Hz?): it has no periodic orbit to shoot for")

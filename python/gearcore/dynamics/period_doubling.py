@@ -20,7 +20,7 @@ import xarray as xr
 
 from ..model import Model
 from .continuation import _Branch, _march, _parameter_range, _progress, branch_dataset, static_deflection
-from .flow_map import FlowMap, MapValue, check_parameter, is_revolution_forced, segment_boundaries
+from .flow_map import FlowMap, check_parameter, is_revolution_forced, segment_boundaries
 from .periodic_orbit import ShootingError, initial_states, newton, orbit_at
 from ..simulate import simulate
 
@@ -44,16 +44,10 @@ class PeriodMap(FlowMap):
                                          + [[periods * self.forcing_mesh_periods]]).astype(int)
         self.segments = self.boundaries.size - 1
 
-    def evaluate_segment(self, i: int, state: np.ndarray, value: float, tolerance_factor: float = 1.0) -> MapValue:
-        """P_i(state) at parameter ``value``: the segment starts at its mesh period within the
-        revolution (the excitation repeats once per revolution); ``tolerance_factor`` (dimensionless):
-        as in :meth:`FlowMap.evaluate_segment`."""
-        model, rpm, torque = self.point(value)
-        b = self.boundaries
-        z1 = int(self.model["gear.teeth"][0])
-        r = simulate(model, rpm, torque, initial_state=[float(v) for v in state], start_mesh_period=int(b[i]) % z1,
-                     record_mesh_periods=int(b[i + 1] - b[i]), **self.settings(tolerance_factor))
-        return MapValue(np.asarray(r.final_state, float).copy(), r)
+    def start_mesh_period(self, i: int) -> int:
+        """Segment i starts at its mesh period within the revolution (the excitation repeats once
+        per revolution)."""
+        return int(self.boundaries[i]) % int(self.model["gear.teeth"][0])
 
 
 def period_doubled_branch(model: Model, rpm: Any, torque: Any, pd_rpm: float, guess: Any, *, param: str = "rpm",
