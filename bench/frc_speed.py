@@ -3,7 +3,8 @@ xi = 0.03, 800-2500 rpm, 500 N m or --torque, its defaults), its CPU time (user 
 time, and the revolution-map work by stage, counted in revolutions integrated (every shooting
 segment of the revolution once; a Jacobian by forward differences is n + 1 = 3 of them, by central
 ones 6; a variational one is one revolution with the variational equations, unless the
-evaluation at its states had them, and 1 (forward) or 2 (central) for the parameter column).
+evaluation at its states had them, the parameter's column included for the speed or the torque
+as the parameter: else 1 (forward) or 2 (central) more for that column).
 ``--jacobian differences`` runs the finite-difference Jacobians for comparison.
 
     nice -n 10 .venv/bin/python bench/frc_speed.py --out /tmp/frc_speed   # ~3-4 min on two shared cores
@@ -64,9 +65,10 @@ def counted() -> tuple[collections.Counter, Any]:
             PARALLEL_WALL[0] += time.perf_counter() - t
 
     def var(self, states, value, scale, with_param, base, forward):
-        if base is None or any(v.state_jacobian is None for v in base):
+        in_core = with_param and self.variational_param
+        if base is None or any(v.state_jacobian is None or in_core and v.param_derivative is None for v in base):
             counts[("Jacobian, variational equations", _stage())] += 1
-        if with_param:
+        if with_param and not in_core:
             kind = "Jacobian, parameter column, " + ("forward" if forward else "central")
             counts[(kind, _stage())] += 1 if forward else 2
         t = time.perf_counter()

@@ -17,6 +17,8 @@ template <>
 struct is_enum_with_names<IntegratorMethod> : std::true_type {};
 template <>
 struct is_enum_with_names<NonlinearSolverKind> : std::true_type {};
+template <>
+struct is_enum_with_names<OperatingParameter> : std::true_type {};
 
 // Python value -> field, strictly; ConfigError naming the option otherwise.
 template <class T>

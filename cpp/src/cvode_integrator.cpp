@@ -20,19 +20,25 @@ namespace {
 // so the callbacks read the data directly instead of through N_VGetArrayPointer's dispatch.
 inline double* data(N_Vector v) { return NV_DATA_S(v); }
 
-// Phi' = J Phi (+ df/dD dD/dy0 in an impact-mode episode): Phi column-major after the state.
-void variational_rhs(RhsContext& c, const Excitation& ex, const double* y, double* ydot) {
+// Phi' = J Phi (+ df/dD dD/dy0 in an impact-mode episode): Phi column-major after the state;
+// S' = J S + df/dp in the column after it.
+void variational_rhs(RhsContext& c, double tau, const Excitation& ex, const double* y, double* ydot) {
   const int n = c.sens.n;
   double J[16];
   c.model->jacobian(ex, y, J, c.memory);
   const double* phi = y + n;
   double* dphi = ydot + n;
-  for (int j = 0; j < n; ++j)
+  for (int j = 0; j < c.sens.cols; ++j)
     for (int i = 0; i < n; ++i) {
       double s = 0.0;
       for (int k = 0; k < n; ++k) s += J[i + k * n] * phi[k + j * n];
       dphi[i + j * n] = s;
     }
+  if (c.sens.param != OperatingParameter::none) {
+    double df_dp[4];
+    c.model->rhs_parameter_derivative(c.sens.param, tau, ex, y, df_dp, c.memory);
+    for (int i = 0; i < n; ++i) dphi[i + n * n] += df_dp[i];
+  }
   double col[4];
   int fi = 0;
   if (!c.model->impact_damping_column(ex, y, c.memory, col, &fi)) return;
@@ -52,8 +58,8 @@ int rhs_cb(sunrealtype t, N_Vector y, N_Vector ydot, void* user) {
   c->model->rhs(ex, yy, yd, c->memory);
   int length = c->model->state_size();
   if (c->sens.on) {
-    variational_rhs(*c, ex, yy, yd);
-    length += length * length;
+    variational_rhs(*c, t, ex, yy, yd);
+    length += length * c->sens.cols;
   }
   for (int i = 0; i < length; ++i)
     if (!std::isfinite(yd[i])) return 1;  // recoverable: CVODE retries with a smaller step
@@ -74,7 +80,7 @@ int ewt_cb(N_Vector y, N_Vector w, void* user) {
     ww[i] = c->sens.state_weight / tol;
   }
   if (c->sens.on)  // Phi's entries are O(1): absolute tolerance = relative; weight 0 outside the test
-    for (int i = n; i < n + n * n; ++i)
+    for (int i = n; i < n + n * c->sens.cols; ++i)
       ww[i] = c->sens.rtol > 0 ? c->sens.phi_weight / (c->sens.rtol * (std::fabs(yy[i]) + 1.0)) : 0.0;
   return 0;
 }
@@ -87,7 +93,7 @@ int jac_cb(sunrealtype t, N_Vector y, N_Vector, SUNMatrix J, void* user, N_Vecto
     c->model->jacobian(c->excitation(t), data(y), SUNDenseMatrix_Data(J), c->memory);
     return 0;
   }
-  const int n = c->sens.n, blocks = n + 1, length = n * blocks;
+  const int n = c->sens.n, blocks = c->sens.cols + 1, length = n * blocks;
   double Jn[16];
   c->model->jacobian(c->excitation(t), data(y), Jn, c->memory);
   double* a = SUNDenseMatrix_Data(J);
@@ -119,7 +125,8 @@ int root_cb_contact_only(sunrealtype t, N_Vector y, sunrealtype* g, void* user) 
 CvodeIntegrator::CvodeIntegrator(const GearPairModel& model, const SimulationOptions& opt, double tau0,
                                  const std::vector<double>& y0)
     : model_(model), small_vector_(opt.small_vector), n_(model.state_size()),
-      length_(opt.state_jacobian ? n_ + n_ * n_ : n_), rtol_(opt.rtol), wn_(model.natural_frequency_rad_s()) {
+      length_(!opt.state_jacobian ? n_ : n_ + n_ * (n_ + (opt.parameter_sensitivity != OperatingParameter::none))),
+      rtol_(opt.rtol), wn_(model.natural_frequency_rad_s()) {
   ctx_data_.model = &model;
   y_.reset(new_vector());
   std::copy(y0.begin(), y0.end(), y());
@@ -128,10 +135,13 @@ CvodeIntegrator::CvodeIntegrator(const GearPairModel& model, const SimulationOpt
     s.on = true;
     s.rtol = opt.state_jacobian_rtol;
     s.n = n_;
+    s.param = opt.parameter_sensitivity;
+    s.cols = n_ + (s.param != OperatingParameter::none);
     s.state_weight = std::sqrt(static_cast<double>(length_) / n_);
-    s.phi_weight = std::sqrt(static_cast<double>(length_) / (n_ * n_));
+    s.phi_weight = std::sqrt(static_cast<double>(length_) / (n_ * s.cols));
     for (int j = 0; j < n_; ++j)
       for (int i = 0; i < n_; ++i) y()[n_ + i + j * n_] = i == j ? 1.0 : 0.0;  // Phi(t0) = I
+    for (int i = 0; s.param != OperatingParameter::none && i < n_; ++i) y()[n_ + n_ * n_ + i] = 0.0;  // S(tau0)
   }
   IntegratorMethod method = opt.method;
   NonlinearSolverKind nonlinear = opt.nonlinear;
@@ -265,6 +275,16 @@ std::vector<double> CvodeIntegrator::state_jacobian() const {
   const double* phi = y() + n_;
   for (int i = 0; i < n_; ++i)
     for (int j = 0; j < n_; ++j) out[i * n_ + j] = phi[i + j * n_];
+  return out;
+}
+
+std::vector<double> CvodeIntegrator::parameter_derivative() const {
+  std::vector<double> out(y() + n_ + n_ * n_, y() + n_ + n_ * n_ + n_);
+  // F0 = T / (Rb1 k0 B); omega1 = 2 pi (rpm / 60) / wn
+  const double per_unit = ctx_data_.sens.param == OperatingParameter::torque
+                              ? 1.0 / (model_.base_radius_pinion_m() * model_.force_scale_N())
+                              : model_.shaft_rate() / (model_.shaft_frequency_hz() * 60.0);
+  for (double& v : out) v *= per_unit;
   return out;
 }
 

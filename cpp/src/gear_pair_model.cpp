@@ -481,6 +481,35 @@ bool GearPairModel::impact_damping_column(const Excitation& ex, const double* y,
   return true;
 }
 
+void GearPairModel::rhs_parameter_derivative(OperatingParameter p, double tau, const Excitation& ex, const double* y,
+                                             double* df_dp, const ContactMemory& mem) const {
+  const int n = state_size();
+  double a[4], b[4];
+  if (p == OperatingParameter::torque) {
+    // load and drive ripple are F0 times functions of time; the equations affine in them
+    Excitation unit = ex, zero = ex;
+    unit.load = F0_ > 0 ? ex.load / F0_ : 0.0;
+    unit.drive_ripple = F0_ > 0 ? ex.drive_ripple / F0_ : 0.0;
+    zero.load = zero.drive_ripple = 0.0;
+    rhs(unit, y, a, mem);
+    rhs(zero, y, b, mem);
+    for (int i = 0; i < n; ++i) df_dp[i] = a[i] - b[i];
+    return;
+  }
+  // At fixed pinion angle th1 = omega1 tau (the segment's ends are fixed angles): the rates' share
+  // F_w by central differences, less f / omega1 (the time tau = th1 / omega1 the angle takes)
+  const double h = 1e-6 * omega1_, ratio = omega2_ / omega1_, th1 = omega1_ * tau;
+  auto at = [&](double w1) {
+    const double ripple_arg = ripple_order_ != 0.0 ? ripple_order_ * th1 : ripple_omega_ * th1 / w1;
+    return excitation_at(th1, w1, ratio * th1, ratio * w1, ripple_arg);
+  };
+  double f[4];
+  rhs(ex, y, f, mem);
+  rhs(at(omega1_ + h), y, a, mem);
+  rhs(at(omega1_ - h), y, b, mem);
+  for (int i = 0; i < n; ++i) df_dp[i] = (a[i] - b[i]) / (2.0 * h) - f[i] / omega1_;
+}
+
 void GearPairModel::roots(const Excitation& ex, const double* y, double* g, const ContactMemory& mem) const {
   const double u = y[0] - ex.shift, du = y[1] - ex.shift_rate;
   g[0] = u - ex.gap;             // drive boundary

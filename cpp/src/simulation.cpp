@@ -71,6 +71,8 @@ void validate(const SimulationOptions& o) {
   if (o.state_jacobian && !o.record_from_initial_state)
     throw ConfigError("state_jacobian: needs record_from_initial_state (the derivative of final_state with respect to "
                       "initial_state, the record's start)");
+  if (o.parameter_sensitivity != OperatingParameter::none && !o.state_jacobian)
+    throw ConfigError("parameter_sensitivity: needs state_jacobian");
   if (!(o.state_jacobian_rtol >= 0 && o.state_jacobian_rtol < 1))
     bad("state_jacobian_rtol", "a tolerance in [0, 1) (0: outside the error test)", o.state_jacobian_rtol);
 }
@@ -326,6 +328,11 @@ class Run {
       const std::string obstacle = model_.state_jacobian_obstacle();
       if (!obstacle.empty()) throw ConfigError("state_jacobian: not available for this model: " + obstacle);
     }
+    if (opt.parameter_sensitivity != OperatingParameter::none && model_.impact_mode())
+      throw ConfigError("parameter_sensitivity: not available with contact.damping_velocity = \"impact\" (the "
+                        "entry velocities' parameter sensitivity is not carried); use differences in the parameter");
+    if (opt.parameter_sensitivity == OperatingParameter::torque && !(model_.static_load() > 0))
+      throw ConfigError("parameter_sensitivity = \"torque\": needs a torque > 0");
     const double record_s = record_length_tau(model_, opt) / wn_;
     if (opt.sample_interval_s >= record_s) {
       throw ConfigError("sample_interval_s: expected less than the record's length " + format_number(record_s) +
@@ -367,6 +374,8 @@ class Run {
     assemble(model_, opt_, rec, rec_start_, res);
     res.final_state.assign(integ.y(), integ.y() + model_.state_size());
     if (opt_.state_jacobian) res.final_state_jacobian = integ.state_jacobian();
+    if (opt_.parameter_sensitivity != OperatingParameter::none)
+      res.final_state_parameter_derivative = integ.parameter_derivative();
     return res;
   }
 

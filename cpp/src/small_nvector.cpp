@@ -276,15 +276,20 @@ void Ops<N>::install(N_Vector v) {
 
 }  // namespace
 
-// 2 and 4: the states; 6 and 20: a state with its n x n sensitivity matrix (state_jacobian)
-bool small_vector_supported(int length) { return length == 2 || length == 4 || length == 6 || length == 20; }
+// 2 and 4: the states; 6 and 20 (8 and 24): a state with its n x n sensitivity matrix (and a
+// parameter's column)
+bool small_vector_supported(int length) {
+  return length == 2 || length == 4 || length == 6 || length == 8 || length == 20 || length == 24;
+}
 
 N_Vector make_small_vector(int length, SUNContext ctx) {
   switch (length) {
     case 2: return new_with_content<2>(ctx, true);
     case 4: return new_with_content<4>(ctx, true);
     case 6: return new_with_content<6>(ctx, true);
+    case 8: return new_with_content<8>(ctx, true);
     case 20: return new_with_content<20>(ctx, true);
+    case 24: return new_with_content<24>(ctx, true);
     default: return N_VNew_Serial(length, ctx);
   }
 }

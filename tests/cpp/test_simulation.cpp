@@ -708,7 +708,7 @@ TEST_P(SmallVectorOps, EveryOperationRoundsLikeTheSerialVector) {
   N_VDestroy(clone);
 }
 
-INSTANTIATE_TEST_SUITE_P(Lengths, SmallVectorOps, ::testing::Values(2, 4, 6, 20));
+INSTANTIATE_TEST_SUITE_P(Lengths, SmallVectorOps, ::testing::Values(2, 4, 6, 8, 20, 24));
 
 void expect_same_simulation(const ModelConfig& c, const OperatingPoint& op, SimulationOptions o) {
   o.small_vector = true;

@@ -255,7 +255,8 @@ def test_options_round_trip_through_the_one_table():
     assert make_options(**values).to_dict() == values  # the Python layer adds nothing
     # the enum names come from C++ and nowhere else
     assert {f["name"]: f["choices"] for f in fields if f["type"] == "str"} == {
-        "method": ["auto", "adams", "bdf"], "nonlinear": ["fixed_point", "newton"]}
+        "method": ["auto", "adams", "bdf"], "nonlinear": ["fixed_point", "newton"],
+        "parameter_sensitivity": ["none", "rpm", "torque"]}
 
 
 def test_solver_options_list_is_the_core_table():

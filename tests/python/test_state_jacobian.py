@@ -14,6 +14,9 @@ from gearcore.dynamics.flow_map import FlowMap, state_scale
 from gearcore.simulate import simulate
 
 ISSUE = {"mesh.exponent": 1.0, "mesh.damping_ratio": 0.03}
+#: the speed's column, core against central differences (step 1e-4 of the speed), relative to its
+#: largest entry: measured 1.5e-4 (the differences' error: the core's is 1.3e-5 against rtol 1e-13)
+DP_AGREEMENT = 1e-3
 
 
 @pytest.fixture(scope="module")
@@ -79,8 +82,8 @@ def test_flow_map_variational_beats_differences(issue_model):
     """The map's variational segment Jacobians and its central differences on a periodic orbit with
     separations (8 shooting segments at 800 rpm, at the map's default tolerances) against the
     variational ones at rtol 1e-13: measured 0.03-0.27 % (relative to each segment's largest entry;
-    the segments contract to ~1 %) against 0.1-1.3 % for the differences. The parameter column is
-    the same central difference in both."""
+    the segments contract to ~1 %) against 0.1-1.3 % for the differences. The speed's column from
+    the core against the central difference in the speed: within DP_AGREEMENT."""
     from gearcore.dynamics.periodic_orbit import periodic_orbit
 
     orbit = periodic_orbit(issue_model, 800.0, 500.0, segments=8, workers=2)
@@ -97,6 +100,8 @@ def test_flow_map_variational_beats_differences(issue_model):
     err = {k: max(float(np.abs(a - b).max() / np.abs(b).max()) for a, b in zip(v[0], exact)) for k, v in jac.items()}
     assert err["variational"] < 5e-3
     assert err["variational"] < err["differences"]
-    np.testing.assert_array_equal(jac["variational"][1], jac["differences"][1])
+    dp_v, dp_d = jac["variational"][1], jac["differences"][1]
+    print("dP/drpm: variational against central differences", np.abs(dp_v - dp_d).max() / np.abs(dp_d).max())
+    assert np.abs(dp_v - dp_d).max() < DP_AGREEMENT * np.abs(dp_d).max()
     with pytest.raises(ValueError, match="jacobian_method"):
         FlowMap(issue_model, 800.0, 500.0, jacobian_method="adjoint")

@@ -15,11 +15,15 @@ namespace gearcore {
 // The variational equations (SimulationOptions::state_jacobian): CVODE's vector holds the state y
 // (n) and then Phi = dy/dy0 column by column (n x n); Phi' = J Phi + df/dD dD/dy0, J the exact
 // Jacobian of the right-hand side, D the damping coefficient of an impact-mode contact episode,
-// set from v- at its entry (a state-dependent reset: its sensitivity is kept per flank).
+// set from v- at its entry (a state-dependent reset: its sensitivity is kept per flank). With a
+// parameter, one more column S = dy/dp (p: F0 at fixed tau, or omega1 at fixed pinion angle
+// omega1 tau), S' = J S + the model's rhs_parameter_derivative, S(tau0) = 0.
 struct Sensitivity {
   bool on = false;
   double rtol = 0;  // of Phi's entries, relative and absolute (0: outside the error test)
-  int n = 0;  // states; the vector has n + n n entries
+  int n = 0;     // states
+  int cols = 0;  // n, or n + 1 with a parameter: the vector has n + n cols entries
+  OperatingParameter param = OperatingParameter::none;
   double impact_v_sens[2][4] = {{0, 0, 0, 0}, {0, 0, 0, 0}};  // dv-/dy0 of each flank's episode, m/s
   // The error weights of the state times sqrt(N / n) (and of Phi times sqrt(N / n^2) where it is
   // controlled) keep each part's RMS norm what it would be alone: the state takes the same steps.
@@ -70,6 +74,9 @@ class CvodeIntegrator {
   void set_impact_velocity(double tau, Flank f, double v_m_per_s, bool located);
   // Phi = d y / d y0 at the current time, n x n row-major (state_jacobian only).
   std::vector<double> state_jacobian() const;
+  // d y / d p at the current time (parameter_sensitivity only): per rev/min at a fixed pinion
+  // angle (the segment's ends at fixed mesh periods), or per N m.
+  std::vector<double> parameter_derivative() const;
   void accumulate_stats(SolverStats& s) const;
   long steps_so_far() const;
 
@@ -87,7 +94,7 @@ class CvodeIntegrator {
   const GearPairModel& model_;
   bool small_vector_;
   int n_;
-  int length_;  // CVODE's vector: n_, or n_ + n_ n_ with the variational equations
+  int length_;  // CVODE's vector: n_, or n_ + n_ cols with the variational equations
   int roots_ = 2;
   double rtol_;
   double wn_;

@@ -84,6 +84,15 @@ class GearPairModel {
   // (nothing written) elsewhere, where D does not enter the equations.
   bool impact_damping_column(const Excitation& ex, const double* y, const ContactMemory& mem, double* df_dD,
                              int* flank_index) const;
+  // The forcing of the parameter's sensitivity column at (tau, y), into df_dp[0..n). For the static
+  // load F0 (dimensionless): d(ydot)/dF0 (exact: the equations are affine in it). For the pinion
+  // speed omega1 = 2 pi f1 / wn (dimensionless), with the sensitivity taken at fixed pinion angle
+  // omega1 tau (where the shooting segments end): d(ydot)/d omega1 at fixed angle (central
+  // differences of the excitation's rates: 2 more excitations and right-hand sides) - ydot / omega1.
+  // Steady models only.
+  void rhs_parameter_derivative(OperatingParameter p, double tau, const Excitation& ex, const double* y,
+                                double* df_dp, const ContactMemory& mem) const;
+  double shaft_rate() const { return omega1_; }  // omega1, rad per unit tau
 
   // The kink roots fire where a penetration rate crosses a small band around 0 (hysteresis), so a
   // rate resting at 0 cannot flood the solver with roots. Re-armed only when CVODE restarts, live

@@ -8,6 +8,9 @@ struct OperatingPoint {
   double torque_Nm = 5000.0;
 };
 
+// An operating point's coordinate a sensitivity is taken with respect to (SimulationOptions).
+enum class OperatingParameter { none, rpm, torque };
+
 // The ranges validate() accepts. The upper bounds are far beyond any gear pair (a pinion at a million
 // rpm, a hundred million N*m) and keep a mistyped value from reaching CVODE as a numerical failure.
 inline constexpr double kMaxRpm = 1e6;

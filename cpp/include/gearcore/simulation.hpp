@@ -57,6 +57,9 @@ struct SimulationOptions {
   // it, the state's steps; measured: errors of ~0.4 % then, docs/folds.md).
   bool state_jacobian = false;
   double state_jacobian_rtol = 1e-8;
+  // With state_jacobian: also d final_state / d p at fixed initial_state, p the speed (rev/min)
+  // or the torque (N m), the segment's ends moving with the speed (final_state_parameter_derivative).
+  OperatingParameter parameter_sensitivity = OperatingParameter::none;
 };
 
 struct ContactEvent {
@@ -90,6 +93,8 @@ struct SimulationResult {
   std::vector<double> final_state;   // state at the end of the record (a marker instant)
   // d final_state / d initial_state, n x n row-major, dimensionless (empty unless state_jacobian)
   std::vector<double> final_state_jacobian;
+  // d final_state / d p (n; per rev/min or per N m; empty unless parameter_sensitivity)
+  std::vector<double> final_state_parameter_derivative;
   bool quasi_static = false;         // true: from the quasi-static path (no contact events, no stats)
   SolverStats stats;
 };

@@ -48,6 +48,8 @@ void visit_simulation_option_fields(Visitor&& visit) {
         "with record_from_initial_state: also integrate the variational equations (final_state_jacobian)");
   visit("state_jacobian_rtol", &O::state_jacobian_rtol,
         "with state_jacobian: relative and absolute tolerance of its entries in CVODE's error test (0: outside it)");
+  visit("parameter_sensitivity", &O::parameter_sensitivity,
+        "with state_jacobian: none, rpm or torque: also d final_state / d p (final_state_parameter_derivative)");
 }
 
 // (name, value) of every enumerator; to_string/parse_enum below read these and nothing else.
@@ -55,6 +57,8 @@ inline constexpr std::pair<const char*, IntegratorMethod> kIntegratorMethodNames
     {"auto", IntegratorMethod::automatic}, {"adams", IntegratorMethod::adams}, {"bdf", IntegratorMethod::bdf}};
 inline constexpr std::pair<const char*, NonlinearSolverKind> kNonlinearSolverNames[] = {
     {"fixed_point", NonlinearSolverKind::fixed_point}, {"newton", NonlinearSolverKind::newton}};
+inline constexpr std::pair<const char*, OperatingParameter> kOperatingParameterNames[] = {
+    {"none", OperatingParameter::none}, {"rpm", OperatingParameter::rpm}, {"torque", OperatingParameter::torque}};
 
 template <class E>
 struct EnumNames;
@@ -65,6 +69,10 @@ struct EnumNames<IntegratorMethod> {
 template <>
 struct EnumNames<NonlinearSolverKind> {
   static constexpr const auto& table = kNonlinearSolverNames;
+};
+template <>
+struct EnumNames<OperatingParameter> {
+  static constexpr const auto& table = kOperatingParameterNames;
 };
 
 template <class E>

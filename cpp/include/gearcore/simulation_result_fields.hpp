@@ -37,6 +37,8 @@ void visit_simulation_result_fields(Visitor&& visit) {
   visit("final_state", &R::final_state, "state at the end of the record (a marker instant)");
   visit("final_state_jacobian", &R::final_state_jacobian,
         "d final_state / d initial_state, n x n row-major, dimensionless (empty unless state_jacobian)");
+  visit("final_state_parameter_derivative", &R::final_state_parameter_derivative,
+        "d final_state / d rpm (per rev/min) or d torque (per N m) (empty unless parameter_sensitivity)");
   visit("stats", &R::stats, "solver counters");
 }
 

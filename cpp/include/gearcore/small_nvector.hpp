@@ -1,6 +1,6 @@
 #pragma once
 // A serial N_Vector for the 2- and 4-element states of the gear pair (and those with their
-// sensitivity matrices, 6 and 20 elements), with every operation as a
+// sensitivity matrices, 6 to 24 elements), with every operation as a
 // fixed-length loop the compiler unrolls. CVODE spends most of its time in vector operations on
 // these tiny states (bench/results.md); SUNDIALS' serial vector pays a length loop, special-case
 // dispatch and, without fused operations, a chain of calls for every linear combination.
@@ -15,8 +15,8 @@
 
 namespace gearcore {
 
-// True where make_small_vector has a fixed-size implementation (2 and 4, and 6 and 20: a state
-// with its sensitivity matrix).
+// True where make_small_vector has a fixed-size implementation (2 and 4, and 6, 8, 20 and 24: a
+// state with its sensitivity matrix and a parameter's column).
 bool small_vector_supported(int length);
 
 // A new vector of `length` elements (uninitialised), with the fixed-size operations where

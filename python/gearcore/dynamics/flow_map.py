@@ -93,6 +93,7 @@ class MapValue:
     image: np.ndarray
     response: Response
     state_jacobian: np.ndarray | None = None  #: dP_i/dy (n x n) where evaluated with it
+    param_derivative: np.ndarray | None = None  #: dP_i/dp (n; per unit of p) where the core gave it
 
 
 class FlowMap:
@@ -184,6 +185,14 @@ class FlowMap:
         """True when the state columns of the Jacobians come from the variational equations."""
         return self.jacobian_method == "variational"
 
+    @property
+    def variational_param(self) -> bool:
+        """True when dP_i/dp comes from the variational equations too: the parameter is the speed or
+        the torque and the model's damping is not reset at impacts (the core carries no parameter
+        sensitivity through the entry velocities)."""
+        return (self.variational and self.param in OPERATING_PARAMETERS
+                and self.model.entries.get("contact.damping_velocity", "continuous") != "impact")
+
     def start_mesh_period(self, i: int) -> int:
         """The mesh period (from the marker) at which segment i starts."""
         return int(self.boundaries[i])
@@ -197,6 +206,8 @@ class FlowMap:
         settings = self.settings(tolerance_factor)
         if with_jacobian:
             settings.update(state_jacobian=True, state_jacobian_rtol=VARIATIONAL_RTOL_FACTOR * settings["rtol"])
+            if self.variational_param:
+                settings.update(parameter_sensitivity=self.param)
         r = simulate(model, rpm, torque, initial_state=[float(v) for v in state],
                      start_mesh_period=self.start_mesh_period(i), record_mesh_periods=int(b[i + 1] - b[i]), **settings)
         if np.isnan(r.periodicity_residual):
@@ -204,7 +215,8 @@ class FlowMap:
                              "fixed in Hz?): it has no periodic orbit to shoot for")
         image = np.asarray(r.final_state, float).copy()
         phi = np.array(r.final_state_jacobian, float).reshape(image.size, image.size) if with_jacobian else None
-        return MapValue(image, r, phi)
+        dp = np.array(r.final_state_parameter_derivative, float) if with_jacobian and self.variational_param else None
+        return MapValue(image, r, phi, dp)
 
     def evaluate(self, states: np.ndarray, value: float, tolerance_factor: float = 1.0,
                  with_jacobian: bool = False) -> list[MapValue]:
@@ -263,8 +275,9 @@ class FlowMap:
         steps of :meth:`steps`. ``scale``: the state scale (dimensionless).
 
         Variational (the map's default): dP_i/dy from ``base`` where it holds them, else from one
-        evaluation of every segment with the variational equations; dP_i/dp by a difference
-        (m evaluations forward, 2 m central). By differences: 2 m n (+ 2 m) evaluations central,
+        evaluation of every segment with the variational equations; dP_i/dp with them where the
+        parameter is the speed or the torque (:attr:`variational_param`), else by a difference (m
+        evaluations forward, 2 m central). By differences: 2 m n (+ 2 m) evaluations central,
         m n (+ m) forward. All in parallel."""
         forward = base is not None if central is None else not central
         if forward and base is None:
@@ -285,14 +298,15 @@ class FlowMap:
     def _variational_jacobian(self, states: np.ndarray, value: float, scale: np.ndarray, with_param: bool,
                               base: list[MapValue] | None, forward: bool) -> tuple[np.ndarray, np.ndarray | None]:
         """:meth:`jacobian` with dP_i/dy from the variational equations."""
-        held = base is not None and all(v.state_jacobian is not None for v in base)
-        plus = minus = None
+        in_core = with_param and self.variational_param
+        held = base is not None and all(v.state_jacobian is not None and (v.param_derivative is not None or not in_core)
+                                        for v in base)
         _, hp = self.steps(value, scale, forward)
         jobs = []
         if not held:
             jobs.append(("phi", [self.pool.submit(self.evaluate_segment, i, states[i], value, 1.0, True)
                                  for i in range(self.segments)]))
-        if with_param:
+        if with_param and not in_core:
             for name, sign in (("plus", 1.0),) + ((("minus", -1.0),) if not forward else ()):
                 jobs.append((name, [self.pool.submit(self.evaluate_segment, i, states[i], value + sign * hp)
                                     for i in range(self.segments)]))
@@ -302,6 +316,8 @@ class FlowMap:
         dy = np.array([v.state_jacobian for v in with_phi]).reshape(self.segments, n, n)
         if not with_param:
             return dy, None
+        if in_core:
+            return dy, np.array([v.param_derivative for v in with_phi])
         plus = np.array([v.image for v in done["plus"]])
         if forward:
             minus, h = np.array([v.image for v in base]), hp
