@@ -169,6 +169,68 @@ TEST(StateJacobian, ShaftComplianceHasFourStates) {
   expect_matches_differences(k, "shaft compliance, n = 1.0, 800 rpm, 500 N m");
 }
 
+// d final_state / d p against central differences in p (Richardson from steps h and h / 2), the
+// segment at fixed mesh periods (its ends move in time with the speed). The differences' floor is
+// ~1e-5 here: dP/dp h is only 1e-5 of the state at h = 0.08 rpm (1e-10 noise at rtol 1e-13 over
+// that); so the column is also checked against itself at rtol 1e-14 (returned in *converged).
+double parameter_error(const Case& k, OperatingParameter p, int start_mesh_period, double h, const char* name,
+                       double* converged) {
+  SimulationOptions o = segment(k.y0, 4, 1e-12, true);
+  o.start_mesh_period = start_mesh_period;
+  o.parameter_sensitivity = p;
+  const SimulationResult r = simulate(k.config, k.op, o);
+  SimulationOptions tight = o;
+  tight.rtol = 1e-14;
+  tight.atol = 1e-16;
+  tight.state_jacobian_rtol = 1e-13;
+  *converged = relative_difference(r.final_state_parameter_derivative,
+                                   simulate(k.config, k.op, tight).final_state_parameter_derivative);
+  const int n = static_cast<int>(k.y0.size());
+  EXPECT_EQ(r.final_state_parameter_derivative.size(), static_cast<std::size_t>(n));
+  auto at = [&](double dp) {
+    OperatingPoint op = k.op;
+    (p == OperatingParameter::rpm ? op.rpm : op.torque_Nm) += dp;
+    SimulationOptions plain = segment(k.y0, 4, 1e-13, false);
+    plain.start_mesh_period = start_mesh_period;
+    return simulate(k.config, op, plain).final_state;
+  };
+  auto central = [&](double step) {
+    const auto a = at(step), b = at(-step);
+    std::vector<double> d(n);
+    for (int i = 0; i < n; ++i) d[i] = (a[i] - b[i]) / (2.0 * step);
+    return d;
+  };
+  const auto d1 = central(h), d2 = central(0.5 * h);
+  Matrix fd(n);
+  for (int i = 0; i < n; ++i) fd[i] = d2[i] + (d2[i] - d1[i]) / 3.0;
+  const double err = relative_difference(r.final_state_parameter_derivative, fd);
+  std::printf("%s: %zu contact events, |dP/dp - central differences| / |dP/dp| = %.2e, against rtol 1e-14 %.2e\n",
+              name, r.events.size(), err, *converged);
+  return err;
+}
+
+TEST(StateJacobian, ParameterColumnMatchesDifferencesInSpeedAndTorque) {
+  const Case k = settled(issue_case(1.0), OperatingPoint{800.0, 500.0});
+  double converged = 0;
+  // late in the revolution, where the segment's start has moved furthest with the speed
+  EXPECT_LT(parameter_error(k, OperatingParameter::rpm, 40, 0.08, "d/d rpm, 800 rpm, mesh periods 40-44", &converged), 5e-5);
+  EXPECT_LT(converged, 5e-6);
+  EXPECT_LT(parameter_error(k, OperatingParameter::torque, 0, 0.5, "d/d torque, 800 rpm, mesh periods 0-4", &converged),
+            1e-5);
+  EXPECT_LT(converged, 5e-6);
+  const Case s = settled(issue_case(1.0), OperatingPoint{1800.0, 500.0});
+  EXPECT_LT(parameter_error(s, OperatingParameter::rpm, 12, 0.08, "d/d rpm, 1800 rpm, mesh periods 12-16", &converged),
+            5e-5);
+  EXPECT_LT(converged, 5e-6);
+  ModelConfig impact = issue_case(1.5);
+  impact.contact.damping_velocity = DampingVelocity::impact;
+  SimulationOptions o = segment(k.y0, 4, 1e-10, true);
+  o.parameter_sensitivity = OperatingParameter::rpm;
+  EXPECT_THROW(simulate(impact, k.op, o), ConfigError);
+  o.state_jacobian = false;
+  EXPECT_THROW(simulate(k.config, k.op, o), ConfigError);
+}
+
 TEST(StateJacobian, RefusedWhereTheFlowHasNone) {
   const Case k = settled(issue_case(1.0), OperatingPoint{800.0, 500.0});
   SimulationOptions o = segment(k.y0, 4, 1e-10, true);
