@@ -22,6 +22,9 @@ void register_simulation(py::module_& m) {
       py::arg("config"), py::arg("rpm"), py::arg("torque"), py::arg("options"),
       "Simulate one operating point: pinion speed rpm (rev/min), pinion torque (N*m).");
 
+  m.def("state_jacobian_obstacle", [](const ModelConfig& c) { return state_jacobian_obstacle(c); }, py::arg("config"),
+        "Why simulate refuses state_jacobian for this model (\"\" where it has a state Jacobian).");
+
   m.def(
       "simulate_many",
       [](const std::vector<ModelConfig>& configs, const py::sequence& rpm, const py::sequence& torque,

@@ -446,19 +446,21 @@ void GearPairModel::jacobian(const Excitation& ex, const double* y, double* J, c
   }
 }
 
-std::string GearPairModel::state_jacobian_obstacle() const {
-  if (!viscous_always_)
+std::string state_jacobian_obstacle(const ModelConfig& c) {
+  if (c.mesh.viscous != ViscousMode::always)
     return "mesh.viscous = \"mesh_only\" switches the viscous force on at the backlash boundary (a jump in the "
            "vector field); use \"always\"";
-  if (!multiplicative_)
+  if (c.contact.law == ContactLawKind::kelvin_voigt)
     return "contact.law = \"kelvin_voigt\" starts its dashpot force at the backlash boundary with a jump; use a "
            "multiplicative law";
-  // measured from rates of 1e-9 m/s up only (the cap of continuous_product_derivative)
-  if (!impact_mode_ && config_.contact.rate_regularization_m_per_s < 1e-9)
+  // the damping's rate derivative is exact from 1e-9 m/s up (the cap of continuous_product_derivative)
+  if (c.contact.damping_velocity == DampingVelocity::continuous && c.contact.rate_regularization_m_per_s < 1e-9)
     return "contact.rate_regularization_m_per_s < 1e-9 m/s in damping_velocity = \"continuous\": the damping "
            "jumps or has an infinite rate derivative at zero penetration rate; set it >= 1e-9 m/s (the preset's 1e-5)";
   return "";
 }
+
+std::string GearPairModel::state_jacobian_obstacle() const { return gearcore::state_jacobian_obstacle(config_); }
 
 bool GearPairModel::impact_damping_column(const Excitation& ex, const double* y, const ContactMemory& mem,
                                           double* df_dD, int* flank_index) const {

@@ -13,6 +13,7 @@
 #include "gearcore/runup.hpp"
 #include "gearcore/simulation.hpp"
 #include "gearcore/speed_profile.hpp"
+#include "linear_config.hpp"
 
 namespace {
 
@@ -20,16 +21,7 @@ using namespace gearcore;
 
 constexpr double kPi = 3.14159265358979323846;
 
-// Constant stiffness, no static TE, n = 1, no contact damping: the mesh is a linear spring.
-ModelConfig linear_quiet_config() {
-  ModelConfig c;
-  c.mesh.stiffness_harmonics = 0;
-  c.te.shaft_orders_rad = {0.0, 0.0, 0.0, 0.0};
-  c.te.mesh_orders_rad = {0.0, 0.0, 0.0};
-  c.mesh.exponent = 1.0;
-  c.contact.restitution_velocity_coefficient = 0.0;
-  return c;
-}
+using testing_configs::linear_quiet_config;
 
 TEST(SpeedProfile, AngleIsTheExactIntegralOfThePiecewiseLinearSpeed) {
   const SpeedProfile p({0.0, 1.0, 3.0}, {600.0, 1200.0, 300.0});

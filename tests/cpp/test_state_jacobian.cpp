@@ -14,6 +14,7 @@
 #include "gearcore/errors.hpp"
 #include "gearcore/gear_pair_model.hpp"
 #include "gearcore/simulation.hpp"
+#include "linear_config.hpp"
 
 namespace {
 
@@ -113,12 +114,7 @@ ModelConfig issue_case(double exponent) {
 
 TEST(StateJacobian, LinearOscillatorIsItsTransitionMatrix) {
   // constant stiffness, no static TE, e = 1 (D = 0), contact never lost: x'' + 2 xi x' + (x - 1) = F0
-  ModelConfig c;
-  c.mesh.stiffness_harmonics = 0;
-  c.te.shaft_orders_rad = {0.0, 0.0, 0.0, 0.0};
-  c.te.mesh_orders_rad = {0.0, 0.0, 0.0};
-  c.mesh.exponent = 1.0;
-  c.contact.restitution_velocity_coefficient = 0.0;
+  const ModelConfig c = testing_configs::linear_quiet_config();
   const double xi = c.mesh.damping_ratio;
   const OperatingPoint op{1000.0, 5000.0};
   const GearPairModel m(c, op);

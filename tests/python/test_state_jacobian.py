@@ -105,3 +105,19 @@ def test_flow_map_variational_beats_differences(issue_model):
     assert np.abs(dp_v - dp_d).max() < DP_AGREEMENT * np.abs(dp_d).max()
     with pytest.raises(ValueError, match="jacobian_method"):
         FlowMap(issue_model, 800.0, 500.0, jacobian_method="adjoint")
+
+
+def test_flow_map_falls_back_to_differences(issue_model):
+    """Where the vector field jumps at the boundary the map's default takes differences; asking
+    for the variational equations there is an error naming the model key."""
+    m = issue_model.with_overrides({"mesh.viscous": "mesh_only"})
+    with FlowMap(m, 800.0, 500.0) as fm:
+        assert fm.jacobian_method == "differences" and not fm.variational
+    with FlowMap(issue_model, 800.0, 500.0) as fm:
+        assert fm.variational and fm.variational_param
+    with FlowMap(issue_model.with_overrides({"contact.damping_velocity": "impact"}), 800.0, 500.0) as fm:
+        assert fm.variational and not fm.variational_param
+    with FlowMap(issue_model, 800.0, 500.0, "mesh.damping_ratio") as fm:
+        assert fm.variational and not fm.variational_param
+    with pytest.raises(ValueError, match="mesh.viscous"):
+        FlowMap(m, 800.0, 500.0, jacobian_method="variational")

@@ -41,6 +41,11 @@ struct ContactMemory {
   void set_impact_velocity(Flank f, double v_m_per_s) { impact_v_m_per_s[f == Flank::back ? 1 : 0] = v_m_per_s; }
 };
 
+// Why the flow of a model has no state Jacobian the variational equations can carry ("" when it
+// has one): a vector field that jumps at the backlash boundary (its saltation matrix is not the
+// identity) or at zero penetration rate, or a damping whose rate derivative is infinite.
+std::string state_jacobian_obstacle(const ModelConfig& config);
+
 class GearPairModel {
  public:
   GearPairModel(const ModelConfig& config, const OperatingPoint& op);
@@ -75,10 +80,7 @@ class GearPairModel {
   bool impact_mode() const { return impact_mode_; }
   const ContactLaw& contact_law() const { return law_; }
 
-  // Why the flow of this model has no state Jacobian the variational equations can carry ("" when
-  // it has one): a vector field that jumps at the backlash boundary (its saltation matrix is not
-  // the identity) or at zero penetration rate, or a damping whose rate derivative is infinite.
-  std::string state_jacobian_obstacle() const;
+  std::string state_jacobian_obstacle() const;  // of its config (below)
   // In impact mode, in contact on a flank with a captured v- (index 0 drive, 1 back, into
   // *flank_index): d(ydot)/dD of the damping coefficient D(v-) in s/m, into df_dD[0..n); false
   // (nothing written) elsewhere, where D does not enter the equations.

@@ -123,7 +123,7 @@ def register(sub: Any) -> None:
                    help="Newton tolerance on max|P(y) - y|, dimensionless state (default 1e-7)")
     p.add_argument("--rtol", type=positive_number, default=1e-10, help="CVODE relative tolerance (default 1e-10)")
     p.add_argument("--workers", type=positive_int, default=2, help="threads (default 2)")
-    p.add_argument("--jacobian", choices=("variational", "differences"), default="variational",
-                   help="the segment Jacobians' state columns: from the variational equations (default) or by "
-                        "finite differences")
+    p.add_argument("--jacobian", choices=("auto", "variational", "differences"), default="auto",
+                   help="the segment Jacobians: from the variational equations, by finite differences, or auto "
+                        "(default: variational where the model allows them)")
     p.set_defaults(func=_run)

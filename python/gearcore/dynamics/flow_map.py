@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _core
 from ..model import Model
 from ..simulate import SOLVER_OPTIONS, Response, simulate
 
@@ -41,8 +42,9 @@ OPERATING_PARAMETERS = ("rpm", "torque")
 DEFAULT_SEGMENTS = 16
 #: forward differences' steps relative to central differences' (see FlowMap.steps)
 FORWARD_STEP_RATIO = 0.1
-#: how the segment Jacobians' state columns are evaluated
-JACOBIAN_METHODS = ("variational", "differences")
+#: how the segment Jacobians' state columns are evaluated ("auto": variational where the model's
+#: flow has a state Jacobian, see ``gearcore._core.state_jacobian_obstacle``, else differences)
+JACOBIAN_METHODS = ("auto", "variational", "differences")
 #: the variational equations' tolerance (``state_jacobian_rtol``) in units of the segments' rtol:
 #: measured on the issue's case (n = 1, 800-1800 rpm, 4 mesh periods, rtol 1e-10), 100 gives
 #: errors of 1e-5 to 1.2e-4 (relative, against rtol 1e-13) at 1.4-1.5 times a plain segment's CPU
@@ -109,13 +111,14 @@ class FlowMap:
     dP/dx by a factor 150; steps of 6e-5 and 6e-6 agree within 4 %), and large against the map's
     noise (~5e-10 at rtol 1e-10: 1e-5 gives errors of 1e-3 per column where dx/dtau spans 0.01).
     ``jacobian_method``: "variational" (dP_i/dy from the variational equations; ``fd_step`` then
-    only matters for ``jacobian_method="differences"``) or "differences" (finite differences).
+    only matters for finite differences), "differences" (finite differences) or "auto" (the
+    default: variational where the model's vector field allows them, else differences).
     """
 
     def __init__(self, model: Model, rpm: float, torque: float, param: str = "rpm", *,
                  segments: int = DEFAULT_SEGMENTS, samples_per_mesh: int = 32, rtol: float = 1e-10,
                  atol: float = 1e-12, fd_step: float = 1e-4, workers: int | None = None,
-                 executor: Executor | None = None, jacobian_method: str = "variational", **solver: Any):
+                 executor: Executor | None = None, jacobian_method: str = "auto", **solver: Any):
         if not isinstance(model, Model):
             raise ValueError(f"model: expected a gearcore.Model (from load_model), got {type(model).__name__}")
         check_parameter(model, param)
@@ -128,7 +131,10 @@ class FlowMap:
             raise ValueError(f"fd_step: expected a relative step in (0, 0.1), got {fd_step!r}")
         if jacobian_method not in JACOBIAN_METHODS:
             raise ValueError(f"jacobian_method: expected one of {', '.join(JACOBIAN_METHODS)}, got {jacobian_method!r}")
-        self.jacobian_method = jacobian_method
+        obstacle = _core.state_jacobian_obstacle(model.config) if jacobian_method != "differences" else ""
+        if obstacle and jacobian_method == "variational":
+            raise ValueError(f"jacobian_method 'variational': not available for model {model.name!r}: {obstacle}")
+        self.jacobian_method = "differences" if obstacle or jacobian_method == "differences" else "variational"
         self.model, self.rpm, self.torque, self.param = model, float(rpm), float(torque), param
         self.fd_step = float(fd_step)
         self.boundaries = segment_boundaries(int(model["gear.teeth"][0]), segments)
