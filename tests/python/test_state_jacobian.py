@@ -121,3 +121,12 @@ def test_flow_map_falls_back_to_differences(issue_model):
         assert fm.variational and not fm.variational_param
     with pytest.raises(ValueError, match="mesh.viscous"):
         FlowMap(m, 800.0, 500.0, jacobian_method="variational")
+
+
+def test_frc_cli_names_a_refused_jacobian(tmp_path, capsys):
+    from gearcore.cli import main
+
+    rc = main(["frc", "chen2014", "--rpm", "800:820", "--torque", "500", "--set", "mesh.viscous=mesh_only",
+               "--jacobian", "variational", "--sweep-points", "2", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "mesh.viscous" in err and len(err.strip().splitlines()) == 1

@@ -70,6 +70,18 @@ def check_parameter(model: Model, param: str) -> None:
                          f"the model has {value!r}")
 
 
+def resolve_jacobian_method(model: Model, jacobian_method: str) -> str:
+    """"variational" or "differences" for ``jacobian_method`` (one of ``JACOBIAN_METHODS``) on
+    ``model``: "auto" is variational where the model's flow has a state Jacobian; ValueError for an
+    unknown method or "variational" where it has none (naming the model key why)."""
+    if jacobian_method not in JACOBIAN_METHODS:
+        raise ValueError(f"jacobian_method: expected one of {', '.join(JACOBIAN_METHODS)}, got {jacobian_method!r}")
+    obstacle = _core.state_jacobian_obstacle(model.config) if jacobian_method != "differences" else ""
+    if obstacle and jacobian_method == "variational":
+        raise ValueError(f"jacobian_method 'variational': not available for model {model.name!r}: {obstacle}")
+    return "differences" if obstacle or jacobian_method == "differences" else "variational"
+
+
 def is_revolution_forced(model: Model) -> bool:
     """True when the excitation repeats only once per revolution (shaft-order TE or an effect),
     False when it repeats every mesh period."""
@@ -129,12 +141,7 @@ class FlowMap:
                 raise ValueError(f"unknown solver option {name!r}; known: {', '.join(SOLVER_OPTIONS)}")
         if not (isinstance(fd_step, float | int) and 0 < fd_step < 0.1):
             raise ValueError(f"fd_step: expected a relative step in (0, 0.1), got {fd_step!r}")
-        if jacobian_method not in JACOBIAN_METHODS:
-            raise ValueError(f"jacobian_method: expected one of {', '.join(JACOBIAN_METHODS)}, got {jacobian_method!r}")
-        obstacle = _core.state_jacobian_obstacle(model.config) if jacobian_method != "differences" else ""
-        if obstacle and jacobian_method == "variational":
-            raise ValueError(f"jacobian_method 'variational': not available for model {model.name!r}: {obstacle}")
-        self.jacobian_method = "differences" if obstacle or jacobian_method == "differences" else "variational"
+        self.jacobian_method = resolve_jacobian_method(model, jacobian_method)
         self.model, self.rpm, self.torque, self.param = model, float(rpm), float(torque), param
         self.fd_step = float(fd_step)
         self.boundaries = segment_boundaries(int(model["gear.teeth"][0]), segments)

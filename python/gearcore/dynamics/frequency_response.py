@@ -20,6 +20,7 @@ from ..model import Model
 from ..simulate import SolverError, simulate
 from .branch import crossings
 from .continuation import _parameter_range, continuation
+from .flow_map import resolve_jacobian_method
 
 
 def parameter_sweep(model: Model, rpm: float, torque: float, param: str, values: np.ndarray,
@@ -99,6 +100,8 @@ def frequency_response(model: Model, rpm: Any, torque: Any, *, param: str = "rpm
     lo, hi, rpm0, torque0 = _parameter_range(param, rpm, torque, bounds)
     if isinstance(sweep_points, bool) or not isinstance(sweep_points, int) or sweep_points < 2:
         raise ValueError(f"sweep_points: expected an integer >= 2, got {sweep_points!r}")
+    if "jacobian_method" in options:  # before the sweeps: the segments' failures are collected, not raised
+        resolve_jacobian_method(model, options["jacobian_method"])
     values = np.linspace(lo, hi, sweep_points)
     with ThreadPoolExecutor(max_workers=2) as pool:
         jobs = {d: pool.submit(parameter_sweep, model, rpm0, torque0, param, v) for d, v in
