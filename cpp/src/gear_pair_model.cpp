@@ -446,6 +446,72 @@ void GearPairModel::jacobian(const Excitation& ex, const double* y, double* J, c
   }
 }
 
+std::string state_jacobian_obstacle(const ModelConfig& c) {
+  if (c.mesh.viscous != ViscousMode::always)
+    return "mesh.viscous = \"mesh_only\" switches the viscous force on at the backlash boundary (a jump in the "
+           "vector field); use \"always\"";
+  if (c.contact.law == ContactLawKind::kelvin_voigt)
+    return "contact.law = \"kelvin_voigt\" starts its dashpot force at the backlash boundary with a jump; use a "
+           "multiplicative law";
+  // the damping's rate derivative is exact from 1e-9 m/s up (the cap of continuous_product_derivative)
+  if (c.contact.damping_velocity == DampingVelocity::continuous && c.contact.rate_regularization_m_per_s < 1e-9)
+    return "contact.rate_regularization_m_per_s < 1e-9 m/s in damping_velocity = \"continuous\": the damping "
+           "jumps or has an infinite rate derivative at zero penetration rate; set it >= 1e-9 m/s (the preset's 1e-5)";
+  return "";
+}
+
+std::string GearPairModel::state_jacobian_obstacle() const { return gearcore::state_jacobian_obstacle(config_); }
+
+bool GearPairModel::impact_damping_column(const Excitation& ex, const double* y, const ContactMemory& mem,
+                                          double* df_dD, int* flank_index) const {
+  if (!impact_mode_ || !multiplicative_) return false;
+  Flank f;
+  const double phi = contact_force(ex, y, &f, mem);
+  if (f == Flank::none || phi == 0.0) return false;  // no contact, or the force clamped at 0 (D has no effect)
+  const int fi = f == Flank::back ? 1 : 0;
+  if (!(mem.impact_v_m_per_s[fi] > 0.0)) return false;
+  const double u = y[0] - ex.shift, du = y[1] - ex.shift_rate;
+  const double sign = fi == 0 ? 1.0 : -1.0;
+  const double delta = sign * u - ex.gap, rate = sign * du - ex.gap_rate;
+  const double elastic = ex.stiffness * std::pow(delta, n_);
+  const double dphi_dD = sign * elastic * rate * rate_scale_;  // phi = sign elastic (1 + D rate_m)
+  const int n = state_size();
+  for (int i = 0; i < n; ++i) df_dD[i] = 0.0;
+  df_dD[1] = -dphi_dD;
+  if (shaft_) df_dD[3] = g1_ * dphi_dD;
+  *flank_index = fi;
+  return true;
+}
+
+void GearPairModel::rhs_parameter_derivative(OperatingParameter p, double tau, const Excitation& ex, const double* y,
+                                             double* df_dp, const ContactMemory& mem) const {
+  const int n = state_size();
+  double a[4], b[4];
+  if (p == OperatingParameter::torque) {
+    // load and drive ripple are F0 times functions of time; the equations affine in them
+    Excitation unit = ex, zero = ex;
+    unit.load = F0_ > 0 ? ex.load / F0_ : 0.0;
+    unit.drive_ripple = F0_ > 0 ? ex.drive_ripple / F0_ : 0.0;
+    zero.load = zero.drive_ripple = 0.0;
+    rhs(unit, y, a, mem);
+    rhs(zero, y, b, mem);
+    for (int i = 0; i < n; ++i) df_dp[i] = a[i] - b[i];
+    return;
+  }
+  // At fixed pinion angle th1 = omega1 tau (the segment's ends are fixed angles): the rates' share
+  // F_w by central differences, less f / omega1 (the time tau = th1 / omega1 the angle takes)
+  const double h = 1e-6 * omega1_, ratio = omega2_ / omega1_, th1 = omega1_ * tau;
+  auto at = [&](double w1) {
+    const double ripple_arg = ripple_order_ != 0.0 ? ripple_order_ * th1 : ripple_omega_ * th1 / w1;
+    return excitation_at(th1, w1, ratio * th1, ratio * w1, ripple_arg);
+  };
+  double f[4];
+  rhs(ex, y, f, mem);
+  rhs(at(omega1_ + h), y, a, mem);
+  rhs(at(omega1_ - h), y, b, mem);
+  for (int i = 0; i < n; ++i) df_dp[i] = (a[i] - b[i]) / (2.0 * h) - f[i] / omega1_;
+}
+
 void GearPairModel::roots(const Excitation& ex, const double* y, double* g, const ContactMemory& mem) const {
   const double u = y[0] - ex.shift, du = y[1] - ex.shift_rate;
   g[0] = u - ex.gap;             // drive boundary

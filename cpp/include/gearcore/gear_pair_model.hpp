@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "gearcore/contact_law.hpp"
@@ -40,6 +41,11 @@ struct ContactMemory {
   void set_impact_velocity(Flank f, double v_m_per_s) { impact_v_m_per_s[f == Flank::back ? 1 : 0] = v_m_per_s; }
 };
 
+// Why the flow of a model has no state Jacobian the variational equations can carry ("" when it
+// has one): a vector field that jumps at the backlash boundary (its saltation matrix is not the
+// identity) or at zero penetration rate, or a damping whose rate derivative is infinite.
+std::string state_jacobian_obstacle(const ModelConfig& config);
+
 class GearPairModel {
  public:
   GearPairModel(const ModelConfig& config, const OperatingPoint& op);
@@ -72,6 +78,23 @@ class GearPairModel {
 
   // Impact mode: the damping of a contact episode follows its entry velocity (ContactMemory).
   bool impact_mode() const { return impact_mode_; }
+  const ContactLaw& contact_law() const { return law_; }
+
+  std::string state_jacobian_obstacle() const;  // of its config (below)
+  // In impact mode, in contact on a flank with a captured v- (index 0 drive, 1 back, into
+  // *flank_index): d(ydot)/dD of the damping coefficient D(v-) in s/m, into df_dD[0..n); false
+  // (nothing written) elsewhere, where D does not enter the equations.
+  bool impact_damping_column(const Excitation& ex, const double* y, const ContactMemory& mem, double* df_dD,
+                             int* flank_index) const;
+  // The forcing of the parameter's sensitivity column at (tau, y), into df_dp[0..n). For the static
+  // load F0 (dimensionless): d(ydot)/dF0 (exact: the equations are affine in it). For the pinion
+  // speed omega1 = 2 pi f1 / wn (dimensionless), with the sensitivity taken at fixed pinion angle
+  // omega1 tau (where the shooting segments end): d(ydot)/d omega1 at fixed angle (central
+  // differences of the excitation's rates: 2 more excitations and right-hand sides) - ydot / omega1.
+  // Steady models only.
+  void rhs_parameter_derivative(OperatingParameter p, double tau, const Excitation& ex, const double* y,
+                                double* df_dp, const ContactMemory& mem) const;
+  double shaft_rate() const { return omega1_; }  // omega1, rad per unit tau
 
   // The kink roots fire where a penetration rate crosses a small band around 0 (hysteresis), so a
   // rate resting at 0 cannot flood the solver with roots. Re-armed only when CVODE restarts, live

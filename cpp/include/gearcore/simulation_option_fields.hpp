@@ -44,6 +44,12 @@ void visit_simulation_option_fields(Visitor&& visit) {
   visit("record_mesh_periods", &O::record_mesh_periods, "> 0 with record_from_initial_state: record this many mesh periods, not revolutions");
   visit("quasi_static_speed_ratio", &O::quasi_static_speed_ratio,
         "below this speed ratio N = f_mesh / f_n: the quasi-static path (0: always dynamic)");
+  visit("state_jacobian", &O::state_jacobian,
+        "with record_from_initial_state: also integrate the variational equations (final_state_jacobian)");
+  visit("state_jacobian_rtol", &O::state_jacobian_rtol,
+        "with state_jacobian: relative and absolute tolerance of its entries in CVODE's error test (0: outside it)");
+  visit("parameter_sensitivity", &O::parameter_sensitivity,
+        "with state_jacobian: none, rpm or torque: also d final_state / d p (final_state_parameter_derivative)");
 }
 
 // (name, value) of every enumerator; to_string/parse_enum below read these and nothing else.
@@ -51,6 +57,8 @@ inline constexpr std::pair<const char*, IntegratorMethod> kIntegratorMethodNames
     {"auto", IntegratorMethod::automatic}, {"adams", IntegratorMethod::adams}, {"bdf", IntegratorMethod::bdf}};
 inline constexpr std::pair<const char*, NonlinearSolverKind> kNonlinearSolverNames[] = {
     {"fixed_point", NonlinearSolverKind::fixed_point}, {"newton", NonlinearSolverKind::newton}};
+inline constexpr std::pair<const char*, OperatingParameter> kOperatingParameterNames[] = {
+    {"none", OperatingParameter::none}, {"rpm", OperatingParameter::rpm}, {"torque", OperatingParameter::torque}};
 
 template <class E>
 struct EnumNames;
@@ -61,6 +69,10 @@ struct EnumNames<IntegratorMethod> {
 template <>
 struct EnumNames<NonlinearSolverKind> {
   static constexpr const auto& table = kNonlinearSolverNames;
+};
+template <>
+struct EnumNames<OperatingParameter> {
+  static constexpr const auto& table = kOperatingParameterNames;
 };
 
 template <class E>
