@@ -256,7 +256,7 @@ TEST(StateJacobian, LeavesTheStateAsItWas) {
   const SimulationResult with = simulate(k.config, k.op, segment(k.y0, 4, 1e-10, true, 0.0));
   for (std::size_t i = 0; i < plain.final_state.size(); ++i)
     EXPECT_NEAR(with.final_state[i], plain.final_state[i], 1e-9 * std::max(1.0, std::fabs(plain.final_state[i])));
-  EXPECT_NEAR(static_cast<double>(with.stats.steps), static_cast<double>(plain.stats.steps), 0.01 * plain.stats.steps);
+  EXPECT_NEAR(static_cast<double>(with.stats.steps), static_cast<double>(plain.stats.steps), 0.01 * static_cast<double>(plain.stats.steps));
   EXPECT_TRUE(plain.final_state_jacobian.empty());
 }
 
