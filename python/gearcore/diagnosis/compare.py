@@ -645,15 +645,16 @@ class Evaluator:
         period = revs / f1
         spline = CubicSpline(np.append(res.t, period), np.append(xb, xb[0]), bc_type="periodic")
         s = spline(t_read)
+        slope = spline.derivative()(t_read)   # dy/dt at the record's instants, rad/s
         return s - s.mean(), {"contact_class": res.contact_class, "angle_rad": 2 * np.pi * f1 * res.t,
                               # the core's flag: the state at the record's end repeats its start (a model
                               # that is not revolution-periodic, a ripple in Hz, has NaN and is not flagged)
                               "aperiodic": (not bool(res.periodic)) and math.isfinite(float(res.periodicity_residual)),
                               "periodicity_residual": float(res.periodicity_residual),
-                              "band_limited": xb, "speed_sensitivity": spline.derivative()(t_read) * t_read / r.rpm,
+                              "band_limited": xb, "speed_sensitivity": slope * t_read / r.rpm,
                               # dy/dtheta (rad/rad) times y (rad): what reading y at an angle shifted
                               # by a share of y itself changes (Record.tracking)
-                              "tracking": spline.derivative()(t_read) / (2 * np.pi * f1) * (s - s.mean()),
+                              "tracking": slope / (2 * np.pi * f1) * (s - s.mean()),
                               "above_nyquist": _strongest_bins(Xh, x.size, revs / f1)}
 
     def simulate(self, model: Model, idx: Sequence[int]) -> dict[int, np.ndarray | None]:
