@@ -803,18 +803,46 @@ def measure_drift(rec: Record) -> float:
     return _scan(cost, 0.0, span, span / 20, xatol=1e-8)
 
 
+def _tooth_is_resolved(r: Record, nominal: np.ndarray, z1: int, z2: int) -> bool:
+    """Whether the nominal response ``nominal`` (rad, on the record's samples, lined up) fixes which
+    tooth the marker is at: the record's line at the nominal's strongest pinion order m (1..3; least
+    squares on the pinion and gear orders up to 3 pinion orders, so that a gear line beside it does
+    not leak in) differs from the nominal's by less than sin(pi m / z1) of it. A line the nominal
+    lacks at that order (an encoder's eccentricity, a runout) turns the phase by at most the arcsine
+    of that ratio, and within pi m / z1 the tooth chosen is the nearest; a stronger one could move
+    the choice by a tooth, and the encoder's own zero is kept."""
+    theta = r.theta
+    orders = [1.0, 2.0, 3.0] + [k * z1 / z2 for k in range(1, int(3 * z2 / z1) + 1)
+                                if all(abs(k * z1 / z2 - m) > 1e-9 for m in (1.0, 2.0, 3.0))]
+    cols = [np.ones_like(theta), theta - theta.mean()]
+    for q in orders:
+        cols += [np.cos(q * theta), np.sin(q * theta)]
+    A = np.column_stack(cols)
+    coef = np.linalg.lstsq(A, np.column_stack([r.y, nominal]), rcond=None)[0]
+    measured = coef[2:8:2, 0] + 1j * coef[3:8:2, 0]   # pinion orders 1, 2, 3
+    predicted = coef[2:8:2, 1] + 1j * coef[3:8:2, 1]
+    j = int(np.argmax(np.abs(predicted)))
+    ref = float(abs(predicted[j]))
+    return ref > 0.0 and float(abs(measured[j] - predicted[j])) < ref * math.sin(math.pi * (j + 1) / z1)
+
+
 def align_zero(recs: Sequence[Record], model: Model, ev: "Evaluator", warn: Callable[[str], None]) -> None:
     """Records whose pinion zero is arbitrary (angles sets with reference "none"): the pinion angle
-    at which the nominal model's mesh-order response lines up best with the record's, added to the
-    measured angle (the record's t' shifted). Only the lines from half the mesh order up are
-    compared (Hann-windowed, so that a strong shaft-order line does not leak into them): the
-    model's shaft orders cannot be matched before the causes are known, so the zero is found to
-    within a tooth pitch, the nearest to the encoder's own. Phases of shaft-order causes are then
-    relative to this zero (records of one set with independent zeros cannot share them)."""
+    at which the nominal model's response lines up best with the record's (least squares, the
+    marker angle a nuisance of each record), added to the measured angle (the record's t' shifted).
+    Within a tooth pitch the angle is read from the lines from half the mesh order up (Hann-windowed,
+    so that a strong shaft-order line does not leak into them): a shaft-order cause not yet in the
+    model moves the low lines, not these. Which tooth: where the nominal model has a static TE at
+    pinion orders (te.shaft_orders_rad), its response is not tooth-periodic, and of the z1 angles a
+    pitch apart the one whose whole band lines up best is taken (a shaft-order cause moves that
+    choice only where it rivals the static TE at a pitch's angle); without one, every tooth lines
+    up alike, and the angle nearest the encoder's zero is kept (a zero written at the marker stays
+    there). Phases of shaft-order causes are then relative to this zero."""
     idx = [i for i, r in enumerate(recs) if not r.zero_known]
     if not idx:
         return
     z1 = int(model["gear.teeth"][0])
+    tooth_resolved = any(float(v) != 0.0 for v in list(model["te.shaft_orders_rad"])[1:])
     ev.simulate(model, idx)
     for i in idx:
         r, info = recs[i], ev.info(model, i)
@@ -837,11 +865,26 @@ def align_zero(recs: Sequence[Record], model: Model, ev: "Evaluator", warn: Call
         step = grid[1] - grid[0]
         offset = float(minimize_scalar(cost, bounds=(grid[k] - step, grid[k] + step), method="bounded",
                                        options={"xatol": 1e-6}).x)
+        how = ("mesh-order response lines up with the record at {:.4g} rad from the encoder's zero (to within "
+               f"a tooth pitch, {2 * np.pi / z1:.4g} rad)")
+        if tooth_resolved:
+            band = np.fft.rfftfreq(r.t.size, 1.0 / r.fs) <= r.band_hz[1]
+            Yb = np.fft.rfft((r.y - r.y.mean()) * w)[band]
+
+            def whole(offset: float) -> float:
+                s = shape(np.mod(r.theta + offset, period))
+                return -float(np.real(np.vdot(np.fft.rfft((s - s.mean()) * w)[band], Yb)))
+            pitch = 2.0 * np.pi / z1
+            tooth = int(np.argmin([whole(offset + k * pitch) for k in range(z1)]))
+            moved = float(np.mod(offset + tooth * pitch + np.pi, 2.0 * np.pi) - np.pi)
+            if _tooth_is_resolved(r, shape(np.mod(r.theta + moved, period)), z1, int(model["gear.teeth"][1])):
+                offset = moved
+                how = ("response lines up with the record at {:.4g} rad from the encoder's zero (the tooth from the "
+                       "static TE's pinion orders, the angle within it from the mesh lines)")
         r.t = r.t + offset / (2.0 * np.pi * r.rpm / 60.0)
         r.zero_offset_rad = offset
         warn(f"{r.file}: reference \"none\": the pinion's angle at the marker is not recorded; the nominal model's "
-             f"mesh-order response lines up with the record at {offset:.4g} rad from the encoder's zero (to within "
-             f"a tooth pitch, {2 * np.pi / z1:.4g} rad), taken as the marker (shaft-order phases are relative to it)")
+             + how.format(offset) + ", taken as the marker (shaft-order phases are relative to it)")
     ev.cache.clear()
 
 
