@@ -242,6 +242,19 @@ void add_effect_variant_keys(std::vector<Entry>& e) {
                [](ModelConfig& c) {
                  if (c.effects.tooth_fault) c.effects.tooth_fault->peak_fraction.reset();
                }});
+  e.push_back({{"effects.tooth_fault.taper_fraction", "number", "[0, 1] (asymmetric only, default 1)",
+                "asymmetric window: share of each side of the peak over which the loss rises and falls (0: rectangular)"},
+               [](ModelConfig& c, const ConfigValue& v) {
+                 ensure(c.effects.tooth_fault).taper_fraction = as_number("effects.tooth_fault.taper_fraction", v);
+               },
+               [](const ModelConfig& c) -> std::optional<ConfigValue> {
+                 const auto& t = c.effects.tooth_fault;
+                 if (!t || !t->taper_fraction) return std::nullopt;
+                 return ConfigValue::of_number(*t->taper_fraction);
+               },
+               [](ModelConfig& c) {
+                 if (c.effects.tooth_fault) c.effects.tooth_fault->taper_fraction.reset();
+               }});
   e.push_back(table_enum("effects.runout.shaft", "the shaft whose revolutions the order counts", &EC::runout,
                          &RunoutConfig::shaft, Shaft::pinion, kShaft));
   e.push_back({{"effects.torque_ripple.location", "string", option_names(kLocation) + " (\"motor\" needs shaft_compliance)",

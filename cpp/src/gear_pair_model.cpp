@@ -172,6 +172,7 @@ void GearPairModel::setup_tooth_fault(const ModelConfig& config) {
   fault_width_ = f.width_mesh_periods ? *f.width_mesh_periods : geom_.contact_ratio;
   fault_window_ = f.window;
   fault_peak_ = f.peak_fraction ? *f.peak_fraction : 0.2;
+  fault_taper_ = f.taper_fraction ? *f.taper_fraction : 1.0;
   fault_start_ = fault_tooth_ + f.offset_mesh_periods;
   fault_period_ = z1_;
   if (f.shaft == Shaft::gear) {
@@ -195,8 +196,15 @@ double GearPairModel::fault_loss(double s) const {
     case FaultWindow::rectangular: return d;
     case FaultWindow::triangular: return d * (1.0 - std::fabs(2.0 * s / fault_width_ - 1.0));
     case FaultWindow::asymmetric: {
-      const double u = s / fault_width_, p = fault_peak_;
-      const double w = u < p ? std::sin(0.5 * M_PI * u / p) : std::cos(0.5 * M_PI * (u - p) / (1.0 - p));
+      const double u = s / fault_width_, p = fault_peak_, r = fault_taper_;
+      if (r == 1.0) {  // kept apart: the same association as before for the untapered window
+        const double w = u < p ? std::sin(0.5 * M_PI * u / p) : std::cos(0.5 * M_PI * (u - p) / (1.0 - p));
+        return d * w * w;
+      }
+      const double rise = r * p, fall = r * (1.0 - p);
+      double w = 1.0;
+      if (u < rise) w = std::sin(0.5 * M_PI * u / rise);
+      else if (u > 1.0 - fall) w = std::cos(0.5 * M_PI * (u - (1.0 - fall)) / fall);
       return d * w * w;
     }
   }

@@ -99,6 +99,12 @@ void validate_tooth_fault(const ToothFaultConfig& t, const GearConfig& gear) {
     require(*t.peak_fraction > 0 && *t.peak_fraction < 1, "effects.tooth_fault.peak_fraction", *t.peak_fraction,
             "0 < p < 1 of the window's width");
   }
+  if (t.taper_fraction) {
+    if (t.window != FaultWindow::asymmetric)
+      throw ConfigError("effects.tooth_fault.taper_fraction: applies only to effects.tooth_fault.window = \"asymmetric\"");
+    require(*t.taper_fraction >= 0 && *t.taper_fraction <= 1, "effects.tooth_fault.taper_fraction", *t.taper_fraction,
+            "0 <= r <= 1 of each side of the peak");
+  }
 }
 
 void validate_gear(const GearConfig& gear) {

@@ -413,7 +413,8 @@ const std::vector<std::string> kNewKeys = {
     "gear.profile_shift",          "mesh.stiffness_wave",       "mesh.transition_mesh_periods",
     "te.gear_orders_rad",          "te.gear_phases_rad",        "te.gear_angle_at_marker_rad",
     "effects.tooth_fault.shaft",   "effects.tooth_fault.window", "effects.tooth_fault.offset_mesh_periods",
-    "effects.tooth_fault.peak_fraction", "effects.runout.shaft", "effects.torque_ripple.location"};
+    "effects.tooth_fault.peak_fraction", "effects.tooth_fault.taper_fraction", "effects.runout.shaft",
+    "effects.torque_ripple.location"};
 
 Entries every_new_key() {
   Entries e = get_entries(ModelConfig{});
@@ -429,6 +430,7 @@ Entries every_new_key() {
   e.emplace_back("effects.tooth_fault.shaft", ConfigValue::of_text("gear"));
   e.emplace_back("effects.tooth_fault.window", ConfigValue::of_text("asymmetric"));
   e.emplace_back("effects.tooth_fault.peak_fraction", ConfigValue::of_number(0.3));
+  e.emplace_back("effects.tooth_fault.taper_fraction", ConfigValue::of_number(0.4));
   e.emplace_back("effects.tooth_fault.offset_mesh_periods", ConfigValue::of_number(-0.25));
   e.emplace_back("effects.runout.order", ConfigValue::of_integer(1));
   e.emplace_back("effects.runout.amplitude_rad", ConfigValue::of_number(3e-5));
@@ -460,6 +462,7 @@ TEST(NewModelKeys, SetRoundTripAndDefaultsStayOutOfTheEntries) {
   EXPECT_EQ(c.effects.tooth_fault->shaft, Shaft::gear);
   EXPECT_EQ(c.effects.tooth_fault->window, FaultWindow::asymmetric);
   EXPECT_EQ(*c.effects.tooth_fault->peak_fraction, 0.3);
+  EXPECT_EQ(*c.effects.tooth_fault->taper_fraction, 0.4);
   EXPECT_EQ(c.effects.tooth_fault->offset_mesh_periods, -0.25);
   EXPECT_EQ(c.effects.runout->shaft, Shaft::gear);
   EXPECT_EQ(*c.effects.torque_ripple->location, RippleLocation::pinion);
@@ -555,6 +558,13 @@ TEST(NewModelKeys, OutOfRangeValuesNameTheKey) {
                                                c.effects.tooth_fault->window = FaultWindow::asymmetric;
                                                c.effects.tooth_fault->peak_fraction = 1.0; },
        "effects.tooth_fault.peak_fraction"},
+      {"taper fraction with sin2", [](ModelConfig& c) { c.effects.tooth_fault = fault(3, 0.1);
+                                                        c.effects.tooth_fault->taper_fraction = 0.5; },
+       "effects.tooth_fault.taper_fraction: applies only"},
+      {"taper fraction above 1", [](ModelConfig& c) { c.effects.tooth_fault = fault(3, 0.1);
+                                                      c.effects.tooth_fault->window = FaultWindow::asymmetric;
+                                                      c.effects.tooth_fault->taper_fraction = 1.5; },
+       "effects.tooth_fault.taper_fraction"},
       {"gear runout order above 64", [](ModelConfig& c) { c.effects.runout = RunoutConfig{65, 1e-6, 0.0, Shaft::gear}; },
        "effects.runout.order = 65 is out of range: expected an integer order of the gear shaft in 1..64"},
       {"ripple on a motor that is not there", [](ModelConfig& c) { c.effects.torque_ripple = ripple(10.0, {}, 0.1, 0.0);

@@ -521,6 +521,32 @@ TEST(ToothFaultWindow, ShapesOfTheOtherWindows) {
   EXPECT_LT(fault_ratio(asym, 5.0 + 0.1 * w), fault_ratio(asym, 5.0 + 0.9 * w));
 }
 
+// The taper fraction r: r = 1 is the asymmetric window, r = 0 the rectangular one, and in between
+// the loss is full from r p to 1 - r (1 - p) of the width, a sin^2 rise and a cos^2 fall outside.
+TEST(ToothFaultWindow, TaperFractionRunsFromTheAsymmetricWindowToTheRectangle) {
+  const double w = 1.2, d = 0.3;
+  auto tapered = [&](double p, double r) {
+    auto c = with_fault(gearcore::FaultWindow::asymmetric, w, d);
+    c.effects.tooth_fault->peak_fraction = p;
+    c.effects.tooth_fault->taper_fraction = r;
+    return c;
+  };
+  auto asym = with_fault(gearcore::FaultWindow::asymmetric, w, d);
+  asym.effects.tooth_fault->peak_fraction = 0.7;
+  for (double u : {0.02, 0.25, 0.5, 0.6, 0.75, 0.97}) {
+    const double n = 5.0 + u * w;
+    EXPECT_NEAR(fault_ratio(tapered(0.7, 1.0), n), fault_ratio(asym, n), 1e-12) << u;
+    EXPECT_NEAR(fault_ratio(tapered(0.7, 0.0), n), 1.0 - d, 1e-9) << u;
+  }
+  // p = 0.5, r = 0.5: the rise over [0, 0.25), full over [0.25, 0.75], the fall over (0.75, 1)
+  const auto flat = tapered(0.5, 0.5);
+  EXPECT_NEAR(fault_ratio(flat, 5.0 + 0.125 * w), 1.0 - 0.5 * d, 1e-9);   // sin^2(pi/4)
+  EXPECT_NEAR(fault_ratio(flat, 5.0 + 0.4 * w), 1.0 - d, 1e-9);
+  EXPECT_NEAR(fault_ratio(flat, 5.0 + 0.6 * w), 1.0 - d, 1e-9);
+  EXPECT_NEAR(fault_ratio(flat, 5.0 + 0.875 * w), 1.0 - 0.5 * d, 1e-9);  // cos^2(pi/4)
+  EXPECT_NEAR(fault_ratio(flat, 5.0 + w + 1e-6), 1.0, 1e-12);
+}
+
 // The offset moves the window: the fault with offset o at n + o equals the fault without it at n.
 TEST(ToothFaultWindow, OffsetShiftsTheWindow) {
   for (double o : {0.35, -0.6, 2.0}) {

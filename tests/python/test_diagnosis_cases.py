@@ -14,7 +14,7 @@ import pytest
 import numpy as np
 
 from diagnosis_cases import SPEEDS, make_set, truth_model
-from support.hidden_effects import window_shape
+from support.hidden_effects import _fault_moments, window_shape
 from gearcore.diagnosis import diagnose
 from gearcore.synth import Cause, SensorChain, hysteretic_shaft_damping, OperatingPointLaw
 
@@ -44,22 +44,22 @@ def test_null_case_through_the_sensor_chain(tmp_path):
     assert any("after the marker" in w for w in d.warnings)
 
 
-def test_rectangular_fault_window_is_found_and_said_incomplete(tmp_path):
-    """The truth's stiffness loss is a rectangle one mesh period wide, the model's a sin^2: the
-    tooth is exact, the loss centred where it is, and what the sin^2 cannot follow is not called
-    noise."""
+def test_rectangular_fault_window_is_found_with_its_shape(tmp_path):
+    """The truth's stiffness loss is a rectangle one mesh period wide; the fit starts from sin^2 and
+    fits the window's shape: the tooth is exact, the loss centred where it is, its area and width
+    the truth's, its taper that of a rectangle."""
     path = make_set(tmp_path / "s", [("tooth_fault", {"tooth": 40, "depth": 0.12})],
                     {"effects.tooth_fault.window": "rectangular", "effects.tooth_fault.width_mesh_periods": 1.0})
     d = diagnose(path, effects=["tooth_fault", "mesh_stiffness"])
     _strict(d)
     assert d.verdict == "tooth_fault", d.explain()
     p = d.causes[0]["parameters"]
-    assert p["tooth"] == 40
-    centre = p["tooth"] + p.get("offset", 0.0) + p["width"] / 2  # sin^2: symmetric about its middle
-    assert centre == pytest.approx(40.5, abs=0.1)
-    assert p["depth"] * p["width"] / 2 == pytest.approx(0.12 * 1.0, rel=0.15)  # the loss area
-    assert d.causes[0]["heldout_gain"] > 0.3
-    assert not d.complete and d.level["extended"] > 3
+    assert p["tooth"] == 40, p
+    area, centre = _fault_moments(p, {}, truth_model()[0])
+    assert p["tooth"] + centre == pytest.approx(40.5, abs=0.1), p
+    assert area == pytest.approx(0.12 * 1.0, rel=0.10), p
+    assert p["width"] == pytest.approx(1.0, rel=0.10) and p["taper"] < 0.2, p
+    assert d.causes[0]["heldout_gain"] > 0.9, p
 
 
 def test_two_causes_tooth_fault_and_stiffness(tmp_path):
@@ -75,7 +75,7 @@ def test_two_causes_tooth_fault_and_stiffness(tmp_path):
     fault = found["tooth_fault"]
     assert fault["tooth"] == 40
     eps = float(truth_model()[0].geometry["contact_ratio"])
-    area = fault["depth"] * fault["width"] * window_shape("sin2", U).mean()
+    area, _ = _fault_moments(fault, {}, truth_model()[0])   # of the fitted window's shape
     assert area == pytest.approx(0.15 * eps * window_shape("triangular", U).mean(), rel=0.10)
     assert found["mesh_stiffness"]["scale"] == pytest.approx(0.93, rel=0.05)
     assert not d.complete and d.level["extended"] > 3, d.explain()

@@ -66,7 +66,8 @@ def test_starts_sit_where_a_predicted_line_is_amplified():
     modes = sc._modes_hz(MODEL, first["frequency_hz"], first["inertia_ratio"], k)
     assert min(abs(math.log(m / 1600.0)) for m in modes) < 1e-3
     assert first["damping_ratio"] == sc.START_DAMPING
-    grid = [s for s in starts if s["damping_ratio"] == sc.GRID_DAMPING]
+    assert sc.default_damping(MODEL) == 0.02   # the core's (docs/model.md §11.4)
+    grid = [s for s in starts if s["damping_ratio"] == sc.default_damping(MODEL)]
     assert len(grid) == 2 * BREADTH and {s["inertia_ratio"] for s in grid} == {0.7, 3.0}
     # the grid's frequencies nearest the residual's energy peak (900 Hz), from a grid 20 Hz ... 6400 Hz
     assert min(abs(math.log(s["frequency_hz"] / 900.0)) for s in grid) < math.log(1.6) / 2

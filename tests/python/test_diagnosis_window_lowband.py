@@ -2,16 +2,19 @@
 on the lines below min(1/4 of the mesh frequency, 0.3 cycles across the fitted window)
 (effects/tooth_fault._low_band_fraction). Fixed at a quarter of the mesh frequency, a rectangular
 loss 2.985 mesh periods wide fitted by the sin^2 window (capped at 3) came out 22.7 % low in area
-(suite case #19). The truths here are of other shapes than the fitted sin^2."""
+(suite case #19). The truths here are of other shapes than sin^2, where the fit's window starts."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+import gearcore
 from diagnosis_cases import make_set
 from gearcore.diagnosis import diagnose, search
 from gearcore.diagnosis.effects import tooth_fault
-from support.hidden_effects import _loss_moments, window_shape
+from support.hidden_effects import _fault_moments, _loss_moments, window_shape
+
+MODEL = gearcore.load_model("chen2014")
 
 U = (np.arange(4000) + 0.5) / 4000
 
@@ -66,18 +69,18 @@ def wide_rectangle(tmp_path_factory):
 
 @pytest.mark.slow
 def test_wide_rectangular_window_area(wide_rectangle):
-    """Tooth exact and the loss area within 10 % (measured: -4.0 %; the quarter band gave -17 % in
-    the spectral model above, -22.7 % on suite case #19)."""
+    """Tooth exact and the loss area within 10 % (the quarter band gave -17 % in the spectral model
+    above, -22.7 % on suite case #19)."""
     p, area0, _ = wide_rectangle
-    assert p["tooth"] == 20
-    area, _ = _loss_moments(p["depth"], p["width"], p.get("offset", 0.0), "sin2", 0.2)
-    assert area == pytest.approx(area0, rel=0.10)
+    assert p["tooth"] == 20, p
+    area, _ = _fault_moments(p, {}, MODEL)   # of the fitted window's shape
+    assert area == pytest.approx(area0, rel=0.10), p
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known limit: the sin^2 window capped at 3 mesh periods sits 0.17 mesh "
-                   "period late on this 3-speed set (the suite's case #19 came within 0.04)")
 def test_wide_rectangular_window_centroid(wide_rectangle):
+    """Centred within 0.1 mesh period: with the window's shape fitted (a sin^2 capped at 3 mesh
+    periods sat 0.17 late on this 3-speed set)."""
     p, _, centre0 = wide_rectangle
-    _, centre = _loss_moments(p["depth"], p["width"], p.get("offset", 0.0), "sin2", 0.2)
-    assert p["tooth"] + centre == pytest.approx(centre0, abs=0.1)
+    _, centre = _fault_moments(p, {}, MODEL)
+    assert p["tooth"] + centre == pytest.approx(centre0, abs=0.1), p

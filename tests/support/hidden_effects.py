@@ -320,7 +320,7 @@ class Judgement:
     failures: list[str] = field(default_factory=list)
 
 
-def window_shape(window: str, u: np.ndarray, peak_fraction: float = 0.2) -> np.ndarray:
+def window_shape(window: str, u: np.ndarray, peak_fraction: float = 0.2, taper_fraction: float = 1.0) -> np.ndarray:
     """The fault window w(u), u = 0..1 across its width (docs/model.md; the model's definitions)."""
     if window == "sin2":
         return np.sin(np.pi * u) ** 2
@@ -328,28 +328,39 @@ def window_shape(window: str, u: np.ndarray, peak_fraction: float = 0.2) -> np.n
         return np.ones_like(u)
     if window == "triangular":
         return 1.0 - np.abs(2.0 * u - 1.0)
-    p = peak_fraction
-    return np.where(u < p, np.sin(0.5 * np.pi * u / p), np.cos(0.5 * np.pi * (u - p) / (1.0 - p))) ** 2
+    p, r = peak_fraction, taper_fraction
+    rise, fall = r * p, r * (1.0 - p)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        up = np.where(u < rise, np.sin(0.5 * np.pi * u / rise), 1.0)
+        down = np.where(u > 1.0 - fall, np.cos(0.5 * np.pi * (u - (1.0 - fall)) / fall), 1.0)
+    return np.where(u < p, up, down) ** 2
 
 
-def _loss_moments(depth: float, width: float, offset: float, window: str, peak_fraction: float) -> tuple[float, float]:
+def _loss_moments(depth: float, width: float, offset: float, window: str, peak_fraction: float,
+                  taper_fraction: float = 1.0) -> tuple[float, float]:
     """(area, centroid) of the stiffness loss in mesh periods after the tooth's entry."""
     u = (np.arange(4000) + 0.5) / 4000
-    w = window_shape(window, u, peak_fraction)
+    w = window_shape(window, u, peak_fraction, taper_fraction)
     return depth * width * float(w.mean()), offset + width * float((u * w).sum() / w.sum())
 
 
 def _fault_moments(p: dict[str, Any], keys: dict[str, Any], model: Model) -> tuple[float, float]:
+    """A fault's (area, centroid): of a truth's window keys, or of a fit's shape (peak, taper)."""
+    if "peak" in p or "taper" in p:
+        window, peak, taper = "asymmetric", float(p.get("peak", 0.5)), float(p.get("taper", 1.0))
+    else:
+        window = keys.get("effects.tooth_fault.window", p.get("window", "sin2"))
+        peak = float(keys.get("effects.tooth_fault.peak_fraction", 0.2))
+        taper = float(keys.get("effects.tooth_fault.taper_fraction", 1.0))
     return _loss_moments(float(p["depth"]), float(p.get("width", model.geometry["contact_ratio"])),
                          float(p.get("offset", keys.get("effects.tooth_fault.offset_mesh_periods", 0.0))),
-                         keys.get("effects.tooth_fault.window", p.get("window", "sin2")),
-                         float(keys.get("effects.tooth_fault.peak_fraction", 0.2)))
+                         window, peak, taper)
 
 
 def _check_tooth_fault(cause: Cause, got: dict[str, Any], model: Model, j: Judgement) -> None:
     """Tooth exact; the loss's area (depth x width x mean window) within 10 % and its centroid within
-    0.1 mesh period, which compare a fitted sin² window with a truth of any shape; depth, width and
-    offset themselves when the truth's window is the fitted one (sin²)."""
+    0.1 mesh period, which compare a fitted window with a truth of any shape; depth, width and
+    offset themselves when the truth's window is sin², where every fit starts."""
     if got.get("tooth") != cause.params["tooth"]:
         j.failures.append(f"tooth_fault: tooth {got.get('tooth')} != {cause.params['tooth']}")
     if got.get("depth") is None:

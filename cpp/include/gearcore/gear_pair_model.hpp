@@ -163,7 +163,7 @@ class GearPairModel {
   // tooth fault: s = theta_m / 2pi - fault_start_ (mod fault_period_) mesh periods into the window
   bool fault_ = false;
   double fault_tooth_ = 0, fault_depth_ = 0, fault_width_ = 1;
-  double fault_start_ = 0, fault_period_ = 1, fault_peak_ = 0.2;
+  double fault_start_ = 0, fault_period_ = 1, fault_peak_ = 0.2, fault_taper_ = 1;
   FaultWindow fault_window_ = FaultWindow::sin2;
   double fault_loss(double s) const;  // depth * w(s), 0 outside the window
   void setup_te_orders(const ModelConfig& config);

@@ -84,7 +84,10 @@ struct LoadConfig {
 //   rectangular 1
 //   triangular  1 - |2u - 1|
 //   asymmetric  sin^2(pi u / (2p)) for u < p, cos^2(pi (u - p) / (2 (1 - p))) after: a drop within
-//               p of the width and a slower recovery (p = peak_fraction; p = 1/2 is sin2).
+//               p of the width and a slower recovery (p = peak_fraction; p = 1/2 is sin2). With
+//               taper_fraction r < 1 the drop takes r p of the width and the recovery r (1 - p), the
+//               loss full in between: r = 0 is the rectangular window, r = 1 the above (a family
+//               that holds sin2, rectangular and skewed or flat-topped shapes between them).
 struct ToothFaultConfig {
   int tooth = -1;
   double depth = -1.0;
@@ -93,6 +96,7 @@ struct ToothFaultConfig {
   FaultWindow window = FaultWindow::sin2;
   double offset_mesh_periods = 0.0;
   std::optional<double> peak_fraction;  // asymmetric only; empty: 0.2
+  std::optional<double> taper_fraction;  // asymmetric only; empty: 1
 };
 
 // Extra static-TE component h sin(order * theta + phase) on the pinion (rad), theta the angle of

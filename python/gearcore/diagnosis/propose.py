@@ -239,8 +239,10 @@ def _quadrature(c: Cause) -> Cause:
     return c.copy({**c.params, ph: math.remainder(float(c.params.get(ph, 0.0)) + 0.5 * math.pi, 2 * math.pi)})
 
 
-#: a calibration's start is its nominal moved by this (relative) so that its screen shows a direction
-CALIBRATION_STEP = 0.02
+#: a calibration's start is its nominal moved by this (relative) so that its screen shows a direction:
+#: two of the resolution calibrations are reported at, so that the start is itself a calibration
+#: "moved" and its best multiple resolves the resolution
+CALIBRATION_STEP = 2.0 * calibrate.NOMINAL_RESOLUTION
 
 
 def is_calibration(s: EffectSpec) -> bool:

@@ -16,7 +16,6 @@ from ..rule import FAMILY_ALPHA, determined_sigmas, passes, threshold
 
 _K = "effects.shaft_compliance."
 START_DAMPING = 0.1       # theirs: broad, the fit narrows it (a line is a few % off the mode it marks)
-GRID_DAMPING = 0.02       # the grid's: the model's default (docs/model.md §11.4)
 LOW_STEP = 2.0            # low starts a factor 2 apart (the range's lowest ... the lowest mesh frequency),
 #                           at the geometric middle of the inertia ratio's range, damping START_DAMPING (the fit frees both)
 #: a fitted damping ratio from which the upper coupled mode makes no resonance the band can show
@@ -56,11 +55,19 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
     grid = sorted(grid, key=lambda f: abs(math.log(f / peak)))[:BREADTH]
     out = [{"frequency_hz": float(f), "inertia_ratio": float(r), "damping_ratio": START_DAMPING}
            for f, r in _unique(from_lines)[:BREADTH] if 20.0 <= f <= 4.0 * hi]
-    out += [{"frequency_hz": float(f), "inertia_ratio": r, "damping_ratio": GRID_DAMPING} for f in grid for r in (0.7, 3.0)]
+    grid_damping = default_damping(sig.model)
+    out += [{"frequency_hz": float(f), "inertia_ratio": r, "damping_ratio": grid_damping} for f in grid for r in (0.7, 3.0)]
     # the low starts last: before the grid they pushed its starts past max_starts (the CI's
     # hysteretic 900 Hz shaft lost its 936 Hz / 3.0 start, the one its fit comes from)
     ratio = math.sqrt(_PARAMS[1].low * _PARAMS[1].high)
     return out + [{"frequency_hz": f, "inertia_ratio": ratio, "damping_ratio": START_DAMPING} for f in _low_hz(sig)]
+
+
+def default_damping(model: Any) -> float:
+    """The shaft's damping ratio where a model gives none (the core's default, docs/model.md §11.4),
+    dimensionless: read from the model with a shaft of any frequency and inertia ratio."""
+    shaft = model.with_overrides({_K + "frequency_hz": _PARAMS[0].low, _K + "inertia_ratio": _PARAMS[1].low})
+    return float(shaft[_K + "damping_ratio"])
 
 
 def _low_hz(sig: Any) -> list[float]:
@@ -298,7 +305,7 @@ def undetermined(model: Any, p: Mapping[str, Any], band_limit_hz: float, torques
     one broad roll-off, which another form -- a mesh-stiffness wave outside the catalogue -- makes as
     well: suite case #63 fitted 2821 Hz at damping 0.36 for a truth at 8630 Hz)."""
     f, ratio = float(p["frequency_hz"]), float(p["inertia_ratio"])
-    zeta = float(p.get("damping_ratio", GRID_DAMPING))
+    zeta = float(p.get("damping_ratio", default_damping(model)))
     lower, upper = zip(*(_modes_hz(model, f, ratio, _loaded_stiffness(model, t)) for t in torques_Nm))
     lows = " / ".join(f"{x:.5g}" for x in lower)
     loads = " / ".join(f"{t:g}" for t in torques_Nm)
