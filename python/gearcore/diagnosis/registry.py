@@ -173,6 +173,11 @@ class EffectSpec:
     #: Levenberg–Marquardt iterations of its fit from a screened start (a fit stops early once no
     #: step gains beyond the uncertainty, so more only cost where the start is far off)
     fit_iterations: int = 8
+    #: parameters of a form's detail (a fault window's shape): each start is fitted with them free,
+    #: and again from the fit with them held at the start's values (the plain form's optimum), the
+    #: fit of the least training chi2 kept. Freed at once, a fit may not reach the plain form's
+    #: optimum within its iterations; from that optimum it may not leave its basin
+    later: tuple[str, ...] = ()
     #: how many of its best screened starts are fitted (the fit of the least training chi2 is kept):
     #: where the screening's best start and the truth lie in different basins of a nonlinear fit
     fit_starts: int = 1

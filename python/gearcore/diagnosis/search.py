@@ -246,13 +246,22 @@ def _fits_from_starts(S: Search, causes: Sequence[Cause], cand: Cause, prop: Pro
     """The candidate fitted from its screened start and the effect's alternates, least training
     chi2 first; a start that cannot get below ``give_up`` (a chi2) is dropped."""
     out: list[tuple[float, int, Cause, dict[str, float]]] = []
-    for n, start in enumerate([cand] + prop.alternates.get(cand.name, [])):
+    def fit(start: Cause, only: Sequence[str] | None = None) -> tuple[Cause | None, float, dict[str, float]]:
         fitted, chi, unc = levenberg_marquardt(S.problem, causes, [start], S.problem.train_idx, S.problem.train_blocks,
                                                max_iter=cand.spec.fit_iterations, coarse_idx=S.coarse_idx(),
-                                               give_up=give_up)
-        if give_up is not None and not math.isfinite(chi):
-            continue
-        out.append((chi, n, fitted[0], unc))
+                                               give_up=give_up, only=only)
+        return (None if give_up is not None and not math.isfinite(chi) else fitted[0]), chi, unc
+
+    for n, start in enumerate([cand] + prop.alternates.get(cand.name, [])):
+        tries = [start]
+        held = [q for q in start.spec.later if q in start.params]
+        if held:   # EffectSpec.later: also the others first, then all from there; the better fit kept
+            first, _, _ = fit(start, only=[q.name for q in start.spec.parameters if q.name not in held])
+            tries += [first] if first is not None else []
+        for s in tries:
+            fitted, chi, unc = fit(s)
+            if fitted is not None:
+                out.append((chi, n, fitted, unc))
     out.sort(key=lambda t: (t[0] if t[0] == t[0] else math.inf, t[1]))
     return [(f, unc) for _, _, f, unc in out]
 

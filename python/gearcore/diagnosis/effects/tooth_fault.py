@@ -128,5 +128,6 @@ SPEC = EffectSpec(
     linear_scale="depth",
     max_starts=18,   # every sin2 start (8 with both shafts), then the skewed ones of the first widths
     low_band=(("depth",), _low_band_fraction),
+    later=("peak", "taper"),
     lookalikes={"runout": "more revolutions per record (a fault repeats once per revolution with many orders)"},
 )
