@@ -151,5 +151,6 @@ def test_a_chaotic_record_is_compared_statistically_and_the_cause_found(tmp_path
     assert "compared by the band powers" in d.explain()
     # complete only when the spectrum agrees as well
     assert not doc["complete"] or stat[0]["agrees"]
-    # the chaotic record enters no fit: 365 simulations on this set (4 points, the full catalogue)
-    assert doc["details"]["simulations"] < 500
+    # the chaotic record enters no fit: 522 simulations on this set (4 points, the full catalogue
+    # screened, a fault window's shape among its starts); a fit over that record would add hundreds
+    assert doc["details"]["simulations"] < 600

@@ -14,6 +14,7 @@ from diagnosis_cases import diagnosis_problem, make_set
 from gearcore.diagnosis import diagnose
 from gearcore.diagnosis.compare import _model_key
 from gearcore.diagnosis.effects import shaft_compliance
+from support.hidden_effects import _fault_moments
 
 
 def test_shaft_mode_coordinates_follow_the_valley():
@@ -76,19 +77,22 @@ def test_encoder_error_costs_no_simulation(tmp_path):
 
 @pytest.mark.slow
 def test_triangular_window_loss_area_and_centroid(tmp_path):
-    """The truth's loss is a triangle one mesh period wide (depth 0.2), the fit's a sin^2: tooth
-    exact, the loss area (depth x width / 2 against 0.2 x 1 / 2) within 10 % and its centroid (the
-    tooth's entry + 0.5 mesh period) within 0.1 mesh period — read below a quarter of the mesh
-    frequency, where the window's shape does not show. An earlier fit named tooth 11, 45 % low."""
+    """The truth's loss is a triangle one mesh period wide (depth 0.2), a shape outside the fit's
+    family (sin^2 halves, tapered): tooth exact, the loss area (against 0.2 x 1 / 2) within 10 % and
+    its centroid (the tooth's entry + 0.5 mesh period) within 0.1 mesh period — read below a quarter
+    of the mesh frequency, where the window's shape does not show. An earlier fit named tooth 11,
+    45 % low. The window's shape fitted twice (from the start and from the plain form's optimum)
+    costs simulations: 42.5 a point here (4 points), against at most 25 with the sin^2 alone."""
     path = make_set(tmp_path / "s", [("tooth_fault", {"tooth": 12, "depth": 0.2})],
                     {"effects.tooth_fault.window": "triangular", "effects.tooth_fault.width_mesh_periods": 1.0})
     d = diagnose(path, effects=["tooth_fault", "mesh_stiffness"])
     assert d.verdict == "tooth_fault", d.explain()
     p = d.causes[0]["parameters"]
     assert p["tooth"] == 12
-    assert p["depth"] * p["width"] / 2 == pytest.approx(0.2 * 1.0 / 2, rel=0.10)
-    assert p["tooth"] + p.get("offset", 0.0) + p["width"] / 2 == pytest.approx(12.5, abs=0.1)
-    assert d.simulations / d.points <= 25
+    area, centre = _fault_moments(p, {}, gearcore.load_model("chen2014"))   # of the fitted window's shape
+    assert area == pytest.approx(0.2 * 1.0 / 2, rel=0.10), p
+    assert p["tooth"] + centre == pytest.approx(12.5, abs=0.1), p
+    assert d.simulations / d.points <= 50
 
 
 def test_choice_parameters_are_judged_exactly():
