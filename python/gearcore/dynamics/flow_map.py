@@ -50,6 +50,12 @@ JACOBIAN_METHODS = ("auto", "variational", "differences")
 #: errors of 1e-5 to 1.2e-4 (relative, against rtol 1e-13) at 1.4-1.5 times a plain segment's CPU
 #: time; 10: 5e-6 to 2e-5 at 1.6-1.7 times; outside the error test 5e-4 to 4e-3 (docs/folds.md)
 VARIATIONAL_RTOL_FACTOR = 100.0
+#: a shooting segment's CVODE step budget per second of simulated time (unless ``max_steps`` is
+#: given): the orbits of the issue's frequency response take 4e5 (median) to 1.2e6 steps per second
+#: with the variational equations (500-1430 per mesh period at 800-1400 rpm); a segment that
+#: chatters at a backlash boundary would otherwise run to the simulation's own budget (2e7 steps,
+#: ~30 s of CPU) before it fails
+SEGMENT_MAX_STEPS_PER_SECOND = 2e7
 
 
 def check_parameter(model: Model, param: str) -> None:
@@ -217,6 +223,8 @@ class FlowMap:
         model, rpm, torque = self.point(value)
         b = self.boundaries
         settings = self.settings(tolerance_factor)
+        duration_s = int(b[i + 1] - b[i]) * 60.0 / (rpm * int(model["gear.teeth"][0]))
+        settings.setdefault("max_steps", max(int(SEGMENT_MAX_STEPS_PER_SECOND * duration_s), 10000))
         if with_jacobian:
             settings.update(state_jacobian=True, state_jacobian_rtol=VARIATIONAL_RTOL_FACTOR * settings["rtol"])
             if self.variational_param:

@@ -14,7 +14,7 @@ the pair lies wholly inside or outside the range beyond.
 from __future__ import annotations
 
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +25,7 @@ from ..io_atomic import atomic_path
 from ..model import Model
 from ..simulate import SolverError
 from .branch import crossings
-from .fold_curves import FoldCurve, FoldSettings, fold_curve, locate_fold
+from .fold_curves import FoldCurve, FoldPoint, FoldSettings, fold_curve, locate_fold
 from .frequency_response import frequency_response, parameter_sweep
 from .grazing import GrazingCurve, GrazingPoint, grazing_at_torque, grazing_curve
 from .periodic_orbit import ShootingError
@@ -124,8 +124,8 @@ def sweep_jumps(values: np.ndarray, df: np.ndarray, threshold: float = 0.1) -> l
 
 def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None = None,
              check_torques: Any = None, check_step_rpm: float = 25.0, dtorque: float = 100.0,
-             grid_points: int = 120, workers: int = 2, frc_options: dict[str, Any] | None = None,
-             progress: bool | None = None) -> xr.Dataset:
+             grid_points: int = 120, workers: int = 2, curve_workers: int | None = None,
+             frc_options: dict[str, Any] | None = None, progress: bool | None = None) -> xr.Dataset:
     """Fold and grazing curves of ``model`` over ``rpm=(lo, hi)`` (rev/min) and
     ``torque=(lo, hi)`` (N m), as an ``xarray.Dataset``.
 
@@ -134,7 +134,9 @@ def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None =
     ``dtorque`` (N m). Up and down sweeps in steps of ``check_step_rpm`` (rev/min) at
     ``check_torques`` (N m; default the quarter points of the range) give the jumps to check them by.
     ``grid_points`` speeds and torques (a count) sample the stable-response count; ``workers``
-    threads (a count).
+    threads (a count) integrate the shooting segments, and ``curve_workers`` threads (a count,
+    default ``workers``; 1: one curve after another, in the calling thread) follow independent
+    curves at once, their segments on the same ``workers``.
 
     Returns a Dataset with, along ``point``: ``curve`` (index), ``kind`` (fold / grazing /
     period_doubling), ``rpm`` (rev/min), ``torque`` (N m), ``df`` (dimensionless); along ``curve_id``:
@@ -156,47 +158,53 @@ def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None =
         raise ValueError(f"check_torques: expected torques > 0 N m, got {checks.tolist()}")
     if not (isinstance(check_step_rpm, (int, float)) and 0 < check_step_rpm <= hi_r - lo_r):
         raise ValueError(f"check_step_rpm: expected a step in (0, {hi_r - lo_r:g}] rpm, got {check_step_rpm!r}")
+    n_drivers = workers if curve_workers is None else curve_workers
+    if isinstance(n_drivers, bool) or not isinstance(n_drivers, int) or n_drivers < 1:
+        raise ValueError(f"curve_workers: expected an integer >= 1, got {curve_workers!r}")
     opts = dict(FRC_DEFAULTS, **(frc_options or {}))
     branch, _ = frequency_response(model, (lo_r, hi_r), seed_t, workers=workers, progress=progress, **opts)
     settings = FoldSettings(rpm_range=(lo_r, hi_r), y_scale=float(branch.attrs["y_scale"]),
                             segments=int(branch.attrs["shooting_segments"]), tol=opts["tol"], rtol=opts["rtol"],
                             atol=opts["atol"])
-    orbit_options = dict(segments=settings.segments, tol=opts["tol"], rtol=opts["rtol"], atol=opts["atol"])
+    # Newton from a root iterate's neighbour converges in 1-4 iterations on the issue's case; one that
+    # has not in 6 is past a fold or on another branch, and each further iteration costs 1-6 evaluations
+    orbit_options = dict(segments=settings.segments, tol=opts["tol"], rtol=opts["rtol"], atol=opts["atol"],
+                         max_iterations=6)
     curves: list[tuple[str, FoldCurve | GrazingCurve]] = []
     failures: list[str] = []
-    with ThreadPoolExecutor(max_workers=workers) as pool:
+    with ThreadPoolExecutor(max_workers=workers) as pool, \
+            (ThreadPoolExecutor(max_workers=n_drivers) if n_drivers > 1 else _InCallingThread()) as drivers:
         sweeps = _check_sweeps(model, lo_r, hi_r, checks, check_step_rpm, pool)
         jumps = [(r, t, d) for (t, d), sw in sweeps.items() for r in sweep_jumps(sw["value"], sw["df"])]
         folds: list[FoldCurve] = []
 
-        def follow(torque: float, states: np.ndarray, start: float, direction: int, where: str) -> None:
+        def locate(torque: float, states: np.ndarray, start: float, direction: int, where: str,
+                   known: list[FoldCurve]) -> FoldPoint | None:
+            """The fold from a branch point, or None where it fails, leaves the range or lies on a known curve."""
             try:
                 f = locate_fold(model, torque, states, start, settings, pool, direction=direction)
             except (ShootingError, SolverError) as e:
                 failures.append(f"fold seed {where}: {e}")
-                return
-            if not lo_r <= f.rpm <= hi_r or any(_on_curve(c, f, 1.0) for c in folds):
-                return
-            folds.append(fold_curve(model, f, (lo_t, hi_t), settings, dtorque=dtorque, executor=pool))
-            curves.append(("fold", folds[-1]))
+                return None
+            if not lo_r <= f.rpm <= hi_r or any(_on_curve(c, f, 1.0) for c in known):
+                return None
+            return f
+
+        def follow_all(seeds: list[FoldPoint]) -> list[Future[FoldCurve]]:
+            # the curves are independent: each on a driver thread, their segments on the shared pool
+            # (a driver waits on its evaluations; two keep the pool busy between them)
+            return [drivers.submit(fold_curve, model, f, (lo_t, hi_t), settings, dtorque=dtorque, executor=pool)
+                    for f in seeds]
 
         value = branch["value"].values
+        seeds: list[FoldPoint] = []
         for i in fold_seeds(branch):
             j = approach_index(branch, i, settings.approach_rpm)
-            follow(seed_t, branch["segment_states"].values[j], float(value[j]), 1 if value[i] > value[j] else -1,
-                   f"at {float(value[i]):.2f} rpm, {seed_t:g} N m")
-        # the jumps of the check sweeps at folds no curve passes (folds that do not reach the seed torque)
-        for (t, d), sw in sweeps.items():
-            for r in sweep_jumps(sw["value"], sw["df"]):
-                ascending = sw["value"] if d == "up" else -sw["value"]  # the sweep's point before the jump
-                k = int(np.searchsorted(ascending, r if d == "up" else -r)) - 1
-                if not (0 <= k < sw["value"].size and sw["ok"][k]):
-                    continue
-                near = [c for c in folds if _rpm_at(c, t) is not None and abs(_rpm_at(c, t) - r) <= check_step_rpm]
-                if near:
-                    continue
-                follow(t, sw["state"][k], float(sw["value"][k]), 1 if d == "up" else -1,
-                       f"from the {d} sweep's jump at {r:.1f} rpm, {t:g} N m")
+            f = locate(seed_t, branch["segment_states"].values[j], float(value[j]), 1 if value[i] > value[j] else -1,
+                       f"at {float(value[i]):.2f} rpm, {seed_t:g} N m", [FoldCurve([g]) for g in seeds])
+            if f is not None:
+                seeds.append(f)
+        fold_jobs = follow_all(seeds)
         grazes: list[GrazingPoint] = []
         for a, b in grazing_seeds(branch):
             try:
@@ -209,8 +217,25 @@ def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None =
                                                 for h in grazes):
                 continue
             grazes.append(g)
-            curves.append(("grazing", grazing_curve(model, g, (lo_t, hi_t), rpm_range=(lo_r, hi_r), dtorque=dtorque,
-                                                    orbit_options=orbit_options, executor=pool)))
+        grazing_jobs = [drivers.submit(grazing_curve, model, g, (lo_t, hi_t), rpm_range=(lo_r, hi_r), dtorque=dtorque,
+                                       orbit_options=orbit_options, executor=pool) for g in grazes]
+        folds.extend(job.result() for job in fold_jobs)
+        # the jumps of the check sweeps at folds no curve passes (folds that do not reach the seed torque)
+        for (t, d), sw in sweeps.items():
+            for r in sweep_jumps(sw["value"], sw["df"]):
+                ascending = sw["value"] if d == "up" else -sw["value"]  # the sweep's point before the jump
+                k = int(np.searchsorted(ascending, r if d == "up" else -r)) - 1
+                if not (0 <= k < sw["value"].size and sw["ok"][k]):
+                    continue
+                near = [c for c in folds if _rpm_at(c, t) is not None and abs(_rpm_at(c, t) - r) <= check_step_rpm]
+                if near:
+                    continue
+                f = locate(t, sw["state"][k], float(sw["value"][k]), 1 if d == "up" else -1,
+                           f"from the {d} sweep's jump at {r:.1f} rpm, {t:g} N m", folds)
+                if f is not None:
+                    folds.extend(job.result() for job in follow_all([f]))
+        curves.extend(("fold", c) for c in folds)
+        curves.extend(("grazing", job.result()) for job in grazing_jobs)
     grid_rpm = np.linspace(lo_r, hi_r, grid_points)
     grid_torque = np.linspace(lo_t, hi_t, grid_points)
     count = stable_count(branch, seed_t, folds, grid_rpm, grid_torque, lo_r, hi_r)
@@ -218,6 +243,24 @@ def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None =
         rpm_lo=lo_r, rpm_hi=hi_r, torque_lo=lo_t, torque_hi=hi_t, seed_torque=seed_t,
         frc_stop_reason=branch.attrs["stop_reason"], failures=" | ".join(failures),
         check_step_rpm=float(check_step_rpm), wall_s=time.perf_counter() - t0))
+
+
+class _InCallingThread:
+    """An executor that runs each job when it is submitted (curves one after another)."""
+
+    def __enter__(self) -> "_InCallingThread":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        return None
+
+    def submit(self, fn: Any, *args: Any, **kwargs: Any) -> Future[Any]:
+        job: Future[Any] = Future()
+        try:
+            job.set_result(fn(*args, **kwargs))
+        except BaseException as e:  # re-raised by result(), as a thread pool's job would
+            job.set_exception(e)
+        return job
 
 
 def _check_sweeps(model: Model, lo: float, hi: float, torques: np.ndarray, step: float,

@@ -30,6 +30,9 @@ from .torque_march import extrapolation_weight, march_in_torque
 ROOT_PENETRATION = 1e-7
 #: a DF change larger than this (relative) between neighbouring root iterates: another branch
 JUMP_DF = 0.1
+#: an unbracketed secant step whose orbit fails is halved toward the last iterate at most this often
+#: (each failure is a Newton run to its iteration limit)
+HALVINGS = 3
 
 
 def least_penetration(model: Model, orbit: PeriodicOrbit) -> float:
@@ -54,19 +57,20 @@ def least_penetration(model: Model, orbit: PeriodicOrbit) -> float:
 
 
 def orbit(model: Model, rpm: float, torque: float, guess: Any, *, forcing_period_map: bool = False,
-          segments: int = DEFAULT_SEGMENTS, tol: float = 1e-8, executor: Executor | None = None,
-          **options: Any) -> PeriodicOrbit:
+          segments: int = DEFAULT_SEGMENTS, tol: float = 1e-8, max_iterations: int = 12,
+          executor: Executor | None = None, **options: Any) -> PeriodicOrbit:
     """The periodic orbit at ``rpm`` (rev/min) and ``torque`` (N m) near ``guess``: on the
     revolution map (:func:`periodic_orbit`), or with ``forcing_period_map`` over one forcing period
     (a mesh period for a model forced at mesh orders only: z1 times cheaper), with ``segments``
-    shooting segments (a count) and Newton tolerance ``tol`` (dimensionless state); ``options`` as
-    for :func:`periodic_orbit`."""
+    shooting segments (a count), Newton tolerance ``tol`` (dimensionless state) and at most
+    ``max_iterations`` (a count) Newton iterations; ``options`` as for :func:`periodic_orbit`."""
     if not forcing_period_map:
-        return periodic_orbit(model, rpm, torque, guess=guess, segments=segments, tol=tol, executor=executor, **options)
+        return periodic_orbit(model, rpm, torque, guess=guess, segments=segments, tol=tol,
+                              max_iterations=max_iterations, executor=executor, **options)
     from .period_doubling import PeriodMap
 
     with PeriodMap(model, rpm, torque, "rpm", periods=1, segments=segments, executor=executor, **options) as fmap:
-        sol = newton(fmap, float(rpm), initial_states(fmap, float(rpm), guess), tol, 12)
+        sol = newton(fmap, float(rpm), initial_states(fmap, float(rpm), guess), tol, max_iterations)
         return orbit_at(fmap, float(rpm), sol, with_param=False)
 
 
@@ -112,15 +116,23 @@ def grazing_at_torque(model: Model, torque: float, rpm_a: float, rpm_b: float, g
     ga, oa = g(rpm_a, guess)
     gb, ob = g(rpm_b, oa, oa)
     bracket = ga * gb < 0
+    first_step = abs(rpm_b - rpm_a)
+    beyond: float | None = None  # the nearest speed past the last iterate where no orbit was found (a fold lies between)
     for _ in range(max_iterations):
         if gb == ga:
             raise ShootingError(f"grazing at torque {torque:g} N m: least penetration flat between {rpm_a:g} and "
                                 f"{rpm_b:g} rpm")
         rpm_c = rpm_b - gb * (rpm_b - rpm_a) / (gb - ga)
-        if not bracket:  # secant: at most twice the last step (the root lies near)
-            step = 2.0 * abs(rpm_b - rpm_a)
+        if not bracket:  # secant: at most twice the last step and the first (the root lies near; past a fold
+            # beside the grazing there is no orbit, and each Newton run that finds none costs tens of evaluations)
+            step = 2.0 * min(abs(rpm_b - rpm_a), first_step)
             rpm_c = float(np.clip(rpm_c, rpm_b - step, rpm_b + step))
-        for _halving in range(6):  # past a fold next to the grazing there is no orbit on this branch: step back
+            if beyond is not None and (rpm_c - rpm_b) * (beyond - rpm_b) > 0:  # at most halfway to the failure
+                if abs(beyond - rpm_b) < tol_rpm:
+                    raise ShootingError(f"grazing at torque {torque:g} N m: no root before {beyond:g} rpm, where the "
+                                        f"branch ends (least penetration {gb:.3e} at {rpm_b:g} rpm)")
+                rpm_c = rpm_b + float(np.clip(rpm_c - rpm_b, -0.5 * abs(beyond - rpm_b), 0.5 * abs(beyond - rpm_b)))
+        for _halving in range(HALVINGS + 1):  # past a fold next to the grazing there is no orbit on this branch: step back
             near = ob if abs(rpm_c - rpm_b) <= abs(rpm_c - rpm_a) else oa
             try:
                 if rpm_c <= 0:
@@ -128,8 +140,9 @@ def grazing_at_torque(model: Model, torque: float, rpm_a: float, rpm_b: float, g
                 gc, oc = g(rpm_c, near, near)
                 break
             except (ShootingError, SolverError):
-                if bracket or _halving == 5:
+                if bracket or _halving == HALVINGS:
                     raise
+                beyond = rpm_c
                 rpm_c = 0.5 * (rpm_c + rpm_b)
         if gc == 0.0 or abs(rpm_c - rpm_b) < tol_rpm and (bracket or gc * gb < 0 or abs(gc) <= ROOT_PENETRATION):
             return GrazingPoint(rpm_c, float(torque), oc.df, gc, oc, slope=float((gc - gb) / (rpm_c - rpm_b)))
@@ -154,10 +167,28 @@ def grazing_curve(model: Model, seed: GrazingPoint, torque_range: tuple[float, f
     probes ``probe_rpm`` and half that (rev/min) to the side where contact is held, each root to
     ``tol_rpm`` (rev/min). Stops at the ends of ``torque_range`` and where the
     speed leaves ``rpm_range`` (rev/min), or where no step of ``min_dtorque`` converges; says which."""
+    opts = dict(orbit_options or {})
+    rate: list[float] = []  # d(rpm)/d(torque) at the seed, for the first step each way (found once)
+
+    def seed_rate() -> float:
+        """-(dg/dT) / (dg/drpm) at the seed: dg/dT from the orbit at the seed's speed and a torque
+        a tenth of ``dtorque`` away."""
+        if not rate:
+            h = (0.1 if seed.torque + 0.1 * dtorque <= torque_range[1] else -0.1) * dtorque
+            try:
+                o = orbit(model, seed.rpm, seed.torque + h, seed.orbit.segment_states, executor=executor, **opts)
+                g_t = (least_penetration(model, o) - seed.least_penetration) / h
+                rate.append(-g_t / seed.slope if seed.slope and abs(o.df - seed.df) <= JUMP_DF * seed.df else 0.0)
+            except (ShootingError, SolverError):
+                rate.append(0.0)
+        return rate[0]
+
     def step(torque: float, pts: list[GrazingPoint]) -> GrazingPoint:
         last = pts[-1]
         w = extrapolation_weight(pts, torque)
-        rpm_guess = last.rpm + w * (last.rpm - pts[-2].rpm) if w else last.rpm
+        # the first step from the seed's own slope in torque: the grazing of the issue's case moves by
+        # up to 6 rpm per 100 N m, and a secant started where the seed was can run into a fold beside it
+        rpm_guess = last.rpm + w * (last.rpm - pts[-2].rpm) if w else last.rpm + seed_rate() * (torque - last.torque)
         states = last.orbit.segment_states + w * (last.orbit.segment_states - pts[-2].orbit.segment_states) if w \
             else last.orbit.segment_states
         # both probes on the side where contact is held (a fold may lie just past the grazing)
