@@ -180,6 +180,12 @@ def main() -> int:
              f"{args.workers} workers.", "",
              f"- CPU time (user + sys, all threads): **{cpu:.0f} s**; wall time {wall:.0f} s "
              f"(CPU / wall = {cpu / wall:.2f} cores).",
+             *([f"- The seed frc read from {Path(args.frc_cache).name}, written by an earlier run: its time is not in "
+                "these figures (`bench/frc_speed.py` measures it)."] if args.frc_cache else []),
+             f"- Wall time waiting on the shooting map's parallel evaluations and Jacobians (each evaluation's "
+             f"segments on the {args.workers} workers): {frc_speed.PARALLEL_WALL[0]:.0f} s of {wall:.0f} s"
+             + (" (the curves one after another)." if args.curve_workers == 1 else
+                f" (summed over the {args.curve_workers} curves followed at once)."),
              f"- Revolutions of the shooting map integrated: **{total}**; `simulate` runs of the check sweeps: "
              f"{sum(SIMULATIONS.values())}.", "",
              "| stage | calls | CPU s | share | wall s | revolutions | CPU ms / revolution |", "|---|---|---|---|---|---|---|"]
