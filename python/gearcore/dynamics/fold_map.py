@@ -3,7 +3,9 @@ between them, and the jumps of up and down sweeps at a few loads as a check.
 
 The frequency response at one seed torque (:func:`frequency_response`) gives the folds and the
 grazings of its branch; each is located afresh (:func:`locate_fold`, :func:`grazing_at_torque`) and
-followed over the torque range (:func:`fold_curve`, :func:`grazing_curve`). The number of stable
+followed over the torque range (:func:`fold_curve`, :func:`grazing_curve`), the curves
+independent of each other followed at once (each waits on its own evaluations, whose segments share
+one pool of threads: two keep the pool busy while either does its serial work). The number of stable
 periodic responses changes by one across a fold curve (a saddle-node: a stable orbit and a saddle
 meet there), so it is counted from the branch at the seed torque and carried to the other torques
 by the fold curves: S(rpm, T) = C + sum over folds of [rpm on the side where the fold's pair exists],
