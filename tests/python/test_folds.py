@@ -264,3 +264,18 @@ def test_fold_seed_approach_and_cusp_end():
     np.testing.assert_array_equal(_fold_side(cusp, 20.0, np.array([305.0, 315.0]), 100.0, 400.0), [1.0, 0.0])
     lost = _fold([0, 10], [300, 310], -1.0, high="lost at torque 12 N m")
     assert _fold_side(lost, 20.0, np.array([305.0]), 100.0, 400.0) is None
+
+
+def test_curves_one_after_another_run_in_order_and_raise_as_a_pool_would():
+    from gearcore.dynamics.fold_map import _InCallingThread, fold_map
+
+    order: list[int] = []
+    with _InCallingThread() as drivers:
+        jobs = [drivers.submit(lambda k: order.append(k) or k * k, k) for k in range(3)]
+        failed = drivers.submit(lambda: 1 / 0)
+        assert order == [0, 1, 2]  # each job ran when submitted, before the next one
+    assert [j.result() for j in jobs] == [0, 1, 4]
+    with pytest.raises(ZeroDivisionError):
+        failed.result()
+    with pytest.raises(ValueError, match="curve_workers"):  # before any integration
+        fold_map(gearcore.load_model("chen2014"), (800.0, 2500.0), (200.0, 2000.0), curve_workers=0)
