@@ -208,6 +208,22 @@ Entry table_enum(const std::string& key, const std::string& doc, std::optional<T
           }};
 }
 
+// An optional number inside an effect table, written out only when it is set.
+template <class T>
+Entry table_optional(const std::string& key, const std::string& allowed, const std::string& doc,
+                     std::optional<T> EffectsConfig::*table, std::optional<double> T::*field) {
+  return {{key, "number", allowed, doc},
+          [=](ModelConfig& c, const ConfigValue& v) { ensure(c.effects.*table).*field = as_number(key, v); },
+          [=](const ModelConfig& c) -> std::optional<ConfigValue> {
+            const auto& t = c.effects.*table;
+            if (!t || !((*t).*field)) return std::nullopt;
+            return ConfigValue::of_number(*((*t).*field));
+          },
+          [=](ModelConfig& c) {
+            if (auto& t = c.effects.*table) ((*t).*field).reset();
+          }};
+}
+
 void add_effect_variant_keys(std::vector<Entry>& e) {
   using EC = EffectsConfig;
   e.push_back(table_enum("effects.tooth_fault.shaft", "the gear whose tooth is faulty (teeth numbered on it)",
@@ -229,32 +245,13 @@ void add_effect_variant_keys(std::vector<Entry>& e) {
                [](ModelConfig& c) {
                  if (c.effects.tooth_fault) c.effects.tooth_fault->offset_mesh_periods = 0.0;
                }});
-  e.push_back({{"effects.tooth_fault.peak_fraction", "number", "(0, 1) (asymmetric only, default 0.2)",
-                "asymmetric window: fraction of the width at which the loss peaks"},
-               [](ModelConfig& c, const ConfigValue& v) {
-                 ensure(c.effects.tooth_fault).peak_fraction = as_number("effects.tooth_fault.peak_fraction", v);
-               },
-               [](const ModelConfig& c) -> std::optional<ConfigValue> {
-                 const auto& t = c.effects.tooth_fault;
-                 if (!t || !t->peak_fraction) return std::nullopt;
-                 return ConfigValue::of_number(*t->peak_fraction);
-               },
-               [](ModelConfig& c) {
-                 if (c.effects.tooth_fault) c.effects.tooth_fault->peak_fraction.reset();
-               }});
-  e.push_back({{"effects.tooth_fault.taper_fraction", "number", "[0, 1] (asymmetric only, default 1)",
-                "asymmetric window: share of each side of the peak over which the loss rises and falls (0: rectangular)"},
-               [](ModelConfig& c, const ConfigValue& v) {
-                 ensure(c.effects.tooth_fault).taper_fraction = as_number("effects.tooth_fault.taper_fraction", v);
-               },
-               [](const ModelConfig& c) -> std::optional<ConfigValue> {
-                 const auto& t = c.effects.tooth_fault;
-                 if (!t || !t->taper_fraction) return std::nullopt;
-                 return ConfigValue::of_number(*t->taper_fraction);
-               },
-               [](ModelConfig& c) {
-                 if (c.effects.tooth_fault) c.effects.tooth_fault->taper_fraction.reset();
-               }});
+  e.push_back(table_optional("effects.tooth_fault.peak_fraction", "(0, 1) (asymmetric only, default 0.2)",
+                             "asymmetric window: fraction of the width at which the loss peaks", &EC::tooth_fault,
+                             &ToothFaultConfig::peak_fraction));
+  e.push_back(table_optional("effects.tooth_fault.taper_fraction", "[0, 1] (asymmetric only, default 1)",
+                             "asymmetric window: share of each side of the peak over which the loss rises and falls "
+                             "(0: rectangular)",
+                             &EC::tooth_fault, &ToothFaultConfig::taper_fraction));
   e.push_back(table_enum("effects.runout.shaft", "the shaft whose revolutions the order counts", &EC::runout,
                          &RunoutConfig::shaft, Shaft::pinion, kShaft));
   e.push_back({{"effects.torque_ripple.location", "string", option_names(kLocation) + " (\"motor\" needs shaft_compliance)",
