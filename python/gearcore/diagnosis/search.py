@@ -244,7 +244,9 @@ def _to_fit(S: Search, prop: Proposal) -> list[Cause]:
 def _fits_from_starts(S: Search, causes: Sequence[Cause], cand: Cause, prop: Proposal,
                       give_up: float | None) -> list[tuple[Cause, dict[str, float]]]:
     """The candidate fitted from its screened start and the effect's alternates, least training
-    chi2 first; a start that cannot get below ``give_up`` (a chi2) is dropped."""
+    chi2 first; a start that cannot get below ``give_up`` (a chi2) is dropped. An effect's
+    ``later`` parameters (EffectSpec.later) are fitted with the rest from each start, and again
+    from the fit of the rest with them held."""
     out: list[tuple[float, int, Cause, dict[str, float]]] = []
     def fit(start: Cause, only: Sequence[str] | None = None) -> tuple[Cause | None, float, dict[str, float]]:
         fitted, chi, unc = levenberg_marquardt(S.problem, causes, [start], S.problem.train_idx, S.problem.train_blocks,
