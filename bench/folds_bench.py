@@ -289,8 +289,9 @@ def figure(raw: dict, ds, path: Path) -> None:
         jump_rpm=("jump", np.append(ds["jump_rpm"].values, [j[0] for j in extra])),
         jump_torque=("jump", np.append(ds["jump_torque"].values, [j[1] for j in extra])),
         jump_direction=("jump", np.append(ds["jump_direction"].values.astype(str), [j[2] for j in extra])))
-    plot_fold_map(both, path, title="chen2014, n = 1.0, xi = 0.03: folds and grazing over speed and torque "
-                                    f"(seeded at {ds.attrs['seed_torque']:g} N m)")
+    seeds = ", ".join(f"{t:g}" for t in np.atleast_1d(ds.attrs["seed_torques"]))
+    plot_fold_map(both, path, title=f"chen2014, n = 1.0, xi = 0.03: folds and grazing over speed and torque "
+                                    f"(seeded at {seeds} N m)")
 
 
 def _load(value: float | None) -> str:

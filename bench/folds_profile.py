@@ -122,12 +122,15 @@ def main() -> int:
     ap.add_argument("--torque", default="900:1300", help="torque range, N m (lo:hi)")
     ap.add_argument("--rpm", default="800:2500", help="speed range, rev/min (lo:hi)")
     ap.add_argument("--seed-torque", type=float, default=1100.0, help="seed torque, N m")
+    ap.add_argument("--seeds", type=int, default=1,
+                    help="seed frequency responses (default 1, as in folds_profile_results.md; the map's default is 2)")
     ap.add_argument("--check-torques", default="1100", help="check sweep torques, N m (a,b,...)")
     ap.add_argument("--dtorque", type=float, default=100.0, help="largest torque step, N m")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--curve-workers", type=int, default=1,
                     help="curves followed at once (default 1: the stages' CPU times need them one after another)")
-    ap.add_argument("--frc-cache", default=None, help="NetCDF file of the seed frc (read if present, else written)")
+    ap.add_argument("--frc-cache", default=None, help="NetCDF file of the seed frc (read if present, else written; "
+                    "_<torque> added to its name for each seed torque)")
     ap.add_argument("--results", default=str(HERE / "folds_profile_results.md"))
     args = ap.parse_args()
     model = gearcore.load_model("chen2014", CASE)
@@ -147,9 +150,10 @@ def main() -> int:
     if args.frc_cache:  # the seed frc from a file written by an earlier run (its CPU then not in the figures)
         from gearcore.dynamics.branch import open_branch, to_netcdf
 
-        cache, frc = Path(args.frc_cache), fold_map.frequency_response
+        frc = fold_map.frequency_response
 
         def cached(*a: Any, **k: Any) -> Any:
+            cache = Path(args.frc_cache.replace(".nc", f"_{float(a[2]):g}.nc"))  # one file per seed torque
             if cache.exists():
                 return open_branch(cache), {}
             branch, sweeps = frc(*a, **k)
@@ -161,7 +165,7 @@ def main() -> int:
     lo_r, hi_r = (float(v) for v in args.rpm.split(":"))
     lo_t, hi_t = (float(v) for v in args.torque.split(":"))
     try:
-        ds = fm(model, (lo_r, hi_r), (lo_t, hi_t), seed_torque=args.seed_torque,
+        ds = fm(model, (lo_r, hi_r), (lo_t, hi_t), seed_torque=args.seed_torque, seed_count=args.seeds,
                 check_torques=[float(t) for t in args.check_torques.split(",") if t], dtorque=args.dtorque,
                 workers=args.workers, curve_workers=args.curve_workers, progress=False)
     finally:

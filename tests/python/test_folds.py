@@ -11,7 +11,9 @@ import xarray as xr
 import gearcore
 from gearcore.dynamics import (FoldSettings, fold_curve, grazing_at_torque, grazing_curve, least_penetration,
                                locate_fold, period_doubled_branch, period_one_branch)
-from gearcore.dynamics.fold_map import fold_seeds, grazing_seeds, stable_count, sweep_jumps
+from gearcore.dynamics.fold_map import (PERIOD_MAP_DEFAULTS, fold_map, fold_seeds, grazing_seeds, seed_torques,
+                                       stable_count, sweep_jumps)
+from gearcore.dynamics.branch import crossings
 from gearcore.dynamics.fold_curves import FoldCurve, FoldPoint
 from gearcore.dynamics.period_doubling import check_by_simulation
 
@@ -190,10 +192,77 @@ def test_stable_count_carried_by_the_fold_curves():
     right = _fold([0, 10], [300, 320], -1.0, high="left the speed range at torque 12")  # pair below it
     left = _fold([0, 10], [200, 210], +1.0)  # pair above it; unknown beyond 10
     rpm = np.array([150.0, 250.0, 315.0, 350.0])
-    count = stable_count(branch, 0.0, [right, left], rpm, np.array([0.0, 10.0, 20.0]), 100.0, 400.0)
+    count = stable_count([(0.0, branch)], [right, left], rpm, np.array([0.0, 10.0, 20.0]), 100.0, 400.0)
     np.testing.assert_array_equal(count[0], [1, 2, 1, 1])
     np.testing.assert_array_equal(count[1], [1, 2, 2, 1])  # the right fold moved to 320 rpm
     assert np.all(np.isnan(count[2]))  # the left fold's curve ends at 10: not known at 20
+
+
+def _toy_s(*values, stable):
+    """A branch of straight pieces through ``values`` (rpm), each piece stable or not."""
+    pieces = [_toy_branch([a, b], [st, st]) for a, b, st in zip(values[:-1], values[1:], stable)]
+    branch = xr.concat(pieces, dim="point")
+    branch["segment"] = ("point", np.zeros(branch.sizes["point"], int))
+    return branch
+
+
+def test_stable_count_from_several_seeds():
+    # at torque 0 the S of the test above (folds at 300 and 200 rpm); at torque 20 one more S inside it
+    # (folds at 350 and 250 rpm), whose fold curves, followed from 20, are lost below 15
+    at_0 = _toy_s(100, 300, 200, 400, stable=[True, False, True])
+    at_20 = _toy_s(100, 300, 200, 350, 250, 400, stable=[True, False, True, False, True])
+    curves = [_fold([0, 30], [300, 300], -1.0), _fold([0, 30], [200, 200], +1.0),
+              _fold([15, 20, 30], [350, 350, 350], -1.0, low="lost at torque 12 N m"),
+              _fold([15, 20, 30], [250, 250, 250], +1.0, low="lost at torque 12 N m")]
+    rpm = np.array([150.0, 225.0, 275.0, 325.0, 375.0])
+    torques = np.array([0.0, 10.0, 12.0, 17.0, 30.0])
+    count = stable_count([(0.0, at_0), (20.0, at_20)], curves, rpm, torques, 100.0, 400.0)
+    np.testing.assert_array_equal(count[0], [1, 2, 2, 1, 1])  # the branch at 0: the later curves not known there
+    assert np.all(np.isnan(count[1:3]))  # below their lost ends: not known from either seed
+    np.testing.assert_array_equal(count[3], [1, 2, 3, 2, 1])  # from the seed at 20, all four curves carried
+    np.testing.assert_array_equal(count[4], [1, 2, 3, 2, 1])
+    # one seed only: the torques where the later curves are known are not (their seed's count is missing)
+    only_0 = stable_count([(0.0, at_0)], curves, rpm, torques, 100.0, 400.0)
+    assert np.all(np.isfinite(only_0[0])) and np.all(np.isnan(only_0[1:]))
+
+
+def test_seed_torques_split_the_widest_stretch_lowest_first():
+    assert seed_torques(200.0, 2000.0, 1100.0, 1) == [1100.0]
+    assert seed_torques(200.0, 2000.0, 1100.0, 4) == [1100.0, 650.0, 1550.0, 425.0]
+    assert seed_torques(200.0, 2000.0, 500.0, 3) == [500.0, 1250.0, 875.0]
+
+
+#: mesh-forced (TE at mesh orders only), constant stiffness: the TE is a gap in backlash units that the
+#: static deflection F0 (proportional to the torque) does not scale, so at light load the orbits near
+#: the mesh resonance lose contact and the branch bends back (two folds), above about 670 N m it does not
+ONE_END = {"mesh.damping_ratio": 0.05, "mesh.exponent": 1.0, "te.shaft_orders_rad": [0.0] * 4,
+           "mesh.stiffness_harmonics": 0}
+
+
+def test_map_seeds_a_further_torque_and_follows_a_fold_pair_of_the_light_loads(pool):
+    model = gearcore.load_model("chen2014", ONE_END)
+    kw = dict(forcing_period_map=True, check_torques=[], grid_points=41, progress=False)
+    alone = fold_map(model, (1800.0, 2800.0), (250.0, 1250.0), seed_count=1, **kw)
+    assert "fold" not in alone["curve_kind"].values  # the branch at 750 N m has no fold
+    ds = fold_map(model, (1800.0, 2800.0), (250.0, 1250.0), **kw)
+    assert list(ds.attrs["seed_torques"]) == [750.0, 500.0]
+    # the 500 N m branch's two grazings lie on the curves followed from 750 N m: not followed again
+    assert ds.attrs["seeds_on_curves"].count("grazing") == 2 and "fold" not in ds.attrs["seeds_on_curves"]
+    folds = [k for k in ds["curve_id"].values if ds["curve_kind"].values[k] == "fold"]
+    assert len(folds) == 2 and all(ds["curve_seed_torque"].values[k] == 500.0 for k in folds)
+    assert all(str(ds["curve_stop_high"].values[k]).startswith("ends at a cusp") for k in folds)
+    # at 250 N m the curves are the folds of the branch computed there alone
+    branch = period_one_branch(model, (1800.0, 2800.0), 250.0, direction="down", executor=pool, progress=False,
+                               **PERIOD_MAP_DEFAULTS)
+    on_branch = np.sort(branch["value"].values[branch["bifurcation"].values == "fold"])
+    on_map = np.sort([ds["rpm"].values[(ds["curve"].values == k) & (ds["torque"].values == 250.0)][0] for k in folds])
+    assert on_branch.size == 2 and np.all(np.abs(on_map - on_branch) < 0.05), (on_map, on_branch)
+    # and the count carried there from the seeds is that branch's number of stable orbits (away from the folds)
+    grid = ds["grid_rpm"].values
+    expected = np.array([sum(c["stable"] for c in crossings(branch, float(r))) for r in grid])
+    away = np.min(np.abs(grid[:, None] - on_branch[None, :]), axis=1) > grid[1] - grid[0]
+    assert ds["grid_torque"].values[0] == 250.0 and set(expected[away]) == {1, 2}
+    np.testing.assert_array_equal(ds["stable_responses"].values[0][away], expected[away])
 
 
 def test_seeds_and_jumps():
@@ -211,6 +280,7 @@ def test_seeds_and_jumps():
     (["--rpm", "800:2500", "--torque", "200"], "--torque"),
     (["--rpm", "800:2500", "--torque", "200:2000", "--set", "mesh.nonsense=1"], "mesh.nonsense"),
     (["--rpm", "800:2500", "--torque", "200:2000", "--seed-torque", "5000"], "--seed-torque"),
+    (["--rpm", "800:2500", "--torque", "200:2000", "--seeds", "0"], "--seeds"),
 ])
 def test_cli_bad_input_one_line_exit_2(argv, match, tmp_path, capsys):
     from gearcore.cli import main
@@ -279,3 +349,5 @@ def test_curves_one_after_another_run_in_order_and_raise_as_a_pool_would():
         failed.result()
     with pytest.raises(ValueError, match="curve_workers"):  # before any integration
         fold_map(gearcore.load_model("chen2014"), (800.0, 2500.0), (200.0, 2000.0), curve_workers=0)
+    with pytest.raises(ValueError, match="seed_count"):
+        fold_map(gearcore.load_model("chen2014"), (800.0, 2500.0), (200.0, 2000.0), seed_count=0)

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from ._args import CliError, number, output_folder, overrides, positive_number
+from ._args import CliError, number, output_folder, overrides, positive_int, positive_number
 
 
 def _range(text: str) -> tuple[float, float]:
@@ -41,24 +41,32 @@ def _run(args: argparse.Namespace) -> int:
     model = load_model(args.model, overrides(args.overrides))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)  # an unusable output folder fails before the computation
-    ds = fold_map(model, args.rpm, args.torque, seed_torque=args.seed_torque, check_torques=args.check_torques,
+    ds = fold_map(model, args.rpm, args.torque, seed_torque=args.seed_torque, seed_count=args.seeds,
+                  check_torques=args.check_torques,
                   check_step_rpm=args.check_step, dtorque=args.dtorque, workers=args.workers,
                   frc_options=dict(rtol=args.rtol, atol=args.rtol * 1e-2))
     to_csv(ds, out / "folds.csv")
     to_netcdf(ds, out / "folds.nc")
     plot_fold_map(ds, out / "folds.png", title=f"{model.name}: folds and grazing over speed and torque "
-                                               f"(seeded at {ds.attrs['seed_torque']:g} N m)")
+                                               f"(seeded at {_torques(ds)} N m)")
     _summary(ds, out, time.perf_counter() - t0, time.process_time() - c0)
     return 0
 
 
+def _torques(ds: Any) -> str:
+    """The seed torques, N m, as text."""
+    return ", ".join(f"{t:g}" for t in np.atleast_1d(ds.attrs["seed_torques"]))
+
+
 def _summary(ds: Any, out: Path, wall_s: float, cpu_s: float) -> None:
     print(f"{ds.attrs['model_name']}: {ds.sizes['curve_id']} curves over rpm {ds.attrs['rpm_lo']:g}..{ds.attrs['rpm_hi']:g}, "
-          f"torque {ds.attrs['torque_lo']:g}..{ds.attrs['torque_hi']:g} N*m (seeded at {ds.attrs['seed_torque']:g} N*m)")
+          f"torque {ds.attrs['torque_lo']:g}..{ds.attrs['torque_hi']:g} N*m (seeded at {_torques(ds)} N*m)")
+    if ds.attrs["seeds_on_curves"]:
+        print(f"  seeds already on a curve, not followed again: {ds.attrs['seeds_on_curves']}")
     for k in ds["curve_id"].values:
         sel = ds["curve"].values == k
         rpm, torque = ds["rpm"].values[sel], ds["torque"].values[sel]
-        seed = int(np.argmin(np.abs(torque - ds.attrs["seed_torque"])))
+        seed = int(np.argmin(np.abs(torque - float(ds["curve_seed_torque"].values[k]))))
         print(f"  curve {int(k)} {str(ds['curve_kind'].values[k]):8s}: {rpm[seed]:.2f} rpm at {torque[seed]:g} N*m; "
               f"{torque.min():g}..{torque.max():g} N*m ({rpm[0]:.1f}..{rpm[-1]:.1f} rpm), {int(sel.sum())} points")
         print(f"      low end: {ds['curve_stop_low'].values[k]}")
@@ -86,7 +94,10 @@ def register(sub: Any) -> None:
     p.add_argument("--out", type=output_folder, required=True, metavar="DIR",
                    help="folder for folds.csv, folds.nc, folds.png")
     p.add_argument("--seed-torque", type=number, default=None,
-                   help="torque of the frequency response that seeds the curves, N*m (default: mid-range)")
+                   help="torque of the first frequency response that seeds the curves, N*m (default: mid-range)")
+    p.add_argument("--seeds", type=positive_int, default=2,
+                   help="frequency responses that seed the curves (default 2: the first, then each at the middle of "
+                        "the widest stretch of the torque range without a seed, the lowest of equal ones)")
     p.add_argument("--check-torques", type=_numbers, default=None,
                    help="loads of the check sweeps a,b,c, N*m (default: the quarter points of the range)")
     p.add_argument("--check-step", type=positive_number, default=25.0,

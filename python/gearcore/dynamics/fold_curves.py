@@ -194,12 +194,17 @@ def locate_fold(model: Model, torque: float, segment_states: np.ndarray, rpm: fl
 
 def fold_curve(model: Model, seed: FoldPoint, torque_range: tuple[float, float], settings: FoldSettings, *,
                dtorque: float = 100.0, min_dtorque: float = 12.5, max_dtorque: float | None = None,
-               executor: Executor | None = None) -> FoldCurve:
+               max_move_rpm: float = 40.0, executor: Executor | None = None) -> FoldCurve:
     """The fold curve through ``seed`` over ``torque_range`` (N m), along a ladder of torques in
     steps of ``dtorque`` (N m; halved to ``min_dtorque`` where a step fails, grown back to
-    ``max_dtorque``, default ``dtorque``: the curve is drawn straight between its points). At each
-    torque :func:`locate_fold` marches from the last fold's approach orbit, moved in speed by the
-    fold's move predicted from the last two, toward the fold. Stops at the ends of
+    ``max_dtorque``, default ``dtorque``, and to the step over which the fold's speed moves
+    ``max_move_rpm`` (rev/min) at the last step's slope: the curve is drawn straight between its
+    points, and where it moves fast it bends most: on the issue's case a chord of 100 N m was 2.4 rpm
+    off a fold moving 1.1 rpm per N m). At each
+    torque :func:`locate_fold` marches toward the fold from the last two folds' approach orbits
+    extrapolated, or (at the first step, and where that fails) from the last fold's approach orbit
+    moved in speed by the fold's move predicted from the last two (at the first step from the
+    approach orbit's state sensitivities, where that move exceeds ``settings.approach_rpm``). Stops at the ends of
     ``torque_range``, where the speed leaves ``settings.rpm_range``, where the branch no longer turns
     (a cusp, or grazing where the last fold was a corner: see the module notes), or where no step
     of ``min_dtorque`` converges; ``stop_low`` / ``stop_high`` say which."""
@@ -212,22 +217,49 @@ def fold_curve(model: Model, seed: FoldPoint, torque_range: tuple[float, float],
         w = extrapolation_weight(pts, torque)
         shift = w * (last.rpm - pts[-2].rpm) if w else 0.0  # the fold's move, predicted from the last two
 
-        def start(back_rpm: float) -> tuple[np.ndarray, float]:
-            """The approach orbit, to first order, ``back_rpm`` before the predicted fold."""
-            rpm = last.rpm + shift - direction * back_rpm
+        def start(back_rpm: float, move: float = shift) -> tuple[np.ndarray, float]:
+            """The approach orbit, to first order, ``back_rpm`` before the fold moved by ``move`` (rev/min)."""
+            rpm = last.rpm + move - direction * back_rpm
             states = (last.approach.segment_states + last.approach_dstates_dtorque * (torque - last.torque)
                       + last.approach_dstates_drpm * (rpm - last.approach.value))
             return states, rpm
 
+        def jumped(p: FoldPoint) -> bool:
+            return abs(p.df - last.df) > JUMP_DF * last.df
+
         # the prediction's error grows with the fold's move (unknown at the first step)
         back = settings.approach_rpm * (1.0 if w else 2.0) + 0.5 * abs(shift)
-        try:
-            p = locate_fold(model, torque, *start(back), settings, pool, direction=direction, jac=last.approach_jac)
-        except NoFold:
-            raise
-        except (ShootingError, SolverError):  # the start lay past the fold, or too far from the orbit: once more
-            p = locate_fold(model, torque, *start(2 * back), settings, pool, direction=direction, jac=last.approach_jac)
-        if abs(p.df - last.df) > JUMP_DF * last.df:
+        p: FoldPoint | None = None
+        if w:  # first from the last two approach orbits, extrapolated: where the fold moves fast (tens of rpm a
+            # step) the first-order move of one of them is far off (its dY/drpm grows without bound at the fold)
+            a, b = last.approach, pts[-2].approach
+            try:
+                p = locate_fold(model, torque, a.segment_states + w * (a.segment_states - b.segment_states),
+                                a.value + w * (a.value - b.value), settings, pool, direction=direction,
+                                jac=last.approach_jac)
+            except (ShootingError, SolverError):  # NoFold included: that start may lie past the fold
+                p = None
+            p = None if p is None or jumped(p) else p
+        else:  # the first step: the fold's move from the approach orbit's state sensitivities. Near the fold
+            # both dY/dT and dY/drpm point along the branch's null direction, dY/dT ~ -(drpm_fold/dT) dY/drpm
+            dy_dt, dy_dr = last.approach_dstates_dtorque.reshape(-1), last.approach_dstates_drpm.reshape(-1)
+            move = -float(dy_dt @ dy_dr) / float(dy_dr @ dy_dr) * (torque - last.torque)
+            if abs(move) > settings.approach_rpm:  # beyond the margin the unmoved start allows for
+                try:
+                    p = locate_fold(model, torque, *start(back + 0.5 * abs(move), move), settings, pool,
+                                    direction=direction, jac=last.approach_jac)
+                except (ShootingError, SolverError):
+                    p = None
+                p = None if p is None or jumped(p) else p
+        if p is None:
+            try:
+                p = locate_fold(model, torque, *start(back), settings, pool, direction=direction, jac=last.approach_jac)
+            except NoFold:
+                raise
+            except (ShootingError, SolverError):  # the start lay past the fold, or too far from the orbit: once more
+                p = locate_fold(model, torque, *start(2 * back), settings, pool, direction=direction,
+                                jac=last.approach_jac)
+        if jumped(p):
             raise ShootingError(f"fold at torque {torque:g} N m: the march reached another fold at {p.rpm:.2f} rpm "
                                 f"(DF {p.df:.4g}, {last.df:.4g} at {last.torque:g} N m)")
         return p
@@ -240,7 +272,7 @@ def fold_curve(model: Model, seed: FoldPoint, torque_range: tuple[float, float],
 
     try:
         run = march_in_torque(seed, torque_range, settings.rpm_range, step, dtorque=dtorque, min_dtorque=min_dtorque,
-                              max_dtorque=max_dtorque, failure=failure)
+                              max_dtorque=max_dtorque, max_move_rpm=max_move_rpm, failure=failure)
     finally:
         if own:
             pool.shutdown(wait=True, cancel_futures=True)

@@ -1,24 +1,30 @@
 """The map of jumps over speed and torque: fold and grazing curves, the number of stable responses
 between them, and the jumps of up and down sweeps at a few loads as a check.
 
-The frequency response at one seed torque (:func:`frequency_response`) gives the folds and the
-grazings of its branch; each is located afresh (:func:`locate_fold`, :func:`grazing_at_torque`) and
-followed over the torque range (:func:`fold_curve`, :func:`grazing_curve`), the curves
-independent of each other followed at once (each waits on its own evaluations, whose segments share
-one pool of threads: two keep the pool busy while either does its serial work). The number of stable
-periodic responses changes by one across a fold curve (a saddle-node: a stable orbit and a saddle
-meet there), so it is counted from the branch at the seed torque and carried to the other torques
-by the fold curves: S(rpm, T) = C + sum over folds of [rpm on the side where the fold's pair exists],
-with C fixed by the seed torque's branch. Where a fold curve ends inside the range (a cusp, or lost)
-the count beyond its end is left unknown (NaN); where it leaves through an end of the speed range
-the pair lies wholly inside or outside the range beyond.
+The frequency response (:func:`frequency_response`) at a few seed torques gives the folds and the
+grazings of its branch: first at one torque (default the middle of the range), then at the middle
+of the widest stretch of the range without a seed, as many as asked (:func:`seed_torques`): there
+may lie folds that reach no other seed (born at a cusp, or leaving the speed range, in between). Each fold and grazing found is located afresh (:func:`locate_fold`,
+:func:`grazing_at_torque`) and followed over the torque range (:func:`fold_curve`,
+:func:`grazing_curve`), except where a curve followed from an earlier seed already passes it at that
+torque. The curves independent of each other are followed at once (each waits on its own
+evaluations, whose segments share one pool of threads: two keep the pool busy while either does its
+serial work). The number of stable periodic responses changes by one across a fold curve (a
+saddle-node: a stable orbit and a saddle meet there), so it is counted from the branch at a seed
+torque and carried to the other torques by the fold curves: S(rpm, T) = C + sum over folds of [rpm on
+the side where the fold's pair exists], with C fixed by the seed's branch; each torque takes the
+nearest seed at which every fold curve is known where it is known at that torque
+(:func:`stable_count`). Beyond the end of a fold curve at a cusp or at grazing its speed is frozen at
+the end's; beyond an end where it was lost the curve is not known, and the count there is left
+unknown (NaN); where a curve leaves through an end of the speed range the pair lies wholly inside or
+outside the range beyond.
 """
 from __future__ import annotations
 
 import time
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 import xarray as xr
@@ -30,12 +36,19 @@ from .branch import crossings
 from .fold_curves import FoldCurve, FoldPoint, FoldSettings, fold_curve, locate_fold
 from .frequency_response import frequency_response, parameter_sweep
 from .grazing import GrazingCurve, GrazingPoint, grazing_at_torque, grazing_curve
+from .period_doubling import period_one_branch
 from .periodic_orbit import ShootingError
 
 KINDS = ("fold", "grazing", "period_doubling")
 #: the frequency-response settings of ``gearcore frc`` (its defaults)
 FRC_DEFAULTS: dict[str, Any] = dict(sweep_points=35, max_segments=5, ds_max=0.24, max_points=300, ds_min=2e-3,
                                     tol=1e-7, rtol=1e-10, atol=1e-12, segments=32)
+#: the seed branch's settings on the forcing-period map (:func:`period_one_branch`; one segment a period)
+PERIOD_MAP_DEFAULTS: dict[str, Any] = dict(ds=0.02, ds_max=0.1, max_points=300, tol=1e-9, rtol=1e-11, atol=1e-13,
+                                           segments=1)
+#: a fold or grazing of a seed branch this close (rev/min) to a curve of its kind at its torque, with
+#: the DF within 5 %, lies on that curve (the curves are straight between points up to ``dtorque`` apart)
+ON_CURVE_RPM = 5.0
 
 
 def _pair(name: str, v: Any, lower: float) -> tuple[float, float]:
@@ -124,28 +137,50 @@ def sweep_jumps(values: np.ndarray, df: np.ndarray, threshold: float = 0.1) -> l
     return out
 
 
-def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None = None,
+def seed_torques(lo: float, hi: float, first: float, count: int) -> list[float]:
+    """``count`` seed torques (N m) in ``lo``..``hi`` (N m): ``first``, then each at the middle of the
+    widest stretch between the seeds so far and the range's ends; of equal stretches the lowest (at
+    light load the excitation relative to the mean load is largest, and the response the most
+    nonlinear)."""
+    seeds = [float(first)]
+    while len(seeds) < count:
+        edges = sorted({float(lo), float(hi), *seeds})
+        a, b = max(zip(edges[:-1], edges[1:]), key=lambda e: (e[1] - e[0], -e[0]))
+        seeds.append(0.5 * (a + b))
+    return seeds
+
+
+def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None = None, seed_count: int = 2,
              check_torques: Any = None, check_step_rpm: float = 25.0, dtorque: float = 100.0,
              grid_points: int = 120, workers: int = 2, curve_workers: int | None = None,
-             frc_options: dict[str, Any] | None = None, progress: bool | None = None) -> xr.Dataset:
+             frc_options: dict[str, Any] | None = None, forcing_period_map: bool = False,
+             progress: bool | None = None) -> xr.Dataset:
     """Fold and grazing curves of ``model`` over ``rpm=(lo, hi)`` (rev/min) and
     ``torque=(lo, hi)`` (N m), as an ``xarray.Dataset``.
 
-    The frequency response at ``seed_torque`` (N m; default the middle of the torque range) with
-    ``frc_options`` (default: ``gearcore frc``'s) seeds the curves, followed in torque steps of up to
-    ``dtorque`` (N m). Up and down sweeps in steps of ``check_step_rpm`` (rev/min) at
-    ``check_torques`` (N m; default the quarter points of the range) give the jumps to check them by.
-    ``grid_points`` speeds and torques (a count) sample the stable-response count; ``workers``
+    The frequency responses at ``seed_count`` (a count) seed torques seed the curves, each with
+    ``frc_options`` (default: ``gearcore frc``'s): the first at ``seed_torque`` (N m; default the
+    middle of the torque range), the others by :func:`seed_torques` (each at the middle of the
+    widest stretch without a seed: by default the middle of the lower half); a fold or grazing of a
+    later seed's branch that a curve followed from an earlier one passes at its torque is not
+    followed again. The curves are followed in torque steps of up to ``dtorque`` (N m). Up and down
+    sweeps in steps of ``check_step_rpm`` (rev/min) at ``check_torques`` (N m; default the quarter
+    points of the range) give the jumps to check them by; a jump that no fold curve passes seeds one
+    more. ``grid_points`` speeds and torques (a count) sample the stable-response count; ``workers``
     threads (a count) integrate the shooting segments, and ``curve_workers`` threads (a count,
     default ``workers``; 1: one curve after another, in the calling thread) follow independent
-    curves at once, their segments on the same ``workers``.
+    curves at once, their segments on the same ``workers``. ``forcing_period_map``: shoot over one
+    forcing period (a mesh period for a model forced at mesh orders only), the seed branches by
+    :func:`period_one_branch` (``frc_options`` default :data:`PERIOD_MAP_DEFAULTS`).
 
     Returns a Dataset with, along ``point``: ``curve`` (index), ``kind`` (fold / grazing /
     period_doubling), ``rpm`` (rev/min), ``torque`` (N m), ``df`` (dimensionless); along ``curve_id``:
-    ``curve_kind``, ``curve_stop_low``, ``curve_stop_high``; ``stable_responses`` over
-    (``grid_torque``, ``grid_rpm``) (NaN where not known); along ``jump``: ``jump_rpm``,
-    ``jump_torque``, ``jump_direction``; attributes: the model, the ranges, the seed torque, the
-    frequency response's stop reasons and failures, and ``wall_s`` (s).
+    ``curve_kind``, ``curve_seed_torque`` (N m), ``curve_stop_low``, ``curve_stop_high``;
+    ``stable_responses`` over (``grid_torque``, ``grid_rpm``) (NaN where not known); along ``jump``:
+    ``jump_rpm``, ``jump_torque``, ``jump_direction``; attributes: the model, the ranges, the first
+    seed torque ``seed_torque`` and all of them ``seed_torques`` (N m), ``seeds_on_curves`` (the
+    seeds not followed again), the frequency responses' stop reasons and the failures, and
+    ``wall_s`` (s).
     """
     if not isinstance(model, Model):
         raise ValueError(f"model: expected a gearcore.Model (from load_model), got {type(model).__name__}")
@@ -155,6 +190,8 @@ def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None =
     seed_t = 0.5 * (lo_t + hi_t) if seed_torque is None else float(seed_torque)
     if not lo_t <= seed_t <= hi_t:
         raise ValueError(f"seed_torque: expected a torque in [{lo_t:g}, {hi_t:g}] N m, got {seed_t:g}")
+    if isinstance(seed_count, bool) or not isinstance(seed_count, int) or seed_count < 1:
+        raise ValueError(f"seed_count: expected an integer >= 1, got {seed_count!r}")
     checks = np.linspace(lo_t, hi_t, 5)[1:-1] if check_torques is None else np.atleast_1d(np.asarray(check_torques, float))
     if checks.size and (not np.all(np.isfinite(checks)) or checks.min() <= 0):
         raise ValueError(f"check_torques: expected torques > 0 N m, got {checks.tolist()}")
@@ -163,22 +200,33 @@ def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None =
     n_drivers = workers if curve_workers is None else curve_workers
     if isinstance(n_drivers, bool) or not isinstance(n_drivers, int) or n_drivers < 1:
         raise ValueError(f"curve_workers: expected an integer >= 1, got {curve_workers!r}")
-    opts = dict(FRC_DEFAULTS, **(frc_options or {}))
-    branch, _ = frequency_response(model, (lo_r, hi_r), seed_t, workers=workers, progress=progress, **opts)
-    settings = FoldSettings(rpm_range=(lo_r, hi_r), y_scale=float(branch.attrs["y_scale"]),
-                            segments=int(branch.attrs["shooting_segments"]), tol=opts["tol"], rtol=opts["rtol"],
-                            atol=opts["atol"])
-    # Newton from a root iterate's neighbour converges in 1-4 iterations on the issue's case; one that
-    # has not in 6 is past a fold or on another branch, and each further iteration costs 1-6 evaluations
-    orbit_options = dict(segments=settings.segments, tol=opts["tol"], rtol=opts["rtol"], atol=opts["atol"],
-                         max_iterations=6)
-    curves: list[tuple[str, FoldCurve | GrazingCurve]] = []
+    opts = dict(PERIOD_MAP_DEFAULTS if forcing_period_map else FRC_DEFAULTS, **(frc_options or {}))
+    torques = seed_torques(lo_t, hi_t, seed_t, seed_count)
+    folds: list[FoldCurve] = []
+    grazings: list[GrazingCurve] = []
+    seeded_at: dict[int, float] = {}  # id(curve) -> the torque (N m) of its seed
+    on_curves: list[tuple[str, float, float, Any]] = []  # (kind, rpm, torque, the curve it lies on)
     failures: list[str] = []
     with ThreadPoolExecutor(max_workers=workers) as pool, \
             (ThreadPoolExecutor(max_workers=n_drivers) if n_drivers > 1 else _InCallingThread()) as drivers:
+
+        def seed_branch(t: float) -> xr.Dataset:
+            if forcing_period_map:
+                return period_one_branch(model, (lo_r, hi_r), t, direction="down", executor=pool, progress=progress,
+                                         **opts)
+            return frequency_response(model, (lo_r, hi_r), t, workers=workers, progress=progress, **opts)[0]
+
+        branches = [(torques[0], seed_branch(torques[0]))]
+        first = branches[0][1]
+        settings = FoldSettings(rpm_range=(lo_r, hi_r), y_scale=float(first.attrs["y_scale"]),
+                                segments=int(first.attrs["shooting_segments"]), tol=opts["tol"], rtol=opts["rtol"],
+                                atol=opts["atol"], forcing_period_map=forcing_period_map)
+        # Newton from a root iterate's neighbour converges in 1-4 iterations on the issue's case; one that
+        # has not in 6 is past a fold or on another branch, and each further iteration costs 1-6 evaluations
+        orbit_options = dict(segments=settings.segments, tol=opts["tol"], rtol=opts["rtol"], atol=opts["atol"],
+                             max_iterations=6, forcing_period_map=forcing_period_map)
         sweeps = _check_sweeps(model, lo_r, hi_r, checks, check_step_rpm, pool)
         jumps = [(r, t, d) for (t, d), sw in sweeps.items() for r in sweep_jumps(sw["value"], sw["df"])]
-        folds: list[FoldCurve] = []
 
         def locate(torque: float, states: np.ndarray, start: float, direction: int, where: str,
                    known: list[FoldCurve]) -> FoldPoint | None:
@@ -198,31 +246,59 @@ def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None =
             return [drivers.submit(fold_curve, model, f, (lo_t, hi_t), settings, dtorque=dtorque, executor=pool)
                     for f in seeds]
 
-        value = branch["value"].values
-        seeds: list[FoldPoint] = []
-        for i in fold_seeds(branch):
-            j = approach_index(branch, i, settings.approach_rpm)
-            f = locate(seed_t, branch["segment_states"].values[j], float(value[j]), 1 if value[i] > value[j] else -1,
-                       f"at {float(value[i]):.2f} rpm, {seed_t:g} N m", [FoldCurve([g]) for g in seeds])
-            if f is not None:
-                seeds.append(f)
-        fold_jobs = follow_all(seeds)
-        grazes: list[GrazingPoint] = []
-        for a, b in grazing_seeds(branch):
-            try:
-                g = grazing_at_torque(model, seed_t, float(branch["value"].values[a]), float(branch["value"].values[b]),
-                                      branch["segment_states"].values[a], orbit_options=orbit_options, executor=pool)
-            except (ShootingError, SolverError) as e:
-                failures.append(f"grazing seed at {float(branch['value'].values[a]):.2f} rpm: {e}")
-                continue
-            if not lo_r <= g.rpm <= hi_r or any(abs(g.rpm - h.rpm) < 0.5 and abs(g.df - h.df) < 0.01 * h.df
-                                                for h in grazes):
-                continue
-            grazes.append(g)
-        grazing_jobs = [drivers.submit(grazing_curve, model, g, (lo_t, hi_t), rpm_range=(lo_r, hi_r), dtorque=dtorque,
-                                       orbit_options=orbit_options, executor=pool) for g in grazes]
-        folds.extend(job.result() for job in fold_jobs)
-        # the jumps of the check sweeps at folds no curve passes (folds that do not reach the seed torque)
+        def seed_curves(t: float, branch: xr.Dataset) -> tuple[float, list[Future[FoldCurve]],
+                                                               list[Future[GrazingCurve]]]:
+            """The curves from the folds and grazings of ``branch`` (at ``t`` N m) that no curve so far passes."""
+            value, df = branch["value"].values, branch["df"].values
+            new_folds: list[FoldPoint] = []
+            for i in fold_seeds(branch):
+                j = approach_index(branch, i, settings.approach_rpm)
+                up = bool(value[i] > value[j])
+                on = _fold_on_curves(folds, t, float(value[i]), float(df[i]), up)
+                if on is not None:
+                    on_curves.append(("fold", float(value[i]), t, on))
+                    continue
+                f = locate(t, branch["segment_states"].values[j], float(value[j]), 1 if up else -1,
+                           f"at {float(value[i]):.2f} rpm, {t:g} N m", folds + [FoldCurve([g]) for g in new_folds])
+                if f is not None:
+                    new_folds.append(f)
+            fold_jobs = follow_all(new_folds)
+            new_grazings: list[GrazingPoint] = []
+            for a, b in grazing_seeds(branch):
+                on = _grazing_on_curves(grazings, t, float(value[a]), float(value[b]), float(df[a]))
+                if on is not None:
+                    on_curves.append(("grazing", 0.5 * float(value[a] + value[b]), t, on))
+                    continue
+                try:
+                    g = grazing_at_torque(model, t, float(value[a]), float(value[b]), branch["segment_states"].values[a],
+                                          orbit_options=orbit_options, executor=pool)
+                except (ShootingError, SolverError) as e:
+                    failures.append(f"grazing seed at {float(value[a]):.2f} rpm, {t:g} N m: {e}")
+                    continue
+                if not lo_r <= g.rpm <= hi_r or any(abs(g.rpm - h.rpm) < 0.5 and abs(g.df - h.df) < 0.01 * h.df
+                                                    for h in new_grazings):
+                    continue
+                new_grazings.append(g)
+            grazing_jobs = [drivers.submit(grazing_curve, model, g, (lo_t, hi_t), rpm_range=(lo_r, hi_r),
+                                           dtorque=dtorque, orbit_options=orbit_options, executor=pool)
+                            for g in new_grazings]
+            return t, fold_jobs, grazing_jobs
+
+        def collect(jobs: tuple[float, list[Future[FoldCurve]], list[Future[GrazingCurve]]]) -> None:
+            t, fold_jobs, grazing_jobs = jobs
+            for fj in fold_jobs:
+                folds.append(fj.result())
+                seeded_at[id(folds[-1])] = t
+            for gj in grazing_jobs:
+                grazings.append(gj.result())
+                seeded_at[id(grazings[-1])] = t
+
+        first_jobs = seed_curves(*branches[0])
+        branches += [(t, seed_branch(t)) for t in torques[1:]]  # while the first seed's curves are followed
+        collect(first_jobs)
+        for t, branch in branches[1:]:  # each after the curves so far: those they pass are not followed again
+            collect(seed_curves(t, branch))
+        # the jumps of the check sweeps at folds no curve passes (folds that reach no seed torque)
         for (t, d), sw in sweeps.items():
             for r in sweep_jumps(sw["value"], sw["df"]):
                 ascending = sw["value"] if d == "up" else -sw["value"]  # the sweep's point before the jump
@@ -235,16 +311,19 @@ def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None =
                 f = locate(t, sw["state"][k], float(sw["value"][k]), 1 if d == "up" else -1,
                            f"from the {d} sweep's jump at {r:.1f} rpm, {t:g} N m", folds)
                 if f is not None:
-                    folds.extend(job.result() for job in follow_all([f]))
-        curves.extend(("fold", c) for c in folds)
-        curves.extend(("grazing", job.result()) for job in grazing_jobs)
+                    collect((t, follow_all([f]), []))
+    curves: list[tuple[str, FoldCurve | GrazingCurve]] = [("fold", c) for c in folds] + [("grazing", c) for c in grazings]
+    index = {id(c): k for k, (_, c) in enumerate(curves)}
     grid_rpm = np.linspace(lo_r, hi_r, grid_points)
     grid_torque = np.linspace(lo_t, hi_t, grid_points)
-    count = stable_count(branch, seed_t, folds, grid_rpm, grid_torque, lo_r, hi_r)
-    return _dataset(model, curves, count, grid_rpm, grid_torque, jumps, dict(
+    count = stable_count(branches, folds, grid_rpm, grid_torque, lo_r, hi_r)
+    return _dataset(model, curves, [seeded_at[id(c)] for _, c in curves], count, grid_rpm, grid_torque, jumps, dict(
         rpm_lo=lo_r, rpm_hi=hi_r, torque_lo=lo_t, torque_hi=hi_t, seed_torque=seed_t,
-        frc_stop_reason=branch.attrs["stop_reason"], failures=" | ".join(failures),
-        check_step_rpm=float(check_step_rpm), wall_s=time.perf_counter() - t0))
+        seed_torques=np.array(torques, float),
+        seeds_on_curves=" | ".join(f"{kind} {r:.2f} rpm at {t:g} N m: on curve {index[id(c)]}"
+                                   for kind, r, t, c in on_curves),
+        frc_stop_reason=" || ".join(f"{t:g} N m: {b.attrs['stop_reason']}" for t, b in branches),
+        failures=" | ".join(failures), check_step_rpm=float(check_step_rpm), wall_s=time.perf_counter() - t0))
 
 
 class _InCallingThread:
@@ -274,12 +353,19 @@ def _check_sweeps(model: Model, lo: float, hi: float, torques: np.ndarray, step:
     return {key: job.result() for key, job in jobs.items()}
 
 
-def _rpm_at(curve: FoldCurve, torque: float) -> float | None:
-    """The curve's speed at ``torque`` (N m; linear between its points), None outside its torques."""
+def _curve_at(curve: FoldCurve | GrazingCurve, torque: float) -> tuple[float, float] | None:
+    """The curve's (speed rev/min, DF) at ``torque`` (N m; linear between its points), None outside its torques."""
     t = np.array([p.torque for p in curve.points])
     if not t.min() <= torque <= t.max():
         return None
-    return float(np.interp(torque, t, [p.rpm for p in curve.points]))
+    return (float(np.interp(torque, t, [p.rpm for p in curve.points])),
+            float(np.interp(torque, t, [p.df for p in curve.points])))
+
+
+def _rpm_at(curve: FoldCurve, torque: float) -> float | None:
+    """The curve's speed at ``torque`` (N m; linear between its points), None outside its torques."""
+    at = _curve_at(curve, torque)
+    return None if at is None else at[0]
 
 
 def _on_curve(curve: FoldCurve, fold: Any, width_rpm: float) -> bool:
@@ -291,43 +377,86 @@ def _on_curve(curve: FoldCurve, fold: Any, width_rpm: float) -> bool:
     return abs(curve.points[k].df - fold.df) < 0.05 * fold.df
 
 
+def _fold_on_curves(curves: Sequence[FoldCurve], torque: float, rpm: float, df: float,
+                    maximum: bool) -> FoldCurve | None:
+    """The curve that passes a branch's fold at ``rpm`` (rev/min) and ``torque`` (N m) with DF ``df``
+    (dimensionless), a speed maximum or not: within :data:`ON_CURVE_RPM` there, DF within 5 %."""
+    for c in curves:
+        at = _curve_at(c, torque)
+        if (at is not None and abs(at[0] - rpm) <= ON_CURVE_RPM and abs(at[1] - df) < 0.05 * df
+                and (c.points[0].curvature < 0) == maximum):
+            return c
+    return None
+
+
+def _grazing_on_curves(curves: Sequence[GrazingCurve], torque: float, rpm_a: float, rpm_b: float,
+                       df: float) -> GrazingCurve | None:
+    """The grazing curve that passes between a branch's neighbouring points at ``rpm_a`` and
+    ``rpm_b`` (rev/min, one with drive-flank separation and one without) at ``torque`` (N m), or
+    within :data:`ON_CURVE_RPM` of them, with DF within 5 % of ``df`` (dimensionless)."""
+    for c in curves:
+        at = _curve_at(c, torque)
+        if (at is not None and min(rpm_a, rpm_b) - ON_CURVE_RPM <= at[0] <= max(rpm_a, rpm_b) + ON_CURVE_RPM
+                and abs(at[1] - df) < 0.05 * df):
+            return c
+    return None
+
+
+def _known_torques(curve: FoldCurve) -> tuple[float, float]:
+    """The torques (N m) over which the fold curve's side is known: its points' torques, and beyond
+    an end at a cusp or grazing or where it left the speed range (not beyond one where it was lost)."""
+    t = [p.torque for p in curve.points]
+    beyond = ("ends at", "left the speed range")
+    return (-np.inf if curve.stop_low.startswith(beyond) else min(t),
+            np.inf if curve.stop_high.startswith(beyond) else max(t))
+
+
 def _fold_side(curve: FoldCurve, torque: float, rpm: np.ndarray, lo: float, hi: float) -> np.ndarray | None:
     """1 where the fold's two orbits exist at ``torque`` (below its speed for curvature < 0), 0
     where not; None where the curve is not known at that torque."""
     t = np.array([p.torque for p in curve.points])
     r = np.array([p.rpm for p in curve.points])
     below = curve.points[0].curvature < 0
+    known_lo, known_hi = _known_torques(curve)
+    if not known_lo <= torque <= known_hi:
+        return None
     if t.min() <= torque <= t.max():
         fold_rpm = float(np.interp(torque, t, r))
     else:
         end_rpm, reason = (r[0], curve.stop_low) if torque < t.min() else (r[-1], curve.stop_high)
         if reason.startswith("ends at"):  # a cusp: the pair vanishes there, and the partner fold's term with this one
             fold_rpm = end_rpm             # frozen at the cusp's speed sums to one pair's worth everywhere
-        elif reason.startswith("left the speed range"):
+        else:  # left the speed range
             fold_rpm = np.inf if abs(end_rpm - hi) < abs(end_rpm - lo) else -np.inf
-        else:
-            return None
     return (rpm < fold_rpm if below else rpm > fold_rpm).astype(float)
 
 
-def stable_count(branch: xr.Dataset, seed_torque: float, folds: list[FoldCurve], grid_rpm: np.ndarray,
+def stable_count(seeds: Sequence[tuple[float, xr.Dataset]], folds: list[FoldCurve], grid_rpm: np.ndarray,
                  grid_torque: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    """The number of stable responses over (grid_torque N m, grid_rpm rev/min) from the seed
-    torque's branch and the fold curves (module notes); NaN where a fold curve is not known."""
-    seed_count = np.array([sum(c["stable"] for c in crossings(branch, float(r))) for r in grid_rpm], float)
-    sides = [_fold_side(c, seed_torque, grid_rpm, lo, hi) for c in folds]
-    terms = np.sum([s for s in sides if s is not None], axis=0) if folds else np.zeros(grid_rpm.size)
-    values, counts = np.unique(seed_count - terms, return_counts=True)
-    base = float(values[np.argmax(counts)])
+    """The number of stable responses over (grid_torque N m, grid_rpm rev/min) from the branches
+    at the seed torques (``seeds``: (torque N m, branch) pairs) and the fold curves (module notes):
+    S = C + the sum of the curves' sides, C the most common value over the speeds of the seed's
+    count less the sides there. Each torque takes the nearest seed (of equal ones the first) at
+    whose torque the same fold curves are known as at its own (all of them, away from the seed's
+    own torque); NaN where none is."""
+    counts = [(float(t), np.array([sum(c["stable"] for c in crossings(b, float(r))) for r in grid_rpm], float))
+              for t, b in seeds]
+    sides = {t: [_fold_side(c, t, grid_rpm, lo, hi) for c in folds] for t in {*map(float, grid_torque), *(t for t, _ in counts)}}
     out = np.full((grid_torque.size, grid_rpm.size), np.nan)
-    for i, t in enumerate(grid_torque):
-        sides = [_fold_side(c, float(t), grid_rpm, lo, hi) for c in folds]
-        if all(s is not None for s in sides):
-            out[i] = base + (np.sum(sides, axis=0) if sides else 0.0)
+    for i, t in enumerate(map(float, grid_torque)):
+        for ts, seed_count in sorted(counts, key=lambda s: abs(s[0] - t)):
+            here, there = sides[t], sides[ts]
+            if any((x is None) != (y is None) or (x is None and t != ts) for x, y in zip(here, there)):
+                continue  # a curve not known at one of the two torques: its fold's change between them is not known
+            carried = [(x, y) for x, y in zip(here, there) if x is not None]
+            values, n = np.unique(seed_count - sum((y for _, y in carried), np.zeros(grid_rpm.size)),
+                                  return_counts=True)
+            out[i] = float(values[np.argmax(n)]) + sum((x for x, _ in carried), np.zeros(grid_rpm.size))
+            break
     return out
 
 
-def _dataset(model: Model, curves: list[tuple[str, Any]], count: np.ndarray, grid_rpm: np.ndarray,
+def _dataset(model: Model, curves: list[tuple[str, Any]], seeded_at: list[float], count: np.ndarray, grid_rpm: np.ndarray,
              grid_torque: np.ndarray, jumps: list[tuple[float, float, str]], attrs: dict[str, Any]) -> xr.Dataset:
     curve_idx, kind, rpm, torque, df = [], [], [], [], []
     for k, (name, c) in enumerate(curves):
@@ -344,6 +473,8 @@ def _dataset(model: Model, curves: list[tuple[str, Any]], count: np.ndarray, gri
          "torque": ("point", np.array(torque, float), {"units": "N m", "long_name": "pinion torque"}),
          "df": ("point", np.array(df, float), {"long_name": "dynamic factor of the orbit there (eq 37)"}),
          "curve_kind": ("curve_id", np.array([n for n, _ in curves], dtype=str)),
+         "curve_seed_torque": ("curve_id", np.array(seeded_at, float),
+                               {"units": "N m", "long_name": "torque of the seed the curve was followed from"}),
          "curve_stop_low": ("curve_id", np.array([c.stop_low for _, c in curves], dtype=str)),
          "curve_stop_high": ("curve_id", np.array([c.stop_high for _, c in curves], dtype=str)),
          "stable_responses": (("grid_torque", "grid_rpm"), count,

@@ -198,7 +198,11 @@ def newton(fmap: FlowMap, value: float, states: np.ndarray, tol: float, max_iter
     for it in range(1, max_iterations + 1):
         blocks, _ = fmap.jacobian(states, value, state_scale([v.response for v in current], n), with_param=False,
                                   base=current, central=True)
-        step = np.linalg.solve(shooting_matrix(blocks), -r.reshape(-1)).reshape(m, n)
+        try:
+            step = np.linalg.solve(shooting_matrix(blocks), -r.reshape(-1)).reshape(m, n)
+        except np.linalg.LinAlgError:  # a multiplier exactly 1 (e.g. in free flight throughout): no isolated orbit
+            raise ShootingError(f"periodic_orbit: singular shooting matrix at {fmap.param} = {value:g} (residual "
+                                f"{norm:.3e}) at y = {states[0].tolist()}", norm, states[0]) from None
         for halving in range(6):
             trial_states = states + step
             trial = fmap.evaluate(trial_states, value, with_jacobian=True)

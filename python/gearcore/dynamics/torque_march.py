@@ -42,14 +42,16 @@ def extrapolation_weight(points: Sequence[_OnCurve], torque: float) -> float:
 
 def march_in_torque(seed: P, torque_range: tuple[float, float], rpm_range: tuple[float, float],
                     step: Callable[[float, list[P]], P], *, dtorque: float = 100.0, min_dtorque: float = 12.5,
-                    max_dtorque: float | None = None,
+                    max_dtorque: float | None = None, max_move_rpm: float | None = None,
                     failure: Callable[[Exception, P, float], str] | None = None,
                     after: Callable[[list[P]], str] | None = None) -> TorqueMarch[P]:
     """From ``seed`` up to ``torque_range[1]`` and down to ``torque_range[0]`` (N m): ``step(torque,
     points)`` gives the point at ``torque`` from the points so far (in march order, the last
     nearest) or raises ``SolverError`` (a ``ShootingError`` included); steps of ``dtorque`` (N m),
     halved down to ``min_dtorque`` (N m) where one fails, grown 1.5-fold after a success up to
-    ``max_dtorque`` (N m, default ``dtorque``). Each direction stops at the end of the torque range,
+    ``max_dtorque`` (N m, default ``dtorque``) and, with ``max_move_rpm`` (rev/min), to the step in
+    which the speed would move that much at the last step's slope (the curve is drawn straight
+    between its points: where it moves fast it also bends most). Each direction stops at the end of the torque range,
     where the point's speed leaves ``rpm_range`` (rev/min), where ``after(points)`` (called on each
     accepted point) returns a reason, or where no step of ``min_dtorque`` succeeds: the reason is
     then ``failure(error, last point, torque)`` (default "lost at torque ...")."""
@@ -82,6 +84,9 @@ def march_in_torque(seed: P, torque_range: tuple[float, float], rpm_range: tuple
             if reason:
                 break
             h = min(1.5 * h, max_dtorque)
+            slope = abs(p.rpm - last.rpm) / abs(p.torque - last.torque)
+            if max_move_rpm is not None and slope > 0:
+                h = max(min(h, max_move_rpm / slope), float(min_dtorque))
         runs[direction] = (pts, reason)
     low, high = runs[-1], runs[1]
     return TorqueMarch(points=low[0][::-1] + high[0][1:], stop_low=low[1], stop_high=high[1])
