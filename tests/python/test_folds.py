@@ -226,6 +226,20 @@ def test_stable_count_from_several_seeds():
     assert np.all(np.isfinite(only_0[0])) and np.all(np.isnan(only_0[1:]))
 
 
+def test_a_curve_from_a_later_seed_joins_the_one_lost_before_it():
+    from gearcore.dynamics.fold_map import _joined
+
+    lost = _fold([700, 800, 900], [845.5, 840.8, 837.7], +1.0, low="lost at torque 687.5 N m")
+    again = _fold([300, 500, 650, 750, 850], [900.0, 866.0, 849.0, 843.0, 839.2], +1.0, low="lost at torque 276 N m",
+                  high="reached torque 2000 N m")
+    both = _joined(lost, again)
+    assert [p.torque for p in both.points] == [300, 500, 650, 700, 800, 900]
+    assert both.stop_low == "lost at torque 276 N m" and both.stop_high == "reached torque"  # the old one's high end
+    assert _joined(lost, _fold([650, 750], [849.0, 845.0], +1.0)) is None  # 2 rpm off at 750 N m: another fold
+    assert _joined(lost, _fold([650, 750], [849.0, 843.0], -1.0)) is None  # a speed maximum: another kind
+    assert _joined(lost, _fold([300, 500], [900.0, 866.0], +1.0)) is None  # no torque in common
+
+
 def test_seed_torques_split_the_widest_stretch_lowest_first():
     assert seed_torques(200.0, 2000.0, 1100.0, 1) == [1100.0]
     assert seed_torques(200.0, 2000.0, 1100.0, 4) == [1100.0, 650.0, 1550.0, 425.0]

@@ -63,6 +63,8 @@ def _summary(ds: Any, out: Path, wall_s: float, cpu_s: float) -> None:
           f"torque {ds.attrs['torque_lo']:g}..{ds.attrs['torque_hi']:g} N*m (seeded at {_torques(ds)} N*m)")
     if ds.attrs["seeds_on_curves"]:
         print(f"  seeds already on a curve, not followed again: {ds.attrs['seeds_on_curves']}")
+    if ds.attrs["curves_joined"]:
+        print(f"  curves joined: {ds.attrs['curves_joined']}")
     for k in ds["curve_id"].values:
         sel = ds["curve"].values == k
         rpm, torque = ds["rpm"].values[sel], ds["torque"].values[sel]

@@ -194,13 +194,13 @@ def locate_fold(model: Model, torque: float, segment_states: np.ndarray, rpm: fl
 
 def fold_curve(model: Model, seed: FoldPoint, torque_range: tuple[float, float], settings: FoldSettings, *,
                dtorque: float = 100.0, min_dtorque: float = 12.5, max_dtorque: float | None = None,
-               max_move_rpm: float = 40.0, executor: Executor | None = None) -> FoldCurve:
+               max_move_rpm: float = 60.0, executor: Executor | None = None) -> FoldCurve:
     """The fold curve through ``seed`` over ``torque_range`` (N m), along a ladder of torques in
     steps of ``dtorque`` (N m; halved to ``min_dtorque`` where a step fails, grown back to
     ``max_dtorque``, default ``dtorque``, and to the step over which the fold's speed moves
     ``max_move_rpm`` (rev/min) at the last step's slope: the curve is drawn straight between its
     points, and where it moves fast it bends most: on the issue's case a chord of 100 N m was 2.4 rpm
-    off a fold moving 1.1 rpm per N m). At each
+    off a fold moving 1.1 rpm per N m, one of 55 N m about 0.9). At each
     torque :func:`locate_fold` marches toward the fold from the last two folds' approach orbits
     extrapolated, or (at the first step, and where that fails) from the last fold's approach orbit
     moved in speed by the fold's move predicted from the last two (at the first step from the
@@ -230,9 +230,12 @@ def fold_curve(model: Model, seed: FoldPoint, torque_range: tuple[float, float],
         # the prediction's error grows with the fold's move (unknown at the first step)
         back = settings.approach_rpm * (1.0 if w else 2.0) + 0.5 * abs(shift)
         p: FoldPoint | None = None
-        if w:  # first from the last two approach orbits, extrapolated: where the fold moves fast (tens of rpm a
-            # step) the first-order move of one of them is far off (its dY/drpm grows without bound at the fold)
-            a, b = last.approach, pts[-2].approach
+        a, b = last.approach, pts[-2].approach if w else None
+        # first from the last two approach orbits, extrapolated, where they lay as far before their folds
+        # and the start lies well before the predicted fold: where the fold moves fast (tens of rpm a step)
+        # the first-order move of one of them is far off (its dY/drpm grows without bound at the fold)
+        if b is not None and abs((last.rpm - a.value) - (pts[-2].rpm - b.value)) <= 0.25 * settings.approach_rpm \
+                and direction * (last.rpm + shift - (a.value + w * (a.value - b.value))) >= 0.5 * settings.approach_rpm:
             try:
                 p = locate_fold(model, torque, a.segment_states + w * (a.segment_states - b.segment_states),
                                 a.value + w * (a.value - b.value), settings, pool, direction=direction,
@@ -240,13 +243,13 @@ def fold_curve(model: Model, seed: FoldPoint, torque_range: tuple[float, float],
             except (ShootingError, SolverError):  # NoFold included: that start may lie past the fold
                 p = None
             p = None if p is None or jumped(p) else p
-        else:  # the first step: the fold's move from the approach orbit's state sensitivities. Near the fold
+        if not w:  # the first step: the fold's move from the approach orbit's state sensitivities. Near the fold
             # both dY/dT and dY/drpm point along the branch's null direction, dY/dT ~ -(drpm_fold/dT) dY/drpm
             dy_dt, dy_dr = last.approach_dstates_dtorque.reshape(-1), last.approach_dstates_drpm.reshape(-1)
             move = -float(dy_dt @ dy_dr) / float(dy_dr @ dy_dr) * (torque - last.torque)
             if abs(move) > settings.approach_rpm:  # beyond the margin the unmoved start allows for
                 try:
-                    p = locate_fold(model, torque, *start(back + 0.5 * abs(move), move), settings, pool,
+                    p = locate_fold(model, torque, *start(back, move), settings, pool,
                                     direction=direction, jac=last.approach_jac)
                 except (ShootingError, SolverError):
                     p = None

@@ -179,7 +179,8 @@ def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None =
     ``stable_responses`` over (``grid_torque``, ``grid_rpm``) (NaN where not known); along ``jump``:
     ``jump_rpm``, ``jump_torque``, ``jump_direction``; attributes: the model, the ranges, the first
     seed torque ``seed_torque`` and all of them ``seed_torques`` (N m), ``seeds_on_curves`` (the
-    seeds not followed again), the frequency responses' stop reasons and the failures, and
+    seeds not followed again), ``curves_joined`` (curves from a later seed that trace the fold of one
+    lost before it, joined to that one), the frequency responses' stop reasons and the failures, and
     ``wall_s`` (s).
     """
     if not isinstance(model, Model):
@@ -206,6 +207,7 @@ def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None =
     grazings: list[GrazingCurve] = []
     seeded_at: dict[int, float] = {}  # id(curve) -> the torque (N m) of its seed
     on_curves: list[tuple[str, float, float, Any]] = []  # (kind, rpm, torque, the curve it lies on)
+    joined: list[tuple[float, float, float, FoldCurve]] = []  # (torques N m of a curve, its seed's, the one it joined)
     failures: list[str] = []
     with ThreadPoolExecutor(max_workers=workers) as pool, \
             (ThreadPoolExecutor(max_workers=n_drivers) if n_drivers > 1 else _InCallingThread()) as drivers:
@@ -287,8 +289,17 @@ def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None =
         def collect(jobs: tuple[float, list[Future[FoldCurve]], list[Future[GrazingCurve]]]) -> None:
             t, fold_jobs, grazing_jobs = jobs
             for fj in fold_jobs:
-                folds.append(fj.result())
-                seeded_at[id(folds[-1])] = t
+                c = fj.result()
+                for k, old in enumerate(folds):  # the fold of a curve lost before this seed: one curve, counted once
+                    both = _joined(old, c)
+                    if both is not None:
+                        joined.append((c.points[0].torque, c.points[-1].torque, t, both))
+                        folds[k] = both
+                        seeded_at[id(both)] = seeded_at[id(old)]
+                        break
+                else:
+                    folds.append(c)
+                    seeded_at[id(c)] = t
             for gj in grazing_jobs:
                 grazings.append(gj.result())
                 seeded_at[id(grazings[-1])] = t
@@ -322,6 +333,8 @@ def fold_map(model: Model, rpm: Any, torque: Any, *, seed_torque: float | None =
         seed_torques=np.array(torques, float),
         seeds_on_curves=" | ".join(f"{kind} {r:.2f} rpm at {t:g} N m: on curve {index[id(c)]}"
                                    for kind, r, t, c in on_curves),
+        curves_joined=" | ".join(f"the fold curve from {t:g} N m over {a:g}..{b:g} N m: the fold of curve "
+                                 f"{index[id(c)]}, joined to it" for a, b, t, c in joined),
         frc_stop_reason=" || ".join(f"{t:g} N m: {b.attrs['stop_reason']}" for t, b in branches),
         failures=" | ".join(failures), check_step_rpm=float(check_step_rpm), wall_s=time.perf_counter() - t0))
 
@@ -377,6 +390,23 @@ def _on_curve(curve: FoldCurve, fold: Any, width_rpm: float) -> bool:
     return abs(curve.points[k].df - fold.df) < 0.05 * fold.df
 
 
+def _joined(old: FoldCurve, new: FoldCurve) -> FoldCurve | None:
+    """One curve from ``old`` and ``new`` where they trace the same fold (of the same kind, within
+    1 rev/min and 5 % in DF at each point of either inside the torques both reach): ``old``'s points
+    and ``new``'s beyond them, each end's stop reason from the curve that reaches further; else None."""
+    lo = max(old.points[0].torque, new.points[0].torque)
+    hi = min(old.points[-1].torque, new.points[-1].torque)
+    if lo > hi or (old.points[0].curvature < 0) != (new.points[0].curvature < 0):
+        return None
+    inside = [(p, new) for p in old.points if lo <= p.torque <= hi] + [(p, old) for p in new.points if lo <= p.torque <= hi]
+    if not all(_on_curve(other, p, 1.0) for p, other in inside):
+        return None
+    below = [p for p in new.points if p.torque < old.points[0].torque]
+    above = [p for p in new.points if p.torque > old.points[-1].torque]
+    return FoldCurve(below + old.points + above, new.stop_low if below else old.stop_low,
+                     new.stop_high if above else old.stop_high)
+
+
 def _fold_on_curves(curves: Sequence[FoldCurve], torque: float, rpm: float, df: float,
                     maximum: bool) -> FoldCurve | None:
     """The curve that passes a branch's fold at ``rpm`` (rev/min) and ``torque`` (N m) with DF ``df``
@@ -393,11 +423,12 @@ def _grazing_on_curves(curves: Sequence[GrazingCurve], torque: float, rpm_a: flo
                        df: float) -> GrazingCurve | None:
     """The grazing curve that passes between a branch's neighbouring points at ``rpm_a`` and
     ``rpm_b`` (rev/min, one with drive-flank separation and one without) at ``torque`` (N m), or
-    within :data:`ON_CURVE_RPM` of them, with DF within 5 % of ``df`` (dimensionless)."""
+    within :data:`ON_CURVE_RPM` of them, with DF within 10 % of ``df`` (dimensionless; the points lie up
+    to tens of rpm from the grazing)."""
     for c in curves:
         at = _curve_at(c, torque)
         if (at is not None and min(rpm_a, rpm_b) - ON_CURVE_RPM <= at[0] <= max(rpm_a, rpm_b) + ON_CURVE_RPM
-                and abs(at[1] - df) < 0.05 * df):
+                and abs(at[1] - df) < 0.1 * df):
             return c
     return None
 
