@@ -190,6 +190,18 @@ def _confusion(rows: list[dict[str, Any]]) -> list[str]:
     return lines
 
 
+def _complete_line(rows: list[dict[str, Any]]) -> str:
+    """The issue's count of `complete`: among the cases whose truth is all catalogue effects (null
+    cases included) and whose set of causes was found right, how many were called complete."""
+    from gearcore.diagnosis.registry import catalogue
+    names = set(catalogue())
+    inside = [r for r in rows if r["set_ok"] and all(c["effect"] in names for c in r["truth_causes"])]
+    done = sum(bool(r["complete"]) for r in inside)
+    share = f" ({100 * done / len(inside):.0f} %)" if inside else ""
+    return (f"`complete` where the truth is all in the catalogue and the set of causes was found right: "
+            f"{done} of {len(inside)}{share}.")
+
+
 def summarize(rows: list[dict[str, Any]], wall: float, args: argparse.Namespace) -> str:
     per = defaultdict(lambda: [0, 0, 0])
     for r in rows:
@@ -226,7 +238,7 @@ def summarize(rows: list[dict[str, Any]], wall: float, args: argparse.Namespace)
                   f"Cases with a cause outside the catalogue called complete: "
                   f"{sum(any(f.startswith('complete = true') for f in r['failures']) for r in outside)} of "
                   f"{len(outside)} (a plain half-backlash change is exempt: it is the catalogue's backlash, mesh "
-                  f"stiffness and damping together).", "",
+                  f"stiffness and damping together). {_complete_line(rows)}", "",
               "## Parameter errors", "", "| parameter | median | max | n |", "|---|---|---|---|"]
     for k, v in sorted(perr.items()):
         lines.append(f"| {k} | {np.median(v):.2e} | {np.max(v):.2e} | {len(v)} |")
