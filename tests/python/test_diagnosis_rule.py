@@ -14,7 +14,7 @@ from scipy.stats import chi2
 
 from gearcore.diagnosis import registry as reg
 from gearcore.diagnosis.compare import folded
-from gearcore.diagnosis.fit import PHASES, _phase_components
+from gearcore.diagnosis.fit import _phase_components
 from gearcore.diagnosis.rule import FAMILY_ALPHA, bonferroni_counts, threshold, white_limit
 from gearcore.signal.noise import pooled_noise_floor, quantisation_variance
 
@@ -157,14 +157,64 @@ def test_folded_lines_are_the_samples_of_what_lies_above_nyquist():
     assert abs(np.fft.rfftfreq(t.size, 1 / fs)[np.argmax(spec)] - (fs - 730.0)) < 2 * fs / t.size
 
 
-def test_phase_components_reconstruct_a_response_to_second_order_in_its_phase():
-    rng = np.random.default_rng(0)
-    m, c1, s1, c2, s2 = rng.standard_normal((5, 50))
-    at = [m + c1 * math.cos(p) + s1 * math.sin(p) + c2 * math.cos(2 * p) + s2 * math.sin(2 * p)
-          for p in 2 * math.pi * np.arange(PHASES) / PHASES]
-    got = _phase_components(at)
-    for g, w in zip(got, (m, c1, s1, c2, s2)):
+@pytest.mark.parametrize("harmonics", [1, 2, 3])
+def test_phase_components_reconstruct_a_response_to_its_harmonics_in_the_phase(harmonics):
+    rng = np.random.default_rng(harmonics)
+    m, *cs = rng.standard_normal((1 + 2 * harmonics, 50))
+    n = 2 * harmonics + 1
+    at = [m + sum(cs[2 * j] * math.cos((j + 1) * p) + cs[2 * j + 1] * math.sin((j + 1) * p) for j in range(harmonics))
+          for p in 2 * math.pi * np.arange(n) / n]
+    got = _phase_components(at, harmonics)
+    for g, w in zip(got, [m, *cs]):
         np.testing.assert_allclose(g, w, atol=1e-12)
+
+
+class _PhaseBlock:
+    """A block whose whitening is the identity (its bins the samples themselves)."""
+    rec, heldout = 0, False
+
+    @staticmethod
+    def whitened(x):
+        return np.asarray(x, complex)
+
+
+@pytest.mark.parametrize("amplitudes, want", [
+    ([1000.0 * 0.01 ** j for j in range(1, 12)], 1),
+    ([1000.0 * 0.09 ** j for j in range(1, 12)], 2),
+    ([1000.0 * 0.2 ** j for j in range(1, 12)], 4),
+    ([10.0, 20.0], 1),   # harmonic 2 above harmonic 1: not a series that converges
+])
+def test_a_ripples_phase_harmonics_are_as_many_as_the_noise_needs(amplitudes, want, monkeypatch):
+    """Harmonic j of the response in the ripple's phase has whitened amplitude ``amplitudes[j - 1]``:
+    the least h whose next harmonic is below the noise (whitened power 1) in every bin of the record
+    is chosen, from the simulations alone; where the series does not shrink it stops there."""
+    from gearcore.diagnosis import fit as fitmod
+
+    class Ev:
+        def simulate_many(self, models, idx):
+            return [{0: np.real(sum(a * np.exp(1j * j * mdl) for j, a in enumerate(amplitudes, 1))) * np.ones(8)}
+                    for mdl in models]
+
+    prob = object.__new__(fitmod.Problem)
+    prob.blocks, prob.ev, prob.harmonics_memory = [_PhaseBlock()], Ev(), {}
+    monkeypatch.setattr(fitmod, "_model_key", lambda m: m)
+    prob.model_of = lambda causes: float(causes[0].params["phase"])   # the "model" is the phase itself
+    cause = fitmod.Cause(reg.spec("torque_ripple"), {"frequency_hz": 50.0, "amplitude": 0.01, "phase": 0.0})
+    assert prob.phase_harmonics([cause], 0)[0] == {0: want}
+
+
+def test_a_ripples_phase_harmonics_follow_its_amplitude():
+    """Harmonic j's power scales as amplitude^2j: read at one amplitude, the count at another is
+    chosen without simulating, and left to be simulated where the powers read do not reach it."""
+    from gearcore.diagnosis import fit as fitmod
+    cause = fitmod.Cause(reg.spec("torque_ripple"), {"frequency_hz": 50.0, "amplitude": 0.01, "phase": 0.0})
+    cause.phase_harmonics, cause.phase_powers = {0: 2}, {0: (0.01, [1e4, 30.0, 0.5])}
+    cause.params["amplitude"] = 0.002   # powers 400, 0.048, 3e-5: harmonic 2 below the noise
+    fitmod.rechoose_harmonics(cause)
+    assert cause.phase_harmonics == {0: 1}
+    cause.params["amplitude"] = 0.02    # powers 4e4, 480, 32: harmonic 4 would have to be read
+    fitmod.rechoose_harmonics(cause)
+    assert cause.phase_harmonics is None and cause.phase_powers is None
 
 
 def _toy_spec() -> reg.EffectSpec:

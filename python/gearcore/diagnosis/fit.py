@@ -12,7 +12,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ..model import Model
-from .compare import NONPERIODIC_LEVEL, NONPERIODIC_SHARE, Block, Evaluator, Fitness, Record, fitness, make_blocks, nonperiodicity
+from .compare import NONPERIODIC_LEVEL, NONPERIODIC_SHARE, Block, _model_key, Evaluator, Fitness, Record, fitness, make_blocks, nonperiodicity
 from ..signal.angle import pair_revolutions
 from .registry import EffectSpec
 
@@ -29,6 +29,14 @@ class Cause:
     not_identifiable: list[str] = field(default_factory=list)
     #: the Bonferroni count (dimensionless) it was named at (rule.bonferroni_counts): kept by it
     family_count: float | None = None
+    #: for a cause whose phase is a nuisance of each record: per record, how many harmonics in that
+    #: phase its response is resolved to (Problem.phase_harmonics; None: not chosen yet at these
+    #: parameters)
+    phase_harmonics: dict[int, int] | None = None
+    #: per record, the amplitude they were chosen at and the largest whitened power of each harmonic
+    #: 1 .. h + 1 there (Problem.phase_harmonics), from which they are chosen again at another
+    #: amplitude (harmonic j grows as amplitude^j)
+    phase_powers: dict[int, tuple[float, list[float]]] | None = None
 
     @property
     def name(self) -> str:
@@ -36,7 +44,9 @@ class Cause:
 
     def copy(self, params: dict[str, Any] | None = None) -> "Cause":
         return Cause(self.spec, dict(self.params if params is None else params), dict(self.uncertainty),
-                     self.heldout_gain, self.fit_gain, list(self.not_identifiable), self.family_count)
+                     self.heldout_gain, self.fit_gain, list(self.not_identifiable), self.family_count,
+                     None if self.phase_harmonics is None else dict(self.phase_harmonics),
+                     None if self.phase_powers is None else dict(self.phase_powers))
 
 
 class Problem:
@@ -58,6 +68,8 @@ class Problem:
         self.periodicity_tested = False   #: find_aperiodic has run (its warnings are said once)
         #: the encoders' white rounding floor, rad^2 per sample (noise.quantisation_floor; 0: none)
         self.quantisation = 0.0
+        #: phase_harmonics already chosen, by the models of the causes at two phases
+        self.harmonics_memory: dict[tuple, dict[int, int]] = {}
 
     def find_aperiodic(self, warn: Callable[[str], None]) -> bool:
         """Records whose response is not periodic are taken out of every sample-wise comparison
@@ -136,42 +148,102 @@ class Problem:
                 out = out + c.spec.measurement(self.model, self.recs[i].theta, c.params)
         return out
 
+    def phase_harmonics(self, causes: Sequence[Cause], k: int) -> tuple[dict[int, int], dict[int, tuple[float, list[float]]]]:
+        """Per record, how many harmonics h in its phase phi the response to cause ``k`` (a cause
+        whose phase is a nuisance of each record) is resolved to (:func:`harmonics_needed` of the
+        largest whitened power of each harmonic over the record's bins), and those powers with the
+        amplitude they were read at. Read from the simulations alone, at 2h + 3 phases (harmonic
+        h + 1 then aliases only with h + 2 and above, which a series that shrinks makes smaller):
+        no data enter it."""
+        c = causes[k]
+        key = tuple(_model_key(m) if m is not None else None for m in (self.model_of(s) for s in _phases(causes, k, 2)))
+        if key in self.harmonics_memory:
+            return self.harmonics_memory[key]
+        blocks: dict[int, list[Block]] = {}
+        for b in self.blocks:
+            blocks.setdefault(b.rec, []).append(b)
+        amplitude = float(c.params[c.spec.harmonic[0]])  # type: ignore[index]
+        out: dict[int, int] = {}
+        powers: dict[int, tuple[float, list[float]]] = {}
+        pending, h = sorted(blocks), 1
+        while pending:
+            n = 2 * h + 3
+            sims = self.ev.simulate_many([self.model_of(s) for s in _phases(causes, k, n)], pending)
+            for i in list(pending):
+                if any(x[i] is None for x in sims):
+                    out[i] = h
+                    pending.remove(i)
+                    continue
+                comps = _phase_components([x[i] for x in sims], h + 1)
+                p = [max(float(np.max(np.abs(b.whitened(comps[2 * j - 1])) ** 2 + np.abs(b.whitened(comps[2 * j])) ** 2,
+                                      initial=0.0)) for b in blocks[i]) for j in range(1, h + 2)]
+                got = harmonics_needed(p)
+                if got is not None:
+                    out[i], powers[i] = got, (amplitude, p)
+                    pending.remove(i)
+            h += 1
+        self.harmonics_memory[key] = (out, powers)
+        return out, powers
+
+    def _harmonics_of(self, causes: Sequence[Cause], k: int, idx: Sequence[int]) -> dict[int, int]:
+        """Cause k's phase_harmonics, chosen (and kept on it) where not chosen yet for ``idx``."""
+        c, compared = causes[k], {b.rec for b in self.blocks}
+        if c.phase_harmonics is None or any(i not in c.phase_harmonics for i in idx if i in compared):
+            c.phase_harmonics, c.phase_powers = self.phase_harmonics(causes, k)
+        return c.phase_harmonics
+
+    def _phase_groups(self, causes: Sequence[Cause], k: int, idx: Sequence[int]) -> dict[int, list[int]]:
+        """The records of ``idx`` by the number of harmonics cause k's response is resolved to there
+        (a record without blocks: one)."""
+        hs = self._harmonics_of(causes, k, idx)
+        groups: dict[int, list[int]] = {}
+        for i in idx:
+            groups.setdefault(hs.get(i, 1), []).append(i)
+        return groups
+
     def residuals_many(self, sets: Sequence[Sequence[Cause]], idx: Sequence[int]) -> list[dict[int, np.ndarray | None]]:
         """Measured minus predicted DTE for each set of causes, simulated in one batch. A cause
         whose phase is a nuisance of each record (EffectSpec.phase_per_record) is profiled out per
-        record (:meth:`record_phase`)."""
-        expanded, plan = [], []
+        record (:meth:`record_phase`), its response resolved there to the record's phase_harmonics
+        (chosen at its parameters where not chosen yet): the records are simulated in groups of the
+        same count, each at that count's phases."""
+        jobs: dict[tuple[int, ...], list[Model | None]] = {}
+        plan = []
         for s in sets:
             k = next((j for j, c in enumerate(s) if _per_record(c)), None)
-            if k is None:
-                plan.append((len(expanded), None))
-                expanded.append(list(s))
-                continue
-            plan.append((len(expanded), k))
-            expanded += _phases(s, k)
-        sims = self.ev.simulate_many([self.model_of(s) for s in expanded], idx)
+            groups = {0: list(idx)} if k is None else self._phase_groups(s, k, idx)
+            entry = []
+            for h, ids in groups.items():
+                models = jobs.setdefault(tuple(ids), [])
+                entry.append((h, ids, len(models)))
+                models += [self.model_of(s)] if k is None else [self.model_of(x) for x in _phases(s, k, 2 * h + 1)]
+            plan.append((k, entry))
+        sims = {ids: self.ev.simulate_many(models, list(ids)) for ids, models in jobs.items()}
         out = []
-        for s, (at, k) in zip(sets, plan):
+        for s, (k, entry) in zip(sets, plan):
             res: dict[int, np.ndarray | None] = {}
-            for i in idx:
-                if any(sims[at + j][i] is None for j in range(1 if k is None else PHASES)):
-                    res[i] = None
-                    continue
-                if k is None:
-                    pred = sims[at][i] + self._measurement_terms(s, i)
-                else:
-                    mean, *parts = _phase_components([sims[at + j][i] for j in range(PHASES)])
-                    pred = mean + self._measurement_terms(s, i)
-                    coef = self.record_phase(i, self.recs[i].y - (pred - np.mean(pred)), parts)
-                    pred = pred + sum(c * d for c, d in zip(coef, parts))
-                res[i] = self.recs[i].y - (pred - np.mean(pred))
-            out.append(res)
+            for h, ids, at in entry:
+                got = sims[tuple(ids)]
+                n = 1 if k is None else 2 * h + 1
+                for i in ids:
+                    if any(got[at + j][i] is None for j in range(n)):
+                        res[i] = None
+                        continue
+                    if k is None:
+                        pred = got[at][i] + self._measurement_terms(s, i)
+                    else:
+                        mean, *parts = _phase_components([got[at + j][i] for j in range(n)], h)
+                        pred = mean + self._measurement_terms(s, i)
+                        coef = self.record_phase(i, self.recs[i].y - (pred - np.mean(pred)), parts)
+                        pred = pred + sum(c * d for c, d in zip(coef, parts))
+                    res[i] = self.recs[i].y - (pred - np.mean(pred))
+            out.append({i: res[i] for i in idx})
         return out
 
     def record_phase(self, i: int, r: np.ndarray, parts: Sequence[np.ndarray]) -> list[float]:
         """The coefficients minimising the whitened residual r - sum(c_j parts_j) over record i's
         blocks: the nuisance phase (and share) of a cause not locked to the rotation on that record,
-        (a cos phi, a sin phi) and their second harmonics."""
+        (a cos phi, a sin phi) and those of its higher harmonics (Cause.phase_harmonics)."""
         blocks = [b for b in self.blocks if b.rec == i]
         if not blocks:
             return [1.0] + [0.0] * (len(parts) - 1)
@@ -187,15 +259,16 @@ class Problem:
         k = next((j for j, c in enumerate(causes) if _per_record(c)), None)
         if k is None:
             return {}
-        sims = self.ev.simulate_many([self.model_of(s) for s in _phases(causes, k)], idx)
         out = {}
-        for i in idx:
-            if any(x[i] is None for x in sims):
-                continue
-            mean, *parts = _phase_components([x[i] for x in sims])
-            pred = mean + self._measurement_terms(causes, i)
-            coef = self.record_phase(i, self.recs[i].y - (pred - np.mean(pred)), parts)
-            out[i] = math.hypot(coef[0], coef[1])
+        for h, ids in self._phase_groups(causes, k, idx).items():
+            sims = self.ev.simulate_many([self.model_of(s) for s in _phases(causes, k, 2 * h + 1)], ids)
+            for i in ids:
+                if any(x[i] is None for x in sims):
+                    continue
+                mean, *parts = _phase_components([x[i] for x in sims], h)
+                pred = mean + self._measurement_terms(causes, i)
+                coef = self.record_phase(i, self.recs[i].y - (pred - np.mean(pred)), parts)
+                out[i] = math.hypot(coef[0], coef[1])
         return out
 
     def residuals(self, causes: Sequence[Cause], idx: Sequence[int]) -> dict[int, np.ndarray | None]:
@@ -206,30 +279,59 @@ class Problem:
         return fitness(self.residuals(causes, self.held_idx if heldout else self.train_idx), blocks)
 
 
-#: phases at which a cause whose phase is a nuisance of each record is simulated: five resolve the
-#: response's mean and its first two harmonics in that phase (the second: the cause's sidebands
-#: of second order, which turn twice as fast as the phase)
-PHASES = 5
-
-
-def _phases(causes: Sequence[Cause], k: int) -> list[list[Cause]]:
-    """The causes with cause k at PHASES equally spaced phases."""
+def _phases(causes: Sequence[Cause], k: int, n: int) -> list[list[Cause]]:
+    """The causes with cause k at ``n`` equally spaced phases (n = 2h + 1 resolve the response's
+    mean and its first h harmonics in that phase: harmonic j holds the cause's sidebands of order j,
+    which turn j times as fast as the phase)."""
     c = causes[k]
     ph = c.spec.harmonic[1]  # type: ignore[index]
-    return [[x if j != k else c.copy({**c.params, ph: 2.0 * math.pi * n / PHASES}) for j, x in enumerate(causes)]
-            for n in range(PHASES)]
+    return [[x if j != k else c.copy({**c.params, ph: 2.0 * math.pi * m / n}) for j, x in enumerate(causes)]
+            for m in range(n)]
 
 
-def _phase_components(values: Sequence[np.ndarray]) -> list[np.ndarray]:
-    """[m, c1, s1, c2, s2] of the response m + c1 cos phi + s1 sin phi + c2 cos 2 phi + s2 sin 2 phi
-    from its values at PHASES equally spaced phases (a discrete Fourier series in the phase)."""
+def _phase_components(values: Sequence[np.ndarray], harmonics: int) -> list[np.ndarray]:
+    """[m, c1, s1, ..., ch, sh] of the response m + sum_j (cj cos j phi + sj sin j phi), j up to
+    ``harmonics``, from its values at len(values) >= 2 harmonics + 1 equally spaced phases (a
+    discrete Fourier series in the phase)."""
     n = len(values)
     phi = 2.0 * math.pi * np.arange(n) / n
     out = [sum(values) / n]
-    for h in (1, 2):
+    for h in range(1, harmonics + 1):
         out.append(sum(v * math.cos(h * p) for v, p in zip(values, phi)) * 2.0 / n)
         out.append(sum(v * math.sin(h * p) for v, p in zip(values, phi)) * 2.0 / n)
     return out
+
+
+def harmonics_needed(powers: Sequence[float]) -> int | None:
+    """How many harmonics in its phase a response is resolved to, from the largest whitened power of
+    each harmonic 1, 2, ... over a record's bins (dimensionless: 1 is the noise): the least h for
+    which harmonic h + 1 is below the noise (a line left there is not told from noise by the
+    whiteness tests, whose limit for one bin is the Bonferroni tail over all bins) or no smaller than
+    harmonic h (the series does not shrink: the response is not smooth in the phase, and more terms
+    would only fit the record's noise). None when ``powers`` does not reach that far."""
+    for h in range(1, len(powers)):
+        if powers[h] <= 1.0 or powers[h] >= powers[h - 1]:
+            return h
+    return None
+
+
+def rechoose_harmonics(c: Cause) -> None:
+    """Cause c's phase_harmonics chosen again at its present amplitude from the powers read at
+    another (harmonic j's power scales as the amplitude ratio^2j: the j-th order sideband); left
+    to be simulated again where the powers read do not reach the count now needed."""
+    if c.phase_powers is None or c.spec.harmonic is None:
+        c.phase_harmonics = None
+        return
+    a = float(c.params[c.spec.harmonic[0]])
+    out = {}
+    for i, (a0, p) in c.phase_powers.items():
+        r = (a / a0) ** 2 if a0 > 0 else math.inf
+        got = harmonics_needed([x * r ** j for j, x in enumerate(p, 1)])
+        if got is None:
+            c.phase_harmonics = c.phase_powers = None
+            return
+        out[i] = got
+    c.phase_harmonics = out
 
 
 def _per_record(c: Cause) -> bool:
@@ -246,6 +348,7 @@ def absorb_record_shares(problem: "Problem", causes: Sequence[Cause]) -> None:
             a_name, ph = c.spec.harmonic  # type: ignore[misc]
             c.params[a_name] = float(c.params[a_name]) * float(np.median(list(shares.values())))
             c.params[ph] = 0.0
+            rechoose_harmonics(c)
             return
 
 
@@ -587,6 +690,10 @@ def levenberg_marquardt(problem: Problem, fixed: Sequence[Cause], free: Sequence
     ``give_up``: a chi2 on the iterated records that the fit must be able to reach (_Fit.iterate),
     else it stops there and returns an infinite chi2 without evaluating the other records (a
     candidate's start that cannot get below the chi2 without it: it would fail the step's test)."""
+    every = list(fixed) + list(free)
+    for k, c in enumerate(every):   # the harmonics its response needs, chosen once at the start: every trial copies them
+        if _per_record(c) and c.phase_harmonics is None:
+            problem._harmonics_of(every, k, idx)
     f = _Fit(problem, fixed, free, blocks, only)
     if not f.slots:
         r = whitened_vector(problem.residuals(list(fixed) + list(free), idx), blocks)

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..model import Model
 from . import calibrate
-from .fit import Cause, Problem, whitened_vector
+from .fit import Cause, Problem, _per_record, whitened_vector
 from .lines import remaining_lines
 from .registry import EffectSpec
 from .signature import Signature
@@ -146,6 +146,16 @@ def _alternates(problem: Problem, s: EffectSpec, starts: Sequence[Cause]) -> lis
     return alts
 
 
+def _screened(c: Cause, subset: Sequence[int]) -> Cause:
+    """The start as screened: a cause whose phase is profiled per record with its first harmonic
+    alone (the screen proposes; the fit chooses the harmonics its response needs)."""
+    if not _per_record(c) or c.phase_harmonics is not None:
+        return c
+    out = c.copy()
+    out.phase_harmonics = {i: 1 for i in subset}
+    return out
+
+
 def _score_starts(problem: Problem, screen: Screen, causes: Sequence[Cause], subset: Sequence[int], base_res: dict,
                   blocks: Sequence, r0: np.ndarray, starts: Sequence[Cause],
                   nominal: float | None) -> list[tuple[float, Cause, float]]:
@@ -153,7 +163,7 @@ def _score_starts(problem: Problem, screen: Screen, causes: Sequence[Cause], sub
     screening records unless its effect is known (a harmonic with its quadrature)."""
     quads = [_quadrature(c) for c in starts] if starts and starts[0].spec.harmonic else []
     new = [c for c in list(starts) + quads if _effect_key(c) not in screen.effects]
-    outs = problem.residuals_many([list(causes) + [c] for c in new], subset)
+    outs = problem.residuals_many([list(causes) + [_screened(c, subset)] for c in new], subset)
     for c, res in zip(new, outs):
         if all(res[i] is not None for i in subset):
             screen.effects[_effect_key(c)] = (_linear_value(c), {i: res[i] - base_res[i] for i in subset})

@@ -80,10 +80,13 @@ class Search:
 
     def limit(self, c: Cause, tried: float | None = None) -> float:
         """The rule's threshold for cause ``c``: its per-record nuisance parameters fitted on the
-        held-out blocks counted (4 a record), Bonferroni over ``tried`` (a weighted count:
+        held-out blocks counted (two for each harmonic in its phase, a record), Bonferroni over ``tried`` (a weighted count:
         rule.bonferroni_counts), by default the count ``c`` was named at, or the candidates tried
         so far for one not named yet."""
-        extra = 4 * len(self.problem.held_blocks) if _per_record(c) else 0
+        if _per_record(c) and c.phase_harmonics is None:
+            c.phase_harmonics, c.phase_powers = self.problem.phase_harmonics([c], 0)
+        hs = c.phase_harmonics if _per_record(c) else None
+        extra = 0 if hs is None else sum(2 * hs.get(b.rec, 1) for b in self.problem.held_blocks)
         if tried is None:
             tried = self.ledger.tried if c.family_count is None else c.family_count
         return threshold(extra, tried)
