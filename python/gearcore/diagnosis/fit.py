@@ -323,7 +323,7 @@ def rechoose_harmonics(c: Cause) -> None:
         c.phase_harmonics = None
         return
     a = float(c.params[c.spec.harmonic[0]])
-    out = {}
+    out = dict(c.phase_harmonics or {})   # a record whose simulations failed keeps its count
     for i, (a0, p) in c.phase_powers.items():
         r = (a / a0) ** 2 if a0 > 0 else math.inf
         got = harmonics_needed([x * r ** j for j, x in enumerate(p, 1)])
