@@ -68,8 +68,8 @@ class Problem:
         self.periodicity_tested = False   #: find_aperiodic has run (its warnings are said once)
         #: the encoders' white rounding floor, rad^2 per sample (noise.quantisation_floor; 0: none)
         self.quantisation = 0.0
-        #: phase_harmonics already chosen, by the models of the causes at two phases
-        self.harmonics_memory: dict[tuple, dict[int, int]] = {}
+        #: phase_harmonics already chosen (counts and powers), by the models of the causes at two phases
+        self.harmonics_memory: dict[tuple, tuple[dict[int, int], dict[int, tuple[float, list[float]]]]] = {}
 
     def find_aperiodic(self, warn: Callable[[str], None]) -> bool:
         """Records whose response is not periodic are taken out of every sample-wise comparison
@@ -157,8 +157,9 @@ class Problem:
         no data enter it."""
         c = causes[k]
         key = tuple(_model_key(m) if m is not None else None for m in (self.model_of(s) for s in _phases(causes, k, 2)))
-        if key in self.harmonics_memory:
-            return self.harmonics_memory[key]
+        if key in self.harmonics_memory:   # copies: a cause's counts are its own to choose again
+            counts, powers_read = self.harmonics_memory[key]
+            return dict(counts), dict(powers_read)
         blocks: dict[int, list[Block]] = {}
         for b in self.blocks:
             blocks.setdefault(b.rec, []).append(b)
