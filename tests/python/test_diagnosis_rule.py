@@ -230,6 +230,29 @@ def _toy_spec() -> reg.EffectSpec:
         harmonic=("amplitude", "phase"))
 
 
+def test_the_speed_errors_sigma_is_its_spread_on_noise():
+    """Block.speed_sigma, the threshold of a speed refined from a residual (search.refine_speeds):
+    the spread of the speed coefficient read from white noise of the block's own level, over 400
+    draws, within 10 % (the taper's correlation of neighbouring bins aside, the least-squares law)."""
+    from scipy.signal.windows import tukey
+    from gearcore.diagnosis.compare import TAPER, Block
+
+    rng = np.random.default_rng(11)
+    n, fs, sigma = 4096, 25600.0, 2e-7
+    t = np.arange(n) / fs
+    f = np.fft.rfftfreq(n, 1.0 / fs)
+    bins = np.flatnonzero((f > 2 * fs / n) & (f <= 0.25 * fs))
+    taper = tukey(n, TAPER)
+    level = np.full(bins.size, sigma ** 2)   # the rfft noise level a bin of white noise of sigma has
+    b = Block(0, 0, n, False, f[bins], taper, bins, 1.0 / np.sqrt(level * np.sum(taper ** 2)))
+    # a response's speed sensitivity: lines at the mesh orders, with their time derivative's shape
+    speed = sum(np.cos(2 * np.pi * 610.0 * k * t + k) * k for k in (1, 2, 3))
+    b.nuisance = np.column_stack([b.raw_spectrum(speed), b.raw_spectrum(speed * (t - t.mean()))])
+    got = [b.speed_coefficient(b.raw_spectrum(rng.normal(0.0, sigma, n))) for _ in range(400)]
+    assert b.speed_sigma() > 0.0
+    assert np.std(got) == pytest.approx(b.speed_sigma(), rel=0.1)
+
+
 def test_an_effect_is_one_spec(monkeypatch):
     """The toy effect, registered as a file in effects/ would be, is in the catalogue, checked and
     translated by the generic code; nothing else is touched."""

@@ -171,6 +171,15 @@ class Block:
             return 0.0
         return float(self._nuisance_coefficients(X)[0])
 
+    def speed_sigma(self) -> float:
+        """The 1-sigma (rpm) of speed_coefficient where the spectrum is the record's noise: the
+        least-squares coefficient's spread under unit-variance whitened bins (real and imaginary
+        parts each of variance 1/2). 0 without a speed column."""
+        if self.nuisance is None:
+            return 0.0
+        self._nuisance_coefficients(np.zeros(self.bins.size, complex))   # makes the pseudo-inverse
+        return float(math.sqrt(0.5 * float(np.sum(self._pinv[0] ** 2))))
+
     def spectrum(self, r: np.ndarray) -> np.ndarray:
         """In-band spectrum of r with the record's speed error and drift projected out."""
         X = self.raw_spectrum(r)

@@ -462,8 +462,8 @@ def nuisance_from(S: Search, causes: Sequence[Cause]) -> bool:
 def refine_speeds(S: Search, causes: Sequence[Cause]) -> None:
     """A cause found may have biased a record's speed (a ripple in Hz does not repeat every
     revolution): once the residual is near the noise, the speed error it still shows is applied,
-    and the records simulated again where it exceeds 2e-7 of the speed (a tenth of a rig case's
-    noise-limited speed resolution)."""
+    and the records simulated again where it is determined (rule.determined_sigmas() of its 1-sigma
+    under the record's noise: a smaller move is the noise's own)."""
     p = S.problem
     res = p.residuals(causes, p.all_idx)
     if fitness(res, p.blocks).level > NUISANCE_LEVEL:
@@ -474,7 +474,8 @@ def refine_speeds(S: Search, causes: Sequence[Cause]) -> None:
         if res[i] is None or not bl or r.angle_tracked:
             continue
         c = float(np.mean([b.speed_coefficient(b.raw_spectrum(res[i])) for b in bl]))
-        if abs(c) > 2e-7 * r.rpm:
+        sigma = math.sqrt(sum(b.speed_sigma() ** 2 for b in bl)) / len(bl)
+        if abs(c) > determined_sigmas() * sigma:
             r.rpm += c
             moved.add(i)
     if moved:
