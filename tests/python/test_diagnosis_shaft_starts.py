@@ -48,7 +48,8 @@ def test_starts_sit_where_a_predicted_line_is_amplified():
     """A record whose prediction has a line at 1600 Hz that the measurement shows 5 times larger
     (a resonance the model lacks there), and a line the prediction lacks (another cause): the
     first starts put a coupled mode at 1600 Hz, broadly damped; the grid's nearest the residual's
-    energy peak follow at the model's default damping."""
+    energy peak follow at the model's default damping, then the grid's other frequencies from the
+    lowest mesh frequency up, broadly damped."""
     fs, n = 25600.0, 8192
     t = np.arange(n) / fs
     pred = 1e-5 * np.sin(2 * np.pi * 1600.0 * t) + 1e-5 * np.sin(2 * np.pi * 400.0 * t)
@@ -71,7 +72,15 @@ def test_starts_sit_where_a_predicted_line_is_amplified():
     assert len(grid) == 2 * BREADTH and {s["inertia_ratio"] for s in grid} == {0.7, 3.0}
     # the grid's frequencies nearest the residual's energy peak (900 Hz), from a grid 20 Hz ... 6400 Hz
     assert min(abs(math.log(s["frequency_hz"] / 900.0)) for s in grid) < math.log(1.6) / 2
-    assert len(starts) <= sc.SPEC.max_starts
+    # then every mode from the record's mesh frequency (1016.7 Hz) to the band limit lies within
+    # half the grid's step of a start with the broad damping (a mode no amplified line marks)
+    mesh_hz = 1000.0 / 60.0 * int(MODEL["gear.teeth"][0])
+    ratio = math.sqrt(sc._PARAMS[1].low * sc._PARAMS[1].high)
+    broad = [s for s in starts if s["damping_ratio"] == sc.START_DAMPING and s["inertia_ratio"] == ratio]
+    assert broad and all(s["frequency_hz"] >= mesh_hz for s in broad)
+    every = [s["frequency_hz"] for s in broad + grid]
+    for mode_hz in np.geomspace(mesh_hz * 1.3, 6400.0, 25):
+        assert min(abs(math.log(mode_hz / f)) for f in every) <= math.log(1.62) / 2 + 1e-9, mode_hz
 
 
 def test_the_best_two_screened_starts_are_fitted_and_the_better_fit_kept(monkeypatch):

@@ -252,7 +252,7 @@ def _quadrature(c: Cause) -> Cause:
 #: a calibration's start is its nominal moved by this (relative) so that its screen shows a direction:
 #: two of the resolution calibrations are reported at, so that the start is itself a calibration
 #: "moved" and its best multiple resolves the resolution
-CALIBRATION_STEP = 2.0 * calibrate.NOMINAL_RESOLUTION
+CALIBRATION_STEP = calibrate.NOMINAL_RESOLUTION * 2.0
 
 
 def is_calibration(s: EffectSpec) -> bool:

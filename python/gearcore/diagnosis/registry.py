@@ -151,8 +151,9 @@ class EffectSpec:
     phase_per_record: str | None = None
     #: catalogue order (the default order of the search)
     rank: int = 100
-    #: how many of its starts are screened (each costs one simulation per screened record)
-    max_starts: int = 4
+    #: how many of its starts are screened (each costs one simulation per screened record; None:
+    #: every start the effect proposes)
+    max_starts: int | None = 4
     #: effects that can look the same, and the measurement that separates them
     lookalikes: Mapping[str, str] = field(default_factory=dict)
     #: (signature) -> None, or why the effect cannot be seen in these data (not identifiable)

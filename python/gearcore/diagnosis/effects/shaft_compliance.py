@@ -43,23 +43,31 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
     a few % off the mode, and narrow from there); then a log grid of open frequencies from 20 Hz to
     the band limit (steps of 1.6x) at ratios 0.7 and 3, the BREADTH nearest where the
     residual's energy concentrates, at the model's default damping (an amplified line may be
-    another cause's); last, the modes below every mesh line (_low_hz)."""
+    another cause's); then the grid's other frequencies from the lowest mesh frequency up, at the
+    middle of the inertia ratio's range with the broad damping, whose basin spans the grid's step:
+    a mode that amplifies no training record's line twofold (the speeds whose mesh lines cross it
+    held out, or lines changed less: a 619.5 Hz shaft between 400 and 1000 rpm mesh lines) is found
+    from the grid frequency nearest it; last, the modes below every mesh line (_low_hz)."""
     hi = sig.band_limit_hz
     lines = _amplified_lines(sig, 8)
     from_lines = [fr for a, b in _pairs(lines) for fr in _open_hz_for_modes(sig.model, a[0], b[0],
                                                                               _loaded_stiffness(sig.model, a[1]))]
     from_lines += [(f, r) for ratios in ((1.5,), (0.5, 5.0)) for f_obs, torque, _ in lines[:2] for r in ratios
                    for f in _open_hz_for_mode(sig.model, f_obs, r, _loaded_stiffness(sig.model, torque))]
-    grid = np.geomspace(20.0, hi, max(2, int(math.log(hi / 20.0) / math.log(1.6)) + 1))
+    all_grid = [float(f) for f in np.geomspace(20.0, hi, max(2, int(math.log(hi / 20.0) / math.log(1.6)) + 1))]
     peak = sig.resonance_hz(20.0, hi) or math.sqrt(20.0 * hi)
-    grid = sorted(grid, key=lambda f: abs(math.log(f / peak)))[:BREADTH]
+    grid = sorted(all_grid, key=lambda f: abs(math.log(f / peak)))[:BREADTH]
     out = [{"frequency_hz": float(f), "inertia_ratio": float(r), "damping_ratio": START_DAMPING}
            for f, r in _unique(from_lines)[:BREADTH] if 20.0 <= f <= 4.0 * hi]
     grid_damping = default_damping(sig.model)
     out += [{"frequency_hz": float(f), "inertia_ratio": r, "damping_ratio": grid_damping} for f in grid for r in (0.7, 3.0)]
+    ratio = math.sqrt(_PARAMS[1].low * _PARAMS[1].high)
+    z1 = int(sig.model["gear.teeth"][0])
+    lowest_mesh = min(r.rpm / 60.0 * z1 for r in sig.recs)
+    out += [{"frequency_hz": float(f), "inertia_ratio": ratio, "damping_ratio": START_DAMPING}
+            for f in all_grid if f >= lowest_mesh and f not in grid]
     # the low starts last: before the grid they pushed its starts past max_starts (the CI's
     # hysteretic 900 Hz shaft lost its 936 Hz / 3.0 start, the one its fit comes from)
-    ratio = math.sqrt(_PARAMS[1].low * _PARAMS[1].high)
     return out + [{"frequency_hz": f, "inertia_ratio": ratio, "damping_ratio": START_DAMPING} for f in _low_hz(sig)]
 
 
@@ -379,7 +387,7 @@ SPEC = EffectSpec(
     overrides=_overrides,
     starts=_starts,
     rank=40,
-    max_starts=14,
+    max_starts=None,   # every start: the in-band grid's length follows the band and the speeds
     fit_space=_SPACE,
     # a start read from one amplified line has a guessed inertia ratio (1.5): the fit then walks the
     # valley of (open frequency, ratio) the line leaves, which takes more than 8 steps (suite case #61,
