@@ -62,8 +62,7 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
     grid_damping = default_damping(sig.model)
     out += [{"frequency_hz": float(f), "inertia_ratio": r, "damping_ratio": grid_damping} for f in grid for r in (0.7, 3.0)]
     ratio = math.sqrt(_PARAMS[1].low * _PARAMS[1].high)
-    z1 = int(sig.model["gear.teeth"][0])
-    lowest_mesh = min(r.rpm / 60.0 * z1 for r in sig.recs)
+    lowest_mesh = _lowest_mesh_hz(sig)
     out += [{"frequency_hz": float(f), "inertia_ratio": ratio, "damping_ratio": START_DAMPING}
             for f in all_grid if f >= lowest_mesh and f not in grid]
     # the low starts last: before the grid they pushed its starts past max_starts (the CI's
@@ -91,8 +90,13 @@ def _low_hz(sig: Any) -> list[float]:
     excess, bins = sig.low_band_excess(LOW_BAND_MESH_FRACTION)
     if bins == 0 or not _low_band_above_noise(excess, bins):
         return []   # the low band at the noise: such a mode could not show itself (shows_low_mode)
+    return _low_hz_for(_lowest_mesh_hz(sig), sig.band_limit_hz)
+
+
+def _lowest_mesh_hz(sig: Any) -> float:
+    """The lowest mesh frequency (Hz) of the signature's records."""
     z1 = int(sig.model["gear.teeth"][0])
-    return _low_hz_for(min(r.rpm / 60.0 * z1 for r in sig.recs), sig.band_limit_hz)
+    return min(r.rpm / 60.0 * z1 for r in sig.recs)
 
 
 def _hann_variance_factor() -> float:
