@@ -87,6 +87,26 @@ def test_grazing_root_and_curve_match_the_closed_form(linear_model, pool):
     assert curve.stop_low.startswith("reached torque 400") and curve.stop_high.startswith("reached torque 600")
 
 
+def test_orbit_moved_in_speed_to_first_order_and_a_start_on_the_orbit_kept(linear_model, pool):
+    """dY/drpm from the shooting equations against central differences of orbits; the orbit moved
+    by it to a speed 1 rpm away is off the orbit there to second order; a start on the orbit is
+    the orbit without a Newton step."""
+    from gearcore.dynamics.grazing import orbit, speed_sensitivity, states_at
+
+    o = orbit(linear_model, 2250.0, 500.0, None, executor=pool, **ORBIT)
+    d = speed_sensitivity(o)
+    assert d is not None and o.segment_dparam is not None
+    plus, minus = (orbit(linear_model, 2250.0 + s, 500.0, o, executor=pool, **ORBIT) for s in (0.05, -0.05))
+    central = (plus.segment_states - minus.segment_states) / 0.1
+    assert np.max(np.abs(d - central)) < 1e-3 * np.max(np.abs(central))
+    far = orbit(linear_model, 2251.0, 500.0, o, executor=pool, **ORBIT)
+    moved, unmoved = (float(np.max(np.abs(y - far.segment_states))) for y in (states_at(o, 2251.0), o.segment_states))
+    assert moved < 0.01 * unmoved
+    again = orbit(linear_model, 2250.0, 500.0, o, executor=pool, **ORBIT)
+    assert again.iterations == 0 and np.max(np.abs(again.segment_states - o.segment_states)) < 1e-10
+    assert far.iterations >= 1
+
+
 @pytest.fixture(scope="module")
 def linear_branch(linear_model, pool):
     """The branch of the linear model over 2200..2400 rpm at 500 N m (one mesh period map): it
@@ -334,6 +354,37 @@ def test_torque_march_halves_steps_and_says_why_it_stopped():
     assert run.stop_high.startswith(f"ends after {torques[-1]:g} N m: no orbit")
     narrow = march_in_torque(Pt(1050.0, 500.0), (200.0, 2000.0), (800.0, 1065.0), step, dtorque=100.0)
     assert narrow.stop_high.startswith("left the speed range at torque 700")  # 1070 rpm > 1065
+
+
+def test_torque_march_grows_its_step_where_the_curve_is_straight():
+    """Past ``dtorque`` the step grows (to ``long_dtorque``) only as far as its chord lies within
+    ``chord_rpm`` of the curve: on a parabola the second difference of three points is exact."""
+    from dataclasses import dataclass
+
+    from gearcore.dynamics.torque_march import march_in_torque
+
+    @dataclass
+    class Pt:
+        rpm: float
+        torque: float
+
+    for curvature in (0.0, 4e-5):  # rpm'' / 2 in rpm per (N m)^2
+
+        def step(torque, pts):
+            return Pt(1000.0 + 0.1 * torque + curvature * (torque - 500.0) ** 2, torque)
+
+        run = march_in_torque(step(500.0, []), (200.0, 2000.0), (0.0, 1e4), step, dtorque=100.0,
+                              chord_rpm=0.25, long_dtorque=200.0)
+        t = np.array([p.torque for p in run.points])
+        h = np.diff(t)
+        assert t[0] == 200.0 and t[-1] == 2000.0 and h.max() <= 200.0 + 1e-9
+        long = h > 100.0 + 1e-9
+        assert long.any()
+        assert np.all(curvature * h[long] ** 2 / 4.0 <= 0.25 + 1e-9)  # the chord's distance: |rpm''| h^2 / 8
+        if curvature:
+            assert h.max() < 200.0 - 1e-9  # held by the chord: sqrt(8 * 0.25 / 8e-5) = 158 N m
+        plain = march_in_torque(step(500.0, []), (200.0, 2000.0), (0.0, 1e4), step, dtorque=100.0)
+        assert np.diff([p.torque for p in plain.points]).max() <= 100.0 + 1e-9
 
 
 def test_fold_seed_approach_and_cusp_end():

@@ -102,6 +102,12 @@ class _Branch:
         self.w = y_scale * np.sqrt(fmap.segments)  # the unit of the segment states in u
         self.max_corrector_iterations = max_corrector_iterations
         self.known: list[xr.Dataset] = []  # branches computed before: the march stops where it joins one
+        #: a point where the tangent's parameter component falls below half the last one's gets its own
+        #: Jacobian (a fold ahead, for the located fold's multipliers); False: only where a test changes
+        #: or a multiplier lies near the unit circle (the march of :func:`locate_fold`, which needs the
+        #: turn only: in a grazing cascade the component halves at every second point, and the Jacobian at
+        #: the point gave it to three digits as the iterate's did)
+        self.refresh_before_turn = True
         self.shape = (fmap.segments, fmap.size)
         self.n = fmap.segments * fmap.size  # unknowns besides the parameter
 
@@ -156,7 +162,7 @@ class _Branch:
         b = self.point(orbit_at(self.fmap, p, Solution(y, values, iterations, blocks, dp)), iterations, a.tangent)
         mu = np.abs(b.orbit.multipliers)
         if (not [n for n in detect(a, b) if n != "grazing"] and not np.any((mu > 0.5) & (mu < 2.0))
-                and abs(b.tangent[-1]) >= 0.5 * abs(a.tangent[-1])):
+                and (abs(b.tangent[-1]) >= 0.5 * abs(a.tangent[-1]) or not self.refresh_before_turn)):
             b.central = False
             return b
         return self.point(orbit_at(self.fmap, p, Solution(y, values, iterations, None)), iterations, a.tangent)

@@ -88,6 +88,19 @@ def resolve_jacobian_method(model: Model, jacobian_method: str) -> str:
     return "differences" if obstacle or jacobian_method == "differences" else "variational"
 
 
+def variational_parameter(model: Model, param: str, jacobian_method: str = "auto") -> bool:
+    """True when the shooting map of ``model`` with ``jacobian_method`` gives dP_i/d``param`` from
+    the variational equations, with no evaluation of its own: the state columns are variational,
+    the parameter is the speed or the torque and the model's damping is not reset at impacts (the
+    core carries no parameter sensitivity through the entry velocities)."""
+    return _parameter_in_core(model, param, resolve_jacobian_method(model, jacobian_method))
+
+
+def _parameter_in_core(model: Model, param: str, resolved_method: str) -> bool:
+    return (resolved_method == "variational" and param in OPERATING_PARAMETERS
+            and model.entries.get("contact.damping_velocity", "continuous") != "impact")
+
+
 def is_revolution_forced(model: Model) -> bool:
     """True when the excitation repeats only once per revolution (shaft-order TE or an effect),
     False when it repeats every mesh period."""
@@ -206,11 +219,8 @@ class FlowMap:
 
     @property
     def variational_param(self) -> bool:
-        """True when dP_i/dp comes from the variational equations too: the parameter is the speed or
-        the torque and the model's damping is not reset at impacts (the core carries no parameter
-        sensitivity through the entry velocities)."""
-        return (self.variational and self.param in OPERATING_PARAMETERS
-                and self.model.entries.get("contact.damping_velocity", "continuous") != "impact")
+        """True when dP_i/dp comes from the variational equations too (:func:`variational_parameter`)."""
+        return _parameter_in_core(self.model, self.param, self.jacobian_method)
 
     def start_mesh_period(self, i: int) -> int:
         """The mesh period (from the marker) at which segment i starts."""

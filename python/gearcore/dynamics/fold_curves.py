@@ -33,7 +33,7 @@ from ..simulate import SolverError
 from .continuation import BranchPoint, _Branch, _march, _progress, static_deflection
 from .flow_map import DEFAULT_SEGMENTS, FlowMap
 from .periodic_orbit import NOISE_FACTOR, PeriodicOrbit, ShootingError, newton, orbit_at
-from .torque_march import extrapolation_weight, march_in_torque
+from .torque_march import CHORD_RPM, LONG_STEP_FACTOR, extrapolation_weight, march_in_torque
 
 #: a fold whose DF differs from the last one's by more than this (relative): another fold
 JUMP_DF = 0.25
@@ -150,6 +150,7 @@ def locate_fold(model: Model, torque: float, segment_states: np.ndarray, rpm: fl
     y = np.asarray(segment_states, float)
     s = settings
     br = _branch(model, torque, rpm, y.shape[-1], s, executor)
+    br.refresh_before_turn = False  # the march needs the turn, not the multipliers at it
     if y.ndim == 1:  # a state at the marker: the segment states of the revolution from it
         y = br.fmap.chain(y, rpm)[0]
     e_p = np.append(np.zeros(br.n), float(direction))
@@ -194,13 +195,17 @@ def locate_fold(model: Model, torque: float, segment_states: np.ndarray, rpm: fl
 
 def fold_curve(model: Model, seed: FoldPoint, torque_range: tuple[float, float], settings: FoldSettings, *,
                dtorque: float = 100.0, min_dtorque: float = 12.5, max_dtorque: float | None = None,
-               max_move_rpm: float = 60.0, executor: Executor | None = None) -> FoldCurve:
+               max_move_rpm: float = 60.0, chord_rpm: float | None = CHORD_RPM, executor: Executor | None = None
+               ) -> FoldCurve:
     """The fold curve through ``seed`` over ``torque_range`` (N m), along a ladder of torques in
     steps of ``dtorque`` (N m; halved to ``min_dtorque`` where a step fails, grown back to
     ``max_dtorque``, default ``dtorque``, and to the step over which the fold's speed moves
     ``max_move_rpm`` (rev/min) at the last step's slope: the curve is drawn straight between its
     points, and where it moves fast it bends most: on the issue's case a chord of 100 N m was 2.4 rpm
-    off a fold moving 1.1 rpm per N m, one of 55 N m about 0.9). At each
+    off a fold moving 1.1 rpm per N m, one of 55 N m about 0.9); where the curve is nearly straight
+    the step grows on, to ``LONG_STEP_FACTOR`` times ``dtorque``, as far as its chord lies
+    ``chord_rpm`` (rev/min; None: not past ``max_dtorque``) off the parabola through the last three
+    points (:func:`march_in_torque`). At each
     torque :func:`locate_fold` marches toward the fold from the last two folds' approach orbits
     extrapolated, or (at the first step, and where that fails) from the last fold's approach orbit
     moved in speed by the fold's move predicted from the last two (at the first step from the
@@ -275,7 +280,8 @@ def fold_curve(model: Model, seed: FoldPoint, torque_range: tuple[float, float],
 
     try:
         run = march_in_torque(seed, torque_range, settings.rpm_range, step, dtorque=dtorque, min_dtorque=min_dtorque,
-                              max_dtorque=max_dtorque, max_move_rpm=max_move_rpm, failure=failure)
+                              max_dtorque=max_dtorque, max_move_rpm=max_move_rpm, chord_rpm=chord_rpm,
+                              long_dtorque=LONG_STEP_FACTOR * dtorque, failure=failure)
     finally:
         if own:
             pool.shutdown(wait=True, cancel_futures=True)

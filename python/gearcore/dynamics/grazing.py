@@ -21,9 +21,9 @@ import numpy as np
 from .. import _core
 from ..model import Model
 from ..simulate import SolverError
-from .flow_map import DEFAULT_SEGMENTS
+from .flow_map import DEFAULT_SEGMENTS, shooting_matrix, variational_parameter
 from .periodic_orbit import PeriodicOrbit, ShootingError, initial_states, newton, orbit_at, periodic_orbit
-from .torque_march import extrapolation_weight, march_in_torque
+from .torque_march import CHORD_RPM, LONG_STEP_FACTOR, extrapolation_weight, march_in_torque
 
 
 #: |least penetration| accepted as a root without a sign change seen (dimensionless)
@@ -33,6 +33,8 @@ JUMP_DF = 0.1
 #: an unbracketed secant step whose orbit fails is halved toward the last iterate at most this often
 #: (each failure is a Newton run to its iteration limit)
 HALVINGS = 3
+#: along a grazing curve the probes come as near the predicted root as a quarter of ``probe_rpm``
+PROBE_FLOOR = 0.25
 
 
 def least_penetration(model: Model, orbit: PeriodicOrbit) -> float:
@@ -63,15 +65,40 @@ def orbit(model: Model, rpm: float, torque: float, guess: Any, *, forcing_period
     revolution map (:func:`periodic_orbit`), or with ``forcing_period_map`` over one forcing period
     (a mesh period for a model forced at mesh orders only: z1 times cheaper), with ``segments``
     shooting segments (a count), Newton tolerance ``tol`` (dimensionless state) and at most
-    ``max_iterations`` (a count) Newton iterations; ``options`` as for :func:`periodic_orbit`."""
+    ``max_iterations`` (a count) Newton iterations; ``options`` as for :func:`periodic_orbit`.
+    The orbit carries dP_i/drpm (``segment_dparam``) where the variational equations give it with
+    Newton's own evaluations (:func:`speed_sensitivity` then predicts the orbit at another speed);
+    a guess whose residual and Newton step are within ``tol`` is the orbit (``accept_start``)."""
+    with_param = variational_parameter(model, "rpm", options.get("jacobian_method", "auto"))
     if not forcing_period_map:
-        return periodic_orbit(model, rpm, torque, guess=guess, segments=segments, tol=tol,
-                              max_iterations=max_iterations, executor=executor, **options)
+        return periodic_orbit(model, rpm, torque, guess=guess, segments=segments, tol=tol, max_iterations=max_iterations,
+                              with_param=with_param, accept_start=True, executor=executor, **options)
     from .period_doubling import PeriodMap
 
     with PeriodMap(model, rpm, torque, "rpm", periods=1, segments=segments, executor=executor, **options) as fmap:
-        sol = newton(fmap, float(rpm), initial_states(fmap, float(rpm), guess), tol, max_iterations)
-        return orbit_at(fmap, float(rpm), sol, with_param=False)
+        sol = newton(fmap, float(rpm), initial_states(fmap, float(rpm), guess), tol, max_iterations, accept_start=True)
+        return orbit_at(fmap, float(rpm), sol, with_param=with_param and fmap.variational_param)
+
+
+def speed_sensitivity(o: PeriodicOrbit) -> np.ndarray | None:
+    """dY/drpm (m x n, per rev/min; dimensionless states) of the segment states Y of the orbit
+    ``o`` along its family at fixed torque: from the shooting equations A dY + dP/drpm drpm = 0 (A
+    the shooting matrix at the orbit), or None where ``o`` carries no dP_i/drpm or A is singular."""
+    if o.segment_dparam is None or o.param != "rpm":
+        return None
+    try:
+        d = -np.linalg.solve(shooting_matrix(o.segment_jacobians), np.asarray(o.segment_dparam, float).reshape(-1))
+    except np.linalg.LinAlgError:
+        return None
+    return d.reshape(o.segment_states.shape)
+
+
+def states_at(o: PeriodicOrbit, rpm: float) -> np.ndarray:
+    """The segment states of the orbit ``o`` moved to ``rpm`` (rev/min) to first order along its
+    family (:func:`speed_sensitivity`; unmoved where it has none): a Newton start whose error is of
+    second order in the move (on the issue's case 1-2 Newton iterations fewer a root iterate)."""
+    d = speed_sensitivity(o)
+    return o.segment_states if d is None else o.segment_states + d * (float(rpm) - o.rpm)
 
 
 @dataclass(frozen=True)
@@ -107,13 +134,15 @@ def grazing_at_torque(model: Model, torque: float, rpm_a: float, rpm_b: float, g
     opts = dict(orbit_options or {})
 
     def g(rpm: float, start: Any, near: PeriodicOrbit | None = None) -> tuple[float, PeriodicOrbit]:
+        if isinstance(start, PeriodicOrbit):  # a neighbouring iterate: its orbit moved to this speed
+            start = states_at(start, rpm)
         o = orbit(model, rpm, torque, start, executor=executor, **opts)
         if near is not None and abs(o.df - near.df) > JUMP_DF * near.df:
             raise ShootingError(f"grazing at torque {torque:g} N m: at {rpm:g} rpm Newton went to another branch "
                                 f"(DF {o.df:.4g}, {near.df:.4g} at {near.rpm:g} rpm)")
         return least_penetration(model, o), o
 
-    ga, oa = g(rpm_a, guess)
+    ga, oa = g(rpm_a, guess.segment_states if isinstance(guess, PeriodicOrbit) else guess)  # the caller's start as given
     gb, ob = g(rpm_b, oa, oa)
     bracket = ga * gb < 0
     first_step = abs(rpm_b - rpm_a)
@@ -158,44 +187,68 @@ def grazing_at_torque(model: Model, torque: float, rpm_a: float, rpm_b: float, g
 
 def grazing_curve(model: Model, seed: GrazingPoint, torque_range: tuple[float, float], *,
                   rpm_range: tuple[float, float], dtorque: float = 100.0, min_dtorque: float = 12.5,
-                  max_dtorque: float | None = None, probe_rpm: float = 2.0, tol_rpm: float = 0.01,
+                  max_dtorque: float | None = None, chord_rpm: float | None = CHORD_RPM, probe_rpm: float = 2.0,
+                  tol_rpm: float = 0.01,
                   orbit_options: dict[str, Any] | None = None, executor: Executor | None = None) -> GrazingCurve:
     """The grazing curve through ``seed`` over ``torque_range`` (N m), tracked in torque steps
     ``dtorque`` (N m, halved to ``min_dtorque`` (N m) where a step fails, grown back to
-    ``max_dtorque`` (N m), default ``dtorque``): each
-    point starts from the prediction of the last two (speed and orbit states linear in torque) and
-    probes ``probe_rpm`` and half that (rev/min) to the side where contact is held, each root to
-    ``tol_rpm`` (rev/min). Stops at the ends of ``torque_range`` and where the
+    ``max_dtorque`` (N m), default ``dtorque``, and on to ``LONG_STEP_FACTOR`` times ``dtorque`` as
+    far as the step's chord lies ``chord_rpm`` (rev/min; None: not past ``max_dtorque``) off the
+    parabola through the last three points, :func:`march_in_torque`): each
+    point starts from the prediction of the last two (orbit states linear in torque, moved to the
+    probe's speed by :func:`speed_sensitivity`; the speed from the parabola through the last three
+    where there are three) and probes ``probe_rpm`` and half that (rev/min) to the side where
+    contact is held, nearer (down to ``PROBE_FLOOR`` of it) as the parabola and the line agree:
+    four times their distance. Each root to ``tol_rpm`` (rev/min). Stops at the ends of ``torque_range`` and where the
     speed leaves ``rpm_range`` (rev/min), or where no step of ``min_dtorque`` converges; says which."""
     opts = dict(orbit_options or {})
-    rate: list[float] = []  # d(rpm)/d(torque) at the seed, for the first step each way (found once)
+    # at the seed (found once, for the first step each way): d(rpm)/d(torque) of the grazing and
+    # dY/dT of the seed orbit's segment states at fixed speed (per N m)
+    rate: list[tuple[float, np.ndarray | None]] = []
 
-    def seed_rate() -> float:
-        """-(dg/dT) / (dg/drpm) at the seed: dg/dT from the orbit at the seed's speed and a torque
+    def seed_rate() -> tuple[float, np.ndarray | None]:
+        """-(dg/dT) / (dg/drpm) at the seed and dY/dT, from the orbit at the seed's speed and a torque
         a tenth of ``dtorque`` away."""
         if not rate:
             h = (0.1 if seed.torque + 0.1 * dtorque <= torque_range[1] else -0.1) * dtorque
             try:
                 o = orbit(model, seed.rpm, seed.torque + h, seed.orbit.segment_states, executor=executor, **opts)
                 g_t = (least_penetration(model, o) - seed.least_penetration) / h
-                rate.append(-g_t / seed.slope if seed.slope and abs(o.df - seed.df) <= JUMP_DF * seed.df else 0.0)
+                same = abs(o.df - seed.df) <= JUMP_DF * seed.df
+                rate.append((-g_t / seed.slope if seed.slope and same else 0.0,
+                             (o.segment_states - seed.orbit.segment_states) / h if same else None))
             except (ShootingError, SolverError):
-                rate.append(0.0)
+                rate.append((0.0, None))
         return rate[0]
 
     def step(torque: float, pts: list[GrazingPoint]) -> GrazingPoint:
         last = pts[-1]
         w = extrapolation_weight(pts, torque)
-        # the first step from the seed's own slope in torque: the grazing of the issue's case moves by
-        # up to 6 rpm per 100 N m, and a secant started where the seed was can run into a fold beside it
-        rpm_guess = last.rpm + w * (last.rpm - pts[-2].rpm) if w else last.rpm + seed_rate() * (torque - last.torque)
-        states = last.orbit.segment_states + w * (last.orbit.segment_states - pts[-2].orbit.segment_states) if w \
-            else last.orbit.segment_states
+        probe = probe_rpm
+        if w:  # speed and orbit states linear in torque from the last two points
+            rpm_line = last.rpm + w * (last.rpm - pts[-2].rpm)
+            rpm_guess, states = rpm_line, last.orbit.segment_states + w * (last.orbit.segment_states
+                                                                           - pts[-2].orbit.segment_states)
+            if len(pts) >= 3:  # the parabola through the last three: nearer, and its distance from the line
+                # bounds the prediction's error; the probes come nearer with it (the secant's unbracketed
+                # steps are held to twice its first: they must still reach a root a few times that away)
+                t3 = np.array([q.torque for q in pts[-3:]])
+                rpm_guess = float(np.polyval(np.polyfit(t3, [q.rpm for q in pts[-3:]], 2), torque))
+                probe = float(np.clip(4.0 * abs(rpm_guess - rpm_line), PROBE_FLOOR * probe_rpm, probe_rpm))
+        else:  # the first step from the seed's own slope in torque: the grazing of the issue's case moves by
+            # up to 6 rpm per 100 N m, and a secant started where the seed was can run into a fold beside it
+            slope, d_states = seed_rate()
+            rpm_line = last.rpm
+            rpm_guess = last.rpm + slope * (torque - last.torque)
+            states = last.orbit.segment_states + (0.0 if d_states is None else d_states * (torque - last.torque))
         # both probes on the side where contact is held (a fold may lie just past the grazing)
         side = 1.0 if last.slope >= 0 else -1.0
-        return grazing_at_torque(model, torque, rpm_guess + side * probe_rpm, rpm_guess + 0.5 * side * probe_rpm,
-                                 states, tol_rpm=tol_rpm, orbit_options=orbit_options, executor=executor)
+        rpm_a = rpm_guess + side * probe
+        d_rpm = speed_sensitivity(last.orbit)  # the states moved from the speed they stand for to the probe's
+        start = states if d_rpm is None else states + d_rpm * (rpm_a - rpm_line)
+        return grazing_at_torque(model, torque, rpm_a, rpm_guess + 0.5 * side * probe,
+                                 start, tol_rpm=tol_rpm, orbit_options=orbit_options, executor=executor)
 
     run = march_in_torque(seed, torque_range, rpm_range, step, dtorque=dtorque, min_dtorque=min_dtorque,
-                          max_dtorque=max_dtorque)
+                          max_dtorque=max_dtorque, chord_rpm=chord_rpm, long_dtorque=LONG_STEP_FACTOR * dtorque)
     return GrazingCurve(points=run.points, stop_low=run.stop_low, stop_high=run.stop_high)

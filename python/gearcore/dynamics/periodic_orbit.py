@@ -187,10 +187,14 @@ class Solution:
     dparam: np.ndarray | None = None
 
 
-def newton(fmap: FlowMap, value: float, states: np.ndarray, tol: float, max_iterations: int) -> Solution:
+def newton(fmap: FlowMap, value: float, states: np.ndarray, tol: float, max_iterations: int, *,
+           accept_start: bool = False) -> Solution:
     """Newton on the continuity conditions with fresh segment Jacobians each iteration (variational
     from the evaluations themselves, or by central differences) and step halving when the
-    residual grows."""
+    residual grows. With ``accept_start`` the start itself is the orbit where its residual and the
+    Newton step from it are both within ``tol`` (dimensionless state): it then lies within about
+    ``tol`` of the orbit, and the step's evaluation is saved (a start predicted to first order
+    from a neighbouring orbit a few hundredths of a rev/min away)."""
     current = fmap.evaluate(states, value, with_jacobian=True)
     r = residual(states, current)
     norm = float(np.max(np.abs(r)))
@@ -203,6 +207,8 @@ def newton(fmap: FlowMap, value: float, states: np.ndarray, tol: float, max_iter
         except np.linalg.LinAlgError:  # a multiplier exactly 1 (e.g. in free flight throughout): no isolated orbit
             raise ShootingError(f"periodic_orbit: singular shooting matrix at {fmap.param} = {value:g} (residual "
                                 f"{norm:.3e}) at y = {states[0].tolist()}", norm, states[0]) from None
+        if accept_start and it == 1 and norm <= tol and float(np.max(np.abs(step))) <= tol:
+            return Solution(states, current, 0, blocks)
         for halving in range(6):
             trial_states = states + step
             trial = fmap.evaluate(trial_states, value, with_jacobian=True)
@@ -223,7 +229,7 @@ def newton(fmap: FlowMap, value: float, states: np.ndarray, tol: float, max_iter
 def periodic_orbit(model: Model, rpm: float, torque: float, guess: Any = None, *, tol: float = 1e-8,
                    max_iterations: int = 12, segments: int = DEFAULT_SEGMENTS, fd_step: float = 1e-4,
                    rtol: float = 1e-10, atol: float = 1e-12, samples_per_mesh: int = 32, param: str = "rpm",
-                   with_param: bool = False, workers: int | None = None,
+                   with_param: bool = False, accept_start: bool = False, workers: int | None = None,
                    executor: Executor | None = None, **solver: Any) -> PeriodicOrbit:
     """The periodic orbit of ``model`` at ``rpm`` (rev/min) and ``torque`` (N m) near ``guess``.
 
@@ -237,7 +243,9 @@ def periodic_orbit(model: Model, rpm: float, torque: float, guess: Any = None, *
     gives the residual. ``fd_step`` is the central-difference step relative to the orbit's state
     range; ``rtol``/``atol`` are CVODE's tolerances (keep them well below ``tol`` and ``fd_step``).
     With ``with_param``, dP_i/dp in ``param`` ("rpm", "torque" or a model key) is evaluated too (for
-    continuation). Independent evaluations run on ``workers`` threads or ``executor``.
+    continuation). ``accept_start``: the guess itself is the orbit where its residual and the
+    Newton step from it are within ``tol`` (:func:`newton`). Independent evaluations run on
+    ``workers`` threads or ``executor``.
     Raises ValueError for bad input, ``SolverError`` if the integration fails.
     """
     for name, v, lo in (("tol", tol, 0.0), ("rtol", rtol, 0.0), ("atol", atol, 0.0)):
@@ -248,7 +256,7 @@ def periodic_orbit(model: Model, rpm: float, torque: float, guess: Any = None, *
     with FlowMap(model, rpm, torque, param, segments=segments, samples_per_mesh=samples_per_mesh, rtol=rtol,
                  atol=atol, fd_step=fd_step, workers=workers, executor=executor, **solver) as fmap:
         value = fmap.start_value
-        sol = newton(fmap, value, initial_states(fmap, value, guess), tol, max_iterations)
+        sol = newton(fmap, value, initial_states(fmap, value, guess), tol, max_iterations, accept_start=accept_start)
         return orbit_at(fmap, value, sol, with_param=with_param)
 
 

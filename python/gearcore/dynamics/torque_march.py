@@ -10,6 +10,12 @@ import numpy as np
 
 from ..simulate import SolverError
 
+#: the curves' steps grow past ``dtorque`` (up to LONG_STEP_FACTOR times it) where their chord lies
+#: at most this far (rev/min) off the parabola through the last three points: on the issue's case the
+#: curves flatten above ~900 N m (fold speeds within 1-25 rpm over 1000-2000 N m)
+CHORD_RPM = 0.25
+LONG_STEP_FACTOR = 2.0
+
 
 class _OnCurve(Protocol):
     @property
@@ -43,6 +49,7 @@ def extrapolation_weight(points: Sequence[_OnCurve], torque: float) -> float:
 def march_in_torque(seed: P, torque_range: tuple[float, float], rpm_range: tuple[float, float],
                     step: Callable[[float, list[P]], P], *, dtorque: float = 100.0, min_dtorque: float = 12.5,
                     max_dtorque: float | None = None, max_move_rpm: float | None = None,
+                    chord_rpm: float | None = None, long_dtorque: float | None = None,
                     failure: Callable[[Exception, P, float], str] | None = None,
                     after: Callable[[list[P]], str] | None = None) -> TorqueMarch[P]:
     """From ``seed`` up to ``torque_range[1]`` and down to ``torque_range[0]`` (N m): ``step(torque,
@@ -51,7 +58,10 @@ def march_in_torque(seed: P, torque_range: tuple[float, float], rpm_range: tuple
     halved down to ``min_dtorque`` (N m) where one fails, grown 1.5-fold after a success up to
     ``max_dtorque`` (N m, default ``dtorque``) and, with ``max_move_rpm`` (rev/min), to the step in
     which the speed would move that much at the last step's slope (the curve is drawn straight
-    between its points: where it moves fast it also bends most). Each direction stops at the end of the torque range,
+    between its points: where it moves fast it also bends most). With ``chord_rpm`` (rev/min) and
+    ``long_dtorque`` (N m) the step grows on past ``max_dtorque`` up to ``long_dtorque`` where the
+    curve is nearly straight: as far as the chord of the step would lie ``chord_rpm`` off the
+    parabola through the last three points (|rpm''| h^2 / 8). Each direction stops at the end of the torque range,
     where the point's speed leaves ``rpm_range`` (rev/min), where ``after(points)`` (called on each
     accepted point) returns a reason, or where no step of ``min_dtorque`` succeeds: the reason is
     then ``failure(error, last point, torque)`` (default "lost at torque ...")."""
@@ -83,10 +93,22 @@ def march_in_torque(seed: P, torque_range: tuple[float, float], rpm_range: tuple
             reason = after(pts) if after is not None else ""
             if reason:
                 break
-            h = min(1.5 * h, max_dtorque)
+            h = min(1.5 * h, max(max_dtorque, _straight_step(pts, chord_rpm, long_dtorque)))
             slope = abs(p.rpm - last.rpm) / abs(p.torque - last.torque)
             if max_move_rpm is not None and slope > 0:
                 h = max(min(h, max_move_rpm / slope), float(min_dtorque))
         runs[direction] = (pts, reason)
     low, high = runs[-1], runs[1]
     return TorqueMarch(points=low[0][::-1] + high[0][1:], stop_low=low[1], stop_high=high[1])
+
+
+def _straight_step(points: Sequence[_OnCurve], chord_rpm: float | None, long_dtorque: float | None) -> float:
+    """The torque step (N m) over which a chord lies ``chord_rpm`` (rev/min) off the parabola through
+    the last three points, at most ``long_dtorque`` (N m); 0 without both or three points."""
+    if chord_rpm is None or long_dtorque is None or len(points) < 3:
+        return 0.0
+    (t0, r0), (t1, r1), (t2, r2) = ((q.torque, q.rpm) for q in points[-3:])
+    second = 2.0 * ((r2 - r1) / (t2 - t1) - (r1 - r0) / (t1 - t0)) / (t2 - t0)  # d2(rpm)/dT2, rpm / (N m)^2
+    if second == 0.0:
+        return float(long_dtorque)
+    return float(min(np.sqrt(8.0 * chord_rpm / abs(second)), long_dtorque))
