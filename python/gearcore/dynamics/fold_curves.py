@@ -135,6 +135,13 @@ class NoFold(ShootingError):
     """The branch passed the window without turning: no fold there."""
 
 
+class MarchTooLong(ShootingError):
+    """The march used its ``max_points`` within the window without turning: it crawls through a
+    grazing cascade, and a start a few rev/min away on the same branch crawls the same way (on the
+    issue's case, all five times the other starts at that torque were tried, they failed too, at
+    13-14 s CPU each)."""
+
+
 def locate_fold(model: Model, torque: float, segment_states: np.ndarray, rpm: float, settings: FoldSettings,
                 executor: Executor, *, direction: int, jac: np.ndarray | None = None) -> FoldPoint:
     """The first fold of the branch at ``torque`` (N m) met from the orbit near ``segment_states``
@@ -143,8 +150,8 @@ def locate_fold(model: Model, torque: float, segment_states: np.ndarray, rpm: fl
     notes.
     ``jac``: the extended Jacobian (scaled unknowns, dimensionless) of an orbit near the start, for
     a chord Newton there (default: Newton with fresh Jacobians). Raises :class:`NoFold` where the
-    branch leaves ``settings.window_rpm`` of the start without turning, ShootingError where the
-    march fails."""
+    branch leaves ``settings.window_rpm`` of the start without turning, :class:`MarchTooLong` where it
+    uses ``settings.max_points`` without turning, ShootingError where the march fails."""
     if direction not in (1, -1):
         raise ValueError(f"direction: expected +1 (up in speed) or -1 (down), got {direction!r}")
     y = np.asarray(segment_states, float)
@@ -176,7 +183,7 @@ def locate_fold(model: Model, torque: float, segment_states: np.ndarray, rpm: fl
         where = f"at torque {torque:g} N m from {rpm:.2f} rpm"
         if reason.startswith(("reached", "left the range")):
             raise NoFold(f"no fold {where}: the branch passes {br.lo:.1f}..{br.hi:.1f} rpm without turning")
-        raise ShootingError(f"fold {where}: {reason}")
+        raise (MarchTooLong if reason.startswith("max_points") else ShootingError)(f"fold {where}: {reason}")
     speeds = np.array([p.orbit.value for p in points])
     k = int(np.argmax(direction * speeds))
     first_back = next(i for i, p in enumerate(points) if p.tangent[-1] * direction < 0)
@@ -209,7 +216,9 @@ def fold_curve(model: Model, seed: FoldPoint, torque_range: tuple[float, float],
     torque :func:`locate_fold` marches toward the fold from the last two folds' approach orbits
     extrapolated, or (at the first step, and where that fails) from the last fold's approach orbit
     moved in speed by the fold's move predicted from the last two (at the first step from the
-    approach orbit's state sensitivities, where that move exceeds ``settings.approach_rpm``). Stops at the ends of
+    approach orbit's state sensitivities, where that move exceeds ``settings.approach_rpm``); a march
+    from one start that crawls out of its points (:class:`MarchTooLong`) fails the step without
+    trying the others. Stops at the ends of
     ``torque_range``, where the speed leaves ``settings.rpm_range``, where the branch no longer turns
     (a cusp, or grazing where the last fold was a corner: see the module notes), or where no step
     of ``min_dtorque`` converges; ``stop_low`` / ``stop_high`` say which."""
@@ -245,6 +254,8 @@ def fold_curve(model: Model, seed: FoldPoint, torque_range: tuple[float, float],
                 p = locate_fold(model, torque, a.segment_states + w * (a.segment_states - b.segment_states),
                                 a.value + w * (a.value - b.value), settings, pool, direction=direction,
                                 jac=last.approach_jac)
+            except MarchTooLong:
+                raise
             except (ShootingError, SolverError):  # NoFold included: that start may lie past the fold
                 p = None
             p = None if p is None or jumped(p) else p
@@ -256,13 +267,15 @@ def fold_curve(model: Model, seed: FoldPoint, torque_range: tuple[float, float],
                 try:
                     p = locate_fold(model, torque, *start(back, move), settings, pool,
                                     direction=direction, jac=last.approach_jac)
+                except MarchTooLong:
+                    raise
                 except (ShootingError, SolverError):
                     p = None
                 p = None if p is None or jumped(p) else p
         if p is None:
             try:
                 p = locate_fold(model, torque, *start(back), settings, pool, direction=direction, jac=last.approach_jac)
-            except NoFold:
+            except (NoFold, MarchTooLong):
                 raise
             except (ShootingError, SolverError):  # the start lay past the fold, or too far from the orbit: once more
                 p = locate_fold(model, torque, *start(2 * back), settings, pool, direction=direction,
