@@ -357,8 +357,9 @@ def test_torque_march_halves_steps_and_says_why_it_stopped():
 
 
 def test_torque_march_grows_its_step_where_the_curve_is_straight():
-    """Past ``dtorque`` the step grows (to ``long_dtorque``) only as far as its chord lies within
-    ``chord_rpm`` of the curve: on a parabola the second difference of three points is exact."""
+    """From a point of the ladder of ``dtorque`` steps the march steps ``long_dtorque`` where that
+    chord lies within ``chord_rpm`` of the curve (on a parabola the second difference of three
+    points is exact), and its points stay on the ladder."""
     from dataclasses import dataclass
 
     from gearcore.dynamics.torque_march import march_in_torque
@@ -368,7 +369,8 @@ def test_torque_march_grows_its_step_where_the_curve_is_straight():
         rpm: float
         torque: float
 
-    for curvature in (0.0, 4e-5):  # rpm'' / 2 in rpm per (N m)^2
+    # rpm'' / 2 in rpm per (N m)^2: a chord of 200 N m lies rpm'' 200^2 / 8 off, 0.2 and 1 rpm
+    for curvature, long_steps in ((0.0, True), (2e-5, True), (1e-4, False)):
 
         def step(torque, pts):
             return Pt(1000.0 + 0.1 * torque + curvature * (torque - 500.0) ** 2, torque)
@@ -377,14 +379,12 @@ def test_torque_march_grows_its_step_where_the_curve_is_straight():
                               chord_rpm=0.25, long_dtorque=200.0)
         t = np.array([p.torque for p in run.points])
         h = np.diff(t)
-        assert t[0] == 200.0 and t[-1] == 2000.0 and h.max() <= 200.0 + 1e-9
-        long = h > 100.0 + 1e-9
-        assert long.any()
-        assert np.all(curvature * h[long] ** 2 / 4.0 <= 0.25 + 1e-9)  # the chord's distance: |rpm''| h^2 / 8
-        if curvature:
-            assert h.max() < 200.0 - 1e-9  # held by the chord: sqrt(8 * 0.25 / 8e-5) = 158 N m
+        assert t[0] == 200.0 and t[-1] == 2000.0
+        assert np.allclose((t - 500.0) / 100.0, np.round((t - 500.0) / 100.0))  # on the ladder
+        assert set(np.round(h, 9)) <= {100.0, 200.0} and (200.0 in h) == long_steps
+        assert np.all(curvature * h[h > 100.0] ** 2 / 4.0 <= 0.25 + 1e-9)  # the chord's distance: |rpm''| h^2 / 8
         plain = march_in_torque(step(500.0, []), (200.0, 2000.0), (0.0, 1e4), step, dtorque=100.0)
-        assert np.diff([p.torque for p in plain.points]).max() <= 100.0 + 1e-9
+        assert set(t) <= {p.torque for p in plain.points}
 
 
 def test_fold_seed_approach_and_cusp_end():

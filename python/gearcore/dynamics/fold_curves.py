@@ -210,9 +210,9 @@ def fold_curve(model: Model, seed: FoldPoint, torque_range: tuple[float, float],
     ``max_move_rpm`` (rev/min) at the last step's slope: the curve is drawn straight between its
     points, and where it moves fast it bends most: on the issue's case a chord of 100 N m was 2.4 rpm
     off a fold moving 1.1 rpm per N m, one of 55 N m about 0.9); where the curve is nearly straight
-    the step grows on, to ``LONG_STEP_FACTOR`` times ``dtorque``, as far as its chord lies
-    ``chord_rpm`` (rev/min; None: not past ``max_dtorque``) off the parabola through the last three
-    points (:func:`march_in_torque`). At each
+    a point of the ladder of ``dtorque`` steps is followed by a step of ``LONG_STEP_FACTOR`` times
+    ``dtorque``, where its chord lies within ``chord_rpm`` (rev/min; None: never) of the parabola
+    through the last three points (:func:`march_in_torque`). At each
     torque :func:`locate_fold` marches toward the fold from the last two folds' approach orbits
     extrapolated, or (at the first step, and where that fails) from the last fold's approach orbit
     moved in speed by the fold's move predicted from the last two (at the first step from the

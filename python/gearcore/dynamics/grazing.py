@@ -192,9 +192,9 @@ def grazing_curve(model: Model, seed: GrazingPoint, torque_range: tuple[float, f
                   orbit_options: dict[str, Any] | None = None, executor: Executor | None = None) -> GrazingCurve:
     """The grazing curve through ``seed`` over ``torque_range`` (N m), tracked in torque steps
     ``dtorque`` (N m, halved to ``min_dtorque`` (N m) where a step fails, grown back to
-    ``max_dtorque`` (N m), default ``dtorque``, and on to ``LONG_STEP_FACTOR`` times ``dtorque`` as
-    far as the step's chord lies ``chord_rpm`` (rev/min; None: not past ``max_dtorque``) off the
-    parabola through the last three points, :func:`march_in_torque`): each
+    ``max_dtorque`` (N m), default ``dtorque``; from a point of the ladder of ``dtorque`` steps,
+    ``LONG_STEP_FACTOR`` times ``dtorque`` where that step's chord lies within ``chord_rpm``
+    (rev/min; None: never) of the parabola through the last three points, :func:`march_in_torque`): each
     point starts from the prediction of the last two (orbit states linear in torque, moved to the
     probe's speed by :func:`speed_sensitivity`; the speed from the parabola through the last three
     where there are three) and probes ``probe_rpm`` and half that (rev/min) to the side where

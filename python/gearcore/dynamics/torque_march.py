@@ -10,9 +10,9 @@ import numpy as np
 
 from ..simulate import SolverError
 
-#: the curves' steps grow past ``dtorque`` (up to LONG_STEP_FACTOR times it) where their chord lies
-#: at most this far (rev/min) off the parabola through the last three points: on the issue's case the
-#: curves flatten above ~900 N m (fold speeds within 1-25 rpm over 1000-2000 N m)
+#: the curves step LONG_STEP_FACTOR times ``dtorque`` from a point of their ladder where that step's
+#: chord lies at most this far (rev/min) off the parabola through the last three points: on the
+#: issue's case the curves flatten above ~1200 N m (fold speeds within 1-25 rpm over 1200-2000 N m)
 CHORD_RPM = 0.25
 LONG_STEP_FACTOR = 2.0
 
@@ -59,9 +59,11 @@ def march_in_torque(seed: P, torque_range: tuple[float, float], rpm_range: tuple
     ``max_dtorque`` (N m, default ``dtorque``) and, with ``max_move_rpm`` (rev/min), to the step in
     which the speed would move that much at the last step's slope (the curve is drawn straight
     between its points: where it moves fast it also bends most). With ``chord_rpm`` (rev/min) and
-    ``long_dtorque`` (N m) the step grows on past ``max_dtorque`` up to ``long_dtorque`` where the
-    curve is nearly straight: as far as the chord of the step would lie ``chord_rpm`` off the
-    parabola through the last three points (|rpm''| h^2 / 8). Each direction stops at the end of the torque range,
+    ``long_dtorque`` (N m, a multiple of ``dtorque``) a point on the ladder of ``dtorque`` steps from
+    the seed is followed by a step of ``long_dtorque`` where the curve is nearly straight: where the
+    chord of that step lies at most ``chord_rpm`` off the parabola through the last three points
+    (|rpm''| h^2 / 8); the points stay on the ladder, a subset of the plain march's where no step
+    fails. Each direction stops at the end of the torque range,
     where the point's speed leaves ``rpm_range`` (rev/min), where ``after(points)`` (called on each
     accepted point) returns a reason, or where no step of ``min_dtorque`` succeeds: the reason is
     then ``failure(error, last point, torque)`` (default "lost at torque ...")."""
@@ -93,7 +95,11 @@ def march_in_torque(seed: P, torque_range: tuple[float, float], rpm_range: tuple
             reason = after(pts) if after is not None else ""
             if reason:
                 break
-            h = min(1.5 * h, max(max_dtorque, _straight_step(pts, chord_rpm, long_dtorque)))
+            h = min(1.5 * h, max_dtorque)
+            rung = (p.torque - seed.torque) / float(dtorque)
+            if (long_dtorque is not None and h >= max_dtorque and abs(rung - round(rung)) < 1e-9
+                    and _straight_step(pts, chord_rpm, long_dtorque) >= long_dtorque):
+                h = float(long_dtorque)
             slope = abs(p.rpm - last.rpm) / abs(p.torque - last.torque)
             if max_move_rpm is not None and slope > 0:
                 h = max(min(h, max_move_rpm / slope), float(min_dtorque))
