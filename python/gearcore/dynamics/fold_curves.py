@@ -33,7 +33,7 @@ from ..simulate import SolverError
 from .continuation import BranchPoint, _Branch, _march, _progress, static_deflection
 from .flow_map import DEFAULT_SEGMENTS, FlowMap
 from .periodic_orbit import NOISE_FACTOR, PeriodicOrbit, ShootingError, newton, orbit_at
-from .torque_march import extrapolation_weight, march_in_torque
+from .torque_march import CHORD_RPM, LONG_STEP_FACTOR, extrapolation_weight, march_in_torque
 
 #: a fold whose DF differs from the last one's by more than this (relative): another fold
 JUMP_DF = 0.25
@@ -135,6 +135,13 @@ class NoFold(ShootingError):
     """The branch passed the window without turning: no fold there."""
 
 
+class MarchTooLong(ShootingError):
+    """The march used its ``max_points`` within the window without turning: it crawls through a
+    grazing cascade, and a start a few rev/min away on the same branch crawls the same way (on the
+    issue's case, all five times the other starts at that torque were tried, they failed too, at
+    13-14 s CPU each)."""
+
+
 def locate_fold(model: Model, torque: float, segment_states: np.ndarray, rpm: float, settings: FoldSettings,
                 executor: Executor, *, direction: int, jac: np.ndarray | None = None) -> FoldPoint:
     """The first fold of the branch at ``torque`` (N m) met from the orbit near ``segment_states``
@@ -143,13 +150,14 @@ def locate_fold(model: Model, torque: float, segment_states: np.ndarray, rpm: fl
     notes.
     ``jac``: the extended Jacobian (scaled unknowns, dimensionless) of an orbit near the start, for
     a chord Newton there (default: Newton with fresh Jacobians). Raises :class:`NoFold` where the
-    branch leaves ``settings.window_rpm`` of the start without turning, ShootingError where the
-    march fails."""
+    branch leaves ``settings.window_rpm`` of the start without turning, :class:`MarchTooLong` where it
+    uses ``settings.max_points`` without turning, ShootingError where the march fails."""
     if direction not in (1, -1):
         raise ValueError(f"direction: expected +1 (up in speed) or -1 (down), got {direction!r}")
     y = np.asarray(segment_states, float)
     s = settings
     br = _branch(model, torque, rpm, y.shape[-1], s, executor)
+    br.refresh_before_turn = False  # the march needs the turn, not the multipliers at it
     if y.ndim == 1:  # a state at the marker: the segment states of the revolution from it
         y = br.fmap.chain(y, rpm)[0]
     e_p = np.append(np.zeros(br.n), float(direction))
@@ -175,7 +183,7 @@ def locate_fold(model: Model, torque: float, segment_states: np.ndarray, rpm: fl
         where = f"at torque {torque:g} N m from {rpm:.2f} rpm"
         if reason.startswith(("reached", "left the range")):
             raise NoFold(f"no fold {where}: the branch passes {br.lo:.1f}..{br.hi:.1f} rpm without turning")
-        raise ShootingError(f"fold {where}: {reason}")
+        raise (MarchTooLong if reason.startswith("max_points") else ShootingError)(f"fold {where}: {reason}")
     speeds = np.array([p.orbit.value for p in points])
     k = int(np.argmax(direction * speeds))
     first_back = next(i for i, p in enumerate(points) if p.tangent[-1] * direction < 0)
@@ -194,17 +202,23 @@ def locate_fold(model: Model, torque: float, segment_states: np.ndarray, rpm: fl
 
 def fold_curve(model: Model, seed: FoldPoint, torque_range: tuple[float, float], settings: FoldSettings, *,
                dtorque: float = 100.0, min_dtorque: float = 12.5, max_dtorque: float | None = None,
-               max_move_rpm: float = 60.0, executor: Executor | None = None) -> FoldCurve:
+               max_move_rpm: float = 60.0, chord_rpm: float | None = CHORD_RPM, executor: Executor | None = None
+               ) -> FoldCurve:
     """The fold curve through ``seed`` over ``torque_range`` (N m), along a ladder of torques in
     steps of ``dtorque`` (N m; halved to ``min_dtorque`` where a step fails, grown back to
     ``max_dtorque``, default ``dtorque``, and to the step over which the fold's speed moves
     ``max_move_rpm`` (rev/min) at the last step's slope: the curve is drawn straight between its
     points, and where it moves fast it bends most: on the issue's case a chord of 100 N m was 2.4 rpm
-    off a fold moving 1.1 rpm per N m, one of 55 N m about 0.9). At each
+    off a fold moving 1.1 rpm per N m, one of 55 N m about 0.9); where the curve is nearly straight
+    a point of the ladder of ``dtorque`` steps is followed by a step of ``LONG_STEP_FACTOR`` times
+    ``dtorque``, where its chord lies within ``chord_rpm`` (rev/min; None: never) of the parabola
+    through the last three points (:func:`march_in_torque`). At each
     torque :func:`locate_fold` marches toward the fold from the last two folds' approach orbits
     extrapolated, or (at the first step, and where that fails) from the last fold's approach orbit
     moved in speed by the fold's move predicted from the last two (at the first step from the
-    approach orbit's state sensitivities, where that move exceeds ``settings.approach_rpm``). Stops at the ends of
+    approach orbit's state sensitivities, where that move exceeds ``settings.approach_rpm``); a march
+    from one start that crawls out of its points (:class:`MarchTooLong`) fails the step without
+    trying the others. Stops at the ends of
     ``torque_range``, where the speed leaves ``settings.rpm_range``, where the branch no longer turns
     (a cusp, or grazing where the last fold was a corner: see the module notes), or where no step
     of ``min_dtorque`` converges; ``stop_low`` / ``stop_high`` say which."""
@@ -240,6 +254,8 @@ def fold_curve(model: Model, seed: FoldPoint, torque_range: tuple[float, float],
                 p = locate_fold(model, torque, a.segment_states + w * (a.segment_states - b.segment_states),
                                 a.value + w * (a.value - b.value), settings, pool, direction=direction,
                                 jac=last.approach_jac)
+            except MarchTooLong:
+                raise
             except (ShootingError, SolverError):  # NoFold included: that start may lie past the fold
                 p = None
             p = None if p is None or jumped(p) else p
@@ -251,13 +267,15 @@ def fold_curve(model: Model, seed: FoldPoint, torque_range: tuple[float, float],
                 try:
                     p = locate_fold(model, torque, *start(back, move), settings, pool,
                                     direction=direction, jac=last.approach_jac)
+                except MarchTooLong:
+                    raise
                 except (ShootingError, SolverError):
                     p = None
                 p = None if p is None or jumped(p) else p
         if p is None:
             try:
                 p = locate_fold(model, torque, *start(back), settings, pool, direction=direction, jac=last.approach_jac)
-            except NoFold:
+            except (NoFold, MarchTooLong):
                 raise
             except (ShootingError, SolverError):  # the start lay past the fold, or too far from the orbit: once more
                 p = locate_fold(model, torque, *start(2 * back), settings, pool, direction=direction,
@@ -275,7 +293,8 @@ def fold_curve(model: Model, seed: FoldPoint, torque_range: tuple[float, float],
 
     try:
         run = march_in_torque(seed, torque_range, settings.rpm_range, step, dtorque=dtorque, min_dtorque=min_dtorque,
-                              max_dtorque=max_dtorque, max_move_rpm=max_move_rpm, failure=failure)
+                              max_dtorque=max_dtorque, max_move_rpm=max_move_rpm, chord_rpm=chord_rpm,
+                              long_dtorque=LONG_STEP_FACTOR * dtorque, failure=failure)
     finally:
         if own:
             pool.shutdown(wait=True, cancel_futures=True)
