@@ -32,7 +32,7 @@ def line_hz(c: Cause, model: Model, rpm: float) -> float | None:
 
 
 LINE_SCAN_BINS = 1.5           # a hypothesis is scanned +-this many bins of the record its line was read from ...
-LINE_SCAN_STEPS = 16           # ... this many steps a bin
+LINE_SCAN_STEPS = 16           # ... this many steps a bin: the grid of its spectra, zero-padded as many times
 
 
 def remaining_lines(problem: Problem, res: dict[int, np.ndarray | None]) -> list[tuple[str, float]]:
@@ -140,7 +140,7 @@ class _MaskedBlock:
 
 @dataclass
 class _LineSpectrum:
-    """A training record's residual periodogram over the noise (Hann window, zero-padded 16 times,
+    """A training record's residual periodogram over the noise (Hann window, zero-padded LINE_SCAN_STEPS times,
     read by interpolation): 1 on average where the residual is noise."""
 
     axis_hz: np.ndarray
@@ -158,7 +158,7 @@ def _line_spectra(problem: Problem, res: dict[int, np.ndarray | None]) -> list[_
         r, x = problem.recs[i], res[i]
         n = x.size
         w = np.hanning(n)
-        pad = int(2 ** math.ceil(math.log2(16 * n)))
+        pad = int(2 ** math.ceil(math.log2(LINE_SCAN_STEPS * n)))   # (the scan reads the padded grid)
         axis = np.fft.rfftfreq(pad, 1.0 / r.fs)
         p = np.abs(np.fft.rfft((x - np.mean(x)) * w, n=pad)) ** 2
         level = r.noise.at(np.maximum(axis, 1e-3)) if r.noise is not None else np.full(axis.size, float(np.var(x)))

@@ -11,6 +11,7 @@ fitted, on how many records a fit iterates): they decide nothing about a cause.
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
@@ -27,12 +28,8 @@ from .result import StepRecord, params_text
 from .rule import bonferroni_counts, determined_sigmas, gain_of, is_white, passes, statistic, threshold, ties, weakest
 from .signature import Signature
 
-#: fits iterate on every other training record from this many on (budget; all are scored)
-COARSE_MIN_RECORDS = 8
 #: at most this many causes (the catalogue's combinations beyond three are not identifiable in 18 points)
 MAX_CAUSES = 3
-#: nor one (model-side) predicted to remove < 30 % of what the best candidate removes (budget)
-FIT_FRACTION = 0.3
 #: the causes' response sets the speed and drift nuisance (and the speeds) where they leave at most
 #: this RMS over the noise: beyond, a cause still missing would shape those columns
 NUISANCE_LEVEL = 2.0
@@ -92,8 +89,18 @@ class Search:
         return threshold(extra, tried)
 
     def coarse_idx(self) -> list[int]:
-        train = self.problem.train_idx
-        return train[::2] if len(train) >= COARSE_MIN_RECORDS else list(train)
+        """The training records the fits iterate on (all are scored): every other one where that
+        half still holds two records of every load the training records hold (what the screen
+        needs: a contact exponent and a stiffness differ across loads, a speed dependence needs two
+        speeds); else all of them."""
+        p = self.problem
+        train = list(p.train_idx)
+        half = train[::2]
+        if len(half) < 2:
+            return train
+        loads = Counter(round(p.recs[i].torque, 9) for i in train)
+        kept = Counter(round(p.recs[i].torque, 9) for i in half)
+        return half if all(kept[t] >= 2 for t in loads) else train
 
     def white(self, causes: Sequence[Cause]) -> bool:
         p = self.problem
@@ -229,14 +236,10 @@ def _to_fit(S: Search, prop: Proposal) -> list[Cause]:
     """The candidates a step fits: the best BREADTH predicted to be able to pass the rule,
     and the best start at the remaining line."""
     limit = threshold(0, S.ledger.tried + 1)
-    best = prop.removed(prop.ranked[0]) if prop.ranked else 0.0
     todo: list[Cause] = []
     for cand in prop.ranked[:BREADTH]:
-        removed = prop.removed(cand)
-        if removed <= limit:
+        if prop.removed(cand) <= limit:
             break  # predicted to remove too little to ever pass the rule: no fit
-        if todo and cand.cause.spec.side == "model" and removed < FIT_FRACTION * best:
-            continue
         todo.append(cand.cause)
     line = prop.line_candidate(todo, limit)
     if line is not None:
