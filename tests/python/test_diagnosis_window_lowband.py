@@ -10,7 +10,7 @@ import pytest
 
 import gearcore
 from diagnosis_cases import make_set
-from gearcore.diagnosis import diagnose, search, signature
+from gearcore.diagnosis import diagnose, search
 from gearcore.diagnosis.effects import tooth_fault
 from support.hidden_effects import _fault_moments, _loss_moments, window_shape
 
@@ -49,9 +49,7 @@ def test_quarter_band_was_too_wide_for_a_wide_flat_loss():
     model = _spectrum("sin2", 3.0, nu) * np.exp(1j * np.pi * nu * 3.0)
     depth = float(np.real(np.vdot(model, truth)) / np.real(np.vdot(model, model)))
     assert depth * 1.5 / 2.985 < 0.85
-    # narrow windows: 0.3 cycles across them, up to the low band's top below the mesh line
-    assert tooth_fault._low_band_fraction({"width": 1.0}) == pytest.approx(0.3)
-    assert tooth_fault._low_band_fraction({"width": 0.3}) == signature.LOW_BAND_MESH_FRACTION
+    assert tooth_fault._low_band_fraction({"width": 1.0}) == 0.25      # narrow windows: as before
     assert tooth_fault._low_band_fraction({"width": 3.0}) * 61 >= search.LOW_BAND_ORDERS   # the preset's pinion: still refitted
 
 

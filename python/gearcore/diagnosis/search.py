@@ -30,6 +30,8 @@ from .signature import Signature
 
 #: at most this many causes (the catalogue's combinations beyond three are not identifiable in 18 points)
 MAX_CAUSES = 3
+#: nor one (model-side) predicted to remove < 30 % of what the best candidate removes (budget)
+FIT_FRACTION = 0.3
 #: the causes' response sets the speed and drift nuisance (and the speeds) where they leave at most
 #: this RMS over the noise: beyond, a cause still missing would shape those columns
 NUISANCE_LEVEL = 2.0
@@ -236,10 +238,14 @@ def _to_fit(S: Search, prop: Proposal) -> list[Cause]:
     """The candidates a step fits: the best BREADTH predicted to be able to pass the rule,
     and the best start at the remaining line."""
     limit = threshold(0, S.ledger.tried + 1)
+    best = prop.removed(prop.ranked[0]) if prop.ranked else 0.0
     todo: list[Cause] = []
     for cand in prop.ranked[:BREADTH]:
-        if prop.removed(cand) <= limit:
+        removed = prop.removed(cand)
+        if removed <= limit:
             break  # predicted to remove too little to ever pass the rule: no fit
+        if todo and cand.cause.spec.side == "model" and removed < FIT_FRACTION * best:
+            continue
         todo.append(cand.cause)
     line = prop.line_candidate(todo, limit)
     if line is not None:

@@ -16,9 +16,7 @@ from ..signal.orders import order_coefficients
 from ..signal.sinusoid import strongest_frequency
 from .compare import Record
 
-#: the low band of a record: below this fraction of its mesh frequency (clear of the mesh line's
-#: window lobe and of the sidebands about it), where a cause's lines stand apart from the mesh's
-LOW_BAND_MESH_FRACTION = 0.8
+MESH_FRACTION_HARMONICS = 2   # Signature.mesh_fraction reads the pinion orders up to this many mesh orders
 
 
 def worst_per_load(ranked: Sequence[int], torque_of: Callable[[int], float]) -> list[int]:
@@ -87,14 +85,15 @@ class Signature:
 
     @cached_property
     def mesh_fraction(self) -> float:
-        """The share of the residual's synchronous energy over the noise (every pinion order in the
-        band, the loudest records) that sits at the mesh orders (multiples of the pinion's teeth). A calibration (k0, n, xi, the gap) changes only the mesh-periodic response:
+        """The share of the residual's synchronous energy over the noise (pinion orders up to
+        ``MESH_FRACTION_HARMONICS`` mesh orders, the loudest records) that sits at the mesh orders (multiples of the
+        pinion's teeth). A calibration (k0, n, xi, the gap) changes only the mesh-periodic response:
         near 1 for its residual, about 1/z1 for a fault or a runout (every order alike)."""
         z = self.teeth("pinion")
         total = mesh = 0.0
         loudest = self._loudest
         for r, res in ((self.recs[i], self.residuals[i]) for i in loudest):
-            kmax = int(r.band_hz[1] / (r.rpm / 60.0))
+            kmax = min(int(r.band_hz[1] / (r.rpm / 60.0)), MESH_FRACTION_HARMONICS * z)
             if kmax < z:
                 continue
             ks = np.arange(1, kmax + 1)
@@ -107,15 +106,16 @@ class Signature:
 
     @cached_property
     def mesh_change(self) -> float:
-        """RMS of the residual at the mesh orders in the band over that of the measurement there
-        (the loudest records): how far the model's mesh-periodic response is off.
+        """RMS of the residual at the first ``MESH_FRACTION_HARMONICS`` mesh orders over that of the
+        measurement there (the loudest records): how far the model's mesh-periodic response is off.
         Small, a calibration's change is small too and its linearisation at the nominal holds."""
         z = self.teeth("pinion")
         res_e = meas_e = 0.0
         loudest = self._loudest
         for i in loudest:
             r = self.recs[i]
-            ks = z * np.arange(1, int(r.band_hz[1] / (z * r.rpm / 60.0)) + 1)
+            ks = z * np.arange(1, MESH_FRACTION_HARMONICS + 1)
+            ks = ks[ks * r.rpm / 60.0 < r.band_hz[1]]
             res_e += float(np.sum(np.abs(order_coefficients(self.residuals[i], r.theta, ks)) ** 2))
             meas_e += float(np.sum(np.abs(order_coefficients(r.y, r.theta, ks)) ** 2))
         return math.sqrt(res_e / meas_e) if meas_e > 0 else 0.0

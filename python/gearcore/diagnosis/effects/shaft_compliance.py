@@ -13,7 +13,6 @@ from ...analysis import linear_modes_hz
 from ..compare import Fitness
 from ..registry import BREADTH, FREQUENCY, EffectSpec, FitSpace, Parameter, Tolerance
 from ..rule import FAMILY_ALPHA, determined_sigmas, passes, threshold
-from ..signature import LOW_BAND_MESH_FRACTION
 
 _K = "effects.shaft_compliance."
 START_DAMPING = 0.1       # theirs: broad, the fit narrows it (a line is a few % off the mode it marks)
@@ -23,6 +22,9 @@ LOW_STEP = 2.0            # low starts a factor 2 apart (the range's lowest ... 
 #: (half-power width 2 zeta f at least half its frequency; a rig's shaft or coupling is damped at
 #: 0.01-0.15): its frequency is then set by a broad change of the response, not by a peak
 UNRESOLVED_DAMPING = 0.25
+#: the low band of a record: below this fraction of its mesh frequency (clear of the mesh line's
+#: window lobe and of the sidebands about it)
+LOW_BAND_MESH_FRACTION = 0.8
 
 
 def _overrides(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:

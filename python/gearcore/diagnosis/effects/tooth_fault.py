@@ -5,13 +5,11 @@ import math
 from typing import Any, Mapping
 
 from ..registry import AMPLITUDE, EXACT, EffectSpec, Parameter, Tolerance
-from ..signature import LOW_BAND_MESH_FRACTION
 from ._common import shaft_parameter
 
 _K = "effects.tooth_fault."
-#: the depth is refitted on the lines of the low band (signature.LOW_BAND_MESH_FRACTION) below this
-#: many cycles across the fitted window
-LOW_BAND_CYCLES = 0.3
+LOW_BAND_FRACTION = 0.25   # the depth is refitted on the lines below this fraction of the mesh frequency ...
+LOW_BAND_CYCLES = 0.3      # ... and below this many cycles across the fitted window
 #: the asymmetric window that is the sin2 window: peaking at half its width, tapered over all of it
 SIN2_SHAPE = {"peak": 0.5, "taper": 1.0}
 # the window's shape (docs/model.md §11.1, the asymmetric window): the catalogue's sin2 at (1/2, 1);
@@ -84,15 +82,14 @@ def _starts(sig: Any) -> list[dict[str, Any]]:
 
 
 def _low_band_fraction(p: Mapping[str, Any]) -> float:
-    """The fraction of the mesh frequency below which the depth is refitted: in the low band
-    (LOW_BAND_MESH_FRACTION, clear of the mesh line), where a line has at most LOW_BAND_CYCLES
-    cycles across the fitted window, the loss's spectrum is its area (and
+    """The fraction of the mesh frequency below which the depth is refitted: where a line has at
+    most LOW_BAND_CYCLES cycles across the fitted window, the loss's spectrum is its area (and
     centroid) whatever its shape. Relative to its area, a loss of width w and variance s^2 (in mesh
     periods) has 1 - 2 pi^2 nu^2 s^2 at nu cycles a mesh period: a rectangle 3 wide (s^2 = 0.75)
     and the sin^2 of the same width (0.29) differ by 9 nu^2, 19 % on average over nu < 0.25 (the
     area fitted 23 % low), 3 % below 0.3 / 3 (fitted 0.4 / 3: 10 % low, beside a pitch error)."""
     width = float(p.get("width", 1.0))
-    return min(LOW_BAND_MESH_FRACTION, LOW_BAND_CYCLES / max(width, 1e-6))
+    return min(LOW_BAND_FRACTION, LOW_BAND_CYCLES / max(width, 1e-6))
 
 
 def _canonical(model: Any, p: Mapping[str, Any]) -> dict[str, Any]:
