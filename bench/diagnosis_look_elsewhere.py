@@ -24,7 +24,7 @@ from support.hidden_effects import draw_case, make_set  # noqa: E402
 
 from gearcore.data.measurement import read_measurement  # noqa: E402
 from gearcore.diagnosis import diagnose  # noqa: E402
-from gearcore.diagnosis.fit import Cause, levenberg_marquardt  # noqa: E402
+from gearcore.diagnosis.fit import Cause, Problem, levenberg_marquardt  # noqa: E402
 from gearcore.diagnosis.pipeline import compare  # noqa: E402
 from gearcore.diagnosis.registry import spec  # noqa: E402
 from gearcore.diagnosis.rule import statistic, threshold  # noqa: E402
@@ -47,20 +47,28 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         last, others = causes[-1], causes[:-1]
         ms = read_measurement(path, ratio="report")
+        # the compare stage again (diagnose() keeps its problem to itself): the same records and noise model
         problem, _ = compare(ms, ms.load_model(), args.workers, lambda s: None, None)
-        base = problem.score(others, heldout=True)
-        print(f"case {args.case}: {', '.join(c.name for c in causes)}; the held-out level beside "
-              f"{', '.join(c.name for c in others) or 'nothing'}: {base.level:.3g} x the noise")
-        print("| fitted from pinion order | order | statistic |")
-        print("|---|---|---|")
-        for off in (float(x) for x in args.offsets.split(",")):
-            start = Cause(last.spec, {**last.params, "order": float(last.params["order"]) + off})
-            fitted, _, _ = levenberg_marquardt(problem, others, [start], problem.train_idx, problem.train_blocks)
-            stat = statistic(base, problem.score(others + fitted, heldout=True))
-            print(f"| {float(start.params['order']):.3g} | {float(fitted[0].params['order']):.4g} | {stat:.1f} |")
-        print(f"threshold: {threshold(0, 10):.1f} (10 tried), {threshold(0, 30):.1f} (30 tried)")
-        problem.ev.close()
+        try:
+            _probe(problem, args, causes, others, last)
+        finally:
+            problem.ev.close()
     return 0
+
+
+def _probe(problem: Problem, args: argparse.Namespace, causes: list[Cause], others: list[Cause], last: Cause) -> None:
+    """The table: ``last`` refitted from each offset order beside ``others``."""
+    base = problem.score(others, heldout=True)
+    print(f"case {args.case}: {', '.join(c.name for c in causes)}; the held-out level beside "
+          f"{', '.join(c.name for c in others) or 'nothing'}: {base.level:.3g} x the noise")
+    print("| fitted from pinion order | order | statistic |")
+    print("|---|---|---|")
+    for off in (float(x) for x in args.offsets.split(",")):
+        start = Cause(last.spec, {**last.params, "order": float(last.params["order"]) + off})
+        fitted, _, _ = levenberg_marquardt(problem, others, [start], problem.train_idx, problem.train_blocks)
+        stat = statistic(base, problem.score(others + fitted, heldout=True))
+        print(f"| {float(start.params['order']):.3g} | {float(fitted[0].params['order']):.6g} | {stat:.1f} |")
+    print(f"threshold: {threshold(0, 10):.1f} (10 tried), {threshold(0, 30):.1f} (30 tried)")
 
 
 if __name__ == "__main__":
